@@ -1,0 +1,66 @@
+"""Metrics of a run, shared by the tables and ``--json``.
+
+Norms are Euclidean over the task (``|e|``, m) or joint (``|qt|``, rad) vector at each sample;
+RMS values are over samples (uniform sampling).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+if TYPE_CHECKING:  # pragma: no cover
+    from robotfb.sim.result import SimResult
+
+
+def _rms(a: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(a**2))) if a.size else float("nan")
+
+
+def compute_metrics(res: SimResult, tail: float = 10.0) -> dict[str, Any]:
+    """Tracking, observation and effort metrics of a run.
+
+    Parameters
+    ----------
+    res : SimResult
+        The run.
+    tail : float
+        Length of the final window for ``rms_abs_e_tail``, s (default: the last 10 s).
+
+    Returns
+    -------
+    dict
+        ``max_abs_e`` / ``final_abs_e`` / ``rms_abs_e_tail`` (m), ``max_abs_qt`` /
+        ``final_abs_qt`` (rad), ``rms_velocity_error`` (rad/s, RMS of |qh' - q'|),
+        ``max_abs_tau`` (N m, largest element), ``rms_tau`` (N m, RMS of |tau|),
+        ``wall_time`` (s), ``real_time_factor`` and the run's status.
+    """
+    if res.t.size == 0:
+        return {"samples": 0, "completed": res.completed, "stop_time": res.stop_time,
+                "stop_cause": res.stop_cause}
+    e = np.linalg.norm(res.e, axis=1)
+    qt = np.linalg.norm(res.q - res.qh, axis=1)
+    ve = np.linalg.norm(res.dqh - res.dq, axis=1)
+    tau_n = np.linalg.norm(res.tau, axis=1)
+    t_end = float(res.t[-1])
+    window = res.t >= t_end - tail
+    sim_time = t_end
+    return {
+        "samples": int(res.t.size),
+        "simulated_time": sim_time,
+        "max_abs_e": float(e.max()),
+        "final_abs_e": float(e[-1]),
+        "rms_abs_e_tail": _rms(e[window]),
+        "tail_window": float(tail),
+        "max_abs_qt": float(qt.max()),
+        "final_abs_qt": float(qt[-1]),
+        "rms_velocity_error": _rms(ve),
+        "max_abs_tau": float(np.abs(res.tau).max()),
+        "rms_tau": _rms(tau_n),
+        "wall_time": float(res.wall_time),
+        "real_time_factor": float(sim_time / res.wall_time) if res.wall_time > 0 else float("nan"),
+        "completed": bool(res.completed),
+        "stop_time": res.stop_time,
+        "stop_cause": res.stop_cause,
+    }

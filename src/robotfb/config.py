@@ -1,0 +1,291 @@
+"""Run configuration: pydantic v2 models of a TOML file, and the builders of a run's blocks.
+
+A configuration file mirrors these sections (every key optional; the defaults are the paper's
+Section V scenario with this project's documented reconstructions)::
+
+    [robot]        name = "planar2"  (+ the robot's own options, e.g. l2 = 0.6)
+    [trajectory]   name = "paper"    (+ options)
+    [observer]     name = "model-free" (+ options)
+    [gains]        alpha, Ko1, Ko2 (optional: alpha (Ko1 - alpha)), Ko3, Kc
+    [initial]      q0, dq0, qh0, y0
+    [simulation]   dt, duration, integrator, substeps, record_every
+    [stop]         state_bound, max_condition
+
+Errors name their place, e.g. ``cfg.toml: [gains -> Ko1] must be > 0 (got -3)``.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import numpy as np
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    ValidationError,
+    model_validator,
+)
+
+from robotfb.errors import ConfigError
+
+# ----------------------------------------------------------------------------------------------
+# value types
+
+
+def _number(v: Any) -> float:
+    if isinstance(v, bool) or not isinstance(v, int | float):
+        raise ValueError(f"must be a number (got {v!r})")
+    f = float(v)
+    if not math.isfinite(f):
+        raise ValueError(f"must be finite (got {v!r})")
+    return f
+
+
+def _vector(v: Any) -> tuple[float, ...]:
+    if isinstance(v, list | tuple):
+        if not v:
+            raise ValueError("must not be empty")
+        return tuple(_number(x) for x in v)
+    if isinstance(v, np.ndarray):
+        return tuple(_number(float(x)) for x in v.ravel())
+    raise ValueError(f"must be a list of numbers (got {v!r})")
+
+
+def _scalar_or_vector(v: Any) -> float | tuple[float, ...]:
+    if isinstance(v, list | tuple | np.ndarray):
+        return _vector(v)
+    return _number(v)
+
+
+def _positive_gain(v: Any) -> float | tuple[float, ...]:
+    val = _scalar_or_vector(v)
+    vals = val if isinstance(val, tuple) else (val,)
+    if any(x <= 0 for x in vals):
+        shown = v if not isinstance(v, np.ndarray) else v.tolist()
+        raise ValueError(f"must be > 0 (got {shown!r})".replace("'", ""))
+    return val
+
+
+PositiveGain = Annotated[float | tuple[float, ...], BeforeValidator(_positive_gain)]
+Vector = Annotated[tuple[float, ...], BeforeValidator(_vector)]
+ScalarOrVector = Annotated[float | tuple[float, ...], BeforeValidator(_scalar_or_vector)]
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class _PluginSection(BaseModel):
+    """A plugin name plus that plugin's own options (validated by the plugin's Options model)."""
+
+    model_config = ConfigDict(extra="allow", frozen=True)
+
+    name: str
+
+    @property
+    def options(self) -> dict[str, Any]:
+        """The plugin's options (every key but ``name``)."""
+        return dict(self.model_extra or {})
+
+
+class RobotSection(_PluginSection):
+    """``[robot]``: which robot to simulate (``robotfb robots`` lists them) and its options."""
+
+    name: str = Field("planar2", description="registered robot name")
+
+
+class TrajectorySection(_PluginSection):
+    """``[trajectory]``: the desired task motion and its options."""
+
+    name: str = Field("paper", description="registered trajectory name")
+
+
+class ObserverSection(_PluginSection):
+    """``[observer]``: the velocity observer and its options."""
+
+    name: str = Field("model-free", description="registered observer name")
+
+
+class GainsSection(_Section):
+    """``[gains]``: the paper's gains; each of Ko1, Ko2, Ko3, Kc a scalar or per-joint vector.
+
+    The defaults are Section V's: alpha = 1, Ko1 = 40, Ko3 = 5, Kc = 10, Ko2 = alpha (Ko1 - alpha).
+    """
+
+    alpha: Annotated[float, BeforeValidator(_number)] = Field(
+        1.0, gt=0, description="alpha of (27)-(28), 1/s"
+    )
+    Ko1: PositiveGain = Field(40.0, description="observer gain Ko1 of (24), 1/s")
+    Ko2: PositiveGain | None = Field(
+        None, description="observer gain Ko2 of (25), 1/s^2; default alpha (Ko1 - alpha)"
+    )
+    Ko3: PositiveGain = Field(5.0, description="observer Sgn gain Ko3 of (25), rad/s^2")
+    Kc: PositiveGain = Field(10.0, description="controller gain Kc of (24), (25), (37)")
+
+    @model_validator(mode="after")
+    def _ko2_relation(self) -> GainsSection:
+        if self.Ko2 is None:
+            return self
+        ko1 = np.atleast_1d(np.asarray(self.Ko1, float))
+        ko2 = np.atleast_1d(np.asarray(self.Ko2, float))
+        if ko1.size != ko2.size and 1 not in (ko1.size, ko2.size):
+            return self  # length mismatch is reported against the robot's joint count
+        expected = self.alpha * (ko1 - self.alpha)
+        if not np.allclose(ko2, expected, rtol=1e-9, atol=1e-12):
+            exp = expected.tolist() if expected.size > 1 else float(expected[0])
+            raise ValueError(
+                f"Ko2 must equal alpha (Ko1 - alpha I) = {exp} (the relation the observer "
+                f"analysis (42) relies on; got {self.Ko2}); omit Ko2 to derive it"
+            )
+        return self
+
+
+class InitialSection(_Section):
+    """``[initial]``: initial conditions. Unset q0 is the robot's default (planar2: the paper's)."""
+
+    q0: Vector | None = Field(None, description="q(0), rad; default: the robot's default q0")
+    dq0: ScalarOrVector = Field(0.0, description="q'(0), rad/s (paper: at rest)")
+    qh0: ScalarOrVector = Field(0.0, description="observer qh(0), rad (project default 0)")
+    y0: ScalarOrVector = Field(0.0, description="observer auxiliary y(0), rad/s (default 0)")
+
+
+class SimulationSection(_Section):
+    """``[simulation]``: control sample period, horizon and plant integration."""
+
+    dt: Annotated[float, BeforeValidator(_number)] = Field(
+        1e-3, gt=0, description="control sample period, s (observer and controller run at it)"
+    )
+    duration: Annotated[float, BeforeValidator(_number)] = Field(
+        60.0, gt=0, description="simulated time, s"
+    )
+    integrator: Literal["rk4", "euler"] = Field(
+        "rk4", description="plant integrator between samples (torque held)"
+    )
+    substeps: int = Field(1, ge=1, description="plant integration steps per sample period")
+    record_every: int = Field(1, ge=1, description="keep every k-th sample in the time series")
+
+    @model_validator(mode="after")
+    def _steps(self) -> SimulationSection:
+        if self.dt > self.duration:
+            raise ValueError(f"dt ({self.dt} s) must not exceed duration ({self.duration} s)")
+        return self
+
+
+class StopSection(_Section):
+    """``[stop]``: rules that end a diverging run (reported with time and cause)."""
+
+    state_bound: Annotated[float, BeforeValidator(_number)] = Field(
+        1e4, gt=0, description="stop when any |q| (rad), |q'| (rad/s) or observer state exceeds it"
+    )
+    max_condition: Annotated[float, BeforeValidator(_number)] = Field(
+        1e4, gt=1, description="stop when cond(J) = sigma_max / sigma_min exceeds it (singular)"
+    )
+
+
+class RunConfig(_Section):
+    """A whole run: robot, trajectory, observer, gains, initial conditions, simulation, stops."""
+
+    robot: RobotSection = Field(default_factory=RobotSection)
+    trajectory: TrajectorySection = Field(default_factory=TrajectorySection)
+    observer: ObserverSection = Field(default_factory=ObserverSection)
+    gains: GainsSection = Field(default_factory=GainsSection)
+    initial: InitialSection = Field(default_factory=InitialSection)
+    simulation: SimulationSection = Field(default_factory=SimulationSection)
+    stop: StopSection = Field(default_factory=StopSection)
+
+
+# ----------------------------------------------------------------------------------------------
+# loading and error messages
+
+
+def _place(loc: tuple[Any, ...]) -> str:
+    return "[" + " -> ".join(str(p) for p in loc) + "]"
+
+
+def format_validation_error(
+    err: ValidationError, source: str | None = None, prefix: tuple[Any, ...] = ()
+) -> str:
+    """One line per error: ``source: [section -> field] message``."""
+    lines = []
+    for e in err.errors(include_url=False):
+        loc = prefix + tuple(p for p in e["loc"] if not str(p).startswith("function-"))
+        typ, ctx, inp = e["type"], e.get("ctx") or {}, e.get("input")
+        if typ == "value_error":
+            msg = str(ctx.get("error", e["msg"]))
+        elif typ in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
+            op = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<",
+                  "less_than_equal": "<="}[typ]
+            bound = next(iter(ctx.values()))
+            msg = f"must be {op} {bound} (got {inp})"
+        elif typ == "extra_forbidden":
+            msg = "is not a known setting"
+        elif typ == "missing":
+            msg = "is required"
+        elif typ == "literal_error":
+            msg = f"must be {ctx.get('expected')} (got {inp!r})"
+        elif typ in ("int_type", "int_parsing", "int_from_float"):
+            msg = f"must be a whole number (got {inp!r})"
+        elif typ in ("string_type",):
+            msg = f"must be a string (got {inp!r})"
+        elif typ in ("model_type", "dict_type"):
+            msg = f"must be a table (got {inp!r})"
+        else:
+            msg = f"{e['msg']} (got {inp!r})"
+        where = _place(loc) if loc else "[]"
+        lines.append(f"{source}: {where} {msg}" if source else f"{where} {msg}")
+    return "\n".join(lines)
+
+
+def parse_config(data: dict[str, Any], source: str | None = None) -> RunConfig:
+    """Validate a plain dict (e.g. read from TOML) into a :class:`RunConfig`.
+
+    Raises
+    ------
+    ConfigError
+        With one line per problem, each naming its place.
+    """
+    try:
+        return RunConfig.model_validate(data)
+    except ValidationError as exc:
+        raise ConfigError(format_validation_error(exc, source)) from exc
+
+
+def read_toml(path: str | Path) -> dict[str, Any]:
+    """Read a TOML file; errors name the file (and line and column for malformed TOML)."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ConfigError(f"{p}: no such configuration file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{p}: cannot read: {exc}") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{p}: malformed TOML: {exc}") from None
+
+
+def deep_merge(base: dict[str, Any], override: dict[str, Any]) -> dict[str, Any]:
+    """``base`` updated recursively by ``override`` (override wins); inputs are not modified."""
+    out = dict(base)
+    for k, v in override.items():
+        if isinstance(v, dict) and isinstance(out.get(k), dict):
+            out[k] = deep_merge(out[k], v)
+        else:
+            out[k] = v
+    return out
+
+
+def load_config(
+    path: str | Path | None = None, overrides: dict[str, Any] | None = None
+) -> RunConfig:
+    """The run configuration from a TOML file (or the defaults) with ``overrides`` applied."""
+    data = read_toml(path) if path is not None else {}
+    if overrides:
+        data = deep_merge(data, overrides)
+    return parse_config(data, str(path) if path is not None else None)

@@ -1,0 +1,15 @@
+"""Exceptions that the CLI turns into one-line messages (exit code 2)."""
+
+from __future__ import annotations
+
+
+class RobotfbError(Exception):
+    """A known, user-facing error: bad input, unknown plugin name, invalid configuration."""
+
+
+class ConfigError(RobotfbError):
+    """An invalid run configuration; the message names the offending field or file."""
+
+
+class UnknownNameError(RobotfbError):
+    """A plugin name that is not registered; the message suggests close matches."""

@@ -1,0 +1,93 @@
+"""The Robot protocol: what the controller, the observer analysis and the plant need.
+
+Conventions (SI units throughout): joint positions ``q`` in rad, velocities in rad/s, torques in
+N m; task coordinates ``x`` in m (planar and position tasks). ``n`` is both the number of joints
+and of task coordinates (the paper assumes a square Jacobian, Assumption 1).
+"""
+
+from __future__ import annotations
+
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import NDArray
+
+Array = NDArray[np.float64]
+
+
+@runtime_checkable
+class Robot(Protocol):
+    """A manipulator model: forward kinematics (1), Jacobian (3) and dynamics (12).
+
+    Implementations are immutable: no method keeps state between calls.
+    """
+
+    name: str
+    n: int
+    Fd: Array  # (n, n) viscous friction matrix of (12), N m s/rad
+
+    def kinematics(self, q: Array) -> tuple[Array, Array]:
+        """Task position ``x = f(q)`` (1) in m and Jacobian ``J = df/dq`` (3) in m/rad."""
+        ...
+
+    def jacobian_dot(self, q: Array, v: Array) -> Array:
+        """``Jdot(q, v) = sum_k dJ/dq_k v_k``: the time derivative of J along ``v`` (m/rad/s)."""
+        ...
+
+    def mass(self, q: Array) -> Array:
+        """Inertia matrix ``M(q)`` of (12), kg m^2."""
+        ...
+
+    def coriolis(self, q: Array, v: Array) -> Array:
+        """Centripetal-Coriolis matrix ``Vm(q, v)`` of (12) (Christoffel form, Property 4)."""
+        ...
+
+    def gravity(self, q: Array) -> Array:
+        """Gravity torque ``G(q)`` of (12), N m."""
+        ...
+
+    def forward_dynamics(self, q: Array, v: Array, tau: Array) -> Array:
+        """Joint acceleration from (12): ``M^{-1} (tau - Vm v - G - Fd v)``, rad/s^2."""
+        ...
+
+    def default_q0(self) -> Array:
+        """A documented, non-singular initial configuration, rad."""
+        ...
+
+    def describe(self) -> dict[str, Any]:
+        """Parameters shown in a run's settings table (plain JSON-able values)."""
+        ...
+
+
+class RobotBase:
+    """Shared generic implementations for robots that only define the model terms."""
+
+    name: str = "robot"
+    n: int = 0
+    Fd: Array
+
+    def forward_dynamics(self, q: Array, v: Array, tau: Array) -> Array:
+        """Joint acceleration from (12) by a dense solve, rad/s^2."""
+        M = self.mass(q)  # type: ignore[attr-defined]
+        h = self.coriolis(q, v) @ v + self.gravity(q) + self.Fd @ v  # type: ignore[attr-defined]
+        return np.linalg.solve(M, tau - h)
+
+    def inverse_kinematics(
+        self, x: Array, q_guess: Array, *, tol: float = 1e-12, max_iter: int = 100
+    ) -> Array:
+        """Joint position with ``f(q) = x`` by damped Newton iterations from ``q_guess``.
+
+        Raises
+        ------
+        RuntimeError
+            When the iteration does not reach ``tol`` (m) in ``max_iter`` steps.
+        """
+        q = np.array(q_guess, dtype=float)
+        for _ in range(max_iter):
+            xq, J = self.kinematics(q)  # type: ignore[attr-defined]
+            err = x - xq
+            if np.linalg.norm(err) < tol:
+                return q
+            lam = 1e-9
+            q = q + J.T @ np.linalg.solve(J @ J.T + lam * np.eye(len(x)), err)
+        raise RuntimeError(f"inverse kinematics did not converge (|x - f(q)| = {np.linalg.norm(err):.3g} m)")

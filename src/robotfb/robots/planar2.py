@@ -1,0 +1,153 @@
+"""The paper's planar 2-link manipulator, Section V, (60)-(63), with the corrected M and Vm.
+
+The printed (60) has ``s2`` where ``c2`` belongs and (61) the opposite sign; the printed pair
+violates Property 4. This module implements the standard model (see ``paper/EQUATIONS.md``)::
+
+    M  = [[p2 + p3 + 2 p1 c2,  p2 + p1 c2], [p2 + p1 c2,  p2]]          (60, corrected)
+    Vm = p1 s2 [[-q2',  -(q1' + q2')], [q1',  0]]                        (61, corrected)
+    G  = [p4 c1 + p5 c12,  p5 c12]                                        (62)
+    Fd = diag(p6, p7)                                                     (63)
+
+Task coordinates are the end-effector position in the plane,
+``x = [l1 c1 + l2 c12, l1 s1 + l2 s12]`` (m). ``l1 = p1 g / p5 = 0.6 m`` follows from the
+paper's parameters; ``l2`` is not given by the paper and defaults to 0.6 m (a project choice).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from robotfb.robots.base import Array, RobotBase
+
+
+class Planar2Options(BaseModel):
+    """Parameters of the planar 2-link robot (paper, Section V)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    l1: float = Field(0.6, gt=0, description="length of link 1, m (= p1 g / p5 for the paper)")
+    l2: float = Field(0.6, gt=0, description="length of link 2, m (not in the paper; default)")
+    p1: float = Field(0.36, description="m2 l1 lc2, kg m^2")
+    p2: float = Field(0.43, gt=0, description="m2 lc2^2 + I2, kg m^2")
+    p3: float = Field(0.93, gt=0, description="m1 lc1^2 + m2 l1^2 + I1, kg m^2")
+    p4: float = Field(22.344, description="(m1 lc1 + m2 l1) g, N m")
+    p5: float = Field(5.88, description="m2 lc2 g, N m")
+    p6: float = Field(1.0, ge=0, description="viscous friction of joint 1, N m s/rad")
+    p7: float = Field(1.0, ge=0, description="viscous friction of joint 2, N m s/rad")
+    q0: tuple[float, float] = Field((0.4, 0.4), description="default initial joints, rad")
+
+
+class Planar2(RobotBase):
+    """Planar 2-link arm of the paper's simulation (Section V, (60)-(63), corrected)."""
+
+    description = "planar 2-link arm of the paper, Section V, eqs. (60)-(63) corrected"
+    Options = Planar2Options
+    task_labels = ("x", "y")
+    task_units = ("m", "m")
+
+    def __init__(self, options: Planar2Options | None = None, **kwargs: Any) -> None:
+        opts = options if options is not None else Planar2Options(**kwargs)
+        self.options = opts
+        self.name = "planar2"
+        self.n = 2
+        self.l1, self.l2 = opts.l1, opts.l2
+        self.p = (opts.p1, opts.p2, opts.p3, opts.p4, opts.p5)
+        self.Fd = np.diag([opts.p6, opts.p7])
+        self._fd = (opts.p6, opts.p7)
+
+    # -- kinematics ---------------------------------------------------------------------------
+    def kinematics(self, q: Array) -> tuple[Array, Array]:
+        """Position ``x = f(q)`` (1), m, and Jacobian ``J`` (3), m/rad."""
+        l1, l2 = self.l1, self.l2
+        c1, s1 = math.cos(q[0]), math.sin(q[0])
+        c12, s12 = math.cos(q[0] + q[1]), math.sin(q[0] + q[1])
+        x = np.array([l1 * c1 + l2 * c12, l1 * s1 + l2 * s12])
+        J = np.array([[-l1 * s1 - l2 * s12, -l2 * s12], [l1 * c1 + l2 * c12, l2 * c12]])
+        return x, J
+
+    def jacobian_dot(self, q: Array, v: Array) -> Array:
+        """``Jdot(q, v)``, the derivative of J along joint velocity ``v``, m/rad/s."""
+        l1, l2 = self.l1, self.l2
+        c1, s1 = math.cos(q[0]), math.sin(q[0])
+        c12, s12 = math.cos(q[0] + q[1]), math.sin(q[0] + q[1])
+        w1, w12 = v[0], v[0] + v[1]
+        return np.array(
+            [
+                [-l1 * c1 * w1 - l2 * c12 * w12, -l2 * c12 * w12],
+                [-l1 * s1 * w1 - l2 * s12 * w12, -l2 * s12 * w12],
+            ]
+        )
+
+    def inverse_kinematics(self, x: Array, q_guess: Array, **_: Any) -> Array:
+        """Closed-form inverse kinematics ``q = h(x)`` (4) on the elbow branch of ``q_guess``.
+
+        Works on one point ``x`` of shape (2,) or many of shape (2, m).
+
+        Raises
+        ------
+        ValueError
+            When a point is out of reach.
+        """
+        l1, l2 = self.l1, self.l2
+        x = np.asarray(x, dtype=float)
+        c2 = (x[0] ** 2 + x[1] ** 2 - l1**2 - l2**2) / (2 * l1 * l2)
+        if np.any(np.abs(c2) > 1):
+            raise ValueError("inverse kinematics: target out of reach of the planar 2-link arm")
+        sign = 1.0 if np.asarray(q_guess)[1] >= 0 else -1.0
+        q2 = sign * np.arccos(c2)
+        q1 = np.arctan2(x[1], x[0]) - np.arctan2(l2 * np.sin(q2), l1 + l2 * np.cos(q2))
+        # keep q1 on the same 2 pi sheet as the guess
+        q1 = q1 + 2 * np.pi * np.round((np.asarray(q_guess)[0] - q1) / (2 * np.pi))
+        return np.array([q1, q2])
+
+    # -- dynamics (12) ------------------------------------------------------------------------
+    def mass(self, q: Array) -> Array:
+        """Inertia matrix M(q), (60) corrected, kg m^2."""
+        p1, p2, p3, _, _ = self.p
+        c2 = math.cos(q[1])
+        m12 = p2 + p1 * c2
+        return np.array([[p2 + p3 + 2 * p1 * c2, m12], [m12, p2]])
+
+    def coriolis(self, q: Array, v: Array) -> Array:
+        """Centripetal-Coriolis matrix Vm(q, v), (61) corrected, kg m^2/s."""
+        k = self.p[0] * math.sin(q[1])
+        return np.array([[-k * v[1], -k * (v[0] + v[1])], [k * v[0], 0.0]])
+
+    def gravity(self, q: Array) -> Array:
+        """Gravity torque G(q), (62), N m."""
+        c12 = math.cos(q[0] + q[1])
+        return np.array([self.p[3] * math.cos(q[0]) + self.p[4] * c12, self.p[4] * c12])
+
+    def forward_dynamics(self, q: Array, v: Array, tau: Array) -> Array:
+        """q'' from (12) with the closed-form 2x2 inverse of M, rad/s^2."""
+        p1, p2, p3, p4, p5 = self.p
+        c2, s2 = math.cos(q[1]), math.sin(q[1])
+        c1, c12 = math.cos(q[0]), math.cos(q[0] + q[1])
+        v1, v2 = v[0], v[1]
+        k = p1 * s2
+        # h = Vm v + G + Fd v
+        h1 = -k * v2 * v1 - k * (v1 + v2) * v2 + p4 * c1 + p5 * c12 + self._fd[0] * v1
+        h2 = k * v1 * v1 + p5 * c12 + self._fd[1] * v2
+        a, b, d = p2 + p3 + 2 * p1 * c2, p2 + p1 * c2, p2
+        det = a * d - b * b
+        r1, r2 = tau[0] - h1, tau[1] - h2
+        return np.array([(d * r1 - b * r2) / det, (a * r2 - b * r1) / det])
+
+    def default_q0(self) -> Array:
+        """The paper's q(0) = [0.4, 0.4] rad unless configured."""
+        return np.array(self.options.q0, dtype=float)
+
+    def describe(self) -> dict[str, Any]:
+        """Model parameters for the settings table."""
+        o = self.options
+        return {
+            "model": "analytic (60)-(63), corrected M and Vm",
+            "l1 [m]": o.l1,
+            "l2 [m]": o.l2,
+            "p1..p5": [o.p1, o.p2, o.p3, o.p4, o.p5],
+            "Fd = diag(p6, p7)": [o.p6, o.p7],
+        }

@@ -1,0 +1,1 @@
+"""The closed loop: sampling, plant integration, stop rules and results."""

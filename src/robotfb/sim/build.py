@@ -1,0 +1,126 @@
+"""Build a run's blocks (plant, controller model, trajectory, observer, controller) from a config."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from pydantic import ValidationError
+
+from robotfb import registry
+from robotfb.config import RunConfig, _PluginSection, format_validation_error
+from robotfb.control.gains import Gains, broadcast_gain
+from robotfb.control.task_space import TaskSpaceController
+from robotfb.errors import ConfigError
+from robotfb.observers.base import Array, Observer
+from robotfb.robots.base import Robot
+from robotfb.trajectories.base import Trajectory
+
+
+def _options(cls: Any, section: _PluginSection, where: str, source: str | None) -> Any:
+    opts_model = getattr(cls, "Options", None)
+    if opts_model is None:
+        return section.options
+    try:
+        return opts_model(**section.options)
+    except ValidationError as exc:
+        raise ConfigError(format_validation_error(exc, source, (where,))) from exc
+
+
+def build_robot(section: _PluginSection, source: str | None = None) -> Robot:
+    """The robot named in ``section`` with its options."""
+    cls = registry.robots.load(section.name)
+    try:
+        return cls(_options(cls, section, "robot", source))
+    except (ValueError, OSError) as exc:
+        raise ConfigError(f"{_src(source)}[robot] {exc}") from exc
+
+
+def build_trajectory(section: _PluginSection, source: str | None = None) -> Trajectory:
+    """The trajectory named in ``section`` with its options."""
+    cls = registry.trajectories.load(section.name)
+    return cls(_options(cls, section, "trajectory", source))
+
+
+def build_observer(
+    section: _PluginSection, n: int, dt: float, gains: Gains, source: str | None = None
+) -> Observer:
+    """The observer named in ``section``, for ``n`` joints at sample period ``dt`` (s)."""
+    cls = registry.observers.load(section.name)
+    return cls(n, dt, gains, _options(cls, section, "observer", source))
+
+
+def _src(source: str | None) -> str:
+    return f"{source}: " if source else ""
+
+
+def _vec(value: Any, n: int, where: str, source: str | None) -> Array:
+    try:
+        return broadcast_gain(value, n, where.split(" -> ")[-1])
+    except ValueError as exc:
+        raise ConfigError(f"{_src(source)}[{where}] {exc}") from None
+
+
+@dataclass(frozen=True)
+class Setup:
+    """Everything a run needs, built and validated."""
+
+    config: RunConfig
+    plant: Robot
+    model: Robot
+    trajectory: Trajectory
+    gains: Gains
+    controller: TaskSpaceController
+    observer: Observer
+    q0: Array
+    dq0: Array
+    qh0: Array
+    y0: Array
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return self.plant.n
+
+
+def build(cfg: RunConfig, source: str | None = None) -> Setup:
+    """Build and cross-check every block of a run (joint counts, vector lengths)."""
+    plant = build_robot(cfg.robot, source)
+    model = plant  # the controller's model; a separate model section comes with URDF robots
+    n = plant.n
+    traj = build_trajectory(cfg.trajectory, source)
+    if traj.n != n:
+        raise ConfigError(
+            f"{_src(source)}[trajectory] {traj.name!r} has {traj.n} task coordinates, "
+            f"robot {plant.name!r} has {n}"
+        )
+    g = cfg.gains
+    gains = Gains(
+        alpha=g.alpha,
+        Ko1=_vec(g.Ko1, n, "gains -> Ko1", source),
+        Ko2=(
+            g.alpha * (_vec(g.Ko1, n, "gains -> Ko1", source) - g.alpha)
+            if g.Ko2 is None
+            else _vec(g.Ko2, n, "gains -> Ko2", source)
+        ),
+        Ko3=_vec(g.Ko3, n, "gains -> Ko3", source),
+        Kc=_vec(g.Kc, n, "gains -> Kc", source),
+    )
+    ic = cfg.initial
+    q0 = plant.default_q0() if ic.q0 is None else _vec(ic.q0, n, "initial -> q0", source)
+    controller = TaskSpaceController(model, traj, gains)
+    observer = build_observer(cfg.observer, n, cfg.simulation.dt, gains, source)
+    return Setup(
+        config=cfg,
+        plant=plant,
+        model=model,
+        trajectory=traj,
+        gains=gains,
+        controller=controller,
+        observer=observer,
+        q0=np.asarray(q0, float),
+        dq0=_vec(ic.dq0, n, "initial -> dq0", source),
+        qh0=_vec(ic.qh0, n, "initial -> qh0", source),
+        y0=_vec(ic.y0, n, "initial -> y0", source),
+    )

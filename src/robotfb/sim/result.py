@@ -1,0 +1,100 @@
+"""The result of a run: time series, settings, how it ended."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from robotfb.robots.base import Array
+
+SERIES = ("t", "q", "dq", "qh", "dqh", "x", "xd", "e", "tau")
+SERIES_DOC = {
+    "t": "time, s",
+    "q": "joint position q, rad",
+    "dq": "joint velocity q', rad/s (true, from the plant)",
+    "qh": "observed joint position qh, rad",
+    "dqh": "estimated joint velocity qh', rad/s",
+    "x": "end-effector position x = f(q), m",
+    "xd": "desired position xd, m",
+    "e": "task error e = xd - x (23), m",
+    "tau": "control torque (37), N m",
+}
+
+
+@dataclass
+class SimResult:
+    """Time series of one run (rows = samples) plus its settings and status.
+
+    Attributes
+    ----------
+    t : ndarray, shape (m,)
+        Sample times, s.
+    q, dq, qh, dqh, x, xd, e, tau : ndarray, shape (m, n)
+        See :data:`SERIES_DOC` for meanings and units.
+    settings : dict
+        Every setting of the run, the defaults and reconstructions included.
+    completed : bool
+        False when a stop rule ended the run early.
+    stop_time, stop_cause : float or None, str or None
+        When and why a stopped run ended.
+    wall_time : float
+        Wall-clock time of the simulation loop, s.
+    """
+
+    t: Array
+    q: Array
+    dq: Array
+    qh: Array
+    dqh: Array
+    x: Array
+    xd: Array
+    e: Array
+    tau: Array
+    settings: dict[str, Any] = field(default_factory=dict)
+    completed: bool = True
+    stop_time: float | None = None
+    stop_cause: str | None = None
+    wall_time: float = 0.0
+
+    @property
+    def simulated_time(self) -> float:
+        """Simulated time actually covered, s."""
+        return float(self.t[-1]) if self.t.size else 0.0
+
+    def metrics(self) -> dict[str, Any]:
+        """The run's metrics (see :func:`robotfb.analysis.metrics.compute_metrics`)."""
+        from robotfb.analysis.metrics import compute_metrics
+
+        return compute_metrics(self)
+
+    def columns(self) -> tuple[list[str], Array]:
+        """Flat column names (``q1``, ``e2`` ...) and a (m, k) table of all series."""
+        names, cols = ["t"], [self.t[:, None]]
+        for key in SERIES[1:]:
+            arr = getattr(self, key)
+            names += [f"{key}{i + 1}" for i in range(arr.shape[1])]
+            cols.append(arr)
+        return names, np.hstack(cols)
+
+    def save(self, path: str | Path) -> Path:
+        """Write the time series as ``.csv`` (header row) or ``.npz`` (one array per series).
+
+        Raises
+        ------
+        ValueError
+            For another extension.
+        """
+        p = Path(path)
+        suffix = p.suffix.lower()
+        if suffix not in (".csv", ".npz"):
+            raise ValueError(f"{p}: --save takes a .csv or .npz file (got {suffix or 'none'!r})")
+        p.parent.mkdir(parents=True, exist_ok=True)
+        if suffix == ".csv":
+            names, table = self.columns()
+            np.savetxt(p, table, delimiter=",", header=",".join(names), comments="", fmt="%.10g")
+        else:
+            np.savez_compressed(p, **{k: getattr(self, k) for k in SERIES})
+        return p

@@ -1,0 +1,186 @@
+"""The sampled closed loop of the paper's block diagram.
+
+At each sample ``t_k = k dt`` (``dt`` the control period):
+
+1. the encoders measure ``q_k`` (ideal sensing here);
+2. the controller forms the task quantities (x, J, e, w = J^{-1}(xd' + alpha e)) from ``q_k``;
+3. the observer gives ``qh_k``, ``qh'_k`` and advances its state to ``t_{k+1}``;
+4. the controller computes ``tau_k`` by (37);
+5. the plant (12) is integrated in continuous time from ``t_k`` to ``t_{k+1}`` with ``tau_k``
+   held (zero-order hold), by ``substeps`` steps of RK4 (default) or semi-implicit Euler.
+
+Stop rules end a diverging run early with its time and cause: a non-finite value, a state beyond
+``[stop] state_bound``, or ``cond(J) > [stop] max_condition`` (near-singular Jacobian; smallest
+singular value reported). The partial time series is kept.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from robotfb.config import RunConfig
+from robotfb.sim.build import Setup, build
+from robotfb.sim.integrators import INTEGRATORS
+from robotfb.sim.result import SimResult
+
+
+def settings_of(setup: Setup) -> dict[str, Any]:
+    """Every setting of the run (defaults and the paper's missing values included)."""
+    cfg = setup.config
+    sim = cfg.simulation
+    g = setup.gains
+    gains = g.as_dict()
+    gains["Ko2 source"] = "derived: alpha (Ko1 - alpha I)" if cfg.gains.Ko2 is None else "given"
+    return {
+        "robot": setup.plant.name,
+        "robot parameters": setup.plant.describe(),
+        "trajectory": setup.trajectory.name,
+        "trajectory parameters": setup.trajectory.describe(),
+        "observer": setup.observer.name,
+        "observer parameters": setup.observer.describe(),
+        "gains": gains,
+        "dt [s]": sim.dt,
+        "duration [s]": sim.duration,
+        "integrator": f"{sim.integrator} x {sim.substeps} per sample, torque held (ZOH)",
+        "initial": {
+            "q0 [rad]": setup.q0.tolist(),
+            "dq0 [rad/s]": setup.dq0.tolist(),
+            "qh0 [rad]": setup.qh0.tolist(),
+            "y0 [rad/s]": setup.y0.tolist(),
+        },
+        "stop": {"state_bound": cfg.stop.state_bound, "max_condition": cfg.stop.max_condition},
+    }
+
+
+def _fmt_vec(name: str, v: np.ndarray, unit: str) -> str:
+    i = int(np.argmax(np.abs(v)))
+    return f"{name}{i + 1} = {v[i]:.4g} {unit}"
+
+
+def simulate(
+    config: RunConfig | dict[str, Any] | None = None,
+    *,
+    source: str | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> SimResult:
+    """Simulate the closed loop of a run configuration.
+
+    Parameters
+    ----------
+    config : RunConfig, dict or None
+        The run; None is the paper's Section V scenario. A dict is validated as a RunConfig.
+    source : str, optional
+        Name of the file the configuration came from, for error messages.
+    progress : callable, optional
+        Called with the completed fraction (0..1) about a hundred times per run.
+
+    Returns
+    -------
+    SimResult
+        The time series, settings and how the run ended (``completed``, ``stop_cause``).
+
+    Raises
+    ------
+    robotfb.errors.ConfigError
+        For an invalid configuration.
+    """
+    from robotfb.config import parse_config
+
+    if config is None:
+        cfg = RunConfig()
+    elif isinstance(config, dict):
+        cfg = parse_config(config, source)
+    else:
+        cfg = config
+    setup = build(cfg, source)
+    return run(setup, progress=progress)
+
+
+def run(setup: Setup, *, progress: Callable[[float], None] | None = None) -> SimResult:
+    """Run the sampled closed loop of a built :class:`Setup` (see the module docstring)."""
+    cfg = setup.config
+    sim, stop = cfg.simulation, cfg.stop
+    n, dt = setup.n, sim.dt
+    n_steps = int(math.floor(sim.duration / dt + 1e-9))
+    every = sim.record_every
+    m = n_steps // every + 1
+    rec = {k: np.empty((m, n)) for k in ("q", "dq", "qh", "dqh", "x", "xd", "e", "tau")}
+    t_rec = np.empty(m)
+
+    plant, ctrl, obs = setup.plant, setup.controller, setup.observer
+    f = plant.forward_dynamics
+    integ = INTEGRATORS[sim.integrator]
+    h, sub = dt / sim.substeps, sim.substeps
+    bound, max_cond = stop.state_bound, stop.max_condition
+    tick = max(n_steps // 100, 1)
+
+    q, v = setup.q0.copy(), setup.dq0.copy()
+    state = obs.init(q, setup.qh0, setup.y0)
+    cause: str | None = None
+    stop_time: float | None = None
+    j = 0
+    wall0 = time.perf_counter()
+    for k in range(n_steps + 1):
+        t = k * dt
+        q_meas = q
+        ctx = ctrl.context(t, q_meas)
+        sv = np.linalg.svd(ctx.J, compute_uv=False)
+        if sv[-1] <= sv[0] / max_cond:
+            cond = sv[0] / sv[-1] if sv[-1] > 0 else math.inf
+            cause = (
+                f"Jacobian near singular: cond(J) = {cond:.3g} > {max_cond:.3g} "
+                f"(smallest singular value {sv[-1]:.3g})"
+            )
+            stop_time = t
+            break
+        state_next, qh, qh_dot = obs.step(state, q_meas, ctx)
+        tau = ctrl.torque(ctx, q_meas, qh, qh_dot)
+        if k % every == 0:
+            t_rec[j] = t
+            rec["q"][j], rec["dq"][j], rec["qh"][j], rec["dqh"][j] = q, v, qh, qh_dot
+            rec["x"][j], rec["xd"][j], rec["e"][j], rec["tau"][j] = ctx.x, ctx.xd, ctx.e, tau
+            j += 1
+        if not np.all(np.isfinite(tau)):
+            cause, stop_time = f"non-finite torque ({_fmt_vec('tau', tau, 'N m')})", t
+            break
+        if k == n_steps:
+            break
+        for _ in range(sub):
+            q, v = integ(f, q, v, tau, h)
+        state = state_next
+        t_next = (k + 1) * dt
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+            cause, stop_time = "non-finite plant state (q or q')", t_next
+            break
+        if not np.all(np.isfinite(state)):
+            cause, stop_time = f"non-finite {obs.name} observer state", t_next
+            break
+        if np.max(np.abs(v)) > bound:
+            cause, stop_time = f"state beyond bound {bound:g}: {_fmt_vec('dq', v, 'rad/s')}", t_next
+            break
+        if np.max(np.abs(q)) > bound:
+            cause, stop_time = f"state beyond bound {bound:g}: {_fmt_vec('q', q, 'rad')}", t_next
+            break
+        if np.max(np.abs(state)) > bound:
+            cause = f"{obs.name} observer state beyond bound {bound:g} (max {np.max(np.abs(state)):.3g})"
+            stop_time = t_next
+            break
+        if progress is not None and k % tick == 0:
+            progress(k / n_steps)
+    wall = time.perf_counter() - wall0
+    if progress is not None:
+        progress(1.0)
+    return SimResult(
+        t=t_rec[:j].copy(),
+        **{key: arr[:j].copy() for key, arr in rec.items()},
+        settings=settings_of(setup),
+        completed=cause is None,
+        stop_time=stop_time,
+        stop_cause=cause,
+        wall_time=wall,
+    )
