@@ -25,8 +25,8 @@ With ``qh'_k = y_k + Ko1 qt_k + Kc q_k`` (24) the estimate given to the controll
   but chatters.
 - ``zoh``: the measured q, ``Sgn(qt_k)`` and ``w_k`` held over the sample and the linear
   observer integrated exactly, ``z+ = Ad z + Bd f`` (Van Loan). Stable for any ``dt``, but
-  holding ``q`` while ``-Kc w`` keeps acting gives a velocity-estimate bias of about
-  ``Kc q' dt / 2`` that the controller turns into a task-error floor (~1e-3 m at 1 kHz).
+  holding ``q`` lags it by ``dt/2``, a velocity-estimate bias of ``(Ko1 + Kc) q' dt / 2``
+  that the controller turns into a task-error floor (~1e-3 m at 1 kHz in the paper scenario).
 """
 
 from __future__ import annotations
@@ -123,4 +123,4 @@ class ModelFreeObserver:
 
     def describe(self) -> dict[str, Any]:
         """Settings shown in the run's table."""
-        return {"discretization": self.options.discretization}
+        return {"discretization (not in the paper)": self.options.discretization}

@@ -147,7 +147,7 @@ class Planar2(RobotBase):
         return {
             "model": "analytic (60)-(63), corrected M and Vm",
             "l1 [m]": o.l1,
-            "l2 [m]": o.l2,
+            "l2 [m] (not in the paper; project default 0.6)": o.l2,
             "p1..p5": [o.p1, o.p2, o.p3, o.p4, o.p5],
             "Fd = diag(p6, p7)": [o.p6, o.p7],
         }

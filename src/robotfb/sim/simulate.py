@@ -44,14 +44,14 @@ def settings_of(setup: Setup) -> dict[str, Any]:
         "observer": setup.observer.name,
         "observer parameters": setup.observer.describe(),
         "gains": gains,
-        "dt [s]": sim.dt,
+        "dt [s] (sample period, not in the paper)": sim.dt,
         "duration [s]": sim.duration,
         "integrator": f"{sim.integrator} x {sim.substeps} per sample, torque held (ZOH)",
         "initial": {
             "q0 [rad]": setup.q0.tolist(),
             "dq0 [rad/s]": setup.dq0.tolist(),
-            "qh0 [rad]": setup.qh0.tolist(),
-            "y0 [rad/s]": setup.y0.tolist(),
+            "qh0 [rad] (not in the paper)": setup.qh0.tolist(),
+            "y0 [rad/s] (not in the paper)": setup.y0.tolist(),
         },
         "stop": {"state_bound": cfg.stop.state_bound, "max_condition": cfg.stop.max_condition},
     }
@@ -128,8 +128,11 @@ def run(setup: Setup, *, progress: Callable[[float], None] | None = None) -> Sim
     for k in range(n_steps + 1):
         t = k * dt
         q_meas = q
-        ctx = ctrl.context(t, q_meas)
-        sv = np.linalg.svd(ctx.J, compute_uv=False)
+        try:
+            ctx = ctrl.context(t, q_meas)
+            sv = np.linalg.svd(ctx.J, compute_uv=False)
+        except np.linalg.LinAlgError:  # exactly singular J: report it like a near-singular one
+            sv = np.linalg.svd(plant.kinematics(q_meas)[1], compute_uv=False)
         if sv[-1] <= sv[0] / max_cond:
             cond = sv[0] / sv[-1] if sv[-1] > 0 else math.inf
             cause = (

@@ -75,8 +75,10 @@ class PaperTrajectory:
     def describe(self) -> dict[str, Any]:
         """Parameters for the settings table."""
         o = self.options
+        xd0 = self.derivatives(0.0, 0)[0]
         return {
             "xd(t)": "center + amplitude sin(omega t + phase)",
+            "xd(0) [m] (not in the paper, which gives only xd' (64))": xd0.round(12).tolist(),
             "center [m]": list(o.center),
             "amplitude [m]": list(o.amplitude),
             "omega [rad/s]": list(o.omega),

@@ -1,0 +1,223 @@
+"""The ``robotfb`` command line: thin Typer commands over the library's plain functions.
+
+Known errors (bad configuration, unknown names, unreadable files) print one red line on stderr
+and exit with code 2; ``robotfb --debug ...`` shows the traceback instead. A run stopped by a
+stop rule exits with code 1 after its results are summarised and saved.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+from robotfb.errors import RobotfbError
+
+app = typer.Typer(
+    name="robotfb",
+    help="Output-feedback task-space tracking of robot manipulators "
+    "(model-free velocity observer (24)-(25) + controller (37)).",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+_state = {"debug": False}
+
+
+def _console(stderr: bool = False) -> Any:
+    from rich.console import Console
+
+    return Console(stderr=stderr, highlight=False)
+
+
+@contextmanager
+def _user_errors() -> Iterator[None]:
+    """Turn known errors into one red line and exit code 2 (traceback with --debug)."""
+    try:
+        yield
+    except RobotfbError as exc:
+        if _state["debug"]:
+            raise
+        err = _console(stderr=True)
+        for line in str(exc).splitlines() or [type(exc).__name__]:
+            err.print(f"[red]error:[/red] {line}", markup=True, soft_wrap=True)
+        raise typer.Exit(2) from None
+
+
+@app.callback()
+def _root(
+    debug: Annotated[
+        bool, typer.Option("--debug", help="Show tracebacks instead of one-line errors.")
+    ] = False,
+) -> None:
+    _state["debug"] = debug
+
+
+def _overrides(
+    robot: str | None,
+    observer: str | None,
+    trajectory: str | None,
+    dt: float | None,
+    duration: float | None,
+    base: dict[str, Any],
+) -> dict[str, Any]:
+    """Command-line options as a config dict; a new plugin name replaces that whole section."""
+    out: dict[str, Any] = {}
+    for key, name in (("robot", robot), ("observer", observer), ("trajectory", trajectory)):
+        if name is not None and base.get(key, {}).get("name") != name:
+            out[key] = {"name": name}
+    sim: dict[str, Any] = {}
+    if dt is not None:
+        sim["dt"] = dt
+    if duration is not None:
+        sim["duration"] = duration
+    if sim:
+        out["simulation"] = sim
+    return out
+
+
+def _load(config: Path | None, overrides_fn: Any) -> tuple[Any, str | None]:
+    from robotfb.config import deep_merge, parse_config, read_toml
+
+    data = read_toml(config) if config is not None else {}
+    over = overrides_fn(data)
+    merged = deep_merge(data, over)
+    # a replaced section must not keep the file's options for another plugin
+    for key in over:
+        if key in ("robot", "observer", "trajectory"):
+            merged[key] = over[key]
+    source = str(config) if config is not None else None
+    return parse_config(merged, source), source
+
+
+ConfigOpt = Annotated[
+    Path | None, typer.Option("--config", "-c", help="TOML run configuration (see examples/).")
+]
+RobotOpt = Annotated[
+    str | None, typer.Option("--robot", "-r", help="Robot name (robotfb robots). Default planar2.")
+]
+ObserverOpt = Annotated[
+    str | None,
+    typer.Option("--observer", "-o", help="Observer name (robotfb observers). Default model-free."),
+]
+TrajOpt = Annotated[
+    str | None, typer.Option("--trajectory", "-t", help="Trajectory name. Default paper.")
+]
+DtOpt = Annotated[
+    float | None, typer.Option("--dt", help="Control sample period, s. Default 0.001.")
+]
+DurOpt = Annotated[float | None, typer.Option("--duration", help="Simulated time, s. Default 60.")]
+JsonOpt = Annotated[
+    bool, typer.Option("--json", help="Print settings and metrics as JSON (only JSON on stdout).")
+]
+
+
+@app.command()
+def simulate(
+    config: ConfigOpt = None,
+    robot: RobotOpt = None,
+    observer: ObserverOpt = None,
+    trajectory: TrajOpt = None,
+    dt: DtOpt = None,
+    duration: DurOpt = None,
+    json_out: JsonOpt = False,
+    save: Annotated[
+        Path | None, typer.Option("--save", help="Write the time series to FILE.csv or FILE.npz.")
+    ] = None,
+    plot: Annotated[
+        Path | None, typer.Option("--plot", help="Draw the paper's Figs. 1-4 into FILE.png.")
+    ] = None,
+) -> None:
+    """Simulate the closed loop (default: the paper's Section V scenario on planar2)."""
+    with _user_errors():
+        from robotfb.report import metrics_table, settings_table, to_json
+        from robotfb.sim.build import build
+        from robotfb.sim.simulate import run
+
+        if save is not None and save.suffix.lower() not in (".csv", ".npz"):
+            raise RobotfbError(f"--save {save}: the file must end in .csv or .npz")
+        if plot is not None and plot.suffix.lower() != ".png":
+            raise RobotfbError(f"--plot {plot}: the file must end in .png")
+        cfg, source = _load(
+            config, lambda base: _overrides(robot, observer, trajectory, dt, duration, base)
+        )
+        setup = build(cfg, source)
+        err = _console(stderr=True)
+        if not json_out and err.is_terminal:
+            from rich.progress import Progress
+
+            with Progress(console=err, transient=True) as bar:
+                task = bar.add_task("simulating", total=1.0)
+                res = run(setup, progress=lambda f: bar.update(task, completed=f))
+        else:
+            res = run(setup)
+        metrics = res.metrics()
+        written = []
+        if save is not None:
+            written.append(str(res.save(save)))
+        if plot is not None:
+            from robotfb.plots import plot_run
+
+            written.append(str(plot_run(res, plot)))
+        if json_out:
+            typer.echo(to_json({"settings": res.settings, "metrics": metrics, "files": written}))
+        else:
+            out = _console()
+            out.print(settings_table(res.settings, "Settings"))
+            out.print(metrics_table(metrics, "Metrics"))
+            for f in written:
+                out.print(f"wrote {f}")
+        if not res.completed:
+            err.print(
+                f"[red]run stopped at t = {res.stop_time:.6g} s:[/red] {res.stop_cause}",
+                soft_wrap=True,
+            )
+            raise typer.Exit(1)
+
+
+def _list(kind: str) -> None:
+    from rich.table import Table
+
+    from robotfb import registry
+
+    reg = {"robot": registry.robots, "observer": registry.observers,
+           "trajectory": registry.trajectories}[kind]
+    table = Table(title=f"registered {kind}s ({reg.group})", header_style="bold")
+    for col in ("name", "package", "description"):
+        table.add_column(col, overflow="fold")
+    for item in reg.info():
+        desc = item.description if item.error is None else f"[red]BROKEN:[/red] {item.error}"
+        table.add_row(item.name, item.package, desc)
+    _console().print(table)
+
+
+@app.command()
+def robots() -> None:
+    """List registered robots (name, source package, description); builds no model."""
+    _list("robot")
+
+
+@app.command()
+def observers() -> None:
+    """List registered velocity observers."""
+    _list("observer")
+
+
+@app.command()
+def trajectories() -> None:
+    """List registered desired trajectories."""
+    _list("trajectory")
+
+
+def main() -> None:
+    """Console-script entry point."""
+    app()
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

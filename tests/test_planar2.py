@@ -1,0 +1,115 @@
+"""planar2 against independent computations: finite differences, Property 4, (12), closed forms."""
+
+import math
+
+import numpy as np
+import pytest
+
+from robotfb.robots.conformance import check_robot
+from robotfb.robots.planar2 import Planar2
+
+
+@pytest.fixture
+def robot():
+    return Planar2()
+
+
+def random_states(k=20, seed=1):
+    rng = np.random.default_rng(seed)
+    return [(rng.uniform(-3, 3, 2), rng.uniform(-2, 2, 2)) for _ in range(k)]
+
+
+@pytest.mark.parametrize("q, v", random_states())
+def test_conformance(robot, q, v):
+    r = check_robot(robot, q, v)
+    assert r["jacobian"] < 1e-8
+    assert r["jacobian_dot"] < 1e-7
+    assert r["mass_symmetry"] == 0.0
+    assert r["mass_min_eig"] > 0.05
+    assert r["property4"] < 1e-7
+    assert r["forward_dynamics"] < 1e-10
+
+
+def test_printed_pair_violates_property4():
+    """The paper's printed M (with s2) and Vm (opposite sign) fail Property 4: why we corrected."""
+    p1, p2, p3 = 0.36, 0.43, 0.93
+    q, v = np.array([0.3, 0.7]), np.array([0.5, -1.2])
+    s2, c2 = math.sin(q[1]), math.cos(q[1])
+    # printed M = [[p2+p3+2p1 s2, p2+p1 s2],[p2+p1 s2, p2]] -> dM/dt = p1 c2 q2' [[2,1],[1,0]]
+    Mdot = p1 * c2 * v[1] * np.array([[2, 1], [1, 0]])
+    Vm = np.array([[p1 * s2 * v[1], p1 * s2 * (v[0] + v[1])], [-p1 * s2 * v[0], 0]])
+    a = np.array([1.0, 0.3])
+    assert abs(a @ (Mdot - 2 * Vm) @ a) > 0.1
+
+
+def test_mass_closed_form(robot):
+    q = np.array([0.2, 1.1])
+    c2 = math.cos(1.1)
+    M = robot.mass(q)
+    assert M[0, 0] == pytest.approx(0.43 + 0.93 + 2 * 0.36 * c2)
+    assert M[0, 1] == pytest.approx(0.43 + 0.36 * c2)
+    assert M[1, 1] == pytest.approx(0.43)
+
+
+def test_l1_follows_from_parameters(robot):
+    # p1 = m2 l1 lc2, p5 = m2 lc2 g  =>  l1 = p1 g / p5 (g = 9.8)
+    assert 0.36 * 9.8 / 5.88 == pytest.approx(robot.l1, abs=1e-12)
+
+
+def test_gravity_matches_potential_energy(robot):
+    # G = dU/dq with U = p4/g*g*s1... : check G against finite differences of the potential
+    # U(q) = p4 sin q1 + p5 sin(q1 + q2) (heights times weights; p4, p5 already include g)
+    U = lambda q: 22.344 * math.sin(q[0]) + 5.88 * math.sin(q[0] + q[1])
+    q = np.array([0.7, -0.4])
+    h = 1e-6
+    grad = [(U(q + h * e) - U(q - h * e)) / (2 * h) for e in np.eye(2)]
+    np.testing.assert_allclose(robot.gravity(q), grad, rtol=1e-8)
+
+
+def test_forward_kinematics_closed_form(robot):
+    x, _ = robot.kinematics(np.array([0.4, 0.4]))
+    np.testing.assert_allclose(x, [0.6 * (math.cos(0.4) + math.cos(0.8)),
+                                   0.6 * (math.sin(0.4) + math.sin(0.8))])
+
+
+@pytest.mark.parametrize("q", [np.array([0.4, 0.4]), np.array([-1.0, 2.0]), np.array([2.0, -0.5])])
+def test_inverse_kinematics_round_trip(robot, q):
+    x, _ = robot.kinematics(q)
+    np.testing.assert_allclose(robot.inverse_kinematics(x, q), q, atol=1e-12)
+    # the generic Newton IK of the base class agrees
+    from robotfb.robots.base import RobotBase
+
+    np.testing.assert_allclose(RobotBase.inverse_kinematics(robot, x, q + 0.05), q, atol=1e-9)
+
+
+def test_inverse_kinematics_out_of_reach(robot):
+    with pytest.raises(ValueError, match="out of reach"):
+        robot.inverse_kinematics(np.array([1.3, 0.0]), np.array([0.1, 0.1]))
+
+
+def test_forward_dynamics_against_generic_solve(robot):
+    from robotfb.robots.base import RobotBase
+
+    q, v, tau = np.array([0.3, 0.9]), np.array([1.0, -2.0]), np.array([3.0, -1.0])
+    np.testing.assert_allclose(
+        robot.forward_dynamics(q, v, tau), RobotBase.forward_dynamics(robot, q, v, tau), rtol=1e-12
+    )
+
+
+def test_energy_balance(robot):
+    """Kinetic + potential energy change equals the work of tau minus friction losses (RK4)."""
+    from robotfb.sim.integrators import rk4
+
+    U = lambda q: 22.344 * math.sin(q[0]) + 5.88 * math.sin(q[0] + q[1])
+    E = lambda q, v: 0.5 * v @ robot.mass(q) @ v + U(q)
+    q, v = np.array([0.4, 0.4]), np.array([0.5, -0.5])
+    tau = np.array([1.0, 0.5])
+    h, work = 1e-4, 0.0
+    e0 = E(q, v)
+    for _ in range(5000):
+        p0 = (tau - robot.Fd @ v) @ v
+        q1, v1 = rk4(robot.forward_dynamics, q, v, tau, h)
+        p1 = (tau - robot.Fd @ v1) @ v1
+        work += 0.5 * h * (p0 + p1)  # trapezoid of the power
+        q, v = q1, v1
+    assert E(q, v) - e0 == pytest.approx(work, rel=1e-5, abs=1e-6)
