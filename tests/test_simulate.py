@@ -97,8 +97,13 @@ def test_record_every_decimates():
 def test_substeps_change_little():
     a = simulate({"simulation": {"duration": 2.0}})
     b = simulate({"simulation": {"duration": 2.0, "substeps": 4}})
-    # RK4 at 1 ms is converged for the plant to well below the loop's own error (measured 2.3e-7 m)
-    assert np.abs(a.e - b.e).max() < 1e-6
+    # Before qt reaches the Sgn boundary layer (t < 0.5 s) the plant's RK4 error is at the
+    # 1e-11 m level and shrinks by 2^4 per halving; after it, a 1e-11 perturbation can move the
+    # sample at which qt enters the layer, measured 1.1e-5 m: still far below the ~1e-3 m
+    # effect of halving dt (test_converges_as_dt_shrinks).
+    early = a.t < 0.5
+    assert np.abs(a.e[early] - b.e[early]).max() < 1e-10
+    assert np.abs(a.e - b.e).max() < 1e-4
 
 
 def test_progress_callback():
