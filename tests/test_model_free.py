@@ -68,8 +68,9 @@ def test_implicit_sign_inside_boundary_predicts_zero_error():
 NO_SGN = Gains.create(2, alpha=1.0, Ko1=[40.0, 30.0], Ko3=1e-9, Kc=[10.0, 8.0])
 
 
-@pytest.mark.parametrize(("mode", "gains"), [("implicit", GAINS), ("implicit", NO_SGN),
-                                             ("euler", NO_SGN)])
+@pytest.mark.parametrize(
+    ("mode", "gains"), [("implicit", GAINS), ("implicit", NO_SGN), ("euler", NO_SGN)]
+)
 def test_constant_velocity_is_estimated_without_lag(mode, gains):
     """q = v t sampled exactly, w = v: the estimate converges to v (no lag bias).
 
@@ -80,7 +81,7 @@ def test_constant_velocity_is_estimated_without_lag(mode, gains):
     state = obs.init(np.zeros(2), np.zeros(2), np.zeros(2))
     c = ctx_with(v)
     for k in range(20000):
-        state, qh, qh_dot = obs.step(state, v * k * dt, c)
+        state, _, qh_dot = obs.step(state, v * k * dt, c)
     np.testing.assert_allclose(qh_dot, v, atol=1e-9)
 
 

@@ -12,8 +12,9 @@ def test_velocity_is_eq64():
     tr = PaperTrajectory()
     for t in (0.0, 1.3, 17.0, 59.9):
         _, xd1 = tr.derivatives(t, 1)
-        np.testing.assert_allclose(xd1, [-0.05 * math.sin(0.1 * t), 0.04 * math.cos(0.2 * t)],
-                                   atol=1e-15)
+        np.testing.assert_allclose(
+            xd1, [-0.05 * math.sin(0.1 * t), 0.04 * math.cos(0.2 * t)], atol=1e-15
+        )
 
 
 def test_position_is_documented_choice():

@@ -32,7 +32,7 @@ def test_conformance(robot, q, v):
 
 def test_printed_pair_violates_property4():
     """The paper's printed M (with s2) and Vm (opposite sign) fail Property 4: why we corrected."""
-    p1, p2, p3 = 0.36, 0.43, 0.93
+    p1 = 0.36
     q, v = np.array([0.3, 0.7]), np.array([0.5, -1.2])
     s2, c2 = math.sin(q[1]), math.cos(q[1])
     # printed M = [[p2+p3+2p1 s2, p2+p1 s2],[p2+p1 s2, p2]] -> dM/dt = p1 c2 q2' [[2,1],[1,0]]
@@ -68,8 +68,9 @@ def test_gravity_matches_potential_energy(robot):
 
 def test_forward_kinematics_closed_form(robot):
     x, _ = robot.kinematics(np.array([0.4, 0.4]))
-    np.testing.assert_allclose(x, [0.6 * (math.cos(0.4) + math.cos(0.8)),
-                                   0.6 * (math.sin(0.4) + math.sin(0.8))])
+    np.testing.assert_allclose(
+        x, [0.6 * (math.cos(0.4) + math.cos(0.8)), 0.6 * (math.sin(0.4) + math.sin(0.8))]
+    )
 
 
 @pytest.mark.parametrize("q", [np.array([0.4, 0.4]), np.array([-1.0, 2.0]), np.array([2.0, -0.5])])

@@ -38,7 +38,7 @@ def run_e(dt, duration):
 def test_converges_as_dt_shrinks():
     """e(t) differences between dt, dt/2, dt/4 over the transient shrink at first order."""
     T = 5.0
-    t1, e1 = run_e(1e-3, T)
+    _, e1 = run_e(1e-3, T)
     _, e2 = run_e(5e-4, T)
     _, e4 = run_e(2.5e-4, T)
     d12 = np.abs(e1 - e2[::2]).max()
@@ -80,8 +80,9 @@ def test_unstable_sampling_stops_beyond_bound():
 
 def test_singular_on_the_way():
     """A path that leaves the reach stretches the arm to a singularity: stopped, not crashed."""
-    r = simulate({"trajectory": {"name": "paper", "center": [0.0, 1.05]},
-                  "simulation": {"duration": 20}})
+    r = simulate(
+        {"trajectory": {"name": "paper", "center": [0.0, 1.05]}, "simulation": {"duration": 20}}
+    )
     assert not r.completed
     assert "Jacobian near singular" in r.stop_cause
     assert 0 < r.stop_time < 20

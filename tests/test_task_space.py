@@ -37,8 +37,12 @@ def test_torque_equals_eq37(seed):
     l = 0.6
     x = np.array([l * np.cos(q[0]) + l * np.cos(q.sum()), l * np.sin(q[0]) + l * np.sin(q.sum())])
     e = xd - x  # (23)
-    J = np.array([[-l * np.sin(q[0]) - l * np.sin(q.sum()), -l * np.sin(q.sum())],
-                  [l * np.cos(q[0]) + l * np.cos(q.sum()), l * np.cos(q.sum())]])
+    J = np.array(
+        [
+            [-l * np.sin(q[0]) - l * np.sin(q.sum()), -l * np.sin(q.sum())],
+            [l * np.cos(q[0]) + l * np.cos(q.sum()), l * np.cos(q.sum())],
+        ]
+    )
     Jinv = np.linalg.inv(J)
     c2, s2 = np.cos(q[1]), np.sin(q[1])
     M = np.array([[0.43 + 0.93 + 0.72 * c2, 0.43 + 0.36 * c2], [0.43 + 0.36 * c2, 0.43]])
@@ -46,9 +50,13 @@ def test_torque_equals_eq37(seed):
     G = np.array([22.344 * np.cos(q[0]) + 5.88 * np.cos(q.sum()), 5.88 * np.cos(q.sum())])
     Fd = np.eye(2)
     u = xd1 + a * e
-    omega1 = (M @ W_J_fd(q, qh_dot) @ u
-              + M @ Jinv @ (xd2 + a * xd1 - a * J @ qh_dot)
-              + Vm @ Jinv @ u + Fd @ qh_dot + G)  # (32)
+    omega1 = (
+        M @ W_J_fd(q, qh_dot) @ u
+        + M @ Jinv @ (xd2 + a * xd1 - a * J @ qh_dot)
+        + Vm @ Jinv @ u
+        + Fd @ qh_dot
+        + G
+    )  # (32)
     Kc = np.diag([10.0, 7.0])
     expected = omega1 + Kc @ (Jinv @ u - qh_dot + a * (q - qh)) + J.T @ e  # (37)
     np.testing.assert_allclose(ctx.e, e, atol=1e-14)

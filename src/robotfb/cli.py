@@ -43,9 +43,11 @@ def _user_errors() -> Iterator[None]:
     except RobotfbError as exc:
         if _state["debug"]:
             raise
+        from rich.text import Text
+
         err = _console(stderr=True)
         for line in str(exc).splitlines() or [type(exc).__name__]:
-            err.print(f"[red]error:[/red] {line}", markup=True, soft_wrap=True)
+            err.print(Text.assemble(("error:", "red"), " ", line), soft_wrap=True)
         raise typer.Exit(2) from None
 
 
@@ -173,8 +175,12 @@ def simulate(
             for f in written:
                 out.print(f"wrote {f}")
         if not res.completed:
+            from rich.text import Text
+
             err.print(
-                f"[red]run stopped at t = {res.stop_time:.6g} s:[/red] {res.stop_cause}",
+                Text.assemble(
+                    (f"run stopped at t = {res.stop_time:.6g} s:", "red"), " ", res.stop_cause or ""
+                ),
                 soft_wrap=True,
             )
             raise typer.Exit(1)
@@ -185,14 +191,23 @@ def _list(kind: str) -> None:
 
     from robotfb import registry
 
-    reg = {"robot": registry.robots, "observer": registry.observers,
-           "trajectory": registry.trajectories}[kind]
+    reg = {
+        "robot": registry.robots,
+        "observer": registry.observers,
+        "trajectory": registry.trajectories,
+    }[kind]
     table = Table(title=f"registered {kind}s ({reg.group})", header_style="bold")
     for col in ("name", "package", "description"):
         table.add_column(col, overflow="fold")
     for item in reg.info():
-        desc = item.description if item.error is None else f"[red]BROKEN:[/red] {item.error}"
-        table.add_row(item.name, item.package, desc)
+        from rich.text import Text
+
+        desc = (
+            Text(item.description)
+            if item.error is None
+            else Text.assemble(("BROKEN: ", "red"), item.error)
+        )
+        table.add_row(Text(item.name), Text(item.package), desc)
     _console().print(table)
 
 

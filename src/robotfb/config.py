@@ -218,8 +218,12 @@ def format_validation_error(
         if typ == "value_error":
             msg = str(ctx.get("error", e["msg"]))
         elif typ in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
-            op = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<",
-                  "less_than_equal": "<="}[typ]
+            op = {
+                "greater_than": ">",
+                "greater_than_equal": ">=",
+                "less_than": "<",
+                "less_than_equal": "<=",
+            }[typ]
             bound = next(iter(ctx.values()))
             msg = f"must be {op} {bound} (got {inp})"
         elif typ == "extra_forbidden":

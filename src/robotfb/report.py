@@ -35,7 +35,12 @@ def fmt(v: Any) -> str:
         return f"{v:.4g}"
     if isinstance(v, list | tuple | np.ndarray):
         items = list(v)
-        if items and all(isinstance(x, float | int) for x in items) and len(set(items)) == 1 and len(items) > 1:
+        if (
+            items
+            and all(isinstance(x, float | int) for x in items)
+            and len(set(items)) == 1
+            and len(items) > 1
+        ):
             return f"{fmt(items[0])} (each of {len(items)})"
         return "[" + ", ".join(fmt(x) for x in items) + "]"
     return str(v)
@@ -80,8 +85,10 @@ def metrics_table(metrics: dict[str, Any], title: str = "Metrics") -> Any:
     for key, label, unit in METRIC_ROWS:
         if key in metrics:
             table.add_row(Text(label), Text(fmt(metrics[key])), Text(unit))
-    status = "completed" if metrics.get("completed") else (
-        f"STOPPED at t = {fmt(metrics.get('stop_time'))} s: {metrics.get('stop_cause')}"
+    status = (
+        "completed"
+        if metrics.get("completed")
+        else (f"STOPPED at t = {fmt(metrics.get('stop_time'))} s: {metrics.get('stop_cause')}")
     )
     table.add_row("status", Text(status), "")
     return table

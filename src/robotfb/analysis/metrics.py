@@ -37,8 +37,12 @@ def compute_metrics(res: SimResult, tail: float = 10.0) -> dict[str, Any]:
         ``wall_time`` (s), ``real_time_factor`` and the run's status.
     """
     if res.t.size == 0:
-        return {"samples": 0, "completed": res.completed, "stop_time": res.stop_time,
-                "stop_cause": res.stop_cause}
+        return {
+            "samples": 0,
+            "completed": res.completed,
+            "stop_time": res.stop_time,
+            "stop_cause": res.stop_cause,
+        }
     e = np.linalg.norm(res.e, axis=1)
     qt = np.linalg.norm(res.q - res.qh, axis=1)
     ve = np.linalg.norm(res.dqh - res.dq, axis=1)

@@ -92,13 +92,11 @@ class TaskSpaceController:
         alpha, Kc = self.gains.alpha, self.gains.Kc
         M = m.mass(q)
         Jdot_h = m.jacobian_dot(q, qh_dot)
-        # (32): M J^{-1}(xd'' + alpha xd' - Jdot(q, qh') w) - alpha M qh' + Vm(q, qh') w + Fd qh' + G
+        # (32): M J^{-1}(xd'' + alpha xd' - Jdot(q, qh') w) - alpha M qh'
+        #       + Vm(q, qh') w + Fd qh' + G
         a = np.linalg.solve(ctx.J, ctx.xd2 + alpha * ctx.xd1 - Jdot_h @ ctx.w)
         omega1 = (
-            M @ (a - alpha * qh_dot)
-            + m.coriolis(q, qh_dot) @ ctx.w
-            + m.Fd @ qh_dot
-            + m.gravity(q)
+            M @ (a - alpha * qh_dot) + m.coriolis(q, qh_dot) @ ctx.w + m.Fd @ qh_dot + m.gravity(q)
         )
         qt = q - qh  # (26)
         return omega1 + Kc * (ctx.w - qh_dot + alpha * qt) + ctx.J.T @ ctx.e  # (37)

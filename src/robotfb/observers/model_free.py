@@ -73,9 +73,7 @@ class ModelFreeObserver:
         self._dt2 = self.dt**2
         self._pred = 1.0 - self._dt2 * self._Ko2p1  # qt coefficient of the predicted error
         # continuous linear part d/dt [qh; y] = A [qh; y] + f (f held over the sample)
-        A = np.block(
-            [[-np.diag(g.Ko1), np.eye(n)], [-np.diag(g.Ko2 + 1.0), np.zeros((n, n))]]
-        )
+        A = np.block([[-np.diag(g.Ko1), np.eye(n)], [-np.diag(g.Ko2 + 1.0), np.zeros((n, n))]])
         if self._mode == "zoh":
             big = np.zeros((4 * n, 4 * n))
             big[: 2 * n, : 2 * n] = A * dt

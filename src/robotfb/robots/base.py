@@ -90,4 +90,6 @@ class RobotBase:
                 return q
             lam = 1e-9
             q = q + J.T @ np.linalg.solve(J @ J.T + lam * np.eye(len(x)), err)
-        raise RuntimeError(f"inverse kinematics did not converge (|x - f(q)| = {np.linalg.norm(err):.3g} m)")
+        raise RuntimeError(
+            f"inverse kinematics did not converge (|x - f(q)| = {np.linalg.norm(err):.3g} m)"
+        )

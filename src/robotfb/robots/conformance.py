@@ -29,8 +29,10 @@ def check_robot(robot: Robot, q: Array, v: Array) -> dict[str, float]:
     """
     rng = np.random.default_rng(0)
     n = robot.n
-    x, J = robot.kinematics(q)
-    J_fd = np.column_stack([_fd(lambda p: robot.kinematics(p)[0], q, np.eye(n)[i]) for i in range(n)])
+    _, J = robot.kinematics(q)
+    J_fd = np.column_stack(
+        [_fd(lambda p: robot.kinematics(p)[0], q, np.eye(n)[i]) for i in range(n)]
+    )
     Jdot_fd = _fd(lambda p: robot.kinematics(p)[1], q, v)
     M = robot.mass(q)
     Mdot = _fd(robot.mass, q, v)

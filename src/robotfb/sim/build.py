@@ -1,4 +1,4 @@
-"""Build a run's blocks (plant, controller model, trajectory, observer, controller) from a config."""
+"""Build a run's blocks (plant, controller model, trajectory, observer, controller)."""
 
 from __future__ import annotations
 

@@ -39,7 +39,7 @@ def simulate_continuous(setup: Setup, h: float, duration: float) -> tuple[Array,
         dz = np.concatenate([v, plant.forward_dynamics(q, v, tau), qh_dot, y_dot])
         return dz, ctx.e
 
-    steps = int(math.floor(duration / h + 1e-9))
+    steps = math.floor(duration / h + 1e-9)
     z = np.concatenate([setup.q0, setup.dq0, setup.qh0, setup.y0])
     t_out, e_out, qt_out = np.empty(steps + 1), np.empty((steps + 1, n)), np.empty((steps + 1, n))
     for k in range(steps + 1):

@@ -106,7 +106,7 @@ def run(setup: Setup, *, progress: Callable[[float], None] | None = None) -> Sim
     cfg = setup.config
     sim, stop = cfg.simulation, cfg.stop
     n, dt = setup.n, sim.dt
-    n_steps = int(math.floor(sim.duration / dt + 1e-9))
+    n_steps = math.floor(sim.duration / dt + 1e-9)
     every = sim.record_every
     m = n_steps // every + 1
     rec = {k: np.empty((m, n)) for k in ("q", "dq", "qh", "dqh", "x", "xd", "e", "tau")}
@@ -170,7 +170,8 @@ def run(setup: Setup, *, progress: Callable[[float], None] | None = None) -> Sim
             cause, stop_time = f"state beyond bound {bound:g}: {_fmt_vec('q', q, 'rad')}", t_next
             break
         if np.max(np.abs(state)) > bound:
-            cause = f"{obs.name} observer state beyond bound {bound:g} (max {np.max(np.abs(state)):.3g})"
+            peak = np.max(np.abs(state))
+            cause = f"{obs.name} observer state beyond bound {bound:g} (max {peak:.3g})"
             stop_time = t_next
             break
         if progress is not None and k % tick == 0:

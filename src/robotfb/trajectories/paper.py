@@ -23,7 +23,7 @@ from robotfb.trajectories.base import Array
 
 
 class SinusoidOptions(BaseModel):
-    """Per-axis sinusoid ``center + amplitude sin(omega t + phase)``; the defaults are the paper's."""
+    """Per-axis sinusoid ``center + amplitude sin(omega t + phase)``; defaults: the paper's."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 

@@ -1,0 +1,182 @@
+"""The CLI through Typer's CliRunner: what it prints, what it writes, its exit codes."""
+
+import json
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from robotfb.cli import app
+
+runner = CliRunner()
+
+
+def invoke(*args):
+    return runner.invoke(app, list(args))
+
+
+def test_simulate_prints_tables():
+    r = invoke("simulate", "--robot", "planar2", "--duration", "2")
+    assert r.exit_code == 0, r.output
+    out = r.stdout
+    for text in (
+        "Settings",
+        "Metrics",
+        "planar2",
+        "model-free",
+        "max |e|",
+        "RMS |qh' - q'|",
+        "real-time factor",
+        "completed",
+        "derived: alpha (Ko1 - alpha I)",
+        "l2 [m] (not in the",
+    ):
+        assert text in out, text
+
+
+def test_simulate_json_is_only_json():
+    r = invoke("simulate", "--duration", "1.5", "--json")
+    assert r.exit_code == 0
+    data = json.loads(r.stdout)
+    m = data["metrics"]
+    assert m["completed"] is True
+    assert m["simulated_time"] == pytest.approx(1.5)
+    assert m["samples"] == 1501
+    assert 0 < m["final_abs_e"] < m["max_abs_e"]
+    assert data["settings"]["gains"]["Ko2"] == [39.0, 39.0]
+    assert data["settings"]["duration [s]"] == 1.5
+
+
+def test_simulate_save_csv_and_plot(tmp_path):
+    csv, png = tmp_path / "run.csv", tmp_path / "figs.png"
+    r = invoke("simulate", "--duration", "1", "--save", str(csv), "--plot", str(png))
+    assert r.exit_code == 0, r.output
+    header = csv.read_text().splitlines()[0].split(",")
+    assert header == [
+        "t",
+        "q1",
+        "q2",
+        "dq1",
+        "dq2",
+        "qh1",
+        "qh2",
+        "dqh1",
+        "dqh2",
+        "x1",
+        "x2",
+        "xd1",
+        "xd2",
+        "e1",
+        "e2",
+        "tau1",
+        "tau2",
+    ]
+    table = np.loadtxt(csv, delimiter=",", skiprows=1)
+    assert table.shape == (1001, 17)
+    np.testing.assert_allclose(table[:, 13], table[:, 11] - table[:, 9], atol=1e-9)  # e = xd - x
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert png.stat().st_size > 20_000
+
+
+def test_simulate_save_npz(tmp_path):
+    f = tmp_path / "run.npz"
+    r = invoke("simulate", "--duration", "0.5", "--save", str(f))
+    assert r.exit_code == 0
+    with np.load(f) as z:
+        assert set(z.files) == {"t", "q", "dq", "qh", "dqh", "x", "xd", "e", "tau"}
+        assert z["q"].shape == (501, 2)
+
+
+def test_bad_save_extension():
+    r = invoke("simulate", "--save", "out.txt")
+    assert r.exit_code == 2
+    assert "must end in .csv or .npz" in r.stderr
+    assert "Traceback" not in r.output
+
+
+@pytest.mark.parametrize(
+    ("opt", "name", "suggestion"),
+    [
+        ("--robot", "planr2", "planar2"),
+        ("--observer", "model-fre", "model-free"),
+        ("--trajectory", "papr", "paper"),
+    ],
+)
+def test_unknown_names_suggest(opt, name, suggestion):
+    r = invoke("simulate", opt, name)
+    assert r.exit_code == 2
+    assert f"did you mean '{suggestion}'?" in r.stderr
+    assert "Traceback" not in r.output
+
+
+def test_diverged_run_exit_1_and_saves(tmp_path):
+    f = tmp_path / "partial.csv"
+    png = tmp_path / "partial.png"
+    r = invoke(
+        "simulate",
+        "--config",
+        str(_cfg(tmp_path, "[initial]\nq0 = [0.4, 0.0]\n[gains]\nKo1 = 1000\n")),
+        "--save",
+        str(f),
+        "--plot",
+        str(png),
+    )
+    assert r.exit_code == 1
+    assert "run stopped at t = 0 s" in r.stderr
+    assert "Jacobian near singular" in r.stderr
+    assert f.exists() and png.exists()
+
+
+def test_diverged_run_summarised(tmp_path):
+    cfg = _cfg(tmp_path, "[gains]\nKo1 = 1000\n[simulation]\ndt = 0.01\nduration = 5\n")
+    f = tmp_path / "p.npz"
+    r = invoke("simulate", "--config", str(cfg), "--save", str(f), "--json")
+    assert r.exit_code == 1
+    m = json.loads(r.stdout)["metrics"]
+    assert m["completed"] is False and m["stop_time"] == pytest.approx(0.03)
+    assert "beyond bound" in m["stop_cause"]
+    with np.load(f) as z:
+        assert z["t"].size == 3
+
+
+def _cfg(tmp_path, text):
+    p = tmp_path / "cfg.toml"
+    p.write_text(text)
+    return p
+
+
+def test_config_file_and_override(tmp_path):
+    cfg = _cfg(tmp_path, "[simulation]\nduration = 0.2\ndt = 0.002\n")
+    r = invoke("simulate", "--config", str(cfg), "--dt", "0.001", "--json")
+    assert r.exit_code == 0
+    s = json.loads(r.stdout)["settings"]
+    assert s["duration [s]"] == 0.2
+    assert s["dt [s] (sample period, not in the paper)"] == 0.001
+
+
+def test_config_error_is_one_line(tmp_path):
+    cfg = _cfg(tmp_path, "[gains]\nKo1 = -3\n")
+    r = invoke("simulate", "--config", str(cfg))
+    assert r.exit_code == 2
+    assert r.stderr.strip() == f"error: {cfg}: [gains -> Ko1] must be > 0 (got -3)"
+
+
+def test_debug_shows_traceback(tmp_path):
+    cfg = _cfg(tmp_path, "[gains]\nKo1 = -3\n")
+    r = invoke("--debug", "simulate", "--config", str(cfg))
+    assert r.exit_code != 0
+    assert r.exception is not None and type(r.exception).__name__ == "ConfigError"
+
+
+@pytest.mark.parametrize(
+    ("cmd", "name", "desc"),
+    [
+        ("robots", "planar2", "planar 2-link"),
+        ("observers", "model-free", "(24)-(25)"),
+        ("trajectories", "paper", "(64)"),
+    ],
+)
+def test_listings(cmd, name, desc):
+    r = invoke(cmd)
+    assert r.exit_code == 0
+    assert name in r.stdout and "robotfb" in r.stdout and desc in r.stdout

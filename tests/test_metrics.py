@@ -1,0 +1,45 @@
+"""Metrics on a synthetic result whose values are known in closed form."""
+
+import numpy as np
+import pytest
+
+from robotfb.analysis.metrics import compute_metrics
+from robotfb.sim.result import SimResult
+
+
+def synthetic(T=20.0, dt=0.01):
+    t = np.arange(0, T + dt / 2, dt)
+    m = t.size
+    e = np.column_stack([np.exp(-t), np.zeros(m)])
+    q = np.column_stack([t, 2 * t])
+    qh = q - np.column_stack([0.1 * np.exp(-t), np.zeros(m)])
+    dq = np.ones((m, 2))
+    dqh = dq + 0.2
+    tau = np.column_stack([3 * np.ones(m), -4 * np.ones(m)])
+    z = np.zeros((m, 2))
+    return SimResult(t=t, q=q, dq=dq, qh=qh, dqh=dqh, x=z, xd=e, e=e, tau=tau, wall_time=2.0)
+
+
+def test_metrics_closed_form():
+    m = compute_metrics(synthetic())
+    assert m["max_abs_e"] == pytest.approx(1.0)
+    assert m["final_abs_e"] == pytest.approx(np.exp(-20))
+    assert m["max_abs_qt"] == pytest.approx(0.1)
+    assert m["rms_velocity_error"] == pytest.approx(0.2 * np.sqrt(2))
+    assert m["max_abs_tau"] == pytest.approx(4.0)
+    assert m["rms_tau"] == pytest.approx(5.0)
+    assert m["real_time_factor"] == pytest.approx(10.0)
+    # RMS of exp(-t) over [10, 20]: sqrt((e^-20 - e^-40) / 20) (sampled, so approx)
+    assert m["rms_abs_e_tail"] == pytest.approx(np.sqrt((np.exp(-20) - np.exp(-40)) / 20), rel=0.02)
+
+
+def test_empty_result():
+    r = synthetic()
+    empty = SimResult(
+        **{k: getattr(r, k)[:0] for k in ("t", "q", "dq", "qh", "dqh", "x", "xd", "e", "tau")},
+        completed=False,
+        stop_time=0.0,
+        stop_cause="x",
+    )
+    m = compute_metrics(empty)
+    assert m["samples"] == 0 and m["completed"] is False
