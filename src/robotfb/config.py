@@ -152,6 +152,23 @@ class InitialSection(_Section):
     dq0: ScalarOrVector = Field(0.0, description="q'(0), rad/s (paper: at rest)")
     qh0: ScalarOrVector = Field(0.0, description="observer qh(0), rad (project default 0)")
     y0: ScalarOrVector = Field(0.0, description="observer auxiliary y(0), rad/s (default 0)")
+    observer_init: Literal["given", "at-rest"] = Field(
+        "given",
+        description="given: qh0 and y0 as set (default, the paper's zeros); at-rest: the observer "
+        "starts at the first measurement with a zero velocity estimate (qh0 = q0, and for the "
+        "model-free observer y0 = -Kc q0 so that qh'(0) = 0)",
+    )
+
+    @model_validator(mode="after")
+    def _init_mode(self) -> InitialSection:
+        if self.observer_init == "at-rest":
+            clash = sorted({"qh0", "y0"} & self.model_fields_set)
+            if clash:
+                raise ValueError(
+                    f'{" and ".join(clash)} cannot be given with observer_init = "at-rest" '
+                    "(which sets them)"
+                )
+        return self
 
 
 class SimulationSection(_Section):

@@ -87,6 +87,10 @@ class ModelFreeObserver:
         """State ``[qh; y]`` from ``qh(0)`` (rad) and ``y(0)`` (rad/s)."""
         return np.concatenate([np.asarray(qh0, float), np.asarray(aux0, float)])
 
+    def at_rest_aux(self, q_meas: Array) -> Array:
+        """``y(0) = -Kc q(0)``: with ``qh(0) = q(0)`` the estimate (24) starts at ``qh'(0) = 0``."""
+        return -self._Kc * np.asarray(q_meas, float)
+
     def rhs(self, state: Array, q: Array, ctx: TaskContext) -> tuple[Array, Array]:
         """Continuous-time ``(qh', y')`` of (24)-(25) at ``state = [qh; y]``."""
         n = self.n

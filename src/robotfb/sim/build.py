@@ -111,6 +111,13 @@ def build(cfg: RunConfig, source: str | None = None) -> Setup:
     q0 = plant.default_q0() if ic.q0 is None else _vec(ic.q0, n, "initial -> q0", source)
     controller = TaskSpaceController(model, traj, gains)
     observer = build_observer(cfg.observer, n, cfg.simulation.dt, gains, source)
+    if ic.observer_init == "at-rest":
+        qh0 = np.asarray(q0, float).copy()
+        at_rest = getattr(observer, "at_rest_aux", None)
+        y0 = at_rest(qh0) if at_rest is not None else np.zeros(n)
+    else:
+        qh0 = _vec(ic.qh0, n, "initial -> qh0", source)
+        y0 = _vec(ic.y0, n, "initial -> y0", source)
     return Setup(
         config=cfg,
         plant=plant,
@@ -121,6 +128,6 @@ def build(cfg: RunConfig, source: str | None = None) -> Setup:
         observer=observer,
         q0=np.asarray(q0, float),
         dq0=_vec(ic.dq0, n, "initial -> dq0", source),
-        qh0=_vec(ic.qh0, n, "initial -> qh0", source),
-        y0=_vec(ic.y0, n, "initial -> y0", source),
+        qh0=qh0,
+        y0=np.asarray(y0, float),
     )
