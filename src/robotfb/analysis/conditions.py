@@ -3,7 +3,8 @@
 For a run configuration (robot, trajectory, gains, initial conditions) this module computes:
 
 * ``zeta_N1_i = max |qd_i''|``, ``zeta_N2_i = max |qd_i'''|`` over the duration, on the desired
-  joint motion (:mod:`robotfb.analysis.desired`), for (48): ``Ko3_i >= zeta_N1_i + zeta_N2_i/alpha``;
+  joint motion (:mod:`robotfb.analysis.desired`), for (48):
+  ``Ko3_i >= zeta_N1_i + zeta_N2_i / alpha``;
 * the region ``||z|| <= R`` that the initial conditions define through (53)-(54): with
   ``V = 1/2 e'e + 1/2 r'M r + 1/2 qt'qt + 1/2 s's + P`` and ``P(0) = zeta_P`` of (47),
   ``lambda_1 ||z||^2 <= V(t) <= V(0)`` with ``lambda_1 = 1/2 min(1, min eig M)``, so
@@ -506,7 +507,7 @@ def suggest_gains(
     best: Suggestion | None = None
     for a in alphas:
         sug = _suggest_for_alpha(setup, a, margin, max_iter, samples, seed, radius)
-        key = lambda s: (not s.found, max(np.max(s.gains["Kc"]), np.max(s.gains["Ko1"])))  # noqa: E731
+        key = lambda s: (not s.found, max(np.max(s.gains["Kc"]), np.max(s.gains["Ko1"])))
         if best is None or key(sug) < key(best):
             best = sug
     assert best is not None

@@ -62,7 +62,7 @@ def desired_motion(
     ValueError
         When a point of the path is out of reach or the inverse kinematics fails.
     """
-    ts = np.linspace(0.0, duration, max(int(round(duration / step)), 1) + 1)
+    ts = np.linspace(0.0, duration, max(round(duration / step), 1) + 1)
     xd, xd1, xd2, xd3 = trajectory.derivatives(ts, 3)
     m, n = ts.size, robot.n
     out = {k: np.empty((m, n)) for k in ("qd", "qd1", "qd2", "qd3")}
