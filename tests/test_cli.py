@@ -180,3 +180,57 @@ def test_listings(cmd, name, desc):
     r = invoke(cmd)
     assert r.exit_code == 0
     assert name in r.stdout and "robotfb" in r.stdout and desc in r.stdout
+
+
+def test_check_gains_paper_fails_exit_1():
+    r = invoke("check-gains", "--samples", "200")
+    assert r.exit_code == 1
+    out = r.stdout
+    for text in (
+        "Conditions of Theorem 1",
+        "(48) joint 1",
+        "(51)",
+        "(52)",
+        "FAILS",
+        "SAMPLED ESTIMATE",
+        "200 of 200",
+        "seed 0",
+        "sufficient, not necessary",
+    ):
+        assert text in out, text
+
+
+def test_check_gains_json(tmp_path):
+    r = invoke("check-gains", "--samples", "100", "--kn", "0.7", "--json")
+    assert r.exit_code == 1
+    data = json.loads(r.stdout)
+    assert data["holds"] is False and data["kn"] == 0.7 and data["kn_source"] == "--kn"
+    names = [c["name"] for c in data["conditions"]]
+    assert names[:4] == ["(48) joint 1", "(48) joint 2", "(51)", "(52)"]
+    c51 = data["conditions"][2]
+    assert c51["margin"] == pytest.approx(c51["lhs"] - c51["rhs"])
+    assert data["bounds"]["samples"] == 100 and data["bounds"]["seed"] == 0
+
+
+def test_check_gains_passes_exit_0_and_suggest(tmp_path):
+    cfg = _cfg(tmp_path, '[initial]\nobserver_init = "at-rest"\n')
+    r = invoke("check-gains", str(cfg), "--samples", "200", "--suggest", "--json")
+    data = json.loads(r.stdout)
+    sug = data["suggestion"]
+    assert sug["found"] is True and sug["check"]["holds"] is True
+    good = _cfg(tmp_path, '[initial]\nobserver_init = "at-rest"\n' + sug["toml"] + "\n")
+    r2 = invoke("check-gains", str(good), "--samples", "200")
+    assert r2.exit_code == 0, r2.stdout
+    assert "every condition holds" in r2.stdout
+
+
+def test_check_gains_bad_config_exit_2(tmp_path):
+    cfg = _cfg(tmp_path, "[gains]\nKo1 = -3\n")
+    r = invoke("check-gains", str(cfg))
+    assert r.exit_code == 2
+    assert "[gains -> Ko1] must be > 0 (got -3)" in r.stderr
+
+
+def test_check_gains_bad_option():
+    r = invoke("check-gains", "--radius", "-1")
+    assert r.exit_code == 2 and "--radius must be > 0" in r.stderr

@@ -28,6 +28,8 @@ from pydantic import (
     ConfigDict,
     Field,
     ValidationError,
+    ValidationInfo,
+    field_validator,
     model_validator,
 )
 
@@ -35,6 +37,13 @@ from robotfb.errors import ConfigError
 
 # ----------------------------------------------------------------------------------------------
 # value types
+
+
+def _show(v: Any) -> str:
+    """Numbers as a person writes them: 39, 0.001, [39, 30]."""
+    arr = np.atleast_1d(np.asarray(v, float))
+    items = ", ".join(f"{x:g}" for x in arr)
+    return items if arr.size == 1 and np.ndim(v) == 0 else f"[{items}]"
 
 
 def _number(v: Any) -> float:
@@ -62,6 +71,13 @@ def _scalar_or_vector(v: Any) -> float | tuple[float, ...]:
     return _number(v)
 
 
+def _positive(v: Any) -> float:
+    f = _number(v)
+    if f <= 0:
+        raise ValueError(f"must be > 0 (got {v!r})")
+    return f
+
+
 def _positive_gain(v: Any) -> float | tuple[float, ...]:
     val = _scalar_or_vector(v)
     vals = val if isinstance(val, tuple) else (val,)
@@ -71,6 +87,7 @@ def _positive_gain(v: Any) -> float | tuple[float, ...]:
     return val
 
 
+PositiveNumber = Annotated[float, BeforeValidator(_positive)]
 PositiveGain = Annotated[float | tuple[float, ...], BeforeValidator(_positive_gain)]
 Vector = Annotated[tuple[float, ...], BeforeValidator(_vector)]
 ScalarOrVector = Annotated[float | tuple[float, ...], BeforeValidator(_scalar_or_vector)]
@@ -117,9 +134,7 @@ class GainsSection(_Section):
     The defaults are Section V's: alpha = 1, Ko1 = 40, Ko3 = 5, Kc = 10, Ko2 = alpha (Ko1 - alpha).
     """
 
-    alpha: Annotated[float, BeforeValidator(_number)] = Field(
-        1.0, gt=0, description="alpha of (27)-(28), 1/s"
-    )
+    alpha: PositiveNumber = Field(1.0, description="alpha of (27)-(28), 1/s")
     Ko1: PositiveGain = Field(40.0, description="observer gain Ko1 of (24), 1/s")
     Ko2: PositiveGain | None = Field(
         None, description="observer gain Ko2 of (25), 1/s^2; default alpha (Ko1 - alpha)"
@@ -127,22 +142,24 @@ class GainsSection(_Section):
     Ko3: PositiveGain = Field(5.0, description="observer Sgn gain Ko3 of (25), rad/s^2")
     Kc: PositiveGain = Field(10.0, description="controller gain Kc of (24), (25), (37)")
 
-    @model_validator(mode="after")
-    def _ko2_relation(self) -> GainsSection:
-        if self.Ko2 is None:
-            return self
-        ko1 = np.atleast_1d(np.asarray(self.Ko1, float))
-        ko2 = np.atleast_1d(np.asarray(self.Ko2, float))
+    @field_validator("Ko2", mode="after")
+    @classmethod
+    def _ko2_relation(cls, ko2_value: Any, info: ValidationInfo) -> Any:
+        alpha, ko1_value = info.data.get("alpha"), info.data.get("Ko1")
+        if ko2_value is None or alpha is None or ko1_value is None:
+            return ko2_value  # alpha or Ko1 invalid: reported on their own
+        ko1 = np.atleast_1d(np.asarray(ko1_value, float))
+        ko2 = np.atleast_1d(np.asarray(ko2_value, float))
         if ko1.size != ko2.size and 1 not in (ko1.size, ko2.size):
-            return self  # length mismatch is reported against the robot's joint count
-        expected = self.alpha * (ko1 - self.alpha)
+            return ko2_value  # length mismatch is reported against the robot's joint count
+        expected = alpha * (ko1 - alpha)
         if not np.allclose(ko2, expected, rtol=1e-9, atol=1e-12):
-            exp = expected.tolist() if expected.size > 1 else float(expected[0])
             raise ValueError(
-                f"Ko2 must equal alpha (Ko1 - alpha I) = {exp} (the relation the observer "
-                f"analysis (42) relies on; got {self.Ko2}); omit Ko2 to derive it"
+                f"must equal alpha (Ko1 - alpha I) = "
+                f"{_show(expected if expected.size > 1 else expected[0])} (the relation the "
+                f"observer analysis (42) relies on; got {_show(ko2_value)}); omit Ko2 to derive it"
             )
-        return self
+        return ko2_value
 
 
 class InitialSection(_Section):
@@ -174,12 +191,10 @@ class InitialSection(_Section):
 class SimulationSection(_Section):
     """``[simulation]``: control sample period, horizon and plant integration."""
 
-    dt: Annotated[float, BeforeValidator(_number)] = Field(
-        1e-3, gt=0, description="control sample period, s (observer and controller run at it)"
+    dt: PositiveNumber = Field(
+        1e-3, description="control sample period, s (observer and controller run at it)"
     )
-    duration: Annotated[float, BeforeValidator(_number)] = Field(
-        60.0, gt=0, description="simulated time, s"
-    )
+    duration: PositiveNumber = Field(60.0, description="simulated time, s")
     integrator: Literal["rk4", "euler"] = Field(
         "rk4", description="plant integrator between samples (torque held)"
     )
@@ -189,15 +204,15 @@ class SimulationSection(_Section):
     @model_validator(mode="after")
     def _steps(self) -> SimulationSection:
         if self.dt > self.duration:
-            raise ValueError(f"dt ({self.dt} s) must not exceed duration ({self.duration} s)")
+            raise ValueError(f"dt ({self.dt:g} s) must not exceed duration ({self.duration:g} s)")
         return self
 
 
 class StopSection(_Section):
     """``[stop]``: rules that end a diverging run (reported with time and cause)."""
 
-    state_bound: Annotated[float, BeforeValidator(_number)] = Field(
-        1e4, gt=0, description="stop when any |q| (rad), |q'| (rad/s) or observer state exceeds it"
+    state_bound: PositiveNumber = Field(
+        1e4, description="stop when any |q| (rad), |q'| (rad/s) or observer state exceeds it"
     )
     max_condition: Annotated[float, BeforeValidator(_number)] = Field(
         1e4, gt=1, description="stop when cond(J) = sigma_max / sigma_min exceeds it (singular)"
@@ -242,7 +257,8 @@ def format_validation_error(
                 "less_than_equal": "<=",
             }[typ]
             bound = next(iter(ctx.values()))
-            msg = f"must be {op} {bound} (got {inp})"
+            shown = _show(inp) if isinstance(inp, int | float) else repr(inp)
+            msg = f"must be {op} {_show(bound)} (got {shown})"
         elif typ == "extra_forbidden":
             msg = "is not a known setting"
         elif typ == "missing":

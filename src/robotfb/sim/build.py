@@ -10,9 +10,9 @@ from pydantic import ValidationError
 
 from robotfb import registry
 from robotfb.config import RunConfig, _PluginSection, format_validation_error
-from robotfb.control.gains import Gains, broadcast_gain
+from robotfb.control.gains import Gains
 from robotfb.control.task_space import TaskSpaceController
-from robotfb.errors import ConfigError
+from robotfb.errors import ConfigError, UnknownNameError
 from robotfb.observers.base import Array, Observer
 from robotfb.robots.base import Robot
 from robotfb.trajectories.base import Trajectory
@@ -28,9 +28,18 @@ def _options(cls: Any, section: _PluginSection, where: str, source: str | None) 
         raise ConfigError(format_validation_error(exc, source, (where,))) from exc
 
 
+def _load(reg: registry.Registry, name: str, where: str, source: str | None) -> Any:
+    try:
+        return reg.load(name)
+    except UnknownNameError as exc:
+        if source is None:
+            raise
+        raise UnknownNameError(f"{source}: [{where} -> name] {exc}") from exc
+
+
 def build_robot(section: _PluginSection, source: str | None = None) -> Robot:
     """The robot named in ``section`` with its options."""
-    cls = registry.robots.load(section.name)
+    cls = _load(registry.robots, section.name, "robot", source)
     try:
         return cls(_options(cls, section, "robot", source))
     except (ValueError, OSError) as exc:
@@ -39,7 +48,7 @@ def build_robot(section: _PluginSection, source: str | None = None) -> Robot:
 
 def build_trajectory(section: _PluginSection, source: str | None = None) -> Trajectory:
     """The trajectory named in ``section`` with its options."""
-    cls = registry.trajectories.load(section.name)
+    cls = _load(registry.trajectories, section.name, "trajectory", source)
     return cls(_options(cls, section, "trajectory", source))
 
 
@@ -47,7 +56,7 @@ def build_observer(
     section: _PluginSection, n: int, dt: float, gains: Gains, source: str | None = None
 ) -> Observer:
     """The observer named in ``section``, for ``n`` joints at sample period ``dt`` (s)."""
-    cls = registry.observers.load(section.name)
+    cls = _load(registry.observers, section.name, "observer", source)
     return cls(n, dt, gains, _options(cls, section, "observer", source))
 
 
@@ -55,11 +64,16 @@ def _src(source: str | None) -> str:
     return f"{source}: " if source else ""
 
 
-def _vec(value: Any, n: int, where: str, source: str | None) -> Array:
-    try:
-        return broadcast_gain(value, n, where.split(" -> ")[-1])
-    except ValueError as exc:
-        raise ConfigError(f"{_src(source)}[{where}] {exc}") from None
+def _vec(value: Any, n: int, where: str, source: str | None, robot: str = "the robot") -> Array:
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        return np.full(n, float(arr))
+    if arr.shape != (n,):
+        raise ConfigError(
+            f"{_src(source)}[{where}] has {arr.size} value{'s' if arr.size != 1 else ''} "
+            f"but {robot} has {n} joints"
+        )
+    return arr.copy()
 
 
 @dataclass(frozen=True)
@@ -89,6 +103,7 @@ def build(cfg: RunConfig, source: str | None = None) -> Setup:
     plant = build_robot(cfg.robot, source)
     model = plant  # the controller's model; a separate model section comes with URDF robots
     n = plant.n
+    rname = f"robot {plant.name!r}"
     traj = build_trajectory(cfg.trajectory, source)
     if traj.n != n:
         raise ConfigError(
@@ -98,17 +113,17 @@ def build(cfg: RunConfig, source: str | None = None) -> Setup:
     g = cfg.gains
     gains = Gains(
         alpha=g.alpha,
-        Ko1=_vec(g.Ko1, n, "gains -> Ko1", source),
+        Ko1=_vec(g.Ko1, n, "gains -> Ko1", source, rname),
         Ko2=(
-            g.alpha * (_vec(g.Ko1, n, "gains -> Ko1", source) - g.alpha)
+            g.alpha * (_vec(g.Ko1, n, "gains -> Ko1", source, rname) - g.alpha)
             if g.Ko2 is None
-            else _vec(g.Ko2, n, "gains -> Ko2", source)
+            else _vec(g.Ko2, n, "gains -> Ko2", source, rname)
         ),
-        Ko3=_vec(g.Ko3, n, "gains -> Ko3", source),
-        Kc=_vec(g.Kc, n, "gains -> Kc", source),
+        Ko3=_vec(g.Ko3, n, "gains -> Ko3", source, rname),
+        Kc=_vec(g.Kc, n, "gains -> Kc", source, rname),
     )
     ic = cfg.initial
-    q0 = plant.default_q0() if ic.q0 is None else _vec(ic.q0, n, "initial -> q0", source)
+    q0 = plant.default_q0() if ic.q0 is None else _vec(ic.q0, n, "initial -> q0", source, rname)
     controller = TaskSpaceController(model, traj, gains)
     observer = build_observer(cfg.observer, n, cfg.simulation.dt, gains, source)
     if ic.observer_init == "at-rest":
@@ -116,8 +131,8 @@ def build(cfg: RunConfig, source: str | None = None) -> Setup:
         at_rest = getattr(observer, "at_rest_aux", None)
         y0 = at_rest(qh0) if at_rest is not None else np.zeros(n)
     else:
-        qh0 = _vec(ic.qh0, n, "initial -> qh0", source)
-        y0 = _vec(ic.y0, n, "initial -> y0", source)
+        qh0 = _vec(ic.qh0, n, "initial -> qh0", source, rname)
+        y0 = _vec(ic.y0, n, "initial -> y0", source, rname)
     return Setup(
         config=cfg,
         plant=plant,
@@ -127,7 +142,7 @@ def build(cfg: RunConfig, source: str | None = None) -> Setup:
         controller=controller,
         observer=observer,
         q0=np.asarray(q0, float),
-        dq0=_vec(ic.dq0, n, "initial -> dq0", source),
+        dq0=_vec(ic.dq0, n, "initial -> dq0", source, rname),
         qh0=qh0,
         y0=np.asarray(y0, float),
     )
