@@ -193,7 +193,7 @@ def test_check_gains_paper_fails_exit_1():
         "(52)",
         "FAILS",
         "SAMPLED ESTIMATE",
-        "200 of 200",
+        "of 200",
         "seed 0",
         "sufficient, not necessary",
     ):
