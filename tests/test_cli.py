@@ -234,3 +234,95 @@ def test_check_gains_bad_config_exit_2(tmp_path):
 def test_check_gains_bad_option():
     r = invoke("check-gains", "--radius", "-1")
     assert r.exit_code == 2 and "--radius must be > 0" in r.stderr
+
+
+def test_compare_table_and_json(tmp_path):
+    png = tmp_path / "cmp.png"
+    r = runner.invoke(
+        app,
+        [
+            "compare",
+            "--observer",
+            "kalman",
+            "--observer",
+            "dirty-derivative",
+            "--duration",
+            "1",
+            "--counts",
+            "4096",
+            "--noise",
+            "1e-4",
+            "--plot",
+            str(png),
+        ],
+        env={"COLUMNS": "250"},
+    )
+    assert r.exit_code == 0, r.output
+    for text in (
+        "model-free",
+        "kalman",
+        "dirty-derivative",
+        "RMS|e| 0-10s [m]",
+        "TV(tau)/s [N m/s]",
+        "counts/rev 4096",
+        "noise 0.0001 rad",
+    ):
+        assert text in r.stdout, text
+    assert png.read_bytes()[:4] == b"\x89PNG"
+    j = invoke(
+        "compare",
+        "--observer",
+        "kalman",
+        "--duration",
+        "1",
+        "--counts",
+        "4096",
+        "--noise",
+        "1e-4",
+        "--seeds",
+        "2",
+        "--json",
+    )
+    assert j.exit_code == 0
+    data = json.loads(j.stdout)
+    names = [o["observer"] for o in data["observers"]]
+    assert names == ["model-free", "kalman"]
+    k = data["observers"][1]
+    assert k["seeds"] == 2 and k["rms_abs_e_transient_std"] > 0  # noisy runs differ by seed
+    assert [r["seed"] for r in data["runs"]["kalman"]] == [0, 1]
+    assert data["settings"]["kalman"]["measurement std from"].startswith("[sensing]")
+
+
+def test_compare_reports_divergence_as_a_row(tmp_path):
+    # Levant with L = 2 rad/s^2 is far below the transient's joint accelerations: it diverges
+    cfg = _cfg(tmp_path, "[simulation]\nduration = 3\n[observers.levant]\nL = 2.0\n")
+    r = invoke("compare", "--config", str(cfg), "--observer", "levant", "--json")
+    assert r.exit_code == 0
+    rows = {o["observer"]: o for o in json.loads(r.stdout)["observers"]}
+    assert rows["model-free"]["diverged"] == []
+    (d,) = rows["levant"]["diverged"]
+    assert 0 < d["stop_time"] < 3 and "beyond bound" in d["stop_cause"]
+
+
+def test_compare_observer_refusing_the_scenario_is_a_row():
+    r = runner.invoke(
+        app,
+        ["compare", "--observer", "high-gain", "--duration", "0.5", "--dt", "0.01"],
+        env={"COLUMNS": "250"},
+    )
+    assert r.exit_code == 0
+    assert "not run: [observer] high-gain: eps = 0.01 s is too small for dt = 0.01 s" in r.stdout
+
+
+def test_compare_unknown_observer_suggests():
+    r = invoke("compare", "--observer", "levnt")
+    assert r.exit_code == 2 and "did you mean 'levant'?" in r.stderr
+
+
+def test_compare_all_runs_every_observer():
+    r = invoke("compare", "--all", "--duration", "0.2", "--json")
+    assert r.exit_code == 0
+    names = {o["observer"] for o in json.loads(r.stdout)["observers"]}
+    from robotfb import registry
+
+    assert names == set(registry.observers.names())

@@ -67,9 +67,16 @@ def _overrides(
     dt: float | None,
     duration: float | None,
     base: dict[str, Any],
+    sensing: dict[str, Any] | None = None,
+    torque_limit: float | None = None,
 ) -> dict[str, Any]:
     """Command-line options as a config dict; a new plugin name replaces that whole section."""
     out: dict[str, Any] = {}
+    sens = {k: v for k, v in (sensing or {}).items() if v is not None}
+    if sens:
+        out["sensing"] = sens
+    if torque_limit is not None:
+        out["actuation"] = {"torque_limit": torque_limit}
     for key, name in (("robot", robot), ("observer", observer), ("trajectory", trajectory)):
         if name is not None and base.get(key, {}).get("name") != name:
             out[key] = {"name": name}
@@ -114,6 +121,17 @@ DtOpt = Annotated[
     float | None, typer.Option("--dt", help="Control sample period, s. Default 0.001.")
 ]
 DurOpt = Annotated[float | None, typer.Option("--duration", help="Simulated time, s. Default 60.")]
+CountsOpt = Annotated[
+    int | None, typer.Option("--counts", help="Encoder counts per revolution (quantization).")
+]
+NoiseOpt = Annotated[
+    float | None, typer.Option("--noise", help="Gaussian noise std on the encoder reading, rad.")
+]
+SeedOpt = Annotated[int | None, typer.Option("--seed", help="Seed of the sensor noise.")]
+DelayOpt = Annotated[int | None, typer.Option("--delay", help="Measurement delay, whole samples.")]
+TorqueOpt = Annotated[
+    float | None, typer.Option("--torque-limit", help="Torque saturation, N m (every joint).")
+]
 JsonOpt = Annotated[
     bool, typer.Option("--json", help="Print settings and metrics as JSON (only JSON on stdout).")
 ]
@@ -127,6 +145,11 @@ def simulate(
     trajectory: TrajOpt = None,
     dt: DtOpt = None,
     duration: DurOpt = None,
+    counts: CountsOpt = None,
+    noise: NoiseOpt = None,
+    seed: SeedOpt = None,
+    delay: DelayOpt = None,
+    torque_limit: TorqueOpt = None,
     json_out: JsonOpt = False,
     save: Annotated[
         Path | None, typer.Option("--save", help="Write the time series to FILE.csv or FILE.npz.")
@@ -145,8 +168,12 @@ def simulate(
             raise RobotfbError(f"--save {save}: the file must end in .csv or .npz")
         if plot is not None and plot.suffix.lower() != ".png":
             raise RobotfbError(f"--plot {plot}: the file must end in .png")
+        sensing = {"counts_per_rev": counts, "noise_std": noise, "seed": seed, "delay": delay}
         cfg, source = _load(
-            config, lambda base: _overrides(robot, observer, trajectory, dt, duration, base)
+            config,
+            lambda base: _overrides(
+                robot, observer, trajectory, dt, duration, base, sensing, torque_limit
+            ),
         )
         setup = build(cfg, source)
         err = _console(stderr=True)
@@ -274,6 +301,90 @@ def check_gains_cmd(
                 con.print(f"suggestion: {sug.note}", markup=False)
                 con.print(sug.toml(), markup=False)
         raise typer.Exit(0 if result.holds else 1)
+
+
+@app.command()
+def compare(
+    observer: Annotated[
+        list[str] | None,
+        typer.Option("--observer", "-o", help="Observer to compare with the baseline (repeat)."),
+    ] = None,
+    all_observers: Annotated[
+        bool, typer.Option("--all", help="Compare every registered observer.")
+    ] = False,
+    seeds: Annotated[int, typer.Option("--seeds", help="Noisy runs per observer (mean, std).")] = 1,
+    config: ConfigOpt = None,
+    robot: RobotOpt = None,
+    trajectory: TrajOpt = None,
+    dt: DtOpt = None,
+    duration: DurOpt = None,
+    counts: CountsOpt = None,
+    noise: NoiseOpt = None,
+    seed: SeedOpt = None,
+    delay: DelayOpt = None,
+    torque_limit: TorqueOpt = None,
+    json_out: JsonOpt = False,
+    plot: Annotated[
+        Path | None, typer.Option("--plot", help="|e(t)| and |qh' - q'| of every observer, PNG.")
+    ] = None,
+) -> None:
+    """Compare velocity observers with the paper's model-free observer on one scenario."""
+    with _user_errors():
+        from robotfb import registry
+        from robotfb.analysis.compare import compare as run_compare
+        from robotfb.analysis.compare import plot_compare
+        from robotfb.report import compare_table, to_json
+
+        if seeds < 1:
+            raise RobotfbError(f"--seeds must be >= 1 (got {seeds})")
+        if plot is not None and plot.suffix.lower() != ".png":
+            raise RobotfbError(f"--plot {plot}: the file must end in .png")
+        names = list(observer or [])
+        if all_observers:
+            names = registry.observers.names()
+        for name in names:
+            registry.observers.load(name)  # unknown names fail before any run
+        sensing = {"counts_per_rev": counts, "noise_std": noise, "seed": seed, "delay": delay}
+        cfg, source = _load(
+            config,
+            lambda base: _overrides(
+                robot, None, trajectory, dt, duration, base, sensing, torque_limit
+            ),
+        )
+        err = _console(stderr=True)
+        total = (len(set(names) - {"model-free"}) + 1) * seeds
+        if not json_out and err.is_terminal:
+            from rich.progress import Progress
+
+            with Progress(console=err, transient=True) as bar:
+                task = bar.add_task("comparing", total=total)
+                rows = run_compare(
+                    cfg,
+                    names,
+                    seeds=seeds,
+                    source=source,
+                    progress=lambda name, i: bar.advance(task),
+                )
+        else:
+            rows = run_compare(cfg, names, seeds=seeds, source=source)
+        written = [plot_compare(rows, str(plot))] if plot is not None else []
+        if json_out:
+            typer.echo(
+                to_json(
+                    {
+                        "observers": [r.summary() for r in rows],
+                        "settings": {r.name: r.settings for r in rows},
+                        "runs": {r.name: r.runs for r in rows},
+                        "sensing": cfg.sensing.model_dump(),
+                        "files": written,
+                    }
+                )
+            )
+        else:
+            out = _console()
+            out.print(compare_table(rows, cfg, seeds))
+            for f in written:
+                out.print(f"wrote {f}")
 
 
 def _list(kind: str) -> None:

@@ -9,7 +9,10 @@ Section V scenario with this project's documented reconstructions)::
     [gains]        alpha, Ko1, Ko2 (optional: alpha (Ko1 - alpha)), Ko3, Kc
     [initial]      q0, dq0, qh0, y0
     [simulation]   dt, duration, integrator, substeps, record_every
+    [sensing]      counts_per_rev, noise_std, delay, seed
+    [actuation]    torque_limit
     [stop]         state_bound, max_condition
+    [observers.NAME]  options of observer NAME when `robotfb compare` runs it
 
 Errors name their place, e.g. ``cfg.toml: [gains -> Ko1] must be > 0 (got -3)``.
 """
@@ -208,6 +211,27 @@ class SimulationSection(_Section):
         return self
 
 
+class SensingSection(_Section):
+    """``[sensing]``: the joint encoders (the control sample period is ``[simulation] dt``)."""
+
+    counts_per_rev: int | None = Field(
+        None, ge=2, description="encoder counts per revolution (quantum 2 pi / counts); none: ideal"
+    )
+    noise_std: Annotated[float, BeforeValidator(_number)] = Field(
+        0.0, ge=0, description="additive Gaussian noise on the reading, rad (standard deviation)"
+    )
+    delay: int = Field(0, ge=0, description="measurement delay, whole samples")
+    seed: int = Field(0, ge=0, description="seed of the noise generator (same seed, same run)")
+
+
+class ActuationSection(_Section):
+    """``[actuation]``: actuator limits."""
+
+    torque_limit: PositiveGain | None = Field(
+        None, description="torque saturation per joint, N m (scalar or per joint); none: no limit"
+    )
+
+
 class StopSection(_Section):
     """``[stop]``: rules that end a diverging run (reported with time and cause)."""
 
@@ -228,7 +252,13 @@ class RunConfig(_Section):
     gains: GainsSection = Field(default_factory=GainsSection)
     initial: InitialSection = Field(default_factory=InitialSection)
     simulation: SimulationSection = Field(default_factory=SimulationSection)
+    sensing: SensingSection = Field(default_factory=SensingSection)
+    actuation: ActuationSection = Field(default_factory=ActuationSection)
     stop: StopSection = Field(default_factory=StopSection)
+    observers: dict[str, dict[str, Any]] = Field(
+        default_factory=dict,
+        description="options per observer name for `robotfb compare`, e.g. [observers.high-gain]",
+    )
 
 
 # ----------------------------------------------------------------------------------------------

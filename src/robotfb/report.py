@@ -167,3 +167,58 @@ def gain_check_tables(check: Any) -> list[Any]:
             verdict,
         )
     return [bt, ct]
+
+
+COMPARE_COLS = [
+    ("rms_abs_e_transient", "RMS|e| 0-10s [m]"),
+    ("rms_abs_e_rest", "RMS|e| rest [m]"),
+    ("final_abs_e", "final |e| [m]"),
+    ("max_velocity_error", "max|ve| [rad/s]"),
+    ("rms_velocity_error", "RMS|ve| [rad/s]"),
+    ("max_abs_tau", "max|tau| [N m]"),
+    ("rms_tau", "RMS|tau| [N m]"),
+    ("tau_tv_per_s", "TV(tau)/s [N m/s]"),
+    ("wall_time", "wall [s]"),
+]
+
+
+def compare_table(rows: list[Any], cfg: Any, seeds: int) -> Any:
+    """One row per observer: the compare metrics (mean +- std over seeds) and divergence."""
+    from rich.table import Table
+    from rich.text import Text
+
+    s = cfg.sensing
+    sensing = (
+        f"counts/rev {s.counts_per_rev or 'ideal'}, noise {s.noise_std:g} rad, delay {s.delay}, "
+        f"seed {s.seed}{f' (+{seeds - 1})' if seeds > 1 else ''}; dt {cfg.simulation.dt:g} s, "
+        f"{cfg.simulation.duration:g} s; torque limit {cfg.actuation.torque_limit or 'none'}"
+    )
+    table = Table(
+        title=f"Observers on {cfg.robot.name} / {cfg.trajectory.name}",
+        caption=sensing,
+        header_style="bold",
+    )
+    table.add_column("observer")
+    for _, label in COMPARE_COLS:
+        table.add_column(Text(label), justify="right")
+    table.add_column("diverged")
+    for row in rows:
+        m = row.summary()
+        cells = []
+        for key, _ in COMPARE_COLS:
+            val = fmt(m[key])
+            if seeds > 1 and key != "wall_time" and math.isfinite(m[key]):
+                val += f" ±{fmt(m[key + '_std'])}"
+            cells.append(Text(val))
+        div = m["diverged"]
+        dtext = (
+            "no"
+            if not div
+            else "; ".join(
+                f"seed {d['seed']} at {fmt(d['stop_time'])} s: {d['stop_cause']}" for d in div
+            )
+        )
+        if m["error"]:
+            dtext = f"not run: {m['error']}"
+        table.add_row(Text(row.name), *cells, Text(dtext, "red" if div or m["error"] else ""))
+    return table

@@ -18,7 +18,7 @@ def _rms(a: np.ndarray) -> float:
     return float(np.sqrt(np.mean(a**2))) if a.size else float("nan")
 
 
-def compute_metrics(res: SimResult, tail: float = 10.0) -> dict[str, Any]:
+def compute_metrics(res: SimResult, tail: float = 10.0, transient: float = 10.0) -> dict[str, Any]:
     """Tracking, observation and effort metrics of a run.
 
     Parameters
@@ -27,13 +27,19 @@ def compute_metrics(res: SimResult, tail: float = 10.0) -> dict[str, Any]:
         The run.
     tail : float
         Length of the final window for ``rms_abs_e_tail``, s (default: the last 10 s).
+    transient : float
+        End of the transient window for ``rms_abs_e_transient`` / ``rms_abs_e_rest``, s.
 
     Returns
     -------
     dict
         ``max_abs_e`` / ``final_abs_e`` / ``rms_abs_e_tail`` (m), ``max_abs_qt`` /
         ``final_abs_qt`` (rad), ``rms_velocity_error`` (rad/s, RMS of |qh' - q'|),
+        ``max_velocity_error`` (rad/s), ``rms_abs_e_transient`` and ``rms_abs_e_rest`` (m, RMS
+        of |e| before and after ``transient`` s; NaN when the run does not reach it),
         ``max_abs_tau`` (N m, largest element), ``rms_tau`` (N m, RMS of |tau|),
+        ``tau_tv_per_s`` (N m/s: total variation sum_k |tau_k+1 - tau_k|_1 per simulated
+        second, a chattering measure),
         ``wall_time`` (s), ``real_time_factor`` and the run's status.
     """
     if res.t.size == 0:
@@ -60,6 +66,12 @@ def compute_metrics(res: SimResult, tail: float = 10.0) -> dict[str, Any]:
         "max_abs_qt": float(qt.max()),
         "final_abs_qt": float(qt[-1]),
         "rms_velocity_error": _rms(ve),
+        "max_velocity_error": float(ve.max()),
+        "rms_abs_e_transient": _rms(e[res.t < transient]),
+        "rms_abs_e_rest": _rms(e[res.t >= transient]),
+        "tau_tv_per_s": (
+            float(np.abs(np.diff(res.tau, axis=0)).sum() / sim_time) if sim_time > 0 else 0.0
+        ),
         "max_abs_tau": float(np.abs(res.tau).max()),
         "rms_tau": _rms(tau_n),
         "wall_time": float(res.wall_time),

@@ -43,6 +43,11 @@ class TaskContext:
     w : ndarray
         ``J^{-1}(xd' + alpha e)``, rad/s: the desired joint velocity of (28); the paper's
         observer (25) uses it too.
+    tau_prev : ndarray or None
+        The torque applied over the previous sample, N m (for model-based observer terms).
+    true_dq : ndarray or None
+        The plant's true joint velocity, rad/s: known only to the simulator, read only by the
+        ``exact`` reference observer.
     """
 
     t: float
@@ -53,6 +58,8 @@ class TaskContext:
     xd2: Array
     e: Array
     w: Array
+    tau_prev: Array | None = None
+    true_dq: Array | None = None
 
 
 class TaskSpaceController:
@@ -78,13 +85,19 @@ class TaskSpaceController:
         self.trajectory = trajectory
         self.gains = gains
 
-    def context(self, t: float, q: Array) -> TaskContext:
+    def context(
+        self,
+        t: float,
+        q: Array,
+        tau_prev: Array | None = None,
+        true_dq: Array | None = None,
+    ) -> TaskContext:
         """Task-space quantities at time ``t`` (s) and measured joints ``q`` (rad)."""
         xd, xd1, xd2 = self.trajectory.derivatives(t, 2)
         x, J = self.model.kinematics(q)
         e = xd - x  # (23)
         w = np.linalg.solve(J, xd1 + self.gains.alpha * e)  # J^{-1}(xd' + alpha e), (28)
-        return TaskContext(t, x, J, xd, xd1, xd2, e, w)
+        return TaskContext(t, x, J, xd, xd1, xd2, e, w, tau_prev, true_dq)
 
     def torque(self, ctx: TaskContext, q: Array, qh: Array, qh_dot: Array) -> Array:
         """Control torque (37), N m, from measured ``q``, observed ``qh`` and ``qh'``."""

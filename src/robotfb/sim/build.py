@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 from dataclasses import dataclass
 from typing import Any
 
@@ -15,6 +16,7 @@ from robotfb.control.task_space import TaskSpaceController
 from robotfb.errors import ConfigError, UnknownNameError
 from robotfb.observers.base import Array, Observer
 from robotfb.robots.base import Robot
+from robotfb.sim.sensing import Sensor
 from robotfb.trajectories.base import Trajectory
 
 
@@ -53,11 +55,28 @@ def build_trajectory(section: _PluginSection, source: str | None = None) -> Traj
 
 
 def build_observer(
-    section: _PluginSection, n: int, dt: float, gains: Gains, source: str | None = None
+    section: _PluginSection,
+    n: int,
+    dt: float,
+    gains: Gains,
+    source: str | None = None,
+    *,
+    sensor: Sensor | None = None,
+    model: Robot | None = None,
 ) -> Observer:
-    """The observer named in ``section``, for ``n`` joints at sample period ``dt`` (s)."""
+    """The observer named in ``section``, for ``n`` joints at sample period ``dt`` (s).
+
+    Observers whose constructor accepts the keywords ``sensor`` (the encoder model, e.g. for a
+    Kalman filter's measurement noise) and ``model`` (the controller's robot model) get them.
+    """
     cls = _load(registry.observers, section.name, "observer", source)
-    return cls(n, dt, gains, _options(cls, section, "observer", source))
+    opts = _options(cls, section, "observer", source)
+    params = inspect.signature(cls).parameters
+    extra = {k: v for k, v in (("sensor", sensor), ("model", model)) if k in params}
+    try:
+        return cls(n, dt, gains, opts, **extra)
+    except ValueError as exc:
+        raise ConfigError(f"{_src(source)}[observer] {section.name}: {exc}") from exc
 
 
 def _src(source: str | None) -> str:
@@ -91,6 +110,8 @@ class Setup:
     dq0: Array
     qh0: Array
     y0: Array
+    sensor: Sensor
+    torque_limit: Array | None
 
     @property
     def n(self) -> int:
@@ -125,7 +146,15 @@ def build(cfg: RunConfig, source: str | None = None) -> Setup:
     ic = cfg.initial
     q0 = plant.default_q0() if ic.q0 is None else _vec(ic.q0, n, "initial -> q0", source, rname)
     controller = TaskSpaceController(model, traj, gains)
-    observer = build_observer(cfg.observer, n, cfg.simulation.dt, gains, source)
+    sn = cfg.sensing
+    sensor = Sensor(n, sn.counts_per_rev, sn.noise_std, sn.delay, sn.seed)
+    limit = cfg.actuation.torque_limit
+    torque_limit = (
+        None if limit is None else _vec(limit, n, "actuation -> torque_limit", source, rname)
+    )
+    observer = build_observer(
+        cfg.observer, n, cfg.simulation.dt, gains, source, sensor=sensor, model=model
+    )
     if ic.observer_init == "at-rest":
         qh0 = np.asarray(q0, float).copy()
         at_rest = getattr(observer, "at_rest_aux", None)
@@ -143,6 +172,8 @@ def build(cfg: RunConfig, source: str | None = None) -> Setup:
         observer=observer,
         q0=np.asarray(q0, float),
         dq0=_vec(ic.dq0, n, "initial -> dq0", source, rname),
+        sensor=sensor,
+        torque_limit=torque_limit,
         qh0=qh0,
         y0=np.asarray(y0, float),
     )

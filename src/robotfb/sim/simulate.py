@@ -2,10 +2,10 @@
 
 At each sample ``t_k = k dt`` (``dt`` the control period):
 
-1. the encoders measure ``q_k`` (ideal sensing here);
+1. the encoders measure ``q_k`` (quantization, noise and delay of :mod:`robotfb.sim.sensing`);
 2. the controller forms the task quantities (x, J, e, w = J^{-1}(xd' + alpha e)) from ``q_k``;
 3. the observer gives ``qh_k``, ``qh'_k`` and advances its state to ``t_{k+1}``;
-4. the controller computes ``tau_k`` by (37);
+4. the controller computes ``tau_k`` by (37), saturated to ``[actuation] torque_limit``;
 5. the plant (12) is integrated in continuous time from ``t_k`` to ``t_{k+1}`` with ``tau_k``
    held (zero-order hold), by ``substeps`` steps of RK4 (default) or semi-implicit Euler.
 
@@ -54,6 +54,8 @@ def settings_of(setup: Setup) -> dict[str, Any]:
             "qh0 [rad] (not in the paper)": setup.qh0.tolist(),
             "y0 [rad/s] (not in the paper)": setup.y0.tolist(),
         },
+        "sensing": setup.sensor.describe(),
+        "torque limit [N m]": "none" if setup.torque_limit is None else setup.torque_limit.tolist(),
         "stop": {"state_bound": cfg.stop.state_bound, "max_condition": cfg.stop.max_condition},
     }
 
@@ -120,17 +122,21 @@ def run(setup: Setup, *, progress: Callable[[float], None] | None = None) -> Sim
     bound, max_cond = stop.state_bound, stop.max_condition
     tick = max(n_steps // 100, 1)
 
+    sensor = setup.sensor.fresh()
+    ideal = sensor.ideal
+    limit = setup.torque_limit
     q, v = setup.q0.copy(), setup.dq0.copy()
-    state = obs.init(q, setup.qh0, setup.y0)
+    tau = np.zeros(n)  # the torque applied before t = 0 (for observers that use it)
+    state = obs.init(sensor.fresh().read(q), setup.qh0, setup.y0)
     cause: str | None = None
     stop_time: float | None = None
     j = 0
     wall0 = time.perf_counter()
     for k in range(n_steps + 1):
         t = k * dt
-        q_meas = q
+        q_meas = sensor.read(q)
         try:
-            ctx = ctrl.context(t, q_meas)
+            ctx = ctrl.context(t, q_meas, tau, v)
             sv = np.linalg.svd(ctx.J, compute_uv=False)
         except np.linalg.LinAlgError:  # exactly singular J: report it like a near-singular one
             sv = np.linalg.svd(plant.kinematics(q_meas)[1], compute_uv=False)
@@ -144,10 +150,14 @@ def run(setup: Setup, *, progress: Callable[[float], None] | None = None) -> Sim
             break
         state_next, qh, qh_dot = obs.step(state, q_meas, ctx)
         tau = ctrl.torque(ctx, q_meas, qh, qh_dot)
+        if limit is not None:
+            tau = np.clip(tau, -limit, limit)
         if k % every == 0:
             t_rec[j] = t
             rec["q"][j], rec["dq"][j], rec["qh"][j], rec["dqh"][j] = q, v, qh, qh_dot
-            rec["x"][j], rec["xd"][j], rec["e"][j], rec["tau"][j] = ctx.x, ctx.xd, ctx.e, tau
+            x_true = ctx.x if ideal else plant.kinematics(q)[0]
+            rec["x"][j], rec["xd"][j], rec["e"][j] = x_true, ctx.xd, ctx.xd - x_true
+            rec["tau"][j] = tau
             j += 1
         if not np.all(np.isfinite(tau)):
             cause, stop_time = f"non-finite torque ({_fmt_vec('tau', tau, 'N m')})", t
@@ -170,7 +180,7 @@ def run(setup: Setup, *, progress: Callable[[float], None] | None = None) -> Sim
         if np.max(np.abs(q)) > bound:
             cause, stop_time = f"state beyond bound {bound:g}: {_fmt_vec('q', q, 'rad')}", t_next
             break
-        if np.max(np.abs(state)) > bound:
+        if state.size and np.max(np.abs(state)) > bound:
             peak = np.max(np.abs(state))
             cause = f"{obs.name} observer state beyond bound {bound:g} (max {peak:.3g})"
             stop_time = t_next

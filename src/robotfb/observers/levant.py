@@ -1,0 +1,95 @@
+"""Levant's robust exact differentiator (first order; the super-twisting differentiator).
+
+Continuous time (Levant, "Robust exact differentiation via sliding mode technique",
+Automatica 34(3), 1998; parameters lambda_1 = 1.5, lambda_0 = 1.1 from Levant 2003)::
+
+    z0' = -k1 |z0 - q|^(1/2) sign(z0 - q) + z1,   z1' = -k2 Sgn(z0 - q)
+    k1 = lambda_1 L^(1/2),  k2 = lambda_0 L
+
+with ``L`` a bound on |q''| (rad/s^2). The velocity estimate is ``z1``; ``qh = z0``.
+
+Discretisation: implicit (backward) Euler of both set-valued terms, with the prediction error
+taken against the current reading ``q_k`` (the implicit super-twisting discretisation of
+Brogliato, Polyakov & Efimov, IEEE TAC 65(8), 2020, which removes numerical chattering). With
+``w = z0 + dt z1 - q_k`` and ``s = z0+ - q_k`` the step solves
+``s + dt k1 |s|^(1/2) sign(s) + dt^2 k2 Sgn(s) = w`` in closed form::
+
+    |w| <= dt^2 k2 :  s = 0,  Sgn = w / (dt^2 k2)
+    otherwise       :  sqrt|s| = (-dt k1 + sqrt(dt^2 k1^2 + 4 (|w| - dt^2 k2))) / 2,
+                       Sgn = sign(w)
+    z0+ = q_k + s,  z1+ = z1 - dt k2 Sgn
+
+It is exact for constant-velocity motion and does not chatter at 1 kHz.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from robotfb.control.gains import Gains
+from robotfb.control.task_space import TaskContext
+from robotfb.observers.base import Array
+
+
+class LevantOptions(BaseModel):
+    """Options of the Levant differentiator (defaults tuned for planar2 at 1 kHz)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    L: float = Field(100.0, gt=0, description="Lipschitz bound of q' (bound on |q''|), rad/s^2")
+    lambda1: float = Field(1.5, gt=0, description="lambda_1 (Levant 2003)")
+    lambda0: float = Field(1.1, gt=0, description="lambda_0 (Levant 2003)")
+
+
+class LevantObserver:
+    """Levant robust exact differentiator (super-twisting), implicit discretisation."""
+
+    description = "Levant robust exact differentiator (super-twisting), implicit Euler"
+    Options = LevantOptions
+    estimates_position = True
+
+    def __init__(
+        self, n: int, dt: float, gains: Gains, options: LevantOptions | None = None, **kw: Any
+    ) -> None:
+        self.options = o = options if options is not None else LevantOptions(**kw)
+        self.name = "levant"
+        self.n, self.dt = n, float(dt)
+        self._k1 = o.lambda1 * math.sqrt(o.L)
+        self._k2 = o.lambda0 * o.L
+
+    def init(self, q_meas: Array, qh0: Array, aux0: Array) -> Array:
+        """State ``[z0; z1]`` from the first reading, at rest."""
+        return np.concatenate([np.asarray(q_meas, float), np.zeros(self.n)])
+
+    def at_rest_aux(self, q_meas: Array) -> Array:
+        """Unused (the state starts from the first reading, at rest)."""
+        return np.zeros(self.n)
+
+    def step(self, state: Array, q_meas: Array, ctx: TaskContext) -> tuple[Array, Array, Array]:
+        """Implicit super-twisting step; estimates at this sample (they are also the state)."""
+        n, dt, k1, k2 = self.n, self.dt, self._k1, self._k2
+        z0, z1 = state[:n], state[n:]
+        w = z0 + dt * z1 - q_meas
+        thr = dt * dt * k2
+        aw = np.abs(w)
+        inside = aw <= thr
+        root = 0.5 * (-dt * k1 + np.sqrt((dt * k1) ** 2 + 4.0 * np.maximum(aw - thr, 0.0)))
+        s = np.where(inside, 0.0, np.sign(w) * root**2)
+        sg = np.where(inside, w / thr, np.sign(w))
+        z0n = q_meas + s
+        z1n = z1 - dt * k2 * sg
+        return np.concatenate([z0n, z1n]), z0n, z1n
+
+    def describe(self) -> dict[str, Any]:
+        """Settings for the table."""
+        o = self.options
+        return {
+            "L [rad/s^2]": o.L,
+            "lambda1": o.lambda1,
+            "lambda0": o.lambda0,
+            "discretization": "implicit Euler (Brogliato et al. 2020)",
+        }
