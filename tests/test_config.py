@@ -69,7 +69,10 @@ INVALID = [
         "phase = [0, 0, 0]\n",
         "[trajectory] 'paper' has 3 task coordinates, robot 'planar2' has 2",
     ),
-    ('[observer]\nname = "kalmn"\n', "[observer -> name] unknown observer 'kalmn' (available: "),
+    (
+        '[observer]\nname = "kalmn"\n',
+        "[observer -> name] unknown observer 'kalmn'; did you mean 'kalman'? (available: ",
+    ),
 ]
 
 
