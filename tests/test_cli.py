@@ -112,19 +112,21 @@ def test_unknown_names_suggest(opt, name, suggestion):
 def test_diverged_run_exit_1_and_saves(tmp_path):
     f = tmp_path / "partial.csv"
     png = tmp_path / "partial.png"
-    r = invoke(
-        "simulate",
-        "--config",
-        str(_cfg(tmp_path, "[initial]\nq0 = [0.4, 0.0]\n[gains]\nKo1 = 1000\n")),
-        "--save",
-        str(f),
-        "--plot",
-        str(png),
-    )
+    cfg = _cfg(tmp_path, "[trajectory]\ncenter = [0.0, 1.05]\n[simulation]\nduration = 20\n")
+    r = invoke("simulate", "--config", str(cfg), "--save", str(f), "--plot", str(png))
     assert r.exit_code == 1
-    assert "run stopped at t = 0 s" in r.stderr
-    assert "Jacobian near singular" in r.stderr
-    assert f.exists() and png.exists()
+    assert "run stopped at t = 2.531 s: Jacobian near singular" in r.stderr
+    assert "smallest singular value" in r.stderr
+    assert "STOPPED at t = 2.531 s" in r.stdout  # the summary is still printed
+    assert np.loadtxt(f, delimiter=",", skiprows=1).shape[0] == 2531
+    assert png.exists()
+
+
+def test_singular_q0_is_an_input_error(tmp_path):
+    r = invoke("simulate", "--config", str(_cfg(tmp_path, "[initial]\nq0 = [0.4, 0.0]\n")))
+    assert r.exit_code == 2
+    assert "[initial -> q0] [0.4, 0.0] is singular: cond(J) =" in r.stderr
+    assert "Traceback" not in r.output
 
 
 def test_diverged_run_summarised(tmp_path):

@@ -60,12 +60,11 @@ def test_agrees_with_continuous_closed_loop():
     assert diff[-1] < 1e-4
 
 
-def test_singular_start_stops_with_diagnosis():
-    r = simulate({"initial": {"q0": [0.4, 0.0]}})
-    assert not r.completed
-    assert r.stop_time == 0.0
-    assert "Jacobian near singular" in r.stop_cause
-    assert "smallest singular value" in r.stop_cause
+def test_singular_start_is_refused():
+    from robotfb.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=r"\[initial -> q0\] \[0.4, 0.0\] is singular"):
+        simulate({"initial": {"q0": [0.4, 0.0]}})
 
 
 def test_unstable_sampling_stops_beyond_bound():

@@ -4,6 +4,7 @@ A configuration file mirrors these sections (every key optional; the defaults ar
 Section V scenario with this project's documented reconstructions)::
 
     [robot]        name = "planar2"  (+ the robot's own options, e.g. l2 = 0.6)
+    [model]        the controller's model, if not the plant: options overriding [robot]'s
     [trajectory]   name = "paper"    (+ options)
     [observer]     name = "model-free" (+ options)
     [gains]        alpha, Ko1, Ko2 (optional: alpha (Ko1 - alpha)), Ko3, Kc
@@ -224,11 +225,23 @@ class SensingSection(_Section):
     seed: int = Field(0, ge=0, description="seed of the noise generator (same seed, same run)")
 
 
+def _torque_limit(v: Any) -> Any:
+    if v is None or v == "urdf":
+        return v
+    if isinstance(v, str):
+        raise ValueError(f'must be a number, a list of numbers or "urdf" (got {v!r})')
+    return _positive_gain(v)
+
+
 class ActuationSection(_Section):
     """``[actuation]``: actuator limits."""
 
-    torque_limit: PositiveGain | None = Field(
-        None, description="torque saturation per joint, N m (scalar or per joint); none: no limit"
+    torque_limit: Annotated[
+        float | tuple[float, ...] | Literal["urdf"] | None, BeforeValidator(_torque_limit)
+    ] = Field(
+        None,
+        description='torque saturation per joint, N m (scalar or per joint), or "urdf" for '
+        "the URDF effort limits (0 there means no limit); none: no limit",
     )
 
 
@@ -247,6 +260,12 @@ class RunConfig(_Section):
     """A whole run: robot, trajectory, observer, gains, initial conditions, simulation, stops."""
 
     robot: RobotSection = Field(default_factory=RobotSection)
+    model: dict[str, Any] | None = Field(
+        None,
+        description="the controller's model when it differs from the plant: options that "
+        "override [robot]'s (e.g. mass_scale = 1.2, payload = 0.5), or a whole robot section "
+        "with another name",
+    )
     trajectory: TrajectorySection = Field(default_factory=TrajectorySection)
     observer: ObserverSection = Field(default_factory=ObserverSection)
     gains: GainsSection = Field(default_factory=GainsSection)

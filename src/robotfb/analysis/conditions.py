@@ -137,8 +137,8 @@ def state_from(setup: Setup, t: float, q: Array, r: Array, qt: Array, s: Array) 
     alpha = setup.gains.alpha
     xd, xd1 = setup.trajectory.derivatives(t, 1)
     x, J = setup.model.kinematics(q)
-    e = xd - x
-    dq = np.linalg.solve(J, xd1 + alpha * e) - r  # (28)
+    e = setup.controller.task_error(xd, x)
+    dq = setup.controller.task_solve(J, xd1 + alpha * e) - r  # (28)
     qh = q - qt  # (26)
     dqh = dq - (s - alpha * qt)  # (36): qt' = s - alpha qt
     return LoopState(t, q, dq, qh, dqh, np.concatenate([e, r, qt, s]))
@@ -154,7 +154,7 @@ def loop_terms(setup: Setup, st: LoopState) -> tuple[Array, Array]:
     alpha = setup.gains.alpha
     M = m.mass(st.q)
     # (33): M W_J(q, qt')(xd' + alpha e) - alpha M qt' + Vm(q, qt') J^{-1}(xd' + alpha e) + Fd qt'
-    wj = -np.linalg.solve(ctx.J, m.jacobian_dot(st.q, qt_dot) @ ctx.w)
+    wj = -ctrl.task_solve(ctx.J, m.jacobian_dot(st.q, qt_dot) @ ctx.w)
     omega2 = M @ (wj - alpha * qt_dot) + m.coriolis(st.q, qt_dot) @ ctx.w + m.Fd @ qt_dot
     return N, omega2
 
@@ -168,8 +168,8 @@ def initial_z(setup: Setup) -> tuple[Array, Array]:
     g, q0, dq0 = setup.gains, setup.q0, setup.dq0
     xd, xd1 = setup.trajectory.derivatives(0.0, 1)
     x, J = setup.model.kinematics(q0)
-    e0 = xd - x
-    r0 = np.linalg.solve(J, xd1 + g.alpha * e0) - dq0
+    e0 = setup.controller.task_error(xd, x)
+    r0 = setup.controller.task_solve(J, xd1 + g.alpha * e0) - dq0
     qt0 = q0 - setup.qh0
     dqh0 = setup.y0 + g.Ko1 * qt0 + g.Kc * q0  # (24)
     qt_dot0 = dq0 - dqh0

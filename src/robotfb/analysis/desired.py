@@ -44,11 +44,12 @@ def joint_derivatives(
 ) -> tuple[Array, Array, Array]:
     """``(qd', qd'', qd''')`` at joint position ``q`` for task derivatives ``xd', xd'', xd'''``."""
     _, J = robot.kinematics(q)
-    v = np.linalg.solve(J, xd1)
+    solve = getattr(robot, "task_solve", np.linalg.solve)
+    v = solve(J, xd1)
     Jd = robot.jacobian_dot(q, v)
-    a = np.linalg.solve(J, xd2 - Jd @ v)
+    a = solve(J, xd2 - Jd @ v)
     D = (robot.jacobian_dot(q + h * v, v) - robot.jacobian_dot(q - h * v, v)) / (2 * h)
-    j = np.linalg.solve(J, xd3 - 2 * Jd @ a - robot.jacobian_dot(q, a) @ v - D @ v)
+    j = solve(J, xd3 - 2 * Jd @ a - robot.jacobian_dot(q, a) @ v - D @ v)
     return v, a, j
 
 

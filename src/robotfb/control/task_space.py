@@ -84,6 +84,10 @@ class TaskSpaceController:
         self.model = model
         self.trajectory = trajectory
         self.gains = gains
+        # e = xd - x and J^{-1} b, unless the robot defines an orientation error or a
+        # pseudo-inverse (URDF pose tasks, redundant arms)
+        self.task_error = getattr(model, "task_error", _difference)
+        self.task_solve = getattr(model, "task_solve", np.linalg.solve)
 
     def context(
         self,
@@ -95,8 +99,8 @@ class TaskSpaceController:
         """Task-space quantities at time ``t`` (s) and measured joints ``q`` (rad)."""
         xd, xd1, xd2 = self.trajectory.derivatives(t, 2)
         x, J = self.model.kinematics(q)
-        e = xd - x  # (23)
-        w = np.linalg.solve(J, xd1 + self.gains.alpha * e)  # J^{-1}(xd' + alpha e), (28)
+        e = self.task_error(xd, x)  # (23)
+        w = self.task_solve(J, xd1 + self.gains.alpha * e)  # J^{-1}(xd' + alpha e), (28)
         return TaskContext(t, x, J, xd, xd1, xd2, e, w, tau_prev, true_dq)
 
     def torque(self, ctx: TaskContext, q: Array, qh: Array, qh_dot: Array) -> Array:
@@ -107,9 +111,13 @@ class TaskSpaceController:
         Jdot_h = m.jacobian_dot(q, qh_dot)
         # (32): M J^{-1}(xd'' + alpha xd' - Jdot(q, qh') w) - alpha M qh'
         #       + Vm(q, qh') w + Fd qh' + G
-        a = np.linalg.solve(ctx.J, ctx.xd2 + alpha * ctx.xd1 - Jdot_h @ ctx.w)
+        a = self.task_solve(ctx.J, ctx.xd2 + alpha * ctx.xd1 - Jdot_h @ ctx.w)
         omega1 = (
             M @ (a - alpha * qh_dot) + m.coriolis(q, qh_dot) @ ctx.w + m.Fd @ qh_dot + m.gravity(q)
         )
         qt = q - qh  # (26)
         return omega1 + Kc * (ctx.w - qh_dot + alpha * qt) + ctx.J.T @ ctx.e  # (37)
+
+
+def _difference(xd: Array, x: Array) -> Array:
+    return xd - x

@@ -72,24 +72,37 @@ class RobotBase:
         h = self.coriolis(q, v) @ v + self.gravity(q) + self.Fd @ v  # type: ignore[attr-defined]
         return np.linalg.solve(M, tau - h)
 
+    def task_error(self, xd: Array, x: Array) -> Array:
+        """Task error (23) ``e = xd - x`` (robots with orientation tasks override this)."""
+        return xd - x
+
+    def task_solve(self, J: Array, b: Array) -> Array:
+        """``J^{-1} b`` (robots with a non-square J override this with a pseudo-inverse)."""
+        return np.linalg.solve(J, b)
+
     def inverse_kinematics(
-        self, x: Array, q_guess: Array, *, tol: float = 1e-12, max_iter: int = 100
+        self, x: Array, q_guess: Array, *, tol: float = 1e-12, max_iter: int = 200
     ) -> Array:
-        """Joint position with ``f(q) = x`` by damped Newton iterations from ``q_guess``.
+        """Joint position with ``task_error(x, f(q)) = 0`` by Newton iterations from ``q_guess``.
+
+        For a redundant robot the minimum-norm step keeps the solution near ``q_guess``.
 
         Raises
         ------
         RuntimeError
-            When the iteration does not reach ``tol`` (m) in ``max_iter`` steps.
+            When the iteration does not reach ``tol`` in ``max_iter`` steps.
         """
         q = np.array(q_guess, dtype=float)
+        err = np.full(len(x), np.inf)
         for _ in range(max_iter):
             xq, J = self.kinematics(q)  # type: ignore[attr-defined]
-            err = x - xq
+            err = self.task_error(x, xq)
             if np.linalg.norm(err) < tol:
                 return q
-            lam = 1e-9
-            q = q + J.T @ np.linalg.solve(J @ J.T + lam * np.eye(len(x)), err)
+            lam = 1e-10
+            step = J.T @ np.linalg.solve(J @ J.T + lam * np.eye(len(err)), err)
+            scale = min(1.0, 0.5 / max(np.abs(step).max(), 1e-300))  # at most 0.5 rad a step
+            q = q + scale * step
         raise RuntimeError(
             f"inverse kinematics did not converge (|x - f(q)| = {np.linalg.norm(err):.3g} m)"
         )

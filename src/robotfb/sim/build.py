@@ -10,7 +10,7 @@ import numpy as np
 from pydantic import ValidationError
 
 from robotfb import registry
-from robotfb.config import RunConfig, _PluginSection, format_validation_error
+from robotfb.config import RobotSection, RunConfig, _PluginSection, format_validation_error
 from robotfb.control.gains import Gains
 from robotfb.control.task_space import TaskSpaceController
 from robotfb.errors import ConfigError, UnknownNameError
@@ -39,19 +39,40 @@ def _load(reg: registry.Registry, name: str, where: str, source: str | None) -> 
         raise UnknownNameError(f"{source}: [{where} -> name] {exc}") from exc
 
 
-def build_robot(section: _PluginSection, source: str | None = None) -> Robot:
+def build_robot(section: _PluginSection, source: str | None = None, where: str = "robot") -> Robot:
     """The robot named in ``section`` with its options."""
-    cls = _load(registry.robots, section.name, "robot", source)
+    cls = _load(registry.robots, section.name, where, source)
     try:
-        return cls(_options(cls, section, "robot", source))
+        return cls(_options(cls, section, where, source))
     except (ValueError, OSError) as exc:
-        raise ConfigError(f"{_src(source)}[robot] {exc}") from exc
+        msg = str(exc)
+        head, sep, rest = msg.partition(": ")
+        if sep and head.isidentifier():  # "field: message" from the robot: name the field
+            raise ConfigError(f"{_src(source)}[{where} -> {head}] {rest}") from exc
+        raise ConfigError(f"{_src(source)}[{where}] {msg}") from exc
 
 
-def build_trajectory(section: _PluginSection, source: str | None = None) -> Trajectory:
-    """The trajectory named in ``section`` with its options."""
+def _model_section(cfg: RunConfig) -> RobotSection:
+    """The controller's model: [robot] with [model]'s options on top (or [model] alone when it
+    names another robot)."""
+    assert cfg.model is not None
+    name = cfg.model.get("name", cfg.robot.name)
+    base = {"name": cfg.robot.name, **cfg.robot.options} if name == cfg.robot.name else {}
+    return RobotSection.model_validate({**base, **cfg.model})
+
+
+def build_trajectory(
+    section: _PluginSection, source: str | None = None, x0: Array | None = None
+) -> Trajectory:
+    """The trajectory named in ``section``; ``x0`` (the initial task position) is passed to
+    trajectories whose constructor takes it (those defined relative to the initial pose)."""
     cls = _load(registry.trajectories, section.name, "trajectory", source)
-    return cls(_options(cls, section, "trajectory", source))
+    opts = _options(cls, section, "trajectory", source)
+    extra = {"x0": x0} if "x0" in inspect.signature(cls).parameters else {}
+    try:
+        return cls(opts, **extra)
+    except ValueError as exc:
+        raise ConfigError(f"{_src(source)}[trajectory] {section.name}: {exc}") from exc
 
 
 def build_observer(
@@ -122,10 +143,27 @@ class Setup:
 def build(cfg: RunConfig, source: str | None = None) -> Setup:
     """Build and cross-check every block of a run (joint counts, vector lengths)."""
     plant = build_robot(cfg.robot, source)
-    model = plant  # the controller's model; a separate model section comes with URDF robots
+    model = plant if cfg.model is None else build_robot(_model_section(cfg), source, "model")
     n = plant.n
     rname = f"robot {plant.name!r}"
-    traj = build_trajectory(cfg.trajectory, source)
+    if model.n != n:
+        raise ConfigError(f"{_src(source)}[model] has {model.n} joints, the robot has {n}")
+    ic = cfg.initial
+    q0 = plant.default_q0() if ic.q0 is None else _vec(ic.q0, n, "initial -> q0", source, rname)
+    try:
+        x0, J0 = model.kinematics(q0)
+        sv0 = np.linalg.svd(J0, compute_uv=False)
+    except np.linalg.LinAlgError:
+        sv0 = np.zeros(2)
+    if sv0[-1] <= sv0[0] / cfg.stop.max_condition:
+        cond = sv0[0] / sv0[-1] if sv0[-1] > 0 else float("inf")
+        where = "initial -> q0" if ic.q0 is not None else "robot -> q0"
+        raise ConfigError(
+            f"{_src(source)}[{where}] {q0.tolist()} is singular: cond(J) = {cond:.3g} > "
+            f"{cfg.stop.max_condition:g} (smallest singular value {sv0[-1]:.3g}); choose "
+            "another initial configuration"
+        )
+    traj = build_trajectory(cfg.trajectory, source, x0)
     if traj.n != n:
         raise ConfigError(
             f"{_src(source)}[trajectory] {traj.name!r} has {traj.n} task coordinates, "
@@ -143,15 +181,22 @@ def build(cfg: RunConfig, source: str | None = None) -> Setup:
         Ko3=_vec(g.Ko3, n, "gains -> Ko3", source, rname),
         Kc=_vec(g.Kc, n, "gains -> Kc", source, rname),
     )
-    ic = cfg.initial
-    q0 = plant.default_q0() if ic.q0 is None else _vec(ic.q0, n, "initial -> q0", source, rname)
     controller = TaskSpaceController(model, traj, gains)
     sn = cfg.sensing
     sensor = Sensor(n, sn.counts_per_rev, sn.noise_std, sn.delay, sn.seed)
     limit = cfg.actuation.torque_limit
-    torque_limit = (
-        None if limit is None else _vec(limit, n, "actuation -> torque_limit", source, rname)
-    )
+    if limit == "urdf":
+        eff = getattr(plant, "effort_limit", None)
+        if eff is None:
+            raise ConfigError(
+                f'{_src(source)}[actuation -> torque_limit] "urdf" needs a URDF robot '
+                f"({rname} has no effort limits)"
+            )
+        torque_limit = None if np.all(np.isinf(eff)) else np.asarray(eff, float)
+    elif limit is None:
+        torque_limit = None
+    else:
+        torque_limit = _vec(limit, n, "actuation -> torque_limit", source, rname)
     observer = build_observer(
         cfg.observer, n, cfg.simulation.dt, gains, source, sensor=sensor, model=model
     )

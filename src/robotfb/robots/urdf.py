@@ -1,0 +1,251 @@
+"""Any fixed-base URDF robot through Pinocchio.
+
+Dynamics (12) from Pinocchio: ``M`` by CRBA, ``Vm`` by ``computeCoriolisMatrix`` (the
+Christoffel form, so Property 4 holds), ``G`` by ``computeGeneralizedGravity``, the plant by ABA.
+Pinocchio's ABA ignores the URDF's joint damping, so it is applied here as the viscous friction
+``Fd`` of (12), in the plant and in the controller's model (``friction`` overrides it).
+
+Task coordinates of the end-effector frame (Jacobians in ``LOCAL_WORLD_ALIGNED``, ``Jdot`` from
+``computeJointJacobiansTimeVariation`` / ``getFrameJacobianTimeVariation``):
+
+- ``planar``: two chosen Cartesian axes of the frame origin (planar chains), m;
+- ``position``: the frame origin in 3-D, m;
+- ``pose``: position and orientation; ``x = [p; log3(R)]`` and the orientation error is the SO(3)
+  log map ``log3(Rd R^T)`` (world frame), with the angular velocity as its rate;
+- ``auto`` (default): planar for 2 joints, position for 3 to 5, pose for 6 or more.
+
+With more joints than task coordinates ``J^{-1}`` is replaced by the damped pseudo-inverse
+``J^T (J J^T + lambda^2 I)^{-1}`` (the paper's theorem assumes a square J); fewer joints than
+task coordinates is an error.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+from robotfb.robots.base import Array, RobotBase
+
+
+class UrdfOptions(BaseModel):
+    """Options of a URDF robot."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    path: str = Field(..., description="URDF file")
+    frame: str | None = Field(None, description="end-effector frame; default: the last frame")
+    task: Literal["auto", "planar", "position", "pose"] = Field("auto", description="task mode")
+    axes: str = Field("xz", description="planar task: the two Cartesian axes, e.g. 'xz'")
+    q0: tuple[float, ...] | None = Field(None, description="initial joints, rad; default neutral")
+    friction: float | tuple[float, ...] | None = Field(
+        None, description="viscous friction Fd, N m s/rad; default: the URDF joint damping"
+    )
+    gravity: tuple[float, float, float] = Field(
+        (0.0, 0.0, -9.81), description="gravity vector in the world frame, m/s^2"
+    )
+    mass_scale: float = Field(1.0, gt=0, description="scale every link's mass and inertia")
+    payload: float = Field(0.0, ge=0, description="point mass added at the end-effector, kg")
+    damping: float = Field(1e-3, ge=0, description="lambda of the damped pseudo-inverse")
+    name: str | None = Field(None, description="display name (default: the file name)")
+
+    @field_validator("axes")
+    @classmethod
+    def _axes(cls, v: str) -> str:
+        if len(v) != 2 or len(set(v)) != 2 or not set(v) <= set("xyz"):
+            raise ValueError(f"must be two different axes among x, y, z (got {v!r})")
+        return v
+
+
+class UrdfRobot(RobotBase):
+    """A URDF robot through Pinocchio (CRBA, Coriolis matrix, gravity, ABA, frame Jacobians)."""
+
+    description = "any fixed-base URDF through Pinocchio (--robot urdf:PATH)"
+    Options = UrdfOptions
+
+    def __init__(self, options: UrdfOptions | None = None, **kwargs: Any) -> None:
+        import pinocchio as pin
+
+        opts = options if options is not None else UrdfOptions(**kwargs)
+        self.options = opts
+        self._pin = pin
+        path = Path(opts.path).expanduser()
+        if not path.is_file():
+            raise ValueError(f"path: no such URDF file: {path}")
+        try:
+            model = pin.buildModelFromUrdf(str(path))
+        except Exception as exc:  # Pinocchio raises ValueError/RuntimeError on bad XML
+            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            raise ValueError(f"path: {path} is not a valid URDF: {first}") from None
+        if model.nq != model.nv:
+            raise ValueError(
+                f"path: {path.name} has joints whose configuration is not one angle "
+                f"(nq = {model.nq}, nv = {model.nv}; e.g. continuous joints); not supported"
+            )
+        if model.nv == 0:
+            raise ValueError(f"path: {path.name} has no movable joint")
+        self.name = opts.name or path.stem
+        self.path = path
+        self.n = n = model.nv
+        model.gravity.linear = np.asarray(opts.gravity, float)
+        if opts.mass_scale != 1.0:
+            for i in range(1, model.njoints):
+                model.inertias[i] = pin.Inertia(
+                    model.inertias[i].mass * opts.mass_scale,
+                    model.inertias[i].lever,
+                    model.inertias[i].inertia * opts.mass_scale,
+                )
+        names = [f.name for f in model.frames]
+        frame = opts.frame or names[-1]
+        if not model.existFrame(frame):
+            raise ValueError(
+                f"frame: no frame {frame!r} in {path.name} (frames: {', '.join(names)})"
+            )
+        self.frame = frame
+        self.fid = model.getFrameId(frame)
+        if opts.payload > 0:
+            f = model.frames[self.fid]
+            placement = f.placement
+            parent = f.parentJoint if hasattr(f, "parentJoint") else f.parent
+            model.appendBodyToJoint(
+                parent,
+                pin.Inertia(opts.payload, placement.translation, np.zeros((3, 3))),
+                pin.SE3.Identity(),
+            )
+        self.model = model
+        self.data = model.createData()
+        task = opts.task
+        if task == "auto":
+            task = "planar" if n == 2 else ("position" if n < 6 else "pose")
+        self.task = task
+        if task == "planar":
+            self._rows = ["xyz".index(a) for a in opts.axes]
+            self.task_labels = tuple(opts.axes)
+        elif task == "position":
+            self._rows = [0, 1, 2]
+            self.task_labels = ("x", "y", "z")
+        else:
+            self._rows = list(range(6))
+            self.task_labels = ("x", "y", "z", "rx", "ry", "rz")
+        self.m = len(self._rows)
+        if n < self.m:
+            raise ValueError(
+                f"task: {path.name} has {n} joints, fewer than the {self.m} coordinates of the "
+                f"{task!r} task"
+            )
+        self.redundant = n > self.m
+        self._lam2 = opts.damping**2
+        if opts.friction is None:
+            fd = np.asarray(model.damping, float).copy()
+            self.friction_source = "URDF joint damping"
+        else:
+            fd = np.broadcast_to(np.asarray(opts.friction, float), (n,)).copy()
+            self.friction_source = "[robot] friction"
+        self.Fd = np.diag(fd)
+        lim = np.asarray(model.effortLimit, float).copy()
+        self.effort_limit = np.where(lim > 0, lim, np.inf)  # 0 in a URDF means "no limit"
+        if opts.q0 is not None and len(opts.q0) != n:
+            raise ValueError(f"q0: has {len(opts.q0)} values, {path.name} has {n} joints")
+        self._q0 = np.asarray(opts.q0, float) if opts.q0 is not None else pin.neutral(model).copy()
+
+    # -- task space ------------------------------------------------------------------------
+    def _placement(self, q: Array) -> Any:
+        pin = self._pin
+        pin.forwardKinematics(self.model, self.data, q)
+        return pin.updateFramePlacement(self.model, self.data, self.fid)
+
+    def kinematics(self, q: Array) -> tuple[Array, Array]:
+        """Task coordinates and their Jacobian (LOCAL_WORLD_ALIGNED) at ``q``."""
+        pin = self._pin
+        M = self._placement(q)
+        J6 = pin.computeFrameJacobian(
+            self.model, self.data, q, self.fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        )
+        if self.task == "pose":
+            x = np.concatenate([M.translation, pin.log3(M.rotation)])
+        else:
+            x = M.translation[self._rows].copy()
+        return x, J6[self._rows].copy()
+
+    def jacobian_dot(self, q: Array, v: Array) -> Array:
+        """``Jdot(q, v)`` of the task Jacobian (LOCAL_WORLD_ALIGNED)."""
+        pin = self._pin
+        pin.computeJointJacobiansTimeVariation(self.model, self.data, q, v)
+        pin.updateFramePlacement(self.model, self.data, self.fid)
+        dJ = pin.getFrameJacobianTimeVariation(
+            self.model, self.data, self.fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        )
+        return dJ[self._rows].copy()
+
+    def task_error(self, xd: Array, x: Array) -> Array:
+        """``xd - x``; for the pose task the orientation part is ``log3(Rd R^T)``."""
+        if self.task != "pose":
+            return xd - x
+        pin = self._pin
+        rot = pin.log3(pin.exp3(xd[3:]) @ pin.exp3(x[3:]).T)
+        return np.concatenate([xd[:3] - x[:3], rot])
+
+    def task_solve(self, J: Array, b: Array) -> Array:
+        """``J^{-1} b``, or the damped pseudo-inverse for a redundant robot."""
+        if not self.redundant:
+            return np.linalg.solve(J, b)
+        return J.T @ np.linalg.solve(J @ J.T + self._lam2 * np.eye(self.m), b)
+
+    # -- dynamics ----------------------------------------------------------------------------
+    def mass(self, q: Array) -> Array:
+        """M(q) by CRBA (symmetrised), kg m^2."""
+        M = self._pin.crba(self.model, self.data, q)
+        return np.triu(M) + np.triu(M, 1).T
+
+    def coriolis(self, q: Array, v: Array) -> Array:
+        """Vm(q, v) by Pinocchio's computeCoriolisMatrix (Christoffel form)."""
+        return self._pin.computeCoriolisMatrix(self.model, self.data, q, v).copy()
+
+    def gravity(self, q: Array) -> Array:
+        """G(q) by computeGeneralizedGravity, N m."""
+        return self._pin.computeGeneralizedGravity(self.model, self.data, q).copy()
+
+    def forward_dynamics(self, q: Array, v: Array, tau: Array) -> Array:
+        """q'' by ABA with the viscous friction Fd v subtracted from tau."""
+        return self._pin.aba(self.model, self.data, q, v, tau - self.Fd @ v).copy()
+
+    def inverse_kinematics(self, x: Array, q_guess: Array, **kw: Any) -> Array:
+        """Numerical inverse kinematics (damped Newton on the task error) from ``q_guess``."""
+        return super().inverse_kinematics(x, q_guess, **kw)
+
+    def default_q0(self) -> Array:
+        """``[robot] q0``, else Pinocchio's neutral configuration."""
+        return self._q0.copy()
+
+    def frames(self) -> list[str]:
+        """Names of every frame of the model."""
+        return [f.name for f in self.model.frames]
+
+    def describe(self) -> dict[str, Any]:
+        """Model parameters for the settings table."""
+        out: dict[str, Any] = {
+            "model": f"URDF {self.path} through Pinocchio",
+            "joints": self.n,
+            "end-effector frame": self.frame,
+            "task": f"{self.task} ({', '.join(self.task_labels)})",
+            "friction Fd [N m s/rad]": np.diag(self.Fd).tolist(),
+            "friction from": self.friction_source,
+            "gravity [m/s^2]": list(self.options.gravity),
+            "effort limits [N m]": [
+                x if math.isfinite(x) else "none" for x in self.effort_limit.tolist()
+            ],
+        }
+        if self.options.mass_scale != 1.0:
+            out["mass scale"] = self.options.mass_scale
+        if self.options.payload:
+            out["payload [kg]"] = self.options.payload
+        if self.redundant:
+            out["redundant"] = (
+                f"J is {self.m}x{self.n}: damped pseudo-inverse (lambda = "
+                f"{self.options.damping:g}) in place of J^-1; the paper's theorem assumes a "
+                "square J"
+            )
+        return out
