@@ -327,14 +327,47 @@ def format_validation_error(
     return "\n".join(lines)
 
 
+def with_robot_defaults(data: dict[str, Any]) -> dict[str, Any]:
+    """``data`` on top of the robot plugin's ``run_defaults`` (trajectory, initial, ...).
+
+    A plugin section (robot, trajectory, observer) that the user names differently from the
+    default replaces the default section whole.
+    """
+    robot = data.get("robot", {})
+    name = robot.get("name", "planar2") if isinstance(robot, dict) else None
+    if not isinstance(name, str):
+        return data
+    from robotfb import registry
+
+    try:
+        cls = registry.robots.load(name)
+    except Exception:  # an unknown robot is reported when the run is built
+        return data
+    defaults = getattr(cls, "run_defaults", None)
+    if not defaults:
+        return data
+    out = dict(data)
+    for key, dval in defaults.items():
+        uval = out.get(key)
+        if uval is None:
+            out[key] = dval
+        elif isinstance(uval, dict) and isinstance(dval, dict):
+            if "name" in dval and uval.get("name", dval["name"]) != dval["name"]:
+                continue
+            out[key] = deep_merge(dval, uval)
+    return out
+
+
 def parse_config(data: dict[str, Any], source: str | None = None) -> RunConfig:
-    """Validate a plain dict (e.g. read from TOML) into a :class:`RunConfig`.
+    """Validate a plain dict (e.g. read from TOML) into a :class:`RunConfig`, on top of the
+    robot plugin's run defaults.
 
     Raises
     ------
     ConfigError
         With one line per problem, each naming its place.
     """
+    data = with_robot_defaults(data)
     try:
         return RunConfig.model_validate(data)
     except ValidationError as exc:

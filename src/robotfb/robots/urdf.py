@@ -51,6 +51,9 @@ class UrdfOptions(BaseModel):
     payload: float = Field(0.0, ge=0, description="point mass added at the end-effector, kg")
     damping: float = Field(1e-3, ge=0, description="lambda of the damped pseudo-inverse")
     name: str | None = Field(None, description="display name (default: the file name)")
+    locked_joints: tuple[str, ...] = Field(
+        (), description="joints locked at their neutral position (e.g. gripper fingers)"
+    )
 
     @field_validator("axes")
     @classmethod
@@ -65,6 +68,12 @@ class UrdfRobot(RobotBase):
 
     description = "any fixed-base URDF through Pinocchio (--robot urdf:PATH)"
     Options = UrdfOptions
+    #: run defaults under the user's configuration: a trajectory relative to the initial pose
+    #: (the paper's is planar) and the observer started at rest at the first reading
+    run_defaults: dict[str, Any] = {  # noqa: RUF012
+        "trajectory": {"name": "circle"},
+        "initial": {"observer_init": "at-rest"},
+    }
 
     def __init__(self, options: UrdfOptions | None = None, **kwargs: Any) -> None:
         import pinocchio as pin
@@ -80,6 +89,15 @@ class UrdfRobot(RobotBase):
         except Exception as exc:  # Pinocchio raises ValueError/RuntimeError on bad XML
             first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
             raise ValueError(f"path: {path} is not a valid URDF: {first}") from None
+        if opts.locked_joints:
+            missing = [j for j in opts.locked_joints if not model.existJointName(j)]
+            if missing:
+                raise ValueError(
+                    f"locked_joints: no joint {missing[0]!r} in {path.name} "
+                    f"(joints: {', '.join(list(model.names)[1:])})"
+                )
+            ids = [model.getJointId(j) for j in opts.locked_joints]
+            model = pin.buildReducedModel(model, ids, pin.neutral(model))
         if model.nq != model.nv:
             raise ValueError(
                 f"path: {path.name} has joints whose configuration is not one angle "
