@@ -78,7 +78,12 @@ def _overrides(
     if torque_limit is not None:
         out["actuation"] = {"torque_limit": torque_limit}
     for key, name in (("robot", robot), ("observer", observer), ("trajectory", trajectory)):
-        if name is not None and base.get(key, {}).get("name") != name:
+        if name is None:
+            continue
+        plugin, sep, arg = name.partition(":")
+        if key == "robot" and sep:  # --robot urdf:PATH
+            out[key] = {"name": plugin, "path": arg}
+        elif base.get(key, {}).get("name") != name:
             out[key] = {"name": name}
     sim: dict[str, Any] = {}
     if dt is not None:
@@ -108,7 +113,10 @@ ConfigOpt = Annotated[
     Path | None, typer.Option("--config", "-c", help="TOML run configuration (see examples/).")
 ]
 RobotOpt = Annotated[
-    str | None, typer.Option("--robot", "-r", help="Robot name (robotfb robots). Default planar2.")
+    str | None,
+    typer.Option(
+        "--robot", "-r", help="Robot name (robotfb robots) or urdf:PATH. Default planar2."
+    ),
 ]
 ObserverOpt = Annotated[
     str | None,

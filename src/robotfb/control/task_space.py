@@ -76,10 +76,11 @@ class TaskSpaceController:
     """
 
     def __init__(self, model: Robot, trajectory: Trajectory, gains: Gains) -> None:
-        if trajectory.n != model.n:
+        m = int(getattr(model, "m", model.n))
+        if trajectory.n != m:
             raise ValueError(
                 f"trajectory {trajectory.name!r} has {trajectory.n} task coordinates, "
-                f"robot {model.name!r} has {model.n}"
+                f"robot {model.name!r} has {m}"
             )
         self.model = model
         self.trajectory = trajectory

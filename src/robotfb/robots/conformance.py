@@ -16,6 +16,13 @@ def _fd(fun, q: Array, d: Array, h: float = 1e-6) -> Array:
     return (fun(q + h * d) - fun(q - h * d)) / (2 * h)
 
 
+def _fd_task(robot: Robot, q: Array, d: Array, h: float = 1e-6) -> Array:
+    """Task velocity along d by central differences of the task error (orientation tasks: the
+    log map of the relative rotation, i.e. the angular velocity)."""
+    err = getattr(robot, "task_error", lambda a, b: a - b)
+    return err(robot.kinematics(q + h * d)[0], robot.kinematics(q - h * d)[0]) / (2 * h)
+
+
 def check_robot(robot: Robot, q: Array, v: Array) -> dict[str, float]:
     """Largest errors of one robot at one state ``(q, v)``.
 
@@ -30,9 +37,7 @@ def check_robot(robot: Robot, q: Array, v: Array) -> dict[str, float]:
     rng = np.random.default_rng(0)
     n = robot.n
     _, J = robot.kinematics(q)
-    J_fd = np.column_stack(
-        [_fd(lambda p: robot.kinematics(p)[0], q, np.eye(n)[i]) for i in range(n)]
-    )
+    J_fd = np.column_stack([_fd_task(robot, q, np.eye(n)[i]) for i in range(n)])
     Jdot_fd = _fd(lambda p: robot.kinematics(p)[1], q, v)
     M = robot.mass(q)
     Mdot = _fd(robot.mass, q, v)

@@ -10,8 +10,10 @@ Task coordinates of the end-effector frame (Jacobians in ``LOCAL_WORLD_ALIGNED``
 
 - ``planar``: two chosen Cartesian axes of the frame origin (planar chains), m;
 - ``position``: the frame origin in 3-D, m;
-- ``pose``: position and orientation; ``x = [p; log3(R)]`` and the orientation error is the SO(3)
-  log map ``log3(Rd R^T)`` (world frame), with the angular velocity as its rate;
+- ``pose``: position and orientation; ``x = [p; log3(R0^T R)]`` (the rotation vector relative to
+  the orientation R0 at the robot's q0, far from the log map's singularity at pi) and the
+  orientation error is the SO(3) log map ``log3(Rd R^T)`` (world frame), with the angular
+  velocity as its rate;
 - ``auto`` (default): planar for 2 joints, position for 3 to 5, pose for 6 or more.
 
 With more joints than task coordinates ``J^{-1}`` is replaced by the damped pseudo-inverse
@@ -78,7 +80,7 @@ class UrdfRobot(RobotBase):
     def __init__(self, options: UrdfOptions | None = None, **kwargs: Any) -> None:
         import pinocchio as pin
 
-        opts = options if options is not None else UrdfOptions(**kwargs)
+        opts = options if options is not None else self.Options(**kwargs)
         self.options = opts
         self._pin = pin
         path = Path(opts.path).expanduser()
@@ -168,6 +170,9 @@ class UrdfRobot(RobotBase):
         if opts.q0 is not None and len(opts.q0) != n:
             raise ValueError(f"q0: has {len(opts.q0)} values, {path.name} has {n} joints")
         self._q0 = np.asarray(opts.q0, float) if opts.q0 is not None else pin.neutral(model).copy()
+        # orientation coordinates are rotation vectors relative to the orientation at q0, so
+        # that they stay far from the log map singularity at pi
+        self._Rref = self._placement(self._q0).rotation.copy()
 
     # -- task space ------------------------------------------------------------------------
     def _placement(self, q: Array) -> Any:
@@ -183,7 +188,7 @@ class UrdfRobot(RobotBase):
             self.model, self.data, q, self.fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         )
         if self.task == "pose":
-            x = np.concatenate([M.translation, pin.log3(M.rotation)])
+            x = np.concatenate([M.translation, pin.log3(self._Rref.T @ M.rotation)])
         else:
             x = M.translation[self._rows].copy()
         return x, J6[self._rows].copy()
@@ -203,7 +208,8 @@ class UrdfRobot(RobotBase):
         if self.task != "pose":
             return xd - x
         pin = self._pin
-        rot = pin.log3(pin.exp3(xd[3:]) @ pin.exp3(x[3:]).T)
+        R_ref = self._Rref
+        rot = pin.log3(R_ref @ pin.exp3(xd[3:]) @ pin.exp3(x[3:]).T @ R_ref.T)
         return np.concatenate([xd[:3] - x[:3], rot])
 
     def task_solve(self, J: Array, b: Array) -> Array:

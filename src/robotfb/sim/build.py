@@ -52,6 +52,11 @@ def build_robot(section: _PluginSection, source: str | None = None, where: str =
         raise ConfigError(f"{_src(source)}[{where}] {msg}") from exc
 
 
+def task_dim(robot: Robot) -> int:
+    """Number of task coordinates (``robot.m`` when it differs from the joint count)."""
+    return int(getattr(robot, "m", robot.n))
+
+
 def _model_section(cfg: RunConfig) -> RobotSection:
     """The controller's model: [robot] with [model]'s options on top (or [model] alone when it
     names another robot)."""
@@ -164,10 +169,11 @@ def build(cfg: RunConfig, source: str | None = None) -> Setup:
             "another initial configuration"
         )
     traj = build_trajectory(cfg.trajectory, source, x0)
-    if traj.n != n:
+    m = task_dim(model)
+    if traj.n != m:
         raise ConfigError(
             f"{_src(source)}[trajectory] {traj.name!r} has {traj.n} task coordinates, "
-            f"robot {plant.name!r} has {n}"
+            f"robot {plant.name!r} has {m}"
         )
     g = cfg.gains
     gains = Gains(

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from robotfb.config import RunConfig
-from robotfb.sim.build import Setup, build
+from robotfb.sim.build import Setup, build, task_dim
 from robotfb.sim.integrators import INTEGRATORS
 from robotfb.sim.result import SimResult
 
@@ -112,7 +112,9 @@ def run(setup: Setup, *, progress: Callable[[float], None] | None = None) -> Sim
     n_steps = math.floor(sim.duration / dt + 1e-9)
     every = sim.record_every
     m = n_steps // every + 1
-    rec = {k: np.empty((m, n)) for k in ("q", "dq", "qh", "dqh", "x", "xd", "e", "tau")}
+    nt = task_dim(setup.model)
+    rec = {k: np.empty((m, n)) for k in ("q", "dq", "qh", "dqh", "tau")}
+    rec.update({k: np.empty((m, nt)) for k in ("x", "xd", "e")})
     t_rec = np.empty(m)
 
     plant, ctrl, obs = setup.plant, setup.controller, setup.observer
@@ -156,7 +158,8 @@ def run(setup: Setup, *, progress: Callable[[float], None] | None = None) -> Sim
             t_rec[j] = t
             rec["q"][j], rec["dq"][j], rec["qh"][j], rec["dqh"][j] = q, v, qh, qh_dot
             x_true = ctx.x if ideal else plant.kinematics(q)[0]
-            rec["x"][j], rec["xd"][j], rec["e"][j] = x_true, ctx.xd, ctx.xd - x_true
+            e_true = ctx.e if ideal else ctrl.task_error(ctx.xd, x_true)
+            rec["x"][j], rec["xd"][j], rec["e"][j] = x_true, ctx.xd, e_true
             rec["tau"][j] = tau
             j += 1
         if not np.all(np.isfinite(tau)):

@@ -1,0 +1,95 @@
+"""The stock robots: registered, conformant, and tracking their default trajectories."""
+
+import numpy as np
+import pytest
+from robotfb_stock.locate import robots_dir
+
+from robotfb import registry, simulate
+from robotfb.robots.conformance import check_robot
+
+STOCK = ["ur5", "panda", "z1", "so101", "xarm7", "double-pendulum"]
+
+
+def test_urdfs_found_without_a_loader():
+    d = robots_dir()
+    assert d.parts[-4:] == ("cmeel.prefix", "share", "example-robot-data", "robots")
+
+
+@pytest.mark.parametrize("name", STOCK)
+def test_registered_by_this_package(name):
+    info = {i.name: i for i in registry.robots.info()}
+    assert info[name].package == "robotfb-stock" and info[name].error is None
+
+
+@pytest.mark.parametrize("name", STOCK)
+def test_conformance(name):
+    robot = registry.robots.load(name)()
+    rng = np.random.default_rng(1)
+    for _ in range(2):
+        q = robot.default_q0() + rng.uniform(-0.2, 0.2, robot.n)
+        v = rng.uniform(-1, 1, robot.n)
+        r = check_robot(robot, q, v)
+        assert r["jacobian"] < 1e-6, r
+        assert r["jacobian_dot"] < 1e-6 and r["property4"] < 1e-7 and r["forward_dynamics"] < 1e-9
+        assert r["mass_min_eig"] > 0
+
+
+def test_pose_error_is_the_log_map():
+    robot = registry.robots.load("ur5")()
+    x, _ = robot.kinematics(robot.default_q0())
+    import pinocchio as pin
+
+    np.testing.assert_allclose(x[3:], 0.0, atol=1e-12)  # orientation relative to R(q0)
+    R = robot._placement(robot.default_q0()).rotation
+    Rd = pin.exp3(np.array([0.0, 0.0, 0.01])) @ R  # rotate by 0.01 rad about world z
+    xd = np.concatenate([x[:3] + np.array([0.001, 0, 0]), pin.log3(R.T @ Rd)])
+    np.testing.assert_allclose(robot.task_error(xd, x), [0.001, 0, 0, 0, 0, 0.01], atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("name", "m", "redundant"),
+    [
+        ("ur5", 6, False),
+        ("panda", 6, True),
+        ("z1", 6, False),
+        ("so101", 3, True),
+        ("xarm7", 6, True),
+        ("double-pendulum", 2, False),
+    ],
+)
+def test_task_modes(name, m, redundant):
+    robot = registry.robots.load(name)()
+    assert robot.m == m and robot.redundant is redundant
+    assert ("redundant" in robot.describe()) is redundant
+
+
+# final |e| after the default 20 s (measured values in the README), with margin
+LIMITS = {
+    "ur5": 1e-4,
+    "panda": 1e-4,
+    "z1": 1e-4,
+    "so101": 1e-4,
+    "xarm7": 2e-4,
+    "double-pendulum": 1e-4,
+}
+
+
+@pytest.mark.parametrize("name", STOCK)
+def test_tracks_its_default_trajectory(name):
+    r = simulate({"robot": {"name": name}})
+    assert r.completed, r.stop_cause
+    assert r.t[-1] == pytest.approx(20.0)
+    m = r.metrics()
+    assert m["final_abs_e"] < LIMITS[name]
+    assert m["rms_abs_e_tail"] < 3 * LIMITS[name]
+
+
+def test_check_gains_runs_on_a_urdf_arm():
+    from robotfb.analysis.conditions import check_gains
+    from robotfb.config import load_config
+    from robotfb.sim.build import build
+
+    s = build(load_config(overrides={"robot": {"name": "ur5"}, "simulation": {"duration": 5.0}}))
+    c = check_gains(s, samples=50, local_starts=1, local_evals=50, grid_step=0.05)
+    assert len(c.zeta_N1) == 6 and all(np.isfinite(c.zeta_N1))
+    assert np.isfinite(c.bounds.rho_o) and c.bounds.valid_samples > 0
