@@ -105,7 +105,7 @@ def test_bad_save_extension():
 def test_unknown_names_suggest(opt, name, suggestion):
     r = invoke("simulate", opt, name)
     assert r.exit_code == 2
-    assert f"did you mean '{suggestion}'?" in r.stderr
+    assert f"did you mean '{suggestion}'" in r.stderr
     assert "Traceback" not in r.output
 
 

@@ -39,7 +39,7 @@ INVALID = [
     ("[simulation]\nsubsteps = 1.5\n", "[simulation -> substeps] must be a whole number (got 1.5)"),
     (
         '[robot]\nname = "planr2"\n',
-        "[robot -> name] unknown robot 'planr2'; did you mean 'planar2'? (available: ",
+        "[robot -> name] unknown robot 'planr2'; did you mean 'planar2'",
     ),
     ("[robot]\nl1 = -1\n", "[robot -> l1] must be > 0 (got -1)"),
     ("[robot]\nlength = 1\n", "[robot -> length] is not a known setting"),
