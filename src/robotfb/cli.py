@@ -24,6 +24,8 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    # plain click help: rich's help formatter costs ~0.25 s of imports on every --help
+    rich_markup_mode=None,
 )
 
 _state = {"debug": False}
