@@ -111,6 +111,29 @@ def _load(config: Path | None, overrides_fn: Any) -> tuple[Any, str | None]:
     return parse_config(merged, source), source
 
 
+def _scenario(
+    config: Path | None,
+    robot: str | None,
+    observer: str | None,
+    trajectory: str | None,
+    dt: float | None,
+    duration: float | None,
+    counts: int | None,
+    noise: float | None,
+    seed: int | None,
+    delay: int | None,
+    torque_limit: float | None,
+) -> tuple[Any, str | None]:
+    """The run configuration of a command: the file (if any) with the options on top."""
+    sensing = {"counts_per_rev": counts, "noise_std": noise, "seed": seed, "delay": delay}
+    return _load(
+        config,
+        lambda base: _overrides(
+            robot, observer, trajectory, dt, duration, base, sensing, torque_limit
+        ),
+    )
+
+
 ConfigOpt = Annotated[
     Path | None, typer.Option("--config", "-c", help="TOML run configuration (see examples/).")
 ]
@@ -178,12 +201,18 @@ def simulate(
             raise RobotfbError(f"--save {save}: the file must end in .csv or .npz")
         if plot is not None and plot.suffix.lower() != ".png":
             raise RobotfbError(f"--plot {plot}: the file must end in .png")
-        sensing = {"counts_per_rev": counts, "noise_std": noise, "seed": seed, "delay": delay}
-        cfg, source = _load(
+        cfg, source = _scenario(
             config,
-            lambda base: _overrides(
-                robot, observer, trajectory, dt, duration, base, sensing, torque_limit
-            ),
+            robot,
+            observer,
+            trajectory,
+            dt,
+            duration,
+            counts,
+            noise,
+            seed,
+            delay,
+            torque_limit,
         )
         setup = build(cfg, source)
         err = _console(stderr=True)
@@ -354,12 +383,18 @@ def compare(
             names = registry.observers.names()
         for name in names:
             registry.observers.load(name)  # unknown names fail before any run
-        sensing = {"counts_per_rev": counts, "noise_std": noise, "seed": seed, "delay": delay}
-        cfg, source = _load(
+        cfg, source = _scenario(
             config,
-            lambda base: _overrides(
-                robot, None, trajectory, dt, duration, base, sensing, torque_limit
-            ),
+            robot,
+            None,
+            trajectory,
+            dt,
+            duration,
+            counts,
+            noise,
+            seed,
+            delay,
+            torque_limit,
         )
         err = _console(stderr=True)
         total = (len(set(names) - {"model-free"}) + 1) * seeds

@@ -45,3 +45,21 @@ class Observer(Protocol):
     def describe(self) -> dict[str, Any]:
         """Parameters for the settings table."""
         ...
+
+
+class ObserverBase:
+    """Shared plumbing of the built-in observers: options, sizes, the at-rest start."""
+
+    name: str = "observer"
+    Options: Any = None
+    estimates_position: bool = True
+
+    def _setup(self, n: int, dt: float, options: Any, kw: dict[str, Any]) -> Any:
+        """Store ``n``, ``dt`` and the options (built from ``kw`` when not given)."""
+        self.options = options if options is not None else self.Options(**kw)
+        self.n, self.dt = n, float(dt)
+        return self.options
+
+    def at_rest_aux(self, q_meas: Array) -> Array:
+        """Auxiliary state for ``observer_init = "at-rest"``: zeros (a zero velocity estimate)."""
+        return np.zeros(self.n)

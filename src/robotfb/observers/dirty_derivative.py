@@ -21,7 +21,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from robotfb.control.gains import Gains
 from robotfb.control.task_space import TaskContext
-from robotfb.observers.base import Array
+from robotfb.observers.base import Array, ObserverBase
 
 
 class DirtyDerivativeOptions(BaseModel):
@@ -32,7 +32,7 @@ class DirtyDerivativeOptions(BaseModel):
     bandwidth: float = Field(100.0, gt=0, description="filter bandwidth b, rad/s")
 
 
-class DirtyDerivativeObserver:
+class DirtyDerivativeObserver(ObserverBase):
     """Filtered backward difference v = b s/(s + b) q, pole exp(-b dt) exact."""
 
     description = "filtered backward difference b s/(s+b), exact pole exp(-b dt)"
@@ -47,18 +47,13 @@ class DirtyDerivativeObserver:
         options: DirtyDerivativeOptions | None = None,
         **kw: Any,
     ) -> None:
-        self.options = options if options is not None else DirtyDerivativeOptions(**kw)
+        self._setup(n, dt, options, kw)
         self.name = "dirty-derivative"
-        self.n, self.dt = n, float(dt)
         self._a = math.exp(-self.options.bandwidth * dt)
 
     def init(self, q_meas: Array, qh0: Array, aux0: Array) -> Array:
         """State ``[q_prev; v]``: the first reading and ``v(0) = 0``."""
         return np.concatenate([np.asarray(q_meas, float), np.zeros(self.n)])
-
-    def at_rest_aux(self, q_meas: Array) -> Array:
-        """Unused (the state starts from the first reading, at rest)."""
-        return np.zeros(self.n)
 
     def step(self, state: Array, q_meas: Array, ctx: TaskContext) -> tuple[Array, Array, Array]:
         """Estimates at this sample; the state keeps the reading and the estimate."""

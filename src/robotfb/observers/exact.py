@@ -13,7 +13,7 @@ from pydantic import BaseModel, ConfigDict
 
 from robotfb.control.gains import Gains
 from robotfb.control.task_space import TaskContext
-from robotfb.observers.base import Array
+from robotfb.observers.base import Array, ObserverBase
 
 
 class ExactOptions(BaseModel):
@@ -22,7 +22,7 @@ class ExactOptions(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
-class ExactObserver:
+class ExactObserver(ObserverBase):
     """True joint velocity from the simulator (full-state feedback reference)."""
 
     description = "true joint velocity (full-state feedback reference, not realisable)"
@@ -32,17 +32,12 @@ class ExactObserver:
     def __init__(
         self, n: int, dt: float, gains: Gains, options: ExactOptions | None = None, **kw: Any
     ) -> None:
-        self.options = options if options is not None else ExactOptions(**kw)
+        self._setup(n, dt, options, kw)
         self.name = "exact"
-        self.n, self.dt = n, float(dt)
 
     def init(self, q_meas: Array, qh0: Array, aux0: Array) -> Array:
         """No state."""
         return np.zeros(0)
-
-    def at_rest_aux(self, q_meas: Array) -> Array:
-        """Unused."""
-        return np.zeros(self.n)
 
     def step(self, state: Array, q_meas: Array, ctx: TaskContext) -> tuple[Array, Array, Array]:
         """``(state, q_meas, true q')``."""

@@ -25,7 +25,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from robotfb.control.gains import Gains
 from robotfb.control.task_space import TaskContext
-from robotfb.observers.base import Array
+from robotfb.observers.base import Array, ObserverBase
 from robotfb.robots.base import Robot
 
 
@@ -40,7 +40,7 @@ class HighGainOptions(BaseModel):
     model_based: bool = Field(False, description="add the model's acceleration to vh'")
 
 
-class HighGainObserver:
+class HighGainObserver(ObserverBase):
     """Khalil's high-gain observer per joint (Khalil & Praly 2014), optional model term."""
 
     description = "Khalil high-gain observer: qh' = vh + a1/eps qt, vh' = a2/eps^2 qt"
@@ -57,7 +57,7 @@ class HighGainObserver:
         model: Robot | None = None,
         **kw: Any,
     ) -> None:
-        self.options = o = options if options is not None else HighGainOptions(**kw)
+        o = self._setup(n, dt, options, kw)
         if o.eps < 2.5 * dt:
             raise ValueError(
                 f"eps = {o.eps:g} s is too small for dt = {dt:g} s (need eps >= 2.5 dt)"
@@ -65,17 +65,12 @@ class HighGainObserver:
         if o.model_based and model is None:
             raise ValueError("model_based = true needs the controller's robot model")
         self.name = "high-gain"
-        self.n, self.dt = n, float(dt)
         self._k1, self._k2 = o.a1 / o.eps, o.a2 / o.eps**2
         self._model = model if o.model_based else None
 
     def init(self, q_meas: Array, qh0: Array, aux0: Array) -> Array:
         """State ``[qh; vh]`` from ``qh(0)`` (rad) and ``vh(0)`` (rad/s)."""
         return np.concatenate([np.asarray(qh0, float), np.asarray(aux0, float)])
-
-    def at_rest_aux(self, q_meas: Array) -> Array:
-        """``vh(0) = 0``."""
-        return np.zeros(self.n)
 
     def step(self, state: Array, q_meas: Array, ctx: TaskContext) -> tuple[Array, Array, Array]:
         """Estimates at this sample and the state at the next one."""

@@ -27,7 +27,7 @@ from scipy.linalg import solve_discrete_are
 
 from robotfb.control.gains import Gains
 from robotfb.control.task_space import TaskContext
-from robotfb.observers.base import Array
+from robotfb.observers.base import Array, ObserverBase
 from robotfb.sim.sensing import Sensor
 
 
@@ -70,7 +70,7 @@ def steady_state_gain(dt: float, model: str, process_std: float, meas_std: float
     return P @ H / (H @ P @ H + meas_std**2)
 
 
-class KalmanObserver:
+class KalmanObserver(ObserverBase):
     """Kinematic (constant-acceleration) Kalman filter on the encoder signal, per joint."""
 
     description = "kinematic constant-acceleration Kalman filter, noise from the encoder"
@@ -87,9 +87,8 @@ class KalmanObserver:
         sensor: Sensor | None = None,
         **kw: Any,
     ) -> None:
-        self.options = o = options if options is not None else KalmanOptions(**kw)
+        o = self._setup(n, dt, options, kw)
         self.name = "kalman"
-        self.n, self.dt = n, float(dt)
         if o.measurement_std is not None:
             self.meas_std, src = o.measurement_std, "[observer] measurement_std"
         else:
@@ -108,10 +107,6 @@ class KalmanObserver:
         x = np.zeros((self.m, self.n))
         x[0] = q_meas
         return x.ravel()
-
-    def at_rest_aux(self, q_meas: Array) -> Array:
-        """Unused (the filter starts from the first reading, at rest)."""
-        return np.zeros(self.n)
 
     def step(self, state: Array, q_meas: Array, ctx: TaskContext) -> tuple[Array, Array, Array]:
         """Predict with F, update with the reading; estimates at this sample."""

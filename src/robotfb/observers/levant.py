@@ -32,7 +32,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from robotfb.control.gains import Gains
 from robotfb.control.task_space import TaskContext
-from robotfb.observers.base import Array
+from robotfb.observers.base import Array, ObserverBase
 
 
 class LevantOptions(BaseModel):
@@ -45,7 +45,7 @@ class LevantOptions(BaseModel):
     lambda0: float = Field(1.1, gt=0, description="lambda_0 (Levant 2003)")
 
 
-class LevantObserver:
+class LevantObserver(ObserverBase):
     """Levant robust exact differentiator (super-twisting), implicit discretisation."""
 
     description = "Levant robust exact differentiator (super-twisting), implicit Euler"
@@ -55,19 +55,14 @@ class LevantObserver:
     def __init__(
         self, n: int, dt: float, gains: Gains, options: LevantOptions | None = None, **kw: Any
     ) -> None:
-        self.options = o = options if options is not None else LevantOptions(**kw)
+        o = self._setup(n, dt, options, kw)
         self.name = "levant"
-        self.n, self.dt = n, float(dt)
         self._k1 = o.lambda1 * math.sqrt(o.L)
         self._k2 = o.lambda0 * o.L
 
     def init(self, q_meas: Array, qh0: Array, aux0: Array) -> Array:
         """State ``[z0; z1]`` from the first reading, at rest."""
         return np.concatenate([np.asarray(q_meas, float), np.zeros(self.n)])
-
-    def at_rest_aux(self, q_meas: Array) -> Array:
-        """Unused (the state starts from the first reading, at rest)."""
-        return np.zeros(self.n)
 
     def step(self, state: Array, q_meas: Array, ctx: TaskContext) -> tuple[Array, Array, Array]:
         """Implicit super-twisting step; estimates at this sample (they are also the state)."""

@@ -39,7 +39,7 @@ from scipy.linalg import expm
 
 from robotfb.control.gains import Gains
 from robotfb.control.task_space import TaskContext
-from robotfb.observers.base import Array
+from robotfb.observers.base import Array, ObserverBase
 
 
 class ModelFreeOptions(BaseModel):
@@ -54,7 +54,7 @@ class ModelFreeOptions(BaseModel):
     )
 
 
-class ModelFreeObserver:
+class ModelFreeObserver(ObserverBase):
     """Paper's dynamic-model-free observer, eqs. (24)-(25) (Cobanoglu et al.)."""
 
     description = "paper's dynamic-model-free observer, eqs. (24)-(25)"
@@ -64,9 +64,9 @@ class ModelFreeObserver:
     def __init__(
         self, n: int, dt: float, gains: Gains, options: ModelFreeOptions | None = None, **kw: Any
     ) -> None:
-        self.options = options if options is not None else ModelFreeOptions(**kw)
+        self._setup(n, dt, options, kw)
         self.name = "model-free"
-        self.n, self.dt, self.gains = n, float(dt), gains
+        self.gains = gains
         g = gains
         self._Ko1, self._Ko2p1, self._Ko3, self._Kc = g.Ko1, g.Ko2 + 1.0, g.Ko3, g.Kc
         self._mode = self.options.discretization

@@ -28,9 +28,10 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field
 
 from robotfb.robots.base import Array, RobotBase
+from robotfb.validators import TwoAxes
 
 
 class UrdfOptions(BaseModel):
@@ -41,7 +42,7 @@ class UrdfOptions(BaseModel):
     path: str = Field(..., description="URDF file")
     frame: str | None = Field(None, description="end-effector frame; default: the last frame")
     task: Literal["auto", "planar", "position", "pose"] = Field("auto", description="task mode")
-    axes: str = Field("xz", description="planar task: the two Cartesian axes, e.g. 'xz'")
+    axes: TwoAxes = Field("xz", description="planar task: the two Cartesian axes, e.g. 'xz'")
     q0: tuple[float, ...] | None = Field(None, description="initial joints, rad; default neutral")
     friction: float | tuple[float, ...] | None = Field(
         None, description="viscous friction Fd, N m s/rad; default: the URDF joint damping"
@@ -56,13 +57,6 @@ class UrdfOptions(BaseModel):
     locked_joints: tuple[str, ...] = Field(
         (), description="joints locked at their neutral position (e.g. gripper fingers)"
     )
-
-    @field_validator("axes")
-    @classmethod
-    def _axes(cls, v: str) -> str:
-        if len(v) != 2 or len(set(v)) != 2 or not set(v) <= set("xyz"):
-            raise ValueError(f"must be two different axes among x, y, z (got {v!r})")
-        return v
 
 
 class UrdfRobot(RobotBase):

@@ -15,9 +15,10 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field
 
 from robotfb.trajectories.base import Array
+from robotfb.validators import TwoAxes
 
 
 def _position_axes(n: int) -> int:
@@ -36,14 +37,7 @@ class CircleOptions(BaseModel):
 
     radius: float = Field(0.05, gt=0, description="radius, m")
     period: float = Field(10.0, gt=0, description="time per revolution, s")
-    plane: str = Field("xy", description="two task position axes of the circle (2-D: 'xy')")
-
-    @field_validator("plane")
-    @classmethod
-    def _plane(cls, v: str) -> str:
-        if len(v) != 2 or len(set(v)) != 2 or not set(v) <= set("xyz"):
-            raise ValueError(f"must be two different axes among x, y, z (got {v!r})")
-        return v
+    plane: TwoAxes = Field("xy", description="two task position axes of the circle (2-D: 'xy')")
 
 
 class LissajousOptions(BaseModel):

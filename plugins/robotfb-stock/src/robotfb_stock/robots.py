@@ -13,6 +13,7 @@ from typing import Any, Literal
 from pydantic import Field
 
 from robotfb.robots.urdf import UrdfOptions, UrdfRobot
+from robotfb.validators import TwoAxes
 from robotfb_stock.locate import urdf
 
 
@@ -151,7 +152,7 @@ class DoublePendulumOptions(UrdfOptions):
     )
     frame: str | None = "link3"
     task: Literal["auto", "planar", "position", "pose"] = "planar"
-    axes: str = "yz"
+    axes: TwoAxes = "yz"
     q0: tuple[float, ...] | None = (-0.4, -1.57)
     name: str | None = "double-pendulum"
 
