@@ -112,13 +112,17 @@ def test_unknown_names_suggest(opt, name, suggestion):
 def test_diverged_run_exit_1_and_saves(tmp_path):
     f = tmp_path / "partial.csv"
     png = tmp_path / "partial.png"
-    cfg = _cfg(tmp_path, "[trajectory]\ncenter = [0.0, 1.05]\n[simulation]\nduration = 20\n")
+    cfg = _cfg(
+        tmp_path,
+        "[observer]\nname = \"kalman\"\n[trajectory]\ncenter = [0.0, 1.05]\n"
+        "[simulation]\nduration = 20\n",
+    )
     r = invoke("simulate", "--config", str(cfg), "--save", str(f), "--plot", str(png))
     assert r.exit_code == 1
-    assert "run stopped at t = 2.531 s: Jacobian near singular" in r.stderr
+    assert "run stopped at t = 1.868 s: Jacobian near singular" in r.stderr
     assert "smallest singular value" in r.stderr
-    assert "STOPPED at t = 2.531 s" in r.stdout  # the summary is still printed
-    assert np.loadtxt(f, delimiter=",", skiprows=1).shape[0] == 2531
+    assert "STOPPED at t = 1.868 s" in r.stdout  # the summary is still printed
+    assert np.loadtxt(f, delimiter=",", skiprows=1).shape[0] == 1868
     assert png.exists()
 
 
@@ -303,7 +307,7 @@ def test_compare_reports_divergence_as_a_row(tmp_path):
     rows = {o["observer"]: o for o in json.loads(r.stdout)["observers"]}
     assert rows["model-free"]["diverged"] == []
     (d,) = rows["levant"]["diverged"]
-    assert 0 < d["stop_time"] < 3 and "beyond bound" in d["stop_cause"]
+    assert 0 < d["stop_time"] < 3 and d["stop_cause"]  # diverges (bound or singularity)
 
 
 def test_compare_observer_refusing_the_scenario_is_a_row():

@@ -80,11 +80,21 @@ def test_unstable_sampling_stops_beyond_bound():
 def test_singular_on_the_way():
     """A path that leaves the reach stretches the arm to a singularity: stopped, not crashed."""
     r = simulate(
-        {"trajectory": {"name": "paper", "center": [0.0, 1.05]}, "simulation": {"duration": 20}}
+        {
+            "observer": {"name": "kalman"},
+            "trajectory": {"name": "paper", "center": [0.0, 1.05]},
+            "simulation": {"duration": 20},
+        }
     )
     assert not r.completed
     assert "Jacobian near singular" in r.stop_cause
-    assert 0 < r.stop_time < 20
+    assert r.stop_time == pytest.approx(1.868)
+    # with the model-free observer the run also ends, though the instant depends on rounding
+    # once the arm nears the singularity (see test_fast)
+    r2 = simulate(
+        {"trajectory": {"name": "paper", "center": [0.0, 1.05]}, "simulation": {"duration": 20}}
+    )
+    assert not r2.completed and 1.0 < r2.stop_time < 20
 
 
 def test_record_every_decimates():
@@ -108,8 +118,11 @@ def test_substeps_change_little():
 
 def test_progress_callback():
     seen = []
-    simulate({"simulation": {"duration": 0.5}}, progress=seen.append)
+    simulate({"simulation": {"duration": 0.5, "engine": "reference"}}, progress=seen.append)
     assert seen[0] == 0.0 and seen[-1] == 1.0 and len(seen) > 10
+    seen = []
+    simulate({"simulation": {"duration": 0.5}}, progress=seen.append)  # compiled: one call
+    assert seen == [0.0, 1.0]
 
 
 def test_settings_record_the_reconstructions(paper_run):

@@ -204,6 +204,12 @@ class SimulationSection(_Section):
     )
     substeps: int = Field(1, ge=1, description="plant integration steps per sample period")
     record_every: int = Field(1, ge=1, description="keep every k-th sample in the time series")
+    engine: Literal["auto", "fast", "reference"] = Field(
+        "auto",
+        description="auto: the compiled loop when it covers the run (planar2 with a built-in "
+        "observer), else the reference numpy loop; fast: require the compiled loop; "
+        "reference: the numpy loop",
+    )
 
     @model_validator(mode="after")
     def _steps(self) -> SimulationSection:

@@ -96,9 +96,14 @@ class TaskSpaceController:
         q: Array,
         tau_prev: Array | None = None,
         true_dq: Array | None = None,
+        reference: tuple[Array, Array, Array] | None = None,
     ) -> TaskContext:
-        """Task-space quantities at time ``t`` (s) and measured joints ``q`` (rad)."""
-        xd, xd1, xd2 = self.trajectory.derivatives(t, 2)
+        """Task-space quantities at time ``t`` (s) and measured joints ``q`` (rad).
+
+        ``reference`` is ``(xd, xd', xd'')`` at ``t`` when already evaluated (the simulation
+        loop evaluates the trajectory on the whole sample grid at once).
+        """
+        xd, xd1, xd2 = self.trajectory.derivatives(t, 2) if reference is None else reference
         x, J = self.model.kinematics(q)
         e = self.task_error(xd, x)  # (23)
         w = self.task_solve(J, xd1 + self.gains.alpha * e)  # J^{-1}(xd' + alpha e), (28)

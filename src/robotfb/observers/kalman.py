@@ -23,7 +23,6 @@ from typing import Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
-from scipy.linalg import solve_discrete_are
 
 from robotfb.control.gains import Gains
 from robotfb.control.task_space import TaskContext
@@ -63,6 +62,8 @@ def discrete_model(dt: float, model: str) -> tuple[Array, Array, Array]:
 
 def steady_state_gain(dt: float, model: str, process_std: float, meas_std: float) -> Array:
     """Steady-state Kalman gain (updated-estimate form) of the kinematic model."""
+    from scipy.linalg import solve_discrete_are  # imported here: scipy is slow to import
+
     F, G, H = discrete_model(dt, model)
     Q = process_std**2 * np.outer(G, G)
     R = np.array([[meas_std**2]])

@@ -35,7 +35,6 @@ from typing import Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
-from scipy.linalg import expm
 
 from robotfb.control.gains import Gains
 from robotfb.control.task_space import TaskContext
@@ -78,6 +77,8 @@ class ModelFreeObserver(ObserverBase):
             big = np.zeros((4 * n, 4 * n))
             big[: 2 * n, : 2 * n] = A * dt
             big[: 2 * n, 2 * n :] = np.eye(2 * n) * dt
+            from scipy.linalg import expm  # only here: scipy costs ~0.3 s of import
+
             E = expm(big)
             self._Ad, self._Bd = E[: 2 * n, : 2 * n], E[: 2 * n, 2 * n :]
         else:

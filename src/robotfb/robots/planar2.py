@@ -82,6 +82,15 @@ class Planar2(RobotBase):
             ]
         )
 
+    def task_solve(self, J: Array, b: Array) -> Array:
+        """``J^{-1} b`` by the closed-form 2x2 inverse (the same arithmetic as the fast path)."""
+        det = J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0]
+        if det == 0.0:
+            raise np.linalg.LinAlgError("Singular matrix")
+        return np.array(
+            [(J[1, 1] * b[0] - J[0, 1] * b[1]) / det, (J[0, 0] * b[1] - J[1, 0] * b[0]) / det]
+        )
+
     def inverse_kinematics(self, x: Array, q_guess: Array, **_: Any) -> Array:
         """Closed-form inverse kinematics ``q = h(x)`` (4) on the elbow branch of ``q_guess``.
 

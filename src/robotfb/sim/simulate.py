@@ -24,6 +24,8 @@ from typing import Any
 import numpy as np
 
 from robotfb.config import RunConfig
+from robotfb.errors import ConfigError
+from robotfb.robots.base import Array
 from robotfb.sim.build import Setup, build, task_dim
 from robotfb.sim.integrators import INTEGRATORS
 from robotfb.sim.result import SimResult
@@ -63,6 +65,13 @@ def settings_of(setup: Setup) -> dict[str, Any]:
 def _fmt_vec(name: str, v: np.ndarray, unit: str) -> str:
     i = int(np.argmax(np.abs(v)))
     return f"{name}{i + 1} = {v[i]:.4g} {unit}"
+
+
+def reference_grid(setup: Setup, n_steps: int) -> tuple[Array, Array, Array]:
+    """``xd, xd', xd''`` at every sample ``k dt``, k = 0..n_steps, as (n_steps + 1, m) arrays."""
+    ts = np.arange(n_steps + 1) * setup.config.simulation.dt
+    xd, xd1, xd2 = setup.trajectory.derivatives(ts, 2)
+    return (np.ascontiguousarray(xd.T), np.ascontiguousarray(xd1.T), np.ascontiguousarray(xd2.T))
 
 
 def simulate(
@@ -105,7 +114,37 @@ def simulate(
 
 
 def run(setup: Setup, *, progress: Callable[[float], None] | None = None) -> SimResult:
-    """Run the sampled closed loop of a built :class:`Setup` (see the module docstring)."""
+    """Run the sampled closed loop of a built :class:`Setup` on the engine it asks for.
+
+    ``[simulation] engine = "auto"`` takes the compiled loop of :mod:`robotfb.sim.fast` when it
+    covers the run and the reference loop (:func:`run_reference`) otherwise.
+
+    Raises
+    ------
+    robotfb.errors.ConfigError
+        For ``engine = "fast"`` on a run the compiled loop does not cover.
+    """
+    engine = setup.config.simulation.engine
+    if engine != "reference":
+        from robotfb.sim import fast
+
+        why = fast.unsupported(setup)
+        if why is None:
+            if progress is not None:
+                progress(0.0)
+            res = fast.run_fast(setup)
+            if progress is not None:
+                progress(1.0)
+            return res
+        if engine == "fast":
+            raise ConfigError(f'[simulation -> engine] "fast" is not available: {why}')
+    res = run_reference(setup, progress=progress)
+    res.settings["engine"] = "reference (numpy)"
+    return res
+
+
+def run_reference(setup: Setup, *, progress: Callable[[float], None] | None = None) -> SimResult:
+    """The reference (numpy) sampled closed loop of a built :class:`Setup`."""
     cfg = setup.config
     sim, stop = cfg.simulation, cfg.stop
     n, dt = setup.n, sim.dt
@@ -124,6 +163,7 @@ def run(setup: Setup, *, progress: Callable[[float], None] | None = None) -> Sim
     bound, max_cond = stop.state_bound, stop.max_condition
     tick = max(n_steps // 100, 1)
 
+    XD, XD1, XD2 = reference_grid(setup, n_steps)
     sensor = setup.sensor.fresh()
     ideal = sensor.ideal
     limit = setup.torque_limit
@@ -138,7 +178,7 @@ def run(setup: Setup, *, progress: Callable[[float], None] | None = None) -> Sim
         t = k * dt
         q_meas = sensor.read(q)
         try:
-            ctx = ctrl.context(t, q_meas, tau, v)
+            ctx = ctrl.context(t, q_meas, tau, v, (XD[k], XD1[k], XD2[k]))
             sv = np.linalg.svd(ctx.J, compute_uv=False)
         except np.linalg.LinAlgError:  # exactly singular J: report it like a near-singular one
             sv = np.linalg.svd(plant.kinematics(q_meas)[1], compute_uv=False)

@@ -1,0 +1,546 @@
+"""The compiled fast path of the sampled closed loop (numba), for planar2 and every built-in
+observer.
+
+It runs the same loop as :func:`robotfb.sim.simulate.run` (same sensing, observer, controller
+(37), plant integration, stop rules and recording) with the planar 2-link model (60)-(63) and
+the observers written as scalar kernels, compiled once by numba (``cache=True``: the machine
+code is kept in ``__pycache__`` and reused by later processes). The trajectory is evaluated on
+the whole sample grid beforehand (as the reference loop does) and the sensor noise is drawn
+from the same seeded numpy generator in the same order, so both paths see identical inputs.
+
+A run uses it when ``[simulation] engine`` is ``auto`` (default) or ``fast`` and
+:func:`unsupported` finds nothing against it; anything else (URDF robots, plugin observers)
+runs on the reference loop. Kernels release the GIL, so :func:`robotfb.sim.batch.simulate_batch`
+runs several on threads, one per core.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import numpy as np
+from numba import njit
+
+from robotfb.robots.base import Array
+from robotfb.sim.build import Setup
+from robotfb.sim.result import SimResult
+
+# observer kinds
+MF_IMPLICIT, MF_EULER, MF_ZOH, HIGH_GAIN, DIRTY, LEVANT, KALMAN, EXACT = range(8)
+_MF_MODES = {"implicit": MF_IMPLICIT, "euler": MF_EULER, "zoh": MF_ZOH}
+# stop codes
+(
+    OK,
+    SINGULAR,
+    NONFINITE_TAU,
+    NONFINITE_PLANT,
+    NONFINITE_OBS,
+    DQ_BOUND,
+    Q_BOUND,
+    OBS_BOUND,
+) = range(8)
+
+
+# ----------------------------------------------------------------------------------------------
+# planar2, (60)-(63) corrected; P = [l1, l2, p1, p2, p3, p4, p5, p6, p7]
+
+
+@njit(cache=True, inline="always")
+def _kin(P, q0, q1):
+    l1, l2 = P[0], P[1]
+    c1, s1 = math.cos(q0), math.sin(q0)
+    c12, s12 = math.cos(q0 + q1), math.sin(q0 + q1)
+    x0 = l1 * c1 + l2 * c12
+    x1 = l1 * s1 + l2 * s12
+    return x0, x1, -l1 * s1 - l2 * s12, -l2 * s12, l1 * c1 + l2 * c12, l2 * c12
+
+
+@njit(cache=True, inline="always")
+def _jdot(P, q0, q1, v0, v1):
+    l1, l2 = P[0], P[1]
+    c1, s1 = math.cos(q0), math.sin(q0)
+    c12, s12 = math.cos(q0 + q1), math.sin(q0 + q1)
+    w1, w12 = v0, v0 + v1
+    return (
+        -l1 * c1 * w1 - l2 * c12 * w12,
+        -l2 * c12 * w12,
+        -l1 * s1 * w1 - l2 * s12 * w12,
+        -l2 * s12 * w12,
+    )
+
+
+@njit(cache=True, inline="always")
+def _fd(P, q0, q1, v0, v1, t0, t1):
+    """q'' of (12), the same arithmetic as Planar2.forward_dynamics."""
+    p1, p2, p3, p4, p5 = P[2], P[3], P[4], P[5], P[6]
+    c2, s2 = math.cos(q1), math.sin(q1)
+    c1, c12 = math.cos(q0), math.cos(q0 + q1)
+    k = p1 * s2
+    h1 = -k * v1 * v0 - k * (v0 + v1) * v1 + p4 * c1 + p5 * c12 + P[7] * v0
+    h2 = k * v0 * v0 + p5 * c12 + P[8] * v1
+    a, b, d = p2 + p3 + 2 * p1 * c2, p2 + p1 * c2, p2
+    det = a * d - b * b
+    r1, r2 = t0 - h1, t1 - h2
+    return (d * r1 - b * r2) / det, (a * r2 - b * r1) / det
+
+
+@njit(cache=True, inline="always")
+def _rk4(P, q, v, tau, h):
+    a10, a11 = _fd(P, q[0], q[1], v[0], v[1], tau[0], tau[1])
+    v20, v21 = v[0] + 0.5 * h * a10, v[1] + 0.5 * h * a11
+    a20, a21 = _fd(P, q[0] + 0.5 * h * v[0], q[1] + 0.5 * h * v[1], v20, v21, tau[0], tau[1])
+    v30, v31 = v[0] + 0.5 * h * a20, v[1] + 0.5 * h * a21
+    a30, a31 = _fd(P, q[0] + 0.5 * h * v20, q[1] + 0.5 * h * v21, v30, v31, tau[0], tau[1])
+    v40, v41 = v[0] + h * a30, v[1] + h * a31
+    a40, a41 = _fd(P, q[0] + h * v30, q[1] + h * v31, v40, v41, tau[0], tau[1])
+    q0n = q[0] + (h / 6.0) * (v[0] + 2.0 * v20 + 2.0 * v30 + v40)
+    q1n = q[1] + (h / 6.0) * (v[1] + 2.0 * v21 + 2.0 * v31 + v41)
+    v[0] = v[0] + (h / 6.0) * (a10 + 2.0 * a20 + 2.0 * a30 + a40)
+    v[1] = v[1] + (h / 6.0) * (a11 + 2.0 * a21 + 2.0 * a31 + a41)
+    q[0], q[1] = q0n, q1n
+
+
+@njit(cache=True, inline="always")
+def _euler(P, q, v, tau, h):
+    a0, a1 = _fd(P, q[0], q[1], v[0], v[1], tau[0], tau[1])
+    v[0] = v[0] + h * a0
+    v[1] = v[1] + h * a1
+    q[0] = q[0] + h * v[0]
+    q[1] = q[1] + h * v[1]
+
+
+@njit(cache=True, inline="always")
+def _solve2(J00, J01, J10, J11, b0, b1):
+    det = J00 * J11 - J01 * J10
+    return (J11 * b0 - J01 * b1) / det, (J00 * b1 - J10 * b0) / det
+
+
+@njit(cache=True, inline="always")
+def _svd2(a, b, c, d):
+    """Singular values (largest, smallest) of [[a, b], [c, d]] in closed form."""
+    s1 = a * a + b * b + c * c + d * d
+    det = abs(a * d - b * c)
+    disc = math.sqrt(max(s1 * s1 - 4.0 * det * det, 0.0))
+    big = math.sqrt(0.5 * (s1 + disc))
+    small = det / big if big > 0 else 0.0
+    return big, small
+
+
+# ----------------------------------------------------------------------------------------------
+# observers: state updated in place, estimates written to qh, qhd
+
+
+@njit(cache=True)
+def _observer(kind, OP, st, qm, w, tau_prev, dq_true, MP, qh, qhd):
+    n = qm.size
+    dt = OP[0]
+    if kind == MF_IMPLICIT or kind == MF_EULER or kind == MF_ZOH:
+        # OP = [dt, Ko1(n), Ko2+1(n), Ko3(n), Kc(n), pred(n), Ad(4n^2), Bd(4n^2)]
+        dt2 = dt * dt
+        f = np.empty(2 * n)
+        for i in range(n):
+            ko1, ko2p1, ko3, kc = OP[1 + i], OP[1 + n + i], OP[1 + 2 * n + i], OP[1 + 3 * n + i]
+            qt = qm[i] - st[i]
+            qh[i] = st[i]
+            qhd[i] = st[n + i] + ko1 * qt + kc * qm[i]
+            if kind == MF_IMPLICIT:
+                sg = OP[1 + 4 * n + i] * qt / (dt2 * ko3)
+                sg = min(max(sg, -1.0), 1.0)
+                acc = ko2p1 * qt + ko3 * sg
+                y_next = st[n + i] + dt * (acc - kc * w[i])
+                st[i] = st[i] + dt * qhd[i] + dt2 * acc
+                st[n + i] = y_next
+            else:
+                sgn = 1.0 if qt > 0 else (-1.0 if qt < 0 else 0.0)
+                f[i] = (ko1 + kc) * qm[i]
+                f[n + i] = ko2p1 * qm[i] + ko3 * sgn - kc * w[i]
+        if kind != MF_IMPLICIT:
+            m = 2 * n
+            base = 1 + 5 * n
+            new = np.empty(m)
+            for r in range(m):
+                acc_r = 0.0
+                for c in range(m):
+                    acc_r += OP[base + r * m + c] * st[c]
+                for c in range(m):
+                    acc_r += OP[base + m * m + r * m + c] * f[c]
+                new[r] = acc_r
+            for r in range(m):
+                st[r] = new[r]
+    elif kind == HIGH_GAIN:
+        # OP = [dt, k1, k2, model_based]; MP: the model's planar2 parameters
+        k1, k2 = OP[1], OP[2]
+        a0 = 0.0
+        a1 = 0.0
+        if OP[3] > 0:
+            a0, a1 = _fd(MP, qm[0], qm[1], st[n], st[n + 1], tau_prev[0], tau_prev[1])
+        for i in range(n):
+            qt = qm[i] - st[i]
+            qh[i] = st[i]
+            qhd[i] = st[n + i]
+            acc = k2 * qt
+            if OP[3] > 0:
+                acc = acc + (a0 if i == 0 else a1)
+            st[i] = st[i] + dt * (st[n + i] + k1 * qt)
+            st[n + i] = st[n + i] + dt * acc
+    elif kind == DIRTY:
+        a = OP[1]
+        for i in range(n):
+            v_new = a * st[n + i] + (1.0 - a) * (qm[i] - st[i]) / dt
+            st[i] = qm[i]
+            st[n + i] = v_new
+            qh[i] = qm[i]
+            qhd[i] = v_new
+    elif kind == LEVANT:
+        k1, k2 = OP[1], OP[2]
+        thr = dt * dt * k2
+        for i in range(n):
+            z0, z1 = st[i], st[n + i]
+            wv = z0 + dt * z1 - qm[i]
+            aw = abs(wv)
+            if aw <= thr:
+                s = 0.0
+                sg = wv / thr
+            else:
+                root = 0.5 * (-dt * k1 + math.sqrt((dt * k1) ** 2 + 4.0 * max(aw - thr, 0.0)))
+                sw = 1.0 if wv > 0 else -1.0
+                s = sw * root**2
+                sg = sw
+            z0n = qm[i] + s
+            z1n = z1 - dt * k2 * sg
+            st[i] = z0n
+            st[n + i] = z1n
+            qh[i] = z0n
+            qhd[i] = z1n
+    elif kind == KALMAN:
+        # OP = [dt, m, F (m*m), K (m)]; state (m, n) row-major
+        m = int(OP[1])
+        for i in range(n):
+            pred = np.empty(m)
+            for r in range(m):
+                acc_r = 0.0
+                for c in range(m):
+                    acc_r += OP[2 + r * m + c] * st[c * n + i]
+                pred[r] = acc_r
+            innov = qm[i] - pred[0]
+            for r in range(m):
+                st[r * n + i] = pred[r] + OP[2 + m * m + r] * innov
+            qh[i] = st[i]
+            qhd[i] = st[n + i]
+    else:  # EXACT
+        for i in range(n):
+            qh[i] = qm[i]
+            qhd[i] = dq_true[i]
+
+
+# ----------------------------------------------------------------------------------------------
+# the loop
+
+
+@njit(cache=True, nogil=True)
+def _loop(
+    n_steps, dt, sub, integ, every,
+    PP, MP, XD, XD1, XD2, alpha, Kc,
+    kind, OP, st,
+    noise, use_noise, delta, delay, tlim, use_lim,
+    bound, max_cond, q0, dq0,
+    T, Q, DQ, QH, DQH, X, XDR, E, TAU, info,
+):  # fmt: skip
+    n = 2
+    q = q0.copy()
+    v = dq0.copy()
+    tau = np.zeros(n)
+    qh = np.empty(n)
+    qhd = np.empty(n)
+    w = np.empty(n)
+    line = np.empty((delay + 1, n))
+    h = dt / sub
+    j = 0
+    code = OK
+    stop_k = -1
+    for k in range(n_steps + 1):
+        t = k * dt
+        # sensing: noise, quantization, delay
+        m0, m1 = q[0], q[1]
+        if use_noise:
+            m0 = m0 + noise[k, 0]
+            m1 = m1 + noise[k, 1]
+        if delta > 0:
+            m0 = delta * np.round(m0 / delta)
+            m1 = delta * np.round(m1 / delta)
+        if delay > 0:
+            if k == 0:
+                for d in range(delay + 1):
+                    line[d, 0], line[d, 1] = m0, m1
+            else:
+                for d in range(delay):
+                    line[d, 0], line[d, 1] = line[d + 1, 0], line[d + 1, 1]
+                line[delay, 0], line[delay, 1] = m0, m1
+            m0, m1 = line[0, 0], line[0, 1]
+        qm = np.array([m0, m1])
+        # task context (the model's kinematics at the reading)
+        x0, x1, J00, J01, J10, J11 = _kin(MP, m0, m1)
+        big, small = _svd2(J00, J01, J10, J11)
+        if small <= big / max_cond:
+            code = SINGULAR
+            stop_k = k
+            info[0] = big / small if small > 0 else np.inf
+            info[1] = small
+            break
+        e0, e1 = XD[k, 0] - x0, XD[k, 1] - x1
+        w[0], w[1] = _solve2(J00, J01, J10, J11, XD1[k, 0] + alpha * e0, XD1[k, 1] + alpha * e1)
+        _observer(kind, OP, st, qm, w, tau, v, MP, qh, qhd)
+        # controller (37) with Omega1 (32)
+        p1, p2, p3 = MP[2], MP[3], MP[4]
+        c2 = math.cos(m1)
+        M00, M01, M11 = p2 + p3 + 2 * p1 * c2, p2 + p1 * c2, p2
+        Jd00, Jd01, Jd10, Jd11 = _jdot(MP, m0, m1, qhd[0], qhd[1])
+        b0 = XD2[k, 0] + alpha * XD1[k, 0] - (Jd00 * w[0] + Jd01 * w[1])
+        b1 = XD2[k, 1] + alpha * XD1[k, 1] - (Jd10 * w[0] + Jd11 * w[1])
+        a0, a1 = _solve2(J00, J01, J10, J11, b0, b1)
+        u0, u1 = a0 - alpha * qhd[0], a1 - alpha * qhd[1]
+        kk = p1 * math.sin(m1)
+        V00, V01, V10 = -kk * qhd[1], -kk * (qhd[0] + qhd[1]), kk * qhd[0]
+        c12 = math.cos(m0 + m1)
+        G0, G1 = MP[5] * math.cos(m0) + MP[6] * c12, MP[6] * c12
+        om0 = (M00 * u0 + M01 * u1) + (V00 * w[0] + V01 * w[1]) + MP[7] * qhd[0] + G0
+        om1 = (M01 * u0 + M11 * u1) + (V10 * w[0] + 0.0 * w[1]) + MP[8] * qhd[1] + G1
+        qt0, qt1 = m0 - qh[0], m1 - qh[1]
+        tau[0] = om0 + Kc[0] * (w[0] - qhd[0] + alpha * qt0) + (J00 * e0 + J10 * e1)
+        tau[1] = om1 + Kc[1] * (w[1] - qhd[1] + alpha * qt1) + (J01 * e0 + J11 * e1)
+        if use_lim:
+            for i in range(n):
+                tau[i] = min(max(tau[i], -tlim[i]), tlim[i])
+        if k % every == 0:
+            T[j] = t
+            xt0, xt1 = x0, x1
+            if use_noise or delta > 0 or delay > 0:
+                xt0, xt1, _, _, _, _ = _kin(PP, q[0], q[1])
+            for i in range(n):
+                Q[j, i], DQ[j, i], QH[j, i] = q[i], v[i], qh[i]
+                DQH[j, i], TAU[j, i] = qhd[i], tau[i]
+                XDR[j, i] = XD[k, i]
+            X[j, 0], X[j, 1] = xt0, xt1
+            E[j, 0], E[j, 1] = XD[k, 0] - xt0, XD[k, 1] - xt1
+            j += 1
+        if not (math.isfinite(tau[0]) and math.isfinite(tau[1])):
+            code = NONFINITE_TAU
+            stop_k = k
+            break
+        if k == n_steps:
+            break
+        for _ in range(sub):
+            if integ == 0:
+                _rk4(PP, q, v, tau, h)
+            else:
+                _euler(PP, q, v, tau, h)
+        if not (
+            math.isfinite(q[0])
+            and math.isfinite(q[1])
+            and math.isfinite(v[0])
+            and math.isfinite(v[1])
+        ):
+            code = NONFINITE_PLANT
+            stop_k = k + 1
+            break
+        fin = True
+        peak = 0.0
+        for i in range(st.size):
+            if not math.isfinite(st[i]):
+                fin = False
+            peak = max(peak, abs(st[i]))
+        if not fin:
+            code = NONFINITE_OBS
+            stop_k = k + 1
+            break
+        if max(abs(v[0]), abs(v[1])) > bound:
+            code = DQ_BOUND
+            stop_k = k + 1
+            break
+        if max(abs(q[0]), abs(q[1])) > bound:
+            code = Q_BOUND
+            stop_k = k + 1
+            break
+        if peak > bound:
+            code = OBS_BOUND
+            stop_k = k + 1
+            info[0] = peak
+            break
+    info[2] = code
+    info[3] = stop_k
+    for i in range(n):
+        info[4 + i] = q[i]
+        info[6 + i] = v[i]
+        info[8 + i] = tau[i]
+    return j
+
+
+# ----------------------------------------------------------------------------------------------
+# Python side
+
+
+def _planar2_params(robot: Any) -> Array:
+    o = robot.options
+    return np.array([o.l1, o.l2, o.p1, o.p2, o.p3, o.p4, o.p5, o.p6, o.p7], dtype=float)
+
+
+def unsupported(setup: Setup) -> str | None:
+    """Why the fast path cannot run this setup, or None when it can."""
+    from robotfb.robots.planar2 import Planar2
+
+    for role, robot in (("robot", setup.plant), ("model", setup.model)):
+        if type(robot) is not Planar2:
+            return f"the fast path covers planar2 only ({role} is {robot.name!r})"
+    if type(setup.observer).__module__.split(".")[:2] != ["robotfb", "observers"]:
+        return f"observer {setup.observer.name!r} is a plugin (no compiled kernel)"
+    if setup.trajectory.n != 2:
+        return "the trajectory is not planar"
+    return None
+
+
+def _observer_params(setup: Setup) -> tuple[int, Array]:
+    from robotfb.observers.dirty_derivative import DirtyDerivativeObserver
+    from robotfb.observers.exact import ExactObserver
+    from robotfb.observers.high_gain import HighGainObserver
+    from robotfb.observers.kalman import KalmanObserver
+    from robotfb.observers.levant import LevantObserver
+    from robotfb.observers.model_free import ModelFreeObserver
+
+    obs = setup.observer
+    dt = obs.dt
+    if isinstance(obs, ModelFreeObserver):
+        kind = _MF_MODES[obs.options.discretization]
+        parts = [
+            [dt],
+            obs._Ko1,
+            obs._Ko2p1,
+            obs._Ko3,
+            obs._Kc,
+            obs._pred,
+            obs._Ad.ravel(),
+            obs._Bd.ravel(),
+        ]
+        return kind, np.concatenate([np.asarray(p, float).ravel() for p in parts])
+    if isinstance(obs, HighGainObserver):
+        return HIGH_GAIN, np.array([dt, obs._k1, obs._k2, 1.0 if obs._model is not None else 0.0])
+    if isinstance(obs, DirtyDerivativeObserver):
+        return DIRTY, np.array([dt, obs._a])
+    if isinstance(obs, LevantObserver):
+        return LEVANT, np.array([dt, obs._k1, obs._k2])
+    if isinstance(obs, KalmanObserver):
+        return KALMAN, np.concatenate([[dt, float(obs.m)], obs.F.ravel(), obs.K])
+    if isinstance(obs, ExactObserver):
+        return EXACT, np.array([dt])
+    raise TypeError(f"no compiled kernel for observer {obs.name!r}")
+
+
+def noise_draws(setup: Setup, n_samples: int) -> Array:
+    """The sensor noise of every sample, drawn as :class:`~robotfb.sim.sensing.Sensor` does."""
+    s = setup.sensor
+    if not s.noise_std:
+        return np.zeros((1, setup.n))
+    rng = np.random.default_rng(s.seed)
+    return np.ascontiguousarray(rng.normal(0.0, s.noise_std, (n_samples, setup.n)))
+
+
+_WARM: list[bool] = []
+
+
+def _warm(dt: float, args: tuple, OP: Array, st: Array, rec: list, info: Array) -> float | None:
+    """Compile (or load from numba's cache) the loop before timing: a zero-step call.
+
+    Returns the seconds it took the first time in a process, None afterwards.
+    """
+    if _WARM:
+        return None
+    t0 = time.perf_counter()
+    _loop(0, dt, *args[:11], OP.copy(), st.copy(), *args[13:], *(r.copy() for r in rec),
+          info.copy())  # fmt: skip
+    _WARM.append(True)
+    return time.perf_counter() - t0
+
+
+def run_fast(setup: Setup) -> SimResult:
+    """Run a setup on the compiled loop (call :func:`unsupported` first)."""
+    from robotfb.sim.simulate import _fmt_vec, reference_grid, settings_of
+
+    cfg = setup.config
+    sim, stop = cfg.simulation, cfg.stop
+    n, dt = setup.n, sim.dt
+    n_steps = math.floor(sim.duration / dt + 1e-9)
+    every = sim.record_every
+    m = n_steps // every + 1
+    XD, XD1, XD2 = reference_grid(setup, n_steps)
+    kind, OP = _observer_params(setup)
+    st = np.ascontiguousarray(setup.observer.init(setup.q0, setup.qh0, setup.y0), dtype=float)
+    if kind == EXACT:
+        st = np.zeros(0)
+    sens = setup.sensor
+    noise = noise_draws(setup, n_steps + 1)
+    # the first reading initialises the differentiators and the Kalman filter
+    q_first = setup.q0 + (noise[0] if sens.noise_std else 0.0)
+    if sens.delta:
+        q_first = sens.delta * np.round(q_first / sens.delta)
+    if kind in (DIRTY, LEVANT, KALMAN):
+        st = np.ascontiguousarray(setup.observer.init(q_first, setup.qh0, setup.y0), dtype=float)
+    lim = setup.torque_limit
+    rec = [np.empty(m)] + [np.empty((m, n)) for _ in range(8)]
+    info = np.zeros(10)
+    args = (
+        sim.substeps, 0 if sim.integrator == "rk4" else 1, every,
+        _planar2_params(setup.plant), _planar2_params(setup.model), XD, XD1, XD2,
+        float(setup.gains.alpha), np.ascontiguousarray(setup.gains.Kc, dtype=float),
+        kind, OP, st,
+        noise, bool(sens.noise_std), float(sens.delta), int(sens.delay),
+        np.full(n, np.inf) if lim is None else np.asarray(lim, float), lim is not None,
+        float(stop.state_bound), float(stop.max_condition),
+        setup.q0.astype(float), setup.dq0.astype(float),
+    )  # fmt: skip
+    load = _warm(dt, args, OP, st, rec, info)
+    wall0 = time.perf_counter()
+    j = _loop(n_steps, dt, *args, *rec, info)
+    wall = time.perf_counter() - wall0
+    code, stop_k = int(info[2]), int(info[3])
+    q, v, tau = info[4:6], info[6:8], info[8:10]
+    bound, max_cond = stop.state_bound, stop.max_condition
+    cause = None
+    if code == SINGULAR:
+        cause = (
+            f"Jacobian near singular: cond(J) = {info[0]:.3g} > {max_cond:.3g} "
+            f"(smallest singular value {info[1]:.3g})"
+        )
+    elif code == NONFINITE_TAU:
+        cause = f"non-finite torque ({_fmt_vec('tau', tau, 'N m')})"
+    elif code == NONFINITE_PLANT:
+        cause = "non-finite plant state (q or q')"
+    elif code == NONFINITE_OBS:
+        cause = f"non-finite {setup.observer.name} observer state"
+    elif code == DQ_BOUND:
+        cause = f"state beyond bound {bound:g}: {_fmt_vec('dq', v, 'rad/s')}"
+    elif code == Q_BOUND:
+        cause = f"state beyond bound {bound:g}: {_fmt_vec('q', q, 'rad')}"
+    elif code == OBS_BOUND:
+        cause = f"{setup.observer.name} observer state beyond bound {bound:g} (max {info[0]:.3g})"
+    t, Q, DQ, QH, DQH, X, XDR, E, TAU = (a[:j].copy() for a in rec)
+    settings = settings_of(setup)
+    settings["engine"] = "fast (compiled)"
+    if load is not None:
+        settings["fast path compile/load in this process [s]"] = round(load, 3)
+    return SimResult(
+        t=t,
+        q=Q,
+        dq=DQ,
+        qh=QH,
+        dqh=DQH,
+        x=X,
+        xd=XDR,
+        e=E,
+        tau=TAU,
+        settings=settings,
+        completed=code == OK,
+        stop_time=None if code == OK else stop_k * dt,
+        stop_cause=cause,
+        wall_time=wall,
+    )

@@ -1,0 +1,143 @@
+"""The compiled fast path against the reference numpy loop.
+
+Both run the same algorithm on the same inputs (the trajectory on the sample grid, the same
+seeded noise), so they agree to rounding: 1e-9 relative to each series' scale, for every
+built-in observer, sensing, saturation, integrator and decimation setting. One exception is
+stated and tested separately: with the default `implicit` model-free observer the discrete loop
+amplifies 1-ulp differences once qt first enters the Sgn boundary layer (|qt| ~ Ko3 dt^2, at
+t ~ 0.7 s in the paper scenario) to a bounded 2e-5 m in e and 0.5 N m in tau at single samples;
+before that the paths agree to 1e-9, and every metric of the 60 s run agrees to 1e-5 relative.
+"""
+
+import json
+
+import numpy as np
+import pytest
+
+from robotfb import simulate
+from robotfb.config import RunConfig
+from robotfb.sim import fast
+from robotfb.sim.build import build
+
+SERIES = ("t", "q", "dq", "qh", "dqh", "x", "xd", "e", "tau")
+NOISY = {"counts_per_rev": 4096, "noise_std": 2e-4, "delay": 2, "seed": 3}
+CASES = [
+    {"observer": {"name": "model-free", "discretization": "euler"}},
+    {"observer": {"name": "model-free", "discretization": "zoh"}},
+    {"observer": {"name": "high-gain"}},
+    {"observer": {"name": "high-gain", "model_based": True}},
+    {"observer": {"name": "dirty-derivative"}},
+    {"observer": {"name": "levant"}},
+    {"observer": {"name": "kalman"}},
+    {"observer": {"name": "kalman", "model": "cv"}},
+    {"observer": {"name": "exact"}},
+    {"observer": {"name": "kalman"}, "sensing": NOISY},
+    {"observer": {"name": "dirty-derivative"}, "sensing": NOISY},
+    {"observer": {"name": "levant"}, "sensing": NOISY},
+    {"observer": {"name": "high-gain"}, "actuation": {"torque_limit": [40.0, 15.0]}},
+    {
+        "observer": {"name": "exact"},
+        "simulation": {"integrator": "euler", "substeps": 3, "record_every": 7},
+    },
+    {
+        "observer": {"name": "kalman"},
+        "initial": {"observer_init": "at-rest"},
+        "model": {"p4": 24.0},
+    },
+]
+
+
+def both(cfg, duration):
+    cfg = json.loads(json.dumps(cfg))
+    cfg.setdefault("simulation", {})["duration"] = duration
+    a = simulate(cfg)
+    cfg["simulation"]["engine"] = "reference"
+    b = simulate(cfg)
+    assert a.settings["engine"] == "fast (compiled)"
+    assert b.settings["engine"] == "reference (numpy)"
+    return a, b
+
+
+def assert_agree(a, b, upto=None):
+    assert a.t.size == b.t.size
+    keep = slice(None) if upto is None else a.t < upto
+    for k in SERIES:
+        x, y = getattr(a, k)[keep], getattr(b, k)[keep]
+        scale = max(1.0, float(np.abs(y).max()))
+        assert np.abs(x - y).max() <= 1e-9 * scale, (k, np.abs(x - y).max())
+
+
+@pytest.mark.parametrize("cfg", CASES, ids=lambda c: json.dumps(c)[:60])
+def test_fast_equals_reference(cfg):
+    a, b = both(cfg, 4.0)
+    assert a.completed and b.completed
+    assert_agree(a, b)
+
+
+def test_implicit_model_free_agrees_until_the_boundary_layer_then_in_metrics(paper_run):
+    ref = simulate({"simulation": {"engine": "reference"}})
+    assert paper_run.settings["engine"] == "fast (compiled)"
+    assert_agree(paper_run, ref, upto=0.65)
+    ma, mb = paper_run.metrics(), ref.metrics()
+    for k in (
+        "max_abs_e",
+        "final_abs_e",
+        "rms_abs_e_tail",
+        "max_abs_qt",
+        "final_abs_qt",
+        "rms_velocity_error",
+        "max_abs_tau",
+        "rms_tau",
+    ):
+        assert ma[k] == pytest.approx(mb[k], rel=1e-5), k
+    assert np.abs(paper_run.e - ref.e).max() < 5e-5  # the bounded sample-timing effect
+
+
+def test_stop_rules_agree():
+    for cfg in (
+        {"gains": {"Ko1": 1000}, "simulation": {"dt": 0.01, "duration": 5}},
+        {"observer": {"name": "kalman"}, "trajectory": {"name": "paper", "center": [0.0, 1.05]}},
+        {"observer": {"name": "kalman"}, "trajectory": {"name": "paper", "center": [0.0, 1.3]}},
+    ):
+        a, b = both(cfg, 20.0 if "trajectory" in cfg else 5.0)
+        assert not a.completed and not b.completed
+        assert a.stop_time == pytest.approx(b.stop_time)
+        assert a.stop_cause.split(":")[0] == b.stop_cause.split(":")[0]
+        assert a.t.size == b.t.size
+
+
+def test_unsupported_runs_fall_back_or_refuse():
+    from robotfb.errors import ConfigError
+    from robotfb.robots.planar2 import Planar2
+
+    s = build(RunConfig())
+    assert fast.unsupported(s) is None
+
+    class NotPlanar2(Planar2):
+        pass
+
+    object.__setattr__(s, "plant", NotPlanar2())
+    assert "planar2 only" in fast.unsupported(s)
+    with pytest.raises(ConfigError, match=r"\[simulation -> engine\] \"fast\" is not available"):
+        simulate(
+            {
+                "robot": {
+                    "name": "urdf",
+                    "path": "examples/planar2.urdf",
+                    "q0": [0.4, 0.4],
+                    "task": "planar",
+                    "axes": "xz",
+                },
+                "trajectory": {"name": "paper"},
+                "simulation": {"engine": "fast"},
+            }
+        )
+
+
+def test_noise_draws_match_the_sensor():
+    s = build(RunConfig.model_validate({"sensing": {"noise_std": 1e-3, "seed": 5}}))
+    draws = fast.noise_draws(s, 50)
+    sensor = s.sensor.fresh()
+    q = np.zeros(2)
+    for k in range(50):
+        np.testing.assert_array_equal(sensor.read(q), draws[k])
