@@ -133,13 +133,14 @@ def _svd2(a, b, c, d):
 
 
 @njit(cache=True)
-def _observer(kind, OP, st, qm, w, tau_prev, dq_true, MP, qh, qhd):
+def _observer(kind, OP, st, qm, w, tau_prev, dq_true, MP, qh, qhd, work):
+    """One observer sample; ``work`` is scratch space of at least 4 n + 3 floats."""
     n = qm.size
     dt = OP[0]
     if kind == MF_IMPLICIT or kind == MF_EULER or kind == MF_ZOH:
         # OP = [dt, Ko1(n), Ko2+1(n), Ko3(n), Kc(n), pred(n), Ad(4n^2), Bd(4n^2)]
         dt2 = dt * dt
-        f = np.empty(2 * n)
+        f = work[: 2 * n]
         for i in range(n):
             ko1, ko2p1, ko3, kc = OP[1 + i], OP[1 + n + i], OP[1 + 2 * n + i], OP[1 + 3 * n + i]
             qt = qm[i] - st[i]
@@ -159,7 +160,7 @@ def _observer(kind, OP, st, qm, w, tau_prev, dq_true, MP, qh, qhd):
         if kind != MF_IMPLICIT:
             m = 2 * n
             base = 1 + 5 * n
-            new = np.empty(m)
+            new = work[2 * n : 4 * n]
             for r in range(m):
                 acc_r = 0.0
                 for c in range(m):
@@ -217,8 +218,8 @@ def _observer(kind, OP, st, qm, w, tau_prev, dq_true, MP, qh, qhd):
     elif kind == KALMAN:
         # OP = [dt, m, F (m*m), K (m)]; state (m, n) row-major
         m = int(OP[1])
+        pred = work[:m]
         for i in range(n):
-            pred = np.empty(m)
             for r in range(m):
                 acc_r = 0.0
                 for c in range(m):
@@ -256,6 +257,8 @@ def _loop(
     qhd = np.empty(n)
     w = np.empty(n)
     line = np.empty((delay + 1, n))
+    qm = np.empty(n)
+    work = np.empty(4 * n + 3)
     h = dt / sub
     j = 0
     code = OK
@@ -279,7 +282,7 @@ def _loop(
                     line[d, 0], line[d, 1] = line[d + 1, 0], line[d + 1, 1]
                 line[delay, 0], line[delay, 1] = m0, m1
             m0, m1 = line[0, 0], line[0, 1]
-        qm = np.array([m0, m1])
+        qm[0], qm[1] = m0, m1
         # task context (the model's kinematics at the reading)
         x0, x1, J00, J01, J10, J11 = _kin(MP, m0, m1)
         big, small = _svd2(J00, J01, J10, J11)
@@ -291,7 +294,7 @@ def _loop(
             break
         e0, e1 = XD[k, 0] - x0, XD[k, 1] - x1
         w[0], w[1] = _solve2(J00, J01, J10, J11, XD1[k, 0] + alpha * e0, XD1[k, 1] + alpha * e1)
-        _observer(kind, OP, st, qm, w, tau, v, MP, qh, qhd)
+        _observer(kind, OP, st, qm, w, tau, v, MP, qh, qhd, work)
         # controller (37) with Omega1 (32)
         p1, p2, p3 = MP[2], MP[3], MP[4]
         c2 = math.cos(m1)
@@ -462,8 +465,11 @@ def _warm(dt: float, args: tuple, OP: Array, st: Array, rec: list, info: Array) 
     return time.perf_counter() - t0
 
 
-def run_fast(setup: Setup) -> SimResult:
-    """Run a setup on the compiled loop (call :func:`unsupported` first)."""
+def run_fast(setup: Setup, grid: tuple[Array, Array, Array] | None = None) -> SimResult:
+    """Run a setup on the compiled loop (call :func:`unsupported` first).
+
+    ``grid`` is the trajectory on the sample grid when already computed (batches share it).
+    """
     from robotfb.sim.simulate import _fmt_vec, reference_grid, settings_of
 
     cfg = setup.config
@@ -472,7 +478,7 @@ def run_fast(setup: Setup) -> SimResult:
     n_steps = math.floor(sim.duration / dt + 1e-9)
     every = sim.record_every
     m = n_steps // every + 1
-    XD, XD1, XD2 = reference_grid(setup, n_steps)
+    XD, XD1, XD2 = reference_grid(setup, n_steps) if grid is None else grid
     kind, OP = _observer_params(setup)
     st = np.ascontiguousarray(setup.observer.init(setup.q0, setup.qh0, setup.y0), dtype=float)
     if kind == EXACT:
@@ -523,7 +529,7 @@ def run_fast(setup: Setup) -> SimResult:
         cause = f"state beyond bound {bound:g}: {_fmt_vec('q', q, 'rad')}"
     elif code == OBS_BOUND:
         cause = f"{setup.observer.name} observer state beyond bound {bound:g} (max {info[0]:.3g})"
-    t, Q, DQ, QH, DQH, X, XDR, E, TAU = (a[:j].copy() for a in rec)
+    t, Q, DQ, QH, DQH, X, XDR, E, TAU = (a if j == a.shape[0] else a[:j].copy() for a in rec)
     settings = settings_of(setup)
     settings["engine"] = "fast (compiled)"
     if load is not None:

@@ -63,10 +63,13 @@ class PaperTrajectory:
         scalar = np.ndim(t) == 0
         tt = np.atleast_1d(np.asarray(t, dtype=float))[None, :]
         arg = self._w * tt + self._ph
+        s = np.sin(arg)
+        c = np.cos(arg) if order > 0 else s
+        # d^k/dt^k sin(w t + ph) = w^k sin(w t + ph + k pi/2): sin, cos, -sin, -cos, ...
+        cycle = (s, c, -s, -c)
         out = []
         for k in range(order + 1):
-            # d^k/dt^k sin(w t + ph) = w^k sin(w t + ph + k pi/2)
-            val = self._a * self._w**k * np.sin(arg + k * math.pi / 2)
+            val = self._a * self._w**k * cycle[k % 4]
             if k == 0:
                 val = val + self._c
             out.append(val[:, 0] if scalar else val)
