@@ -114,7 +114,7 @@ def test_diverged_run_exit_1_and_saves(tmp_path):
     png = tmp_path / "partial.png"
     cfg = _cfg(
         tmp_path,
-        "[observer]\nname = \"kalman\"\n[trajectory]\ncenter = [0.0, 1.05]\n"
+        '[observer]\nname = "kalman"\n[trajectory]\ncenter = [0.0, 1.05]\n'
         "[simulation]\nduration = 20\n",
     )
     r = invoke("simulate", "--config", str(cfg), "--save", str(f), "--plot", str(png))

@@ -141,3 +141,44 @@ def test_noise_draws_match_the_sensor():
     q = np.zeros(2)
     for k in range(50):
         np.testing.assert_array_equal(sensor.read(q), draws[k])
+
+
+def test_batch_equals_single_runs_in_order():
+    from robotfb.sim.batch import simulate_batch
+
+    cfgs = [{"gains": {"Kc": kc}, "simulation": {"duration": 1.0}} for kc in (6.0, 10.0, 14.0)]
+    cfgs.append(
+        {
+            "observer": {"name": "kalman"},
+            "sensing": {"noise_std": 1e-4, "seed": 9},
+            "simulation": {"duration": 1.0},
+        }
+    )
+    cfgs.append(
+        {
+            "robot": {
+                "name": "urdf",
+                "path": "examples/planar2.urdf",
+                "q0": [0.4, 0.4],
+                "task": "planar",
+                "axes": "xz",
+                "gravity": [0, 0, -9.8],
+            },
+            "trajectory": {"name": "paper"},
+            "simulation": {"duration": 0.3},
+        }
+    )
+    out = simulate_batch(cfgs, workers=2)
+    assert [r.settings["engine"] for r in out] == ["fast (compiled)"] * 4 + ["reference (numpy)"]
+    for cfg, r in zip(cfgs, out, strict=True):
+        single = simulate(cfg)
+        np.testing.assert_array_equal(r.e, single.e)
+        np.testing.assert_array_equal(r.tau, single.tau)
+
+
+def test_batch_rejects_invalid_before_running():
+    from robotfb.errors import ConfigError
+    from robotfb.sim.batch import simulate_batch
+
+    with pytest.raises(ConfigError, match=r"\[gains -> Kc\] must be > 0"):
+        simulate_batch([{"simulation": {"duration": 1.0}}, {"gains": {"Kc": -1}}])

@@ -114,3 +114,20 @@ def test_energy_balance(robot):
         work += 0.5 * h * (p0 + p1)  # trapezoid of the power
         q, v = q1, v1
     assert E(q, v) - e0 == pytest.approx(work, rel=1e-5, abs=1e-6)
+
+
+def test_small_lapack_helpers_match_numpy():
+    from robotfb.robots.base import singular_values, solve_small
+
+    rng = np.random.default_rng(3)
+    for n in (2, 3, 6, 7):
+        A = rng.normal(size=(n, n))
+        b = rng.normal(size=n)
+        np.testing.assert_allclose(solve_small(A, b), np.linalg.solve(A, b), rtol=1e-12)
+        np.testing.assert_allclose(
+            singular_values(A), np.linalg.svd(A, compute_uv=False), rtol=1e-12
+        )
+    A = rng.normal(size=(6, 7))  # non-square (redundant arms)
+    np.testing.assert_allclose(singular_values(A), np.linalg.svd(A, compute_uv=False), rtol=1e-12)
+    with pytest.raises(np.linalg.LinAlgError):
+        solve_small(np.zeros((3, 3)), np.ones(3))

@@ -30,7 +30,7 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from robotfb.robots.base import Array, RobotBase
+from robotfb.robots.base import Array, RobotBase, solve_small
 from robotfb.validators import TwoAxes
 
 
@@ -151,7 +151,7 @@ class UrdfRobot(RobotBase):
                 f"{task!r} task"
             )
         self.redundant = n > self.m
-        self._lam2 = opts.damping**2
+        self._lam2I = opts.damping**2 * np.eye(self.m)
         if opts.friction is None:
             fd = np.asarray(model.damping, float).copy()
             self.friction_source = "URDF joint damping"
@@ -159,6 +159,9 @@ class UrdfRobot(RobotBase):
             fd = np.broadcast_to(np.asarray(opts.friction, float), (n,)).copy()
             self.friction_source = "[robot] friction"
         self.Fd = np.diag(fd)
+        self._fd = fd
+        self._lower = np.tril_indices(n, -1)
+        self._lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         lim = np.asarray(model.effortLimit, float).copy()
         self.effort_limit = np.where(lim > 0, lim, np.inf)  # 0 in a URDF means "no limit"
         if opts.q0 is not None and len(opts.q0) != n:
@@ -177,10 +180,9 @@ class UrdfRobot(RobotBase):
     def kinematics(self, q: Array) -> tuple[Array, Array]:
         """Task coordinates and their Jacobian (LOCAL_WORLD_ALIGNED) at ``q``."""
         pin = self._pin
-        M = self._placement(q)
-        J6 = pin.computeFrameJacobian(
-            self.model, self.data, q, self.fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-        )
+        # computeFrameJacobian runs the kinematics and updates data.oMf[frame] itself
+        J6 = pin.computeFrameJacobian(self.model, self.data, q, self.fid, self._lwa)
+        M = self.data.oMf[self.fid]
         if self.task == "pose":
             x = np.concatenate([M.translation, pin.log3(self._Rref.T @ M.rotation)])
         else:
@@ -209,14 +211,15 @@ class UrdfRobot(RobotBase):
     def task_solve(self, J: Array, b: Array) -> Array:
         """``J^{-1} b``, or the damped pseudo-inverse for a redundant robot."""
         if not self.redundant:
-            return np.linalg.solve(J, b)
-        return J.T @ np.linalg.solve(J @ J.T + self._lam2 * np.eye(self.m), b)
+            return solve_small(J, b)
+        return J.T @ solve_small(J @ J.T + self._lam2I, b)
 
     # -- dynamics ----------------------------------------------------------------------------
     def mass(self, q: Array) -> Array:
         """M(q) by CRBA (symmetrised), kg m^2."""
-        M = self._pin.crba(self.model, self.data, q)
-        return np.triu(M) + np.triu(M, 1).T
+        M = self._pin.crba(self.model, self.data, q).copy()  # upper triangle filled
+        M[self._lower] = M.T[self._lower]
+        return M
 
     def coriolis(self, q: Array, v: Array) -> Array:
         """Vm(q, v) by Pinocchio's computeCoriolisMatrix (Christoffel form)."""
@@ -228,7 +231,7 @@ class UrdfRobot(RobotBase):
 
     def forward_dynamics(self, q: Array, v: Array, tau: Array) -> Array:
         """q'' by ABA with the viscous friction Fd v subtracted from tau."""
-        return self._pin.aba(self.model, self.data, q, v, tau - self.Fd @ v).copy()
+        return self._pin.aba(self.model, self.data, q, v, tau - self._fd * v).copy()
 
     def inverse_kinematics(self, x: Array, q_guess: Array, **kw: Any) -> Array:
         """Numerical inverse kinematics (damped Newton on the task error) from ``q_guess``."""

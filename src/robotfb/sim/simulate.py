@@ -25,7 +25,7 @@ import numpy as np
 
 from robotfb.config import RunConfig
 from robotfb.errors import ConfigError
-from robotfb.robots.base import Array
+from robotfb.robots.base import Array, singular_values
 from robotfb.sim.build import Setup, build, task_dim
 from robotfb.sim.integrators import INTEGRATORS
 from robotfb.sim.result import SimResult
@@ -179,9 +179,9 @@ def run_reference(setup: Setup, *, progress: Callable[[float], None] | None = No
         q_meas = sensor.read(q)
         try:
             ctx = ctrl.context(t, q_meas, tau, v, (XD[k], XD1[k], XD2[k]))
-            sv = np.linalg.svd(ctx.J, compute_uv=False)
+            sv = singular_values(ctx.J)
         except np.linalg.LinAlgError:  # exactly singular J: report it like a near-singular one
-            sv = np.linalg.svd(plant.kinematics(q_meas)[1], compute_uv=False)
+            sv = singular_values(plant.kinematics(q_meas)[1])
         if sv[-1] <= sv[0] / max_cond:
             cond = sv[0] / sv[-1] if sv[-1] > 0 else math.inf
             cause = (
@@ -202,7 +202,7 @@ def run_reference(setup: Setup, *, progress: Callable[[float], None] | None = No
             rec["x"][j], rec["xd"][j], rec["e"][j] = x_true, ctx.xd, e_true
             rec["tau"][j] = tau
             j += 1
-        if not np.all(np.isfinite(tau)):
+        if not math.isfinite(tau.sum()):  # a NaN or inf anywhere makes the sum non-finite
             cause, stop_time = f"non-finite torque ({_fmt_vec('tau', tau, 'N m')})", t
             break
         if k == n_steps:
@@ -211,19 +211,19 @@ def run_reference(setup: Setup, *, progress: Callable[[float], None] | None = No
             q, v = integ(f, q, v, tau, h)
         state = state_next
         t_next = (k + 1) * dt
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+        if not math.isfinite(q.sum() + v.sum()):
             cause, stop_time = "non-finite plant state (q or q')", t_next
             break
-        if not np.all(np.isfinite(state)):
+        if not math.isfinite(state.sum()):
             cause, stop_time = f"non-finite {obs.name} observer state", t_next
             break
-        if np.max(np.abs(v)) > bound:
+        if np.abs(v).max() > bound:
             cause, stop_time = f"state beyond bound {bound:g}: {_fmt_vec('dq', v, 'rad/s')}", t_next
             break
-        if np.max(np.abs(q)) > bound:
+        if np.abs(q).max() > bound:
             cause, stop_time = f"state beyond bound {bound:g}: {_fmt_vec('q', q, 'rad')}", t_next
             break
-        if state.size and np.max(np.abs(state)) > bound:
+        if state.size and np.abs(state).max() > bound:
             peak = np.max(np.abs(state))
             cause = f"{obs.name} observer state beyond bound {bound:g} (max {peak:.3g})"
             stop_time = t_next
