@@ -410,7 +410,7 @@ def evaluate(
         Condition(
             "Ko2 = alpha (Ko1 - alpha I)",
             "|Ko2 - alpha (Ko1 - alpha I)| = 0",
-            -dev,
+            0.0 - dev,  # not -dev: no "-0" in the table
             0.0,
             dev <= 1e-9 * max(1.0, float(np.abs(g.Ko2).max())),
         )
