@@ -25,7 +25,8 @@ def plot_run(res: SimResult, path: str | Path) -> Path:
         ax[0, 0].plot(t, res.e[:, i], label=f"e{i + 1}")
         ax[1, 0].plot(t, res.q[:, i] - res.qh[:, i], label=f"qt{i + 1}")
         ax[1, 1].plot(t, res.tau[:, i], label=f"tau{i + 1}")
-    ax[0, 0].set(title="Fig. 1  task error e(t)", xlabel="time [s]", ylabel="e [m]")
+    e_unit = "e [m]" if res.e.shape[1] <= 3 else "e [m; rad for orientation]"
+    ax[0, 0].set(title="Fig. 1  task error e(t)", xlabel="time [s]", ylabel=e_unit)
     ax[0, 1].plot(res.x[:, 0], res.x[:, 1], label="end-effector x")
     ax[0, 1].plot(res.xd[:, 0], res.xd[:, 1], "--", label="desired xd")
     ax[0, 1].set(title="Fig. 2  xd vs x", xlabel="x1 [m]", ylabel="x2 [m]")
