@@ -182,3 +182,29 @@ def test_batch_rejects_invalid_before_running():
 
     with pytest.raises(ConfigError, match=r"\[gains -> Kc\] must be > 0"):
         simulate_batch([{"simulation": {"duration": 1.0}}, {"gains": {"Kc": -1}}])
+
+
+def test_batch_runs_reference_configs_on_worker_processes():
+    from robotfb.sim.batch import simulate_batch
+
+    urdf = {
+        "name": "urdf",
+        "path": "examples/planar2.urdf",
+        "q0": [0.4, 0.4],
+        "task": "planar",
+        "axes": "xz",
+        "gravity": [0, 0, -9.8],
+    }
+    cfgs = [
+        {
+            "robot": urdf,
+            "trajectory": {"name": "paper"},
+            "gains": {"Kc": kc},
+            "simulation": {"duration": 0.3},
+        }
+        for kc in (8.0, 12.0, 16.0)
+    ]
+    out = simulate_batch(cfgs, workers=2)
+    for cfg, r in zip(cfgs, out, strict=True):
+        np.testing.assert_array_equal(r.tau, simulate(cfg).tau)
+    assert not np.array_equal(out[0].tau, out[1].tau)

@@ -1,8 +1,9 @@
 """Many runs in one call: different gains, seeds or initial conditions, on every core.
 
 Runs that the compiled loop covers execute on a thread pool (the kernel releases the GIL, so
-the threads run in parallel) and share the evaluation of their trajectory on the sample grid;
-the others run one after another in the calling thread.
+the threads run in parallel) and share the evaluation of their trajectory on the sample grid.
+The others (URDF robots, plugin observers) run on the reference loop in worker processes, one
+per core, when there are several of them.
 """
 
 from __future__ import annotations
@@ -10,7 +11,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Sequence
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from typing import Any
 
 from robotfb.config import RunConfig, parse_config
@@ -66,7 +67,24 @@ def simulate_batch(
                 done = pool.map(lambda item: fast.run_fast(setups[item[0]], item[1]), work)
                 for (i, _), res in zip(work, done, strict=True):
                     results[i] = res
-    for i, c in enumerate(compiled):
-        if not c:
+    slow = [i for i, c in enumerate(compiled) if not c]
+    n_proc = min(len(slow), workers or os.cpu_count() or 1)
+    if n_proc > 1:
+        import multiprocessing as mp
+
+        ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
+        data = [setups[i].config.model_dump(exclude_unset=True) for i in slow]
+        with ProcessPoolExecutor(max_workers=n_proc, mp_context=ctx) as pool:
+            for i, res in zip(slow, pool.map(_run_config, data), strict=True):
+                results[i] = res
+    else:
+        for i in slow:
             results[i] = run(setups[i])
     return [r for r in results if r is not None]
+
+
+def _run_config(data: dict[str, Any]) -> SimResult:
+    """Worker-process side of :func:`simulate_batch`: build and run one configuration."""
+    from robotfb.sim.simulate import run
+
+    return run(build(RunConfig.model_validate(data)))
