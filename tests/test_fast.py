@@ -19,6 +19,14 @@ from robotfb.config import RunConfig
 from robotfb.sim import fast
 from robotfb.sim.build import build
 
+URDF = {  # examples/planar2.urdf as the paper's robot, on the reference loop
+    "name": "urdf",
+    "path": "examples/planar2.urdf",
+    "q0": [0.4, 0.4],
+    "task": "planar",
+    "axes": "xz",
+    "gravity": [0, 0, -9.8],
+}
 SERIES = ("t", "q", "dq", "qh", "dqh", "x", "xd", "e", "tau")
 NOISY = {"counts_per_rev": 4096, "noise_std": 2e-4, "delay": 2, "seed": 3}
 CASES = [
@@ -121,13 +129,7 @@ def test_unsupported_runs_fall_back_or_refuse():
     with pytest.raises(ConfigError, match=r"\[simulation -> engine\] \"fast\" is not available"):
         simulate(
             {
-                "robot": {
-                    "name": "urdf",
-                    "path": "examples/planar2.urdf",
-                    "q0": [0.4, 0.4],
-                    "task": "planar",
-                    "axes": "xz",
-                },
+                "robot": URDF,
                 "trajectory": {"name": "paper"},
                 "simulation": {"engine": "fast"},
             }
@@ -156,14 +158,7 @@ def test_batch_equals_single_runs_in_order():
     )
     cfgs.append(
         {
-            "robot": {
-                "name": "urdf",
-                "path": "examples/planar2.urdf",
-                "q0": [0.4, 0.4],
-                "task": "planar",
-                "axes": "xz",
-                "gravity": [0, 0, -9.8],
-            },
+            "robot": URDF,
             "trajectory": {"name": "paper"},
             "simulation": {"duration": 0.3},
         }
@@ -187,17 +182,9 @@ def test_batch_rejects_invalid_before_running():
 def test_batch_runs_reference_configs_on_worker_processes():
     from robotfb.sim.batch import simulate_batch
 
-    urdf = {
-        "name": "urdf",
-        "path": "examples/planar2.urdf",
-        "q0": [0.4, 0.4],
-        "task": "planar",
-        "axes": "xz",
-        "gravity": [0, 0, -9.8],
-    }
     cfgs = [
         {
-            "robot": urdf,
+            "robot": URDF,
             "trajectory": {"name": "paper"},
             "gains": {"Kc": kc},
             "simulation": {"duration": 0.3},

@@ -211,6 +211,11 @@ class SimulationSection(_Section):
         "reference: the numpy loop",
     )
 
+    @property
+    def n_steps(self) -> int:
+        """Number of sample periods in the run: samples are k dt for k = 0..n_steps."""
+        return math.floor(self.duration / self.dt + 1e-9)
+
     @model_validator(mode="after")
     def _steps(self) -> SimulationSection:
         if self.dt > self.duration:

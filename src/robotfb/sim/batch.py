@@ -8,7 +8,6 @@ per core, when there are several of them.
 
 from __future__ import annotations
 
-import math
 import os
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
@@ -53,7 +52,7 @@ def simulate_batch(
         sim = s.config.simulation
         key = repr((s.trajectory.name, s.trajectory.describe(), sim.dt, sim.duration))
         if key not in grids:
-            grids[key] = reference_grid(s, math.floor(sim.duration / sim.dt + 1e-9))
+            grids[key] = reference_grid(s, sim.n_steps)
         return grids[key]
 
     results: list[SimResult | None] = [None] * len(setups)
