@@ -243,3 +243,21 @@ def test_suggest_default_init_reports_growing_region(setup):
     sug = suggest_gains(setup, samples=200, max_iter=4)
     assert not sug.found
     assert "region grows with the gains" in sug.note
+
+
+def test_suggest_with_alpha_search_gives_a_pasteable_snippet():
+    """A non-round alpha: the snippet must read back as exactly the gains that were checked
+    (Ko2 is left to the derivation, which the configuration enforces to 1e-9)."""
+    import tomllib
+
+    s = build(RunConfig.model_validate({"initial": {"observer_init": "at-rest"}}))
+    sug = suggest_gains(s, samples=150, search_alpha=True, alphas=(0.35, 1.0))
+    assert sug.found and sug.gains["alpha"] == 0.35
+    data = tomllib.loads(sug.toml())["gains"]
+    assert "Ko2" not in data
+    s2 = build(RunConfig.model_validate({"gains": data, "initial": {"observer_init": "at-rest"}}))
+    assert s2.gains.alpha == sug.gains["alpha"]
+    np.testing.assert_array_equal(s2.gains.Ko1, np.broadcast_to(sug.gains["Ko1"], 2))
+    np.testing.assert_allclose(s2.gains.Ko2, np.broadcast_to(sug.gains["Ko2"], 2), rtol=1e-12)
+    # smaller alpha, much smaller observer gain than alpha = 1 (7.7e5)
+    assert sug.gains["Ko1"] < 1e5

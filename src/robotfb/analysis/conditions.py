@@ -24,6 +24,7 @@ The conditions are sufficient, not necessary: gains that fail them may still con
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -456,15 +457,16 @@ class Suggestion:
     def toml(self) -> str:
         """A ``[gains]`` table ready to paste into a configuration."""
 
-        def val(v: Any) -> str:
+        def val(v: Any) -> str:  # shortest text that reads back as the same float
             if isinstance(v, list):
-                return "[" + ", ".join(f"{x:.6g}" for x in v) + "]"
-            return f"{v:.6g}"
+                return "[" + ", ".join(repr(float(x)) for x in v) + "]"
+            return repr(float(v))
 
         lines = [f"# gains suggested by robotfb check-gains --suggest (margin {self.margin:g})"]
         lines.append("[gains]")
-        for k in ("alpha", "Ko1", "Ko2", "Ko3", "Kc"):
+        for k in ("alpha", "Ko1", "Ko3", "Kc"):
             lines.append(f"{k} = {val(self.gains[k])}")
+        lines.append(f"# Ko2 = alpha (Ko1 - alpha I) = {val(self.gains['Ko2'])}, derived")
         return "\n".join(lines)
 
 
@@ -477,9 +479,14 @@ def _with_gains(setup: Setup, gains: dict[str, Any]) -> Setup:
     return build(cfg)
 
 
+#: alpha values tried by ``--search-alpha`` (and the configured one), 1/s
+ALPHA_GRID = (0.25, 0.35, 0.5, 0.7, 1.0, 1.4, 2.0, 2.8, 4.0, 5.6, 8.0)
+
+
 def suggest_gains(
     setup: Setup,
     *,
+    alphas: Sequence[float] | None = None,
     margin: float = 0.1,
     search_alpha: bool = False,
     max_iter: int = 8,
@@ -500,12 +507,15 @@ def suggest_gains(
     until the check of the new gains passes. The bounds depend on the gains (rho_o through Kc
     in the torque, R through the initial velocity estimate ``qh'(0) = y0 + Ko1 qt(0) + Kc q0``),
     so the iteration may not settle; then ``found`` is False and ``note`` says why.
+    ``alphas`` replaces :data:`ALPHA_GRID` as the values tried with ``search_alpha``. Among the
+    alphas that succeed, the one with the smallest max(Kc, Ko1) wins.
     """
-    alphas = [setup.gains.alpha]
+    grid = ALPHA_GRID if alphas is None else tuple(alphas)
+    tried = [setup.gains.alpha]
     if search_alpha:
-        alphas = sorted(set(alphas) | {float(a) for a in np.geomspace(0.25, 8.0, 11)})
+        tried = sorted(set(tried) | {float(a) for a in grid})
     best: Suggestion | None = None
-    for a in alphas:
+    for a in tried:
         sug = _suggest_for_alpha(setup, a, margin, max_iter, samples, seed, radius)
         key = lambda s: (not s.found, max(np.max(s.gains["Kc"]), np.max(s.gains["Ko1"])))
         if best is None or key(sug) < key(best):
@@ -576,7 +586,7 @@ def _round(g: dict[str, Any]) -> dict[str, Any]:
         if x <= 0:
             return x
         p = 10 ** (math.floor(math.log10(x)) - 3)
-        return math.ceil(x / p - 1e-9) * p
+        return float(f"{math.ceil(x / p - 1e-9) * p:.4g}")  # k p with 4 digits, exactly
 
     out: dict[str, Any] = {}
     g = {k: v for k, v in g.items() if k != "Ko2"}
