@@ -119,7 +119,7 @@ def main() -> None:
     )
     out.append(
         line(
-            "planar2 paper 60 s, plain-numpy baseline",
+            "planar2 paper 60 s, robotfb reference loop (numpy)",
             f"{base:.2f} s",
             "",
             f"{60 / base:.1f}x real time",
@@ -127,12 +127,25 @@ def main() -> None:
     )
     out.append(
         line(
-            "  speed-up of the compiled loop over the baseline",
+            "  speed-up of the compiled loop over it",
             f"{base / wall:.0f}x",
             ">= 300x",
             f"(whole call: {base / fast:.0f}x)",
         )
     )
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    from plain_numpy import plain_loop
+
+    _, plain = plain_loop(60.0)
+    out.append(
+        line(
+            "planar2 paper 60 s, straightforward numpy loop",
+            f"{plain:.2f} s",
+            "",
+            f"{plain / 60000 * 1e6:.0f} us per step (benchmarks/plain_numpy.py)",
+        )
+    )
+    out.append(line("  speed-up of the compiled loop over it", f"{plain / wall:.0f}x", ">= 300x"))
     # -- batch --------------------------------------------------------------------------------
     cfgs = [{"gains": {"Kc": 8.0 + 0.04 * i}} for i in range(100)]
     batch = median_time(lambda: simulate_batch(cfgs), max(2, rep // 2))
