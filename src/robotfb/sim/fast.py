@@ -47,7 +47,7 @@ _MF_MODES = {"implicit": MF_IMPLICIT, "euler": MF_EULER, "zoh": MF_ZOH}
 # planar2, (60)-(63) corrected; P = [l1, l2, p1, p2, p3, p4, p5, p6, p7]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _kin(P, q0, q1):
     l1, l2 = P[0], P[1]
     c1, s1 = math.cos(q0), math.sin(q0)
@@ -57,7 +57,7 @@ def _kin(P, q0, q1):
     return x0, x1, -l1 * s1 - l2 * s12, -l2 * s12, l1 * c1 + l2 * c12, l2 * c12
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _jdot(P, q0, q1, v0, v1):
     l1, l2 = P[0], P[1]
     c1, s1 = math.cos(q0), math.sin(q0)
@@ -71,7 +71,7 @@ def _jdot(P, q0, q1, v0, v1):
     )
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _fd(P, q0, q1, v0, v1, t0, t1):
     """q'' of (12), the same arithmetic as Planar2.forward_dynamics."""
     p1, p2, p3, p4, p5 = P[2], P[3], P[4], P[5], P[6]
@@ -86,7 +86,7 @@ def _fd(P, q0, q1, v0, v1, t0, t1):
     return (d * r1 - b * r2) / det, (a * r2 - b * r1) / det
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _rk4(P, q, v, tau, h):
     a10, a11 = _fd(P, q[0], q[1], v[0], v[1], tau[0], tau[1])
     v20, v21 = v[0] + 0.5 * h * a10, v[1] + 0.5 * h * a11
@@ -102,7 +102,7 @@ def _rk4(P, q, v, tau, h):
     q[0], q[1] = q0n, q1n
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _euler(P, q, v, tau, h):
     a0, a1 = _fd(P, q[0], q[1], v[0], v[1], tau[0], tau[1])
     v[0] = v[0] + h * a0
@@ -111,13 +111,13 @@ def _euler(P, q, v, tau, h):
     q[1] = q[1] + h * v[1]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _solve2(J00, J01, J10, J11, b0, b1):
     det = J00 * J11 - J01 * J10
     return (J11 * b0 - J01 * b1) / det, (J00 * b1 - J10 * b0) / det
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _svd2(a, b, c, d):
     """Singular values (largest, smallest) of [[a, b], [c, d]] in closed form."""
     s1 = a * a + b * b + c * c + d * d
@@ -132,7 +132,7 @@ def _svd2(a, b, c, d):
 # observers: state updated in place, estimates written to qh, qhd
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _observer(kind, OP, st, qm, w, tau_prev, dq_true, MP, qh, qhd, work):
     """One observer sample; ``work`` is scratch space of at least 4 n + 3 floats."""
     n = qm.size
@@ -240,7 +240,7 @@ def _observer(kind, OP, st, qm, w, tau_prev, dq_true, MP, qh, qhd, work):
 # the loop
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _loop(
     n_steps, dt, sub, integ, every,
     PP, MP, XD, XD1, XD2, alpha, Kc,
