@@ -233,10 +233,6 @@ class UrdfRobot(RobotBase):
         """q'' by ABA with the viscous friction Fd v subtracted from tau."""
         return self._pin.aba(self.model, self.data, q, v, tau - self._fd * v).copy()
 
-    def inverse_kinematics(self, x: Array, q_guess: Array, **kw: Any) -> Array:
-        """Numerical inverse kinematics (damped Newton on the task error) from ``q_guess``."""
-        return super().inverse_kinematics(x, q_guess, **kw)
-
     def default_q0(self) -> Array:
         """``[robot] q0``, else Pinocchio's neutral configuration."""
         return self._q0.copy()
