@@ -16,19 +16,24 @@ from numpy.typing import ArrayLike, NDArray
 Array = NDArray[np.float64]
 
 
-def broadcast_gain(value: ArrayLike, n: int, name: str) -> Array:
-    """A scalar or per-joint vector gain as an (n,) array.
+def broadcast_gain(
+    value: ArrayLike, n: int, name: str | None = None, robot: str = "the robot"
+) -> Array:
+    """A scalar or per-joint vector (gain, initial condition, limit) as an (n,) array.
 
     Raises
     ------
     ValueError
-        When ``value`` is a vector whose length is not ``n``.
+        When ``value`` is a vector whose length is not ``n``; the message starts with ``name``
+        when given, e.g. ``Ko1 has 3 values but the robot has 2 joints``.
     """
     arr = np.asarray(value, dtype=float)
     if arr.ndim == 0:
         return np.full(n, float(arr))
     if arr.shape != (n,):
-        raise ValueError(f"{name} has {arr.size} values, the robot has {n} joints")
+        what = f"{name} has" if name else "has"
+        plural = "s" if arr.size != 1 else ""
+        raise ValueError(f"{what} {arr.size} value{plural} but {robot} has {n} joints")
     return arr.copy()
 
 

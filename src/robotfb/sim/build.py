@@ -11,7 +11,7 @@ from pydantic import ValidationError
 
 from robotfb import registry
 from robotfb.config import RobotSection, RunConfig, _PluginSection, format_validation_error
-from robotfb.control.gains import Gains
+from robotfb.control.gains import Gains, broadcast_gain, derived_Ko2
 from robotfb.control.task_space import TaskSpaceController
 from robotfb.errors import ConfigError, UnknownNameError
 from robotfb.observers.base import Array, Observer
@@ -110,15 +110,10 @@ def _src(source: str | None) -> str:
 
 
 def _vec(value: Any, n: int, where: str, source: str | None, robot: str = "the robot") -> Array:
-    arr = np.asarray(value, dtype=float)
-    if arr.ndim == 0:
-        return np.full(n, float(arr))
-    if arr.shape != (n,):
-        raise ConfigError(
-            f"{_src(source)}[{where}] has {arr.size} value{'s' if arr.size != 1 else ''} "
-            f"but {robot} has {n} joints"
-        )
-    return arr.copy()
+    try:
+        return broadcast_gain(value, n, robot=robot)
+    except ValueError as exc:
+        raise ConfigError(f"{_src(source)}[{where}] {exc}") from None
 
 
 @dataclass(frozen=True)
@@ -176,11 +171,12 @@ def build(cfg: RunConfig, source: str | None = None) -> Setup:
             f"robot {plant.name!r} has {m}"
         )
     g = cfg.gains
+    ko1 = _vec(g.Ko1, n, "gains -> Ko1", source, rname)
     gains = Gains(
         alpha=g.alpha,
-        Ko1=_vec(g.Ko1, n, "gains -> Ko1", source, rname),
+        Ko1=ko1,
         Ko2=(
-            g.alpha * (_vec(g.Ko1, n, "gains -> Ko1", source, rname) - g.alpha)
+            derived_Ko2(g.alpha, ko1)
             if g.Ko2 is None
             else _vec(g.Ko2, n, "gains -> Ko2", source, rname)
         ),

@@ -480,17 +480,11 @@ def run_fast(setup: Setup, grid: tuple[Array, Array, Array] | None = None) -> Si
     m = n_steps // every + 1
     XD, XD1, XD2 = reference_grid(setup, n_steps) if grid is None else grid
     kind, OP = _observer_params(setup)
-    st = np.ascontiguousarray(setup.observer.init(setup.q0, setup.qh0, setup.y0), dtype=float)
-    if kind == EXACT:
-        st = np.zeros(0)
     sens = setup.sensor
     noise = noise_draws(setup, n_steps + 1)
-    # the first reading initialises the differentiators and the Kalman filter
-    q_first = setup.q0 + (noise[0] if sens.noise_std else 0.0)
-    if sens.delta:
-        q_first = sens.delta * np.round(q_first / sens.delta)
-    if kind in (DIRTY, LEVANT, KALMAN):
-        st = np.ascontiguousarray(setup.observer.init(q_first, setup.qh0, setup.y0), dtype=float)
+    # initial state from the first reading, as the reference loop makes it
+    q_first = sens.fresh().read(setup.q0)
+    st = np.ascontiguousarray(setup.observer.init(q_first, setup.qh0, setup.y0), dtype=float)
     lim = setup.torque_limit
     rec = [np.empty(m)] + [np.empty((m, n)) for _ in range(8)]
     info = np.zeros(10)
