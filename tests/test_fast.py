@@ -19,7 +19,7 @@ from robotfb.config import RunConfig
 from robotfb.sim import fast
 from robotfb.sim.build import build
 
-URDF = {  # examples/planar2.urdf as the paper's robot, on the reference loop
+URDF = {  # examples/planar2.urdf as the paper's robot
     "name": "urdf",
     "path": "examples/planar2.urdf",
     "q0": [0.4, 0.4],
@@ -116,7 +116,9 @@ def test_stop_rules_agree():
 
 def test_unsupported_runs_fall_back_or_refuse():
     from robotfb.errors import ConfigError
+    from robotfb.observers.kalman import KalmanObserver
     from robotfb.robots.planar2 import Planar2
+    from robotfb.sim.simulate import run
 
     s = build(RunConfig())
     assert fast.unsupported(s) is None
@@ -125,15 +127,19 @@ def test_unsupported_runs_fall_back_or_refuse():
         pass
 
     object.__setattr__(s, "plant", NotPlanar2())
-    assert "planar2 only" in fast.unsupported(s)
+    assert "planar2 and URDF robots (robot: 'planar2' is not a URDF robot)" in fast.unsupported(s)
+
+    class PluginObserver(KalmanObserver):  # defined outside robotfb.observers: a plugin
+        pass
+
+    s = build(RunConfig.model_validate({"simulation": {"engine": "fast", "duration": 0.1}}))
+    object.__setattr__(s, "observer", PluginObserver(2, 1e-3, s.gains))
+    assert "is a plugin (no compiled kernel)" in fast.unsupported(s)
     with pytest.raises(ConfigError, match=r"\[simulation -> engine\] \"fast\" is not available"):
-        simulate(
-            {
-                "robot": URDF,
-                "trajectory": {"name": "paper"},
-                "simulation": {"engine": "fast"},
-            }
-        )
+        run(s)
+    # engine = "auto" takes the reference loop for it
+    object.__setattr__(s, "config", RunConfig.model_validate({"simulation": {"duration": 0.1}}))
+    assert run(s).settings["engine"] == "reference (numpy)"
 
 
 def test_noise_draws_match_the_sensor():
@@ -160,7 +166,7 @@ def test_batch_equals_single_runs_in_order():
         {
             "robot": URDF,
             "trajectory": {"name": "paper"},
-            "simulation": {"duration": 0.3},
+            "simulation": {"duration": 0.3, "engine": "reference"},
         }
     )
     out = simulate_batch(cfgs, workers=2)
@@ -187,7 +193,7 @@ def test_batch_runs_reference_configs_on_worker_processes():
             "robot": URDF,
             "trajectory": {"name": "paper"},
             "gains": {"Kc": kc},
-            "simulation": {"duration": 0.3},
+            "simulation": {"duration": 0.3, "engine": "reference"},
         }
         for kc in (8.0, 12.0, 16.0)
     ]

@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from robotfb.robots import tree
 from robotfb.robots.base import Array
 from robotfb.sim.build import Setup
 from robotfb.sim.result import SimResult
@@ -133,8 +134,11 @@ def _svd2(a, b, c, d):
 
 
 @njit(cache=True, error_model="numpy")
-def _observer(kind, OP, st, qm, w, tau_prev, dq_true, MP, qh, qhd, work):
-    """One observer sample; ``work`` is scratch space of at least 4 n + 3 floats."""
+def _observer(kind, OP, st, qm, w, dq_true, acc_model, qh, qhd, work):
+    """One observer sample; ``work`` is scratch space of at least 4 n + 3 floats.
+
+    ``acc_model`` is the model's acceleration at ``(qm, vh)`` under the previous torque, read by
+    the model-based high-gain observer only (the loops compute it when it is needed)."""
     n = qm.size
     dt = OP[0]
     if kind == MF_IMPLICIT or kind == MF_EULER or kind == MF_ZOH:
@@ -171,19 +175,15 @@ def _observer(kind, OP, st, qm, w, tau_prev, dq_true, MP, qh, qhd, work):
             for r in range(m):
                 st[r] = new[r]
     elif kind == HIGH_GAIN:
-        # OP = [dt, k1, k2, model_based]; MP: the model's planar2 parameters
+        # OP = [dt, k1, k2, model_based]
         k1, k2 = OP[1], OP[2]
-        a0 = 0.0
-        a1 = 0.0
-        if OP[3] > 0:
-            a0, a1 = _fd(MP, qm[0], qm[1], st[n], st[n + 1], tau_prev[0], tau_prev[1])
         for i in range(n):
             qt = qm[i] - st[i]
             qh[i] = st[i]
             qhd[i] = st[n + i]
             acc = k2 * qt
             if OP[3] > 0:
-                acc = acc + (a0 if i == 0 else a1)
+                acc = acc + acc_model[i]
             st[i] = st[i] + dt * (st[n + i] + k1 * qt)
             st[n + i] = st[n + i] + dt * acc
     elif kind == DIRTY:
@@ -237,6 +237,74 @@ def _observer(kind, OP, st, qm, w, tau_prev, dq_true, MP, qh, qhd, work):
 
 
 # ----------------------------------------------------------------------------------------------
+# shared by the loops
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _sense(k, q, noise, use_noise, delta, delay, line, qm):
+    """The reading of sample ``k`` into ``qm``, as :class:`robotfb.sim.sensing.Sensor` makes it:
+    noise, quantization, then the delay line."""
+    n = q.size
+    for i in range(n):
+        m = q[i]
+        if use_noise:
+            m = m + noise[k, i]
+        if delta > 0:
+            m = delta * np.round(m / delta)
+        qm[i] = m
+    if delay > 0:
+        if k == 0:
+            for d in range(delay + 1):
+                for i in range(n):
+                    line[d, i] = qm[i]
+        else:
+            for d in range(delay):
+                for i in range(n):
+                    line[d, i] = line[d + 1, i]
+            for i in range(n):
+                line[delay, i] = qm[i]
+        for i in range(n):
+            qm[i] = line[0, i]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _check_state(q, v, st, bound, info):
+    """The stop rules after a plant step (order as in the reference loop); OK or a stop code."""
+    for i in range(q.size):
+        if not (math.isfinite(q[i]) and math.isfinite(v[i])):
+            return NONFINITE_PLANT
+    peak = 0.0
+    for i in range(st.size):
+        if not math.isfinite(st[i]):
+            return NONFINITE_OBS
+        peak = max(peak, abs(st[i]))
+    vmax = 0.0
+    qmax = 0.0
+    for i in range(q.size):
+        vmax = max(vmax, abs(v[i]))
+        qmax = max(qmax, abs(q[i]))
+    if vmax > bound:
+        return DQ_BOUND
+    if qmax > bound:
+        return Q_BOUND
+    if peak > bound:
+        info[0] = peak
+        return OBS_BOUND
+    return OK
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _finish(info, code, stop_k, q, v, tau):
+    n = q.size
+    info[2] = code
+    info[3] = stop_k
+    for i in range(n):
+        info[4 + i] = q[i]
+        info[4 + n + i] = v[i]
+        info[4 + 2 * n + i] = tau[i]
+
+
+# ----------------------------------------------------------------------------------------------
 # the loop
 
 
@@ -259,30 +327,15 @@ def _loop(
     line = np.empty((delay + 1, n))
     qm = np.empty(n)
     work = np.empty(4 * n + 3)
+    acc = np.zeros(n)
     h = dt / sub
     j = 0
     code = OK
     stop_k = -1
     for k in range(n_steps + 1):
         t = k * dt
-        # sensing: noise, quantization, delay
-        m0, m1 = q[0], q[1]
-        if use_noise:
-            m0 = m0 + noise[k, 0]
-            m1 = m1 + noise[k, 1]
-        if delta > 0:
-            m0 = delta * np.round(m0 / delta)
-            m1 = delta * np.round(m1 / delta)
-        if delay > 0:
-            if k == 0:
-                for d in range(delay + 1):
-                    line[d, 0], line[d, 1] = m0, m1
-            else:
-                for d in range(delay):
-                    line[d, 0], line[d, 1] = line[d + 1, 0], line[d + 1, 1]
-                line[delay, 0], line[delay, 1] = m0, m1
-            m0, m1 = line[0, 0], line[0, 1]
-        qm[0], qm[1] = m0, m1
+        _sense(k, q, noise, use_noise, delta, delay, line, qm)
+        m0, m1 = qm[0], qm[1]
         # task context (the model's kinematics at the reading)
         x0, x1, J00, J01, J10, J11 = _kin(MP, m0, m1)
         big, small = _svd2(J00, J01, J10, J11)
@@ -294,7 +347,9 @@ def _loop(
             break
         e0, e1 = XD[k, 0] - x0, XD[k, 1] - x1
         w[0], w[1] = _solve2(J00, J01, J10, J11, XD1[k, 0] + alpha * e0, XD1[k, 1] + alpha * e1)
-        _observer(kind, OP, st, qm, w, tau, v, MP, qh, qhd, work)
+        if kind == HIGH_GAIN and OP[3] > 0:
+            acc[0], acc[1] = _fd(MP, m0, m1, st[n], st[n + 1], tau[0], tau[1])
+        _observer(kind, OP, st, qm, w, v, acc, qh, qhd, work)
         # controller (37) with Omega1 (32)
         p1, p2, p3 = MP[2], MP[3], MP[4]
         c2 = math.cos(m1)
@@ -339,44 +394,304 @@ def _loop(
                 _rk4(PP, q, v, tau, h)
             else:
                 _euler(PP, q, v, tau, h)
-        if not (
-            math.isfinite(q[0])
-            and math.isfinite(q[1])
-            and math.isfinite(v[0])
-            and math.isfinite(v[1])
-        ):
-            code = NONFINITE_PLANT
+        code = _check_state(q, v, st, bound, info)
+        if code != OK:
             stop_k = k + 1
             break
-        fin = True
-        peak = 0.0
-        for i in range(st.size):
-            if not math.isfinite(st[i]):
-                fin = False
-            peak = max(peak, abs(st[i]))
-        if not fin:
-            code = NONFINITE_OBS
-            stop_k = k + 1
-            break
-        if max(abs(v[0]), abs(v[1])) > bound:
-            code = DQ_BOUND
-            stop_k = k + 1
-            break
-        if max(abs(q[0]), abs(q[1])) > bound:
-            code = Q_BOUND
-            stop_k = k + 1
-            break
-        if peak > bound:
-            code = OBS_BOUND
-            stop_k = k + 1
-            info[0] = peak
-            break
-    info[2] = code
-    info[3] = stop_k
+    _finish(info, code, stop_k, q, v, tau)
+    return j
+
+
+# ----------------------------------------------------------------------------------------------
+# the loop for URDF robots (kinematic trees, robotfb.robots.tree)
+
+
+@njit(cache=True, error_model="numpy")
+def _task_x_e(TG, TK, Re, pe, xd, x, e, R1, R2, r3):
+    """Task coordinates ``x`` and error ``e = xd - x`` of the frame at ``(Re, pe)``; for the
+    pose task ``x = [p; log3(R0^T R)]`` and the orientation error is ``log3(Rd R^T)`` with
+    ``Rd = R0 exp3(xd_rot)``, as :class:`robotfb.robots.urdf.UrdfRobot` defines them."""
+    mt = TK[2]
+    if TK[1] == tree.TASK_POSE:
+        for r in range(3):
+            x[r] = pe[r]
+            e[r] = xd[r] - pe[r]
+        for r in range(3):  # R1 = R0^T Re
+            for c in range(3):
+                R1[r, c] = TG[15 + r] * Re[0, c] + TG[18 + r] * Re[1, c] + TG[21 + r] * Re[2, c]
+        tree.log3(R1, r3)
+        x[3], x[4], x[5] = r3[0], r3[1], r3[2]
+        tree.exp3(xd[3:6], R1)
+        for r in range(3):  # R2 = R0 exp3(xd_rot)
+            for c in range(3):
+                R2[r, c] = (
+                    TG[15 + 3 * r] * R1[0, c]
+                    + TG[16 + 3 * r] * R1[1, c]
+                    + (TG[17 + 3 * r] * R1[2, c])
+                )
+        for r in range(3):  # R1 = Rd Re^T
+            for c in range(3):
+                R1[r, c] = R2[r, 0] * Re[c, 0] + R2[r, 1] * Re[c, 1] + R2[r, 2] * Re[c, 2]
+        tree.log3(R1, r3)
+        e[3], e[4], e[5] = r3[0], r3[1], r3[2]
+    else:
+        for r in range(mt):
+            x[r] = pe[TK[4 + r]]
+            e[r] = xd[r] - x[r]
+
+
+@njit(cache=True, error_model="numpy")
+def _task_solve(TG, TK, J, b, out, A, y):
+    """``J^{-1} b``, or ``J^T (J J^T + lambda^2 I)^{-1} b`` for a redundant robot (the
+    reference path's task_solve); False when the matrix is exactly singular."""
+    mt, n = J.shape
+    if TK[3] == 0:
+        for r in range(mt):
+            y[r] = b[r]
+            for c in range(n):
+                A[r, c] = J[r, c]
+        return tree.lu_solve(A, y, out)
+    for r in range(mt):
+        y[r] = b[r]
+        for c in range(mt):
+            s = 0.0
+            for i in range(n):
+                s += J[r, i] * J[c, i]
+            A[r, c] = s
+        A[r, r] += TG[24]
+    ok = tree.lu_solve(A, y, b)  # b <- (J J^T + lambda^2 I)^{-1} b
     for i in range(n):
-        info[4 + i] = q[i]
-        info[6 + i] = v[i]
-        info[8 + i] = tau[i]
+        s = 0.0
+        for r in range(mt):
+            s += J[r, i] * b[r]
+        out[i] = s
+    return ok
+
+
+@njit(cache=True, error_model="numpy")
+def _near_singular(J, max_cond, A, L2, info):
+    """The stop rule ``sigma_min <= sigma_max / max_cond`` on J.
+
+    The singular values are those of LAPACK's SVD, as in the reference loop, but the SVD runs
+    only when the cheap bound ``cond(J)^2 <= ||J J^T||_F ||(J J^T)^{-1}||_F`` (Cholesky) does
+    not already show the condition number below ``max_cond``.
+    """
+    mt, n = J.shape
+    fro = 0.0
+    for r in range(mt):
+        for c in range(mt):
+            s = 0.0
+            for i in range(n):
+                s += J[r, i] * J[c, i]
+            A[r, c] = s
+            fro += s * s
+    fro = math.sqrt(fro)
+    ok = True
+    for j in range(mt):  # Cholesky J J^T = L L^T in place (lower triangle)
+        d = A[j, j]
+        for k in range(j):
+            d -= A[j, k] * A[j, k]
+        if not d > 0.0:
+            ok = False
+            break
+        d = math.sqrt(d)
+        A[j, j] = d
+        for i in range(j + 1, mt):
+            s = A[i, j]
+            for k in range(j):
+                s -= A[i, k] * A[j, k]
+            A[i, j] = s / d
+    if ok:
+        # L^-1 (lower triangle) into L2
+        for c in range(mt):
+            for r in range(c, mt):
+                s = 1.0 if r == c else 0.0
+                for k in range(c, r):
+                    s -= A[r, k] * L2[k, c]
+                L2[r, c] = s / A[r, r]
+        inv = 0.0  # ||(J J^T)^-1||_F^2 = ||L^-T L^-1||_F^2
+        for r in range(mt):
+            for c in range(mt):
+                s = 0.0
+                for k in range(max(r, c), mt):
+                    s += L2[k, r] * L2[k, c]
+                inv += s * s
+        if fro * math.sqrt(inv) < max_cond * max_cond * (1.0 - 1e-9):
+            return False
+    sv = np.linalg.svd(J)[1]
+    big, small = sv[0], sv[-1]
+    if small <= big / max_cond:
+        info[0] = big / small if small > 0 else np.inf
+        info[1] = small
+        return True
+    return False
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _loop_tree(
+    n_steps, dt, sub, integ, every,
+    PT, MT, XD, XD1, XD2, alpha, Kc,
+    kind, OP, st,
+    noise, use_noise, delta, delay, tlim, use_lim,
+    bound, max_cond, q0, dq0,
+    T, Q, DQ, QH, DQH, X, XDR, E, TAU, info,
+):  # fmt: skip
+    """The loop of :func:`_loop` for URDF robots: plant ``PT`` and model ``MT`` are
+    ``(TI, TF, TG, TK)`` arrays of :func:`robotfb.robots.tree.tree_of`."""
+    PTI, PTF, PTG, PTK = PT
+    MTI, MTF, MTG, MTK = MT
+    n = q0.size
+    mt = MTK[2]
+    q = q0.copy()
+    v = dq0.copy()
+    tau = np.zeros(n)
+    qh = np.empty(n)
+    qhd = np.empty(n)
+    w = np.empty(n)
+    line = np.empty((delay + 1, n))
+    qm = np.empty(n)
+    work = np.empty(4 * n + 3)
+    acc = np.zeros(n)
+    # kinematics/dynamics scratch (shared by model and plant: each use recomputes them)
+    R = np.zeros((n + 1, 3, 3))
+    for r in range(3):
+        R[0, r, r] = 1.0
+    p = np.zeros((n + 1, 3))
+    S = np.zeros((n + 1, 6))
+    IC = np.zeros((n + 1, 10))
+    V = np.zeros((n + 1, 6))
+    W = np.zeros((n + 1, 6))
+    A = np.zeros((n + 1, 6))
+    F = np.zeros((n + 1, 6))
+    M = np.zeros((n, n))
+    b = np.zeros(n)
+    Re = np.zeros((3, 3))
+    R1 = np.zeros((3, 3))
+    R2 = np.zeros((3, 3))
+    r3 = np.zeros(3)
+    pe = np.zeros(3)
+    J6 = np.zeros((6, n))
+    J = np.zeros((mt, n))
+    x = np.zeros(mt)
+    e = np.zeros(mt)
+    xt = np.zeros(mt)
+    et = np.zeros(mt)
+    rhs = np.zeros(mt)
+    Am = np.zeros((mt, max(mt, n)))
+    ym = np.zeros(mt)
+    L2 = np.zeros((mt, mt))
+    jd = np.zeros(6)
+    a = np.zeros(n)
+    cw = np.zeros(n)
+    # RK4 stages
+    qs = np.zeros(n)
+    k1 = np.zeros(n)
+    k2 = np.zeros(n)
+    k3 = np.zeros(n)
+    k4 = np.zeros(n)
+    v2 = np.zeros(n)
+    v3 = np.zeros(n)
+    v4 = np.zeros(n)
+    h = dt / sub
+    j = 0
+    code = OK
+    stop_k = -1
+    for k in range(n_steps + 1):
+        t = k * dt
+        _sense(k, q, noise, use_noise, delta, delay, line, qm)
+        # task context: the model's kinematics at the reading
+        tree.fk(MTI, MTF, qm, R, p, S)
+        tree.frame_pose(MTG, MTK, R, p, Re, pe)
+        tree.frame_jacobian(MTI, MTK, S, pe, J6)
+        for r in range(mt):
+            for c in range(n):
+                J[r, c] = J6[MTK[4 + r], c]
+        if _near_singular(J, max_cond, Am, L2, info):
+            code = SINGULAR
+            stop_k = k
+            break
+        _task_x_e(MTG, MTK, Re, pe, XD[k], x, e, R1, R2, r3)
+        for r in range(mt):
+            rhs[r] = XD1[k, r] + alpha * e[r]
+        _task_solve(MTG, MTK, J, rhs, w, Am, ym)  # (28)
+        if kind == HIGH_GAIN and OP[3] > 0:
+            tree.forward_dynamics_at(MTI, MTF, MTG, st[n : 2 * n], tau, acc, R, p, S, IC, V, W,
+                                     A, F, M, b)  # fmt: skip
+        _observer(kind, OP, st, qm, w, v, acc, qh, qhd, work)
+        # controller (37) with Omega1 (32):
+        #   M J^{-1}(xd'' + alpha xd' - Jdot(q, qh') w) - alpha M qh' + Vm(q, qh') w + Fd qh' + G
+        tree.inertias(MTI, MTF, R, p, IC, False)
+        tree.bilinear_rnea(MTI, MTG, S, IC, qhd, w, True, cw, V, W, A, F)  # Vm(q, qh') w + G
+        tree.jdot_times(MTI, MTK, S, V, pe, w, jd)  # V: the body velocities at qh'
+        for r in range(mt):
+            rhs[r] = XD2[k, r] + alpha * XD1[k, r] - jd[MTK[4 + r]]
+        _task_solve(MTG, MTK, J, rhs, a, Am, ym)
+        tree.inertias(MTI, MTF, R, p, IC, True)
+        tree.crba(MTI, MTF, S, IC, M)
+        for i in range(n):
+            u = 0.0
+            for c in range(n):
+                u += M[i, c] * (a[c] - alpha * qhd[c])
+            jte = 0.0
+            for r in range(mt):
+                jte += J[r, i] * e[r]
+            om = u + cw[i] + MTF[i + 1, 29] * qhd[i]
+            tau[i] = om + Kc[i] * (w[i] - qhd[i] + alpha * (qm[i] - qh[i])) + jte
+        if use_lim:
+            for i in range(n):
+                tau[i] = min(max(tau[i], -tlim[i]), tlim[i])
+        if k % every == 0:
+            T[j] = t
+            if use_noise or delta > 0 or delay > 0:
+                tree.fk(PTI, PTF, q, R, p, S)
+                tree.frame_pose(PTG, PTK, R, p, Re, pe)
+                _task_x_e(PTG, PTK, Re, pe, XD[k], xt, et, R1, R2, r3)
+                _task_x_e(MTG, MTK, Re, pe, XD[k], x, e, R1, R2, r3)  # error: the model's R0
+                for r in range(mt):
+                    x[r] = xt[r]
+            for i in range(n):
+                Q[j, i], DQ[j, i], QH[j, i] = q[i], v[i], qh[i]
+                DQH[j, i], TAU[j, i] = qhd[i], tau[i]
+            for r in range(mt):
+                X[j, r], XDR[j, r], E[j, r] = x[r], XD[k, r], e[r]
+            j += 1
+        fin = True
+        for i in range(n):
+            fin = fin and math.isfinite(tau[i])
+        if not fin:
+            code = NONFINITE_TAU
+            stop_k = k
+            break
+        if k == n_steps:
+            break
+        for _ in range(sub):
+            if integ == 0:
+                tree.forward_dynamics(PTI, PTF, PTG, q, v, tau, k1, R, p, S, IC, V, W, A, F, M, b)
+                for i in range(n):
+                    v2[i] = v[i] + 0.5 * h * k1[i]
+                    qs[i] = q[i] + 0.5 * h * v[i]
+                tree.forward_dynamics(PTI, PTF, PTG, qs, v2, tau, k2, R, p, S, IC, V, W, A, F, M, b)
+                for i in range(n):
+                    v3[i] = v[i] + 0.5 * h * k2[i]
+                    qs[i] = q[i] + 0.5 * h * v2[i]
+                tree.forward_dynamics(PTI, PTF, PTG, qs, v3, tau, k3, R, p, S, IC, V, W, A, F, M, b)
+                for i in range(n):
+                    v4[i] = v[i] + h * k3[i]
+                    qs[i] = q[i] + h * v3[i]
+                tree.forward_dynamics(PTI, PTF, PTG, qs, v4, tau, k4, R, p, S, IC, V, W, A, F, M, b)
+                for i in range(n):
+                    q[i] = q[i] + (h / 6.0) * (v[i] + 2.0 * v2[i] + 2.0 * v3[i] + v4[i])
+                    v[i] = v[i] + (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            else:
+                tree.forward_dynamics(PTI, PTF, PTG, q, v, tau, k1, R, p, S, IC, V, W, A, F, M, b)
+                for i in range(n):
+                    v[i] = v[i] + h * k1[i]
+                    q[i] = q[i] + h * v[i]
+        code = _check_state(q, v, st, bound, info)
+        if code != OK:
+            stop_k = k + 1
+            break
+    _finish(info, code, stop_k, q, v, tau)
     return j
 
 
@@ -389,18 +704,31 @@ def _planar2_params(robot: Any) -> Array:
     return np.array([o.l1, o.l2, o.p1, o.p2, o.p3, o.p4, o.p5, o.p6, o.p7], dtype=float)
 
 
-def unsupported(setup: Setup) -> str | None:
-    """Why the fast path cannot run this setup, or None when it can."""
+def _engine(setup: Setup) -> tuple[str | None, str | None]:
+    """The compiled loop for a setup (``"planar2"`` or ``"tree"``) and None, or None and why
+    none covers it."""
     from robotfb.robots.planar2 import Planar2
 
-    for role, robot in (("robot", setup.plant), ("model", setup.model)):
-        if type(robot) is not Planar2:
-            return f"the fast path covers planar2 only ({role} is {robot.name!r})"
     if type(setup.observer).__module__.split(".")[:2] != ["robotfb", "observers"]:
-        return f"observer {setup.observer.name!r} is a plugin (no compiled kernel)"
-    if setup.trajectory.n != 2:
-        return "the trajectory is not planar"
-    return None
+        return None, f"observer {setup.observer.name!r} is a plugin (no compiled kernel)"
+    if type(setup.plant) is Planar2 and type(setup.model) is Planar2:
+        if setup.trajectory.n != 2:
+            return None, "the trajectory is not planar"
+        return "planar2", None
+    for role, robot in (("robot", setup.plant), ("model", setup.model)):
+        why = tree.unsupported_model(robot)
+        if why is not None:
+            return None, f"the fast path covers planar2 and URDF robots ({role}: {why})"
+    if setup.plant.n != setup.model.n or setup.plant.m != setup.model.m:
+        return None, "robot and model differ in joints or task coordinates"
+    if setup.plant.task != setup.model.task:
+        return None, "robot and model have different task modes"
+    return "tree", None
+
+
+def unsupported(setup: Setup) -> str | None:
+    """Why the fast path cannot run this setup, or None when it can."""
+    return _engine(setup)[1]
 
 
 def _observer_params(setup: Setup) -> tuple[int, Array]:
@@ -448,20 +776,21 @@ def noise_draws(setup: Setup, n_samples: int) -> Array:
     return np.ascontiguousarray(rng.normal(0.0, s.noise_std, (n_samples, setup.n)))
 
 
-_WARM: list[bool] = []
+_WARM: set[str] = set()
 
 
-def _warm(dt: float, args: tuple, OP: Array, st: Array, rec: list, info: Array) -> float | None:
-    """Compile (or load from numba's cache) the loop before timing: a zero-step call.
+def _warm(loop: Any, dt: float, args: tuple, rec: list, info: Array) -> float | None:
+    """Compile (or load from numba's cache) a loop before timing it: a zero-step call.
 
     Returns the seconds it took the first time in a process, None afterwards.
     """
-    if _WARM:
+    name = loop.__name__
+    if name in _WARM:
         return None
     t0 = time.perf_counter()
-    _loop(0, dt, *args[:11], OP.copy(), st.copy(), *args[13:], *(r.copy() for r in rec),
-          info.copy())  # fmt: skip
-    _WARM.append(True)
+    copies = tuple(x.copy() if isinstance(x, np.ndarray) else x for x in args)
+    loop(0, dt, *copies, *(r.copy() for r in rec), info.copy())
+    _WARM.add(name)
     return time.perf_counter() - t0
 
 
@@ -486,11 +815,21 @@ def run_fast(setup: Setup, grid: tuple[Array, Array, Array] | None = None) -> Si
     q_first = sens.fresh().read(setup.q0)
     st = np.ascontiguousarray(setup.observer.init(q_first, setup.qh0, setup.y0), dtype=float)
     lim = setup.torque_limit
-    rec = [np.empty(m)] + [np.empty((m, n)) for _ in range(8)]
-    info = np.zeros(10)
+    engine, _ = _engine(setup)
+    mt = XD.shape[1]
+    rec = [np.empty(m)] + [np.empty((m, n)) for _ in range(4)]
+    rec += [np.empty((m, mt)) for _ in range(3)] + [np.empty((m, n))]
+    info = np.zeros(4 + 3 * n)
+    if engine == "planar2":
+        loop = _loop
+        robots: tuple = (_planar2_params(setup.plant), _planar2_params(setup.model))
+    else:
+        loop = _loop_tree
+        pt, mdl = tree.tree_of(setup.plant), tree.tree_of(setup.model)
+        robots = ((pt.TI, pt.TF, pt.TG, pt.TK), (mdl.TI, mdl.TF, mdl.TG, mdl.TK))
     args = (
         sim.substeps, 0 if sim.integrator == "rk4" else 1, every,
-        _planar2_params(setup.plant), _planar2_params(setup.model), XD, XD1, XD2,
+        *robots, XD, XD1, XD2,
         float(setup.gains.alpha), np.ascontiguousarray(setup.gains.Kc, dtype=float),
         kind, OP, st,
         noise, bool(sens.noise_std), float(sens.delta), int(sens.delay),
@@ -498,12 +837,12 @@ def run_fast(setup: Setup, grid: tuple[Array, Array, Array] | None = None) -> Si
         float(stop.state_bound), float(stop.max_condition),
         setup.q0.astype(float), setup.dq0.astype(float),
     )  # fmt: skip
-    load = _warm(dt, args, OP, st, rec, info)
+    load = _warm(loop, dt, args, rec, info)
     wall0 = time.perf_counter()
-    j = _loop(n_steps, dt, *args, *rec, info)
+    j = loop(n_steps, dt, *args, *rec, info)
     wall = time.perf_counter() - wall0
     code, stop_k = int(info[2]), int(info[3])
-    q, v, tau = info[4:6], info[6:8], info[8:10]
+    q, v, tau = info[4 : 4 + n], info[4 + n : 4 + 2 * n], info[4 + 2 * n : 4 + 3 * n]
     bound, max_cond = stop.state_bound, stop.max_condition
     cause = None
     if code == SINGULAR:

@@ -1,0 +1,550 @@
+"""Compiled rigid-body kernels for the fast path of URDF robots (numba).
+
+The reference path of a URDF robot calls Pinocchio through its Python bindings: about 15 us of
+Pinocchio's C++ per control sample, but 100-200 us with the Python around it. The fast path
+(:mod:`robotfb.sim.fast`) runs the whole loop as one compiled kernel instead, so it needs the
+robot's kinematics and dynamics as code numba can call. This module extracts a Pinocchio model
+(after URDF parsing, joint locking, mass scaling and payload, so Pinocchio stays the source of
+the model) into flat arrays, and evaluates on them the same quantities the reference path takes
+from Pinocchio:
+
+- forward kinematics of the joint frames and the end-effector frame;
+- the frame Jacobian in ``LOCAL_WORLD_ALIGNED`` (rows: linear, angular) and ``Jdot(q, v) w``;
+- ``M(q)`` by the composite-rigid-body algorithm (armature on the diagonal, as Pinocchio's CRBA);
+- ``Vm(q, v) w + G(q)`` by one Newton-Euler pass: Pinocchio's Coriolis matrix has the Christoffel
+  form (12), for which ``Vm(q, v) w = Vm(q, w) v`` is the polarisation
+  ``[h(v + w) - h(v - w)] / 4`` of the velocity product ``h(v) = Vm(q, v) v``; the pass
+  propagates ``v`` and ``w`` together and evaluates that symmetric bilinear form directly;
+- forward dynamics ``M^{-1}(tau - Fd v - Vm v - G)`` by a Cholesky solve (Pinocchio's ABA
+  computes the same acceleration by another recursion).
+
+Spatial quantities are expressed in the world frame at the world origin (Featherstone's
+"fixed-frame" form): motion ``(omega, v_O)``, force ``(n_O, f)``. With them the Newton-Euler
+backward pass and the composite inertias need no coordinate transforms. Agreement with Pinocchio
+is tested to 1e-12 on every stock robot (tests/test_tree.py).
+
+Supported joints: revolute and prismatic about any fixed axis (Pinocchio's RX/RY/RZ,
+RevoluteUnaligned, PX/PY/PZ, PrismaticUnaligned), on any kinematic tree. Anything else returns
+a reason from :func:`unsupported_model` and the run takes the reference path.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numba import njit
+
+from robotfb.robots.base import Array
+
+REVOLUTE, PRISMATIC = 0, 1
+TASK_LINEAR, TASK_POSE = 0, 2
+_AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
+# TF columns
+_AX, _RP, _PP, _M, _C, _I, _ARM, _FD = 0, 3, 12, 15, 16, 19, 28, 29
+NF = 30
+
+
+@dataclass(frozen=True)
+class Tree:
+    """A URDF robot as flat arrays for the compiled kernels.
+
+    Attributes
+    ----------
+    TI : ndarray of int64, (n + 1, 2)
+        Per Pinocchio joint index (0 = the fixed base): parent index, joint type.
+    TF : ndarray, (n + 1, 30)
+        Per joint: axis (3), placement in the parent joint frame (rotation 9 row-major,
+        translation 3, m), link mass (kg), centre of mass (3, m) and rotational inertia about
+        it (9, kg m^2) in the joint frame, armature (kg m^2), viscous friction Fd (N m s/rad).
+    TG : ndarray, (25,)
+        Gravity (3, m/s^2), end-effector frame placement in its joint (rotation 9, translation
+        3), orientation R0 at the robot's q0 (9), lambda^2 of the damped pseudo-inverse.
+    TK : ndarray of int64, (10,)
+        Frame's joint, task kind (0 linear rows, 2 pose), task size m, redundant (0/1), then
+        the task rows of the 6-row frame Jacobian.
+    """
+
+    TI: Array
+    TF: Array
+    TG: Array
+    TK: Array
+
+    @property
+    def n(self) -> int:
+        return int(self.TI.shape[0] - 1)
+
+    @property
+    def m(self) -> int:
+        return int(self.TK[2])
+
+
+def unsupported_model(robot: Any) -> str | None:
+    """Why :func:`tree_of` cannot extract ``robot``, or None when it can."""
+    from robotfb.robots.urdf import UrdfRobot
+
+    if not isinstance(robot, UrdfRobot):
+        return f"{robot.name!r} is not a URDF robot"
+    for meth in ("kinematics", "jacobian_dot", "task_error", "task_solve", "mass", "coriolis",
+                 "gravity", "forward_dynamics"):  # fmt: skip
+        if getattr(type(robot), meth) is not getattr(UrdfRobot, meth):
+            return f"{type(robot).__name__} overrides {meth}"
+    model = robot.model
+    for i in range(1, model.njoints):
+        kind = model.joints[i].shortname()
+        if _joint(kind, model.joints[i]) is None:
+            return f"joint {model.names[i]!r} is {kind} (fast path: revolute and prismatic)"
+    parent = model.frames[robot.fid].parentJoint
+    if parent == 0:
+        return f"frame {robot.frame!r} is fixed to the base"
+    return None
+
+
+def _joint(kind: str, joint: Any) -> tuple[int, tuple[float, float, float]] | None:
+    if kind in ("JointModelRX", "JointModelRY", "JointModelRZ"):
+        return REVOLUTE, _AXES[kind[-1]]
+    if kind in ("JointModelPX", "JointModelPY", "JointModelPZ"):
+        return PRISMATIC, _AXES[kind[-1]]
+    if kind == "JointModelRevoluteUnaligned":
+        return REVOLUTE, tuple(np.asarray(joint.extract().axis, float))
+    if kind == "JointModelPrismaticUnaligned":
+        return PRISMATIC, tuple(np.asarray(joint.extract().axis, float))
+    return None
+
+
+def tree_of(robot: Any) -> Tree:
+    """Extract a :class:`~robotfb.robots.urdf.UrdfRobot` (call :func:`unsupported_model` first)."""
+    model = robot.model
+    n = model.nv
+    TI = np.zeros((n + 1, 2), dtype=np.int64)
+    TF = np.zeros((n + 1, NF))
+    fd = np.diag(robot.Fd)
+    for i in range(1, model.njoints):
+        jtype, axis = _joint(model.joints[i].shortname(), model.joints[i])  # type: ignore[misc]
+        if model.joints[i].idx_v != i - 1:
+            raise ValueError("joints are not numbered in velocity order")
+        TI[i] = (model.parents[i], jtype)
+        pl = model.jointPlacements[i]
+        inertia = model.inertias[i]
+        TF[i, _AX : _AX + 3] = axis
+        TF[i, _RP : _RP + 9] = np.asarray(pl.rotation).ravel()
+        TF[i, _PP : _PP + 3] = pl.translation
+        TF[i, _M] = inertia.mass
+        TF[i, _C : _C + 3] = inertia.lever
+        TF[i, _I : _I + 9] = np.asarray(inertia.inertia).ravel()
+        TF[i, _ARM] = model.armature[i - 1]
+        TF[i, _FD] = fd[i - 1]
+    frame = model.frames[robot.fid]
+    TG = np.zeros(25)
+    TG[0:3] = model.gravity.linear
+    TG[3:12] = np.asarray(frame.placement.rotation).ravel()
+    TG[12:15] = frame.placement.translation
+    TG[15:24] = np.asarray(robot._Rref).ravel()
+    TG[24] = robot.options.damping**2
+    TK = np.zeros(10, dtype=np.int64)
+    TK[0] = frame.parentJoint
+    TK[1] = TASK_POSE if robot.task == "pose" else TASK_LINEAR
+    TK[2] = robot.m
+    TK[3] = 1 if robot.redundant else 0
+    TK[4 : 4 + robot.m] = robot._rows
+    return Tree(TI, TF, TG, TK)
+
+
+class Work:
+    """Scratch arrays for the kernels of one tree (allocated once per run)."""
+
+    def __init__(self, n: int) -> None:
+        self.R = np.zeros((n + 1, 3, 3))
+        self.p = np.zeros((n + 1, 3))
+        self.S = np.zeros((n + 1, 6))
+        self.IC = np.zeros((n + 1, 10))
+        self.V = np.zeros((n + 1, 6))
+        self.W = np.zeros((n + 1, 6))
+        self.A = np.zeros((n + 1, 6))
+        self.F = np.zeros((n + 1, 6))
+        self.R[0] = np.eye(3)
+
+    def arrays(self) -> tuple[Array, ...]:
+        return (self.R, self.p, self.S, self.IC, self.V, self.W, self.A, self.F)
+
+
+# ----------------------------------------------------------------------------------------------
+# kinematics
+
+
+@njit(cache=True, error_model="numpy")
+def fk(TI, TF, q, R, p, S):
+    """World placements ``(R[i], p[i])`` of the joint frames at ``q`` and their motion
+    subspaces ``S[i] = (axis, p x axis)`` (revolute) or ``(0, axis)`` (prismatic)."""
+    n = q.size
+    for i in range(1, n + 1):
+        par = TI[i, 0]
+        for r in range(3):
+            x0, x1, x2 = R[par, r, 0], R[par, r, 1], R[par, r, 2]
+            for c in range(3):
+                R[i, r, c] = x0 * TF[i, 3 + c] + x1 * TF[i, 6 + c] + x2 * TF[i, 9 + c]
+            p[i, r] = p[par, r] + x0 * TF[i, 12] + x1 * TF[i, 13] + x2 * TF[i, 14]
+        a0, a1, a2 = TF[i, 0], TF[i, 1], TF[i, 2]
+        z0 = R[i, 0, 0] * a0 + R[i, 0, 1] * a1 + R[i, 0, 2] * a2
+        z1 = R[i, 1, 0] * a0 + R[i, 1, 1] * a1 + R[i, 1, 2] * a2
+        z2 = R[i, 2, 0] * a0 + R[i, 2, 1] * a1 + R[i, 2, 2] * a2
+        qi = q[i - 1]
+        if TI[i, 1] == 0:  # revolute: R_i = R_par Rp exp(axis q)
+            c, s = math.cos(qi), math.sin(qi)
+            t = 1.0 - c
+            j00, j01, j02 = t * a0 * a0 + c, t * a0 * a1 - s * a2, t * a0 * a2 + s * a1
+            j10, j11, j12 = t * a0 * a1 + s * a2, t * a1 * a1 + c, t * a1 * a2 - s * a0
+            j20, j21, j22 = t * a0 * a2 - s * a1, t * a1 * a2 + s * a0, t * a2 * a2 + c
+            for r in range(3):
+                y0, y1, y2 = R[i, r, 0], R[i, r, 1], R[i, r, 2]
+                R[i, r, 0] = y0 * j00 + y1 * j10 + y2 * j20
+                R[i, r, 1] = y0 * j01 + y1 * j11 + y2 * j21
+                R[i, r, 2] = y0 * j02 + y1 * j12 + y2 * j22
+            px, py, pz = p[i, 0], p[i, 1], p[i, 2]
+            S[i, 0], S[i, 1], S[i, 2] = z0, z1, z2
+            S[i, 3], S[i, 4], S[i, 5] = py * z2 - pz * z1, pz * z0 - px * z2, px * z1 - py * z0
+        else:  # prismatic: p_i = p_par + R_par (pp + Rp axis q)
+            p[i, 0] += z0 * qi
+            p[i, 1] += z1 * qi
+            p[i, 2] += z2 * qi
+            S[i, 0], S[i, 1], S[i, 2] = 0.0, 0.0, 0.0
+            S[i, 3], S[i, 4], S[i, 5] = z0, z1, z2
+
+
+@njit(cache=True, error_model="numpy")
+def frame_pose(TG, TK, R, p, Re, pe):
+    """World placement ``(Re, pe)`` of the end-effector frame (after :func:`fk`)."""
+    f = TK[0]
+    for r in range(3):
+        x0, x1, x2 = R[f, r, 0], R[f, r, 1], R[f, r, 2]
+        for c in range(3):
+            Re[r, c] = x0 * TG[3 + c] + x1 * TG[6 + c] + x2 * TG[9 + c]
+        pe[r] = p[f, r] + x0 * TG[12] + x1 * TG[13] + x2 * TG[14]
+
+
+@njit(cache=True, error_model="numpy")
+def frame_jacobian(TI, TK, S, pe, J6):
+    """The frame Jacobian in LOCAL_WORLD_ALIGNED, rows (linear, angular), into ``J6`` (6, n)."""
+    J6[:, :] = 0.0
+    j = TK[0]
+    while j > 0:
+        w0, w1, w2 = S[j, 0], S[j, 1], S[j, 2]
+        J6[0, j - 1] = S[j, 3] + w1 * pe[2] - w2 * pe[1]
+        J6[1, j - 1] = S[j, 4] + w2 * pe[0] - w0 * pe[2]
+        J6[2, j - 1] = S[j, 5] + w0 * pe[1] - w1 * pe[0]
+        J6[3, j - 1], J6[4, j - 1], J6[5, j - 1] = w0, w1, w2
+        j = TI[j, 0]
+
+
+@njit(cache=True, error_model="numpy")
+def velocities(TI, S, v, V):
+    """Spatial velocities ``V[i]`` (world frame, at the origin) of every body for ``q' = v``."""
+    for i in range(1, v.size + 1):
+        par = TI[i, 0]
+        for r in range(6):
+            V[i, r] = V[par, r] + S[i, r] * v[i - 1]
+
+
+@njit(cache=True, error_model="numpy")
+def jdot_times(TI, TK, S, V, pe, w, out):
+    """``Jdot(q, v) w`` (6 rows, linear then angular) with ``V`` from :func:`velocities` at
+    ``v``: column j of J changes as ``dS_j/dt = V_j x S_j`` and with the frame origin's
+    velocity."""
+    f = TK[0]
+    o0, o1, o2 = V[f, 0], V[f, 1], V[f, 2]
+    # velocity of the frame origin: v_O + omega x pe
+    e0 = V[f, 3] + o1 * pe[2] - o2 * pe[1]
+    e1 = V[f, 4] + o2 * pe[0] - o0 * pe[2]
+    e2 = V[f, 5] + o0 * pe[1] - o1 * pe[0]
+    c0 = c1 = c2 = c3 = c4 = c5 = 0.0  # sum_j w_j (V_j x S_j)
+    s0 = s1 = s2 = 0.0  # sum_j w_j axis_j
+    j = f
+    while j > 0:
+        wj = w[j - 1]
+        a0, a1, a2 = V[j, 0], V[j, 1], V[j, 2]
+        u0, u1, u2 = V[j, 3], V[j, 4], V[j, 5]
+        g0, g1, g2 = S[j, 0], S[j, 1], S[j, 2]
+        h0, h1, h2 = S[j, 3], S[j, 4], S[j, 5]
+        c0 += wj * (a1 * g2 - a2 * g1)
+        c1 += wj * (a2 * g0 - a0 * g2)
+        c2 += wj * (a0 * g1 - a1 * g0)
+        c3 += wj * (a1 * h2 - a2 * h1 + u1 * g2 - u2 * g1)
+        c4 += wj * (a2 * h0 - a0 * h2 + u2 * g0 - u0 * g2)
+        c5 += wj * (a0 * h1 - a1 * h0 + u0 * g1 - u1 * g0)
+        s0 += wj * g0
+        s1 += wj * g1
+        s2 += wj * g2
+        j = TI[j, 0]
+    out[0] = c3 + c1 * pe[2] - c2 * pe[1] + s1 * e2 - s2 * e1
+    out[1] = c4 + c2 * pe[0] - c0 * pe[2] + s2 * e0 - s0 * e2
+    out[2] = c5 + c0 * pe[1] - c1 * pe[0] + s0 * e1 - s1 * e0
+    out[3], out[4], out[5] = c0, c1, c2
+
+
+# ----------------------------------------------------------------------------------------------
+# dynamics
+
+
+@njit(cache=True, error_model="numpy")
+def inertias(TI, TF, R, p, IC, composite):
+    """Spatial inertias of the links in the world frame about the origin, ``IC[i] = (m,
+    m c (3), I_O (6: xx yy zz xy xz yz))``; with ``composite`` those of the subtrees (CRBA)."""
+    n = IC.shape[0] - 1
+    for i in range(1, n + 1):
+        m = TF[i, 15]
+        cl0, cl1, cl2 = TF[i, 16], TF[i, 17], TF[i, 18]
+        c0 = p[i, 0] + R[i, 0, 0] * cl0 + R[i, 0, 1] * cl1 + R[i, 0, 2] * cl2
+        c1 = p[i, 1] + R[i, 1, 0] * cl0 + R[i, 1, 1] * cl1 + R[i, 1, 2] * cl2
+        c2 = p[i, 2] + R[i, 2, 0] * cl0 + R[i, 2, 1] * cl1 + R[i, 2, 2] * cl2
+        # B = R Ic; Iw = B R^T (symmetric: six entries)
+        b00 = R[i, 0, 0] * TF[i, 19] + R[i, 0, 1] * TF[i, 22] + R[i, 0, 2] * TF[i, 25]
+        b01 = R[i, 0, 0] * TF[i, 20] + R[i, 0, 1] * TF[i, 23] + R[i, 0, 2] * TF[i, 26]
+        b02 = R[i, 0, 0] * TF[i, 21] + R[i, 0, 1] * TF[i, 24] + R[i, 0, 2] * TF[i, 27]
+        b10 = R[i, 1, 0] * TF[i, 19] + R[i, 1, 1] * TF[i, 22] + R[i, 1, 2] * TF[i, 25]
+        b11 = R[i, 1, 0] * TF[i, 20] + R[i, 1, 1] * TF[i, 23] + R[i, 1, 2] * TF[i, 26]
+        b12 = R[i, 1, 0] * TF[i, 21] + R[i, 1, 1] * TF[i, 24] + R[i, 1, 2] * TF[i, 27]
+        b20 = R[i, 2, 0] * TF[i, 19] + R[i, 2, 1] * TF[i, 22] + R[i, 2, 2] * TF[i, 25]
+        b21 = R[i, 2, 0] * TF[i, 20] + R[i, 2, 1] * TF[i, 23] + R[i, 2, 2] * TF[i, 26]
+        b22 = R[i, 2, 0] * TF[i, 21] + R[i, 2, 1] * TF[i, 24] + R[i, 2, 2] * TF[i, 27]
+        ixx = b00 * R[i, 0, 0] + b01 * R[i, 0, 1] + b02 * R[i, 0, 2]
+        iyy = b10 * R[i, 1, 0] + b11 * R[i, 1, 1] + b12 * R[i, 1, 2]
+        izz = b20 * R[i, 2, 0] + b21 * R[i, 2, 1] + b22 * R[i, 2, 2]
+        ixy = b00 * R[i, 1, 0] + b01 * R[i, 1, 1] + b02 * R[i, 1, 2]
+        ixz = b00 * R[i, 2, 0] + b01 * R[i, 2, 1] + b02 * R[i, 2, 2]
+        iyz = b10 * R[i, 2, 0] + b11 * R[i, 2, 1] + b12 * R[i, 2, 2]
+        # about the origin: I_O = Iw + m ((c.c) I - c c^T)
+        cc = c0 * c0 + c1 * c1 + c2 * c2
+        IC[i, 0] = m
+        IC[i, 1], IC[i, 2], IC[i, 3] = m * c0, m * c1, m * c2
+        IC[i, 4] = ixx + m * (cc - c0 * c0)
+        IC[i, 5] = iyy + m * (cc - c1 * c1)
+        IC[i, 6] = izz + m * (cc - c2 * c2)
+        IC[i, 7] = ixy - m * c0 * c1
+        IC[i, 8] = ixz - m * c0 * c2
+        IC[i, 9] = iyz - m * c1 * c2
+    if composite:
+        for i in range(n, 0, -1):
+            par = TI[i, 0]
+            if par > 0:
+                for r in range(10):
+                    IC[par, r] += IC[i, r]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _apply(IC, i, w0, w1, w2, u0, u1, u2):
+    """Momentum ``I (omega, v_O) = (I_O omega + h x v, m v + omega x h)`` of ``IC[i]``."""
+    m, h0, h1, h2 = IC[i, 0], IC[i, 1], IC[i, 2], IC[i, 3]
+    ixx, iyy, izz, ixy, ixz, iyz = IC[i, 4], IC[i, 5], IC[i, 6], IC[i, 7], IC[i, 8], IC[i, 9]
+    n0 = ixx * w0 + ixy * w1 + ixz * w2 + h1 * u2 - h2 * u1
+    n1 = ixy * w0 + iyy * w1 + iyz * w2 + h2 * u0 - h0 * u2
+    n2 = ixz * w0 + iyz * w1 + izz * w2 + h0 * u1 - h1 * u0
+    f0 = m * u0 + w1 * h2 - w2 * h1
+    f1 = m * u1 + w2 * h0 - w0 * h2
+    f2 = m * u2 + w0 * h1 - w1 * h0
+    return n0, n1, n2, f0, f1, f2
+
+
+@njit(cache=True, error_model="numpy")
+def crba(TI, TF, S, IC, M):
+    """``M(q)`` (full, symmetric) from composite inertias (:func:`inertias`, composite)."""
+    n = M.shape[0]
+    M[:, :] = 0.0
+    for i in range(1, n + 1):
+        n0, n1, n2, f0, f1, f2 = _apply(IC, i, S[i, 0], S[i, 1], S[i, 2], S[i, 3], S[i, 4],
+                                        S[i, 5])  # fmt: skip
+        j = i
+        while j > 0:
+            val = (S[j, 0] * n0 + S[j, 1] * n1 + S[j, 2] * n2
+                   + S[j, 3] * f0 + S[j, 4] * f1 + S[j, 5] * f2)  # fmt: skip
+            M[i - 1, j - 1] = val
+            M[j - 1, i - 1] = val
+            j = TI[j, 0]
+        M[i - 1, i - 1] += TF[i, 28]
+
+
+@njit(cache=True, error_model="numpy")
+def bilinear_rnea(TI, TG, S, IC, v, w, gravity, out, V, W, A, F):
+    """``Vm(q, v) w + G(q)`` (``gravity`` true) or ``Vm(q, v) w`` by one Newton-Euler pass with
+    link (not composite) inertias ``IC``. ``v is w`` gives the bias ``Vm v + G`` of (12)."""
+    n = v.size
+    for r in range(6):
+        V[0, r] = 0.0
+        W[0, r] = 0.0
+        A[0, r] = 0.0
+    if gravity:
+        A[0, 3], A[0, 4], A[0, 5] = -TG[0], -TG[1], -TG[2]
+    for i in range(1, n + 1):
+        par = TI[i, 0]
+        vi, wi = v[i - 1], w[i - 1]
+        for r in range(6):
+            V[i, r] = V[par, r] + S[i, r] * vi
+            W[i, r] = W[par, r] + S[i, r] * wi
+        g0, g1, g2, h0, h1, h2 = S[i, 0], S[i, 1], S[i, 2], S[i, 3], S[i, 4], S[i, 5]
+        # A_i = A_par + (wi V_i x S_i + vi W_i x S_i) / 2
+        a0, a1, a2, u0, u1, u2 = V[i, 0], V[i, 1], V[i, 2], V[i, 3], V[i, 4], V[i, 5]
+        b0, b1, b2, y0, y1, y2 = W[i, 0], W[i, 1], W[i, 2], W[i, 3], W[i, 4], W[i, 5]
+        hw, hv = 0.5 * wi, 0.5 * vi
+        A[i, 0] = A[par, 0] + hw * (a1 * g2 - a2 * g1) + hv * (b1 * g2 - b2 * g1)
+        A[i, 1] = A[par, 1] + hw * (a2 * g0 - a0 * g2) + hv * (b2 * g0 - b0 * g2)
+        A[i, 2] = A[par, 2] + hw * (a0 * g1 - a1 * g0) + hv * (b0 * g1 - b1 * g0)
+        A[i, 3] = (A[par, 3] + hw * (a1 * h2 - a2 * h1 + u1 * g2 - u2 * g1)
+                   + hv * (b1 * h2 - b2 * h1 + y1 * g2 - y2 * g1))  # fmt: skip
+        A[i, 4] = (A[par, 4] + hw * (a2 * h0 - a0 * h2 + u2 * g0 - u0 * g2)
+                   + hv * (b2 * h0 - b0 * h2 + y2 * g0 - y0 * g2))  # fmt: skip
+        A[i, 5] = (A[par, 5] + hw * (a0 * h1 - a1 * h0 + u0 * g1 - u1 * g0)
+                   + hv * (b0 * h1 - b1 * h0 + y0 * g1 - y1 * g0))  # fmt: skip
+        # F_i = I A_i + (V x* I W + W x* I V) / 2,  (om, u) x* (nn, f) = (om x nn + u x f, om x f)
+        n0, n1, n2, f0, f1, f2 = _apply(IC, i, A[i, 0], A[i, 1], A[i, 2], A[i, 3], A[i, 4],
+                                        A[i, 5])  # fmt: skip
+        m0, m1, m2, k0, k1, k2 = _apply(IC, i, b0, b1, b2, y0, y1, y2)  # I W
+        p0, p1, p2, l0, l1, l2 = _apply(IC, i, a0, a1, a2, u0, u1, u2)  # I V
+        F[i, 0] = n0 + 0.5 * (a1 * m2 - a2 * m1 + u1 * k2 - u2 * k1
+                              + b1 * p2 - b2 * p1 + y1 * l2 - y2 * l1)  # fmt: skip
+        F[i, 1] = n1 + 0.5 * (a2 * m0 - a0 * m2 + u2 * k0 - u0 * k2
+                              + b2 * p0 - b0 * p2 + y2 * l0 - y0 * l2)  # fmt: skip
+        F[i, 2] = n2 + 0.5 * (a0 * m1 - a1 * m0 + u0 * k1 - u1 * k0
+                              + b0 * p1 - b1 * p0 + y0 * l1 - y1 * l0)  # fmt: skip
+        F[i, 3] = f0 + 0.5 * (a1 * k2 - a2 * k1 + b1 * l2 - b2 * l1)
+        F[i, 4] = f1 + 0.5 * (a2 * k0 - a0 * k2 + b2 * l0 - b0 * l2)
+        F[i, 5] = f2 + 0.5 * (a0 * k1 - a1 * k0 + b0 * l1 - b1 * l0)
+    for i in range(n, 0, -1):
+        out[i - 1] = (S[i, 0] * F[i, 0] + S[i, 1] * F[i, 1] + S[i, 2] * F[i, 2]
+                      + S[i, 3] * F[i, 3] + S[i, 4] * F[i, 4] + S[i, 5] * F[i, 5])  # fmt: skip
+        par = TI[i, 0]
+        if par > 0:
+            for r in range(6):
+                F[par, r] += F[i, r]
+
+
+@njit(cache=True, error_model="numpy")
+def cholesky_solve(M, b, x):
+    """``x = M^{-1} b`` for symmetric positive definite ``M`` (overwritten by its factor)."""
+    n = b.size
+    for j in range(n):
+        d = M[j, j]
+        for k in range(j):
+            d -= M[j, k] * M[j, k]
+        d = math.sqrt(d)
+        M[j, j] = d
+        for i in range(j + 1, n):
+            s = M[i, j]
+            for k in range(j):
+                s -= M[i, k] * M[j, k]
+            M[i, j] = s / d
+    for i in range(n):
+        s = b[i]
+        for k in range(i):
+            s -= M[i, k] * x[k]
+        x[i] = s / M[i, i]
+    for i in range(n - 1, -1, -1):
+        s = x[i]
+        for k in range(i + 1, n):
+            s -= M[k, i] * x[k]
+        x[i] = s / M[i, i]
+
+
+@njit(cache=True, error_model="numpy")
+def lu_solve(A, b, x):
+    """``x = A^{-1} b`` by LU with partial pivoting (LAPACK dgesv's algorithm); ``A`` and ``b``
+    are overwritten. Returns False when ``A`` is exactly singular."""
+    n = b.size
+    for k in range(n):
+        piv = k
+        big = abs(A[k, k])
+        for i in range(k + 1, n):
+            if abs(A[i, k]) > big:
+                big = abs(A[i, k])
+                piv = i
+        if big == 0.0:
+            return False
+        if piv != k:
+            for c in range(n):
+                A[k, c], A[piv, c] = A[piv, c], A[k, c]
+            b[k], b[piv] = b[piv], b[k]
+        for i in range(k + 1, n):
+            f = A[i, k] / A[k, k]
+            A[i, k] = f
+            for c in range(k + 1, n):
+                A[i, c] -= f * A[k, c]
+            b[i] -= f * b[k]
+    for i in range(n - 1, -1, -1):
+        s = b[i]
+        for c in range(i + 1, n):
+            s -= A[i, c] * x[c]
+        x[i] = s / A[i, i]
+    return True
+
+
+@njit(cache=True, error_model="numpy")
+def forward_dynamics(TI, TF, TG, q, v, tau, qdd, R, p, S, IC, V, W, A, F, M, b):
+    """``q'' = M^{-1}(tau - Fd v - Vm(q, v) v - G(q))`` of (12) (what Pinocchio's ABA gives)."""
+    fk(TI, TF, q, R, p, S)
+    forward_dynamics_at(TI, TF, TG, v, tau, qdd, R, p, S, IC, V, W, A, F, M, b)
+
+
+@njit(cache=True, error_model="numpy")
+def forward_dynamics_at(TI, TF, TG, v, tau, qdd, R, p, S, IC, V, W, A, F, M, b):
+    """:func:`forward_dynamics` with the kinematics ``R, p, S`` already computed at ``q``."""
+    n = v.size
+    inertias(TI, TF, R, p, IC, False)
+    bilinear_rnea(TI, TG, S, IC, v, v, True, b, V, W, A, F)
+    for i in range(n):
+        b[i] = tau[i] - TF[i + 1, 29] * v[i] - b[i]
+    inertias(TI, TF, R, p, IC, True)
+    crba(TI, TF, S, IC, M)
+    cholesky_solve(M, b, qdd)
+
+
+# ----------------------------------------------------------------------------------------------
+# rotations
+
+
+@njit(cache=True, error_model="numpy")
+def log3(R, out):
+    """The SO(3) log map: the rotation vector of ``R`` (rad), Pinocchio's log3 formulas."""
+    tr = R[0, 0] + R[1, 1] + R[2, 2]
+    if tr >= 3.0:
+        theta = 0.0
+    elif tr <= -1.0:
+        theta = math.pi
+    else:
+        theta = math.acos(0.5 * (tr - 1.0))
+    if theta >= math.pi - 1e-2:
+        cphi = math.cos(theta - math.pi)
+        beta = theta * theta / (1.0 + cphi)
+        t0 = (R[0, 0] + cphi) * beta
+        t1 = (R[1, 1] + cphi) * beta
+        t2 = (R[2, 2] + cphi) * beta
+        out[0] = (1.0 if R[2, 1] > R[1, 2] else -1.0) * (math.sqrt(t0) if t0 > 0 else 0.0)
+        out[1] = (1.0 if R[0, 2] > R[2, 0] else -1.0) * (math.sqrt(t1) if t1 > 0 else 0.0)
+        out[2] = (1.0 if R[1, 0] > R[0, 1] else -1.0) * (math.sqrt(t2) if t2 > 0 else 0.0)
+    else:
+        t = 0.5 * (theta / math.sin(theta) if theta > 1e-5 else 1.0 + theta * theta / 6.0)
+        out[0] = t * (R[2, 1] - R[1, 2])
+        out[1] = t * (R[0, 2] - R[2, 0])
+        out[2] = t * (R[1, 0] - R[0, 1])
+
+
+@njit(cache=True, error_model="numpy")
+def exp3(r, R):
+    """Rotation matrix of the rotation vector ``r`` (rad), Rodrigues' formula."""
+    theta2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2]
+    theta = math.sqrt(theta2)
+    if theta > 1e-5:
+        a = math.sin(theta) / theta
+        b = (1.0 - math.cos(theta)) / theta2
+    else:
+        a = 1.0 - theta2 / 6.0
+        b = 0.5 - theta2 / 24.0
+    x, y, z = r[0], r[1], r[2]
+    R[0, 0] = 1.0 - b * (y * y + z * z)
+    R[1, 1] = 1.0 - b * (x * x + z * z)
+    R[2, 2] = 1.0 - b * (x * x + y * y)
+    R[0, 1] = b * x * y - a * z
+    R[1, 0] = b * x * y + a * z
+    R[0, 2] = b * x * z + a * y
+    R[2, 0] = b * x * z - a * y
+    R[1, 2] = b * y * z - a * x
+    R[2, 1] = b * y * z + a * x
