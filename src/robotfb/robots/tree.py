@@ -503,28 +503,37 @@ def forward_dynamics_at(TI, TF, TG, v, tau, qdd, R, p, S, IC, V, W, A, F, M, b):
 
 @njit(cache=True, error_model="numpy")
 def log3(R, out):
-    """The SO(3) log map: the rotation vector of ``R`` (rad), Pinocchio's log3 formulas."""
-    tr = R[0, 0] + R[1, 1] + R[2, 2]
-    if tr >= 3.0:
-        theta = 0.0
-    elif tr <= -1.0:
-        theta = math.pi
-    else:
-        theta = math.acos(0.5 * (tr - 1.0))
-    if theta >= math.pi - 1e-2:
-        cphi = math.cos(theta - math.pi)
-        beta = theta * theta / (1.0 + cphi)
-        t0 = (R[0, 0] + cphi) * beta
-        t1 = (R[1, 1] + cphi) * beta
-        t2 = (R[2, 2] + cphi) * beta
-        out[0] = (1.0 if R[2, 1] > R[1, 2] else -1.0) * (math.sqrt(t0) if t0 > 0 else 0.0)
-        out[1] = (1.0 if R[0, 2] > R[2, 0] else -1.0) * (math.sqrt(t1) if t1 > 0 else 0.0)
-        out[2] = (1.0 if R[1, 0] > R[0, 1] else -1.0) * (math.sqrt(t2) if t2 > 0 else 0.0)
-    else:
-        t = 0.5 * (theta / math.sin(theta) if theta > 1e-5 else 1.0 + theta * theta / 6.0)
-        out[0] = t * (R[2, 1] - R[1, 2])
-        out[1] = t * (R[0, 2] - R[2, 0])
-        out[2] = t * (R[1, 0] - R[0, 1])
+    """The SO(3) log map: the rotation vector of ``R`` (rad), angle in [0, pi].
+
+    ``theta = atan2(|vee(R - R^T)| / 2, (tr R - 1) / 2)`` (accurate at every angle, where
+    ``acos`` loses half the digits near 0 and pi). Away from pi the vector is
+    ``theta / sin(theta) vee(R - R^T) / 2``, as Pinocchio's log3; near pi the axis comes from
+    the largest column of the symmetric part ``(R + R^T)/2 - cos(theta) I = (1 - cos) a a^T``
+    and its sign from the antisymmetric part.
+    """
+    s0 = 0.5 * (R[2, 1] - R[1, 2])
+    s1 = 0.5 * (R[0, 2] - R[2, 0])
+    s2 = 0.5 * (R[1, 0] - R[0, 1])
+    sn = math.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
+    c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
+    theta = math.atan2(sn, c)
+    if theta < math.pi - 1e-2:
+        t = theta / sn if theta > 1e-5 else 1.0 + theta * theta / 6.0
+        out[0], out[1], out[2] = t * s0, t * s1, t * s2
+        return
+    k = 0
+    for i in range(1, 3):
+        if R[i, i] > R[k, k]:
+            k = i
+    omc = 1.0 - c
+    ak = math.sqrt(max((R[k, k] - c) / omc, 0.0))
+    d = omc * ak
+    a0 = (0.5 * (R[0, k] + R[k, 0]) - (c if k == 0 else 0.0)) / d
+    a1 = (0.5 * (R[1, k] + R[k, 1]) - (c if k == 1 else 0.0)) / d
+    a2 = (0.5 * (R[2, k] + R[k, 2]) - (c if k == 2 else 0.0)) / d
+    if a0 * s0 + a1 * s1 + a2 * s2 < 0.0:
+        a0, a1, a2 = -a0, -a1, -a2
+    out[0], out[1], out[2] = theta * a0, theta * a1, theta * a2
 
 
 @njit(cache=True, error_model="numpy")
