@@ -93,3 +93,18 @@ def test_check_gains_runs_on_a_urdf_arm():
     c = check_gains(s, samples=50, local_starts=1, local_evals=50, grid_step=0.05)
     assert len(c.zeta_N1) == 6 and all(np.isfinite(c.zeta_N1))
     assert np.isfinite(c.bounds.rho_o) and c.bounds.valid_samples > 0
+
+
+@pytest.mark.parametrize("name", STOCK)
+def test_compiled_loop_equals_the_pinocchio_loop(name):
+    """The default engine runs a stock robot on the compiled tree kernels; the reference engine
+    calls Pinocchio. Same algorithm, same inputs: they agree to 1e-9 of each series' scale
+    (kalman observer: the implicit model-free one amplifies rounding inside its boundary layer,
+    see tests/test_fast.py)."""
+    cfg = {"robot": {"name": name}, "observer": {"name": "kalman"}, "simulation": {"duration": 1}}
+    a = simulate(cfg)
+    b = simulate({**cfg, "simulation": {"duration": 1, "engine": "reference"}})
+    assert a.settings["engine"] == "fast (compiled)" and b.settings["engine"] == "reference (numpy)"
+    for k in ("q", "dq", "qh", "dqh", "x", "e", "tau"):
+        x, y = getattr(a, k), getattr(b, k)
+        assert np.abs(x - y).max() <= 1e-9 * max(1.0, float(np.abs(y).max())), k
