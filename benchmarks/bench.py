@@ -106,7 +106,7 @@ def main() -> None:
     # -- planar2 paper scenario -------------------------------------------------------------
     simulate()  # warm-up
     fast = median_time(lambda: simulate(), rep)
-    wall = simulate().wall_time
+    wall = statistics.median(simulate().wall_time for _ in range(rep))  # the loop alone
     ref = simulate({"simulation": {"engine": "reference"}})
     base = ref.wall_time
     out.append(
@@ -160,16 +160,31 @@ def main() -> None:
     # -- URDF arms ----------------------------------------------------------------------------
     for name in ("ur5", "panda"):
         T = 5.0
-        simulate({"robot": {"name": name}, "simulation": {"duration": 0.5}})
-        r = simulate({"robot": {"name": name}, "simulation": {"duration": T}})
-        step = r.wall_time / (T / 1e-3)
+        simulate({"robot": {"name": name}, "simulation": {"duration": 0.5}})  # warm-up
+        walls = [
+            simulate({"robot": {"name": name}, "simulation": {"duration": T}}).wall_time
+            for _ in range(rep)
+        ]
+        wall = statistics.median(walls)
+        r = simulate(
+            {"robot": {"name": name}, "simulation": {"duration": 1.0, "engine": "reference"}}
+        )
+        step, ref_step = wall / (T / 1e-3), r.wall_time / 1000
         pc = pinocchio_step_cost(name)
         out.append(
             line(
-                f"{name} pose task at 1 kHz (reference loop)",
-                f"{T / r.wall_time:.1f}x rt",
+                f"{name} pose task at 1 kHz, compiled loop",
+                f"{T / wall:.0f}x rt",
                 ">= 50x rt",
-                f"step {step * 1e6:.0f} us, of which Pinocchio calls {pc * 1e6:.1f} us",
+                f"step {step * 1e6:.1f} us; Pinocchio calls a step needs {pc * 1e6:.1f} us",
+            )
+        )
+        out.append(
+            line(
+                f"{name} pose task at 1 kHz, reference loop (Pinocchio)",
+                f"{1e-3 / ref_step:.1f}x rt",
+                "",
+                f"step {ref_step * 1e6:.0f} us; compiled loop {ref_step / step:.0f}x faster",
             )
         )
     # -- CLI ----------------------------------------------------------------------------------
