@@ -73,11 +73,10 @@ def _jdot(P, q0, q1, v0, v1):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _fd(P, q0, q1, v0, v1, t0, t1):
-    """q'' of (12), the same arithmetic as Planar2.forward_dynamics."""
+def _fd_trig(P, c1, c2, s2, c12, v0, v1, t0, t1):
+    """q'' of (12), the same arithmetic as Planar2.forward_dynamics, from ``cos q1``,
+    ``cos q2``, ``sin q2`` and ``cos(q1 + q2)``."""
     p1, p2, p3, p4, p5 = P[2], P[3], P[4], P[5], P[6]
-    c2, s2 = math.cos(q1), math.sin(q1)
-    c1, c12 = math.cos(q0), math.cos(q0 + q1)
     k = p1 * s2
     h1 = -k * v1 * v0 - k * (v0 + v1) * v1 + p4 * c1 + p5 * c12 + P[7] * v0
     h2 = k * v0 * v0 + p5 * c12 + P[8] * v1
@@ -88,8 +87,17 @@ def _fd(P, q0, q1, v0, v1, t0, t1):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _rk4(P, q, v, tau, h):
-    a10, a11 = _fd(P, q[0], q[1], v[0], v[1], tau[0], tau[1])
+def _fd(P, q0, q1, v0, v1, t0, t1):
+    """q'' of (12) at ``(q, q', tau)``."""
+    return _fd_trig(P, math.cos(q0), math.cos(q1), math.sin(q1), math.cos(q0 + q1), v0, v1, t0,
+                    t1)  # fmt: skip
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _rk4(P, q, v, tau, h, c1, c2, s2, c12):
+    """One RK4 step; ``c1, c2, s2, c12`` are the trigonometric terms at ``q`` (the controller
+    has them when the reading is exact, which saves 4 of the step's 16 evaluations)."""
+    a10, a11 = _fd_trig(P, c1, c2, s2, c12, v[0], v[1], tau[0], tau[1])
     v20, v21 = v[0] + 0.5 * h * a10, v[1] + 0.5 * h * a11
     a20, a21 = _fd(P, q[0] + 0.5 * h * v[0], q[1] + 0.5 * h * v[1], v20, v21, tau[0], tau[1])
     v30, v31 = v[0] + 0.5 * h * a20, v[1] + 0.5 * h * a21
@@ -352,17 +360,16 @@ def _loop(
         _observer(kind, OP, st, qm, w, v, acc, qh, qhd, work)
         # controller (37) with Omega1 (32)
         p1, p2, p3 = MP[2], MP[3], MP[4]
-        c2 = math.cos(m1)
+        c1, c2, s2, c12 = math.cos(m0), math.cos(m1), math.sin(m1), math.cos(m0 + m1)
         M00, M01, M11 = p2 + p3 + 2 * p1 * c2, p2 + p1 * c2, p2
         Jd00, Jd01, Jd10, Jd11 = _jdot(MP, m0, m1, qhd[0], qhd[1])
         b0 = XD2[k, 0] + alpha * XD1[k, 0] - (Jd00 * w[0] + Jd01 * w[1])
         b1 = XD2[k, 1] + alpha * XD1[k, 1] - (Jd10 * w[0] + Jd11 * w[1])
         a0, a1 = _solve2(J00, J01, J10, J11, b0, b1)
         u0, u1 = a0 - alpha * qhd[0], a1 - alpha * qhd[1]
-        kk = p1 * math.sin(m1)
+        kk = p1 * s2
         V00, V01, V10 = -kk * qhd[1], -kk * (qhd[0] + qhd[1]), kk * qhd[0]
-        c12 = math.cos(m0 + m1)
-        G0, G1 = MP[5] * math.cos(m0) + MP[6] * c12, MP[6] * c12
+        G0, G1 = MP[5] * c1 + MP[6] * c12, MP[6] * c12
         om0 = (M00 * u0 + M01 * u1) + (V00 * w[0] + V01 * w[1]) + MP[7] * qhd[0] + G0
         om1 = (M01 * u0 + M11 * u1) + (V10 * w[0] + 0.0 * w[1]) + MP[8] * qhd[1] + G1
         qt0, qt1 = m0 - qh[0], m1 - qh[1]
@@ -389,9 +396,16 @@ def _loop(
             break
         if k == n_steps:
             break
-        for _ in range(sub):
+        for i_sub in range(sub):
             if integ == 0:
-                _rk4(PP, q, v, tau, h)
+                if not (i_sub == 0 and q[0] == m0 and q[1] == m1):  # else: those at the reading
+                    c1, c2, s2, c12 = (
+                        math.cos(q[0]),
+                        math.cos(q[1]),
+                        math.sin(q[1]),
+                        math.cos(q[0] + q[1]),
+                    )
+                _rk4(PP, q, v, tau, h, c1, c2, s2, c12)
             else:
                 _euler(PP, q, v, tau, h)
         code = _check_state(q, v, st, bound, info)
