@@ -206,9 +206,9 @@ class SimulationSection(_Section):
     record_every: int = Field(1, ge=1, description="keep every k-th sample in the time series")
     engine: Literal["auto", "fast", "reference"] = Field(
         "auto",
-        description="auto: the compiled loop when it covers the run (planar2 with a built-in "
-        "observer), else the reference numpy loop; fast: require the compiled loop; "
-        "reference: the numpy loop",
+        description="auto: the compiled loop when it covers the run (planar2 or a URDF robot "
+        "with a built-in observer), else the reference numpy loop; fast: require the compiled "
+        "loop; reference: the numpy loop (URDF robots: Pinocchio's Python bindings)",
     )
 
     @property

@@ -2,6 +2,8 @@
 
 Dynamics (12) from Pinocchio: ``M`` by CRBA, ``Vm`` by ``computeCoriolisMatrix`` (the
 Christoffel form, so Property 4 holds), ``G`` by ``computeGeneralizedGravity``, the plant by ABA.
+These methods are the reference engine; the default compiled engine evaluates the same
+quantities with :mod:`robotfb.robots.tree` on arrays extracted from this Pinocchio model.
 Pinocchio's ABA ignores the URDF's joint damping, so it is applied here as the viscous friction
 ``Fd`` of (12), in the plant and in the controller's model (``friction`` overrides it).
 

@@ -2,8 +2,8 @@
 
 Runs that the compiled loop covers execute on a thread pool (the kernel releases the GIL, so
 the threads run in parallel) and share the evaluation of their trajectory on the sample grid.
-The others (URDF robots, plugin observers) run on the reference loop in worker processes, one
-per core, when there are several of them.
+The others (plugin robots and observers written in Python) run on the reference loop in worker
+processes, one per core, when there are several of them.
 """
 
 from __future__ import annotations

@@ -1,17 +1,23 @@
-"""The compiled fast path of the sampled closed loop (numba), for planar2 and every built-in
-observer.
+"""The compiled fast path of the sampled closed loop (numba), for planar2 and URDF robots with
+every built-in observer.
 
 It runs the same loop as :func:`robotfb.sim.simulate.run` (same sensing, observer, controller
-(37), plant integration, stop rules and recording) with the planar 2-link model (60)-(63) and
-the observers written as scalar kernels, compiled once by numba (``cache=True``: the machine
-code is kept in ``__pycache__`` and reused by later processes). The trajectory is evaluated on
-the whole sample grid beforehand (as the reference loop does) and the sensor noise is drawn
-from the same seeded numpy generator in the same order, so both paths see identical inputs.
+(37), plant integration, stop rules and recording), compiled once by numba (``cache=True``: the
+machine code is kept in ``__pycache__`` and reused by later processes). Two loops:
+
+- :func:`_loop`: the planar 2-link model (60)-(63) in closed form;
+- :func:`_loop_tree`: any URDF robot of :class:`robotfb.robots.urdf.UrdfRobot` (revolute and
+  prismatic joints, any task mode), on the rigid-body kernels of :mod:`robotfb.robots.tree`
+  evaluated on arrays extracted from its Pinocchio model.
+
+The observers are scalar kernels shared by both. The trajectory is evaluated on the whole sample
+grid beforehand (as the reference loop does) and the sensor noise is drawn from the same seeded
+numpy generator in the same order, so both paths see identical inputs.
 
 A run uses it when ``[simulation] engine`` is ``auto`` (default) or ``fast`` and
-:func:`unsupported` finds nothing against it; anything else (URDF robots, plugin observers)
-runs on the reference loop. Kernels release the GIL, so :func:`robotfb.sim.batch.simulate_batch`
-runs several on threads, one per core.
+:func:`unsupported` finds nothing against it; anything else (plugin robots and observers written
+in Python) runs on the reference loop. Kernels release the GIL, so
+:func:`robotfb.sim.batch.simulate_batch` runs several on threads, one per core.
 """
 
 from __future__ import annotations
@@ -49,20 +55,24 @@ _MF_MODES = {"implicit": MF_IMPLICIT, "euler": MF_EULER, "zoh": MF_ZOH}
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _kin(P, q0, q1):
+def _kin(P, c1, s1, c12, s12):
+    """x (1) and J (3) from ``cos q1, sin q1, cos(q1 + q2), sin(q1 + q2)``."""
     l1, l2 = P[0], P[1]
-    c1, s1 = math.cos(q0), math.sin(q0)
-    c12, s12 = math.cos(q0 + q1), math.sin(q0 + q1)
     x0 = l1 * c1 + l2 * c12
     x1 = l1 * s1 + l2 * s12
     return x0, x1, -l1 * s1 - l2 * s12, -l2 * s12, l1 * c1 + l2 * c12, l2 * c12
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _jdot(P, q0, q1, v0, v1):
+def _kin_q(P, q0, q1):
+    """x (1) and J (3) at ``q``."""
+    return _kin(P, math.cos(q0), math.sin(q0), math.cos(q0 + q1), math.sin(q0 + q1))
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _jdot(P, c1, s1, c12, s12, v0, v1):
+    """Jdot(q, v) from the same trigonometric terms as :func:`_kin`."""
     l1, l2 = P[0], P[1]
-    c1, s1 = math.cos(q0), math.sin(q0)
-    c12, s12 = math.cos(q0 + q1), math.sin(q0 + q1)
     w1, w12 = v0, v0 + v1
     return (
         -l1 * c1 * w1 - l2 * c12 * w12,
@@ -152,7 +162,6 @@ def _observer(kind, OP, st, qm, w, dq_true, acc_model, qh, qhd, work):
     if kind == MF_IMPLICIT or kind == MF_EULER or kind == MF_ZOH:
         # OP = [dt, Ko1(n), Ko2+1(n), Ko3(n), Kc(n), pred(n), Ad(4n^2), Bd(4n^2)]
         dt2 = dt * dt
-        f = work[: 2 * n]
         for i in range(n):
             ko1, ko2p1, ko3, kc = OP[1 + i], OP[1 + n + i], OP[1 + 2 * n + i], OP[1 + 3 * n + i]
             qt = qm[i] - st[i]
@@ -167,21 +176,20 @@ def _observer(kind, OP, st, qm, w, dq_true, acc_model, qh, qhd, work):
                 st[n + i] = y_next
             else:
                 sgn = 1.0 if qt > 0 else (-1.0 if qt < 0 else 0.0)
-                f[i] = (ko1 + kc) * qm[i]
-                f[n + i] = ko2p1 * qm[i] + ko3 * sgn - kc * w[i]
+                work[i] = (ko1 + kc) * qm[i]  # the input f of the discrete system
+                work[n + i] = ko2p1 * qm[i] + ko3 * sgn - kc * w[i]
         if kind != MF_IMPLICIT:
             m = 2 * n
             base = 1 + 5 * n
-            new = work[2 * n : 4 * n]
             for r in range(m):
                 acc_r = 0.0
                 for c in range(m):
                     acc_r += OP[base + r * m + c] * st[c]
                 for c in range(m):
-                    acc_r += OP[base + m * m + r * m + c] * f[c]
-                new[r] = acc_r
+                    acc_r += OP[base + m * m + r * m + c] * work[c]
+                work[m + r] = acc_r
             for r in range(m):
-                st[r] = new[r]
+                st[r] = work[m + r]
     elif kind == HIGH_GAIN:
         # OP = [dt, k1, k2, model_based]
         k1, k2 = OP[1], OP[2]
@@ -226,16 +234,15 @@ def _observer(kind, OP, st, qm, w, dq_true, acc_model, qh, qhd, work):
     elif kind == KALMAN:
         # OP = [dt, m, F (m*m), K (m)]; state (m, n) row-major
         m = int(OP[1])
-        pred = work[:m]
         for i in range(n):
             for r in range(m):
                 acc_r = 0.0
                 for c in range(m):
                     acc_r += OP[2 + r * m + c] * st[c * n + i]
-                pred[r] = acc_r
-            innov = qm[i] - pred[0]
+                work[r] = acc_r  # the prediction
+            innov = qm[i] - work[0]
             for r in range(m):
-                st[r * n + i] = pred[r] + OP[2 + m * m + r] * innov
+                st[r * n + i] = work[r] + OP[2 + m * m + r] * innov
             qh[i] = st[i]
             qhd[i] = st[n + i]
     else:  # EXACT
@@ -344,8 +351,12 @@ def _loop(
         t = k * dt
         _sense(k, q, noise, use_noise, delta, delay, line, qm)
         m0, m1 = qm[0], qm[1]
+        # the trigonometric terms at the reading, for the kinematics, Jdot, the controller's
+        # model and (exact reading) the first RK4 stage
+        c1, s1, c2, s2 = math.cos(m0), math.sin(m0), math.cos(m1), math.sin(m1)
+        c12, s12 = math.cos(m0 + m1), math.sin(m0 + m1)
         # task context (the model's kinematics at the reading)
-        x0, x1, J00, J01, J10, J11 = _kin(MP, m0, m1)
+        x0, x1, J00, J01, J10, J11 = _kin(MP, c1, s1, c12, s12)
         big, small = _svd2(J00, J01, J10, J11)
         if small <= big / max_cond:
             code = SINGULAR
@@ -360,9 +371,8 @@ def _loop(
         _observer(kind, OP, st, qm, w, v, acc, qh, qhd, work)
         # controller (37) with Omega1 (32)
         p1, p2, p3 = MP[2], MP[3], MP[4]
-        c1, c2, s2, c12 = math.cos(m0), math.cos(m1), math.sin(m1), math.cos(m0 + m1)
         M00, M01, M11 = p2 + p3 + 2 * p1 * c2, p2 + p1 * c2, p2
-        Jd00, Jd01, Jd10, Jd11 = _jdot(MP, m0, m1, qhd[0], qhd[1])
+        Jd00, Jd01, Jd10, Jd11 = _jdot(MP, c1, s1, c12, s12, qhd[0], qhd[1])
         b0 = XD2[k, 0] + alpha * XD1[k, 0] - (Jd00 * w[0] + Jd01 * w[1])
         b1 = XD2[k, 1] + alpha * XD1[k, 1] - (Jd10 * w[0] + Jd11 * w[1])
         a0, a1 = _solve2(J00, J01, J10, J11, b0, b1)
@@ -382,7 +392,7 @@ def _loop(
             T[j] = t
             xt0, xt1 = x0, x1
             if use_noise or delta > 0 or delay > 0:
-                xt0, xt1, _, _, _, _ = _kin(PP, q[0], q[1])
+                xt0, xt1, _, _, _, _ = _kin_q(PP, q[0], q[1])
             for i in range(n):
                 Q[j, i], DQ[j, i], QH[j, i] = q[i], v[i], qh[i]
                 DQH[j, i], TAU[j, i] = qhd[i], tau[i]
