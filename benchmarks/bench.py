@@ -84,25 +84,22 @@ def main() -> None:
     out = []
     print(f"robotfb benchmarks on {os.cpu_count()} cores, Python {sys.version.split()[0]}")
     # -- compile cost, in fresh processes ---------------------------------------------------
-    with tempfile.TemporaryDirectory() as cache:
-        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
-        code = (
-            "import time; from robotfb import simulate; t=time.perf_counter(); "
-            "r=simulate({'simulation': {'duration': 0.01}}); "
-            "print(r.settings['fast path compile/load in this process [s]'])"
-        )
-        cold = float(
-            subprocess.run(
-                [sys.executable, "-c", code], env=env, check=True, capture_output=True, text=True
-            ).stdout.strip()
-        )
-        warm = float(
-            subprocess.run(
-                [sys.executable, "-c", code], env=env, check=True, capture_output=True, text=True
-            ).stdout.strip()
-        )
-    out.append(line("compiled loop: first compile (empty cache)", f"{cold:.2f} s", "reported"))
-    out.append(line("compiled loop: load from cache, new process", f"{warm:.2f} s", "cached"))
+    for label, robot in (("planar2", "planar2"), ("URDF (tree)", "ur5")):
+        with tempfile.TemporaryDirectory() as cache:
+            env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+            cfg = {"robot": {"name": robot}, "simulation": {"duration": 0.01}}
+            code = (
+                f"from robotfb import simulate; r = simulate({cfg!r}); "
+                "print(r.settings['fast path compile/load in this process [s]'])"
+            )
+            cmd = [sys.executable, "-c", code]
+            cold, warm = (
+                float(subprocess.run(cmd, env=env, check=True, capture_output=True,
+                                     text=True).stdout.strip())
+                for _ in range(2)
+            )  # fmt: skip
+        out.append(line(f"{label} loop: first compile (empty cache)", f"{cold:.2f} s", "reported"))
+        out.append(line(f"{label} loop: load from cache, new process", f"{warm:.2f} s", "cached"))
     # -- planar2 paper scenario -------------------------------------------------------------
     simulate()  # warm-up
     fast = median_time(lambda: simulate(), rep)

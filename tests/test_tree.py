@@ -15,9 +15,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from robotfb import simulate
 from robotfb.robots import tree as T
 from robotfb.robots.urdf import UrdfRobot
+from test_fast import assert_agree, both  # tests/ is on sys.path
 
 PLANAR_OPTS = {  # examples/planar2.urdf as the paper's robot
     "path": str(Path(__file__).parent.parent / "examples" / "planar2.urdf"),
@@ -254,45 +254,29 @@ CASES = [
         "simulation": {"integrator": "euler", "substeps": 2, "record_every": 3},
     },
 ]
-SERIES = ("t", "q", "dq", "qh", "dqh", "x", "xd", "e", "tau")
 KC = [16.4, 63.0, 68.7, 3.3, 0.515, 0.902, 0.249, 0.092]  # 10 rad/s diag M(q0), as the stock arms
 
 
-def both(cfg):
-    cfg = json.loads(json.dumps(cfg))
-    a = simulate(cfg)
-    cfg["simulation"]["engine"] = "reference"
-    b = simulate(cfg)
-    assert a.settings["engine"] == "fast (compiled)"
-    assert b.settings["engine"] == "reference (numpy)"
-    return a, b
-
-
-def arm_config(arm_path, case, duration=1.0):
+def arm_config(arm_path, case):
     cfg = json.loads(json.dumps(case))
     robot = {"name": "urdf", "path": str(arm_path), "frame": "tool", "task": "pose", "q0": Q0}
     cfg["robot"] = {**robot, **cfg.get("robot", {})}
     cfg.setdefault("gains", {"Kc": KC})
     cfg.setdefault("trajectory", {"name": "circle", "radius": 0.05, "period": 2.0})
-    cfg.setdefault("simulation", {})["duration"] = duration
     return cfg
 
 
 @pytest.mark.parametrize("case", CASES, ids=lambda c: json.dumps(c)[:60])
 def test_fast_urdf_loop_equals_reference(arm_path, case):
-    a, b = both(arm_config(arm_path, case))
+    a, b = both(arm_config(arm_path, case), 1.0)
     assert a.completed and b.completed
-    assert a.t.size == b.t.size
-    for k in SERIES:
-        x, y = getattr(a, k), getattr(b, k)
-        scale = max(1.0, float(np.abs(y).max()))
-        assert np.abs(x - y).max() <= 1e-9 * scale, (k, np.abs(x - y).max())
+    assert_agree(a, b)
 
 
 def test_fast_urdf_loop_stops_like_the_reference(arm_path):
     # a gain the 1 kHz loop cannot follow: both stop at the same sample for the same reason
-    cfg = arm_config(arm_path, {"observer": {"name": "kalman"}, "gains": {"Kc": 3000.0}}, 2.0)
-    a, b = both(cfg)
+    cfg = arm_config(arm_path, {"observer": {"name": "kalman"}, "gains": {"Kc": 3000.0}})
+    a, b = both(cfg, 2.0)
     assert not a.completed and not b.completed
     assert a.stop_time == pytest.approx(b.stop_time)
     assert a.stop_cause.split(":")[0] == b.stop_cause.split(":")[0]
@@ -302,7 +286,7 @@ def test_fast_urdf_loop_stops_like_the_reference(arm_path):
         "trajectory": {"name": "circle", "radius": 1.0},
         "stop": {"max_condition": 100},
     }
-    a, b = both(arm_config(arm_path, far, 3.0))
+    a, b = both(arm_config(arm_path, far), 3.0)
     assert not a.completed and a.stop_cause.startswith("Jacobian near singular")
     assert a.stop_time == pytest.approx(b.stop_time)
     assert a.stop_cause == b.stop_cause

@@ -419,20 +419,30 @@ def bilinear_rnea(TI, TG, S, IC, v, w, gravity, out, V, W, A, F):
 
 
 @njit(cache=True, error_model="numpy")
+def cholesky(A, n):
+    """``A[:n, :n] = L L^T`` in place (L in the lower triangle); False when ``A`` is not
+    positive definite."""
+    for j in range(n):
+        d = A[j, j]
+        for k in range(j):
+            d -= A[j, k] * A[j, k]
+        if not d > 0.0:
+            return False
+        d = math.sqrt(d)
+        A[j, j] = d
+        for i in range(j + 1, n):
+            s = A[i, j]
+            for k in range(j):
+                s -= A[i, k] * A[j, k]
+            A[i, j] = s / d
+    return True
+
+
+@njit(cache=True, error_model="numpy")
 def cholesky_solve(M, b, x):
     """``x = M^{-1} b`` for symmetric positive definite ``M`` (overwritten by its factor)."""
     n = b.size
-    for j in range(n):
-        d = M[j, j]
-        for k in range(j):
-            d -= M[j, k] * M[j, k]
-        d = math.sqrt(d)
-        M[j, j] = d
-        for i in range(j + 1, n):
-            s = M[i, j]
-            for k in range(j):
-                s -= M[i, k] * M[j, k]
-            M[i, j] = s / d
+    cholesky(M, n)
     for i in range(n):
         s = b[i]
         for k in range(i):

@@ -319,6 +319,15 @@ def _finish(info, code, stop_k, q, v, tau):
         info[4 + 2 * n + i] = tau[i]
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _loop_state(q0, dq0, delay):
+    """The loop's state and scratch: q, q', tau, qh, qh', w, the delay line, the reading, the
+    observer's scratch and the model-based observer's acceleration."""
+    n = q0.size
+    return (q0.copy(), dq0.copy(), np.zeros(n), np.empty(n), np.empty(n), np.empty(n),
+            np.empty((delay + 1, n)), np.empty(n), np.empty(4 * n + 3), np.zeros(n))  # fmt: skip
+
+
 # ----------------------------------------------------------------------------------------------
 # the loop
 
@@ -333,16 +342,7 @@ def _loop(
     T, Q, DQ, QH, DQH, X, XDR, E, TAU, info,
 ):  # fmt: skip
     n = 2
-    q = q0.copy()
-    v = dq0.copy()
-    tau = np.zeros(n)
-    qh = np.empty(n)
-    qhd = np.empty(n)
-    w = np.empty(n)
-    line = np.empty((delay + 1, n))
-    qm = np.empty(n)
-    work = np.empty(4 * n + 3)
-    acc = np.zeros(n)
+    q, v, tau, qh, qhd, w, line, qm, work, acc = _loop_state(q0, dq0, delay)
     h = dt / sub
     j = 0
     code = OK
@@ -510,21 +510,7 @@ def _near_singular(J, max_cond, A, L2, info):
             A[r, c] = s
             fro += s * s
     fro = math.sqrt(fro)
-    ok = True
-    for j in range(mt):  # Cholesky J J^T = L L^T in place (lower triangle)
-        d = A[j, j]
-        for k in range(j):
-            d -= A[j, k] * A[j, k]
-        if not d > 0.0:
-            ok = False
-            break
-        d = math.sqrt(d)
-        A[j, j] = d
-        for i in range(j + 1, mt):
-            s = A[i, j]
-            for k in range(j):
-                s -= A[i, k] * A[j, k]
-            A[i, j] = s / d
+    ok = tree.cholesky(A, mt)  # J J^T = L L^T
     if ok:
         # L^-1 (lower triangle) into L2
         for c in range(mt):
@@ -566,16 +552,7 @@ def _loop_tree(
     MTI, MTF, MTG, MTK = MT
     n = q0.size
     mt = MTK[2]
-    q = q0.copy()
-    v = dq0.copy()
-    tau = np.zeros(n)
-    qh = np.empty(n)
-    qhd = np.empty(n)
-    w = np.empty(n)
-    line = np.empty((delay + 1, n))
-    qm = np.empty(n)
-    work = np.empty(4 * n + 3)
-    acc = np.zeros(n)
+    q, v, tau, qh, qhd, w, line, qm, work, acc = _loop_state(q0, dq0, delay)
     # kinematics/dynamics scratch (shared by model and plant: each use recomputes them)
     R = np.zeros((n + 1, 3, 3))
     for r in range(3):
