@@ -220,7 +220,8 @@ def simulate(
             from rich.progress import Progress
 
             with Progress(console=err, transient=True) as bar:
-                task = bar.add_task("simulating", total=1.0)
+                # a first run on a machine also compiles the fast path (5-20 s, cached)
+                task = bar.add_task("simulating (the first run compiles the fast path)", total=1.0)
                 res = run(setup, progress=lambda f: bar.update(task, completed=f))
         else:
             res = run(setup)
