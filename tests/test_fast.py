@@ -10,6 +10,7 @@ before that the paths agree to 1e-9, and every metric of the 60 s run agrees to 
 """
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -201,3 +202,19 @@ def test_batch_runs_reference_configs_on_worker_processes():
     for cfg, r in zip(cfgs, out, strict=True):
         np.testing.assert_array_equal(r.tau, simulate(cfg).tau)
     assert not np.array_equal(out[0].tau, out[1].tau)
+
+
+def test_rk4_stage_rotation_equals_libm():
+    """The planar2 RK4 stages rotate the sample's sin/cos by their offsets: within 2.5e-16 of
+    libm at ``a + d`` for the polynomial range |d| <= 0.01, and libm itself beyond it."""
+    rng = np.random.default_rng(3)
+    worst = 0.0
+    for _ in range(2000):
+        a = rng.uniform(-10, 10)
+        for d in (rng.uniform(-0.01, 0.01), rng.uniform(-1e-6, 1e-6), 0.0, 0.01, -0.01):
+            d = (a + d) - a  # an offset with a + d exact, so libm's argument is the true angle
+            c, s = fast._rotate(a, math.cos(a), math.sin(a), d)
+            worst = max(worst, abs(c - math.cos(a + d)), abs(s - math.sin(a + d)))
+    assert worst < 2.5e-16
+    a, d = 0.7, 0.3
+    assert fast._rotate(a, math.cos(a), math.sin(a), d) == (math.cos(a + d), math.sin(a + d))

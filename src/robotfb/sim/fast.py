@@ -5,7 +5,9 @@ It runs the same loop as :func:`robotfb.sim.simulate.run` (same sensing, observe
 (37), plant integration, stop rules and recording), compiled once by numba (``cache=True``: the
 machine code is kept in ``__pycache__`` and reused by later processes). Two loops:
 
-- :func:`_loop`: the planar 2-link model (60)-(63) in closed form;
+- :func:`_loop`: the planar 2-link model (60)-(63) in closed form; sin/cos are evaluated once
+  per sample, and the RK4 stages rotate them by their small offsets (angle addition, within an
+  ulp of libm; tested), so the loop is not bound by 22 libm calls a step;
 - :func:`_loop_tree`: any URDF robot of :class:`robotfb.robots.urdf.UrdfRobot` (revolute and
   prismatic joints, any task mode), on the rigid-body kernels of :mod:`robotfb.robots.tree`
   evaluated on arrays extracted from its Pinocchio model.
@@ -104,16 +106,42 @@ def _fd(P, q0, q1, v0, v1, t0, t1):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _rk4(P, q, v, tau, h, c1, c2, s2, c12):
-    """One RK4 step; ``c1, c2, s2, c12`` are the trigonometric terms at ``q`` (the controller
-    has them when the reading is exact, which saves 4 of the step's 16 evaluations)."""
-    a10, a11 = _fd_trig(P, c1, c2, s2, c12, v[0], v[1], tau[0], tau[1])
+def _rotate(a, c, s, d):
+    """``(cos(a + d), sin(a + d))`` from ``c = cos a``, ``s = sin a`` by angle addition.
+
+    For ``|d| <= 0.01`` rad (an RK4 stage's offset h q'/2 below 20 rad/s for h = 1 ms), sin d
+    and cos d are their Taylor polynomials to d^7 and d^6, whose truncation (< 3e-21) is far
+    below double rounding; beyond it, libm at ``a + d``.
+    """
+    if abs(d) > 0.01:
+        return math.cos(a + d), math.sin(a + d)
+    d2 = d * d
+    sd = d * (1.0 + d2 * (-1.0 / 6 + d2 * (1.0 / 120 - d2 * (1.0 / 5040))))
+    cd = 1.0 + d2 * (-0.5 + d2 * (1.0 / 24 - d2 * (1.0 / 720)))
+    return c * cd - s * sd, s * cd + c * sd
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _fd_at(P, q, tr, d0, d1, v0, v1, t0, t1):
+    """q'' of (12) at ``q + (d0, d1)``, its trigonometric terms rotated from ``tr = (cos q1,
+    sin q1, cos q2, sin q2)``."""
+    c1, s1 = _rotate(q[0], tr[0], tr[1], d0)
+    c2, s2 = _rotate(q[1], tr[2], tr[3], d1)
+    return _fd_trig(P, c1, c2, s2, c1 * c2 - s1 * s2, v0, v1, t0, t1)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _rk4(P, q, v, tau, h, tr):
+    """One RK4 step; ``tr`` holds the trigonometric terms at ``q`` (see :func:`_fd_at`): the
+    controller's when the reading is exact, and the stages rotate them by their offsets, so a
+    step evaluates no sin/cos of its own (against 16 for four independent stages)."""
+    a10, a11 = _fd_at(P, q, tr, 0.0, 0.0, v[0], v[1], tau[0], tau[1])
     v20, v21 = v[0] + 0.5 * h * a10, v[1] + 0.5 * h * a11
-    a20, a21 = _fd(P, q[0] + 0.5 * h * v[0], q[1] + 0.5 * h * v[1], v20, v21, tau[0], tau[1])
+    a20, a21 = _fd_at(P, q, tr, 0.5 * h * v[0], 0.5 * h * v[1], v20, v21, tau[0], tau[1])
     v30, v31 = v[0] + 0.5 * h * a20, v[1] + 0.5 * h * a21
-    a30, a31 = _fd(P, q[0] + 0.5 * h * v20, q[1] + 0.5 * h * v21, v30, v31, tau[0], tau[1])
+    a30, a31 = _fd_at(P, q, tr, 0.5 * h * v20, 0.5 * h * v21, v30, v31, tau[0], tau[1])
     v40, v41 = v[0] + h * a30, v[1] + h * a31
-    a40, a41 = _fd(P, q[0] + h * v30, q[1] + h * v31, v40, v41, tau[0], tau[1])
+    a40, a41 = _fd_at(P, q, tr, h * v30, h * v31, v40, v41, tau[0], tau[1])
     q0n = q[0] + (h / 6.0) * (v[0] + 2.0 * v20 + 2.0 * v30 + v40)
     q1n = q[1] + (h / 6.0) * (v[1] + 2.0 * v21 + 2.0 * v31 + v41)
     v[0] = v[0] + (h / 6.0) * (a10 + 2.0 * a20 + 2.0 * a30 + a40)
@@ -343,6 +371,7 @@ def _loop(
 ):  # fmt: skip
     n = 2
     q, v, tau, qh, qhd, w, line, qm, work, acc = _loop_state(q0, dq0, delay)
+    tr = np.empty(4)
     h = dt / sub
     j = 0
     code = OK
@@ -408,14 +437,12 @@ def _loop(
             break
         for i_sub in range(sub):
             if integ == 0:
-                if not (i_sub == 0 and q[0] == m0 and q[1] == m1):  # else: those at the reading
-                    c1, c2, s2, c12 = (
-                        math.cos(q[0]),
-                        math.cos(q[1]),
-                        math.sin(q[1]),
-                        math.cos(q[0] + q[1]),
-                    )
-                _rk4(PP, q, v, tau, h, c1, c2, s2, c12)
+                if i_sub == 0 and q[0] == m0 and q[1] == m1:  # the terms at the reading
+                    tr[0], tr[1], tr[2], tr[3] = c1, s1, c2, s2
+                else:
+                    tr[0], tr[1] = math.cos(q[0]), math.sin(q[0])
+                    tr[2], tr[3] = math.cos(q[1]), math.sin(q[1])
+                _rk4(PP, q, v, tau, h, tr)
             else:
                 _euler(PP, q, v, tau, h)
         code = _check_state(q, v, st, bound, info)
