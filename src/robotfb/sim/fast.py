@@ -179,7 +179,7 @@ def _svd2(a, b, c, d):
 # observers: state updated in place, estimates written to qh, qhd
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _observer(kind, OP, st, qm, w, dq_true, acc_model, qh, qhd, work):
     """One observer sample; ``work`` is scratch space of at least 4 n + 3 floats.
 
