@@ -290,3 +290,26 @@ def test_fast_urdf_loop_stops_like_the_reference(arm_path):
     assert not a.completed and a.stop_cause.startswith("Jacobian near singular")
     assert a.stop_time == pytest.approx(b.stop_time)
     assert a.stop_cause == b.stop_cause
+
+
+@pytest.mark.parametrize(("m", "n"), [(2, 2), (3, 5), (6, 6), (6, 7)])
+def test_singularity_rule_equals_the_svd_rule(m, n):
+    """The compiled loop's stop rule (a Cholesky bound first, LAPACK's SVD when the bound does
+    not decide) takes the reference rule's decision ``sigma_min <= sigma_max / max_cond`` on
+    Jacobians whose condition number straddles the threshold."""
+    from robotfb.sim.fast import _near_singular
+
+    rng = np.random.default_rng(m * 10 + n)
+    max_cond = 1e4
+    A, L2, info = np.zeros((m, max(m, n))), np.zeros((m, m)), np.zeros(4)
+    for cond in np.geomspace(1.0, 1e6, 61):
+        U, _ = np.linalg.qr(rng.normal(size=(m, m)))
+        V, _ = np.linalg.qr(rng.normal(size=(n, n)))
+        sv = np.geomspace(1.0, 1.0 / cond, m) * rng.uniform(0.1, 10)
+        J = U @ np.diag(sv) @ V[:m]
+        s = np.linalg.svd(J, compute_uv=False)
+        expected = s[-1] <= s[0] / max_cond
+        assert _near_singular(np.ascontiguousarray(J), max_cond, A, L2, info) == expected, cond
+        if expected:
+            assert info[0] == pytest.approx(s[0] / s[-1], rel=1e-9)
+            assert info[1] == pytest.approx(s[-1], rel=1e-9)
