@@ -120,7 +120,7 @@ class Kernels:
         tr = T.tree_of(robot)
         n = robot.n
         wk = T.Work(n)
-        R, p, S, IC, V, W, A, F = wk.arrays()
+        R, p, S, IC, CC, V, W, A, F = wk.arrays()
         T.fk(tr.TI, tr.TF, q, R, p, S)
         self.Re, self.pe = np.zeros((3, 3)), np.zeros(3)
         T.frame_pose(tr.TG, tr.TK, R, p, self.Re, self.pe)
@@ -129,16 +129,16 @@ class Kernels:
         T.velocities(tr.TI, S, v, V)
         self.jdw = np.zeros(6)
         T.jdot_times(tr.TI, tr.TK, S, V, self.pe, w, self.jdw)
-        T.inertias(tr.TI, tr.TF, R, p, IC, False)
+        T.inertias(tr.TF, R, p, IC)
         self.cw_g = np.zeros(n)
         T.bilinear_rnea(tr.TI, tr.TG, S, IC, v, w, True, self.cw_g, V, W, A, F)
         self.cw = np.zeros(n)
         T.bilinear_rnea(tr.TI, tr.TG, S, IC, v, w, False, self.cw, V, W, A, F)
-        T.inertias(tr.TI, tr.TF, R, p, IC, True)
+        T.composite(tr.TI, IC, CC)
         self.M = np.zeros((n, n))
-        T.crba(tr.TI, tr.TF, S, IC, self.M)
+        T.crba(tr.TI, tr.TF, S, CC, self.M)
         self.qdd = np.zeros(n)
-        T.forward_dynamics(tr.TI, tr.TF, tr.TG, q, v, tau, self.qdd, R, p, S, IC, V, W, A, F,
+        T.forward_dynamics(tr.TI, tr.TF, tr.TG, q, v, tau, self.qdd, R, p, S, IC, CC, V, W, A, F,
                            np.zeros((n, n)), np.zeros(n))  # fmt: skip
 
 

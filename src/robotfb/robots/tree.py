@@ -160,6 +160,7 @@ class Work:
         self.p = np.zeros((n + 1, 3))
         self.S = np.zeros((n + 1, 6))
         self.IC = np.zeros((n + 1, 10))
+        self.CC = np.zeros((n + 1, 10))
         self.V = np.zeros((n + 1, 6))
         self.W = np.zeros((n + 1, 6))
         self.A = np.zeros((n + 1, 6))
@@ -167,7 +168,7 @@ class Work:
         self.R[0] = np.eye(3)
 
     def arrays(self) -> tuple[Array, ...]:
-        return (self.R, self.p, self.S, self.IC, self.V, self.W, self.A, self.F)
+        return (self.R, self.p, self.S, self.IC, self.CC, self.V, self.W, self.A, self.F)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -288,9 +289,9 @@ def jdot_times(TI, TK, S, V, pe, w, out):
 
 
 @njit(cache=True, error_model="numpy")
-def inertias(TI, TF, R, p, IC, composite):
+def inertias(TF, R, p, IC):
     """Spatial inertias of the links in the world frame about the origin, ``IC[i] = (m,
-    m c (3), I_O (6: xx yy zz xy xz yz))``; with ``composite`` those of the subtrees (CRBA)."""
+    m c (3), I_O (6: xx yy zz xy xz yz))``."""
     n = IC.shape[0] - 1
     for i in range(1, n + 1):
         m = TF[i, 15]
@@ -324,12 +325,19 @@ def inertias(TI, TF, R, p, IC, composite):
         IC[i, 7] = ixy - m * c0 * c1
         IC[i, 8] = ixz - m * c0 * c2
         IC[i, 9] = iyz - m * c1 * c2
-    if composite:
-        for i in range(n, 0, -1):
-            par = TI[i, 0]
-            if par > 0:
-                for r in range(10):
-                    IC[par, r] += IC[i, r]
+
+
+@njit(cache=True, error_model="numpy")
+def composite(TI, IC, CC):
+    """Composite inertias of the subtrees (CRBA) into ``CC``, from the link inertias ``IC``
+    (:func:`inertias`): in the world frame they are plain sums."""
+    n = IC.shape[0] - 1
+    CC[:, :] = IC
+    for i in range(n, 0, -1):
+        par = TI[i, 0]
+        if par > 0:
+            for r in range(10):
+                CC[par, r] += CC[i, r]
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -347,12 +355,12 @@ def _apply(IC, i, w0, w1, w2, u0, u1, u2):
 
 
 @njit(cache=True, error_model="numpy")
-def crba(TI, TF, S, IC, M):
-    """``M(q)`` (full, symmetric) from composite inertias (:func:`inertias`, composite)."""
+def crba(TI, TF, S, CC, M):
+    """``M(q)`` (full, symmetric) from the composite inertias ``CC`` (:func:`composite`)."""
     n = M.shape[0]
     M[:, :] = 0.0
     for i in range(1, n + 1):
-        n0, n1, n2, f0, f1, f2 = _apply(IC, i, S[i, 0], S[i, 1], S[i, 2], S[i, 3], S[i, 4],
+        n0, n1, n2, f0, f1, f2 = _apply(CC, i, S[i, 0], S[i, 1], S[i, 2], S[i, 3], S[i, 4],
                                         S[i, 5])  # fmt: skip
         j = i
         while j > 0:
@@ -488,22 +496,23 @@ def lu_solve(A, b, x):
 
 
 @njit(cache=True, error_model="numpy")
-def forward_dynamics(TI, TF, TG, q, v, tau, qdd, R, p, S, IC, V, W, A, F, M, b):
+def forward_dynamics(TI, TF, TG, q, v, tau, qdd, R, p, S, IC, CC, V, W, A, F, M, b):
     """``q'' = M^{-1}(tau - Fd v - Vm(q, v) v - G(q))`` of (12) (what Pinocchio's ABA gives)."""
     fk(TI, TF, q, R, p, S)
-    forward_dynamics_at(TI, TF, TG, v, tau, qdd, R, p, S, IC, V, W, A, F, M, b)
+    inertias(TF, R, p, IC)
+    composite(TI, IC, CC)
+    forward_dynamics_at(TI, TF, TG, v, tau, qdd, S, IC, CC, V, W, A, F, M, b)
 
 
 @njit(cache=True, error_model="numpy")
-def forward_dynamics_at(TI, TF, TG, v, tau, qdd, R, p, S, IC, V, W, A, F, M, b):
-    """:func:`forward_dynamics` with the kinematics ``R, p, S`` already computed at ``q``."""
+def forward_dynamics_at(TI, TF, TG, v, tau, qdd, S, IC, CC, V, W, A, F, M, b):
+    """:func:`forward_dynamics` with ``S`` (:func:`fk`), the link inertias ``IC`` and their
+    composites ``CC`` already computed at ``q``; ``M`` is overwritten by its Cholesky factor."""
     n = v.size
-    inertias(TI, TF, R, p, IC, False)
     bilinear_rnea(TI, TG, S, IC, v, v, True, b, V, W, A, F)
     for i in range(n):
         b[i] = tau[i] - TF[i + 1, 29] * v[i] - b[i]
-    inertias(TI, TF, R, p, IC, True)
-    crba(TI, TF, S, IC, M)
+    crba(TI, TF, S, CC, M)
     cholesky_solve(M, b, qdd)
 
 

@@ -587,6 +587,7 @@ def _loop_tree(
     p = np.zeros((n + 1, 3))
     S = np.zeros((n + 1, 6))
     IC = np.zeros((n + 1, 10))
+    CC = np.zeros((n + 1, 10))
     V = np.zeros((n + 1, 6))
     W = np.zeros((n + 1, 6))
     A = np.zeros((n + 1, 6))
@@ -620,6 +621,7 @@ def _loop_tree(
     v2 = np.zeros(n)
     v3 = np.zeros(n)
     v4 = np.zeros(n)
+    fd_work = (R, p, S, IC, CC, V, W, A, F, M, b)  # the plant's forward dynamics' scratch
     h = dt / sub
     j = 0
     code = OK
@@ -642,20 +644,20 @@ def _loop_tree(
         for r in range(mt):
             rhs[r] = XD1[k, r] + alpha * e[r]
         _task_solve(MTG, MTK, J, rhs, w, Am, ym)  # (28)
+        tree.inertias(MTF, R, p, IC)  # the model's link and composite inertias at the reading
+        tree.composite(MTI, IC, CC)
         if kind == HIGH_GAIN and OP[3] > 0:
-            tree.forward_dynamics_at(MTI, MTF, MTG, st[n : 2 * n], tau, acc, R, p, S, IC, V, W,
-                                     A, F, M, b)  # fmt: skip
+            tree.forward_dynamics_at(MTI, MTF, MTG, st[n : 2 * n], tau, acc, S, IC, CC, V, W, A,
+                                     F, M, b)  # fmt: skip
         _observer(kind, OP, st, qm, w, v, acc, qh, qhd, work)
         # controller (37) with Omega1 (32):
         #   M J^{-1}(xd'' + alpha xd' - Jdot(q, qh') w) - alpha M qh' + Vm(q, qh') w + Fd qh' + G
-        tree.inertias(MTI, MTF, R, p, IC, False)
         tree.bilinear_rnea(MTI, MTG, S, IC, qhd, w, True, cw, V, W, A, F)  # Vm(q, qh') w + G
         tree.jdot_times(MTI, MTK, S, V, pe, w, jd)  # V: the body velocities at qh'
         for r in range(mt):
             rhs[r] = XD2[k, r] + alpha * XD1[k, r] - jd[MTK[4 + r]]
         _task_solve(MTG, MTK, J, rhs, a, Am, ym)
-        tree.inertias(MTI, MTF, R, p, IC, True)
-        tree.crba(MTI, MTF, S, IC, M)
+        tree.crba(MTI, MTF, S, CC, M)
         for i in range(n):
             u = 0.0
             for c in range(n):
@@ -694,24 +696,24 @@ def _loop_tree(
             break
         for _ in range(sub):
             if integ == 0:
-                tree.forward_dynamics(PTI, PTF, PTG, q, v, tau, k1, R, p, S, IC, V, W, A, F, M, b)
+                tree.forward_dynamics(PTI, PTF, PTG, q, v, tau, k1, *fd_work)
                 for i in range(n):
                     v2[i] = v[i] + 0.5 * h * k1[i]
                     qs[i] = q[i] + 0.5 * h * v[i]
-                tree.forward_dynamics(PTI, PTF, PTG, qs, v2, tau, k2, R, p, S, IC, V, W, A, F, M, b)
+                tree.forward_dynamics(PTI, PTF, PTG, qs, v2, tau, k2, *fd_work)
                 for i in range(n):
                     v3[i] = v[i] + 0.5 * h * k2[i]
                     qs[i] = q[i] + 0.5 * h * v2[i]
-                tree.forward_dynamics(PTI, PTF, PTG, qs, v3, tau, k3, R, p, S, IC, V, W, A, F, M, b)
+                tree.forward_dynamics(PTI, PTF, PTG, qs, v3, tau, k3, *fd_work)
                 for i in range(n):
                     v4[i] = v[i] + h * k3[i]
                     qs[i] = q[i] + h * v3[i]
-                tree.forward_dynamics(PTI, PTF, PTG, qs, v4, tau, k4, R, p, S, IC, V, W, A, F, M, b)
+                tree.forward_dynamics(PTI, PTF, PTG, qs, v4, tau, k4, *fd_work)
                 for i in range(n):
                     q[i] = q[i] + (h / 6.0) * (v[i] + 2.0 * v2[i] + 2.0 * v3[i] + v4[i])
                     v[i] = v[i] + (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
             else:
-                tree.forward_dynamics(PTI, PTF, PTG, q, v, tau, k1, R, p, S, IC, V, W, A, F, M, b)
+                tree.forward_dynamics(PTI, PTF, PTG, q, v, tau, k1, *fd_work)
                 for i in range(n):
                     v[i] = v[i] + h * k1[i]
                     q[i] = q[i] + h * v[i]
