@@ -50,6 +50,16 @@ _MF_MODES = {"implicit": MF_IMPLICIT, "euler": MF_EULER, "zoh": MF_ZOH}
     Q_BOUND,
     OBS_BOUND,
 ) = range(8)
+# their rules in robotfb.sim.simulate.stop_cause
+_RULES = {
+    SINGULAR: "singular",
+    NONFINITE_TAU: "tau",
+    NONFINITE_PLANT: "plant",
+    NONFINITE_OBS: "observer",
+    DQ_BOUND: "dq",
+    Q_BOUND: "q",
+    OBS_BOUND: "observer_bound",
+}
 
 
 # ----------------------------------------------------------------------------------------------
@@ -829,7 +839,7 @@ def run_fast(setup: Setup, grid: tuple[Array, Array, Array] | None = None) -> Si
 
     ``grid`` is the trajectory on the sample grid when already computed (batches share it).
     """
-    from robotfb.sim.simulate import _fmt_vec, reference_grid, settings_of
+    from robotfb.sim.simulate import reference_grid, settings_of, stop_cause
 
     cfg = setup.config
     sim, stop = cfg.simulation, cfg.stop
@@ -873,25 +883,9 @@ def run_fast(setup: Setup, grid: tuple[Array, Array, Array] | None = None) -> Si
     wall = time.perf_counter() - wall0
     code, stop_k = int(info[2]), int(info[3])
     q, v, tau = info[4 : 4 + n], info[4 + n : 4 + 2 * n], info[4 + 2 * n : 4 + 3 * n]
-    bound, max_cond = stop.state_bound, stop.max_condition
     cause = None
-    if code == SINGULAR:
-        cause = (
-            f"Jacobian near singular: cond(J) = {info[0]:.3g} > {max_cond:.3g} "
-            f"(smallest singular value {info[1]:.3g})"
-        )
-    elif code == NONFINITE_TAU:
-        cause = f"non-finite torque ({_fmt_vec('tau', tau, 'N m')})"
-    elif code == NONFINITE_PLANT:
-        cause = "non-finite plant state (q or q')"
-    elif code == NONFINITE_OBS:
-        cause = f"non-finite {setup.observer.name} observer state"
-    elif code == DQ_BOUND:
-        cause = f"state beyond bound {bound:g}: {_fmt_vec('dq', v, 'rad/s')}"
-    elif code == Q_BOUND:
-        cause = f"state beyond bound {bound:g}: {_fmt_vec('q', q, 'rad')}"
-    elif code == OBS_BOUND:
-        cause = f"{setup.observer.name} observer state beyond bound {bound:g} (max {info[0]:.3g})"
+    if code != OK:
+        cause = stop_cause(_RULES[code], setup, q=q, v=v, tau=tau, value=info[0], sigma_min=info[1])
     t, Q, DQ, QH, DQH, X, XDR, E, TAU = (a if j == a.shape[0] else a[:j].copy() for a in rec)
     settings = settings_of(setup)
     settings["engine"] = "fast (compiled)"

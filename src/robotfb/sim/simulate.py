@@ -67,6 +67,41 @@ def _fmt_vec(name: str, v: np.ndarray, unit: str) -> str:
     return f"{name}{i + 1} = {v[i]:.4g} {unit}"
 
 
+def stop_cause(
+    rule: str,
+    setup: Setup,
+    *,
+    q: Array | None = None,
+    v: Array | None = None,
+    tau: Array | None = None,
+    value: float = 0.0,
+    sigma_min: float = 0.0,
+) -> str:
+    """The message of a stop rule, the same for both loops.
+
+    ``rule`` is ``singular`` (``value`` = cond(J)), ``tau``, ``plant``, ``observer``, ``dq``,
+    ``q`` or ``observer_bound`` (``value`` = the largest observer state).
+    """
+    stop, obs = setup.config.stop, setup.observer.name
+    bound = f"state beyond bound {stop.state_bound:g}"
+    if rule == "singular":
+        return (
+            f"Jacobian near singular: cond(J) = {value:.3g} > {stop.max_condition:.3g} "
+            f"(smallest singular value {sigma_min:.3g})"
+        )
+    if rule == "tau":
+        return f"non-finite torque ({_fmt_vec('tau', tau, 'N m')})"  # type: ignore[arg-type]
+    if rule == "plant":
+        return "non-finite plant state (q or q')"
+    if rule == "observer":
+        return f"non-finite {obs} observer state"
+    if rule == "dq":
+        return f"{bound}: {_fmt_vec('dq', v, 'rad/s')}"  # type: ignore[arg-type]
+    if rule == "q":
+        return f"{bound}: {_fmt_vec('q', q, 'rad')}"  # type: ignore[arg-type]
+    return f"{obs} observer {bound} (max {value:.3g})"
+
+
 def reference_grid(setup: Setup, n_steps: int) -> tuple[Array, Array, Array]:
     """``xd, xd', xd''`` at every sample ``k dt``, k = 0..n_steps, as (n_steps + 1, m) arrays."""
     ts = np.arange(n_steps + 1) * setup.config.simulation.dt
@@ -184,10 +219,7 @@ def run_reference(setup: Setup, *, progress: Callable[[float], None] | None = No
             sv = singular_values(plant.kinematics(q_meas)[1])
         if sv[-1] <= sv[0] / max_cond:
             cond = sv[0] / sv[-1] if sv[-1] > 0 else math.inf
-            cause = (
-                f"Jacobian near singular: cond(J) = {cond:.3g} > {max_cond:.3g} "
-                f"(smallest singular value {sv[-1]:.3g})"
-            )
+            cause = stop_cause("singular", setup, value=cond, sigma_min=sv[-1])
             stop_time = t
             break
         state_next, qh, qh_dot = obs.step(state, q_meas, ctx)
@@ -203,7 +235,7 @@ def run_reference(setup: Setup, *, progress: Callable[[float], None] | None = No
             rec["tau"][j] = tau
             j += 1
         if not math.isfinite(tau.sum()):  # a NaN or inf anywhere makes the sum non-finite
-            cause, stop_time = f"non-finite torque ({_fmt_vec('tau', tau, 'N m')})", t
+            cause, stop_time = stop_cause("tau", setup, tau=tau), t
             break
         if k == n_steps:
             break
@@ -211,22 +243,20 @@ def run_reference(setup: Setup, *, progress: Callable[[float], None] | None = No
             q, v = integ(f, q, v, tau, h)
         state = state_next
         t_next = (k + 1) * dt
+        rule = None
         if not math.isfinite(q.sum() + v.sum()):
-            cause, stop_time = "non-finite plant state (q or q')", t_next
-            break
-        if not math.isfinite(state.sum()):
-            cause, stop_time = f"non-finite {obs.name} observer state", t_next
-            break
-        if np.abs(v).max() > bound:
-            cause, stop_time = f"state beyond bound {bound:g}: {_fmt_vec('dq', v, 'rad/s')}", t_next
-            break
-        if np.abs(q).max() > bound:
-            cause, stop_time = f"state beyond bound {bound:g}: {_fmt_vec('q', q, 'rad')}", t_next
-            break
-        if state.size and np.abs(state).max() > bound:
-            peak = np.max(np.abs(state))
-            cause = f"{obs.name} observer state beyond bound {bound:g} (max {peak:.3g})"
-            stop_time = t_next
+            rule = "plant"
+        elif not math.isfinite(state.sum()):
+            rule = "observer"
+        elif np.abs(v).max() > bound:
+            rule = "dq"
+        elif np.abs(q).max() > bound:
+            rule = "q"
+        elif state.size and np.abs(state).max() > bound:
+            rule = "observer_bound"
+        if rule is not None:
+            peak = float(np.max(np.abs(state))) if state.size else 0.0
+            cause, stop_time = stop_cause(rule, setup, q=q, v=v, value=peak), t_next
             break
         if progress is not None and k % tick == 0:
             progress(k / n_steps)
