@@ -1,0 +1,169 @@
+"""Shared pieces of the ``robotfb`` command line: the Typer app, the one-line error handler,
+the options every command shares and the loading of a run configuration from a file plus options.
+
+Known errors (bad configuration, unknown names, unreadable files) print one red line on stderr
+and exit with code 2; ``robotfb --debug ...`` shows the traceback instead.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+from robotfb.errors import RobotfbError
+
+app = typer.Typer(
+    name="robotfb",
+    help="Output-feedback task-space tracking of robot manipulators "
+    "(model-free velocity observer (24)-(25) + controller (37)).",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+    # plain click help: rich's help formatter costs ~0.25 s of imports on every --help
+    rich_markup_mode=None,
+)
+
+_state = {"debug": False}
+
+
+def _console(stderr: bool = False) -> Any:
+    from rich.console import Console
+
+    return Console(stderr=stderr, highlight=False)
+
+
+@contextmanager
+def _user_errors() -> Iterator[None]:
+    """Turn known errors into one red line and exit code 2 (traceback with --debug)."""
+    try:
+        yield
+    except RobotfbError as exc:
+        if _state["debug"]:
+            raise
+        from rich.text import Text
+
+        err = _console(stderr=True)
+        for line in str(exc).splitlines() or [type(exc).__name__]:
+            err.print(Text.assemble(("error:", "red"), " ", line), soft_wrap=True)
+        raise typer.Exit(2) from None
+
+
+@app.callback()
+def _root(
+    debug: Annotated[
+        bool, typer.Option("--debug", help="Show tracebacks instead of one-line errors.")
+    ] = False,
+) -> None:
+    _state["debug"] = debug
+
+
+def _overrides(
+    robot: str | None,
+    observer: str | None,
+    trajectory: str | None,
+    dt: float | None,
+    duration: float | None,
+    base: dict[str, Any],
+    sensing: dict[str, Any] | None = None,
+    torque_limit: float | None = None,
+) -> dict[str, Any]:
+    """Command-line options as a config dict; a new plugin name replaces that whole section."""
+    out: dict[str, Any] = {}
+    sens = {k: v for k, v in (sensing or {}).items() if v is not None}
+    if sens:
+        out["sensing"] = sens
+    if torque_limit is not None:
+        out["actuation"] = {"torque_limit": torque_limit}
+    for key, name in (("robot", robot), ("observer", observer), ("trajectory", trajectory)):
+        if name is None:
+            continue
+        plugin, sep, arg = name.partition(":")
+        if key == "robot" and sep:  # --robot urdf:PATH
+            out[key] = {"name": plugin, "path": arg}
+        elif base.get(key, {}).get("name") != name:
+            out[key] = {"name": name}
+    sim: dict[str, Any] = {}
+    if dt is not None:
+        sim["dt"] = dt
+    if duration is not None:
+        sim["duration"] = duration
+    if sim:
+        out["simulation"] = sim
+    return out
+
+
+def _load(config: Path | None, overrides_fn: Any) -> tuple[Any, str | None]:
+    from robotfb.config import deep_merge, parse_config, read_toml
+
+    data = read_toml(config) if config is not None else {}
+    over = overrides_fn(data)
+    merged = deep_merge(data, over)
+    # a replaced section must not keep the file's options for another plugin
+    for key in over:
+        if key in ("robot", "observer", "trajectory"):
+            merged[key] = over[key]
+    source = str(config) if config is not None else None
+    return parse_config(merged, source), source
+
+
+def _scenario(
+    config: Path | None,
+    robot: str | None,
+    observer: str | None,
+    trajectory: str | None,
+    dt: float | None,
+    duration: float | None,
+    counts: int | None,
+    noise: float | None,
+    seed: int | None,
+    delay: int | None,
+    torque_limit: float | None,
+) -> tuple[Any, str | None]:
+    """The run configuration of a command: the file (if any) with the options on top."""
+    sensing = {"counts_per_rev": counts, "noise_std": noise, "seed": seed, "delay": delay}
+    return _load(
+        config,
+        lambda base: _overrides(
+            robot, observer, trajectory, dt, duration, base, sensing, torque_limit
+        ),
+    )
+
+
+ConfigOpt = Annotated[
+    Path | None, typer.Option("--config", "-c", help="TOML run configuration (see examples/).")
+]
+RobotOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--robot", "-r", help="Robot name (robotfb robots) or urdf:PATH. Default planar2."
+    ),
+]
+ObserverOpt = Annotated[
+    str | None,
+    typer.Option("--observer", "-o", help="Observer name (robotfb observers). Default model-free."),
+]
+TrajOpt = Annotated[
+    str | None, typer.Option("--trajectory", "-t", help="Trajectory name. Default paper.")
+]
+DtOpt = Annotated[
+    float | None, typer.Option("--dt", help="Control sample period, s. Default 0.001.")
+]
+DurOpt = Annotated[float | None, typer.Option("--duration", help="Simulated time, s. Default 60.")]
+CountsOpt = Annotated[
+    int | None, typer.Option("--counts", help="Encoder counts per revolution (quantization).")
+]
+NoiseOpt = Annotated[
+    float | None, typer.Option("--noise", help="Gaussian noise std on the encoder reading, rad.")
+]
+SeedOpt = Annotated[int | None, typer.Option("--seed", help="Seed of the sensor noise.")]
+DelayOpt = Annotated[int | None, typer.Option("--delay", help="Measurement delay, whole samples.")]
+TorqueOpt = Annotated[
+    float | None, typer.Option("--torque-limit", help="Torque saturation, N m (every joint).")
+]
+JsonOpt = Annotated[
+    bool, typer.Option("--json", help="Print settings and metrics as JSON (only JSON on stdout).")
+]

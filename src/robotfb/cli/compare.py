@@ -1,0 +1,117 @@
+"""``robotfb compare``: velocity observers side by side on one scenario."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from robotfb.cli.common import (
+    ConfigOpt,
+    CountsOpt,
+    DelayOpt,
+    DtOpt,
+    DurOpt,
+    JsonOpt,
+    NoiseOpt,
+    RobotOpt,
+    SeedOpt,
+    TorqueOpt,
+    TrajOpt,
+    _console,
+    _scenario,
+    _user_errors,
+    app,
+)
+from robotfb.errors import RobotfbError
+
+
+@app.command()
+def compare(
+    observer: Annotated[
+        list[str] | None,
+        typer.Option("--observer", "-o", help="Observer to compare with the baseline (repeat)."),
+    ] = None,
+    all_observers: Annotated[
+        bool, typer.Option("--all", help="Compare every registered observer.")
+    ] = False,
+    seeds: Annotated[int, typer.Option("--seeds", help="Noisy runs per observer (mean, std).")] = 1,
+    config: ConfigOpt = None,
+    robot: RobotOpt = None,
+    trajectory: TrajOpt = None,
+    dt: DtOpt = None,
+    duration: DurOpt = None,
+    counts: CountsOpt = None,
+    noise: NoiseOpt = None,
+    seed: SeedOpt = None,
+    delay: DelayOpt = None,
+    torque_limit: TorqueOpt = None,
+    json_out: JsonOpt = False,
+    plot: Annotated[
+        Path | None, typer.Option("--plot", help="|e(t)| and |qh' - q'| of every observer, PNG.")
+    ] = None,
+) -> None:
+    """Compare velocity observers with the paper's model-free observer on one scenario."""
+    with _user_errors():
+        from robotfb import registry
+        from robotfb.analysis.compare import compare as run_compare
+        from robotfb.analysis.compare import plot_compare
+        from robotfb.report import compare_table, to_json
+
+        if seeds < 1:
+            raise RobotfbError(f"--seeds must be >= 1 (got {seeds})")
+        if plot is not None and plot.suffix.lower() != ".png":
+            raise RobotfbError(f"--plot {plot}: the file must end in .png")
+        names = list(observer or [])
+        if all_observers:
+            names = registry.observers.names()
+        for name in names:
+            registry.observers.load(name)  # unknown names fail before any run
+        cfg, source = _scenario(
+            config,
+            robot,
+            None,
+            trajectory,
+            dt,
+            duration,
+            counts,
+            noise,
+            seed,
+            delay,
+            torque_limit,
+        )
+        err = _console(stderr=True)
+        total = (len(set(names) - {"model-free"}) + 1) * seeds
+        if not json_out and err.is_terminal:
+            from rich.progress import Progress
+
+            with Progress(console=err, transient=True) as bar:
+                task = bar.add_task("comparing", total=total)
+                rows = run_compare(
+                    cfg,
+                    names,
+                    seeds=seeds,
+                    source=source,
+                    progress=lambda name, i: bar.advance(task),
+                )
+        else:
+            rows = run_compare(cfg, names, seeds=seeds, source=source)
+        written = [plot_compare(rows, str(plot))] if plot is not None else []
+        if json_out:
+            typer.echo(
+                to_json(
+                    {
+                        "observers": [r.summary() for r in rows],
+                        "settings": {r.name: r.settings for r in rows},
+                        "runs": {r.name: r.runs for r in rows},
+                        "sensing": cfg.sensing.model_dump(),
+                        "files": written,
+                    }
+                )
+            )
+        else:
+            out = _console()
+            out.print(compare_table(rows, cfg, seeds))
+            for f in written:
+                out.print(f"wrote {f}")
