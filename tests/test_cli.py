@@ -170,8 +170,10 @@ def test_config_error_is_one_line(tmp_path):
 def test_debug_shows_traceback(tmp_path):
     cfg = _cfg(tmp_path, "[gains]\nKo1 = -3\n")
     r = invoke("--debug", "simulate", "--config", str(cfg))
-    assert r.exit_code != 0
-    assert r.exception is not None and type(r.exception).__name__ == "ConfigError"
+    assert r.exit_code == 2  # --debug adds the traceback and keeps the exit code
+    assert "Traceback (most recent call last)" in r.stderr
+    assert "robotfb.errors.ConfigError" in r.stderr
+    assert r.stderr.strip().endswith(f"error: {cfg}: [gains -> Ko1] must be > 0 (got -3)")
 
 
 @pytest.mark.parametrize(

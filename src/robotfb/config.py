@@ -21,6 +21,7 @@ Errors name their place, e.g. ``cfg.toml: [gains -> Ko1] must be > 0 (got -3)``.
 from __future__ import annotations
 
 import math
+import stat
 import tomllib
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -165,6 +166,20 @@ class GainsSection(_Section):
             )
         return ko2_value
 
+    @model_validator(mode="after")
+    def _derived_ko2_positive(self) -> GainsSection:
+        if self.Ko2 is not None:
+            return self  # an explicit Ko2 is checked (> 0, the relation) on its own
+        ko1 = np.atleast_1d(np.asarray(self.Ko1, float))
+        if np.any(ko1 <= self.alpha):
+            ko2 = self.alpha * (ko1 - self.alpha)
+            raise ValueError(
+                f"Ko1 = {_show(self.Ko1)} must exceed alpha = {_show(self.alpha)}: the derived "
+                f"Ko2 = alpha (Ko1 - alpha I) = {_show(ko2 if ko2.size > 1 else ko2[0])} must be "
+                "positive (the relation the observer analysis (42) relies on)"
+            )
+        return self
+
 
 class InitialSection(_Section):
     """``[initial]``: initial conditions. Unset q0 is the robot's default (planar2: the paper's)."""
@@ -296,16 +311,32 @@ class RunConfig(_Section):
 
 
 def _place(loc: tuple[Any, ...]) -> str:
-    return "[" + " -> ".join(str(p) for p in loc) + "]"
+    return "[" + " -> ".join(_cut(str(p), 40) for p in loc) + "]"
+
+
+def _cut(text: str, limit: int = 80) -> str:
+    """``text`` cut to ``limit`` characters (a huge bad value is not echoed whole)."""
+    if len(text) <= limit:
+        return text
+    return f"{text[:limit]}... ({len(text) - limit} more characters)"
+
+
+def _got(value: Any) -> str:
+    return _cut(repr(value))
 
 
 def format_validation_error(
-    err: ValidationError, source: str | None = None, prefix: tuple[Any, ...] = ()
+    err: ValidationError,
+    source: str | None = None,
+    prefix: tuple[Any, ...] = (),
+    flags: dict[tuple[str, ...], str] | None = None,
 ) -> str:
-    """One line per error: ``source: [section -> field] message``."""
+    """One line per error: ``source: [section -> field] message``, or ``--flag message`` when
+    the value came from the command-line option ``flags[(section, field)]``."""
     lines = []
     for e in err.errors(include_url=False):
         loc = prefix + tuple(p for p in e["loc"] if not str(p).startswith("function-"))
+        flag = (flags or {}).get(tuple(str(p) for p in loc))
         typ, ctx, inp = e["type"], e.get("ctx") or {}, e.get("input")
         if typ == "value_error":
             msg = str(ctx.get("error", e["msg"]))
@@ -317,22 +348,26 @@ def format_validation_error(
                 "less_than_equal": "<=",
             }[typ]
             bound = next(iter(ctx.values()))
-            shown = _show(inp) if isinstance(inp, int | float) else repr(inp)
+            shown = _show(inp) if isinstance(inp, int | float) else _got(inp)
             msg = f"must be {op} {_show(bound)} (got {shown})"
         elif typ == "extra_forbidden":
             msg = "is not a known setting"
         elif typ == "missing":
             msg = "is required"
         elif typ == "literal_error":
-            msg = f"must be {ctx.get('expected')} (got {inp!r})"
+            msg = f"must be {ctx.get('expected')} (got {_got(inp)})"
         elif typ in ("int_type", "int_parsing", "int_from_float"):
-            msg = f"must be a whole number (got {inp!r})"
+            msg = f"must be a whole number (got {_got(inp)})"
         elif typ in ("string_type",):
-            msg = f"must be a string (got {inp!r})"
+            msg = f"must be a string (got {_got(inp)})"
         elif typ in ("model_type", "dict_type"):
-            msg = f"must be a table (got {inp!r})"
+            msg = f"must be a table (got {_got(inp)})"
         else:
-            msg = f"{e['msg']} (got {inp!r})"
+            msg = f"{e['msg']} (got {_got(inp)})"
+        msg = _cut(msg, 300)
+        if flag is not None:
+            lines.append(f"{flag} {msg}")
+            continue
         where = _place(loc) if loc else "[]"
         lines.append(f"{source}: {where} {msg}" if source else f"{where} {msg}")
     return "\n".join(lines)
@@ -369,35 +404,80 @@ def with_robot_defaults(data: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def parse_config(data: dict[str, Any], source: str | None = None) -> RunConfig:
+def parse_config(
+    data: dict[str, Any],
+    source: str | None = None,
+    flags: dict[tuple[str, ...], str] | None = None,
+) -> RunConfig:
     """Validate a plain dict (e.g. read from TOML) into a :class:`RunConfig`, on top of the
     robot plugin's run defaults.
 
     Raises
     ------
     ConfigError
-        With one line per problem, each naming its place.
+        With one line per problem, each naming its place (``flags`` maps the places set by
+        command-line options to the option's name, e.g. ``("sensing", "counts_per_rev")`` to
+        ``--counts``).
     """
     data = with_robot_defaults(data)
     try:
         return RunConfig.model_validate(data)
     except ValidationError as exc:
-        raise ConfigError(format_validation_error(exc, source)) from exc
+        raise ConfigError(format_validation_error(exc, source, flags=flags)) from exc
+
+
+#: a configuration file larger than this is refused unread, bytes
+MAX_CONFIG_BYTES = 16 * 2**20
 
 
 def read_toml(path: str | Path) -> dict[str, Any]:
-    """Read a TOML file; errors name the file (and line and column for malformed TOML)."""
+    """Read a TOML file; errors name the file (and line and column for malformed TOML).
+
+    Only a regular file is read (a FIFO or device would block or never end); a UTF-8 byte-order
+    mark is accepted; files over :data:`MAX_CONFIG_BYTES` are refused. Relative ``path`` values
+    of ``[robot]`` and ``[model]`` are resolved against the file's directory.
+    """
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        st = p.stat()
     except FileNotFoundError:
         raise ConfigError(f"{p}: no such configuration file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{p}: cannot read: {exc}") from None
+    except OSError as exc:
+        raise ConfigError(f"{p}: cannot read: {exc.strerror or exc}") from None
+    if not stat.S_ISREG(st.st_mode):
+        kind = "a directory" if stat.S_ISDIR(st.st_mode) else "not a regular file"
+        raise ConfigError(f"{p}: is {kind}; a configuration must be a TOML file")
+    if st.st_size > MAX_CONFIG_BYTES:
+        raise ConfigError(
+            f"{p}: {st.st_size} bytes, larger than {MAX_CONFIG_BYTES} (not a configuration)"
+        )
     try:
-        return tomllib.loads(text)
+        text = p.read_bytes().decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(
+            f"{p}: cannot read: not UTF-8 text ({exc.reason} at byte {exc.start})"
+        ) from None
+    except OSError as exc:
+        raise ConfigError(f"{p}: cannot read: {exc.strerror or exc}") from None
+    try:
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{p}: malformed TOML: {exc}") from None
+        raise ConfigError(f"{p}: malformed TOML: {_cut(str(exc), 200)}") from None
+    return resolve_paths(data, p.parent)
+
+
+def resolve_paths(data: dict[str, Any], base: Path) -> dict[str, Any]:
+    """``data`` with a relative ``path`` of ``[robot]`` and ``[model]`` made relative to
+    ``base`` (the configuration file's directory), so a configuration works from any directory.
+    """
+    out = dict(data)
+    for key in ("robot", "model"):
+        sec = out.get(key)
+        if isinstance(sec, dict) and isinstance(sec.get("path"), str):
+            target = Path(sec["path"]).expanduser()
+            if not target.is_absolute():
+                out[key] = {**sec, "path": str(base / target)}
+    return out
 
 
 def deep_merge(base: dict[str, Any], override: dict[str, Any]) -> dict[str, Any]:

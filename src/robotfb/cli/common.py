@@ -7,6 +7,8 @@ and exit with code 2; ``robotfb --debug ...`` shows the traceback instead.
 
 from __future__ import annotations
 
+import traceback
+import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -28,6 +30,8 @@ app = typer.Typer(
 )
 
 _state = {"debug": False}
+#: the plugin of each section when the configuration names none
+_DEFAULT_NAMES = {"robot": "planar2", "observer": "model-free", "trajectory": "paper"}
 
 
 def _console(stderr: bool = False) -> Any:
@@ -36,19 +40,41 @@ def _console(stderr: bool = False) -> Any:
     return Console(stderr=stderr, highlight=False)
 
 
+#: an error line longer than this is cut (a huge bad value is not echoed whole), characters
+MAX_ERROR_LINE = 400
+
+
+def _cut_line(line: str) -> str:
+    if len(line) <= MAX_ERROR_LINE:
+        return line
+    return f"{line[:MAX_ERROR_LINE]}... ({len(line) - MAX_ERROR_LINE} more characters)"
+
+
+def print_errors(message: str) -> None:
+    """Each line of ``message`` as one red ``error:`` line on stderr (long lines cut)."""
+    from rich.text import Text
+
+    err = _console(stderr=True)
+    for line in message.splitlines() or ["error"]:
+        err.print(Text.assemble(("error:", "red"), " ", _cut_line(line)), soft_wrap=True)
+
+
 @contextmanager
 def _user_errors() -> Iterator[None]:
-    """Turn known errors into one red line and exit code 2 (traceback with --debug)."""
+    """Turn known errors into red lines and exit code 2 (``--debug`` adds the traceback).
+
+    Floating-point RuntimeWarnings (overflow, invalid value) are not shown: a run's state is
+    checked by the stop rules (non-finite or beyond ``[stop] state_bound``: stopped, exit 1,
+    with the time and the cause), so the warning would only add a source-file path.
+    """
     try:
-        yield
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            yield
     except RobotfbError as exc:
         if _state["debug"]:
-            raise
-        from rich.text import Text
-
-        err = _console(stderr=True)
-        for line in str(exc).splitlines() or [type(exc).__name__]:
-            err.print(Text.assemble(("error:", "red"), " ", line), soft_wrap=True)
+            traceback.print_exc()
+        print_errors(str(exc) or type(exc).__name__)
         raise typer.Exit(2) from None
 
 
@@ -82,9 +108,10 @@ def _overrides(
         if name is None:
             continue
         plugin, sep, arg = name.partition(":")
+        section = base.get(key)
         if key == "robot" and sep:  # --robot urdf:PATH
             out[key] = {"name": plugin, "path": arg}
-        elif base.get(key, {}).get("name") != name:
+        elif not isinstance(section, dict) or section.get("name", _DEFAULT_NAMES[key]) != name:
             out[key] = {"name": name}
     sim: dict[str, Any] = {}
     if dt is not None:
@@ -96,18 +123,54 @@ def _overrides(
     return out
 
 
+#: the configuration place each shared option sets, so that errors name the option typed
+FLAGS: dict[tuple[str, ...], str] = {
+    ("simulation", "dt"): "--dt",
+    ("simulation", "duration"): "--duration",
+    ("sensing", "counts_per_rev"): "--counts",
+    ("sensing", "noise_std"): "--noise",
+    ("sensing", "seed"): "--seed",
+    ("sensing", "delay"): "--delay",
+    ("actuation", "torque_limit"): "--torque-limit",
+}
+_PLUGIN_FLAGS = {"robot": "--robot", "observer": "--observer", "trajectory": "--trajectory"}
+
+
 def _load(config: Path | None, overrides_fn: Any) -> tuple[Any, str | None]:
-    from robotfb.config import deep_merge, parse_config, read_toml
+    from robotfb import registry
+    from robotfb.config import _cut, deep_merge, parse_config, read_toml
+    from robotfb.errors import ConfigError, UnknownNameError
 
     data = read_toml(config) if config is not None else {}
-    over = overrides_fn(data)
-    merged = deep_merge(data, over)
-    # a replaced section must not keep the file's options for another plugin
-    for key in over:
-        if key in ("robot", "observer", "trajectory"):
-            merged[key] = over[key]
     source = str(config) if config is not None else None
-    return parse_config(merged, source), source
+    over = overrides_fn(data)
+    for key, value in over.items():
+        if key in data and not isinstance(data[key], dict):
+            typed = [FLAGS[(key, k)] for k in value if (key, k) in FLAGS]
+            flag = _PLUGIN_FLAGS.get(key) or " and ".join(typed) or "an option"
+            raise ConfigError(
+                f"{source}: [{key}] must be a table (got {_cut(repr(data[key]))}); "
+                f"{flag} cannot be combined with it"
+            )
+        if key in _PLUGIN_FLAGS:
+            reg = {
+                "robot": registry.robots,
+                "observer": registry.observers,
+                "trajectory": registry.trajectories,
+            }[key]
+            try:
+                reg.load(value["name"])
+            except UnknownNameError as exc:
+                raise UnknownNameError(f"{_PLUGIN_FLAGS[key]}: {exc}") from None
+    merged = deep_merge(data, over)
+    # a section replaced by another plugin must not keep the file's options for the old one;
+    # the same plugin (--robot urdf:OTHER.urdf on a URDF configuration) keeps them (e.g. q0)
+    for key in over:
+        if key not in _PLUGIN_FLAGS:
+            continue
+        if data.get(key, {}).get("name", _DEFAULT_NAMES[key]) != over[key]["name"]:
+            merged[key] = over[key]
+    return parse_config(merged, source, flags=FLAGS), source
 
 
 def _scenario(

@@ -24,7 +24,25 @@ from robotfb.cli.common import (
     _user_errors,
     app,
 )
-from robotfb.errors import RobotfbError
+from robotfb.cli.outputs import check_output
+from robotfb.errors import RobotfbError, UnknownNameError
+
+
+def preflight(cfg: object, names: list[str], source: str | None) -> None:
+    """Invalid input fails before any run (exit 2): the baseline's scenario must build (a
+    singular q0 is the scenario's fault, not an observer's), and every observer's options
+    (``[observers.NAME]``) must validate. An observer that refuses the scenario when it is
+    built (e.g. a sample period it cannot run at) is still reported as a "not run" row."""
+    from robotfb import registry
+    from robotfb.analysis.compare import BASELINE, observer_config
+    from robotfb.sim.build import _options, build
+
+    build(observer_config(cfg, BASELINE), source)  # type: ignore[arg-type]
+    for name in dict.fromkeys(names):
+        ocfg = observer_config(cfg, name)  # type: ignore[arg-type]
+        cls = registry.observers.load(name)
+        where = "observer" if name == cfg.observer.name else f"observers -> {name}"  # type: ignore[attr-defined]
+        _options(cls, ocfg.observer, where, source)
 
 
 @app.command()
@@ -61,13 +79,26 @@ def compare(
 
         if seeds < 1:
             raise RobotfbError(f"--seeds must be >= 1 (got {seeds})")
-        if plot is not None and plot.suffix.lower() != ".png":
-            raise RobotfbError(f"--plot {plot}: the file must end in .png")
+        if plot is not None:
+            check_output(plot, "--plot", (".png",))
         names = list(observer or [])
+        if all_observers and names:
+            raise RobotfbError(
+                "--all and --observer cannot be combined (--all compares every registered "
+                "observer; name the ones to compare with --observer instead)"
+            )
+        if not all_observers and not names:
+            raise RobotfbError(
+                "compare needs --observer NAME (repeatable) or --all: the observers to compare "
+                "with the model-free baseline"
+            )
         if all_observers:
             names = registry.observers.names()
         for name in names:
-            registry.observers.load(name)  # unknown names fail before any run
+            try:
+                registry.observers.load(name)  # unknown names fail before any run
+            except UnknownNameError as exc:
+                raise UnknownNameError(f"--observer: {exc}") from None
         cfg, source = _scenario(
             config,
             robot,
@@ -81,6 +112,7 @@ def compare(
             delay,
             torque_limit,
         )
+        preflight(cfg, names, source)
         err = _console(stderr=True)
         total = (len(set(names) - {"model-free"}) + 1) * seeds
         if not json_out and err.is_terminal:

@@ -24,8 +24,9 @@ from robotfb.cli.common import (
     _scenario,
     _user_errors,
     app,
+    print_errors,
 )
-from robotfb.errors import RobotfbError
+from robotfb.cli.outputs import Outputs, check_output, quantization_hint
 
 
 @app.command()
@@ -55,10 +56,10 @@ def simulate(
         from robotfb.sim.build import build
         from robotfb.sim.simulate import run
 
-        if save is not None and save.suffix.lower() not in (".csv", ".npz"):
-            raise RobotfbError(f"--save {save}: the file must end in .csv or .npz")
-        if plot is not None and plot.suffix.lower() != ".png":
-            raise RobotfbError(f"--plot {plot}: the file must end in .png")
+        if save is not None:
+            check_output(save, "--save", (".csv", ".npz"))
+        if plot is not None:
+            check_output(plot, "--plot", (".png",))
         cfg, source = _scenario(
             config,
             robot,
@@ -84,21 +85,27 @@ def simulate(
         else:
             res = run(setup)
         metrics = res.metrics()
-        written = []
+        files = Outputs()
         if save is not None:
-            written.append(str(res.save(save)))
+            files.write("--save", save, lambda: res.save(save))
         if plot is not None:
             from robotfb.plots import plot_run
 
-            written.append(str(plot_run(res, plot)))
+            files.write("--plot", plot, lambda: plot_run(res, plot))
+        written = files.written
         if json_out:
-            typer.echo(to_json({"settings": res.settings, "metrics": metrics, "files": written}))
+            doc = {"settings": res.settings, "metrics": metrics, "files": written}
+            if files.failed:
+                doc["failed_files"] = files.failed
+            typer.echo(to_json(doc))
         else:
             out = _console()
             out.print(settings_table(res.settings, "Settings"))
             out.print(metrics_table(metrics, "Metrics"))
             for f in written:
                 out.print(f"wrote {f}")
+        if files.failed:
+            print_errors("\n".join(files.failed))
         if not res.completed:
             from rich.text import Text
 
@@ -108,4 +115,8 @@ def simulate(
                 ),
                 soft_wrap=True,
             )
+            hint = quantization_hint(setup, res)
+            if hint:
+                err.print(hint, soft_wrap=True)
+        if not res.completed or files.failed:
             raise typer.Exit(1)

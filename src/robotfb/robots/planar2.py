@@ -22,6 +22,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from robotfb.robots.base import Array, RobotBase
+from robotfb.robots.validate import check_planar2
 
 
 class Planar2Options(BaseModel):
@@ -51,6 +52,7 @@ class Planar2(RobotBase):
 
     def __init__(self, options: Planar2Options | None = None, **kwargs: Any) -> None:
         opts = options if options is not None else Planar2Options(**kwargs)
+        check_planar2(opts)
         self.options = opts
         self.name = "planar2"
         self.n = 2

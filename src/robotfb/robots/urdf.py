@@ -32,6 +32,7 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from robotfb.robots import validate
 from robotfb.robots.base import Array, RobotBase, solve_small
 from robotfb.validators import TwoAxes
 
@@ -79,14 +80,24 @@ class UrdfRobot(RobotBase):
         opts = options if options is not None else self.Options(**kwargs)
         self.options = opts
         self._pin = pin
+        validate.check_urdf_options(opts)
         path = Path(opts.path).expanduser()
-        if not path.is_file():
+        if not path.exists():
             raise ValueError(f"path: no such URDF file: {path}")
+        if not path.is_file():
+            raise ValueError(f"path: {path} is not a regular file")
+        validate.check_urdf_file(path, opts.locked_joints)
         try:
-            model = pin.buildModelFromUrdf(str(path))
+            with validate.capture_stderr() as chatter:  # urdfdom prints its errors on fd 2
+                model = pin.buildModelFromUrdf(str(path))
         except Exception as exc:  # Pinocchio raises ValueError/RuntimeError on bad XML
             first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
             raise ValueError(f"path: {path} is not a valid URDF: {first}") from None
+        said = validate.parser_message("".join(chatter))
+        if said is not None:
+            raise ValueError(
+                f"path: {path} is not a valid URDF: the URDF parser could not read it ({said})"
+            )
         if opts.locked_joints:
             missing = [j for j in opts.locked_joints if not model.existJointName(j)]
             if missing:
@@ -169,6 +180,14 @@ class UrdfRobot(RobotBase):
         if opts.q0 is not None and len(opts.q0) != n:
             raise ValueError(f"q0: has {len(opts.q0)} values, {path.name} has {n} joints")
         self._q0 = np.asarray(opts.q0, float) if opts.q0 is not None else pin.neutral(model).copy()
+        #: joint names and position limits (rad or m) of the URDF, per coordinate
+        self.joint_names = tuple(list(model.names)[1:])
+        self.position_limits = (
+            np.asarray(model.lowerPositionLimit, float).copy(),
+            np.asarray(model.upperPositionLimit, float).copy(),
+        )
+        validate.check_limits(self._q0, *self.position_limits, self.joint_names, "q0")
+        validate.check_mass_matrix(self.mass(self._q0), self.joint_names, self._q0)
         # orientation coordinates are rotation vectors relative to the orientation at q0, so
         # that they stay far from the log map singularity at pi
         self._Rref = self._placement(self._q0).rotation.copy()

@@ -95,6 +95,7 @@ class SimResult:
         if suffix == ".csv":
             names, table = self.columns()
             np.savetxt(p, table, delimiter=",", header=",".join(names), comments="", fmt="%.10g")
-        else:
-            np.savez_compressed(p, **{k: getattr(self, k) for k in SERIES})
+        else:  # through a file object: numpy would append ".npz" to a name like run.NPZ
+            with open(p, "wb") as f:
+                np.savez_compressed(f, **{k: getattr(self, k) for k in SERIES})
         return p

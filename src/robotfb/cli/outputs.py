@@ -1,0 +1,112 @@
+"""Output files of a command (``--save``, ``--plot``): checked before the run, written after it.
+
+Rules: the name must end in one of the accepted suffixes (compared case-insensitively, and the
+file written is exactly the name given); the target must not be a directory or another non-regular
+file; its directory must exist (it is not created) and accept a new file (tried by creating and
+removing a temporary file there). Any failure is an input error (exit 2) before the run. If
+writing still fails afterwards (a full disk), the results are printed, the other files are
+written, and one line names the file that failed (exit 1).
+"""
+
+from __future__ import annotations
+
+import os
+import stat
+import tempfile
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from robotfb.errors import RobotfbError
+
+
+def check_output(path: Path, flag: str, suffixes: tuple[str, ...]) -> None:
+    """Refuse an output path that cannot be written, before anything runs.
+
+    Parameters
+    ----------
+    path : Path
+        The file named on the command line.
+    flag : str
+        The option that named it (``--save``), for the message.
+    suffixes : tuple of str
+        Accepted suffixes, lower case with the dot (``(".csv", ".npz")``).
+
+    Raises
+    ------
+    RobotfbError
+        ``"--save PATH: why"``.
+    """
+    where = f"{flag} {path}"
+    if path.suffix.lower() not in suffixes:
+        raise RobotfbError(f"{where}: the file must end in {' or '.join(suffixes)}")
+    try:
+        st = path.stat()
+    except FileNotFoundError:
+        st = None
+    except OSError as exc:
+        raise RobotfbError(f"{where}: cannot be written ({exc.strerror or exc})") from None
+    if st is not None and stat.S_ISDIR(st.st_mode):
+        raise RobotfbError(f"{where}: is a directory; name a file in it")
+    if st is not None and not stat.S_ISREG(st.st_mode):
+        raise RobotfbError(f"{where}: exists and is not a regular file")
+    parent = path.parent
+    if not parent.is_dir():
+        what = "does not exist" if not parent.exists() else "is not a directory"
+        raise RobotfbError(f"{where}: the directory {parent} {what}")
+    try:
+        fd, probe = tempfile.mkstemp(dir=parent, prefix=".robotfb-write-check-")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        reason = exc.strerror or str(exc)
+        raise RobotfbError(f"{where}: cannot write in {parent} ({reason})") from None
+    if st is not None and not os.access(path, os.W_OK):
+        raise RobotfbError(f"{where}: the file exists and is read-only")
+
+
+@dataclass
+class Outputs:
+    """Files to write after a run: each written independently of the others' failures."""
+
+    written: list[str] = field(default_factory=list)
+    failed: list[str] = field(default_factory=list)
+
+    def write(self, flag: str, path: Path, writer: Callable[[], object]) -> None:
+        """Call ``writer``; record the file written or one line saying why it failed."""
+        try:
+            result = writer()
+        except (OSError, ValueError, RuntimeError) as exc:
+            lines = str(exc).strip().splitlines() or [type(exc).__name__]
+            reason = getattr(exc, "strerror", None) or lines[0]
+            self.failed.append(f"{flag} {path}: could not be written ({reason})")
+            return
+        self.written.append(str(result if result is not None else path))
+
+
+def quantization_hint(setup: object, res: object) -> str | None:
+    """A hint when a run stopped as singular because the encoder's quantization rounds q(0)
+    to a singular configuration (checked: the rounded reading's cond(J) exceeds the rule)."""
+    import numpy as np
+
+    sensor = getattr(setup, "sensor", None)
+    cause = getattr(res, "stop_cause", None) or ""
+    delta = getattr(sensor, "delta", None)
+    if not delta or "singular" not in cause:
+        return None
+    q0 = np.asarray(setup.q0, float)  # type: ignore[attr-defined]
+    q_read = delta * np.round(q0 / delta)
+    try:
+        _, J = setup.model.kinematics(q_read)  # type: ignore[attr-defined]
+        sv = np.linalg.svd(J, compute_uv=False)
+    except (np.linalg.LinAlgError, ValueError):
+        return None
+    max_cond = setup.config.stop.max_condition  # type: ignore[attr-defined]
+    if sv[-1] > sv[0] / max_cond:
+        return None
+    counts = setup.config.sensing.counts_per_rev  # type: ignore[attr-defined]
+    return (
+        f"hint: the encoder resolution is the cause: {counts} counts/rev (quantum {delta:.4g} "
+        f"rad) read q(0) = {np.round(q0, 6).tolist()} as {np.round(q_read, 6).tolist()}, where J "
+        "is singular; use more counts (--counts)"
+    )

@@ -1,0 +1,366 @@
+"""Validation of robot models when they are built: refuse what is physically invalid.
+
+Every check raises ``ValueError("field: message")``; :func:`robotfb.sim.build.build_robot` turns
+the ``field`` into the place of the error (``[robot -> path] arm.urdf: link 'link1': ...``).
+
+Rules (each a property the dynamics (12) rely on, Property 1: M(q) symmetric positive definite):
+
+* every number finite (no NaN or inf), masses >= 0, friction and damping >= 0;
+* a link's rotational inertia (kg m^2) positive semi-definite and its principal moments
+  satisfying the triangle inequality ``I1 <= I2 + I3`` (the moments of a real mass distribution;
+  a point mass, all zero, is allowed), within a relative tolerance of 1e-9;
+* planar2: ``p2 > 0`` and ``p2 p3 > p1^2``, which is ``det M = p2 p3 - p1^2 cos^2 q2 > 0`` for
+  every q (the 2x2 M of (60) is then positive definite everywhere);
+* a URDF robot: ``M(q0)`` positive definite (a joint that moves only massless links makes it
+  singular), no mimic joint (unsupported: the chain would move as if unconstrained) unless it is
+  locked, and ``q0`` within the joint limits of the URDF (``lower == upper`` means no limits).
+
+URDF inertial, origin, axis, limit and dynamics values are read here with the standard XML parser
+(documents with a DTD or entity declarations are refused, as defusedxml does) before Pinocchio
+parses the file, because urdfdom replaces a value it cannot read by zero and only prints an error.
+:func:`capture_stderr` captures that C++ output at the file-descriptor level.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import tempfile
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+from xml.etree import ElementTree
+
+import numpy as np
+
+#: relative tolerance of the inertia checks (positive semi-definite, triangle inequality)
+INERTIA_RTOL = 1e-9
+#: a URDF larger than this is refused before parsing, bytes
+MAX_URDF_BYTES = 64 * 2**20
+
+_NUMBER = re.compile(r"^[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$")
+
+
+def cut(text: str, limit: int = 60) -> str:
+    """``text`` cut to ``limit`` characters, saying how much was cut."""
+    if len(text) <= limit:
+        return text
+    return f"{text[:limit]}... ({len(text) - limit} more characters)"
+
+
+def _finite(name: str, value: Any) -> None:
+    vals = np.atleast_1d(np.asarray(value, dtype=float))
+    bad = vals[~np.isfinite(vals)]
+    if bad.size:
+        raise ValueError(f"{name}: must be finite (got {bad[0]:g})")
+
+
+def _nonnegative(name: str, value: Any) -> None:
+    _finite(name, value)
+    vals = np.atleast_1d(np.asarray(value, dtype=float))
+    if np.any(vals < 0):
+        raise ValueError(f"{name}: must be >= 0 (got {vals[vals < 0][0]:g})")
+
+
+# ----------------------------------------------------------------------------------------------
+# planar2
+
+
+def check_planar2(opts: Any) -> None:
+    """Check :class:`~robotfb.robots.planar2.Planar2Options`: finite values, friction >= 0 and
+    ``M`` of (60) positive definite for every q (``p2 > 0``, ``p2 p3 > p1^2``).
+
+    Raises
+    ------
+    ValueError
+        ``"field: why"`` for the first offending parameter.
+    """
+    for name in ("l1", "l2", "p1", "p2", "p3", "p4", "p5", "q0"):
+        _finite(name, getattr(opts, name))
+    for name in ("p6", "p7"):
+        _nonnegative(name, getattr(opts, name))
+    p1, p2, p3 = opts.p1, opts.p2, opts.p3
+    if not p2 * p3 > p1 * p1:
+        raise ValueError(
+            f"p1: M(q) of (60) is not positive definite at every q: det M = p2 p3 - p1^2 cos^2 q2 "
+            f"needs p2 p3 > p1^2 (got p2 p3 = {p2 * p3:.6g}, p1^2 = {p1 * p1:.6g})"
+        )
+
+
+# ----------------------------------------------------------------------------------------------
+# URDF options and file
+
+
+def check_urdf_options(opts: Any) -> None:
+    """Check the numbers of :class:`~robotfb.robots.urdf.UrdfOptions` (finite, signs).
+
+    Raises
+    ------
+    ValueError
+        ``"field: why"``.
+    """
+    _finite("mass_scale", opts.mass_scale)
+    _nonnegative("payload", opts.payload)
+    _nonnegative("damping", opts.damping)
+    _finite("gravity", opts.gravity)
+    if opts.q0 is not None:
+        _finite("q0", opts.q0)
+    if opts.friction is not None:
+        _nonnegative("friction", opts.friction)
+
+
+@dataclass
+class UrdfFacts:
+    """What :func:`check_urdf_file` read: joint names with mimic tags, the root's name."""
+
+    mimic: dict[str, str] = field(default_factory=dict)  # joint -> the joint it mimics
+
+
+def _num(text: str | None, what: str) -> float:
+    s = (text or "").strip()
+    if not _NUMBER.match(s):
+        raise ValueError(f"{what} is not a number (got {cut(repr(text), 40)})")
+    value = float(s)
+    if not math.isfinite(value):
+        raise ValueError(f"{what} is not a finite number (got {cut(repr(text), 40)})")
+    return value
+
+
+def _triple(text: str | None, what: str, default: str = "0 0 0") -> np.ndarray:
+    parts = (default if text is None else text).split()
+    if len(parts) != 3:
+        raise ValueError(f"{what} must be three numbers (got {cut(repr(text), 40)})")
+    return np.array([_num(p, what) for p in parts])
+
+
+def _check_inertia(link: str, mass: float, tensor: np.ndarray) -> None:
+    eig = np.linalg.eigvalsh(tensor)
+    scale = max(float(np.abs(eig).max()), 1e-300)
+    tol = INERTIA_RTOL * scale
+    shown = ", ".join(f"{x:.4g}" for x in eig)
+    if eig[0] < -tol:
+        raise ValueError(
+            f"link {link!r}: the inertia tensor is not positive semi-definite (principal moments "
+            f"{shown} kg m^2)"
+        )
+    if eig[2] > eig[0] + eig[1] + tol:
+        raise ValueError(
+            f"link {link!r}: the principal moments of inertia {shown} kg m^2 violate the triangle "
+            f"inequality I3 <= I1 + I2 (no mass distribution has them)"
+        )
+    if mass == 0 and eig[2] > tol:
+        raise ValueError(f"link {link!r}: has inertia but zero mass")
+
+
+def _check_link(link: ElementTree.Element) -> None:
+    name = link.get("name", "?")
+    inertial = link.find("inertial")
+    if inertial is None:
+        return
+    origin = inertial.find("origin")
+    if origin is not None:
+        _triple(origin.get("xyz"), f"link {name!r}: inertial origin xyz")
+        _triple(origin.get("rpy"), f"link {name!r}: inertial origin rpy")
+    mass_el = inertial.find("mass")
+    if mass_el is None:
+        raise ValueError(f"link {name!r}: <inertial> has no <mass>")
+    mass = _num(mass_el.get("value"), f"link {name!r}: mass value")
+    if mass < 0:
+        raise ValueError(f"link {name!r}: mass must be >= 0 (got {mass:g} kg)")
+    inertia = inertial.find("inertia")
+    if inertia is None:
+        raise ValueError(f"link {name!r}: <inertial> has no <inertia>")
+    c = {
+        k: _num(inertia.get(k), f"link {name!r}: inertia {k}")
+        for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+    }
+    tensor = np.array(
+        [
+            [c["ixx"], c["ixy"], c["ixz"]],
+            [c["ixy"], c["iyy"], c["iyz"]],
+            [c["ixz"], c["iyz"], c["izz"]],
+        ]
+    )
+    _check_inertia(name, mass, tensor)
+
+
+def _check_joint(joint: ElementTree.Element, facts: UrdfFacts) -> None:
+    name = joint.get("name", "?")
+    jtype = joint.get("type", "")
+    where = f"joint {name!r}"
+    origin = joint.find("origin")
+    if origin is not None:
+        _triple(origin.get("xyz"), f"{where}: origin xyz")
+        _triple(origin.get("rpy"), f"{where}: origin rpy")
+    axis = joint.find("axis")
+    if axis is not None and jtype not in ("fixed", "floating"):
+        a = _triple(axis.get("xyz"), f"{where}: axis xyz", "1 0 0")
+        if not np.linalg.norm(a) > 0:
+            raise ValueError(f"{where}: axis xyz must not be zero")
+    limit = joint.find("limit")
+    if limit is not None:
+        vals = {
+            k: _num(limit.get(k), f"{where}: limit {k}")
+            for k in ("lower", "upper", "effort", "velocity")
+            if limit.get(k) is not None
+        }
+        for k in ("effort", "velocity"):
+            if vals.get(k, 0.0) < 0:
+                raise ValueError(f"{where}: limit {k} must be >= 0 (got {vals[k]:g})")
+        if "lower" in vals and "upper" in vals and vals["lower"] > vals["upper"]:
+            raise ValueError(
+                f"{where}: limit lower = {vals['lower']:g} exceeds upper = {vals['upper']:g}"
+            )
+    dyn = joint.find("dynamics")
+    if dyn is not None:
+        for k in ("damping", "friction"):
+            if dyn.get(k) is not None:
+                v = _num(dyn.get(k), f"{where}: dynamics {k}")
+                if v < 0:
+                    raise ValueError(f"{where}: dynamics {k} must be >= 0 (got {v:g})")
+    mimic = joint.find("mimic")
+    if mimic is not None:
+        facts.mimic[name] = mimic.get("joint", "?")
+
+
+def check_urdf_file(path: Path, locked_joints: Sequence[str] = ()) -> UrdfFacts:
+    """Read ``path`` with the XML parser and check the values Pinocchio would take silently.
+
+    Raises
+    ------
+    ValueError
+        ``"path: FILE: link/joint 'name': why"`` for the first invalid value, a DTD, a file that
+        is not XML or not a ``<robot>``, or a mimic joint that is not locked.
+    """
+    name = path.name
+    try:
+        size = path.stat().st_size
+        if size > MAX_URDF_BYTES:
+            raise ValueError(f"path: {name}: {size} bytes, larger than {MAX_URDF_BYTES} (refused)")
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise ValueError(f"path: {path}: cannot read: {exc.strerror or exc}") from None
+    if b"<!DOCTYPE" in raw or b"<!ENTITY" in raw:
+        raise ValueError(f"path: {name}: DTD and entity declarations are not allowed in a URDF")
+    try:
+        root = ElementTree.fromstring(raw)
+    except ElementTree.ParseError as exc:
+        raise ValueError(f"path: {path} is not a valid URDF: not XML ({exc})") from None
+    if root.tag != "robot":
+        raise ValueError(
+            f"path: {path} is not a valid URDF: the root element is <{cut(root.tag, 30)}>, "
+            "not <robot>"
+        )
+    facts = UrdfFacts()
+    try:
+        for link in root.iter("link"):
+            _check_link(link)
+        for joint in root.iter("joint"):
+            _check_joint(joint, facts)
+    except ValueError as exc:
+        raise ValueError(f"path: {name}: {exc}") from None
+    unlocked = [j for j in facts.mimic if j not in set(locked_joints)]
+    if unlocked:
+        j = unlocked[0]
+        raise ValueError(
+            f"path: {name}: joint {j!r} mimics joint {facts.mimic[j]!r}; mimic joints are not "
+            f"supported (the arm would move as if {j!r} were free): remove the <mimic> tag or "
+            f'lock the joint ([robot] locked_joints = ["{j}"])'
+        )
+    return facts
+
+
+# ----------------------------------------------------------------------------------------------
+# the parser's C++ output
+
+
+@contextmanager
+def capture_stderr() -> Iterator[list[str]]:
+    """Redirect file descriptor 2 to a temporary file for the block (C/C++ libraries write
+    there directly); the captured text is appended to the yielded list afterwards."""
+    out: list[str] = []
+    try:
+        saved = os.dup(2)
+    except OSError:  # no fd 2 (detached): nothing to capture
+        yield out
+        return
+    with tempfile.TemporaryFile() as tmp:
+        try:
+            os.dup2(tmp.fileno(), 2)
+            yield out
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            tmp.seek(0)
+            out.append(tmp.read(1 << 16).decode("utf-8", "replace"))
+
+
+def parser_message(text: str) -> str | None:
+    """The meaning of urdfdom's output in one line, or None when it reported no error.
+
+    urdfdom prints ``Error:   <what>`` followed by ``at line N in FILE.cpp``; the first
+    ``Error`` line says what it could not read.
+    """
+    lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
+    errors = [ln for ln in lines if ln.lower().startswith("error")]
+    if not errors:
+        return None
+    what = errors[0].split(":", 1)[-1].strip()
+    return cut(what, 160)
+
+
+# ----------------------------------------------------------------------------------------------
+# the built model
+
+
+def check_mass_matrix(M: np.ndarray, joints: Sequence[str], q: Any) -> None:
+    """``M(q)`` must be positive definite: a joint that moves only massless links makes it
+    singular (every acceleration of that joint costs no torque).
+
+    Raises
+    ------
+    ValueError
+        ``"path: ..."`` naming the joint when one diagonal entry is zero.
+    """
+    Mf = np.asarray(M, dtype=float)
+    if not np.all(np.isfinite(Mf)):
+        raise ValueError("path: M(q0) has non-finite entries")
+    eig = np.linalg.eigvalsh(0.5 * (Mf + Mf.T))
+    scale = max(float(np.abs(eig).max()), 1e-300)
+    if eig[0] > 1e-12 * scale and eig[0] > 1e-300:
+        return
+    diag = np.diag(Mf)
+    for j, d in zip(joints, diag, strict=False):
+        if d <= 1e-12 * scale:
+            raise ValueError(
+                f"path: joint {j!r} moves only massless links (M[{j}, {j}] = {d:.3g}): the mass "
+                "matrix M(q) is singular; give the links it carries mass and inertia, or lock it"
+            )
+    raise ValueError(
+        f"path: the mass matrix M(q0) is not positive definite (smallest eigenvalue "
+        f"{eig[0]:.3g} kg m^2 at q0 = {np.asarray(q).tolist()})"
+    )
+
+
+def check_limits(q0: Any, lower: Any, upper: Any, joints: Sequence[str], where: str) -> None:
+    """``q0`` within the URDF's joint limits ``[lower, upper]`` (rad or m).
+
+    A joint with ``lower == upper`` has no limits (exporters write ``lower="0" upper="0"`` for
+    "not set", e.g. example-robot-data's double pendulum).
+
+    Raises
+    ------
+    ValueError
+        ``"where: ..."`` naming the first joint outside its limits.
+    """
+    q = np.asarray(q0, dtype=float)
+    lo, hi = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
+    for i, j in enumerate(joints):
+        if lo[i] < hi[i] and not lo[i] <= q[i] <= hi[i]:
+            raise ValueError(
+                f"{where}: q0 of joint {j!r} = {q[i]:g} is outside its URDF limits "
+                f"[{lo[i]:g}, {hi[i]:g}]"
+            )
