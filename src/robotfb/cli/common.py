@@ -170,7 +170,12 @@ def _load(config: Path | None, overrides_fn: Any) -> tuple[Any, str | None]:
             continue
         if data.get(key, {}).get("name", _DEFAULT_NAMES[key]) != over[key]["name"]:
             merged[key] = over[key]
-    return parse_config(merged, source, flags=FLAGS), source
+    typed = {
+        place: flag
+        for place, flag in FLAGS.items()
+        if isinstance(over.get(place[0]), dict) and place[1] in over[place[0]]
+    }
+    return parse_config(merged, source, flags=typed), source
 
 
 def _scenario(

@@ -16,6 +16,7 @@ from robotfb.control.task_space import TaskSpaceController
 from robotfb.errors import ConfigError, UnknownNameError
 from robotfb.observers.base import Array, Observer
 from robotfb.robots.base import Robot
+from robotfb.robots.validate import check_limits
 from robotfb.sim.sensing import Sensor
 from robotfb.trajectories.base import Trajectory
 
@@ -150,6 +151,12 @@ def build(cfg: RunConfig, source: str | None = None) -> Setup:
         raise ConfigError(f"{_src(source)}[model] has {model.n} joints, the robot has {n}")
     ic = cfg.initial
     q0 = plant.default_q0() if ic.q0 is None else _vec(ic.q0, n, "initial -> q0", source, rname)
+    limits = getattr(plant, "position_limits", None)  # URDF robots: q0 within the joint limits
+    if ic.q0 is not None and limits is not None:
+        try:
+            check_limits(q0, *limits, plant.joint_names, "q0")  # type: ignore[attr-defined]
+        except ValueError as exc:
+            raise ConfigError(f"{_src(source)}[initial -> q0] {str(exc)[4:]}") from None
     try:
         x0, J0 = model.kinematics(q0)
         sv0 = np.linalg.svd(J0, compute_uv=False)
