@@ -67,6 +67,7 @@ def test_simulate_on_urdf_matches_planar2():
             "robot": {"name": "urdf", **OPTS, "gravity": [0.0, 0.0, -9.8]},
             "trajectory": {"name": "paper"},
             "initial": {"observer_init": "given"},
+            "gains": {"Kc": 10.0},
             "simulation": {"duration": T},
         }
     )

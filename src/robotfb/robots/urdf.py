@@ -32,6 +32,7 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from robotfb.robots import defaults
 from robotfb.robots.base import Array, RobotBase, solve_small
 from robotfb.validators import TwoAxes
 
@@ -42,10 +43,18 @@ class UrdfOptions(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     path: str = Field(..., description="URDF file")
-    frame: str | None = Field(None, description="end-effector frame; default: the last frame")
+    frame: str | None = Field(
+        None,
+        description="end-effector frame; default: a tcp/tool/flange/eef frame, else the link "
+        "where the arm's chain ends before the gripper (robots.defaults)",
+    )
     task: Literal["auto", "planar", "position", "pose"] = Field("auto", description="task mode")
     axes: TwoAxes = Field("xz", description="planar task: the two Cartesian axes, e.g. 'xz'")
-    q0: tuple[float, ...] | None = Field(None, description="initial joints, rad; default neutral")
+    q0: tuple[float, ...] | None = Field(
+        None,
+        description="initial joints, rad; default: neutral if well-conditioned and inside the "
+        "limits, else a deterministic well-conditioned pose (robots.defaults)",
+    )
     friction: float | tuple[float, ...] | None = Field(
         None, description="viscous friction Fd, N m s/rad; default: the URDF joint damping"
     )
@@ -56,8 +65,10 @@ class UrdfOptions(BaseModel):
     payload: float = Field(0.0, ge=0, description="point mass added at the end-effector, kg")
     damping: float = Field(1e-3, ge=0, description="lambda of the damped pseudo-inverse")
     name: str | None = Field(None, description="display name (default: the file name)")
-    locked_joints: tuple[str, ...] = Field(
-        (), description="joints locked at their neutral position (e.g. gripper fingers)"
+    locked_joints: tuple[str, ...] | None = Field(
+        None,
+        description="joints locked at their neutral position; default: the gripper fingers "
+        "(robots.defaults); [] keeps every joint",
     )
 
 
@@ -71,7 +82,11 @@ class UrdfRobot(RobotBase):
     run_defaults: dict[str, Any] = {  # noqa: RUF012
         "trajectory": {"name": "circle"},
         "initial": {"observer_init": "at-rest"},
+        "simulation": {"duration": 20.0},
     }
+    #: Kc scaled by M(q0) and plant substeps from the stiffest pole, unless configured
+    #: (robotfb.robots.defaults)
+    auto_defaults = True
 
     def __init__(self, options: UrdfOptions | None = None, **kwargs: Any) -> None:
         import pinocchio as pin
@@ -87,14 +102,28 @@ class UrdfRobot(RobotBase):
         except Exception as exc:  # Pinocchio raises ValueError/RuntimeError on bad XML
             first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
             raise ValueError(f"path: {path} is not a valid URDF: {first}") from None
-        if opts.locked_joints:
-            missing = [j for j in opts.locked_joints if not model.existJointName(j)]
+        self.defaults: dict[str, str] = {}
+        locked = opts.locked_joints
+        if locked is None:
+            locked = tuple(defaults.finger_joints(model))
+            if locked:
+                self.defaults["locked joints"] = (
+                    f"{', '.join(locked)}: gripper fingers, locked at neutral by default "
+                    "([robot] locked_joints = [] keeps them)"
+                )
+        self.locked_joints = locked
+        frame = opts.frame
+        if frame is None:
+            frame, why = defaults.default_frame(model, list(locked))
+            self.defaults["end-effector frame"] = f"{frame}: {why}"
+        if locked:
+            missing = [j for j in locked if not model.existJointName(j)]
             if missing:
                 raise ValueError(
                     f"locked_joints: no joint {missing[0]!r} in {path.name} "
                     f"(joints: {', '.join(list(model.names)[1:])})"
                 )
-            ids = [model.getJointId(j) for j in opts.locked_joints]
+            ids = [model.getJointId(j) for j in locked]
             model = pin.buildReducedModel(model, ids, pin.neutral(model))
         if model.nq != model.nv:
             raise ValueError(
@@ -115,7 +144,6 @@ class UrdfRobot(RobotBase):
                     model.inertias[i].inertia * opts.mass_scale,
                 )
         names = [f.name for f in model.frames]
-        frame = opts.frame or names[-1]
         if not model.existFrame(frame):
             raise ValueError(
                 f"frame: no frame {frame!r} in {path.name} (frames: {', '.join(names)})"
@@ -168,10 +196,50 @@ class UrdfRobot(RobotBase):
         self.effort_limit = np.where(lim > 0, lim, np.inf)  # 0 in a URDF means "no limit"
         if opts.q0 is not None and len(opts.q0) != n:
             raise ValueError(f"q0: has {len(opts.q0)} values, {path.name} has {n} joints")
-        self._q0 = np.asarray(opts.q0, float) if opts.q0 is not None else pin.neutral(model).copy()
+        if opts.q0 is not None:
+            self._q0 = np.asarray(opts.q0, float)
+            if defaults.condition(self._task_jacobian(self._q0)) > 1e12:
+                self._check_rows()
+        else:
+            self._check_rows()
+            self._q0, why = defaults.default_q0(model, self._task_jacobian)
+            self.defaults["q0"] = why
         # orientation coordinates are rotation vectors relative to the orientation at q0, so
         # that they stay far from the log map singularity at pi
         self._Rref = self._placement(self._q0).rotation.copy()
+
+    def _task_jacobian(self, q: Array) -> Array:
+        pin = self._pin
+        J6 = pin.computeFrameJacobian(self.model, self.data, q, self.fid, self._lwa)
+        return J6[self._rows]
+
+    def _check_rows(self) -> None:
+        """A task coordinate no joint can move (zero Jacobian row at every q) is an error that
+        names the coordinate and the planar axes that would work."""
+        lo, hi = defaults.joint_box(self.model, 0.0)
+        dead = defaults.dead_rows(self._task_jacobian, self.n, lo, hi)
+        if not dead:
+            return
+        labels = [self.task_labels[i] for i in dead]
+        J_all = self._pin.computeFrameJacobian
+        pts = [lo + (hi - lo) * f for f in (0.13, 0.37, 0.61, 0.83)]
+        peak = np.max(
+            [np.abs(J_all(self.model, self.data, q, self.fid, self._lwa)[:3]).max(1) for q in pts],
+            axis=0,
+        )
+        live = "".join(a for a, p in zip("xyz", peak, strict=True) if p > 1e-9)
+        pairs = [a + b for i, a in enumerate(live) for b in live[i + 1 :]]
+        hint = (
+            f"; axes that would work: {', '.join(repr(p) for p in pairs)}"
+            if pairs and self.task == "planar"
+            else (f"; the frame moves along {', '.join(live)} only" if live else "")
+        )
+        field = "axes" if self.task == "planar" else "task"
+        raise ValueError(
+            f"{field}: task coordinate{'s' if len(labels) > 1 else ''} {', '.join(labels)} of "
+            f"frame {self.frame!r} cannot be moved by any joint (the Jacobian row is zero for "
+            f"every q){hint}"
+        )
 
     # -- task space ------------------------------------------------------------------------
     def _placement(self, q: Array) -> Any:
@@ -257,6 +325,8 @@ class UrdfRobot(RobotBase):
                 x if math.isfinite(x) else "none" for x in self.effort_limit.tolist()
             ],
         }
+        if self.locked_joints:
+            out["locked joints"] = list(self.locked_joints)
         if self.options.mass_scale != 1.0:
             out["mass scale"] = self.options.mass_scale
         if self.options.payload:

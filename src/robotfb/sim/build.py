@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import inspect
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -133,6 +133,8 @@ class Setup:
     y0: Array
     sensor: Sensor
     torque_limit: Array | None
+    #: how the robot's defaults were chosen (robotfb.robots.defaults), shown in the settings
+    defaults: dict[str, str] = field(default_factory=dict)
 
     @property
     def n(self) -> int:
@@ -148,6 +150,9 @@ def build(cfg: RunConfig, source: str | None = None) -> Setup:
     rname = f"robot {plant.name!r}"
     if model.n != n:
         raise ConfigError(f"{_src(source)}[model] has {model.n} joints, the robot has {n}")
+    from robotfb.robots.defaults import resolve
+
+    cfg, notes = resolve(cfg, plant, model)
     ic = cfg.initial
     q0 = plant.default_q0() if ic.q0 is None else _vec(ic.q0, n, "initial -> q0", source, rname)
     try:
@@ -223,4 +228,5 @@ def build(cfg: RunConfig, source: str | None = None) -> Setup:
         torque_limit=torque_limit,
         qh0=qh0,
         y0=np.asarray(y0, float),
+        defaults=notes,
     )

@@ -38,7 +38,7 @@ def settings_of(setup: Setup) -> dict[str, Any]:
     g = setup.gains
     gains = g.as_dict()
     gains["Ko2 source"] = "derived: alpha (Ko1 - alpha I)" if cfg.gains.Ko2 is None else "given"
-    return {
+    out = {
         "robot": setup.plant.name,
         "robot parameters": setup.plant.describe(),
         "trajectory": setup.trajectory.name,
@@ -60,6 +60,9 @@ def settings_of(setup: Setup) -> dict[str, Any]:
         "torque limit [N m]": "none" if setup.torque_limit is None else setup.torque_limit.tolist(),
         "stop": {"state_bound": cfg.stop.state_bound, "max_condition": cfg.stop.max_condition},
     }
+    if setup.defaults:
+        out["robot defaults"] = dict(setup.defaults)
+    return out
 
 
 def _fmt_vec(name: str, v: np.ndarray, unit: str) -> str:
