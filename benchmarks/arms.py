@@ -21,6 +21,7 @@ ARMS = [
     "xarm_description/urdf/xarm7.urdf",
     "z1_description/urdf/z1.urdf",
     "panda_description/urdf/panda.urdf",
+    "kinova_description/robots/kinova.urdf",
 ]
 HAND_WRITTEN = Path(__file__).parent.parent / "tests" / "data" / "iiwa7_nomesh.urdf"
 

@@ -139,3 +139,23 @@ def test_arm_tracks_with_no_configuration(path):
     res = simulate({"robot": {"name": "urdf", "path": path}})
     assert res.completed and res.simulated_time == pytest.approx(20.0)
     assert np.linalg.norm(res.e[-1]) < 1e-3
+
+
+def test_continuous_joints_become_revolute_with_the_same_dynamics():
+    text = Path(erd("kinova_description/robots/kinova.urdf")).read_text()
+    r = UrdfRobot(path=erd("kinova_description/robots/kinova.urdf"))
+    assert r.n == 6 and "continuous joints" in r.defaults
+    # against the continuous model of Pinocchio: q = angle <-> (cos, sin)
+    full = pin.buildModelFromXML(text)
+    d = full.createData()
+    q = r.default_q0()
+    qc = []
+    for j, jm in enumerate(list(full.joints)[1:]):
+        if jm.nq == 2:
+            qc += [np.cos(q[j]), np.sin(q[j])]
+        else:
+            qc.append(q[j])
+    M = pin.crba(full, d, np.array(qc))
+    M = np.triu(M) + np.triu(M, 1).T
+    np.testing.assert_allclose(r.mass(q), M, atol=1e-12)
+    assert defaults.continuous_as_revolute("<robot/>") is None

@@ -346,3 +346,18 @@ def resolve(cfg: Any, plant: Any, model: Any) -> tuple[Any, dict[str, str]]:
     if warn:
         notes["warning"] = "; ".join(warn)
     return RunConfig.model_validate(data), notes
+
+
+_CONTINUOUS = re.compile(r"""type\s*=\s*(["'])continuous\1""")
+
+
+def continuous_as_revolute(text: str) -> str | None:
+    """The URDF ``text`` with its continuous joints made revolute, or None if it has none.
+
+    A continuous joint is a revolute joint without limits; Pinocchio represents it by
+    ``(cos q, sin q)`` (two configuration coordinates for one velocity), which the task-space
+    loop does not support. As a revolute joint its configuration is the angle itself and its
+    dynamics are the same.
+    """
+    out, k = _CONTINUOUS.subn('type="revolute"', text)
+    return out if k else None

@@ -126,6 +126,16 @@ class UrdfRobot(RobotBase):
             ids = [model.getJointId(j) for j in locked]
             model = pin.buildReducedModel(model, ids, pin.neutral(model))
         if model.nq != model.nv:
+            text = defaults.continuous_as_revolute(path.read_text(encoding="utf-8"))
+            if text is not None:
+                model = pin.buildModelFromXML(text)
+                self.defaults["continuous joints"] = (
+                    "made revolute (the angle as coordinate; same dynamics)"
+                )
+                if locked:
+                    ids = [model.getJointId(j) for j in locked]
+                    model = pin.buildReducedModel(model, ids, pin.neutral(model))
+        if model.nq != model.nv:
             raise ValueError(
                 f"path: {path.name} has joints whose configuration is not one angle "
                 f"(nq = {model.nq}, nv = {model.nv}; e.g. continuous joints); not supported"
