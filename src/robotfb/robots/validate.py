@@ -226,14 +226,15 @@ def _check_joint(joint: ElementTree.Element, facts: UrdfFacts) -> None:
         facts.mimic[name] = mimic.get("joint", "?")
 
 
-def check_urdf_file(path: Path, locked_joints: Sequence[str] = ()) -> UrdfFacts:
+def check_urdf_file(path: Path, locked_joints: Sequence[str] | None = ()) -> UrdfFacts:
     """Read ``path`` with the XML parser and check the values Pinocchio would take silently.
 
     Raises
     ------
     ValueError
         ``"path: FILE: link/joint 'name': why"`` for the first invalid value, a DTD, a file that
-        is not XML or not a ``<robot>``, or a mimic joint that is not locked.
+        is not XML or not a ``<robot>``, or a mimic joint that is not locked (not checked when
+        ``locked_joints`` is None: call :func:`check_mimic` once the locked joints are known).
     """
     name = path.name
     try:
@@ -262,6 +263,13 @@ def check_urdf_file(path: Path, locked_joints: Sequence[str] = ()) -> UrdfFacts:
             _check_joint(joint, facts)
     except ValueError as exc:
         raise ValueError(f"path: {name}: {exc}") from None
+    if locked_joints is not None:
+        check_mimic(facts, locked_joints, name)
+    return facts
+
+
+def check_mimic(facts: UrdfFacts, locked_joints: Sequence[str], name: str) -> None:
+    """Refuse a mimic joint of the URDF ``name`` that is not among ``locked_joints``."""
     unlocked = [j for j in facts.mimic if j not in set(locked_joints)]
     if unlocked:
         j = unlocked[0]
@@ -270,7 +278,6 @@ def check_urdf_file(path: Path, locked_joints: Sequence[str] = ()) -> UrdfFacts:
             f"supported (the arm would move as if {j!r} were free): remove the <mimic> tag or "
             f'lock the joint ([robot] locked_joints = ["{j}"])'
         )
-    return facts
 
 
 # ----------------------------------------------------------------------------------------------
