@@ -1,0 +1,261 @@
+"""``robotfb sweep``: many runs over a grid or sample of configuration keys, one row each."""
+
+from __future__ import annotations
+
+import signal
+import sys
+import threading
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+from robotfb.cli.common import (
+    ConfigOpt,
+    DurOpt,
+    JsonOpt,
+    RobotOpt,
+    _console,
+    _overrides,
+    _user_errors,
+    app,
+)
+from robotfb.errors import RobotfbError
+
+VaryOpt = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--vary",
+        help="KEY=SPEC: a dotted configuration key (gains.Kc, simulation.dt, initial.q0[1], ...) "
+        "and a:b:n, a:b:n:log, a:b[:log] (random/sobol) or v1,v2,... (repeat).",
+    ),
+]
+ClusterOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--cluster",
+        help="Run on Dask distributed: 'local' starts a LocalCluster, else a scheduler ADDRESS "
+        "(tcp://host:8786). Default: local worker processes.",
+    ),
+]
+JobsOpt = Annotated[
+    int | None,
+    typer.Option("--jobs", "-j", help="Local worker processes (1: this process). Default: cores."),
+]
+
+
+@contextmanager
+def interruptible() -> Iterator[Callable[[], bool]]:
+    """Ctrl-C sets a flag (polled by the runners) instead of raising; a second one raises."""
+    flag = {"stop": False}
+    if threading.current_thread() is not threading.main_thread():
+        yield lambda: flag["stop"]
+        return
+
+    def handler(signum: int, frame: Any) -> None:
+        if flag["stop"]:
+            raise KeyboardInterrupt
+        flag["stop"] = True
+
+    old = signal.signal(signal.SIGINT, handler)
+    try:
+        yield lambda: flag["stop"]
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
+@contextmanager
+def progress_bar(label: str, quiet: bool) -> Iterator[Callable[[int, int], None]]:
+    """``progress(done, total)`` with an ETA on stderr: a bar on a terminal, else a line at
+    most every 5 s; nothing when ``quiet``."""
+    err = _console(stderr=True)
+    if quiet:
+        yield lambda done, total: None
+        return
+    if err.is_terminal:
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TextColumn,
+            TimeElapsedColumn,
+            TimeRemainingColumn,
+        )
+
+        cols = (TextColumn(label), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
+        with Progress(*cols, TextColumn("ETA"), TimeRemainingColumn(), console=err) as bar:
+            task = bar.add_task(label, total=None)
+            yield lambda done, total: bar.update(task, completed=done, total=total)
+        return
+    t0, last = time.monotonic(), [time.monotonic()]
+
+    def line(done: int, total: int) -> None:
+        now = time.monotonic()
+        if now - last[0] < 5.0 or done == 0 or done >= total:
+            return
+        last[0] = now
+        eta = (now - t0) / done * (total - done)
+        print(f"{label}: {done}/{total} runs, ETA {eta:.0f} s", file=sys.stderr, flush=True)
+
+    yield line
+
+
+def base_data(config: Path | None, robot: str | None, duration: float | None) -> dict[str, Any]:
+    """The base configuration dict: the file with --robot and --duration on top."""
+    from robotfb.config import deep_merge, read_toml
+
+    data = read_toml(config) if config is not None else {}
+    over = _overrides(robot, None, None, None, duration, data)
+    merged = deep_merge(data, over)
+    if "robot" in over:
+        merged["robot"] = over["robot"]
+    return merged
+
+
+@app.command()
+def sweep(
+    vary: VaryOpt = None,
+    out: Annotated[
+        Path | None, typer.Option("--out", help="Rows file, .csv (appended) or .parquet.")
+    ] = None,
+    method: Annotated[
+        str, typer.Option("--method", help="grid (product of a:b:n), random or sobol.")
+    ] = "grid",
+    samples: Annotated[
+        int | None, typer.Option("--samples", help="Points for --method random|sobol.")
+    ] = None,
+    seed: Annotated[int, typer.Option("--seed", help="Seed of the random/sobol points.")] = 0,
+    seeds: Annotated[
+        int, typer.Option("--seeds", help="Noise seeds per point: seed, seed+1, ... of [sensing].")
+    ] = 1,
+    resume: Annotated[
+        bool, typer.Option("--resume", help="Continue --out: skip the runs it holds.")
+    ] = False,
+    cluster: ClusterOpt = None,
+    jobs: JobsOpt = None,
+    metric: Annotated[
+        str, typer.Option("--metric", help="Metric ranking the best runs (and --plot).")
+    ] = "rms_abs_e_tail",
+    top: Annotated[int, typer.Option("--top", help="Best runs shown.")] = 5,
+    transient: Annotated[
+        float, typer.Option("--transient", help="End of the transient for *_rest metrics, s.")
+    ] = 10.0,
+    config: ConfigOpt = None,
+    robot: RobotOpt = None,
+    duration: DurOpt = None,
+    json_out: JsonOpt = False,
+    plot: Annotated[
+        Path | None,
+        typer.Option("--plot", help="PNG: a curve (one key) or heatmap (two keys) of --metric."),
+    ] = None,
+) -> None:
+    """Sweep configuration keys: one run per point and seed, one row per run in --out."""
+    with _user_errors():
+        from robotfb.explore import runner
+        from robotfb.explore import sweep as sw
+        from robotfb.report import to_json
+
+        if out is None:
+            raise RobotfbError("--out FILE.csv|FILE.parquet is required")
+        if plot is not None and plot.suffix.lower() != ".png":
+            raise RobotfbError(f"--plot {plot}: the file must end in .png")
+        if jobs is not None and jobs < 1:
+            raise RobotfbError(f"--jobs must be >= 1 (got {jobs})")
+        names = runner.metric_names()
+        if metric not in names:
+            raise RobotfbError(f"--metric {metric!r} is not a metric; one of: {', '.join(names)}")
+        vary = list(vary or [])
+        if plot is not None and len(vary) not in (1, 2):
+            raise RobotfbError("--plot needs one or two --vary keys")
+        data = base_data(config, robot, duration)
+        p = sw.plan(
+            data,
+            vary,
+            method=method,
+            samples=samples,
+            seed=seed,
+            seeds=seeds,
+            source=str(config) if config else None,
+        )
+        with interruptible() as stop, progress_bar("sweep", json_out) as prog:
+            res = sw.run(
+                p,
+                out,
+                resume=resume,
+                cluster=cluster,
+                jobs=jobs,
+                transient=transient,
+                stop=stop,
+                progress=prog,
+            )
+        keys = [v.key for v in p.varies]
+        written = []
+        if plot is not None:
+            from robotfb.explore.plots import plot_sweep
+
+            logs = [v.key for v in p.varies if v.log]
+            written.append(str(plot_sweep(res.rows, keys, metric, plot, log_keys=logs,
+                                          grid=p.method == "grid")))  # fmt: skip
+        counts = sw.counts(res.rows)
+        best = sw.best(res.rows, metric, top)
+        if json_out:
+            typer.echo(
+                to_json(
+                    {
+                        "out": str(out),
+                        "runs": p.total,
+                        "rows": len(res.rows),
+                        "new": res.new,
+                        "skipped": res.skipped,
+                        "finished": res.finished,
+                        "counts": counts,
+                        "metric": metric,
+                        "best": best,
+                        "varied": keys,
+                        "files": written,
+                    }
+                )
+            )
+        else:
+            _print_summary(p, res, counts, best, metric, out, written)
+        if not res.finished:
+            _console(stderr=True).print(
+                f"interrupted: {len(res.rows)} of {p.total} runs in {out}; "
+                "run again with --resume to finish"
+            )
+            raise typer.Exit(130)
+
+
+def _print_summary(
+    p: Any, res: Any, counts: dict[str, int], best: list[dict[str, Any]], metric: str,
+    out: Path, written: list[str],
+) -> None:  # fmt: skip
+    from rich.table import Table
+
+    from robotfb.report import fmt
+
+    con = _console()
+    con.print(
+        f"{len(res.rows)} of {p.total} runs in {out} ({res.new} new, {res.skipped} already "
+        f"there): {counts['completed']} completed, {counts['stopped']} stopped, "
+        f"{counts['refused']} refused"
+    )
+    keys = [v.key for v in p.varies]
+    tab = Table(title=f"Best runs by {metric}")
+    extra = [c for c in ("final_abs_e", "max_abs_tau") if c != metric]
+    cols = ["run", *keys, "sensing.seed", metric, *extra]
+    for c in cols:
+        tab.add_column(c, justify="right")
+    for r in best:
+        tab.add_row(*(fmt(r[c]) for c in cols))
+    con.print(tab)
+    stopped = [r for r in res.rows if r["status"] != "completed"][:3]
+    for r in stopped:
+        where = ", ".join(f"{k} = {fmt(r[k])}" for k in keys)
+        when = f" at t = {r['stop_time']:.4g} s" if r["status"] == "stopped" else ""
+        con.print(f"{r['status']}{when} ({where}): {r['message']}", soft_wrap=True)
+    for f in written:
+        con.print(f"wrote {f}")

@@ -1,0 +1,134 @@
+"""Figures of sweeps, studies and regions of attraction (matplotlib, PNG)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+
+def _plt() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _numeric(vals: Sequence[Any]) -> bool:
+    return all(isinstance(v, int | float) and not isinstance(v, bool) for v in vals)
+
+
+def _axis(vals: Sequence[Any]) -> tuple[list[float], list[Any] | None]:
+    """Positions of the values on an axis, and the category labels for non-numbers."""
+    if _numeric(vals):
+        return [float(v) for v in vals], None
+    cats = list(dict.fromkeys(str(v) for v in vals))
+    return [float(cats.index(str(v))) for v in vals], cats
+
+
+def _finite(v: Any) -> bool:
+    return isinstance(v, int | float) and math.isfinite(v)
+
+
+def plot_sweep(
+    rows: Sequence[dict[str, Any]],
+    keys: Sequence[str],
+    metric: str,
+    path: str | Path,
+    *,
+    log_keys: Sequence[str] = (),
+    grid: bool = True,
+) -> Path:
+    """A curve of ``metric`` over one varied key, or a map over two.
+
+    Two keys of a grid give a heatmap (the mean over seeds of completed runs per cell, log
+    colour scale), other samples a scatter coloured the same way. Runs that stopped are red
+    crosses (a cell with any stopped seed gets one), refused runs grey squares.
+    """
+    plt = _plt()
+    from matplotlib.colors import LogNorm
+
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    if len(keys) not in (1, 2):
+        raise ValueError("--plot needs one or two varied keys")
+    ok = [r for r in rows if r["status"] == "completed" and _finite(r.get(metric))]
+    bad = [r for r in rows if r["status"] == "stopped"]
+    refused = [r for r in rows if r["status"] == "refused"]
+    fig, ax = plt.subplots(figsize=(7, 5), layout="constrained")
+    if len(keys) == 1:
+        k = keys[0]
+        xs, cats = _axis([r[k] for r in rows])
+        pos = {id(r): x for r, x in zip(rows, xs, strict=True)}
+        cells: dict[float, list[float]] = {}
+        for r in ok:
+            cells.setdefault(pos[id(r)], []).append(r[metric])
+        xm = sorted(cells)
+        ax.plot([pos[id(r)] for r in ok], [r[metric] for r in ok], ".", alpha=0.4, color="C0")
+        ax.plot(xm, [sum(cells[x]) / len(cells[x]) for x in xm], "-o", color="C0", label="mean")
+        y0 = min((r[metric] for r in ok if r[metric] > 0), default=1.0)
+        if bad:
+            ax.plot([pos[id(r)] for r in bad], [y0] * len(bad), "rx", ms=9, label="stopped")
+        if refused:
+            ax.plot([pos[id(r)] for r in refused], [y0] * len(refused), "s", color="0.6",
+                    label="refused")  # fmt: skip
+        if all(r[metric] > 0 for r in ok):
+            ax.set_yscale("log")
+        if k in log_keys:
+            ax.set_xscale("log")
+        if cats:
+            ax.set_xticks(range(len(cats)), cats)
+        ax.set(xlabel=k, ylabel=metric)
+        ax.legend(loc="best", fontsize=8)
+        ax.grid(True, alpha=0.3)
+    else:
+        kx, ky = keys
+        xs, xc = _axis([r[kx] for r in rows])
+        ys, yc = _axis([r[ky] for r in rows])
+        pos = {id(r): (x, y) for r, x, y in zip(rows, xs, ys, strict=True)}
+        vals = [r[metric] for r in ok if r[metric] > 0]
+        norm = LogNorm(min(vals), max(vals)) if vals and min(vals) < max(vals) else None
+        if grid:
+            ux, uy = sorted(set(xs)), sorted(set(ys))
+            import numpy as np
+
+            Z = np.full((len(uy), len(ux)), np.nan)
+            acc: dict[tuple[float, float], list[float]] = {}
+            for r in ok:
+                acc.setdefault(pos[id(r)], []).append(r[metric])
+            for (x, y), v in acc.items():
+                Z[uy.index(y), ux.index(x)] = sum(v) / len(v)
+            img = ax.imshow(Z, origin="lower", aspect="auto", norm=norm, cmap="viridis")
+            ix = {x: i for i, x in enumerate(ux)}
+            iy = {y: i for i, y in enumerate(uy)}
+            ax.set_xticks(range(len(ux)), xc or [f"{x:.3g}" for x in ux], rotation=45)
+            ax.set_yticks(range(len(uy)), yc or [f"{y:.3g}" for y in uy])
+            place = lambda r: (ix[pos[id(r)][0]], iy[pos[id(r)][1]])
+        else:
+            img = ax.scatter(
+                [pos[id(r)][0] for r in ok], [pos[id(r)][1] for r in ok],
+                c=[r[metric] for r in ok], norm=norm, cmap="viridis", s=25,
+            )  # fmt: skip
+            if kx in log_keys:
+                ax.set_xscale("log")
+            if ky in log_keys:
+                ax.set_yscale("log")
+            place = lambda r: pos[id(r)]
+        fig.colorbar(img, ax=ax, label=f"{metric} (mean over seeds)")
+        if bad:
+            pts = [place(r) for r in bad]
+            ax.plot([a for a, _ in pts], [b for _, b in pts], "rx", ms=10, mew=2, label="stopped")
+        if refused:
+            pts = [place(r) for r in refused]
+            ax.plot([a for a, _ in pts], [b for _, b in pts], "s", color="0.6", label="refused")
+        if bad or refused:
+            ax.legend(loc="upper right", fontsize=8)
+        ax.set(xlabel=kx, ylabel=ky)
+    n_bad = len(bad)
+    ax.set_title(f"{metric}: {len(ok)} completed, {n_bad} stopped, {len(refused)} refused")
+    fig.savefig(p, dpi=100)
+    plt.close(fig)
+    return p

@@ -1,0 +1,324 @@
+"""Running many configurations in tasks: in this process, on local worker processes, or on a
+Dask distributed cluster, with one task function (:func:`run_rows`) everywhere.
+
+A task is a list of ``(run id, configuration dict)``; its result is one flat row per run: the
+status (``completed``, ``stopped`` with the time and cause, ``refused`` with the message of the
+configuration error) and every metric of :func:`robotfb.analysis.metrics.compute_metrics`.
+The runs of a task go through :func:`robotfb.sim.batch.simulate_batch` in chunks of at most
+:data:`CHUNK` runs (their time series are dropped once the metrics are taken). Because every
+backend runs the same function on the same configurations, a run's metrics do not depend on
+where it ran (tested bit for bit, the wall time aside).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import time
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from typing import Any
+
+import numpy as np
+
+from robotfb.errors import RobotfbError
+
+CHUNK = 32
+"""Runs per :func:`simulate_batch` call inside a task (bounds the memory of time series)."""
+
+Item = tuple[int, dict[str, Any]]
+Row = dict[str, Any]
+
+
+def metric_names() -> list[str]:
+    """The metric keys of a run (those of ``compute_metrics`` minus the status fields)."""
+    from robotfb.analysis.metrics import compute_metrics
+    from robotfb.sim.result import SimResult
+
+    z = np.zeros((2, 1))
+    res = SimResult(np.array([0.0, 1.0]), z, z, z, z, z, z, z, z, wall_time=1.0)
+    skip = {"completed", "stop_time", "stop_cause"}
+    return [k for k in compute_metrics(res) if k not in skip]
+
+
+def _row(run_id: int, res: Any, transient: float, names: Sequence[str]) -> Row:
+    from robotfb.analysis.metrics import compute_metrics
+
+    m = compute_metrics(res, transient=transient)
+    row: Row = {
+        "run": run_id,
+        "status": "completed" if res.completed else "stopped",
+        "stop_time": res.stop_time,
+        "message": res.stop_cause or "",
+    }
+    for k in names:
+        v = m.get(k)
+        row[k] = v if isinstance(v, int) else float(v) if isinstance(v, float) else math.nan
+    return row
+
+
+def refused_row(run_id: int, message: str, names: Sequence[str]) -> Row:
+    """The row of a run whose configuration was refused."""
+    row: Row = {"run": run_id, "status": "refused", "stop_time": None, "message": message}
+    row.update({k: math.nan for k in names})
+    return row
+
+
+def run_rows(
+    items: Sequence[Item], transient: float = 10.0, threads: int | None = None
+) -> tuple[list[Row], float]:
+    """Run a task: every configuration, in :data:`CHUNK`-sized :func:`simulate_batch` calls.
+
+    Parameters
+    ----------
+    items : sequence of (int, dict)
+        Run ids and configuration dicts.
+    transient : float
+        End of the transient for ``rms_abs_e_transient`` / ``rms_abs_e_rest``, s.
+    threads : int, optional
+        Threads of :func:`simulate_batch` (default: every core).
+
+    Returns
+    -------
+    rows : list of dict
+        One row per item, in order.
+    seconds : float
+        Wall time of the task, s.
+    """
+    from robotfb.config import parse_config
+    from robotfb.errors import ConfigError
+    from robotfb.sim.batch import simulate_batch
+    from robotfb.sim.build import build
+
+    t0 = time.perf_counter()
+    names = metric_names()
+    rows: dict[int, Row] = {}
+    ok: list[tuple[int, Any]] = []
+    for rid, data in items:
+        try:
+            cfg = parse_config(data)
+            build(cfg)  # cross-block checks: a refusal is this run's row, not the task's
+        except ConfigError as exc:
+            rows[rid] = refused_row(rid, str(exc), names)
+            continue
+        ok.append((rid, cfg))
+    for start in range(0, len(ok), CHUNK):
+        chunk = ok[start : start + CHUNK]
+        try:
+            results = simulate_batch([c for _, c in chunk], workers=threads)
+        except RobotfbError:  # isolate the run that fails
+            results = []
+            for _, c in chunk:
+                try:
+                    results.append(simulate_batch([c], workers=1)[0])
+                except RobotfbError as exc:
+                    results.append(exc)
+        for (rid, _), res in zip(chunk, results, strict=True):
+            if isinstance(res, Exception):
+                rows[rid] = refused_row(rid, str(res), names)
+            else:
+                rows[rid] = _row(rid, res, transient, names)
+    return [rows[rid] for rid, _ in items], time.perf_counter() - t0
+
+
+# ----------------------------------------------------------------------------------------------
+# backends
+
+
+def _ignore_sigint() -> None:  # pragma: no cover - runs in worker processes
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+class _Backend:
+    """Submit tasks, wait for some, cancel the rest."""
+
+    parallel = 1
+    cancel_running = False
+
+    def submit(self, items: list[Item], transient: float) -> Any:
+        raise NotImplementedError
+
+    def wait(self, futures: Sequence[Any], timeout: float) -> list[Any]:
+        raise NotImplementedError
+
+    def result(self, fut: Any) -> tuple[list[Row], float]:
+        return fut.result()
+
+    def cancel(self, futures: Sequence[Any]) -> None:
+        for f in futures:
+            f.cancel()
+
+    def close(self) -> None:
+        pass
+
+
+class _Inline(_Backend):
+    """Tasks run in this process (threads of simulate_batch), one at a time, on submit."""
+
+    def __init__(self, threads: int | None) -> None:
+        self.threads = threads
+
+    def submit(self, items: list[Item], transient: float) -> Any:
+        from concurrent.futures import Future
+
+        fut: Future = Future()
+        fut.set_result(run_rows(items, transient, self.threads))
+        return fut
+
+    def wait(self, futures: Sequence[Any], timeout: float) -> list[Any]:
+        return list(futures)
+
+
+class _Processes(_Backend):
+    """Local worker processes, one simulate_batch thread each (no GIL contention)."""
+
+    def __init__(self, jobs: int) -> None:
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor
+
+        ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
+        self.pool = ProcessPoolExecutor(jobs, mp_context=ctx, initializer=_ignore_sigint)
+        self.parallel = jobs
+
+    def submit(self, items: list[Item], transient: float) -> Any:
+        return self.pool.submit(run_rows, items, transient, 1)
+
+    def wait(self, futures: Sequence[Any], timeout: float) -> list[Any]:
+        from concurrent.futures import FIRST_COMPLETED
+        from concurrent.futures import wait as cf_wait
+
+        done, _ = cf_wait(futures, timeout=timeout, return_when=FIRST_COMPLETED)
+        return list(done)
+
+    def close(self) -> None:
+        self.pool.shutdown(wait=True, cancel_futures=True)
+
+
+class _Dask(_Backend):
+    """A Dask distributed cluster: ``local`` starts a LocalCluster, else connect to ADDRESS."""
+
+    cancel_running = True
+
+    def __init__(self, address: str | Any, jobs: int | None = None) -> None:
+        from distributed import Client, LocalCluster
+
+        self.cluster = None
+        if isinstance(address, str) and address == "local":
+            self.cluster = LocalCluster(
+                n_workers=jobs or os.cpu_count() or 1,
+                threads_per_worker=1,
+                dashboard_address=None,
+            )
+            self.client = Client(self.cluster)
+        elif isinstance(address, str):
+            try:
+                self.client = Client(address, timeout="10s")
+            except OSError as exc:
+                raise RobotfbError(f"--cluster {address}: cannot connect: {exc}") from None
+        else:  # an existing Client or cluster object (tests, scripts)
+            self.client = address if isinstance(address, Client) else Client(address)
+        self.owns_client = isinstance(address, str)
+        self.parallel = max(sum(self.client.nthreads().values()), 1)
+
+    def submit(self, items: list[Item], transient: float) -> Any:
+        return self.client.submit(run_rows, items, transient, 1, pure=False)
+
+    def wait(self, futures: Sequence[Any], timeout: float) -> list[Any]:
+        from distributed import wait as dwait
+
+        try:
+            done, _ = dwait(list(futures), timeout=timeout, return_when="FIRST_COMPLETED")
+        except TimeoutError:
+            return []
+        return list(done)
+
+    def result(self, fut: Any) -> tuple[list[Row], float]:
+        return fut.result()
+
+    def cancel(self, futures: Sequence[Any]) -> None:
+        if futures:
+            self.client.cancel(list(futures))
+
+    def close(self) -> None:
+        if self.owns_client:
+            self.client.close()
+            if self.cluster is not None:
+                self.cluster.close()
+
+
+def backend(cluster: str | Any | None, jobs: int | None) -> _Backend:
+    """The backend for ``--cluster`` (None: local) and ``--jobs`` (1: this process)."""
+    if cluster is not None:
+        return _Dask(cluster, jobs)
+    n = jobs or os.cpu_count() or 1
+    return _Inline(None) if n == 1 else _Processes(n)
+
+
+def task_size(total: int, parallel: int, cap: int = 250) -> int:
+    """Runs per cluster task: equal tasks, a multiple of the workers, at most ``cap`` runs."""
+    if total <= 0:
+        return 1
+    per_round = parallel * max(math.ceil(total / (parallel * cap)), 1)
+    return max(math.ceil(total / per_round), 1)
+
+
+def execute(
+    items: Iterable[Item],
+    be: _Backend,
+    on_rows: Callable[[list[Row]], None],
+    *,
+    transient: float = 10.0,
+    stop: Callable[[], bool] = lambda: False,
+    fixed_size: int | None = None,
+    target_seconds: float = 0.25,
+) -> bool:
+    """Run every item on a backend, calling ``on_rows`` with each finished task's rows.
+
+    Task sizes: ``fixed_size`` when given (clusters), else adapted so that a task takes about
+    ``target_seconds`` (so ``stop`` is honoured within about that time: running tasks finish
+    and are kept, queued ones are cancelled; a cluster's running tasks are cancelled too).
+
+    Returns
+    -------
+    bool
+        True when every item ran, False when ``stop`` ended it early.
+    """
+    it: Iterator[Item] = iter(items)
+    size = fixed_size or 2
+    per_run: float | None = None
+    inflight: dict[Any, int] = {}
+    finished = True
+    try:
+        while True:
+            if stop():
+                finished = False
+                break
+            while len(inflight) < 2 * be.parallel:
+                if fixed_size is None and per_run is not None:
+                    size = int(min(max(target_seconds / max(per_run, 1e-6), 1), 256))
+                chunk = [x for _, x in zip(range(size), it, strict=False)]
+                if not chunk:
+                    break
+                fut = be.submit(chunk, transient)
+                inflight[fut] = len(chunk)
+            if not inflight:
+                break
+            for fut in be.wait(list(inflight), timeout=0.1):
+                n = inflight.pop(fut)
+                rows, seconds = be.result(fut)
+                per_run = seconds / max(n, 1)
+                on_rows(rows)
+                if stop():
+                    break
+        if not finished and inflight:
+            be.cancel(list(inflight))
+            if not be.cancel_running:  # local tasks are short: keep the running ones' rows
+                for fut in list(inflight):
+                    if not fut.cancelled():
+                        try:
+                            on_rows(be.result(fut)[0])
+                        except Exception:  # a cancelled or broken task: its runs are not kept
+                            pass
+    finally:
+        be.close()
+    return finished
