@@ -1,0 +1,66 @@
+"""The task runners: a Dask LocalCluster gives the same rows as this process, bit for bit."""
+
+import json
+import math
+
+import pytest
+from typer.testing import CliRunner
+
+from robotfb.cli import app
+from robotfb.explore import runner, sweep
+
+TIMING = {"wall_time", "real_time_factor"}
+
+
+def same(a, b):
+    return a == b or (isinstance(a, float) and math.isnan(a) and math.isnan(b))
+
+
+def by_run(rows):
+    return {r["run"]: {k: v for k, v in r.items() if k not in TIMING} for r in rows}
+
+
+def test_local_cluster_equals_local_bit_for_bit(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    p = sweep.plan(
+        {"simulation": {"duration": 1.0}, "sensing": {"noise_std": 1e-4}},
+        ["gains.Kc=5:20:3", "simulation.dt=0.001,0.05"],
+        seeds=2,
+    )
+    local = sweep.run(p, tmp_path / "a.csv", jobs=1)
+    with (
+        distributed.LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None
+        ) as lc,
+        distributed.Client(lc) as client,
+    ):
+        remote = sweep.run(p, tmp_path / "b.csv", cluster=client)
+    a, b = by_run(local.rows), by_run(remote.rows)
+    assert sorted(a) == sorted(b) == list(range(12))
+    statuses = {r["status"] for r in a.values()}
+    assert statuses == {"completed", "stopped"}  # dt = 0.05 diverges
+    for i in a:
+        assert a[i].keys() == b[i].keys()
+        assert all(same(a[i][k], b[i][k]) for k in a[i]), i
+    # the noise seeds differ, so the seeds' rows differ
+    assert a[0]["final_abs_e"] != a[1]["final_abs_e"]
+
+
+def test_cli_cluster_local(tmp_path):
+    pytest.importorskip("distributed")
+    out = tmp_path / "c.csv"
+    r = CliRunner().invoke(
+        app,
+        ["sweep", "--vary", "gains.Kc=5,10", "--duration", "0.5", "--cluster", "local",
+         "--jobs", "2", "--out", str(out), "--json"],
+    )  # fmt: skip
+    assert r.exit_code == 0, r.output
+    assert json.loads(r.stdout)["counts"]["completed"] == 2
+
+
+def test_run_rows_refuses_one_run_not_the_task():
+    rows, seconds = runner.run_rows(
+        [(0, {"simulation": {"duration": 0.2}}), (1, {"initial": {"q0": [0.4, 0.0]}})]
+    )
+    assert rows[0]["status"] == "completed" and rows[1]["status"] == "refused"
+    assert "singular" in rows[1]["message"] and seconds > 0
