@@ -132,3 +132,60 @@ def plot_sweep(
     fig.savefig(p, dpi=100)
     plt.close(fig)
     return p
+
+
+def plot_tune(tuned: Any, path: str | Path) -> Path:
+    """The optimisation history (every objective per trial, failed trials marked, the best so
+    far for one objective) and, for two objectives, the Pareto front."""
+    plt = _plt()
+    from optuna.trial import TrialState
+
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    trials = tuned.study.get_trials(deepcopy=False)
+    done = [t for t in trials if t.state == TrialState.COMPLETE]
+    failed = [t for t in trials if t.state == TrialState.FAIL]
+    feas = {t.number for t in tuned.feasible()}
+    m = tuned.metrics
+    ncol = len(m) + (1 if len(m) == 2 else 0)
+    fig, axes = plt.subplots(1, ncol, figsize=(5.5 * ncol, 4.2), layout="constrained")
+    axes = [axes] if ncol == 1 else list(axes)
+    for j, name in enumerate(m):
+        ax = axes[j]
+        ok = [t for t in done if t.number in feas]
+        inf = [t for t in done if t.number not in feas]
+        ax.plot([t.number for t in ok], [t.values[j] for t in ok], "o", ms=4, label="trial")
+        if inf:
+            ax.plot([t.number for t in inf], [t.values[j] for t in inf], "o", ms=4,
+                    color="0.6", label="fails check-gains")  # fmt: skip
+        if len(m) == 1 and ok:
+            best, xs, ys = math.inf, [], []
+            for t in sorted(ok, key=lambda t: t.number):
+                best = min(best, t.values[0])
+                xs.append(t.number)
+                ys.append(best)
+            ax.step(xs, ys, where="post", color="C1", label="best so far")
+        vals = [t.values[j] for t in done]
+        if failed and vals:
+            y0 = min(v for v in vals)
+            ax.plot([t.number for t in failed], [y0] * len(failed), "rx", label="stopped")
+        if vals and all(v > 0 for v in vals):
+            ax.set_yscale("log")
+        ax.set(xlabel="trial", ylabel=name, title=f"history: {name}")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+    if len(m) == 2:
+        ax = axes[-1]
+        ax.plot([t.values[0] for t in done], [t.values[1] for t in done], "o", ms=4,
+                color="0.7", label="trials")  # fmt: skip
+        front = sorted(tuned.best(), key=lambda t: t.values[0])
+        ax.plot([t.values[0] for t in front], [t.values[1] for t in front], "o-", color="C3",
+                label="Pareto front")  # fmt: skip
+        ax.set(xlabel=m[0], ylabel=m[1], title="Pareto front")
+        if all(t.values[0] > 0 for t in done):
+            ax.set_xscale("log")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.savefig(p, dpi=100)
+    plt.close(fig)
+    return p

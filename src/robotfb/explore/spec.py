@@ -170,7 +170,7 @@ def parse_vary(text: str, *, flag: str = "--vary") -> Vary:
 # applying values to a configuration
 
 
-def _get(data: dict[str, Any], path: Sequence[str]) -> Any:
+def get_key(data: dict[str, Any], path: Sequence[str]) -> Any:
     cur: Any = data
     for p in path:
         if not isinstance(cur, dict) or p not in cur:
@@ -233,7 +233,7 @@ class Base:
 def apply(base: Base, data: dict[str, Any], vary: Vary, value: Any) -> None:
     """Set ``vary``'s key to ``value`` in ``data`` (modified in place)."""
     dotted = ".".join(vary.path)
-    current = _get(data, vary.path)
+    current = get_key(data, vary.path)
     known = base.vectors.get(dotted)
     if isinstance(current, list | tuple):
         vec = list(current)

@@ -1,0 +1,143 @@
+"""``robotfb tune``: Optuna search of gains (or any keys) for one or two objectives."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from robotfb.cli.common import ConfigOpt, DurOpt, JsonOpt, RobotOpt, _console, _user_errors, app
+from robotfb.cli.sweep import base_data, interruptible, progress_bar
+from robotfb.errors import RobotfbError
+
+
+@app.command()
+def tune(
+    vary: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--vary", help="KEY=LO:HI, KEY=LO:HI:log or KEY=v1,v2,... to search (repeat)."
+        ),
+    ] = None,
+    trials: Annotated[int, typer.Option("--trials", help="Trials to add in this call.")] = 50,
+    objective: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--objective",
+            help="Metric to minimise (repeat for two: a Pareto front). Aliases: tracking "
+            "(rms_abs_e_rest), peak-torque (max_abs_tau), torque-variation (tau_tv_per_s). "
+            "Default tracking.",
+        ),
+    ] = None,
+    storage: Annotated[
+        str, typer.Option("--storage", help="Optuna storage URL; a second call continues it.")
+    ] = "sqlite:///study.db",
+    study: Annotated[str, typer.Option("--study", help="Study name in the storage.")] = "robotfb",
+    seed: Annotated[int, typer.Option("--seed", help="Seed of the TPE sampler.")] = 0,
+    transient: Annotated[
+        float, typer.Option("--transient", help="End of the transient for 'tracking', s.")
+    ] = 10.0,
+    require_check_gains: Annotated[
+        bool,
+        typer.Option("--require-check-gains", help="Trials must pass check-gains (constraint)."),
+    ] = False,
+    check_samples: Annotated[
+        int, typer.Option("--check-samples", help="--samples of each trial's check-gains.")
+    ] = 500,
+    config: ConfigOpt = None,
+    robot: RobotOpt = None,
+    duration: DurOpt = None,
+    json_out: JsonOpt = False,
+    plot: Annotated[
+        Path | None, typer.Option("--plot", help="PNG: history (and the Pareto front).")
+    ] = None,
+) -> None:
+    """Tune gains with Optuna's TPE; prints the best as a [gains] table to paste."""
+    with _user_errors():
+        from robotfb.explore import tune as tn
+        from robotfb.report import fmt, to_json
+
+        if plot is not None and plot.suffix.lower() != ".png":
+            raise RobotfbError(f"--plot {plot}: the file must end in .png")
+        data = base_data(config, robot, duration)
+        with interruptible() as stop, progress_bar("tune", json_out) as prog:
+            res = tn.tune(
+                data,
+                list(vary or []),
+                trials=trials,
+                objectives=list(objective or ["tracking"]),
+                storage=storage,
+                study=study,
+                seed=seed,
+                transient=transient,
+                require_check_gains=require_check_gains,
+                check_samples=check_samples,
+                source=str(config) if config else None,
+                stop=stop,
+                progress=prog,
+            )
+        from optuna.trial import TrialState
+
+        all_trials = res.study.get_trials(deepcopy=False)
+        n_fail = sum(t.state == TrialState.FAIL for t in all_trials)
+        n_done = sum(t.state == TrialState.COMPLETE for t in all_trials)
+        best = res.best()
+        toml = tn.gains_toml(res, best[0]) if best else None
+        written = []
+        if plot is not None:
+            from robotfb.explore.plots import plot_tune
+
+            written.append(str(plot_tune(res, plot)))
+        keys = [v.key for v in res.varies]
+        if json_out:
+            typer.echo(
+                to_json(
+                    {
+                        "study": study,
+                        "storage": storage,
+                        "objectives": res.metrics,
+                        "trials": len(all_trials),
+                        "new": res.new,
+                        "completed": n_done,
+                        "failed": n_fail,
+                        "feasible": len(res.feasible()),
+                        "best": [
+                            {"number": t.number, "values": t.values, "params": t.params}
+                            for t in best
+                        ],
+                        "gains_toml": toml,
+                        "files": written,
+                    }
+                )
+            )
+            return
+        from rich.table import Table
+
+        con = _console()
+        con.print(
+            f"study {study!r} in {storage}: {len(all_trials)} trials ({res.new} new), "
+            f"{n_done} completed, {n_fail} failed (stopped or refused)"
+            + (f", {len(res.feasible())} pass check-gains" if require_check_gains else "")
+        )
+        title = "Best trial" if len(res.metrics) == 1 else "Pareto front"
+        tab = Table(title=f"{title} ({', '.join(res.metrics)}, minimised)")
+        for c in ["trial", *keys, *res.metrics]:
+            tab.add_column(c, justify="right")
+        for t in best[:10]:
+            tab.add_row(str(t.number), *(fmt(t.params[k]) for k in keys), *map(fmt, t.values))
+        if best:
+            con.print(tab)
+        if toml:
+            label = "best" if len(res.metrics) == 1 else f"best {res.metrics[0]} on the front"
+            con.print(f"# {label} (trial {best[0].number}):")
+            con.print(toml, markup=False, highlight=False)
+        else:
+            con.print("no feasible completed trial yet")
+        for f in written:
+            con.print(f"wrote {f}")
+        if res.new < trials:
+            _console(stderr=True).print(
+                f"interrupted after {res.new} of {trials} trials (kept in {storage})"
+            )
+            raise typer.Exit(130)
