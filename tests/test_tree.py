@@ -66,7 +66,8 @@ def write_arm(path):
     parts = ['<?xml version="1.0"?>\n<robot name="tree7">\n']
     for name in links:
         m = 0.3 + rng.uniform(0.2, 2.0)
-        d = rng.uniform(0.005, 0.02, 3)
+        a = rng.uniform(0.0025, 0.01, 3)  # second moments of a mass distribution
+        d = a.sum() - a  # principal moments that satisfy the triangle inequality
         off = rng.uniform(-0.001, 0.001, 3)
         c = " ".join(f"{x:.4f}" for x in rng.uniform(-0.05, 0.05, 3))
         rpy = " ".join(f"{x:.3f}" for x in rng.uniform(-0.5, 0.5, 3))
