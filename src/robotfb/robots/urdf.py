@@ -102,12 +102,15 @@ class UrdfRobot(RobotBase):
             raise ValueError(f"path: {path} is not a regular file")
         # the mimic check waits for the locked joints (gripper fingers are locked by default)
         facts = validate.check_urdf_file(path, None)
+        chatter: list[str] = []
         try:
             with validate.capture_stderr() as chatter:  # urdfdom prints its errors on fd 2
                 model = pin.buildModelFromUrdf(str(path))
         except Exception as exc:  # Pinocchio raises ValueError/RuntimeError on bad XML
             first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-            raise ValueError(f"path: {path} is not a valid URDF: {first}") from None
+            said = validate.parser_message("".join(chatter))
+            why = f"the URDF parser says: {said}" if said else first
+            raise ValueError(f"path: {path} is not a valid URDF: {why}") from None
         said = validate.parser_message("".join(chatter))
         if said is not None:
             raise ValueError(
@@ -140,7 +143,8 @@ class UrdfRobot(RobotBase):
         if model.nq != model.nv:
             text = defaults.continuous_as_revolute(path.read_text(encoding="utf-8"))
             if text is not None:
-                model = pin.buildModelFromXML(text)
+                with validate.capture_stderr():  # the same file: its chatter was read above
+                    model = pin.buildModelFromXML(text)
                 self.defaults["continuous joints"] = (
                     "made revolute (the angle as coordinate; same dynamics)"
                 )

@@ -315,7 +315,7 @@ def parser_message(text: str) -> str | None:
     errors = [ln for ln in lines if ln.lower().startswith("error")]
     if not errors:
         return None
-    what = errors[0].split(":", 1)[-1].strip()
+    what = errors[0].split(":", 1)[-1].strip().split(".  ")[0]  # its first sentence
     return cut(what, 160)
 
 
