@@ -6,9 +6,11 @@ the ``field`` into the place of the error (``[robot -> path] arm.urdf: link 'lin
 Rules (each a property the dynamics (12) rely on, Property 1: M(q) symmetric positive definite):
 
 * every number finite (no NaN or inf), masses >= 0, friction and damping >= 0;
-* a link's rotational inertia (kg m^2) positive semi-definite and its principal moments
-  satisfying the triangle inequality ``I1 <= I2 + I3`` (the moments of a real mass distribution;
-  a point mass, all zero, is allowed), within a relative tolerance of 1e-9;
+* the rotational inertia (kg m^2) of a link that a joint moves positive semi-definite and its
+  principal moments satisfying the triangle inequality ``I3 <= I1 + I2`` (the moments of a real
+  mass distribution; a point mass, all zero, is allowed), within a tolerance of 1e-9 relative
+  plus 1e-12 kg m^2 absolute (links no joint moves do not enter M(q) and are not checked: a
+  floating-base robot's base often carries a placeholder inertia);
 * planar2: ``p2 > 0`` and ``p2 p3 > p1^2``, which is ``det M = p2 p3 - p1^2 cos^2 q2 > 0`` for
   every q (the 2x2 M of (60) is then positive definite everywhere);
 * a URDF robot: ``M(q0)`` positive definite (a joint that moves only massless links makes it
@@ -38,6 +40,8 @@ import numpy as np
 
 #: relative tolerance of the inertia checks (positive semi-definite, triangle inequality)
 INERTIA_RTOL = 1e-9
+#: absolute tolerance of the inertia checks (rounding in a file's tiny moments), kg m^2
+INERTIA_ATOL = 1e-12
 #: a URDF larger than this is refused before parsing, bytes
 MAX_URDF_BYTES = 64 * 2**20
 
@@ -136,10 +140,9 @@ def _triple(text: str | None, what: str, default: str = "0 0 0") -> np.ndarray:
     return np.array([_num(p, what) for p in parts])
 
 
-def _check_inertia(link: str, mass: float, tensor: np.ndarray) -> None:
+def _check_inertia(link: str, tensor: np.ndarray) -> None:
     eig = np.linalg.eigvalsh(tensor)
-    scale = max(float(np.abs(eig).max()), 1e-300)
-    tol = INERTIA_RTOL * scale
+    tol = max(INERTIA_RTOL * float(np.abs(eig).max()), INERTIA_ATOL)
     shown = ", ".join(f"{x:.4g}" for x in eig)
     if eig[0] < -tol:
         raise ValueError(
@@ -151,11 +154,9 @@ def _check_inertia(link: str, mass: float, tensor: np.ndarray) -> None:
             f"link {link!r}: the principal moments of inertia {shown} kg m^2 violate the triangle "
             f"inequality I3 <= I1 + I2 (no mass distribution has them)"
         )
-    if mass == 0 and eig[2] > tol:
-        raise ValueError(f"link {link!r}: has inertia but zero mass")
 
 
-def _check_link(link: ElementTree.Element) -> None:
+def _check_link(link: ElementTree.Element, moving: bool) -> None:
     name = link.get("name", "?")
     inertial = link.find("inertial")
     if inertial is None:
@@ -184,7 +185,27 @@ def _check_link(link: ElementTree.Element) -> None:
             [c["ixz"], c["iyz"], c["izz"]],
         ]
     )
-    _check_inertia(name, mass, tensor)
+    if moving:  # a link no joint moves does not enter M(q)
+        _check_inertia(name, tensor)
+
+
+def _moving_links(root: ElementTree.Element) -> set[str]:
+    """Names of the links that some non-fixed joint moves (on the path from the root)."""
+    parent: dict[str, tuple[str, bool]] = {}
+    for joint in root.iter("joint"):
+        p, c = joint.find("parent"), joint.find("child")
+        if p is not None and c is not None:
+            parent[c.get("link", "")] = (p.get("link", ""), joint.get("type") != "fixed")
+    moving: set[str] = set()
+    for link in parent:
+        seen, node = set(), link
+        while node in parent and node not in seen:
+            seen.add(node)
+            node, moves = parent[node]
+            if moves:
+                moving.add(link)
+                break
+    return moving
 
 
 def _check_joint(joint: ElementTree.Element, facts: UrdfFacts) -> None:
@@ -256,9 +277,10 @@ def check_urdf_file(path: Path, locked_joints: Sequence[str] | None = ()) -> Urd
             "not <robot>"
         )
     facts = UrdfFacts()
+    moving = _moving_links(root)
     try:
         for link in root.iter("link"):
-            _check_link(link)
+            _check_link(link, link.get("name", "?") in moving)
         for joint in root.iter("joint"):
             _check_joint(joint, facts)
     except ValueError as exc:
