@@ -144,6 +144,10 @@ def _fault(case: dict, monkeypatch: pytest.MonkeyPatch) -> None:
         import robotfb.plots
 
         monkeypatch.setattr(robotfb.plots, "plot_run", full_disk)
+    elif fault == "compare-plot-enospc":
+        import robotfb.analysis.compare
+
+        monkeypatch.setattr(robotfb.analysis.compare, "plot_compare", full_disk)
     elif fault is not None:
         raise AssertionError(f"unknown fault {fault!r}")
 

@@ -23,8 +23,9 @@ from robotfb.cli.common import (
     _scenario,
     _user_errors,
     app,
+    print_errors,
 )
-from robotfb.cli.outputs import check_output
+from robotfb.cli.outputs import Outputs, check_output
 from robotfb.errors import RobotfbError, UnknownNameError
 
 
@@ -129,7 +130,10 @@ def compare(
                 )
         else:
             rows = run_compare(cfg, names, seeds=seeds, source=source)
-        written = [plot_compare(rows, str(plot))] if plot is not None else []
+        files = Outputs()
+        if plot is not None:
+            files.write("--plot", plot, lambda: plot_compare(rows, str(plot)))
+        written = files.written
         if json_out:
             typer.echo(
                 to_json(
@@ -147,3 +151,6 @@ def compare(
             out.print(compare_table(rows, cfg, seeds))
             for f in written:
                 out.print(f"wrote {f}")
+        if files.failed:
+            print_errors("\n".join(files.failed))
+            raise typer.Exit(1)
