@@ -29,12 +29,11 @@ from robotfb.cli.outputs import Outputs, check_output
 from robotfb.errors import RobotfbError, UnknownNameError
 
 
-def preflight(cfg: object, names: list[str], source: str | None, named: bool) -> None:
+def preflight(cfg: object, names: list[str], source: str | None) -> None:
     """Invalid input fails before any run (exit 2): the baseline's scenario must build (a
-    singular q0 is the scenario's fault, not an observer's), every observer's options
-    (``[observers.NAME]``) must validate, and an observer named with ``--observer`` must
-    accept the scenario. With ``--all``, an observer that refuses the scenario when it is built
-    (e.g. a sample period it cannot run at) is reported as a "not run" row instead."""
+    singular q0 is the scenario's fault, not an observer's), and every observer's options
+    (``[observers.NAME]``) must validate. An observer that refuses the scenario when it is
+    built (e.g. a sample period it cannot run at) is still reported as a "not run" row."""
     from robotfb import registry
     from robotfb.analysis.compare import BASELINE, observer_config
     from robotfb.sim.build import _options, build
@@ -45,8 +44,6 @@ def preflight(cfg: object, names: list[str], source: str | None, named: bool) ->
         cls = registry.observers.load(name)
         where = "observer" if name == cfg.observer.name else f"observers -> {name}"  # type: ignore[attr-defined]
         _options(cls, ocfg.observer, where, source)
-        if named:
-            build(ocfg, source)
 
 
 @app.command()
@@ -116,7 +113,7 @@ def compare(
             delay,
             torque_limit,
         )
-        preflight(cfg, names, source, named=not all_observers)
+        preflight(cfg, names, source)
         err = _console(stderr=True)
         total = (len(set(names) - {"model-free"}) + 1) * seeds
         if not json_out and err.is_terminal:
