@@ -65,13 +65,16 @@ def test_quantization_hint_only_when_the_reading_is_singular():
     from robotfb.sim.build import build
     from robotfb.sim.result import SimResult
 
-    def result(cause: str) -> SimResult:
+    def result(cause: str, t: float = 0.0) -> SimResult:
         z = np.zeros((1, 2))
-        return SimResult(np.zeros(1), z, z, z, z, z, z, z, z, completed=False, stop_cause=cause)
+        return SimResult(
+            np.zeros(1), z, z, z, z, z, z, z, z, completed=False, stop_time=t, stop_cause=cause
+        )
 
     coarse = build(parse_config({"sensing": {"counts_per_rev": 4}}))
     hint = quantization_hint(coarse, result("Jacobian near singular: cond(J) = inf"))
     assert hint is not None and "4 counts/rev" in hint and "[0.0, 0.0]" in hint
     assert quantization_hint(coarse, result("state beyond the bound")) is None
+    assert quantization_hint(coarse, result("Jacobian near singular", t=3.0)) is None
     fine = build(parse_config({"sensing": {"counts_per_rev": 4096}}))
     assert quantization_hint(fine, result("Jacobian near singular")) is None

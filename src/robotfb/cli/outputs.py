@@ -92,8 +92,10 @@ def quantization_hint(setup: object, res: object) -> str | None:
     sensor = getattr(setup, "sensor", None)
     cause = getattr(res, "stop_cause", None) or ""
     delta = getattr(sensor, "delta", None)
-    if not delta or "singular" not in cause:
-        return None
+    stop_time = getattr(res, "stop_time", None)
+    dt = setup.config.simulation.dt  # type: ignore[attr-defined]
+    if not delta or "singular" not in cause or stop_time is None or stop_time > dt:
+        return None  # only a stop at the first samples comes from the reading of q(0)
     q0 = np.asarray(setup.q0, float)  # type: ignore[attr-defined]
     q_read = delta * np.round(q0 / delta)
     try:
