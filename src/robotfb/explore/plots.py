@@ -189,3 +189,44 @@ def plot_tune(tuned: Any, path: str | Path) -> Path:
     fig.savefig(p, dpi=100)
     plt.close(fig)
     return p
+
+
+def plot_roa(reg: Any, path: str | Path) -> Path:
+    """The samples in the plane of the first two sampled coordinates (e.g. qt1(0), qt2(0)),
+    coloured by class, and the classes against ||z(0)|| with the empirical and theorem radii."""
+    plt = _plt()
+    import numpy as np
+
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(11.5, 4.8), layout="constrained")
+    xy, names = np.asarray(reg.plane), reg.plane_labels
+    style = {
+        "converged": dict(color="C2", marker="o", label="converged"),
+        "bounded": dict(color="C1", marker="s", label="bounded, not converged"),
+        "stopped": dict(color="C3", marker="x", label="stopped"),
+        "refused": dict(color="0.6", marker="^", label="refused"),
+    }
+    st = np.array(reg.status)
+    z0 = np.asarray(reg.z0)
+    for s, kw in style.items():
+        m = st == s
+        if m.any():
+            ax.scatter(xy[m, 0], xy[m, 1], s=18, linewidths=1.2, **kw)
+            bx.scatter(z0[m], np.full(m.sum(), list(style).index(s)), s=18, **kw)
+    ax.set(xlabel=names[0], ylabel=names[1], title="initial errors by outcome")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, loc="best")
+    r_ok, _ = reg.radius()
+    bx.axvline(r_ok, color="C2", ls="--", label=f"empirical radius {r_ok:.3g}")
+    if reg.theorem_radius is not None:
+        bx.axvline(reg.theorem_radius, color="k", ls=":",
+                   label=f"theorem R {reg.theorem_radius:.3g} ({reg.theorem_verdict})")  # fmt: skip
+    bx.set_yticks(range(len(style)), list(style))
+    bx.set(xlabel="||z(0)||", title="outcome against ||z(0)||")
+    bx.set_xscale("log")
+    bx.grid(True, alpha=0.3)
+    bx.legend(fontsize=8, loc="best")
+    fig.savefig(p, dpi=100)
+    plt.close(fig)
+    return p

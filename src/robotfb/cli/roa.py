@@ -1,0 +1,119 @@
+"""``robotfb roa``: an empirical region of attraction and the sample-period boundary."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from robotfb.cli.common import ConfigOpt, DurOpt, JsonOpt, RobotOpt, _console, _user_errors, app
+from robotfb.cli.sweep import base_data, progress_bar
+from robotfb.errors import RobotfbError
+
+
+@app.command()
+def roa(
+    samples: Annotated[int, typer.Option("--samples", help="Sampled initial errors.")] = 200,
+    vary_initial: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--vary-initial",
+            help="q0, qh0 or dqh0, optionally =HALF-WIDTH (rad, rad, rad/s; defaults 0.3, 1, 5) "
+            "(repeat). Default qh0: the observation error qt(0).",
+        ),
+    ] = None,
+    seed: Annotated[int, typer.Option("--seed", help="Seed of the samples.")] = 0,
+    tol: Annotated[
+        float, typer.Option("--tol", help="Converged: max |e|, |qt| over the tail <= tol.")
+    ] = 1e-3,
+    tail: Annotated[
+        float, typer.Option("--tail", help="Fraction of the run at its end for --tol.")
+    ] = 0.2,
+    theorem_samples: Annotated[
+        int, typer.Option("--theorem-samples", help="check-gains --samples for R (0: skip).")
+    ] = 500,
+    dt_boundary: Annotated[
+        bool,
+        typer.Option("--dt-boundary/--no-dt-boundary", help="Bisect the largest converging dt."),
+    ] = True,
+    config: ConfigOpt = None,
+    robot: RobotOpt = None,
+    duration: DurOpt = None,
+    json_out: JsonOpt = False,
+    plot: Annotated[
+        Path | None, typer.Option("--plot", help="PNG: the map of outcomes and radii.")
+    ] = None,
+) -> None:
+    """Empirical region of attraction next to Theorem 1's R, and the largest converging dt."""
+    with _user_errors():
+        from robotfb.explore import roa as ra
+        from robotfb.report import to_json
+
+        if plot is not None and plot.suffix.lower() != ".png":
+            raise RobotfbError(f"--plot {plot}: the file must end in .png")
+        data = base_data(config, robot, duration)
+        with progress_bar("roa", json_out) as prog:
+            reg = ra.region(
+                data,
+                list(vary_initial or []),
+                samples=samples,
+                seed=seed,
+                tol=tol,
+                tail=tail,
+                theorem_samples=theorem_samples,
+                dt_boundary=dt_boundary,
+                source=str(config) if config else None,
+                progress=prog,
+            )
+        written = []
+        if plot is not None:
+            from robotfb.explore.plots import plot_roa
+
+            written.append(str(plot_roa(reg, plot)))
+        d = reg.as_dict()
+        if json_out:
+            d["files"] = written
+            typer.echo(to_json(d))
+            return
+        con = _console()
+        c = d["counts"]
+        keys = ", ".join(f"{k} +- {w:g} {ra.UNITS[k]}" for k, w in reg.keys)
+        con.print(
+            f"{d['samples']} initial errors ({keys}; seed {seed}): {c['converged']} converged "
+            f"(max |e|, |qt| <= {tol:g} over the last {tail:.0%}), {c['bounded']} bounded "
+            f"but not converged, {c['stopped']} stopped, {c['refused']} refused"
+        )
+        r_ok, r_fail = d["empirical_radius"], d["first_not_converged_z0_norm"]
+        con.print(f"||z(0)|| of the configured start: {d['base_z0_norm']:.4g}")
+        if r_fail is None:
+            con.print(f"empirical radius: every sample converged (largest ||z(0)|| {r_ok:.4g})")
+        else:
+            con.print(
+                f"empirical radius: every sample with ||z(0)|| <= {r_ok:.4g} converged "
+                f"(the next, at {r_fail:.4g}, did not)"
+            )
+        if reg.theorem_radius is not None:
+            con.print(
+                f"theorem: R = {reg.theorem_radius:.4g} of (53)-(54) (check-gains verdict for "
+                f"these gains: {reg.theorem_verdict})"
+            )
+        dt = d["dt_boundary"]
+        if dt is not None:
+            if dt["dt_converges"] is None:
+                con.print(f"dt boundary: {dt['note']} ({dt['fails_as'][0]})")
+            elif dt["dt_fails"] is None:
+                con.print(
+                    f"dt boundary: converges up to dt = {dt['dt_converges']:.4g} s "
+                    "(a tenth of the run; no failure found)"
+                )
+            else:
+                why = dt["fails_as"][0] + (f": {dt['fails_as'][1]}" if dt["fails_as"][1] else "")
+                con.print(
+                    f"dt boundary: converges at dt = {dt['dt_converges']:.4g} s (max Ko1 dt = "
+                    f"{dt['Ko1_dt']:.3g}), not at {dt['dt_fails']:.4g} s ({why}); "
+                    f"{dt['runs']} runs",
+                    soft_wrap=True,
+                )
+        for f in written:
+            con.print(f"wrote {f}")

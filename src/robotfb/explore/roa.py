@@ -1,0 +1,353 @@
+"""An empirical region of attraction, next to Theorem 1's radius, and the largest sample period
+that still converges.
+
+Samples: offsets drawn uniformly (seeded) in a box around the configured start, of
+
+* ``q0``   the robot's initial position q(0) (rad; half-width default 0.3);
+* ``qh0``  the observer's initial estimate qh(0) (rad; default 1.0): the observation error
+  qt(0) = q(0) - qh(0) of (26);
+* ``dqh0`` the observer's initial velocity estimate qh'(0) (rad/s; default 5), for the paper's
+  model-free observer only: by (24) qh'(0) = y(0) + Ko1 qt(0) + Kc q(0), so the offset is
+  added to y(0).
+
+When qh0 or dqh0 are sampled the observer starts from explicit values (the base start's qh(0),
+y(0), e.g. those of ``observer_init = "at-rest"``, plus the offsets); when only q0 is, the
+base's observer rule is kept (an at-rest observer starts at rest at the sampled q(0)).
+
+Each run is classified as ``converged`` (completed, and over the last ``tail`` fraction of the
+run max |e| <= tol and max |qt| <= tol, in m or rad), ``stopped`` (a stop rule ended it) or
+``bounded`` (completed without meeting the tolerance). ``||z(0)||`` is the norm of the initial
+z = [e; r; qt; s] of (35). The empirical radius is the largest r such that every sample with
+``||z(0)|| <= r`` converged: an estimate from the samples (a sample just beyond it did not
+converge), to set next to the theorem's sufficient radius R of (53)-(54) from check-gains.
+
+The sample-period boundary: from the configured dt (which must converge), dt is doubled until
+a run does not converge, then bisected (geometric middle) until the two ends are within
+``rel`` of each other. It assumes one boundary between them; a large dt can also fail the
+tolerance through the tracking floor that grows with dt, and the reported cause says which.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from robotfb.errors import RobotfbError
+from robotfb.explore.spec import Base
+
+WIDTHS = {"q0": 0.3, "qh0": 1.0, "dqh0": 5.0}
+UNITS = {"q0": "rad", "qh0": "rad", "dqh0": "rad/s"}
+
+
+def parse_initial(texts: Sequence[str]) -> list[tuple[str, float]]:
+    """``KEY`` or ``KEY=WIDTH`` flags into (key, half-width) pairs.
+
+    Raises
+    ------
+    RobotfbError
+        For an unknown key or a bad width.
+    """
+    out: list[tuple[str, float]] = []
+    for text in texts or ["qh0"]:
+        key, sep, w = text.partition("=")
+        key = key.strip()
+        if key not in WIDTHS:
+            raise RobotfbError(
+                f"--vary-initial {text}: KEY must be one of {', '.join(WIDTHS)} (optionally =WIDTH)"
+            )
+        try:
+            width = float(w) if sep else WIDTHS[key]
+        except ValueError:
+            raise RobotfbError(f"--vary-initial {text}: WIDTH must be a number") from None
+        if not (math.isfinite(width) and width > 0):
+            raise RobotfbError(f"--vary-initial {text}: WIDTH must be > 0")
+        if key in (k for k, _ in out):
+            raise RobotfbError(f"--vary-initial {key} is given twice")
+        out.append((key, width))
+    return out
+
+
+def start_config(base: Base, offsets: dict[str, np.ndarray]) -> dict[str, Any]:
+    """The base configuration with the initial offsets applied (see the module docstring)."""
+    data = copy.deepcopy(base.data)
+    init = data.setdefault("initial", {})
+    vec = {k: np.asarray(base.vectors[f"initial.{k}"]) for k in ("q0", "qh0", "y0")}
+    if "q0" in offsets:
+        init["q0"] = (vec["q0"] + offsets["q0"]).tolist()
+    if "qh0" in offsets or "dqh0" in offsets:
+        init["observer_init"] = "given"
+        init["qh0"] = (vec["qh0"] + offsets.get("qh0", 0.0)).tolist()
+        init["y0"] = (vec["y0"] + offsets.get("dqh0", 0.0)).tolist()
+    return data
+
+
+def classify(res: Any, tol: float, tail: float) -> str:
+    """``converged`` / ``stopped`` / ``bounded`` (see the module docstring)."""
+    if not res.completed:
+        return "stopped"
+    t = res.t
+    window = t >= t[-1] - tail * (t[-1] - t[0])
+    e = np.linalg.norm(res.e[window], axis=1)
+    qt = np.linalg.norm(res.q[window] - res.qh[window], axis=1)
+    ok = bool(np.all(np.isfinite(e))) and e.max() <= tol and qt.max() <= tol
+    return "converged" if ok else "bounded"
+
+
+@dataclass
+class Region:
+    """The samples of an empirical region of attraction and what they show."""
+
+    keys: list[tuple[str, float]]
+    offsets: np.ndarray  # (samples, len(keys) * n)
+    z0: np.ndarray
+    status: list[str]
+    messages: list[str]
+    base_z0: float
+    tol: float
+    tail: float
+    theorem_radius: float | None = None
+    theorem_verdict: str = "not checked"
+    dt: dict[str, Any] | None = None
+    n: int = 0
+    plane: np.ndarray | None = None  # (samples, 2): the map's coordinates
+    plane_labels: tuple[str, str] = ("", "")
+
+    def counts(self) -> dict[str, int]:
+        """Samples per class."""
+        return {s: self.status.count(s) for s in ("converged", "bounded", "stopped", "refused")}
+
+    def radius(self) -> tuple[float, float | None]:
+        """(largest ||z(0)|| with every sample up to it converged, smallest non-converged)."""
+        order = np.argsort(self.z0)
+        r_ok, r_fail = 0.0, None
+        for i in order:
+            if self.status[i] != "converged":
+                r_fail = float(self.z0[i])
+                break
+            r_ok = float(self.z0[i])
+        return r_ok, r_fail
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain values for JSON."""
+        r_ok, r_fail = self.radius()
+        return {
+            "samples": len(self.status),
+            "vary_initial": {k: w for k, w in self.keys},
+            "counts": self.counts(),
+            "tolerance": self.tol,
+            "tail_fraction": self.tail,
+            "base_z0_norm": self.base_z0,
+            "empirical_radius": r_ok,
+            "first_not_converged_z0_norm": r_fail,
+            "theorem_radius": self.theorem_radius,
+            "theorem_verdict": self.theorem_verdict,
+            "dt_boundary": self.dt,
+            "points": [
+                {"offset": o.tolist(), "z0_norm": float(z), "status": s}
+                for o, z, s in zip(self.offsets, self.z0, self.status, strict=True)
+            ],
+        }
+
+
+def _plane(
+    base: Base, keys: list[tuple[str, float]], offsets: np.ndarray
+) -> tuple[np.ndarray, tuple[str, str]]:
+    """The 2-D map's coordinates: the first sampled quantity's first two elements, as q(0)
+    (rad), qt(0) = q(0) - qh(0) (rad) or the offset of qh'(0) (rad/s)."""
+    n = base.n
+    cols = {k: offsets[:, j * n : (j + 1) * n] for j, (k, _) in enumerate(keys)}
+    q0 = np.asarray(base.vectors["initial.q0"]) + cols.get("q0", 0.0)
+    key = keys[0][0]
+    if key == "q0":
+        xy, name = q0, "q{}(0) [rad]"
+    elif key == "qh0":
+        xy, name = q0 - (np.asarray(base.vectors["initial.qh0"]) + cols["qh0"]), "qt{}(0) [rad]"
+    else:
+        xy, name = cols["dqh0"], "offset of qh'{}(0) [rad/s]"
+    xy = np.broadcast_to(xy, (len(offsets), n))
+    if n == 1:
+        return np.c_[xy[:, 0], np.zeros(len(xy))], (name.format(1), "-")
+    return np.ascontiguousarray(xy[:, :2]), (name.format(1), name.format(2))
+
+
+def _z0(setup: Any) -> float:
+    from robotfb.analysis.conditions import initial_z
+
+    return float(np.linalg.norm(initial_z(setup)[0]))
+
+
+def _run(configs: list[dict[str, Any]], tol: float, tail: float) -> list[tuple[str, str]]:
+    """Classify runs (in chunks through the batch path): (status, message) each."""
+    from robotfb.config import parse_config
+    from robotfb.errors import ConfigError
+    from robotfb.sim.batch import simulate_batch
+    from robotfb.sim.build import build
+
+    out: list[tuple[str, str]] = []
+    for start in range(0, len(configs), 32):
+        chunk = configs[start : start + 32]
+        part: list[tuple[str, str] | None] = [None] * len(chunk)
+        good, cfgs = [], []
+        for i, c in enumerate(chunk):
+            try:
+                cfg = parse_config(c)
+                build(cfg)
+            except ConfigError as exc:
+                part[i] = ("refused", str(exc))
+                continue
+            good.append(i)
+            cfgs.append(cfg)
+        for i, r in zip(good, simulate_batch(cfgs) if cfgs else [], strict=True):
+            part[i] = (classify(r, tol, tail), r.stop_cause or "")
+        out.extend(p for p in part if p is not None)
+    return out
+
+
+def region(
+    data: dict[str, Any],
+    initial: Sequence[str] = (),
+    *,
+    samples: int = 200,
+    seed: int = 0,
+    tol: float = 1e-3,
+    tail: float = 0.2,
+    theorem_samples: int = 500,
+    dt_boundary: bool = True,
+    rel: float = 0.02,
+    source: str | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> Region:
+    """Sample initial errors, classify the runs, and compare with the theorem's radius.
+
+    Parameters
+    ----------
+    data : dict
+        The base configuration.
+    initial : sequence of str
+        ``--vary-initial KEY[=WIDTH]`` (default ``qh0``).
+    samples, seed : int
+        Number of samples and their seed.
+    tol : float
+        Convergence tolerance on |e| and |qt| over the tail, m or rad.
+    tail : float
+        Fraction of the run at its end where the tolerance must hold.
+    theorem_samples : int
+        ``--samples`` of check-gains for R (0: skip the check).
+    dt_boundary : bool
+        Also bisect the largest converging sample period.
+    rel : float
+        Relative width at which the bisection stops.
+
+    Raises
+    ------
+    RobotfbError
+        For invalid flags or an invalid base configuration.
+    """
+    from robotfb.config import parse_config
+    from robotfb.errors import ConfigError
+    from robotfb.sim.build import build
+
+    if samples < 1:
+        raise RobotfbError(f"--samples must be >= 1 (got {samples})")
+    if not tol > 0:
+        raise RobotfbError(f"--tol must be > 0 (got {tol})")
+    if not 0 < tail <= 1:
+        raise RobotfbError(f"--tail must be in (0, 1] (got {tail})")
+    keys = parse_initial(initial)
+    base = Base.of(data, source)
+    setup = build(parse_config(base.data, source), source)
+    if any(k == "dqh0" for k, _ in keys) and setup.config.observer.name != "model-free":
+        raise RobotfbError(
+            "--vary-initial dqh0 needs the model-free observer (its y(0) sets qh'(0) by (24))"
+        )
+    n = base.n
+    rng = np.random.default_rng(seed)
+    widths = np.concatenate([np.full(n, w) for _, w in keys])
+    offsets = rng.uniform(-1.0, 1.0, (samples, widths.size)) * widths
+    configs, z0 = [], []
+    for row in offsets:
+        off = {k: row[j * n : (j + 1) * n] for j, (k, _) in enumerate(keys)}
+        cfg = start_config(base, off)
+        configs.append(cfg)
+        try:
+            z0.append(_z0(build(parse_config(cfg))))
+        except ConfigError:
+            z0.append(math.nan)
+    status, messages = [], []
+    for start in range(0, samples, 64):
+        part = _run(configs[start : start + 64], tol, tail)
+        status += [s for s, _ in part]
+        messages += [m for _, m in part]
+        if progress is not None:
+            progress(len(status), samples)
+    z = np.array(z0)
+    z[np.isnan(z)] = np.inf
+    reg = Region(keys, offsets, z, status, messages, _z0(setup), tol, tail, n=n)
+    reg.plane, reg.plane_labels = _plane(base, keys, offsets)
+    if theorem_samples > 0:
+        from robotfb.explore.theorem import theorem
+
+        th = theorem(setup, samples=theorem_samples)
+        reg.theorem_radius, reg.theorem_verdict = th.radius, th.label
+    if dt_boundary:
+        reg.dt = dt_limit(base, tol, tail, rel)
+    return reg
+
+
+def dt_limit(base: Base, tol: float = 1e-3, tail: float = 0.2, rel: float = 0.02) -> dict[str, Any]:
+    """The largest sample period that converges, by doubling then bisection (module docstring).
+
+    Returns
+    -------
+    dict
+        ``dt_converges`` (s), ``dt_fails`` (s, None if no failure up to a tenth of the run),
+        ``fails_as`` (status and cause of the failing run), ``Ko1_dt`` (max Ko1 x dt_converges),
+        ``runs`` (number of runs).
+    """
+    data = base.data
+    sim = data.get("simulation", {})
+    dt0 = float(sim.get("dt", 1e-3))
+    duration = float(sim.get("duration", 60.0))
+
+    def trial(dt: float) -> tuple[str, str]:
+        d = copy.deepcopy(data)
+        d.setdefault("simulation", {})["dt"] = dt
+        return _run([d], tol, tail)[0]
+
+    runs = 1
+    st = trial(dt0)
+    if st[0] != "converged":
+        return {"dt_converges": None, "dt_fails": dt0, "fails_as": list(st), "runs": runs,
+                "note": "the configured dt does not converge"}  # fmt: skip
+    lo, hi, fail = dt0, None, st
+    while hi is None:
+        nxt = lo * 2
+        if nxt > duration / 10:
+            break
+        runs += 1
+        st = trial(nxt)
+        if st[0] == "converged":
+            lo = nxt
+        else:
+            hi, fail = nxt, st
+    while hi is not None and hi / lo > 1 + rel:
+        mid = math.sqrt(lo * hi)
+        runs += 1
+        st = trial(mid)
+        if st[0] == "converged":
+            lo = mid
+        else:
+            hi, fail = mid, st
+    ko1 = base.vectors["gains.Ko1"]
+    return {
+        "dt_converges": lo,
+        "dt_fails": hi,
+        "fails_as": list(fail) if hi is not None else None,
+        "Ko1_dt": float(np.max(ko1)) * lo,
+        "runs": runs,
+    }
