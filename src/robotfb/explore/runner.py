@@ -88,7 +88,6 @@ def run_rows(
     from robotfb.config import parse_config
     from robotfb.errors import ConfigError
     from robotfb.sim.batch import simulate_batch
-    from robotfb.sim.build import build
 
     t0 = time.perf_counter()
     names = metric_names()
@@ -97,7 +96,6 @@ def run_rows(
     for rid, data in items:
         try:
             cfg = parse_config(data)
-            build(cfg)  # cross-block checks: a refusal is this run's row, not the task's
         except ConfigError as exc:
             rows[rid] = refused_row(rid, str(exc), names)
             continue
@@ -106,7 +104,7 @@ def run_rows(
         chunk = ok[start : start + CHUNK]
         try:
             results = simulate_batch([c for _, c in chunk], workers=threads)
-        except RobotfbError:  # isolate the run that fails
+        except RobotfbError:  # a build refused one of them (before any run): isolate it
             results = []
             for _, c in chunk:
                 try:
