@@ -53,7 +53,7 @@ def roa(
         if plot is not None and plot.suffix.lower() != ".png":
             raise RobotfbError(f"--plot {plot}: the file must end in .png")
         data = base_data(config, robot, duration)
-        with progress_bar("roa", json_out) as prog:
+        with progress_bar("roa", json_out, "samples") as prog:
             reg = ra.region(
                 data,
                 list(vary_initial or []),

@@ -68,7 +68,9 @@ def interruptible() -> Iterator[Callable[[], bool]]:
 
 
 @contextmanager
-def progress_bar(label: str, quiet: bool) -> Iterator[Callable[[int, int], None]]:
+def progress_bar(
+    label: str, quiet: bool, unit: str = "runs"
+) -> Iterator[Callable[[int, int], None]]:
     """``progress(done, total)`` with an ETA on stderr: a bar on a terminal, else a line at
     most every 5 s; nothing when ``quiet``."""
     err = _console(stderr=True)
@@ -98,7 +100,7 @@ def progress_bar(label: str, quiet: bool) -> Iterator[Callable[[int, int], None]
             return
         last[0] = now
         eta = (now - t0) / done * (total - done)
-        print(f"{label}: {done}/{total} runs, ETA {eta:.0f} s", file=sys.stderr, flush=True)
+        print(f"{label}: {done}/{total} {unit}, ETA {eta:.0f} s", file=sys.stderr, flush=True)
 
     yield line
 
@@ -248,7 +250,7 @@ def _print_summary(
     extra = [c for c in ("final_abs_e", "max_abs_tau") if c != metric]
     cols = ["run", *keys, "sensing.seed", metric, *extra]
     for c in cols:
-        tab.add_column(c, justify="right")
+        tab.add_column("seed" if c == "sensing.seed" else c, justify="right", overflow="fold")
     for r in best:
         tab.add_row(*(fmt(r[c]) for c in cols))
     con.print(tab)

@@ -61,7 +61,7 @@ def tune(
         if plot is not None and plot.suffix.lower() != ".png":
             raise RobotfbError(f"--plot {plot}: the file must end in .png")
         data = base_data(config, robot, duration)
-        with interruptible() as stop, progress_bar("tune", json_out) as prog:
+        with interruptible() as stop, progress_bar("tune", json_out, "trials") as prog:
             res = tn.tune(
                 data,
                 list(vary or []),

@@ -184,6 +184,8 @@ def plot_tune(tuned: Any, path: str | Path) -> Path:
         ax.set(xlabel=m[0], ylabel=m[1], title="Pareto front")
         if all(t.values[0] > 0 for t in done):
             ax.set_xscale("log")
+        if all(t.values[1] > 0 for t in done):
+            ax.set_yscale("log")
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8)
     fig.savefig(p, dpi=100)
