@@ -1,0 +1,385 @@
+"""Certified brackets of Theorem 1's bounds for the planar arm on a sinusoidal trajectory.
+
+Everything is an enclosure by :mod:`robotfb.analysis.interval` (outward rounding) of the
+closed forms of :mod:`robotfb.analysis.planar2_loop`, refined by
+:func:`robotfb.analysis.bnb.branch_and_bound` over boxes of ``(t, q1, q2)``:
+
+* the time boxes cover one period of ``xd`` (the common period of its sinusoids), so the
+  bounds hold for every ``t >= 0``;
+* the region is ``||z|| <= R`` (53)-(54) with ``q`` on the elbow branch of ``qd`` and
+  ``sigma_min(J(q)) >= sigma_floor`` (Assumption 1); q1 ranges over one turn (all terms are
+  2 pi periodic in q1);
+* ``rho_c = sqrt(1 + alpha^2) sup sigma_max(B(t, q)) sqrt(1 - |e|^2 / R^2)`` (from
+  ``Omega2 = B qt'``, ``qt' = s - alpha qt``: a 3-D problem);
+* ``rho_o``: for fixed ``(t, q)``, ``Nb = c0 + L v - M^{-1} Vm(q, r) r``, so
+  ``||Nb|| / ||z|| <= ||[C | L]|| + ||M^{-1}|| p1 |sin q2| kappa sqrt(R^2 - |e|^2)`` with
+  ``c0 = C e``; ``C`` is enclosed either by ``c0 / |e|`` (boxes away from the path) or by the
+  mean-value form ``C = -dg/dq(H) J(H)^{-1} + K`` over the hull ``H`` of the box and of
+  ``qd`` (boxes on the path, where ``c0 / |e|`` is 0/0); ``kappa = max_{|r|=1} |Vm(q,r) r| /
+  (p1 |sin q2|)``;
+* lower bounds are values at admissible states (witnesses), re-evaluated in interval
+  arithmetic, so they are certified too.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from fractions import Fraction
+
+import numpy as np
+
+from robotfb.analysis import planar2_loop as P
+from robotfb.analysis.bnb import BBResult, branch_and_bound
+from robotfb.analysis.interval import (
+    Dual,
+    Interval,
+    norm_2xk,
+    norm_2xk_upper,
+    sqr,
+    sqrt,
+)
+from robotfb.robots.base import Array
+
+Progress = Callable[[int, int], None]
+
+
+def common_period(omega: tuple[float, ...], max_den: int = 64) -> float | None:
+    """Common period ``2 pi / w`` of sinusoids with angular frequencies ``omega`` (or None)."""
+    ws = [abs(w) for w in omega if w != 0.0]
+    if not ws:
+        return 0.0
+    base = ws[0]
+    fr = []
+    for w in ws:
+        f = Fraction(w / base).limit_denominator(max_den)
+        if abs(float(f) - w / base) > 1e-12 * (w / base):
+            return None
+        fr.append(f)
+    den = math.lcm(*(f.denominator for f in fr))
+    num = math.gcd(*(int(f * den) for f in fr))
+    return 2 * math.pi * den / (base * num)
+
+
+def _pt(x: float) -> Interval:
+    return Interval(np.array([float(x)]))
+
+
+def norm_iv(v: tuple) -> Interval:
+    """Euclidean norm of a vector of intervals."""
+    return sqrt(sum((sqr(x) for x in v[1:]), start=sqr(v[0])))
+
+
+@dataclass
+class Region:
+    """The region of the check and the constants the bounds need."""
+
+    p: P.Plant2
+    period: float
+    floor: float
+    R2: tuple[float, float]  # bracket of R^2
+    q2_domain: tuple[float, float]
+    kappa: float
+
+    @property
+    def R(self) -> tuple[float, float]:
+        """Bracket of R."""
+        return (math.sqrt(self.R2[0]), math.sqrt(self.R2[1]))
+
+
+def lambda_min_mass(p: P.Plant2, boxes: int = 4096) -> tuple[float, float, float]:
+    """Bracket of ``min_q lambda_min(M(q))`` and the ``q2`` that attains the upper end."""
+    edges = np.linspace(-math.pi, math.pi, boxes + 1)
+    lam = P.mass_eig_min(p, P.cos(Interval(edges[:-1], edges[1:])))
+    pts = np.concatenate([edges, [0.0]])
+    vals = P.mass_eig_min(p, np.cos(pts))
+    k = int(np.argmin(vals))
+    hi = float(P.mass_eig_min(p, P.cos(_pt(pts[k]))).hi[0])
+    return float(lam.lo.min()), hi, float(pts[k])
+
+
+def kappa_bound(boxes: int = 4096) -> float:
+    """``max_{|r| = 1} sqrt((2 r1 r2 + r2^2)^2 + r1^4)`` (certified upper bound)."""
+    edges = np.linspace(0.0, math.pi, boxes + 1)
+    ph = Interval(edges[:-1], edges[1:])
+    c, s = P.cos(ph), P.sin(ph)
+    val = sqrt(sqr(2.0 * c * s + sqr(s)) + sqr(sqr(c)))
+    return float(val.hi.max())
+
+
+def path_bounds(p: P.Plant2, period: float, boxes: int = 16384) -> dict[str, object]:
+    """Brackets of ``zeta_N1 = sup |qd''|``, ``zeta_N2 = sup |qd'''|`` and ``min sigma(J(qd))``."""
+    edges = np.linspace(0.0, period, boxes + 1)
+    edges[-1] = np.nextafter(period, math.inf)
+    T = Interval(edges[:-1], edges[1:])
+    pa = P.path_at(p, P.xd_derivs(p, T, 3))
+    mids = 0.5 * (edges[:-1] + edges[1:])
+    pm = P.path_at(p, P.xd_derivs(p, Interval(mids), 3))
+    out: dict[str, object] = {}
+    for name, enc, pt in (("zeta_N1", pa.qd2, pm.qd2), ("zeta_N2", pa.qd3, pm.qd3)):
+        up = [float(x.mag().max()) for x in enc]
+        low = [float(x.mig().max()) for x in pt]
+        out[name] = (low, up)
+    sig = P.sigma_min_J(p, pa.tr.c2)
+    sig_pt = P.sigma_min_J(p, pm.tr.c2)
+    out["sigma_path"] = (float(sig.lo.min()), float(sig_pt.hi.min()))
+    out["tmax_zeta"] = [float(mids[int(np.argmax(x.mig()))]) for x in pm.qd2]
+    return out
+
+
+def q2_domain(p: P.Plant2, floor: float, boxes: int = 8192) -> tuple[float, float] | None:
+    """Hull of the q2 on the branch where ``sigma_min(J) >= floor`` may hold (a superset)."""
+    edges = np.linspace(0.0, math.pi, boxes + 1) * p.branch
+    a, b = np.minimum(edges[:-1], edges[1:]), np.maximum(edges[:-1], edges[1:])
+    sig = P.sigma_min_J(p, P.cos(Interval(a, b)))
+    keep = sig.hi >= floor
+    if not keep.any():
+        return None
+    return float(a[keep].min()), float(b[keep].max())
+
+
+# -- the two suprema --------------------------------------------------------------------------
+
+
+def _boxes(reg: Region, nt: int, n1: int, n2: int) -> tuple[Array, Array]:
+    pi = math.pi * (1 + 1e-12)
+    t = np.linspace(0.0, np.nextafter(reg.period, math.inf), nt + 1)
+    q1 = np.linspace(-pi, pi, n1 + 1)
+    q2 = np.linspace(*reg.q2_domain, n2 + 1)
+    g = np.stack(np.meshgrid(np.arange(nt), np.arange(n1), np.arange(n2), indexing="ij"), -1)
+    g = g.reshape(-1, 3)
+    lo = np.stack([t[g[:, 0]], q1[g[:, 1]], q2[g[:, 2]]], 1)
+    hi = np.stack([t[g[:, 0] + 1], q1[g[:, 1] + 1], q2[g[:, 2] + 1]], 1)
+    return lo, hi
+
+
+def _centre_ok(reg: Region, trc: P.Trig, e2c: Array) -> Array:
+    sig = P.sigma_min_J(reg.p, trc.c2)
+    return (
+        (e2c < reg.R2[0] * (1 - 1e-9))
+        & (sig >= reg.floor * (1 + 1e-9))
+        & (reg.p.branch * trc.s2 > 0)
+    )
+
+
+def _outside(reg: Region, tr: P.Trig, e2: Interval) -> Array:
+    return (e2.lo > reg.R2[1]) | (P.sigma_min_J(reg.p, tr.c2).hi < reg.floor)
+
+
+def _outside_box(reg: Region, lo: Array, hi: Array) -> Array:
+    T, Q1, Q2 = (Interval(lo[:, k], hi[:, k]) for k in range(3))
+    tr = P.trig_q(Q1, Q2)
+    e = P.vsub(P.xd_derivs(reg.p, T, 0)[0], P.fk(reg.p, tr))
+    return _outside(reg, tr, sqr(e[0]) + sqr(e[1]))
+
+
+def rho_c_objective(reg: Region) -> Callable[[Array, Array], tuple[Array, Array, Array]]:
+    """Objective of the rho_c branch-and-bound over (t, q1, q2) boxes."""
+    p = reg.p
+    sa = sqrt(Interval(1.0) + p.alpha * p.alpha)
+
+    R2 = Interval(reg.R2[1])
+
+    def f(t: object, q1: object, q2: object) -> object:
+        lp = P.loop_at(p, t, P.trig_q(q1, q2))
+        e2 = sqr(lp.e[0]) + sqr(lp.e[1])
+        return sa * norm_2xk((list(lp.B[0]), list(lp.B[1]))) * sqrt(1.0 - e2 / R2)
+
+    def fn(lo: Array, hi: Array) -> tuple[Array, Array, Array]:
+        T, Q1, Q2 = (Interval(lo[:, k], hi[:, k]) for k in range(3))
+        ub = f(T, Q1, Q2).hi
+        ub = np.where(_outside_box(reg, lo, hi), -math.inf, ub)
+        c = 0.5 * (lo + hi)
+        trc = P.trig_q(c[:, 1], c[:, 2])
+        lc = P.loop_at(p, c[:, 0], trc)
+        Bc = np.stack([np.stack(lc.B[0], -1), np.stack(lc.B[1], -1)], 1)
+        e2c = lc.e[0] ** 2 + lc.e[1] ** 2
+        val = math.sqrt(1 + p.alpha**2) * np.linalg.norm(Bc, 2, axis=(1, 2))
+        val = val * np.sqrt(np.maximum(1 - e2c / reg.R2[0], 0.0))
+        val = np.where(_centre_ok(reg, trc, e2c), val, -math.inf)
+        return ub, val, c
+
+    return fn
+
+
+def _rows(lp: P.Loop, i: int) -> list:
+    return [lp.Lr[i][0], lp.Lr[i][1], lp.Lqt[i][0], lp.Lqt[i][1], lp.Ls[i][0], lp.Ls[i][1]]
+
+
+def rho_o_objective(reg: Region) -> Callable[[Array, Array], tuple[Array, Array, Array]]:
+    """Objective of the rho_o branch-and-bound; witnesses are ``(t, q1, q2, r, qt, s)``."""
+    p = reg.p
+    quad_k = Interval(p.p1) * Interval(reg.kappa)
+    R2 = Interval(reg.R2[1])
+
+    def f(t: object, q1: object, q2: object) -> object:
+        tr = P.trig_q(q1, q2)
+        xd = P.xd_derivs(p, t, 3)
+        lp = P.loop_at(p, t, tr, xd)
+        c0 = P.vsub(lp.N0, P.path_at(p, xd).qd2)
+        e2 = sqr(lp.e[0]) + sqr(lp.e[1])
+        en = sqrt(e2)
+        lin = norm_2xk(([c0[0] / en] + _rows(lp, 0), [c0[1] / en] + _rows(lp, 1)))
+        lam = P.mass_eig_min(p, tr.c2)
+        return lin + quad_k * (p.branch * tr.s2) / lam * sqrt(R2 - e2)
+
+    def fn(lo: Array, hi: Array) -> tuple[Array, Array, Array]:
+        T, Q1, Q2 = (Interval(lo[:, k], hi[:, k]) for k in range(3))
+        tr = P.trig_q(Q1, Q2)
+        xd = P.xd_derivs(p, T, 3)
+        lp = P.loop_at(p, T, tr, xd)
+        pa = P.path_at(p, xd)
+        c0 = P.vsub(lp.N0, pa.qd2)
+        e2 = sqr(lp.e[0]) + sqr(lp.e[1])
+        en = sqrt(e2)
+        r0, r1 = _rows(lp, 0), _rows(lp, 1)
+        naive = norm_2xk_upper(([c0[0] / en] + r0, [c0[1] / en] + r1))
+        # mean-value form on the hull of the box and of qd(T)
+        tc = T.mid
+        xc = P.xd_derivs(p, tc, 0)[0]
+        trp = P.trig_path(p, xc)
+        qd2c = np.arctan2(trp.s2, trp.c2)
+        qd1c = np.arctan2(trp.s1, trp.c1)
+        qd1c = qd1c + 2 * math.pi * np.round((Q1.mid - qd1c) / (2 * math.pi))
+        halfw = 0.5 * T.width
+        rad1 = halfw * pa.qd1[0].mag() * (1 + 1e-12) + 1e-9
+        rad2 = halfw * pa.qd1[1].mag() * (1 + 1e-12) + 1e-9
+        H1 = Interval(np.minimum(Q1.lo, qd1c - rad1), np.maximum(Q1.hi, qd1c + rad1))
+        H2 = Interval(np.minimum(Q2.lo, qd2c - rad2), np.maximum(Q2.hi, qd2c + rad2))
+        gd = P.g_term(p, T, P.trig_q(Dual.variable(H1, 0, 2), Dual.variable(H2, 1, 2)), xd)
+        G = ((gd[0].grad[0], gd[0].grad[1]), (gd[1].grad[0], gd[1].grad[1]))
+        C = P.madd(P.mscale(-1.0, P.mm(G, P.jinv(p, P.trig_q(H1, H2)))), P.k_matrix(p, tr))
+        mvf = norm_2xk_upper(([C[0][0], C[0][1]] + r0, [C[1][0], C[1][1]] + r1))
+        lin = np.minimum(naive, mvf)
+        lam = P.mass_eig_min(p, tr.c2)
+        lam = Interval(np.where(lam.lo > 0, lam.lo, 0.0))
+        rest = sqrt(Interval(reg.R2[1]) - Interval(e2.lo))
+        quad = quad_k * Interval(tr.s2.mag()) / lam * rest
+        ub = np.minimum((Interval(lin) + quad).hi, f(T, Q1, Q2).hi)
+        ub = np.where(_outside(reg, tr, e2), -math.inf, ub)
+        # values at the centres: the linear part's best direction, then scaled out
+        c = 0.5 * (lo + hi)
+        val, wit = _rho_o_centres(reg, c)
+        return ub, val, wit
+
+    return fn
+
+
+def _nb_float(p: P.Plant2, lp: P.Loop, tr: P.Trig, c0: tuple, v: Array) -> Array:
+    r, qt, s = (v[:, 0], v[:, 1]), (v[:, 2], v[:, 3]), (v[:, 4], v[:, 5])
+    lin = [P.mv(lp.Lr, r), P.mv(lp.Lqt, qt), P.mv(lp.Ls, s)]
+    quad = P.nb_quadratic(p, tr, lp.Minv, r)
+    return np.stack([c0[i] + sum(x[i] for x in lin) - quad[i] for i in range(2)], -1)
+
+
+def _rho_o_centres(reg: Region, c: Array) -> tuple[Array, Array]:
+    p = reg.p
+    trc = P.trig_q(c[:, 1], c[:, 2])
+    xd = P.xd_derivs(p, c[:, 0], 3)
+    lc = P.loop_at(p, c[:, 0], trc, xd)
+    pc = P.path_at(p, xd)
+    c0 = P.vsub(lc.N0, pc.qd2)
+    e2 = lc.e[0] ** 2 + lc.e[1] ** 2
+    en = np.sqrt(e2)
+    safe = np.where(en > 0, en, 1.0)
+    A = np.stack([np.stack([c0[i] / safe] + _rows(lc, i), -1) for i in range(2)], 1)  # (m, 2, 7)
+    A = np.where(np.isfinite(A), A, 0.0)
+    x = np.linalg.svd(A)[2][:, 0, :]
+    x = np.where(x[:, :1] < 0, -x, x)
+    x0 = np.maximum(x[:, 0], 1e-12)
+    v = x[:, 1:] * (en / x0)[:, None]
+    room = np.maximum(reg.R2[0] * (1 - 1e-9) - e2, 0.0)
+    nv2 = (v**2).sum(1)
+    shrink = np.where(nv2 > room, np.sqrt(room / np.maximum(nv2, 1e-300)), 1.0)
+    best_v, best = v * shrink[:, None], None
+    for k in (shrink, np.sqrt(room / np.maximum(nv2, 1e-300))):
+        vk = v * k[:, None]
+        ratio = np.linalg.norm(_nb_float(p, lc, trc, c0, vk), axis=1) / np.sqrt(e2 + (vk**2).sum(1))
+        if best is None:
+            best = ratio
+            best_v = vk
+        else:
+            better = ratio > best
+            best = np.where(better, ratio, best)
+            best_v = np.where(better[:, None], vk, best_v)
+    ok = _centre_ok(reg, trc, e2) & (en > 0) & np.isfinite(best)
+    return np.where(ok, best, -math.inf), np.concatenate([c, best_v], 1)
+
+
+# -- certified values at witnesses --------------------------------------------------------------
+
+
+def witness_rho_c(reg: Region, w: Array) -> tuple[float, dict[str, list[float]]]:
+    """Certified lower bound of rho_c from the state built at ``w = (t, q1, q2)``."""
+    p, a = reg.p, reg.p.alpha
+    t, q1, q2 = (float(x) for x in w)
+    lc = P.loop_at(p, np.array([t]), P.trig_q(np.array([q1]), np.array([q2])))
+    Bc = np.array([[lc.B[0][0][0], lc.B[0][1][0]], [lc.B[1][0][0], lc.B[1][1][0]]])
+    u = np.linalg.svd(Bc)[2][0]
+    e2 = float(lc.e[0][0] ** 2 + lc.e[1][0] ** 2)
+    k = math.sqrt(max(reg.R2[0] * (1 - 1e-6) - e2, 0.0) / (1 + a * a))
+    qt, s = -a * k * u, k * u
+    state = {"t": [t], "q": [q1, q2], "r": [0.0, 0.0], "qt": qt.tolist(), "s": s.tolist()}
+    return _certify(reg, state, "c"), state
+
+
+def witness_rho_o(reg: Region, w: Array) -> tuple[float, dict[str, list[float]]]:
+    """Certified lower bound of rho_o at ``w = (t, q1, q2, r, qt, s)``."""
+    state = {
+        "t": [float(w[0])],
+        "q": [float(w[1]), float(w[2])],
+        "r": [float(x) for x in w[3:5]],
+        "qt": [float(x) for x in w[5:7]],
+        "s": [float(x) for x in w[7:9]],
+    }
+    return _certify(reg, state, "o"), state
+
+
+def _certify(reg: Region, st: dict[str, list[float]], which: str) -> float:
+    """Interval evaluation of the ratio at a state; 0 when the state is not provably inside."""
+    p = reg.p
+    T = _pt(st["t"][0])
+    tr = P.trig_q(_pt(st["q"][0]), _pt(st["q"][1]))
+    xd = P.xd_derivs(p, T, 3)
+    lp = P.loop_at(p, T, tr, xd)
+    r, qt, s = (tuple(_pt(x) for x in st[k]) for k in ("r", "qt", "s"))
+    z = norm_iv((*lp.e, *r, *qt, *s))
+    inside = (
+        z.hi[0] <= math.sqrt(reg.R2[0])
+        and P.sigma_min_J(p, tr.c2).lo[0] >= reg.floor
+        and (p.branch * tr.s2).lo[0] > 0
+    )
+    if not inside or z.lo[0] <= 0:
+        return 0.0
+    if which == "c":
+        qtd = (s[0] - p.alpha * qt[0], s[1] - p.alpha * qt[1])
+        num = norm_iv(P.mv(lp.B, qtd))
+    else:
+        pa = P.path_at(p, xd)
+        c0 = P.vsub(lp.N0, pa.qd2)
+        lin = [P.mv(lp.Lr, r), P.mv(lp.Lqt, qt), P.mv(lp.Ls, s)]
+        quad = P.nb_quadratic(p, tr, lp.Minv, r)
+        num = norm_iv(tuple(c0[i] + lin[0][i] + lin[1][i] + lin[2][i] - quad[i] for i in range(2)))
+    return float((num / z).lo[0])
+
+
+def bracket_rho(
+    reg: Region,
+    which: str,
+    *,
+    tol: float,
+    max_boxes: int,
+    progress: Progress | None = None,
+) -> tuple[BBResult, float, dict[str, list[float]] | None]:
+    """Branch-and-bound of rho_c (``which = "c"``) or rho_o (``"o"``) and the certified witness."""
+    lo, hi = _boxes(reg, 24, 12, 4)
+    scale = np.array([max(abs(w) for w in reg.p.omega), 1.0, 1.0])
+    fn = rho_c_objective(reg) if which == "c" else rho_o_objective(reg)
+    res = branch_and_bound(
+        fn, lo, hi, scale, tol=tol, max_boxes=max_boxes, min_width=1e-6, progress=progress
+    )
+    if res.witness is None:
+        return res, 0.0, None
+    cert, state = (witness_rho_c if which == "c" else witness_rho_o)(reg, res.witness)
+    return res, cert, state
