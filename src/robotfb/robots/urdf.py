@@ -126,18 +126,20 @@ class UrdfRobot(RobotBase):
                     "([robot] locked_joints = [] keeps them)"
                 )
         self.locked_joints = locked
+        missing = [j for j in locked if not model.existJointName(j)]
+        if missing:
+            raise ValueError(
+                f"locked_joints: no joint {missing[0]!r} in {path.name} "
+                f"(joints: {', '.join(list(model.names)[1:])})"
+            )
+        if locked and set(list(model.names)[1:]) <= set(locked):
+            raise ValueError(f"locked_joints: lock every movable joint of {path.name}")
         validate.check_mimic(facts, locked, path.name)
         frame = opts.frame
         if frame is None:
             frame, why = defaults.default_frame(model, list(locked))
             self.defaults["end-effector frame"] = f"{frame}: {why}"
         if locked:
-            missing = [j for j in locked if not model.existJointName(j)]
-            if missing:
-                raise ValueError(
-                    f"locked_joints: no joint {missing[0]!r} in {path.name} "
-                    f"(joints: {', '.join(list(model.names)[1:])})"
-                )
             ids = [model.getJointId(j) for j in locked]
             model = pin.buildReducedModel(model, ids, pin.neutral(model))
         if model.nq != model.nv:
@@ -212,6 +214,10 @@ class UrdfRobot(RobotBase):
             fd = np.asarray(model.damping, float).copy()
             self.friction_source = "URDF joint damping"
         else:
+            if isinstance(opts.friction, tuple) and len(opts.friction) not in (1, n):
+                raise ValueError(
+                    f"friction: has {len(opts.friction)} values, {path.name} has {n} joints"
+                )
             fd = np.broadcast_to(np.asarray(opts.friction, float), (n,)).copy()
             self.friction_source = "[robot] friction"
         self.Fd = np.diag(fd)
