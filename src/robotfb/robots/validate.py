@@ -69,6 +69,21 @@ def _nonnegative(name: str, value: Any) -> None:
         raise ValueError(f"{name}: must be >= 0 (got {vals[vals < 0][0]:g})")
 
 
+def nonfinite_option(options: Any) -> tuple[str, float] | None:
+    """The first option of a plugin's options model (pydantic) holding NaN or inf, as
+    ``(field, value)``; None when every number is finite. Applied to every plugin's options
+    (robots, trajectories, observers) when a run is built: no option means "infinite"."""
+    fields = getattr(type(options), "model_fields", None)
+    if not fields:
+        return None
+    for name in fields:
+        value = getattr(options, name, None)
+        for x in value if isinstance(value, tuple | list) else (value,):
+            if isinstance(x, float) and not math.isfinite(x):
+                return name, x
+    return None
+
+
 # ----------------------------------------------------------------------------------------------
 # planar2
 

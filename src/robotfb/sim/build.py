@@ -16,7 +16,7 @@ from robotfb.control.task_space import TaskSpaceController
 from robotfb.errors import ConfigError, UnknownNameError
 from robotfb.observers.base import Array, Observer
 from robotfb.robots.base import Robot
-from robotfb.robots.validate import check_limits
+from robotfb.robots.validate import check_limits, nonfinite_option
 from robotfb.sim.sensing import Sensor
 from robotfb.trajectories.base import Trajectory
 
@@ -26,9 +26,13 @@ def _options(cls: Any, section: _PluginSection, where: str, source: str | None) 
     if opts_model is None:
         return section.options
     try:
-        return opts_model(**section.options)
+        opts = opts_model(**section.options)
     except ValidationError as exc:
         raise ConfigError(format_validation_error(exc, source, (where,))) from exc
+    bad = nonfinite_option(opts)
+    if bad is not None:
+        raise ConfigError(f"{_src(source)}[{where} -> {bad[0]}] must be finite (got {bad[1]:g})")
+    return opts
 
 
 def _load(reg: registry.Registry, name: str, where: str, source: str | None) -> Any:
