@@ -194,3 +194,29 @@ def test_plan_values_and_configs():
     assert p.config(4)["sensing"]["seed"] == 1 and p.config(4)["gains"]["Kc"] == 2
     assert runner.task_size(1000, 2) == 250 and runner.task_size(100, 2) == 50
     assert runner.task_size(5000, 4) == 250 and runner.task_size(3, 8) == 1
+
+
+def test_parquet_resume_fills_the_missing_rows(tmp_path):
+    pa = pytest.importorskip("pyarrow")
+    import pyarrow.parquet as pq
+
+    out = tmp_path / "s.parquet"
+    args = ["sweep", "--vary", "gains.Kc=5:20:4", "--duration", "0.3", "--jobs", "1",
+            "--out", str(out), "--json"]  # fmt: skip
+    assert invoke(*args).exit_code == 0
+    full = pq.read_table(out)
+    keep = full.filter(pa.compute.is_in(full["run"], pa.array([0, 2])))
+    pq.write_table(keep, out)
+    r = invoke(*args, "--resume")
+    assert r.exit_code == 0, r.output
+    assert json.loads(r.stdout)["new"] == 2
+    again = {x["run"]: x for x in pq.read_table(out).to_pylist()}
+    assert sorted(again) == [0, 1, 2, 3]
+    for x in full.to_pylist():  # the re-run rows equal the first ones
+        assert again[x["run"]]["final_abs_e"] == x["final_abs_e"]
+
+
+def test_out_must_be_a_writable_file(tmp_path):
+    (tmp_path / "d.csv").mkdir()
+    r = invoke("sweep", "--vary", "gains.Kc=1,2", "--out", str(tmp_path / "d.csv"), "--resume")
+    assert r.exit_code == 2 and "is a directory" in r.output

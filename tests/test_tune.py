@@ -139,3 +139,10 @@ def test_stock_urdf_arm(tmp_path):
     assert d["completed"] == 3
     g = tomllib.loads(d["gains_toml"])["gains"]
     assert len(g["Kc"]) == 6  # ur5's per-joint Kc of the stock defaults
+
+
+def test_bad_storage_is_one_line(tmp_path):
+    r = invoke("tune", "--vary", "gains.Kc=1:2", "--duration", "0.2", "--transient", "0.1",
+               "--trials", "1", "--storage", f"sqlite:///{tmp_path}/no/such/dir/s.db")  # fmt: skip
+    assert r.exit_code == 2 and "--storage" in r.output
+    assert len(r.output.strip().splitlines()) == 1

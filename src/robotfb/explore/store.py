@@ -54,6 +54,8 @@ class Store:
         suffix = self.path.suffix.lower()
         if suffix not in SUFFIXES:
             raise RobotfbError(f"--out {self.path}: the file must end in .csv or .parquet")
+        if self.path.is_dir():
+            raise RobotfbError(f"--out {self.path} is a directory")
         self.parquet = suffix == ".parquet"
         if self.parquet:
             try:
@@ -88,7 +90,10 @@ class Store:
             names = table.column_names
             rows = table.to_pylist()
         else:
-            text = self.path.read_text(encoding="utf-8")
+            try:
+                text = self.path.read_text(encoding="utf-8")
+            except (OSError, UnicodeDecodeError) as exc:
+                raise RobotfbError(f"--out {self.path}: cannot read it: {exc}") from None
             if text and not text.endswith("\n"):  # a line cut short by a hard kill
                 text = text[: text.rfind("\n") + 1]
                 self.path.write_text(text, encoding="utf-8")
@@ -116,12 +121,15 @@ class Store:
 
     def open(self, existing: list[dict[str, Any]]) -> None:
         """Start writing after ``existing`` rows (those already in the file, or none)."""
-        self.path.parent.mkdir(parents=True, exist_ok=True)
         if self.parquet:
             self._rows = list(existing)
             return
         new = not self.path.exists() or not existing
-        self._fh = self.path.open("w" if new else "a", encoding="utf-8", newline="")
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._fh = self.path.open("w" if new else "a", encoding="utf-8", newline="")
+        except OSError as exc:
+            raise RobotfbError(f"--out {self.path}: cannot write it: {exc}") from None
         self._csv = csv.writer(self._fh)
         if new:
             self._csv.writerow(self.columns)
@@ -160,6 +168,10 @@ class Store:
             else:
                 arrays[c] = pa.array([None if v is None else float(v) for v in vals], pa.float64())
         tmp = self.path.with_name(self.path.name + ".tmp")
-        pq.write_table(pa.table(arrays), tmp)
-        os.replace(tmp, self.path)
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            pq.write_table(pa.table(arrays), tmp)
+            os.replace(tmp, self.path)
+        except OSError as exc:
+            raise RobotfbError(f"--out {self.path}: cannot write it: {exc}") from None
         self._last = time.monotonic()

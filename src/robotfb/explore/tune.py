@@ -179,9 +179,11 @@ def tune(
             load_if_exists=True,
         )
     except (ValueError, ImportError, optuna.exceptions.OptunaError) as exc:
-        raise RobotfbError(f"--storage {storage} / --study {study}: {exc}") from None
+        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise RobotfbError(f"--storage {storage} / --study {study}: {first}") from None
     except Exception as exc:  # e.g. sqlalchemy's errors for a bad URL or an unwritable file
-        raise RobotfbError(f"--storage {storage}: {type(exc).__name__}: {exc}") from None
+        first = str(exc).splitlines()[0] if str(exc) else ""
+        raise RobotfbError(f"--storage {storage}: {type(exc).__name__}: {first}") from None
     meta = {"objectives": metrics, "vary": [v.text for v in varies]}
     old = st.user_attrs.get(ATTR)
     if old is None:
