@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from robotfb.analysis.conditions import initial_z
 from robotfb.cli import app
 from robotfb.config import parse_config
-from robotfb.explore import roa
+from robotfb.explore import roa, theorem
+from robotfb.explore.roa import initial_z
 from robotfb.explore.spec import Base
 from robotfb.sim.build import build
 from robotfb.sim.result import SimResult
@@ -79,10 +79,8 @@ def test_cli_roa_planar2(tmp_path):
     r_ok, r_fail = d["empirical_radius"], d["first_not_converged_z0_norm"]
     assert all(p["status"] == "converged" for p in pts if p["z0_norm"] <= r_ok)
     assert any(p["z0_norm"] == r_fail and p["status"] != "converged" for p in pts)
-    from robotfb.analysis.conditions import check_gains
-
     setup = build(parse_config({"simulation": {"duration": 8.0}}))
-    assert d["theorem_radius"] == check_gains(setup, samples=100).bounds.radius
+    assert d["theorem_radius"] == theorem.theorem(setup, samples=100).radius > 0
     assert d["base_z0_norm"] == pytest.approx(np.linalg.norm(initial_z(setup)[0]))
     dt = d["dt_boundary"]
     assert dt["dt_fails"] / dt["dt_converges"] <= 1.02

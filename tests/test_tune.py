@@ -95,14 +95,15 @@ def test_check_gains_constraint_follows_the_verdict(tmp_path):
         "simulation": {"dt": 1e-6, "duration": 0.01, "record_every": 100},
     }
     res = tune.tune(data, ["gains.Kc=100:140"], trials=3, objectives=["final_abs_e"],
-                    storage=db, require_check_gains=True, check_samples=100, batch=3)  # fmt: skip
+                    storage=db, require_check_gains=True, check_samples=100, check_effort=0.1,
+                    batch=3)  # fmt: skip
     from robotfb.config import parse_config
     from robotfb.sim.build import build
 
     feasible = {t.number for t in res.feasible()}
     for t in res.study.trials:
         cfg = res.config_of(t)
-        verdict = theorem.theorem(build(parse_config(cfg)), samples=100).verdict
+        verdict = theorem.theorem(build(parse_config(cfg)), samples=100, effort=0.1).verdict
         assert (t.number in feasible) == (verdict is True)
         assert t.user_attrs["constraint"] == [0.0 if verdict is True else 1.0]
     assert all(t in res.feasible() for t in res.best())
@@ -113,7 +114,12 @@ def test_verdicts_read_generically():
     assert theorem._verdict("fails")[0] is False
     assert theorem._verdict("unknown")[0] is None  # cannot say: never a pass
     assert theorem._verdict("inconclusive")[0] is None
-    assert theorem._radius({"bounds": {"radius": 8.5}}) == 8.5
+    assert theorem._verdict("pass")[0] is True and theorem._verdict("fail")[0] is False
+    assert theorem._verdict("not applicable")[0] is None
+    assert theorem._radius({"bounds": {"radius": 8.5}}) == (8.5, 8.5)
+    assert theorem._radius({"bounds": {"R": {"bracket": [4.0, 4.5], "how": ""}}}) == (4.0, 4.5)
+    assert theorem._radius({"bounds": {"R": {"bracket": [4.0, None]}}}) == (4.0, None)
+    assert theorem._radius({}) == (None, None)
 
 
 def test_bad_flags(tmp_path):

@@ -33,6 +33,10 @@ def roa(
     theorem_samples: Annotated[
         int, typer.Option("--theorem-samples", help="check-gains --samples for R (0: skip).")
     ] = 500,
+    theorem_effort: Annotated[
+        float | None,
+        typer.Option("--theorem-effort", help="check-gains' work budget (where it has one)."),
+    ] = None,
     dt_boundary: Annotated[
         bool,
         typer.Option("--dt-boundary/--no-dt-boundary", help="Bisect the largest converging dt."),
@@ -62,6 +66,7 @@ def roa(
                 tol=tol,
                 tail=tail,
                 theorem_samples=theorem_samples,
+                theorem_effort=theorem_effort,
                 dt_boundary=dt_boundary,
                 source=str(config) if config else None,
                 progress=prog,
@@ -94,9 +99,15 @@ def roa(
                 f"(the next, at {r_fail:.4g}, did not)"
             )
         if reg.theorem_radius is not None:
+            lo, hi = reg.theorem_radius, reg.theorem_radius_hi
+            shown = (
+                f"{lo:.4g}"
+                if hi is not None and hi <= lo * (1 + 1e-6)
+                else (f"in [{lo:.4g}, {hi:.4g}]" if hi is not None else f">= {lo:.4g}")
+            )
             con.print(
-                f"theorem: R = {reg.theorem_radius:.4g} of (53)-(54) (check-gains verdict for "
-                f"these gains: {reg.theorem_verdict})"
+                f"theorem: R {'= ' if shown[0].isdigit() else ''}{shown} of (53)-(54) "
+                f"(check-gains verdict for these gains: {reg.theorem_verdict})"
             )
         dt = d["dt_boundary"]
         if dt is not None:

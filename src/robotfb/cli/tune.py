@@ -45,6 +45,10 @@ def tune(
     check_samples: Annotated[
         int, typer.Option("--check-samples", help="--samples of each trial's check-gains.")
     ] = 500,
+    check_effort: Annotated[
+        float | None,
+        typer.Option("--check-effort", help="Work budget of each check (where it has one)."),
+    ] = None,
     config: ConfigOpt = None,
     robot: RobotOpt = None,
     duration: DurOpt = None,
@@ -73,6 +77,7 @@ def tune(
                 transient=transient,
                 require_check_gains=require_check_gains,
                 check_samples=check_samples,
+                check_effort=check_effort,
                 source=str(config) if config else None,
                 stop=stop,
                 progress=prog,

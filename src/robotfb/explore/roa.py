@@ -111,6 +111,7 @@ class Region:
     tol: float
     tail: float
     theorem_radius: float | None = None
+    theorem_radius_hi: float | None = None
     theorem_verdict: str = "not checked"
     dt: dict[str, Any] | None = None
     n: int = 0
@@ -145,6 +146,7 @@ class Region:
             "empirical_radius": r_ok,
             "first_not_converged_z0_norm": r_fail,
             "theorem_radius": self.theorem_radius,
+            "theorem_radius_hi": self.theorem_radius_hi,
             "theorem_verdict": self.theorem_verdict,
             "dt_boundary": self.dt,
             "points": [
@@ -175,9 +177,17 @@ def _plane(
     return np.ascontiguousarray(xy[:, :2]), (name.format(1), name.format(2))
 
 
-def _z0(setup: Any) -> float:
-    from robotfb.analysis.conditions import initial_z
+def initial_z(setup: Any) -> tuple[np.ndarray, np.ndarray]:
+    """``z(0)`` of (35) and ``qt'(0)``, from the analysis package's one implementation (in
+    ``robotfb.analysis.suggest`` since the certified check-gains, ``conditions`` before)."""
+    try:
+        from robotfb.analysis.suggest import initial_z as iz
+    except ImportError:
+        from robotfb.analysis.conditions import initial_z as iz
+    return iz(setup)
 
+
+def _z0(setup: Any) -> float:
     return float(np.linalg.norm(initial_z(setup)[0]))
 
 
@@ -217,6 +227,7 @@ def region(
     tol: float = 1e-3,
     tail: float = 0.2,
     theorem_samples: int = 500,
+    theorem_effort: float | None = None,
     dt_boundary: bool = True,
     rel: float = 0.02,
     source: str | None = None,
@@ -238,6 +249,8 @@ def region(
         Fraction of the run at its end where the tolerance must hold.
     theorem_samples : int
         ``--samples`` of check-gains for R (0: skip the check).
+    theorem_effort : float, optional
+        The check's work budget where it has one (default: the check's own default).
     dt_boundary : bool
         Also bisect the largest converging sample period.
     rel : float
@@ -292,8 +305,9 @@ def region(
     if theorem_samples > 0:
         from robotfb.explore.theorem import theorem
 
-        th = theorem(setup, samples=theorem_samples)
+        th = theorem(setup, samples=theorem_samples, effort=theorem_effort)
         reg.theorem_radius, reg.theorem_verdict = th.radius, th.label
+        reg.theorem_radius_hi = th.radius_hi
     if dt_boundary:
         reg.dt = dt_limit(base, tol, tail, rel)
     return reg

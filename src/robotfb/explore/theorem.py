@@ -17,11 +17,17 @@ _FAIL = {"fails", "fail", "failed", "false", "no", "violated", "refuted"}
 
 @dataclass(frozen=True)
 class Theorem:
-    """Verdict (True: the conditions hold, False: they fail, None: unknown) and radius R."""
+    """Verdict (True: the conditions hold, False: they fail, None: unknown) and radius R.
+
+    ``radius`` is R, or the lower end of R's bracket when the check brackets it (the radius the
+    theorem can vouch for); ``radius_hi`` the upper end (equal to ``radius`` for a number,
+    None when unbounded).
+    """
 
     verdict: bool | None
     radius: float | None
     text: str
+    radius_hi: float | None = None
 
     @property
     def label(self) -> str:
@@ -42,26 +48,47 @@ def _verdict(v: Any) -> tuple[bool | None, str]:
     return None, "unknown"
 
 
-def _radius(d: dict[str, Any]) -> float | None:
-    for src in (d.get("bounds") or {}, d.get("region") or {}, d):
-        for key in ("radius", "R"):
-            v = src.get(key) if isinstance(src, dict) else None
-            if isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v):
-                return float(v)
+def _num(v: Any) -> float | None:
+    if isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v):
+        return float(v)
     return None
 
 
-def theorem(setup: Any, *, samples: int = 500, seed: int = 0) -> Theorem:
-    """Run ``check_gains(setup, samples=..., seed=...)`` and read its verdict and radius."""
+def _radius(d: dict[str, Any]) -> tuple[float | None, float | None]:
+    """R from a check's plain values: a number, or a ``{"bracket": [lo, hi]}``."""
+    for src in (d.get("bounds") or {}, d.get("region") or {}, d):
+        for key in ("radius", "R"):
+            v = src.get(key) if isinstance(src, dict) else None
+            if _num(v) is not None:
+                return _num(v), _num(v)
+            if isinstance(v, dict) and isinstance(v.get("bracket"), list | tuple):
+                lo, hi = [*v["bracket"], None, None][:2]
+                if _num(lo) is not None:
+                    return _num(lo), _num(hi)
+    return None, None
+
+
+def theorem(
+    setup: Any, *, samples: int = 500, seed: int = 0, effort: float | None = None
+) -> Theorem:
+    """Run ``check_gains(setup, samples=..., seed=...)`` and read its verdict and radius.
+
+    ``effort`` (the check's work budget, where it has one) is passed when given; the check's
+    optional sensitivity study is switched off where it exists (not needed here).
+    """
+    import inspect
+
     from robotfb.analysis.conditions import check_gains
 
-    check = check_gains(setup, samples=samples, seed=seed)
+    params = inspect.signature(check_gains).parameters
+    kw: dict[str, Any] = {"samples": samples, "seed": seed}
+    if effort is not None and "effort" in params:
+        kw["effort"] = effort
+    if "sensitivity" in params:
+        kw["sensitivity"] = False
+    check = check_gains(setup, **kw)
     d: dict[str, Any] = check.as_dict() if hasattr(check, "as_dict") else {}
     raw = d.get("verdict", d.get("holds", getattr(check, "holds", None)))
     verdict, text = _verdict(raw)
-    radius = _radius(d)
-    if radius is None:
-        b = getattr(check, "bounds", None)
-        r = getattr(b, "radius", None)
-        radius = float(r) if isinstance(r, int | float) else None
-    return Theorem(verdict, radius, text)
+    lo, hi = _radius(d)
+    return Theorem(verdict, lo, text, hi)

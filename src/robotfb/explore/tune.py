@@ -111,6 +111,7 @@ def tune(
     transient: float = 10.0,
     require_check_gains: bool = False,
     check_samples: int = 500,
+    check_effort: float | None = None,
     batch: int | None = None,
     source: str | None = None,
     stop: Callable[[], bool] = lambda: False,
@@ -138,6 +139,8 @@ def tune(
         Trials must pass check-gains (constraint).
     check_samples : int
         ``--samples`` of each trial's check-gains.
+    check_effort : float, optional
+        Each check's work budget where it has one (default: the check's own).
     batch : int, optional
         Trials run together (default: 2 per core).
 
@@ -211,7 +214,7 @@ def tune(
         rows, _ = runner.run_rows(list(enumerate(configs)), transient)
         for t, cfg, row in zip(asked, configs, rows, strict=True):
             if require_check_gains:
-                c = _check(cfg, check_samples)
+                c = _check(cfg, check_samples, check_effort)
                 t.set_constraint("check-gains", c)  # the sampler's feasibility
                 t.set_user_attr("constraint", (c,))  # ours, read back by Tuned.feasible
             t.set_user_attr("status", row["status"])
@@ -230,7 +233,7 @@ def tune(
     return Tuned(st, metrics, base, varies, done)
 
 
-def _check(cfg: dict[str, Any], samples: int) -> float:
+def _check(cfg: dict[str, Any], samples: int, effort: float | None = None) -> float:
     """Constraint value of a trial: 0 when check-gains holds, 1 when it fails or cannot say."""
     from robotfb.config import parse_config
     from robotfb.errors import ConfigError
@@ -238,7 +241,7 @@ def _check(cfg: dict[str, Any], samples: int) -> float:
     from robotfb.sim.build import build
 
     try:
-        th = theorem(build(parse_config(cfg)), samples=samples)
+        th = theorem(build(parse_config(cfg)), samples=samples, effort=effort)
     except ConfigError:
         return 1.0
     return 0.0 if th.verdict is True else 1.0
