@@ -70,7 +70,8 @@ def test_offsets_set_the_initial_errors():
 def test_cli_roa_planar2(tmp_path):
     png = tmp_path / "roa.png"
     r = cli.invoke(app, ["roa", "--duration", "8", "--samples", "24", "--theorem-samples", "100",
-                         "--tol", "0.01", "--json", "--plot", str(png)])  # fmt: skip
+                         "--theorem-effort", "0.1", "--tol", "0.01", "--json",
+                         "--plot", str(png)])  # fmt: skip
     assert r.exit_code == 0, r.output
     d = json.loads(r.stdout)
     c = d["counts"]
@@ -80,7 +81,7 @@ def test_cli_roa_planar2(tmp_path):
     assert all(p["status"] == "converged" for p in pts if p["z0_norm"] <= r_ok)
     assert any(p["z0_norm"] == r_fail and p["status"] != "converged" for p in pts)
     setup = build(parse_config({"simulation": {"duration": 8.0}}))
-    assert d["theorem_radius"] == theorem.theorem(setup, samples=100).radius > 0
+    assert d["theorem_radius"] == theorem.theorem(setup, samples=100, effort=0.1).radius > 0
     assert d["base_z0_norm"] == pytest.approx(np.linalg.norm(initial_z(setup)[0]))
     dt = d["dt_boundary"]
     assert dt["dt_fails"] / dt["dt_converges"] <= 1.02

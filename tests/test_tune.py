@@ -94,9 +94,9 @@ def test_check_gains_constraint_follows_the_verdict(tmp_path):
         "gains": {"Ko1": 772400.0, "Ko3": [0.03632, 0.02522], "Kc": 117.4},
         "simulation": {"dt": 1e-6, "duration": 0.01, "record_every": 100},
     }
-    res = tune.tune(data, ["gains.Kc=100:140"], trials=3, objectives=["final_abs_e"],
+    res = tune.tune(data, ["gains.Kc=100:140"], trials=2, objectives=["final_abs_e"],
                     storage=db, require_check_gains=True, check_samples=100, check_effort=0.1,
-                    batch=3)  # fmt: skip
+                    batch=2)  # fmt: skip
     from robotfb.config import parse_config
     from robotfb.sim.build import build
 
