@@ -1,5 +1,6 @@
 """The task runners: a Dask LocalCluster gives the same rows as this process, bit for bit."""
 
+import csv
 import json
 import math
 
@@ -64,3 +65,23 @@ def test_run_rows_refuses_one_run_not_the_task():
     )
     assert rows[0]["status"] == "completed" and rows[1]["status"] == "refused"
     assert "singular" in rows[1]["message"] and seconds > 0
+
+
+def test_cli_cluster_address(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    out = tmp_path / "d.csv"
+    with distributed.LocalCluster(
+        n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None
+    ) as lc:
+        r = CliRunner().invoke(
+            app,
+            ["sweep", "--vary", "gains.Kc=5,10,15", "--duration", "0.5", "--cluster",
+             lc.scheduler_address, "--out", str(out), "--json"],
+        )  # fmt: skip
+    assert r.exit_code == 0, r.output
+    d = json.loads(r.stdout)
+    assert d["counts"]["completed"] == 3 and d["finished"]
+    local, _ = runner.run_rows([(0, {"simulation": {"duration": 0.5}, "gains": {"Kc": 5}})])
+    with out.open(newline="") as fh:
+        row = next(x for x in csv.DictReader(fh) if x["gains.Kc"] == "5")
+    assert float(row["final_abs_e"]) == local[0]["final_abs_e"]
