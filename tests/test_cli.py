@@ -189,45 +189,82 @@ def test_listings(cmd, name, desc):
 
 
 def test_check_gains_paper_fails_exit_1():
-    r = invoke("check-gains", "--samples", "200")
+    r = invoke("check-gains", "--effort", "0.03")
     assert r.exit_code == 1
     out = r.stdout
     for text in (
+        "Bounds (certified)",
         "Conditions of Theorem 1",
         "(48) joint 1",
         "(51)",
         "(52)",
-        "FAILS",
-        "SAMPLED ESTIMATE",
-        "of 200",
-        "seed 0",
+        "fails",
+        "Witness states",
+        "Sensitivity to the sigma floor",
+        "verdict: FAIL",
         "sufficient, not necessary",
     ):
         assert text in out, text
+    assert r.stderr == ""  # no RuntimeWarning, no progress left behind
 
 
 def test_check_gains_json(tmp_path):
-    r = invoke("check-gains", "--samples", "100", "--kn", "0.7", "--json")
+    r = invoke("check-gains", "--effort", "0.02", "--kn", "0.7", "--json")
     assert r.exit_code == 1
     data = json.loads(r.stdout)
-    assert data["holds"] is False and data["kn"] == 0.7 and data["kn_source"] == "--kn"
+    assert data["verdict"] == "fail" and data["kn"] == 0.7 and data["kn_source"] == "--kn"
     names = [c["name"] for c in data["conditions"]]
     assert names[:4] == ["(48) joint 1", "(48) joint 2", "(51)", "(52)"]
-    c51 = data["conditions"][2]
-    assert c51["margin"] == pytest.approx(c51["lhs"] - c51["rhs"])
-    assert data["bounds"]["samples"] == 100 and data["bounds"]["seed"] == 0
+    lo, hi = data["bounds"]["rho_c"]["bracket"]
+    assert 0 < lo <= hi and "branch-and-bound" in data["bounds"]["rho_c"]["how"]
+    c52 = data["conditions"][3]
+    assert c52["rhs"][0] == pytest.approx(1 + 0.7 * lo**2) and c52["status"] == "fails"
+    assert data["witnesses"]["rho_c"]["certified_value"] == lo
 
 
-def test_check_gains_passes_exit_0_and_suggest(tmp_path):
+def test_check_gains_suggest_then_pass_exit_0(tmp_path):
     cfg = _cfg(tmp_path, '[initial]\nobserver_init = "at-rest"\n')
-    r = invoke("check-gains", str(cfg), "--samples", "200", "--suggest", "--json")
+    r = invoke("check-gains", str(cfg), "--effort", "0.03", "--suggest", "--json")
     data = json.loads(r.stdout)
     sug = data["suggestion"]
-    assert sug["found"] is True and sug["check"]["holds"] is True
+    assert sug["found"] is True and sug["check"]["verdict"] == "pass"
     good = _cfg(tmp_path, '[initial]\nobserver_init = "at-rest"\n' + sug["toml"] + "\n")
-    r2 = invoke("check-gains", str(good), "--samples", "200")
+    r2 = invoke("check-gains", str(good), "--effort", "0.03")
     assert r2.exit_code == 0, r2.stdout
-    assert "every condition holds" in r2.stdout
+    assert "verdict: PASS" in r2.stdout
+
+
+@pytest.mark.parametrize(
+    ("args", "code", "fragment"),
+    [
+        (["--radius", "inf"], 3, "unbounded"),
+        (["--suggest", "--margin", "1e300"], 2, "--margin must be between 0 and 10"),
+        (["--sigma-floor", "0"], 2, "--sigma-floor must be a finite number > 0"),
+        (["--kn", "inf"], 2, "--kn must be a finite number > 0"),
+    ],
+)
+def test_check_gains_hostile_flags(args, code, fragment):
+    r = invoke("check-gains", "--effort", "0.02", *args)
+    assert r.exit_code == code, r.stdout + r.stderr
+    assert fragment in (r.stdout + r.stderr)
+    assert "Traceback" not in r.stdout + r.stderr and "Warning" not in r.stderr
+
+
+@pytest.mark.parametrize(
+    ("text", "code", "fragment"),
+    [
+        ("[gains]\nalpha = 1e300\n", 2, "up to 1e100"),
+        ("[gains]\nKo1 = 1e300\n", 2, "up to 1e100"),
+        ("[gains]\nKc = 1e300\n", 2, "up to 1e100"),
+        ("[model]\np2 = 0.5\n", 3, "NOT APPLICABLE"),
+        ('[robot]\nname = "so101"\n', 3, "square J"),
+    ],
+)
+def test_check_gains_hostile_configs(tmp_path, text, code, fragment):
+    r = invoke("check-gains", str(_cfg(tmp_path, text)), "--effort", "0.02", "--samples", "50")
+    assert r.exit_code == code, r.stdout + r.stderr
+    assert fragment in (r.stdout + r.stderr)
+    assert "Traceback" not in r.stdout + r.stderr and "Warning" not in r.stderr
 
 
 def test_check_gains_bad_config_exit_2(tmp_path):

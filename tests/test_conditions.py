@@ -5,17 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from robotfb.analysis.conditions import (
-    Bounds,
-    check_gains,
-    evaluate,
-    initial_z,
-    kn_interval,
-    loop_terms,
-    state_from,
-    suggest_gains,
-)
+from robotfb.analysis.conditions import check_gains, decide, kn_interval
 from robotfb.analysis.desired import desired_motion
+from robotfb.analysis.sampled import loop_terms, state_from
+from robotfb.analysis.suggest import initial_z, suggest_gains
 from robotfb.config import RunConfig
 from robotfb.sim.build import build
 
@@ -90,107 +83,95 @@ def test_omega2_satisfies_eq31(setup):
     np.testing.assert_allclose(lhs, rhs, rtol=1e-6, atol=1e-6)
 
 
-def test_region_radius_by_hand(setup):
+def test_region_bracket_by_hand(setup):
+    """V(0), zeta_P, R of (47), (53)-(54) by hand (floats) lie in the certified brackets."""
     z0, _ = initial_z(setup)
     e0, r0, qt0, s0 = np.split(z0, 4)
     np.testing.assert_allclose(qt0, [0.4, 0.4])
     # qh'(0) = y0 + Ko1 qt0 + Kc q0 = 0 + 16 + 4 = 20; s0 = q'(0) - qh'(0) + alpha qt0 = -19.6
     np.testing.assert_allclose(s0, [-19.6, -19.6])
-    c = check_gains(setup, samples=50, local_starts=0)
+    c = check_gains(setup, effort=0.02, sensitivity=False)
     b = c.bounds
-    dm = desired_motion(setup.model, setup.trajectory, setup.q0, 0.0)
-    Nd0 = dm.qd2[0]
+    Nd0 = desired_motion(setup.model, setup.trajectory, setup.q0, 0.0).qd2[0]
     zeta_P = 5 * 0.4 * 2 - qt0 @ Nd0  # (47)
-    assert b.zeta_P == pytest.approx(zeta_P)
     V0 = 0.5 * (e0 @ e0 + r0 @ setup.model.mass(setup.q0) @ r0 + qt0 @ qt0 + s0 @ s0) + zeta_P
-    assert b.V0 == pytest.approx(V0)
-    assert b.radius == pytest.approx(math.sqrt(V0 / (0.5 * min(1.0, b.mass_eig[0]))))
-    assert b.radius >= b.z0  # z(0) is inside its own region
+    lam = 0.5 * 0.1127544  # lambda_min(M) at q2 = 0 (the issue's exact value)
+    for name, val in (("zeta_P", zeta_P), ("V(0)", V0), ("||z(0)||", np.linalg.norm(z0))):
+        assert b[name].lo - 1e-9 <= val <= b[name].hi + 1e-9, name
+    assert b["R"].lo <= math.sqrt(V0 / lam) * (1 + 1e-6) and b["R"].hi >= b["||z(0)||"].hi
+    assert b["lambda_min(M)"].lo <= b["lambda_min(M)"].hi == pytest.approx(0.1127544, abs=1e-7)
+    assert c.region["contains_q0"] and c.region["sigma_floor"] <= 0.10653
 
 
-def test_rho_estimates_bound_the_ratio_at_z0(setup):
-    """The sampled sup is at least the ratio at a state of the region: z(0) itself."""
-    c = check_gains(setup, samples=300, seed=3)
-    q0 = setup.q0
-    z0, _ = initial_z(setup)
-    _, r0, qt0, s0 = np.split(z0, 4)
-    st = state_from(setup, 0.0, q0, r0, qt0, s0)
-    np.testing.assert_allclose(st.z, z0, atol=1e-12)
-    N, om2 = loop_terms(setup, st)
-    dm = desired_motion(setup.model, setup.trajectory, setup.q0, 0.0)
-    assert c.bounds.rho_o >= np.linalg.norm(N - dm.qd2[0]) / np.linalg.norm(z0)
-    assert c.bounds.rho_c >= np.linalg.norm(om2) / np.linalg.norm(z0)
-    # reproducible with the seed
-    again = check_gains(setup, samples=300, seed=3)
-    assert again.bounds.rho_o == c.bounds.rho_o and again.bounds.rho_c == c.bounds.rho_c
-
-
-def _bounds(rho_o, rho_c):
-    return Bounds(
-        radius=1.0,
-        radius_source="test",
-        z0=0.5,
-        V0=1.0,
-        zeta_P=0.0,
-        lambda_1=0.5,
-        mass_eig=(1.0, 2.0),
-        rho_o=rho_o,
-        rho_c=rho_c,
-        sigma_floor=0.1,
-        sigma_path=0.2,
-        samples=0,
-        valid_samples=0,
-        seed=0,
-        local_evaluations=0,
-    )
-
-
-def _setup_with(alpha, Ko1, Ko3, Kc):
+def _gains(alpha, Ko1, Ko3, Kc):
     return build(
         RunConfig.model_validate({"gains": {"alpha": alpha, "Ko1": Ko1, "Ko3": Ko3, "Kc": Kc}})
-    )
+    ).gains
 
 
 EPS = 1e-6
-Z1, Z2 = np.array([0.3, 0.2]), np.array([0.4, 0.1])
+Z1, Z2 = [0.3, 0.2], [0.4, 0.1]
+
+
+def _pt(z):
+    return (z, z)
 
 
 @pytest.mark.parametrize("sign", [+1, -1])
 def test_48_boundary(sign):
     alpha = 2.0
-    need = Z1 + Z2 / alpha  # [0.5, 0.25]
-    s = _setup_with(alpha, 40, (need + sign * EPS).tolist(), 10)
-    c = evaluate(s, Z1, Z2, _bounds(1.0, 1.0), kn=1.0)
-    rows = [x for x in c.conditions if x.name.startswith("(48)")]
-    assert [x.holds for x in rows] == [sign > 0, sign > 0]
-    assert rows[0].rhs == pytest.approx(0.5) and rows[1].rhs == pytest.approx(0.25)
+    need = np.array(Z1) + np.array(Z2) / alpha  # [0.5, 0.25]
+    g = _gains(alpha, 40, (need + sign * EPS).tolist(), 10)
+    rows = decide(g, _pt(Z1), _pt(Z2), (1.0, 1.0), (1.0, 1.0), kn=1.0)[0]
+    st = [x.status for x in rows if x.name.startswith("(48)")]
+    assert st == (["holds"] * 2 if sign > 0 else ["fails"] * 2)
+
+
+def test_48_bracket_straddling_is_undecided():
+    g = _gains(1.0, 40, 0.5, 10)
+    rows, *_, verdict = decide(g, ([0.3, 0.3], [0.6, 0.3]), _pt([0.0, 0.0]), (0.1, 0.1), _pt(0.1))
+    assert rows[0].status == "undecided" and rows[1].status == "holds"
+    assert verdict == "inconclusive"
 
 
 @pytest.mark.parametrize("sign", [+1, -1])
 def test_51_boundary(sign):
     alpha, kn, rho_o = 1.0, 2.0, 3.0
     need_ko2 = alpha * (alpha + kn * rho_o**2)  # 19
-    s = _setup_with(alpha, need_ko2 / alpha + alpha + sign * EPS, 5, 10)
-    c = evaluate(s, Z1, Z2, _bounds(rho_o, 0.5), kn=kn)
-    row = next(x for x in c.conditions if x.name == "(51)")
-    assert row.rhs == pytest.approx(19.0) and row.holds is (sign > 0)
+    g = _gains(alpha, need_ko2 / alpha + alpha + sign * EPS, 5, 10)
+    rows = decide(g, _pt(Z1), _pt(Z2), _pt(rho_o), _pt(0.5), kn=kn)[0]
+    row = next(x for x in rows if x.name == "(51)")
+    assert row.rhs_hi == pytest.approx(19.0) and row.holds is (sign > 0)
 
 
 @pytest.mark.parametrize("sign", [+1, -1])
 def test_52_boundary(sign):
     alpha, kn, rho_c = 1.0, 0.75, 2.0
     need_kc = alpha + kn * rho_c**2  # 4
-    s = _setup_with(alpha, 40, 5, need_kc + sign * EPS)
-    c = evaluate(s, Z1, Z2, _bounds(0.1, rho_c), kn=kn)
-    row = next(x for x in c.conditions if x.name == "(52)")
-    assert row.rhs == pytest.approx(4.0) and row.holds is (sign > 0)
+    g = _gains(alpha, 40, 5, need_kc + sign * EPS)
+    rows = decide(g, _pt(Z1), _pt(Z2), _pt(0.1), _pt(rho_c), kn=kn)[0]
+    row = next(x for x in rows if x.name == "(52)")
+    assert row.rhs_hi == pytest.approx(4.0) and row.holds is (sign > 0)
 
 
 @pytest.mark.parametrize(("kn", "holds"), [(0.5, False), (0.5 + EPS, True), (0.4, False)])
 def test_alpha_kn_boundary_is_strict(kn, holds):
-    s = _setup_with(1.0, 40, 5, 10)
-    c = evaluate(s, Z1, Z2, _bounds(0.1, 0.1), kn=kn)
-    assert next(x for x in c.conditions if x.name == "alpha > 1/(2 kn)").holds is holds
+    g = _gains(1.0, 40, 5, 10)
+    rows = decide(g, _pt(Z1), _pt(Z2), _pt(0.1), _pt(0.1), kn=kn)[0]
+    assert next(x for x in rows if x.name == "alpha > 1/(2 kn)").holds is holds
+
+
+def test_verdict_uses_upper_ends_for_pass_and_lower_ends_for_fail():
+    g = _gains(1.0, 41, 5, 10)  # Ko2 = 40
+    # kn must exceed 0.5; (52) allows kn <= (10 - 1)/rho_c^2
+    pass_ = decide(g, _pt(Z1), _pt(Z2), (1.0, 2.0), (2.0, 3.0))
+    assert pass_[4] == "pass" and pass_[3] is not None  # (10-1)/9 = 1 > 0.5
+    undecided = decide(g, _pt(Z1), _pt(Z2), (1.0, 2.0), (2.0, 5.0))  # 9/25 < 0.5 < 9/4
+    assert undecided[4] == "inconclusive" and undecided[3] is None
+    fail = decide(g, _pt(Z1), _pt(Z2), (1.0, 2.0), (4.5, 5.0))  # 9/20.25 < 0.5
+    assert fail[4] == "fail"
+    unbounded = decide(g, _pt(Z1), _pt(Z2), (1.0, math.inf), (2.0, 3.0))
+    assert unbounded[4] == "inconclusive"
 
 
 def test_kn_interval_closed_form():
@@ -199,65 +180,93 @@ def test_kn_interval_closed_form():
     assert kn_interval(2.0, 20.0, 8.0, 2.0, 2.0) == pytest.approx((0.25, 1.5))
     assert kn_interval(2.0, 20.0, 2.5, 2.0, 2.0) is None  # (52) bound 0.125 < 0.25
     assert kn_interval(2.0, 3.0, 8.0, 2.0, 2.0) is None  # Ko2 < alpha^2: (51) impossible
+    assert kn_interval(2.0, 20.0, 8.0, math.inf, 2.0) is None
 
 
-def test_paper_gains_verdict(setup):
-    """The paper's gains satisfy (48) but fail (51)-(52) on the region their initial
-    conditions define (and the simulation converges anyway: sufficient, not necessary)."""
-    c = check_gains(setup, samples=500)
+def _ratio_at(setup, state):
+    """rho_o and rho_c ratios of the real controller/plant code at a reported witness state."""
+    st = state_from(
+        setup, state["t"][0], np.array(state["q"]), *(np.array(state[k]) for k in ("r", "qt", "s"))
+    )
+    N, om = loop_terms(setup, st)
+    xd = setup.trajectory.derivatives(st.t, 3)
+    qd = setup.model.inverse_kinematics(xd[0], setup.q0)
+    from robotfb.analysis.desired import joint_derivatives
+
+    Nd = joint_derivatives(setup.model, qd, *xd[1:])[1]
+    nz = np.linalg.norm(st.z)
+    return np.linalg.norm(N - Nd) / nz, np.linalg.norm(om) / nz, nz
+
+
+def test_paper_gains_fail_with_witnesses(setup):
+    """The paper's gains satisfy (48) but fail (51)-(52) on their region, certified: the
+    witnesses are admissible states where the real closed loop attains the lower bounds."""
+    c = check_gains(setup, effort=0.05, sensitivity=False)
+    assert c.verdict == "fail" and c.exit_code == 1 and c.method == "certified"
     by = {x.name: x for x in c.conditions}
     assert by["(48) joint 1"].holds and by["(48) joint 2"].holds
-    assert not by["(51)"].holds and not by["(52)"].holds
+    assert by["(51)"].status == "fails" and by["(52)"].status == "fails"
     assert c.kn_interval is None
-    assert by["Ko2 = alpha (Ko1 - alpha I)"].holds and by["positive definite"].holds
+    for k, idx in (("rho_o", 0), ("rho_c", 1)):
+        w = c.witnesses[k]
+        ratios = _ratio_at(setup, w["state"])
+        assert ratios[idx] == pytest.approx(w["certified_value"], rel=1e-7)
+        assert ratios[2] <= c.bounds["R"].lo
+        assert c.bounds[k].lo == w["certified_value"] <= c.bounds[k].hi
+    # the issue's independent bracket at the old floor 0.177: rho_c >= 16.07 there; with the
+    # floor at sigma_min(J(q0)) = 0.1065 the region is larger, so rho_c is larger still
+    assert c.bounds["rho_c"].lo > 16.07
 
 
-def test_suggest_at_rest_finds_gains_that_pass():
-    s = build(RunConfig.model_validate({"initial": {"observer_init": "at-rest"}}))
-    sug = suggest_gains(s, samples=300)
-    assert sug.found
-    assert sug.check.holds
-    # the snippet is valid configuration text and reproduces the gains
+def test_old_example_gains_no_longer_pass():
+    """The previous examples/theorem_gains.toml (sampled bounds said "holds") fails."""
+    s = build(
+        RunConfig.model_validate(
+            {
+                "initial": {"observer_init": "at-rest"},
+                "gains": {"alpha": 1, "Ko1": 772400, "Ko3": [0.03632, 0.02522], "Kc": 117.4},
+            }
+        )
+    )
+    c = check_gains(s, effort=0.05, sensitivity=False)
+    assert c.verdict in ("fail", "inconclusive") and c.verdict != "pass"
+    assert c.bounds["rho_c"].lo > 15.674  # the issue's witness, in the smaller region
+
+
+def test_suggest_prints_gains_that_pass():
     import tomllib
 
+    s = build(RunConfig.model_validate({"initial": {"observer_init": "at-rest"}}))
+    sug = suggest_gains(s, effort=0.03)
+    assert sug.found and sug.check.verdict == "pass"
     data = tomllib.loads(sug.toml())
     s2 = build(
         RunConfig.model_validate({"gains": data["gains"], "initial": {"observer_init": "at-rest"}})
     )
-    assert s2.gains.Kc.tolist() == pytest.approx(np.broadcast_to(sug.gains["Kc"], 2).tolist())
-    # what such gains do: (51) drives Ko1 ~ 1e5-1e6, far beyond what a 1 kHz observer can run
-    assert sug.gains["Ko1"] * s.config.simulation.dt > 2
-    from robotfb import simulate
-
-    r = simulate(
-        {
-            "gains": data["gains"],
-            "initial": {"observer_init": "at-rest"},
-            "simulation": {"duration": 1.0},
-        }
-    )
-    assert not r.completed and r.stop_time < 0.1
+    again = check_gains(s2, effort=0.03, sensitivity=False)
+    assert again.verdict == "pass" and again.exit_code == 0
+    assert again.bounds["rho_o"].hi < math.inf
 
 
 def test_suggest_default_init_reports_growing_region(setup):
-    sug = suggest_gains(setup, samples=200, max_iter=4)
+    sug = suggest_gains(setup, effort=0.02, max_iter=3)
     assert not sug.found
     assert "region grows with the gains" in sug.note
 
 
-def test_suggest_with_alpha_search_gives_a_pasteable_snippet():
-    """A non-round alpha: the snippet must read back as exactly the gains that were checked
-    (Ko2 is left to the derivation, which the configuration enforces to 1e-9)."""
-    import tomllib
+def test_model_differing_from_plant_is_not_applicable():
+    s = build(RunConfig.model_validate({"model": {"p2": 0.5}}))
+    c = check_gains(s)
+    assert c.verdict == "not applicable" and c.exit_code == 3 and "differs" in c.reasons[0]
 
+
+def test_unbounded_region_never_passes():
     s = build(RunConfig.model_validate({"initial": {"observer_init": "at-rest"}}))
-    sug = suggest_gains(s, samples=150, search_alpha=True, alphas=(0.35, 1.0))
-    assert sug.found and sug.gains["alpha"] == 0.35
-    data = tomllib.loads(sug.toml())["gains"]
-    assert "Ko2" not in data
-    s2 = build(RunConfig.model_validate({"gains": data, "initial": {"observer_init": "at-rest"}}))
-    assert s2.gains.alpha == sug.gains["alpha"]
-    np.testing.assert_array_equal(s2.gains.Ko1, np.broadcast_to(sug.gains["Ko1"], 2))
-    np.testing.assert_allclose(s2.gains.Ko2, np.broadcast_to(sug.gains["Ko2"], 2), rtol=1e-12)
-    # smaller alpha, much smaller observer gain than alpha = 1 (7.7e5)
-    assert sug.gains["Ko1"] < 1e5
+    c = check_gains(s, radius=math.inf, effort=0.02, sensitivity=False)
+    assert c.verdict != "pass" and "unbounded" in " ".join(c.reasons)
+
+
+def test_floor_excluding_q0_never_passes():
+    s = build(RunConfig.model_validate({"initial": {"observer_init": "at-rest"}}))
+    c = check_gains(s, sigma_floor=0.3, effort=0.02, sensitivity=False)
+    assert c.verdict != "pass" and "excludes q(0)" in " ".join(c.reasons)

@@ -113,62 +113,6 @@ def to_json(obj: dict[str, Any]) -> str:
     return json.dumps(_jsonable(obj), indent=2)
 
 
-def gain_check_tables(check: Any) -> list[Any]:
-    """Rich tables of a :class:`~robotfb.analysis.conditions.GainCheck`."""
-    from rich.table import Table
-    from rich.text import Text
-
-    b = check.bounds
-    bt = Table(title="Bounds (region ||z|| <= R of (53)-(54))", header_style="bold")
-    bt.add_column("quantity")
-    bt.add_column("value", justify="right")
-    bt.add_column("note", overflow="fold")
-    rows = [
-        ("zeta_N1 = max |qd''|", fmt(check.zeta_N1), "rad/s^2, (43) on the desired motion"),
-        ("zeta_N2 = max |qd'''|", fmt(check.zeta_N2), "rad/s^3"),
-        ("||z(0)||", fmt(b.z0), "from the initial conditions, (35)"),
-        ("V(0)", fmt(b.V0), "(53) with P(0) = zeta_P"),
-        ("zeta_P", fmt(b.zeta_P), "(47)"),
-        ("lambda_1", fmt(b.lambda_1), "1/2 min(1, min eig M), (54)"),
-        ("eig M range", fmt(list(b.mass_eig)), "kg m^2, sampled"),
-        ("R", fmt(b.radius), b.radius_source),
-        (
-            "sigma_min(J) floor",
-            fmt(b.sigma_floor),
-            f"Assumption 1; smallest on the desired motion {fmt(b.sigma_path)}",
-        ),
-        ("rho_o", fmt(b.rho_o), "sup ||Nb|| / ||z||, (44): SAMPLED ESTIMATE (a lower bound)"),
-        ("rho_c", fmt(b.rho_c), "sup ||Omega2|| / ||z||, (34): SAMPLED ESTIMATE (a lower bound)"),
-        (
-            "samples",
-            f"{b.valid_samples} of {b.samples}",
-            f"seed {b.seed}; + {b.local_evaluations} Nelder-Mead evaluations",
-        ),
-        ("kn", fmt(check.kn), check.kn_source),
-        (
-            "kn interval",
-            "none" if check.kn_interval is None else fmt(list(check.kn_interval)),
-            "kn satisfying (51), (52) and alpha > 1/(2 kn): (lo, hi]",
-        ),
-    ]
-    for r in rows:
-        bt.add_row(*(Text(x) for x in r))
-    ct = Table(title="Conditions of Theorem 1", header_style="bold")
-    for col in ("condition", "left side", "right side", "margin", "verdict"):
-        right = col in ("left side", "right side", "margin")
-        ct.add_column(col, justify="right" if right else "left")
-    for c in check.conditions:
-        verdict = Text("holds", "green") if c.holds else Text("FAILS", "red")
-        ct.add_row(
-            Text(f"{c.name}: {c.equation}"),
-            Text(fmt(c.lhs)),
-            Text(fmt(c.rhs)),
-            Text(fmt(c.margin)),
-            verdict,
-        )
-    return [bt, ct]
-
-
 COMPARE_COLS = [
     ("rms_abs_e_transient", "RMS|e| 0-10s [m]"),
     ("rms_abs_e_rest", "RMS|e| rest [m]"),

@@ -33,6 +33,7 @@ class BBResult:
     witness: Array | None
     boxes: int
     converged: bool
+    starts: list[Array]  # best point of each round (starts for a local refinement)
 
 
 def branch_and_bound(
@@ -72,12 +73,15 @@ def branch_and_bound(
     dropped = -math.inf
     done = 0
     pool_lo, pool_hi, pool_ub = lo[:0], hi[:0], np.empty(0)
+    starts: list[Array] = []
     while True:
         ub, val, w = fn(lo, hi)
         done += len(lo)
         ub = np.where(np.isnan(ub), math.inf, ub)
         if len(val):
             i = int(np.argmax(val))
+            if val[i] > -math.inf:
+                starts.append(np.array(w[i]))
             if val[i] > best:
                 best, wit = float(val[i]), np.array(w[i])
         inside = ub > -math.inf
@@ -116,4 +120,4 @@ def branch_and_bound(
     if len(pool_ub):
         dropped = max(dropped, float(pool_ub.max()))
     lower = best if best > -math.inf else 0.0
-    return BBResult(lower, max(dropped, lower), wit, done, converged)
+    return BBResult(lower, max(dropped, lower), wit, done, converged, starts)

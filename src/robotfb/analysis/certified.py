@@ -190,17 +190,41 @@ def rho_c_objective(reg: Region) -> Callable[[Array, Array], tuple[Array, Array,
         T, Q1, Q2 = (Interval(lo[:, k], hi[:, k]) for k in range(3))
         ub = f(T, Q1, Q2).hi
         ub = np.where(_outside_box(reg, lo, hi), -math.inf, ub)
-        c = 0.5 * (lo + hi)
-        trc = P.trig_q(c[:, 1], c[:, 2])
-        lc = P.loop_at(p, c[:, 0], trc)
-        Bc = np.stack([np.stack(lc.B[0], -1), np.stack(lc.B[1], -1)], 1)
-        e2c = lc.e[0] ** 2 + lc.e[1] ** 2
-        val = math.sqrt(1 + p.alpha**2) * np.linalg.norm(Bc, 2, axis=(1, 2))
-        val = val * np.sqrt(np.maximum(1 - e2c / reg.R2[0], 0.0))
-        val = np.where(_centre_ok(reg, trc, e2c), val, -math.inf)
-        return ub, val, c
+        val, wit = _rho_c_centres(reg, 0.5 * (lo + hi))
+        return ub, val, wit
 
     return fn
+
+
+def _rho_c_centres(reg: Region, c: Array) -> tuple[Array, Array]:
+    p = reg.p
+    trc = P.trig_q(c[:, 1], c[:, 2])
+    lc = P.loop_at(p, c[:, 0], trc)
+    Bc = np.stack([np.stack(lc.B[0], -1), np.stack(lc.B[1], -1)], 1)
+    e2c = lc.e[0] ** 2 + lc.e[1] ** 2
+    val = math.sqrt(1 + p.alpha**2) * np.linalg.norm(Bc, 2, axis=(1, 2))
+    val = val * np.sqrt(np.maximum(1 - e2c / reg.R2[0], 0.0))
+    return np.where(_centre_ok(reg, trc, e2c), val, -math.inf), c
+
+
+def _refine(reg: Region, which: str, starts: list[Array], evals: int) -> Array | None:
+    """Local (Nelder-Mead) maximisation of the admissible value from the best points."""
+    from scipy.optimize import minimize
+
+    centres = _rho_c_centres if which == "c" else _rho_o_centres
+    best, best_w = -math.inf, None
+    uniq = {tuple(np.round(s[:3], 9)): s[:3] for s in starts[::-1]}
+    for x0 in list(uniq.values())[:4]:
+
+        def neg(x: Array) -> float:
+            v = centres(reg, np.asarray(x, float)[None])[0][0]
+            return -v if np.isfinite(v) else 1e300
+
+        res = minimize(neg, x0, method="Nelder-Mead", options={"maxfev": evals, "xatol": 1e-10})
+        val, wit = centres(reg, np.asarray(res.x, float)[None])
+        if val[0] > best:
+            best, best_w = float(val[0]), wit[0]
+    return best_w
 
 
 def _rows(lp: P.Loop, i: int) -> list:
@@ -220,7 +244,7 @@ def rho_o_objective(reg: Region) -> Callable[[Array, Array], tuple[Array, Array,
         c0 = P.vsub(lp.N0, P.path_at(p, xd).qd2)
         e2 = sqr(lp.e[0]) + sqr(lp.e[1])
         en = sqrt(e2)
-        lin = norm_2xk(([c0[0] / en] + _rows(lp, 0), [c0[1] / en] + _rows(lp, 1)))
+        lin = norm_2xk(([c0[0] / en, *_rows(lp, 0)], [c0[1] / en, *_rows(lp, 1)]))
         lam = P.mass_eig_min(p, tr.c2)
         return lin + quad_k * (p.branch * tr.s2) / lam * sqrt(R2 - e2)
 
@@ -234,7 +258,7 @@ def rho_o_objective(reg: Region) -> Callable[[Array, Array], tuple[Array, Array,
         e2 = sqr(lp.e[0]) + sqr(lp.e[1])
         en = sqrt(e2)
         r0, r1 = _rows(lp, 0), _rows(lp, 1)
-        naive = norm_2xk_upper(([c0[0] / en] + r0, [c0[1] / en] + r1))
+        naive = norm_2xk_upper(([c0[0] / en, *r0], [c0[1] / en, *r1]))
         # mean-value form on the hull of the box and of qd(T)
         tc = T.mid
         xc = P.xd_derivs(p, tc, 0)[0]
@@ -250,7 +274,7 @@ def rho_o_objective(reg: Region) -> Callable[[Array, Array], tuple[Array, Array,
         gd = P.g_term(p, T, P.trig_q(Dual.variable(H1, 0, 2), Dual.variable(H2, 1, 2)), xd)
         G = ((gd[0].grad[0], gd[0].grad[1]), (gd[1].grad[0], gd[1].grad[1]))
         C = P.madd(P.mscale(-1.0, P.mm(G, P.jinv(p, P.trig_q(H1, H2)))), P.k_matrix(p, tr))
-        mvf = norm_2xk_upper(([C[0][0], C[0][1]] + r0, [C[1][0], C[1][1]] + r1))
+        mvf = norm_2xk_upper(([C[0][0], C[0][1], *r0], [C[1][0], C[1][1], *r1]))
         lin = np.minimum(naive, mvf)
         lam = P.mass_eig_min(p, tr.c2)
         lam = Interval(np.where(lam.lo > 0, lam.lo, 0.0))
@@ -283,7 +307,7 @@ def _rho_o_centres(reg: Region, c: Array) -> tuple[Array, Array]:
     e2 = lc.e[0] ** 2 + lc.e[1] ** 2
     en = np.sqrt(e2)
     safe = np.where(en > 0, en, 1.0)
-    A = np.stack([np.stack([c0[i] / safe] + _rows(lc, i), -1) for i in range(2)], 1)  # (m, 2, 7)
+    A = np.stack([np.stack([c0[i] / safe, *_rows(lc, i)], -1) for i in range(2)], 1)  # (m, 2, 7)
     A = np.where(np.isfinite(A), A, 0.0)
     x = np.linalg.svd(A)[2][:, 0, :]
     x = np.where(x[:, :1] < 0, -x, x)
@@ -370,6 +394,7 @@ def bracket_rho(
     *,
     tol: float,
     max_boxes: int,
+    refine_evals: int = 300,
     progress: Progress | None = None,
 ) -> tuple[BBResult, float, dict[str, list[float]] | None]:
     """Branch-and-bound of rho_c (``which = "c"``) or rho_o (``"o"``) and the certified witness."""
@@ -381,5 +406,43 @@ def bracket_rho(
     )
     if res.witness is None:
         return res, 0.0, None
-    cert, state = (witness_rho_c if which == "c" else witness_rho_o)(reg, res.witness)
+    wfun = witness_rho_c if which == "c" else witness_rho_o
+    cert, state = wfun(reg, res.witness)
+    better = _refine(reg, which, [*res.starts, res.witness], refine_evals)
+    if better is not None:
+        c2, s2 = wfun(reg, better)
+        if c2 > cert:
+            cert, state = c2, s2
     return res, cert, state
+
+
+def initial_values(
+    p: P.Plant2, q0: Array, dq0: Array, qh0: Array, y0: Array, ko1: Array, ko3: Array
+) -> dict[str, tuple[float, float]]:
+    """Brackets of ``||z(0)||`` (35), ``zeta_P`` (47) and ``V(0)`` (53) from the initial state."""
+    a = p.alpha
+    iv = [tuple(_pt(float(x[i])) for i in range(2)) for x in (q0, dq0, qh0, y0, ko1, ko3)]
+    q, dq, qh, y, k1, k3 = iv
+    T = _pt(0.0)
+    xd = P.xd_derivs(p, T, 3)
+    tr = P.trig_q(*q)
+    e = P.vsub(xd[0], P.fk(p, tr))
+    w = P.mv(P.jinv(p, tr), (xd[1][0] + a * e[0], xd[1][1] + a * e[1]))
+    r = P.vsub(w, dq)
+    qt = P.vsub(q, qh)
+    dqh = tuple(y[i] + k1[i] * qt[i] + p.kc[i] * q[i] for i in range(2))  # (24)
+    s = tuple(dq[i] - dqh[i] + a * qt[i] for i in range(2))  # (36)
+    nd0 = P.path_at(p, xd).qd2
+    zeta_p = sum(
+        (k3[i] * Interval(qt[i].mig(), qt[i].mag()) - qt[i] * nd0[i] for i in range(1, 2)),
+        start=k3[0] * Interval(qt[0].mig(), qt[0].mag()) - qt[0] * nd0[0],
+    )  # (47)
+    Mr = P.mv(P.mass(p, tr), r)
+    v0 = 0.5 * (sqr(e[0]) + sqr(e[1]) + r[0] * Mr[0] + r[1] * Mr[1])
+    v0 = v0 + 0.5 * (sqr(qt[0]) + sqr(qt[1]) + sqr(s[0]) + sqr(s[1])) + zeta_p  # (53)
+    z = norm_iv((*e, *r, *qt, *s))
+    return {
+        "z0": (float(z.lo[0]), float(z.hi[0])),
+        "zeta_P": (float(zeta_p.lo[0]), float(zeta_p.hi[0])),
+        "V0": (float(v0.lo[0]), float(v0.hi[0])),
+    }

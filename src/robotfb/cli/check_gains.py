@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
@@ -28,16 +30,23 @@ def check_gains_cmd(
     kn: Annotated[
         float | None, typer.Option("--kn", help="Fix the damping constant kn of (58).")
     ] = None,
+    sigma_floor: Annotated[
+        float | None,
+        typer.Option(
+            "--sigma-floor",
+            help="Assumption 1's floor on sigma_min(J), m/rad (default: min at q(0), on the path).",
+        ),
+    ] = None,
+    effort: Annotated[
+        float, typer.Option("--effort", help="Scale of the branch-and-bound box budgets.")
+    ] = 1.0,
     samples: Annotated[
-        int, typer.Option("--samples", help="Random states for rho_o, rho_c.")
+        int, typer.Option("--samples", help="Random states (robots without certified bounds).")
     ] = 2000,
     seed: Annotated[int, typer.Option("--seed", help="Seed of the sampling.")] = 0,
     suggest: Annotated[
         bool,
-        typer.Option("--suggest", help="Search the smallest gains that satisfy all conditions."),
-    ] = False,
-    search_alpha: Annotated[
-        bool, typer.Option("--search-alpha", help="With --suggest: search alpha too.")
+        typer.Option("--suggest", help="Search the smallest gains that PASS the certified check."),
     ] = False,
     margin: Annotated[
         float, typer.Option("--margin", help="With --suggest: relative margin on every condition.")
@@ -46,37 +55,62 @@ def check_gains_cmd(
 ) -> None:
     """Check gains against Theorem 1's sufficient conditions (48), (51), (52), alpha > 1/(2 kn).
 
-    Exit code 0 when every condition holds, 1 when any fails, 2 for an invalid configuration.
+    Exit code 0 PASS (every condition holds with certified upper bounds), 1 FAIL (a condition
+    fails with certified lower bounds), 3 INCONCLUSIVE or NOT APPLICABLE, 2 invalid input.
     """
     with _user_errors():
-        from robotfb.analysis.conditions import check_gains, suggest_gains
-        from robotfb.report import gain_check_tables, to_json
+        import math
+        import warnings
+
+        import numpy as np
+
+        from robotfb.analysis.conditions import check_gains
+        from robotfb.analysis.suggest import suggest_gains
+        from robotfb.report import to_json
         from robotfb.sim.build import build
 
         if samples < 1:
             raise RobotfbError(f"--samples must be >= 1 (got {samples})")
-        if radius is not None and radius <= 0:
+        if radius is not None and not radius > 0:
             raise RobotfbError(f"--radius must be > 0 (got {radius})")
-        if kn is not None and kn <= 0:
-            raise RobotfbError(f"--kn must be > 0 (got {kn})")
-        if margin < 0:
-            raise RobotfbError(f"--margin must be >= 0 (got {margin})")
+        if kn is not None and not (kn > 0 and math.isfinite(kn)):
+            raise RobotfbError(f"--kn must be a finite number > 0 (got {kn})")
+        if not (0 <= margin <= 10):
+            raise RobotfbError(f"--margin must be between 0 and 10 (got {margin})")
+        if sigma_floor is not None and not (0 < sigma_floor < math.inf):
+            raise RobotfbError(f"--sigma-floor must be a finite number > 0 (got {sigma_floor})")
+        if not (0.01 <= effort <= 100):
+            raise RobotfbError(f"--effort must be between 0.01 and 100 (got {effort})")
         cfg, source = _load(config, lambda base: {})
-        setup = build(cfg, source)
-        try:
-            result = check_gains(setup, samples=samples, seed=seed, radius=radius, kn=kn)
-            sug = None
-            if suggest:
-                sug = suggest_gains(
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore", RuntimeWarning)  # e.g. Ko2 = alpha (Ko1 - alpha)
+            setup = build(cfg, source)  # overflowing for alpha = 1e300: refused below
+        with _progress(not json_out) as progress:
+            try:
+                result = check_gains(
                     setup,
-                    margin=margin,
-                    search_alpha=search_alpha,
                     samples=samples,
                     seed=seed,
                     radius=radius,
+                    kn=kn,
+                    sigma_floor=sigma_floor,
+                    effort=effort,
+                    progress=progress,
                 )
-        except ValueError as exc:
-            raise RobotfbError(f"{source or 'configuration'}: {exc}") from None
+                sug = None
+                if suggest:
+                    sug = suggest_gains(
+                        setup,
+                        margin=margin,
+                        radius=radius,
+                        sigma_floor=sigma_floor,
+                        effort=effort,
+                        samples=samples,
+                        seed=seed,
+                        progress=progress,
+                    )
+            except (ValueError, ZeroDivisionError, OverflowError, FloatingPointError) as exc:
+                raise RobotfbError(f"{source or 'configuration'}: check-gains: {exc}") from None
         if json_out:
             out = result.as_dict()
             if sug is not None:
@@ -90,18 +124,106 @@ def check_gains_cmd(
             typer.echo(to_json(out))
         else:
             con = _console()
-            for table in gain_check_tables(result):
+            for table in tables(result):
                 con.print(table)
-            verdict = (
-                "every condition holds"
-                if result.holds
-                else (
-                    "some conditions FAIL (they are sufficient, not necessary: "
-                    "simulate to see whether the gains still converge)"
-                )
-            )
-            con.print(f"verdict: {verdict}", markup=False)
+            con.print(verdict_line(result), markup=False)
             if sug is not None:
                 con.print(f"suggestion: {sug.note}", markup=False)
                 con.print(sug.toml(), markup=False)
-        raise typer.Exit(0 if result.holds else 1)
+        raise typer.Exit(result.exit_code)
+
+
+@contextmanager
+def _progress(show: bool) -> Iterator[Any]:
+    """A rich progress bar on stderr (a terminal only), one task per bracketed quantity."""
+    con = _console(stderr=True)
+    if not show or not con.is_terminal:
+        yield None
+        return
+    from rich.progress import Progress
+
+    with Progress(console=con, transient=True) as bar:
+        tasks: dict[str, Any] = {}
+
+        def update(label: str, done: int, total: int) -> None:
+            if label not in tasks:
+                tasks[label] = bar.add_task(f"bracketing {label}", total=total)
+            bar.update(tasks[label], completed=done, total=total)
+
+        yield update
+
+
+def verdict_line(c: Any) -> str:
+    """One line: the verdict and why."""
+    text = {
+        "pass": "PASS: every condition holds with the certified upper bounds",
+        "fail": "FAIL: a condition fails already with the "
+        + ("certified " if c.method == "certified" else "sampled ")
+        + "lower bounds (witness states below); the conditions are sufficient, not "
+        "necessary: simulate to see whether the gains still converge",
+        "inconclusive": "INCONCLUSIVE: the brackets straddle a condition",
+        "not applicable": "NOT APPLICABLE",
+    }[c.verdict]
+    if c.reasons:
+        text += " (" + "; ".join(c.reasons) + ")"
+    return f"verdict: {text}"
+
+
+def tables(c: Any) -> list[Any]:
+    """Rich tables of a :class:`~robotfb.analysis.conditions.GainCheck`."""
+    from rich.table import Table
+    from rich.text import Text
+
+    from robotfb.report import fmt
+
+    bt = Table(title=f"Bounds ({c.method})", header_style="bold")
+    for col in ("quantity", "lower", "upper", "how"):
+        bt.add_column(col, justify="right" if col in ("lower", "upper") else "left")
+    for name, b in c.bounds.items():
+        bt.add_row(Text(name), Text(fmt(b.lo)), Text(fmt(b.hi)), Text(b.how))
+    for k, v in c.region.items():
+        bt.add_row(Text(k), Text(fmt(v)), Text(""), Text("region"))
+    bt.add_row(Text("kn"), Text(fmt(c.kn)), Text(""), Text(c.kn_source))
+    iv = "none" if c.kn_interval is None else fmt(list(c.kn_interval))
+    bt.add_row(
+        Text("kn interval"), Text(iv), Text(""), Text("certified: (51), (52), alpha > 1/(2 kn)")
+    )
+    out = [bt]
+    if c.conditions:
+        ct = Table(title="Conditions of Theorem 1", header_style="bold")
+        for col in ("condition", "left side", "right side [lower, upper]", "status"):
+            ct.add_column(col, justify="left" if col in ("condition", "status") else "right")
+        colour = {"holds": "green", "fails": "red", "undecided": "yellow"}
+        for r in c.conditions:
+            ct.add_row(
+                Text(f"{r.name}: {r.equation}"),
+                Text(fmt(r.lhs)),
+                Text(fmt([r.rhs_lo, r.rhs_hi])),
+                Text(r.status, colour[r.status]),
+            )
+        out.append(ct)
+    if c.witnesses:
+        wt = Table(title="Witness states (attain the lower bounds)", header_style="bold")
+        for col in ("bound", "certified value", "t, q, r, qt, s"):
+            wt.add_column(col)
+        for k, w in c.witnesses.items():
+            st = w.get("state")
+            val = w.get("certified_value")
+            txt = (
+                "none found" if st is None else ", ".join(f"{n} = {fmt(v)}" for n, v in st.items())
+            )
+            wt.add_row(Text(k), Text("" if val is None else fmt(val)), Text(txt))
+        out.append(wt)
+    if c.sensitivity:
+        stt = Table(title="Sensitivity to the sigma floor (Assumption 1)", header_style="bold")
+        for col in ("sigma floor", "rho_c", "Kc needed above", "contains q(0)"):
+            stt.add_column(col)
+        for r in c.sensitivity:
+            stt.add_row(
+                Text(fmt(r["sigma_floor"])),
+                Text(fmt(r["rho_c"])),
+                Text(fmt(r["Kc_needed_above"])),
+                Text(str(r["contains_q0"])),
+            )
+        out.append(stt)
+    return out

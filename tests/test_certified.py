@@ -1,0 +1,182 @@
+"""Certified enclosures: intervals against dense sampling, the closed forms against the
+controller and plant code, branch-and-bound brackets against sampled values."""
+
+import math
+
+import numpy as np
+import pytest
+
+from robotfb.analysis import certified as C
+from robotfb.analysis import planar2_loop as P
+from robotfb.analysis.bnb import branch_and_bound
+from robotfb.analysis.check_region import plant2
+from robotfb.analysis.interval import Dual, Interval, norm_2xk_upper, sqr, sqrt
+from robotfb.analysis.sampled import loop_terms, state_from
+from robotfb.config import RunConfig
+from robotfb.sim.build import build
+
+
+@pytest.fixture(scope="module")
+def setup():
+    return build(RunConfig.model_validate({"gains": {"Kc": [10, 7]}}))
+
+
+@pytest.fixture(scope="module")
+def p(setup):
+    return plant2(setup, 1.0)
+
+
+def test_interval_ops_enclose_dense_samples():
+    rng = np.random.default_rng(0)
+    lo = rng.uniform(-4, 4, 200)
+    hi = lo + rng.uniform(0, 3, 200)
+    X = Interval(lo, hi)
+    Y = Interval(lo + 5, hi + 6)  # positive: a safe divisor
+    u = rng.uniform(size=(500, 1))
+    x = lo + u * (hi - lo)
+    y = lo + 5 + u[::-1] * (hi + 1 - lo)
+    exprs = [
+        (lambda a, b: a * b - a / b, lambda a, b: a * b - a / b),
+        (lambda a, b: P.sin(a) * P.cos(b) + sqr(a), lambda a, b: np.sin(a) * np.cos(b) + a * a),
+        (lambda a, b: sqrt(b) - 1.0 / b, lambda a, b: np.sqrt(b) - 1.0 / b),
+    ]
+    for fi, ff in exprs:
+        enc = fi(X, Y)
+        vals = ff(x, y)
+        assert np.all(vals >= enc.lo) and np.all(vals <= enc.hi)
+
+
+def test_trig_extrema_and_rounding_are_outward():
+    s = P.sin(Interval(np.array([1.0]), np.array([2.0])))
+    assert s.hi[0] == 1.0 and s.lo[0] < math.sin(1.0)
+    c = P.cos(Interval(np.array([3.0]), np.array([3.3])))
+    assert c.lo[0] == -1.0
+    third = Interval(1.0) / Interval(3.0)
+    assert third.lo[()] <= 1 / 3 <= third.hi[()] and third.lo[()] < third.hi[()]
+
+
+def test_dual_gradient_encloses_finite_differences():
+    f = lambda a, b: P.sin(a * b) / (2.0 + P.cos(a))
+    X = Dual.variable(Interval(np.array([0.3]), np.array([0.5])), 0, 2)
+    Y = Dual.variable(Interval(np.array([1.0]), np.array([1.2])), 1, 2)
+    d = f(X, Y)
+    h = 1e-6
+    for a in np.linspace(0.3, 0.5, 5):
+        for b in np.linspace(1.0, 1.2, 5):
+            ga = (f(a + h, b) - f(a - h, b)) / (2 * h)
+            gb = (f(a, b + h) - f(a, b - h)) / (2 * h)
+            assert d.grad[0].lo[0] - 1e-8 <= ga <= d.grad[0].hi[0] + 1e-8
+            assert d.grad[1].lo[0] - 1e-8 <= gb <= d.grad[1].hi[0] + 1e-8
+
+
+def test_closed_forms_match_the_controller_and_plant(setup, p):
+    """Omega2 = B qt' and Nb = c0 + L v - M^-1 Vm(r) r, against loop_terms at random states."""
+    rng = np.random.default_rng(1)
+    for _ in range(5):
+        t = rng.uniform(0, 60)
+        q = rng.uniform(-2, 2, 2)
+        if math.sin(q[1]) < 0.2:
+            q[1] = 1.0
+        r, qt, s = rng.normal(size=(3, 2))
+        st = state_from(setup, t, q, r, qt, s)
+        N, om = loop_terms(setup, st)
+        tr = P.trig_q(q[0], q[1])
+        lp = P.loop_at(p, t, tr)
+        np.testing.assert_allclose(P.mv(lp.B, s - p.alpha * qt), om, rtol=1e-10, atol=1e-12)
+        lin = [P.mv(lp.Lr, r), P.mv(lp.Lqt, qt), P.mv(lp.Ls, s)]
+        quad = P.nb_quadratic(p, tr, lp.Minv, r)
+        Nm = [lp.N0[i] + sum(x[i] for x in lin) - quad[i] for i in range(2)]
+        np.testing.assert_allclose(Nm, N, rtol=1e-10, atol=1e-10)
+
+
+def test_path_closed_form_matches_ik_and_differential_kinematics(setup, p):
+    from robotfb.analysis.desired import joint_derivatives
+
+    for t in (0.0, 7.3, 41.0):
+        xd = setup.trajectory.derivatives(t, 3)
+        qd = setup.model.inverse_kinematics(xd[0], setup.q0)
+        want = joint_derivatives(setup.model, qd, xd[1], xd[2], xd[3])
+        pa = P.path_at(p, P.xd_derivs(p, t, 3))
+        for got, ref in zip((pa.qd1, pa.qd2, pa.qd3), want, strict=True):
+            np.testing.assert_allclose(got, ref, rtol=1e-6, atol=1e-12)
+        np.testing.assert_allclose([pa.tr.c2, pa.tr.s2], [math.cos(qd[1]), math.sin(qd[1])])
+
+
+def test_box_enclosures_contain_sampled_values(p):
+    """B, N0 over (t, q) boxes contain the values at dense points of the boxes."""
+    rng = np.random.default_rng(2)
+    lo = np.array([[3.0, -1.0, 0.8], [20.0, 2.0, 2.0]])
+    hi = lo + np.array([[0.5, 0.05, 0.05], [2.0, 0.2, 0.1]])
+    T, Q1, Q2 = (Interval(lo[:, k], hi[:, k]) for k in range(3))
+    enc = P.loop_at(p, T, P.trig_q(Q1, Q2))
+    for b in range(2):
+        u = rng.uniform(size=(400, 3))
+        x = lo[b] + u * (hi[b] - lo[b])
+        pt = P.loop_at(p, x[:, 0], P.trig_q(x[:, 1], x[:, 2]))
+        for i in range(2):
+            for j in range(2):
+                assert np.all(pt.B[i][j] >= enc.B[i][j].lo[b])
+                assert np.all(pt.B[i][j] <= enc.B[i][j].hi[b])
+            assert np.all(pt.N0[i] >= enc.N0[i].lo[b]) and np.all(pt.N0[i] <= enc.N0[i].hi[b])
+
+
+def test_lambda_min_mass_exact_value(p):
+    lo, hi, q2 = C.lambda_min_mass(p)
+    p1, p2, p3 = p.p1, p.p2, p.p3
+    m11, m12 = p2 + p3 + 2 * p1, p2 + p1  # q2 = 0
+    exact = 0.5 * (m11 + p2) - math.sqrt(0.25 * (m11 - p2) ** 2 + m12**2)
+    assert q2 == 0.0 and lo <= exact <= hi and hi - exact < 1e-12
+    assert exact == pytest.approx(0.1127544, abs=1e-7)
+
+
+def test_norm_bound_is_an_upper_bound():
+    rng = np.random.default_rng(3)
+    A = rng.normal(size=(2, 5))
+    ub = norm_2xk_upper(([Interval(x) for x in A[0]], [Interval(x) for x in A[1]]))
+    assert ub[()] >= np.linalg.norm(A, 2) >= ub[()] * (1 - 1e-12)
+
+
+def test_branch_and_bound_brackets_a_known_maximum():
+    """sup of sin(x) cos(y) over [0, 3]^2 is 1 at (pi/2, 0)."""
+
+    def fn(lo, hi):
+        X, Y = Interval(lo[:, 0], hi[:, 0]), Interval(lo[:, 1], hi[:, 1])
+        c = 0.5 * (lo + hi)
+        return (P.sin(X) * P.cos(Y)).hi, np.sin(c[:, 0]) * np.cos(c[:, 1]), c
+
+    res = branch_and_bound(
+        fn, np.array([[0.0, 0.0]]), np.array([[3.0, 3.0]]), np.ones(2), tol=1e-4, max_boxes=20000
+    )
+    assert res.lower <= 1.0 <= res.upper and res.upper - res.lower < 2e-4
+
+
+def test_rho_c_bracket_contains_sampled_ratios(p):
+    """Small region budget: the upper end bounds every sampled ratio, the witness is admissible."""
+    period = C.common_period(p.omega)
+    floor = 0.2
+    reg = C.Region(p, period, floor, (1.0, 1.0 + 1e-12), C.q2_domain(p, floor), C.kappa_bound())
+    res, cert, state = C.bracket_rho(reg, "c", tol=1e-2, max_boxes=20000)
+    assert 0 < cert <= res.upper
+    rng = np.random.default_rng(4)
+    t = rng.uniform(0, period, 3000)
+    q1 = rng.uniform(-math.pi, math.pi, 3000)
+    q2 = rng.uniform(*reg.q2_domain, 3000)
+    tr = P.trig_q(q1, q2)
+    lp = P.loop_at(p, t, tr)
+    ok = P.sigma_min_J(p, tr.c2) >= floor
+    e2 = lp.e[0] ** 2 + lp.e[1] ** 2
+    ok &= e2 < 1.0
+    B = np.stack([np.stack(lp.B[0], -1), np.stack(lp.B[1], -1)], 1)
+    vals = (
+        math.sqrt(1 + p.alpha**2)
+        * np.linalg.norm(B, 2, axis=(1, 2))
+        * np.sqrt(np.maximum(1 - e2, 0.0))
+    )
+    assert vals[ok].max() <= res.upper
+    assert state is not None and np.hypot(*state["qt"]) > 0
+
+
+def test_common_period():
+    assert C.common_period((0.1, 0.2)) == pytest.approx(2 * math.pi / 0.1)
+    assert C.common_period((0.3, 0.2)) == pytest.approx(2 * math.pi / 0.1)
+    assert C.common_period((1.0, math.sqrt(2))) is None
