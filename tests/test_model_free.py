@@ -4,15 +4,14 @@ import numpy as np
 import pytest
 
 from robotfb.control.gains import Gains
-from robotfb.control.task_space import TaskContext
+from robotfb.observers.base import observer_input
 from robotfb.observers.model_free import ModelFreeObserver
 
 GAINS = Gains.create(2, alpha=1.0, Ko1=[40.0, 30.0], Ko3=[5.0, 4.0], Kc=[10.0, 8.0])
 
 
 def ctx_with(w):
-    z = np.zeros(2)
-    return TaskContext(0.0, z, np.eye(2), z, z, z, z, np.asarray(w, float))
+    return np.asarray(w, float)
 
 
 def test_rhs_equals_equations_by_hand():
@@ -34,7 +33,7 @@ def test_step_output_is_eq24_at_the_sample(mode):
     obs = ModelFreeObserver(2, 1e-3, GAINS, discretization=mode)
     state = np.array([0.1, -0.2, 0.3, 0.05])
     q = np.array([0.4, 0.35])
-    _, qh, qh_dot = obs.step(state, q, ctx_with([0.0, 0.0]))
+    _, qh, qh_dot = obs.step(state, observer_input(q, ctx_with([0.0, 0.0])))
     np.testing.assert_allclose(qh, [0.1, -0.2])
     np.testing.assert_allclose(qh_dot, [0.3 + 40 * 0.3 + 10 * 0.4, 0.05 + 30 * 0.55 + 8 * 0.35])
 
@@ -47,7 +46,9 @@ def test_step_is_consistent_with_rhs(mode):
     ref = np.concatenate(ModelFreeObserver(2, 1e-3, GAINS).rhs(state, q, c))
     errs = []
     for dt in (1e-3, 1e-4):
-        nxt, _, _ = ModelFreeObserver(2, dt, GAINS, discretization=mode).step(state, q, c)
+        nxt, _, _ = ModelFreeObserver(2, dt, GAINS, discretization=mode).step(
+            state, observer_input(q, c)
+        )
         errs.append(np.abs((nxt - state) / dt - ref).max())
     assert errs[1] < 0.1
     assert errs[1] < errs[0] / 5 or errs[1] < 1e-9  # euler matches rhs exactly
@@ -60,7 +61,7 @@ def test_implicit_sign_inside_boundary_predicts_zero_error():
     q = np.array([0.4, 0.35])
     qh = q - np.array([1e-7, -2e-7])
     state = np.concatenate([qh, np.array([-3.0, -2.0])])
-    nxt, _, qh_dot = obs.step(state, q, ctx_with([0.1, 0.2]))
+    nxt, _, qh_dot = obs.step(state, observer_input(q, ctx_with([0.1, 0.2])))
     predicted_q = q + dt * qh_dot
     np.testing.assert_allclose(predicted_q - nxt[:2], 0.0, atol=1e-18)
 
@@ -81,7 +82,7 @@ def test_constant_velocity_is_estimated_without_lag(mode, gains):
     state = obs.init(np.zeros(2), np.zeros(2), np.zeros(2))
     c = ctx_with(v)
     for k in range(20000):
-        state, _, qh_dot = obs.step(state, v * k * dt, c)
+        state, _, qh_dot = obs.step(state, observer_input(v * k * dt, c))
     np.testing.assert_allclose(qh_dot, v, atol=1e-9)
 
 
@@ -91,7 +92,7 @@ def test_explicit_sign_chatters():
     state = obs.init(np.zeros(2), np.zeros(2), np.zeros(2))
     errs = []
     for k in range(20000):
-        state, _, qh_dot = obs.step(state, v * k * dt, ctx_with(v))
+        state, _, qh_dot = obs.step(state, observer_input(v * k * dt, ctx_with(v)))
         errs.append(qh_dot - v)
     tail = np.array(errs[-2000:])
     assert np.abs(tail).max() > 1e-2  # limit cycle of a sampled relay
@@ -104,7 +105,7 @@ def test_zoh_has_the_documented_lag():
     obs = ModelFreeObserver(2, dt, NO_SGN, discretization="zoh")
     state = obs.init(np.zeros(2), np.zeros(2), np.zeros(2))
     for k in range(20000):
-        state, _, qh_dot = obs.step(state, v * k * dt, ctx_with(v))
+        state, _, qh_dot = obs.step(state, observer_input(v * k * dt, ctx_with(v)))
     np.testing.assert_allclose(qh_dot - v, (NO_SGN.Ko1 + NO_SGN.Kc) * v * dt / 2, rtol=0.02)
 
 
@@ -114,5 +115,7 @@ def test_zoh_matrices_are_the_exact_exponential():
     dt = 2e-3
     obs = ModelFreeObserver(2, dt, GAINS, discretization="zoh")
     A = np.block([[-np.diag(GAINS.Ko1), np.eye(2)], [-np.diag(GAINS.Ko2 + 1), np.zeros((2, 2))]])
-    np.testing.assert_allclose(obs._Ad, expm(A * dt), rtol=1e-12)
-    np.testing.assert_allclose(obs._Bd, np.linalg.solve(A, obs._Ad - np.eye(4)), atol=1e-12)
+    np.testing.assert_allclose(obs.params.Ad, expm(A * dt), rtol=1e-12)
+    np.testing.assert_allclose(
+        obs.params.Bd, np.linalg.solve(A, obs.params.Ad - np.eye(4)), atol=1e-12
+    )

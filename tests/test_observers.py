@@ -8,7 +8,7 @@ import pytest
 
 from robotfb import registry
 from robotfb.control.gains import Gains
-from robotfb.control.task_space import TaskContext
+from robotfb.observers.base import observer_input
 from robotfb.observers.dirty_derivative import DirtyDerivativeObserver
 from robotfb.observers.high_gain import HighGainObserver
 from robotfb.observers.kalman import KalmanObserver, discrete_model, steady_state_gain
@@ -22,7 +22,7 @@ Z1 = np.zeros(1)
 
 
 def ctx(w=Z1, true_dq=None):
-    return TaskContext(0.0, Z1, np.eye(1), Z1, Z1, Z1, Z1, np.asarray(w, float), None, true_dq)
+    return {"w": np.asarray(w, float), "dq_true": true_dq}
 
 
 def run_on(obs, signal, deriv, T=20.0, sensor=None, w_is_true=False, settle=10.0, dt=DT):
@@ -34,7 +34,7 @@ def run_on(obs, signal, deriv, T=20.0, sensor=None, w_is_true=False, settle=10.0
         t = k * dt
         qm = sensor.read(np.array([signal(t)]))
         c = ctx(w=[deriv(t)] if w_is_true else Z1, true_dq=np.array([deriv(t)]))
-        st, _, v = obs.step(st, qm, c)
+        st, _, v = obs.step(st, observer_input(qm, **c))
         if t >= settle:
             errs.append(v[0] - deriv(t))
     return np.array(errs)
@@ -75,7 +75,7 @@ def test_dirty_derivative_matches_its_exact_frequency_response(b):
     worst = 0.0
     for k in range(20000):
         t = k * DT
-        st, qh, v = obs.step(st, np.array([math.sin(t)]), ctx())
+        st, qh, v = obs.step(st, observer_input(np.array([math.sin(t)]), **ctx()))
         if t > 5:
             expected = (H * np.exp(1j * t) / 1j).real  # input sin t = Im e^{jt} = Re(e^{jt}/j)
             worst = max(worst, abs(v[0] - expected))
@@ -152,7 +152,7 @@ def test_kalman_measurement_noise_from_encoder():
 def test_exact_returns_true_velocity():
     obs = registry.observers.load("exact")(1, DT, G1)
     st = obs.init(Z1, Z1, Z1)
-    _, qh, v = obs.step(st, np.array([0.3]), ctx(true_dq=np.array([1.25])))
+    _, qh, v = obs.step(st, observer_input(np.array([0.3]), **ctx(true_dq=np.array([1.25]))))
     assert qh[0] == 0.3 and v[0] == 1.25
 
 
@@ -178,20 +178,9 @@ def test_conformance(name):
         st = obs.init(qs[0], np.zeros(n), np.zeros(n))
         seq = []
         for q in qs:
-            c = TaskContext(
-                0.0,
-                np.zeros(n),
-                np.eye(n),
-                np.zeros(n),
-                np.zeros(n),
-                np.zeros(n),
-                np.zeros(n),
-                np.full(n, 0.01),
-                np.zeros(n),
-                np.full(n, 0.01),
-            )
+            c = observer_input(q, np.full(n, 0.01), np.zeros(n), np.full(n, 0.01), np.zeros(n))
             before = st.copy()
-            nxt, qh, v = obs.step(st, q, c)
+            nxt, qh, v = obs.step(st, c)
             np.testing.assert_array_equal(st, before)  # the state passed in is not modified
             assert qh.shape == (n,) and v.shape == (n,) and nxt.shape == st.shape
             assert np.all(np.isfinite(qh)) and np.all(np.isfinite(v))

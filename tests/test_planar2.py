@@ -98,8 +98,11 @@ def test_forward_dynamics_against_generic_solve(robot):
 
 
 def test_energy_balance(robot):
-    """Kinetic + potential energy change equals the work of tau minus friction losses (RK4)."""
-    from robotfb.sim.integrators import rk4
+    """Kinetic + potential energy change equals the work of tau minus friction losses (the RK4
+    kernel over the planar2 family kernels)."""
+    from robotfb.sim.integrators import integrator_work, rk4
+
+    fam, P, W, S = robot.kernels, robot.params, robot.work(), integrator_work(2)
 
     U = lambda q: 22.344 * math.sin(q[0]) + 5.88 * math.sin(q[0] + q[1])
     E = lambda q, v: 0.5 * v @ robot.mass(q) @ v + U(q)
@@ -109,7 +112,8 @@ def test_energy_balance(robot):
     e0 = E(q, v)
     for _ in range(5000):
         p0 = (tau - robot.Fd @ v) @ v
-        q1, v1 = rk4(robot.forward_dynamics, q, v, tau, h)
+        q1, v1 = q.copy(), v.copy()
+        assert rk4(fam, P, W, q1, v1, tau, h, S)
         p1 = (tau - robot.Fd @ v1) @ v1
         work += 0.5 * h * (p0 + p1)  # trapezoid of the power
         q, v = q1, v1
@@ -131,3 +135,51 @@ def test_small_lapack_helpers_match_numpy():
     np.testing.assert_allclose(singular_values(A), np.linalg.svd(A, compute_uv=False), rtol=1e-12)
     with pytest.raises(np.linalg.LinAlgError):
         solve_small(np.zeros((3, 3)), np.ones(3))
+
+
+def test_rk4_stage_rotation_equals_libm():
+    """The planar2 RK4 stages rotate the sample's sin/cos by their offsets: within 2.5e-16 of
+    libm at ``a + d`` for the polynomial range |d| <= 0.01, and libm itself beyond it."""
+    from robotfb.robots.planar2 import _rotate
+
+    rng = np.random.default_rng(3)
+    worst = 0.0
+    for _ in range(2000):
+        a = rng.uniform(-10, 10)
+        for d in (rng.uniform(-0.01, 0.01), rng.uniform(-1e-6, 1e-6), 0.0, 0.01, -0.01):
+            d = (a + d) - a  # an offset with a + d exact, so libm's argument is the true angle
+            c, s = _rotate(a, math.cos(a), math.sin(a), d)
+            worst = max(worst, abs(c - math.cos(a + d)), abs(s - math.sin(a + d)))
+    assert worst < 2.5e-16
+    a, d = 0.7, 0.3
+    assert _rotate(a, math.cos(a), math.sin(a), d) == (math.cos(a + d), math.sin(a + d))
+
+
+def test_family_kernels_equal_the_model(robot):
+    """The planar2 family kernels against the Python model (60)-(63) at random states, and
+    the stage acceleration (rotated trigonometry) against libm."""
+    from robotfb.robots import planar2 as p2
+
+    rng = np.random.default_rng(7)
+    fam, P, W = robot.kernels, robot.params, robot.work()
+    for _ in range(20):
+        q, v, w, tau = (rng.uniform(-2, 2, 2) for _ in range(4))
+        dq = rng.uniform(-0.01, 0.01, 2)
+        fam.prepare(P, W, q)
+        x, e, J, M = np.zeros(2), np.zeros(2), np.zeros((2, 2)), np.zeros((2, 2))
+        fam.task(P, W, np.zeros(2), x, e)
+        fam.jacobian(P, W, J)
+        fam.mass(P, W, M)
+        xr, Jr = robot.kinematics(q)
+        np.testing.assert_allclose(x, xr, atol=1e-15)
+        np.testing.assert_allclose(J, Jr, atol=1e-15)
+        np.testing.assert_allclose(M, robot.mass(q), atol=1e-15)
+        out = np.zeros(2)
+        fam.jdot_w(P, W, v, w, out)
+        np.testing.assert_allclose(out, robot.jacobian_dot(q, v) @ w, atol=1e-14)
+        fam.bias(P, W, v, w, out)
+        np.testing.assert_allclose(out, robot.coriolis(q, v) @ w + robot.gravity(q), atol=1e-13)
+        assert fam.accel(P, W, q, dq, v, tau, out)
+        np.testing.assert_allclose(out, robot.forward_dynamics(q + dq, v, tau), rtol=1e-13)
+        assert p2.solve(P, W, J, tau.copy(), out)
+        np.testing.assert_allclose(J @ out, tau, rtol=1e-12)

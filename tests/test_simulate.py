@@ -89,12 +89,18 @@ def test_singular_on_the_way():
     assert not r.completed
     assert "Jacobian near singular" in r.stop_cause
     assert r.stop_time == pytest.approx(1.868)
-    # with the model-free observer the run also ends, though the instant depends on rounding
-    # once the arm nears the singularity (see test_fast)
-    r2 = simulate(
-        {"trajectory": {"name": "paper", "center": [0.0, 1.05]}, "simulation": {"duration": 20}}
+    # with the model-free observer the outcome near the singularity depends on rounding (the
+    # boundary-layer effect): the two engines, the same arithmetic, take the same one
+    cfg = {"trajectory": {"name": "paper", "center": [0.0, 1.05]}, "simulation": {"duration": 20}}
+    r2 = simulate(cfg)
+    cfg["simulation"]["engine"] = "reference"
+    r3 = simulate(cfg)
+    assert (r2.completed, r2.stop_time, r2.stop_cause) == (
+        r3.completed,
+        r3.stop_time,
+        r3.stop_cause,
     )
-    assert not r2.completed and 1.0 < r2.stop_time < 20
+    np.testing.assert_array_equal(r2.e, r3.e)
 
 
 def test_record_every_decimates():
@@ -116,13 +122,15 @@ def test_substeps_change_little():
     assert np.abs(a.e - b.e).max() < 1e-4
 
 
-def test_progress_callback():
-    seen = []
-    simulate({"simulation": {"duration": 0.5, "engine": "reference"}}, progress=seen.append)
-    assert seen[0] == 0.0 and seen[-1] == 1.0 and len(seen) > 10
-    seen = []
-    simulate({"simulation": {"duration": 0.5}}, progress=seen.append)  # compiled: one call
-    assert seen == [0.0, 1.0]
+def test_progress_callback(monkeypatch):
+    from robotfb.sim import driver
+
+    monkeypatch.setattr(driver, "chunk_rows", lambda rate, left: min(left, 50))
+    for eng in ("reference", "auto"):
+        seen = []
+        simulate({"simulation": {"duration": 0.5, "engine": eng}}, progress=seen.append)
+        assert seen[0] == 0.0 and seen[-1] == 1.0 and len(seen) > 10  # once per chunk
+        assert seen == sorted(seen)
 
 
 def test_settings_record_the_reconstructions(paper_run):

@@ -16,8 +16,9 @@ import pinocchio as pin
 import pytest
 
 from robotfb.robots import tree as T
+from robotfb.robots import tree_family as TF
 from robotfb.robots.urdf import UrdfRobot
-from test_fast import assert_agree, both  # tests/ is on sys.path
+from test_driver import assert_agree, both  # tests/ is on sys.path
 
 PLANAR_OPTS = {  # examples/planar2.urdf as the paper's robot
     "path": str(Path(__file__).parent.parent / "examples" / "planar2.urdf"),
@@ -110,7 +111,7 @@ def test_the_test_arm_has_what_it_should(arm_path):
     assert "JointModelRevoluteUnaligned" in kinds and "JointModelPrismaticUnaligned" in kinds
     assert len(set(r.model.parents[1:])) < r.n  # a branch: some link has two children
     assert r.n == 8 and r.redundant
-    assert T.unsupported_model(r) is None
+    assert TF.unsupported_model(r) is None
 
 
 class Kernels:
@@ -119,8 +120,8 @@ class Kernels:
     def __init__(self, robot, q, v, w, tau):
         tr = T.tree_of(robot)
         n = robot.n
-        wk = T.Work(n)
-        R, p, S, IC, CC, V, W, A, F = wk.arrays()
+        wk = TF.work_of(TF.params_of(robot))
+        R, p, S, IC, CC, V, W, A, F = wk.R, wk.p, wk.S, wk.IC, wk.CC, wk.V, wk.Wv, wk.A, wk.F
         T.fk(tr.TI, tr.TF, q, R, p, S)
         self.Re, self.pe = np.zeros((3, 3)), np.zeros(3)
         T.frame_pose(tr.TG, tr.TK, R, p, self.Re, self.pe)
@@ -215,10 +216,10 @@ def test_log3_exp3(angle):
         axis = rng.normal(size=3)
         r = angle * axis / np.linalg.norm(axis)
         R = np.zeros((3, 3))
-        T.exp3(r, R)
+        TF.exp3(r, R)
         np.testing.assert_allclose(R, pin.exp3(r), atol=1e-15)
         out = np.zeros(3)
-        T.log3(pin.exp3(r), out)
+        TF.log3(pin.exp3(r), out)
         if angle == math.pi:  # both signs are the log
             assert min(np.abs(out - r).max(), np.abs(out + r).max()) < 1e-12
         else:
@@ -234,8 +235,8 @@ def test_unsupported_models_are_named():
         def mass(self, q):
             return super().mass(q)
 
-    assert "is not a URDF robot" in T.unsupported_model(Planar2())
-    assert T.unsupported_model(Custom(**PLANAR_OPTS)) == "Custom overrides mass"
+    assert "is not a URDF robot" in TF.unsupported_model(Planar2())
+    assert TF.unsupported_model(Custom(**PLANAR_OPTS)) == "Custom overrides mass"
 
 
 # ----------------------------------------------------------------------------------------------
@@ -297,7 +298,7 @@ def test_singularity_rule_equals_the_svd_rule(m, n):
     """The compiled loop's stop rule (a Cholesky bound first, LAPACK's SVD when the bound does
     not decide) takes the reference rule's decision ``sigma_min <= sigma_max / max_cond`` on
     Jacobians whose condition number straddles the threshold."""
-    from robotfb.sim.fast import _near_singular
+    from robotfb.robots.tree_family import singular_test as _near_singular
 
     rng = np.random.default_rng(m * 10 + n)
     max_cond = 1e4

@@ -100,11 +100,14 @@ def test_compiled_loop_equals_the_pinocchio_loop(name):
     """The default engine runs a stock robot on the compiled tree kernels; the reference engine
     calls Pinocchio. Same algorithm, same inputs: they agree to 1e-9 of each series' scale
     (kalman observer: the implicit model-free one amplifies rounding inside its boundary layer,
-    see tests/test_fast.py)."""
+    see tests/test_driver.py)."""
     cfg = {"robot": {"name": name}, "observer": {"name": "kalman"}, "simulation": {"duration": 1}}
     a = simulate(cfg)
     b = simulate({**cfg, "simulation": {"duration": 1, "engine": "reference"}})
-    assert a.settings["engine"] == "fast (compiled)" and b.settings["engine"] == "reference (numpy)"
+    assert (
+        a.settings["engine"] == "fast (compiled)"
+        and b.settings["engine"] == "reference (Python loop)"
+    )
     for k in ("q", "dq", "qh", "dqh", "x", "e", "tau"):
         x, y = getattr(a, k), getattr(b, k)
         assert np.abs(x - y).max() <= 1e-9 * max(1.0, float(np.abs(y).max())), k

@@ -6,6 +6,7 @@ RMS values are over samples (uniform sampling).
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -16,6 +17,59 @@ if TYPE_CHECKING:  # pragma: no cover
 
 def _rms(a: np.ndarray) -> float:
     return float(np.sqrt(np.mean(a**2))) if a.size else float("nan")
+
+
+_TRANSIENT = 10.0  # robotfb.sim.online.TRANSIENT
+
+
+def _from_online(res: SimResult, tail: float) -> dict[str, Any]:
+    """The metrics from the driver's online accumulators (every sample counted); the tail
+    window starts at the first recorded sample inside it."""
+    o = res.online
+    assert o is not None
+    cnt = int(o["count"])
+    if cnt == 0:
+        return {
+            "samples": 0,
+            "completed": res.completed,
+            "stop_time": res.stop_time,
+            "stop_cause": res.stop_cause,
+        }
+    t_end = o["t_last"]
+    j0 = int(np.searchsorted(res.t, t_end - tail, side="left"))
+    if res.e2_cumulative is not None and j0 < res.t.size:
+        e2_j0 = float(np.sum(res.e[j0] ** 2))
+        tail_sum = o["sum_e2"] - (float(res.e2_cumulative[j0]) - e2_j0)
+        tail_n = cnt - int(res.k_recorded[j0])  # type: ignore[index]
+        rms_tail = math.sqrt(max(tail_sum, 0.0) / tail_n)
+    else:
+        rms_tail = float("nan")
+
+    def rms(s: float, c: float) -> float:
+        return math.sqrt(s / c) if c > 0 else float("nan")
+
+    return {
+        "samples": cnt,
+        "simulated_time": t_end,
+        "max_abs_e": o["max_e"],
+        "final_abs_e": o["final_e"],
+        "rms_abs_e_tail": rms_tail,
+        "tail_window": float(tail),
+        "max_abs_qt": o["max_qt"],
+        "final_abs_qt": o["final_qt"],
+        "rms_velocity_error": rms(o["sum_ve2"], cnt),
+        "max_velocity_error": o["max_ve"],
+        "rms_abs_e_transient": rms(o["sum_e2_tr"], o["n_tr"]),
+        "rms_abs_e_rest": rms(o["sum_e2_rest"], o["n_rest"]),
+        "tau_tv_per_s": o["tv"] / t_end if t_end > 0 else 0.0,
+        "max_abs_tau": o["max_tau"],
+        "rms_tau": rms(o["sum_tau2"], cnt),
+        "wall_time": float(res.wall_time),
+        "real_time_factor": float(t_end / res.wall_time) if res.wall_time > 0 else float("nan"),
+        "completed": bool(res.completed),
+        "stop_time": res.stop_time,
+        "stop_cause": res.stop_cause,
+    }
 
 
 def compute_metrics(res: SimResult, tail: float = 10.0, transient: float = 10.0) -> dict[str, Any]:
@@ -42,6 +96,8 @@ def compute_metrics(res: SimResult, tail: float = 10.0, transient: float = 10.0)
         second, a chattering measure),
         ``wall_time`` (s), ``real_time_factor`` and the run's status.
     """
+    if res.online is not None and tail == 10.0 and transient == _TRANSIENT:
+        return _from_online(res, tail)
     if res.t.size == 0:
         return {
             "samples": 0,

@@ -13,17 +13,72 @@ estimated joint velocity applied to ``xd' + alpha e`` (the form the derivation (
 see ``paper/EQUATIONS.md``). Combining the first two terms of Omega1::
 
     M J^{-1} (xd'' + alpha xd' - Jdot(q, qh') w) - alpha M qh'.
+
+The law is written once, as the kernels :func:`task_context` and :func:`torque` over a robot
+family's kernels (:data:`robotfb.kernels.Family`); :class:`TaskSpaceController` calls them (on
+the robot's compiled kernels, or interpreted over the Python methods of a robot without any).
 """
 
 from __future__ import annotations
 
+from collections import namedtuple
 from dataclasses import dataclass
 
 import numpy as np
 
 from robotfb.control.gains import Array, Gains
+from robotfb.kernels import has_kernels, kernel
 from robotfb.robots.base import Robot
 from robotfb.trajectories.base import Trajectory
+
+#: The controller's scratch: ``J`` (m, n), ``x, e, b`` (m), ``w`` (n), ``jd, rhs`` (m), ``a``
+#: (n), ``M`` (n, n), ``cw, fq`` (n).
+ControlWork = namedtuple("ControlWork", "J x e b w jd rhs a M cw fq")
+
+
+def control_work(n: int, m: int) -> ControlWork:
+    """Scratch of the controller kernels for n joints and m task coordinates."""
+    z = np.zeros
+    return ControlWork(z((m, n)), z(m), z(m), z(m), z(n), z(m), z(m), z(n), z((n, n)), z(n), z(n))
+
+
+@kernel(inline="always")
+def task_context(fam, P, W, q, xd, xd1, alpha, max_cond, C, info):
+    """The task quantities at the reading ``q`` into ``C``: x, e (23), J and ``w = J^{-1}(xd' +
+    alpha e)`` (28). False when J is near singular (``sigma_min <= sigma_max / max_cond``;
+    ``info[0:2]`` = cond(J), sigma_min) or exactly singular."""
+    fam.prepare(P, W, q)
+    fam.jacobian(P, W, C.J)
+    if fam.near_singular(P, W, C.J, max_cond, info):
+        return False
+    fam.task(P, W, xd, C.x, C.e)
+    for r in range(C.b.size):
+        C.b[r] = xd1[r] + alpha * C.e[r]
+    return fam.solve(P, W, C.J, C.b, C.w)  # (28)
+
+
+@kernel(inline="always")
+def torque(fam, P, W, alpha, Kc, xd1, xd2, q, qh, qhd, C, tau):
+    """The torque (37) into ``tau`` from the context ``C`` of :func:`task_context` at ``q``,
+    the estimates ``qh``, ``qhd``; False when J is exactly singular."""
+    n = q.size
+    fam.jdot_w(P, W, qhd, C.w, C.jd)
+    for r in range(C.rhs.size):
+        C.rhs[r] = xd2[r] + alpha * xd1[r] - C.jd[r]
+    ok = fam.solve(P, W, C.J, C.rhs, C.a)  # J^{-1}(xd'' + alpha xd' - Jdot(q, qh') w)
+    fam.mass(P, W, C.M)
+    fam.bias(P, W, qhd, C.w, C.cw)  # Vm(q, qh') w + G
+    fam.friction(P, qhd, C.fq)  # Fd qh'
+    for i in range(n):
+        u = 0.0
+        for c in range(n):
+            u += C.M[i, c] * (C.a[c] - alpha * qhd[c])
+        jte = 0.0
+        for r in range(C.e.size):
+            jte += C.J[r, i] * C.e[r]
+        om = u + C.cw[i] + C.fq[i]  # Omega1 (32)
+        tau[i] = om + Kc[i] * (C.w[i] - qhd[i] + alpha * (q[i] - qh[i])) + jte  # (37)
+    return ok
 
 
 @dataclass(frozen=True, slots=True)
@@ -43,11 +98,6 @@ class TaskContext:
     w : ndarray
         ``J^{-1}(xd' + alpha e)``, rad/s: the desired joint velocity of (28); the paper's
         observer (25) uses it too.
-    tau_prev : ndarray or None
-        The torque applied over the previous sample, N m (for model-based observer terms).
-    true_dq : ndarray or None
-        The plant's true joint velocity, rad/s: known only to the simulator, read only by the
-        ``exact`` reference observer.
     """
 
     t: float
@@ -58,8 +108,6 @@ class TaskContext:
     xd2: Array
     e: Array
     w: Array
-    tau_prev: Array | None = None
-    true_dq: Array | None = None
 
 
 class TaskSpaceController:
@@ -85,44 +133,60 @@ class TaskSpaceController:
         self.model = model
         self.trajectory = trajectory
         self.gains = gains
+        self.m = m
         # e = xd - x and J^{-1} b, unless the robot defines an orientation error or a
         # pseudo-inverse (URDF pose tasks, redundant arms)
         self.task_error = getattr(model, "task_error", _difference)
         self.task_solve = getattr(model, "task_solve", np.linalg.solve)
+        self._blocks: tuple | None = None
+
+    def blocks(self) -> tuple:
+        """``(family, P, W, compiled)``: the model's kernels, record and scratch (a robot
+        without kernels is adapted by :func:`robotfb.robots.adapter.python_family`)."""
+        if self._blocks is None:
+            if has_kernels(self.model):
+                fam, P, W = self.model.kernels, self.model.params, self.model.work()
+                self._blocks = (fam, P, W, True)
+            else:
+                from robotfb.robots.adapter import python_family
+
+                self._blocks = (*python_family(self.model), False)
+        return self._blocks
 
     def context(
-        self,
-        t: float,
-        q: Array,
-        tau_prev: Array | None = None,
-        true_dq: Array | None = None,
-        reference: tuple[Array, Array, Array] | None = None,
+        self, t: float, q: Array, reference: tuple[Array, Array, Array] | None = None
     ) -> TaskContext:
         """Task-space quantities at time ``t`` (s) and measured joints ``q`` (rad).
 
-        ``reference`` is ``(xd, xd', xd'')`` at ``t`` when already evaluated (the simulation
-        loop evaluates the trajectory on the whole sample grid at once).
+        ``reference`` is ``(xd, xd', xd'')`` at ``t`` when already evaluated.
+
+        Raises
+        ------
+        numpy.linalg.LinAlgError
+            When J is singular at q.
         """
         xd, xd1, xd2 = self.trajectory.derivatives(t, 2) if reference is None else reference
-        x, J = self.model.kinematics(q)
-        e = self.task_error(xd, x)  # (23)
-        w = self.task_solve(J, xd1 + self.gains.alpha * e)  # J^{-1}(xd' + alpha e), (28)
-        return TaskContext(t, x, J, xd, xd1, xd2, e, w, tau_prev, true_dq)
+        fam, P, W, compiled = self.blocks()
+        f = lambda a: np.ascontiguousarray(a, dtype=float)
+        C = control_work(self.model.n, self.m)
+        kern = task_context if compiled else task_context.py_func
+        if not kern(fam, P, W, f(q), f(xd), f(xd1), self.gains.alpha, np.inf, C, np.zeros(2)):
+            raise np.linalg.LinAlgError("Singular matrix")
+        return TaskContext(t, C.x, C.J, f(xd), f(xd1), f(xd2), C.e, C.w)
 
     def torque(self, ctx: TaskContext, q: Array, qh: Array, qh_dot: Array) -> Array:
         """Control torque (37), N m, from measured ``q``, observed ``qh`` and ``qh'``."""
-        m = self.model
-        alpha, Kc = self.gains.alpha, self.gains.Kc
-        M = m.mass(q)
-        Jdot_h = m.jacobian_dot(q, qh_dot)
-        # (32): M J^{-1}(xd'' + alpha xd' - Jdot(q, qh') w) - alpha M qh'
-        #       + Vm(q, qh') w + Fd qh' + G
-        a = self.task_solve(ctx.J, ctx.xd2 + alpha * ctx.xd1 - Jdot_h @ ctx.w)
-        omega1 = (
-            M @ (a - alpha * qh_dot) + m.coriolis(q, qh_dot) @ ctx.w + m.Fd @ qh_dot + m.gravity(q)
-        )
-        qt = q - qh  # (26)
-        return omega1 + Kc * (ctx.w - qh_dot + alpha * qt) + ctx.J.T @ ctx.e  # (37)
+        fam, P, W, compiled = self.blocks()
+        f = lambda a: np.ascontiguousarray(a, dtype=float)
+        n = self.model.n
+        C = control_work(n, self.m)
+        kern = task_context if compiled else task_context.py_func
+        kern(fam, P, W, f(q), ctx.xd, ctx.xd1, self.gains.alpha, np.inf, C, np.zeros(2))
+        tau = np.empty(n)
+        kern = torque if compiled else torque.py_func
+        kern(fam, P, W, self.gains.alpha, f(self.gains.Kc), ctx.xd1, ctx.xd2, f(q), f(qh),
+             f(qh_dot), C, tau)  # fmt: skip
+        return tau
 
 
 def _difference(xd: Array, x: Array) -> Array:

@@ -5,12 +5,20 @@ An observer is an immutable description built for a number of joints ``n``, a sa
 passes in and gets back (components hold no run state)::
 
     state = observer.init(q_meas0, qh0, aux0)
-    state, qh, qh_dot = observer.step(state, q_meas, ctx)
+    state, qh, qh_dot = observer.step(state, inp)
 
 ``step`` returns the estimates valid at the current sample (used by the controller now) and the
-state for the next sample. ``ctx`` is the controller's :class:`~robotfb.control.TaskContext`
-(the paper's observer needs ``J^{-1}(xd' + alpha e)``); observers that do not need it ignore it.
-Observers that do not estimate q return ``qh = q_meas`` (so ``qt = 0`` for the controller).
+state for the next sample. ``inp`` is an :data:`robotfb.kernels.ObserverInput`: the measured q,
+the controller's ``w = J^{-1}(xd' + alpha e)`` (the paper's observer (25) needs it), the previous
+torque, and, only for an observer that declares them in ``inputs``, the plant's true velocity
+(``"true_velocity"``) or the model's acceleration (``"model_acceleration"``); undeclared inputs
+are NaN. Observers that do not estimate q return ``qh = q_meas`` (so ``qt = 0`` for the
+controller).
+
+An observer with compiled kernels (``kernels``: an :data:`robotfb.kernels.ObserverKernels`
+over its ``params`` record) runs on the compiled driver; :class:`KernelObserver` gives such an
+observer its Python ``init`` and ``step``, which call the same kernels. An observer with only
+Python methods runs on the generic Python loop.
 """
 
 from __future__ import annotations
@@ -20,7 +28,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import NDArray
 
-from robotfb.control.task_space import TaskContext
+from robotfb.kernels import ObserverInput
 
 Array = NDArray[np.float64]
 
@@ -38,7 +46,7 @@ class Observer(Protocol):
         """Initial state from the first measurement, initial ``qh`` (rad) and auxiliary state."""
         ...
 
-    def step(self, state: Array, q_meas: Array, ctx: TaskContext) -> tuple[Array, Array, Array]:
+    def step(self, state: Array, inp: ObserverInput) -> tuple[Array, Array, Array]:
         """One sample: ``(next_state, qh, qh_dot)``; ``qh`` in rad, ``qh_dot`` in rad/s."""
         ...
 
@@ -47,12 +55,32 @@ class Observer(Protocol):
         ...
 
 
+def observer_input(
+    q: Array,
+    w: Array | None = None,
+    tau_prev: Array | None = None,
+    dq_true: Array | None = None,
+    acc: Array | None = None,
+) -> ObserverInput:
+    """An :data:`~robotfb.kernels.ObserverInput` with NaN for what is not given."""
+    q = np.ascontiguousarray(q, dtype=float)
+    nan = np.full(q.size, np.nan)
+
+    def arr(a: Array | None) -> Array:
+        return nan.copy() if a is None else np.ascontiguousarray(a, dtype=float)
+
+    return ObserverInput(q, arr(w), arr(tau_prev), arr(dq_true), arr(acc))
+
+
 class ObserverBase:
     """Shared plumbing of the built-in observers: options, sizes, the at-rest start."""
 
     name: str = "observer"
     Options: Any = None
     estimates_position: bool = True
+    #: optional inputs the observer reads ("true_velocity", "model_acceleration")
+    inputs: frozenset[str] = frozenset()
+    kernels: Any = None
 
     def _setup(self, n: int, dt: float, options: Any, kw: dict[str, Any]) -> Any:
         """Store ``n``, ``dt`` and the options (built from ``kw`` when not given)."""
@@ -63,3 +91,26 @@ class ObserverBase:
     def at_rest_aux(self, q_meas: Array) -> Array:
         """Auxiliary state for ``observer_init = "at-rest"``: zeros (a zero velocity estimate)."""
         return np.zeros(self.n)
+
+
+class KernelObserver(ObserverBase):
+    """An observer implemented by kernels: ``kernels``, ``params`` (the record),
+    ``state_size`` and ``work_size`` (scratch floats of ``step``) define it."""
+
+    params: Any = None
+    state_size: int = 0
+    work_size: int = 1
+
+    def init(self, q_meas: Array, qh0: Array, aux0: Array) -> Array:
+        """Initial state from the first reading, ``qh(0)`` (rad) and the auxiliary state."""
+        st = np.zeros(self.state_size)
+        f = np.ascontiguousarray
+        self.kernels.init(self.params, f(q_meas, float), f(qh0, float), f(aux0, float), st)
+        return st
+
+    def step(self, state: Array, inp: ObserverInput) -> tuple[Array, Array, Array]:
+        """Estimates at this sample and the state at the next one (the kernel's arithmetic)."""
+        st = np.array(state, dtype=float)
+        qh, qhd = np.empty(self.n), np.empty(self.n)
+        self.kernels.step(self.params, st, inp, qh, qhd, np.empty(self.work_size))
+        return st, qh, qhd

@@ -14,14 +14,17 @@ al., *Robotics*, Sec. 8.5). It does not estimate q: ``qh = q`` (qt = 0 for the c
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 from typing import Any
 
-import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from robotfb.control.gains import Gains
-from robotfb.control.task_space import TaskContext
-from robotfb.observers.base import Array, ObserverBase
+from robotfb.kernels import ObserverKernels, kernel
+from robotfb.observers.base import KernelObserver
+
+#: ``dt`` (s) and the discrete pole ``a = exp(-b dt)``.
+DirtyParams = namedtuple("DirtyParams", "dt a")
 
 
 class DirtyDerivativeOptions(BaseModel):
@@ -32,12 +35,35 @@ class DirtyDerivativeOptions(BaseModel):
     bandwidth: float = Field(100.0, gt=0, description="filter bandwidth b, rad/s")
 
 
-class DirtyDerivativeObserver(ObserverBase):
+@kernel
+def init(P, q0, qh0, aux0, st):
+    """State ``[q_prev; v]``: the first reading and ``v(0) = 0``."""
+    n = q0.size
+    for i in range(n):
+        st[i] = q0[i]
+        st[n + i] = 0.0
+
+
+@kernel
+def step(P, st, inp, qh, qhd, work):
+    """``v_k = a v_{k-1} + (1 - a)(q_k - q_{k-1}) / dt``; the state keeps the reading."""
+    n = inp.q.size
+    a = P.a
+    for i in range(n):
+        v_new = a * st[n + i] + (1.0 - a) * (inp.q[i] - st[i]) / P.dt
+        st[i] = inp.q[i]
+        st[n + i] = v_new
+        qh[i] = inp.q[i]
+        qhd[i] = v_new
+
+
+class DirtyDerivativeObserver(KernelObserver):
     """Filtered backward difference v = b s/(s + b) q, pole exp(-b dt) exact."""
 
     description = "filtered backward difference b s/(s+b), exact pole exp(-b dt)"
     Options = DirtyDerivativeOptions
     estimates_position = False
+    kernels = ObserverKernels(init, step)
 
     def __init__(
         self,
@@ -49,19 +75,9 @@ class DirtyDerivativeObserver(ObserverBase):
     ) -> None:
         self._setup(n, dt, options, kw)
         self.name = "dirty-derivative"
-        self._a = math.exp(-self.options.bandwidth * dt)
-
-    def init(self, q_meas: Array, qh0: Array, aux0: Array) -> Array:
-        """State ``[q_prev; v]``: the first reading and ``v(0) = 0``."""
-        return np.concatenate([np.asarray(q_meas, float), np.zeros(self.n)])
-
-    def step(self, state: Array, q_meas: Array, ctx: TaskContext) -> tuple[Array, Array, Array]:
-        """Estimates at this sample; the state keeps the reading and the estimate."""
-        n = self.n
-        q_prev, v = state[:n], state[n:]
-        v_new = self._a * v + (1.0 - self._a) * (q_meas - q_prev) / self.dt
-        return np.concatenate([q_meas, v_new]), q_meas, v_new
+        self.params = DirtyParams(self.dt, math.exp(-self.options.bandwidth * dt))
+        self.state_size = 2 * n
 
     def describe(self) -> dict[str, Any]:
         """Settings for the table."""
-        return {"bandwidth [rad/s]": self.options.bandwidth, "pole": self._a}
+        return {"bandwidth [rad/s]": self.options.bandwidth, "pole": self.params.a}

@@ -6,14 +6,16 @@ the simulator knows. ``qh`` is the encoder reading (qt = 0 for the controller).
 
 from __future__ import annotations
 
+from collections import namedtuple
 from typing import Any
 
-import numpy as np
 from pydantic import BaseModel, ConfigDict
 
 from robotfb.control.gains import Gains
-from robotfb.control.task_space import TaskContext
-from robotfb.observers.base import Array, ObserverBase
+from robotfb.kernels import ObserverKernels, kernel
+from robotfb.observers.base import KernelObserver
+
+ExactParams = namedtuple("ExactParams", "dt")
 
 
 class ExactOptions(BaseModel):
@@ -22,28 +24,35 @@ class ExactOptions(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
-class ExactObserver(ObserverBase):
+@kernel
+def init(P, q0, qh0, aux0, st):
+    """No state."""
+
+
+@kernel
+def step(P, st, inp, qh, qhd, work):
+    """``qh`` = the reading, ``qh'`` = the plant's true velocity."""
+    for i in range(inp.q.size):
+        qh[i] = inp.q[i]
+        qhd[i] = inp.dq_true[i]
+
+
+class ExactObserver(KernelObserver):
     """True joint velocity from the simulator (full-state feedback reference)."""
 
     description = "true joint velocity (full-state feedback reference, not realisable)"
     Options = ExactOptions
     estimates_position = False
+    inputs = frozenset({"true_velocity"})
+    kernels = ObserverKernels(init, step)
 
     def __init__(
         self, n: int, dt: float, gains: Gains, options: ExactOptions | None = None, **kw: Any
     ) -> None:
         self._setup(n, dt, options, kw)
         self.name = "exact"
-
-    def init(self, q_meas: Array, qh0: Array, aux0: Array) -> Array:
-        """No state."""
-        return np.zeros(0)
-
-    def step(self, state: Array, q_meas: Array, ctx: TaskContext) -> tuple[Array, Array, Array]:
-        """``(state, q_meas, true q')``."""
-        if ctx.true_dq is None:
-            raise ValueError("the exact observer needs the simulator's true velocity")
-        return state, q_meas, np.array(ctx.true_dq, dtype=float)
+        self.params = ExactParams(self.dt)
+        self.state_size = 0
 
     def describe(self) -> dict[str, Any]:
         """Settings for the table."""

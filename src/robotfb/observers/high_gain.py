@@ -18,15 +18,18 @@ sample.
 
 from __future__ import annotations
 
+from collections import namedtuple
 from typing import Any
 
-import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from robotfb.control.gains import Gains
-from robotfb.control.task_space import TaskContext
-from robotfb.observers.base import Array, ObserverBase
+from robotfb.kernels import ObserverKernels, kernel
+from robotfb.observers.base import KernelObserver
 from robotfb.robots.base import Robot
+
+#: ``dt`` (s), ``k1 = a1 / eps`` (1/s), ``k2 = a2 / eps^2`` (1/s^2), ``model_based``.
+HighGainParams = namedtuple("HighGainParams", "dt k1 k2 model_based")
 
 
 class HighGainOptions(BaseModel):
@@ -40,12 +43,38 @@ class HighGainOptions(BaseModel):
     model_based: bool = Field(False, description="add the model's acceleration to vh'")
 
 
-class HighGainObserver(ObserverBase):
+@kernel
+def init(P, q0, qh0, aux0, st):
+    """State ``[qh; vh]`` from ``qh(0)`` (rad) and ``vh(0)`` (rad/s)."""
+    n = q0.size
+    for i in range(n):
+        st[i] = qh0[i]
+        st[n + i] = aux0[i]
+
+
+@kernel
+def step(P, st, inp, qh, qhd, work):
+    """Forward Euler from the current measurement; the model term is ``inp.acc``, the model's
+    acceleration at ``(q, vh)`` under the previous torque."""
+    n = inp.q.size
+    for i in range(n):
+        qt = inp.q[i] - st[i]
+        qh[i] = st[i]
+        qhd[i] = st[n + i]
+        acc = P.k2 * qt
+        if P.model_based:
+            acc = acc + inp.acc[i]
+        st[i] = st[i] + P.dt * (st[n + i] + P.k1 * qt)
+        st[n + i] = st[n + i] + P.dt * acc
+
+
+class HighGainObserver(KernelObserver):
     """Khalil's high-gain observer per joint (Khalil & Praly 2014), optional model term."""
 
     description = "Khalil high-gain observer: qh' = vh + a1/eps qt, vh' = a2/eps^2 qt"
     Options = HighGainOptions
     estimates_position = True
+    kernels = ObserverKernels(init, step)
 
     def __init__(
         self,
@@ -65,23 +94,9 @@ class HighGainObserver(ObserverBase):
         if o.model_based and model is None:
             raise ValueError("model_based = true needs the controller's robot model")
         self.name = "high-gain"
-        self._k1, self._k2 = o.a1 / o.eps, o.a2 / o.eps**2
-        self._model = model if o.model_based else None
-
-    def init(self, q_meas: Array, qh0: Array, aux0: Array) -> Array:
-        """State ``[qh; vh]`` from ``qh(0)`` (rad) and ``vh(0)`` (rad/s)."""
-        return np.concatenate([np.asarray(qh0, float), np.asarray(aux0, float)])
-
-    def step(self, state: Array, q_meas: Array, ctx: TaskContext) -> tuple[Array, Array, Array]:
-        """Estimates at this sample and the state at the next one."""
-        n = self.n
-        qh, vh = state[:n], state[n:]
-        qt = q_meas - qh
-        acc = self._k2 * qt
-        if self._model is not None and ctx.tau_prev is not None:
-            acc = acc + self._model.forward_dynamics(q_meas, vh, ctx.tau_prev)
-        nxt = np.concatenate([qh + self.dt * (vh + self._k1 * qt), vh + self.dt * acc])
-        return nxt, qh, vh
+        self.params = HighGainParams(self.dt, o.a1 / o.eps, o.a2 / o.eps**2, bool(o.model_based))
+        self.inputs = frozenset({"model_acceleration"}) if o.model_based else frozenset()
+        self.state_size = 2 * n
 
     def describe(self) -> dict[str, Any]:
         """Settings for the table."""

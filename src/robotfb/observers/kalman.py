@@ -19,15 +19,19 @@ outputs the updated estimate at each sample.
 
 from __future__ import annotations
 
+from collections import namedtuple
 from typing import Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from robotfb.control.gains import Gains
-from robotfb.control.task_space import TaskContext
-from robotfb.observers.base import Array, ObserverBase
+from robotfb.kernels import ObserverKernels, kernel
+from robotfb.observers.base import Array, KernelObserver
 from robotfb.sim.sensing import Sensor
+
+#: ``F`` (m, m) the transition matrix and ``K`` (m,) the steady-state gain.
+KalmanParams = namedtuple("KalmanParams", "F K")
 
 
 class KalmanOptions(BaseModel):
@@ -71,12 +75,40 @@ def steady_state_gain(dt: float, model: str, process_std: float, meas_std: float
     return P @ H / (H @ P @ H + meas_std**2)
 
 
-class KalmanObserver(ObserverBase):
+@kernel
+def init(P, q0, qh0, aux0, st):
+    """State (m x n, row-major by derivative order) from the first reading, at rest."""
+    n = q0.size
+    for r in range(P.K.size):
+        for i in range(n):
+            st[r * n + i] = q0[i] if r == 0 else 0.0
+
+
+@kernel
+def step(P, st, inp, qh, qhd, work):
+    """Predict with F, update with the reading; the updated estimates of this sample."""
+    n = inp.q.size
+    m = P.K.size
+    for i in range(n):
+        for r in range(m):
+            acc_r = 0.0
+            for c in range(m):
+                acc_r += P.F[r, c] * st[c * n + i]
+            work[r] = acc_r  # the prediction
+        innov = inp.q[i] - work[0]
+        for r in range(m):
+            st[r * n + i] = work[r] + P.K[r] * innov
+        qh[i] = st[i]
+        qhd[i] = st[n + i]
+
+
+class KalmanObserver(KernelObserver):
     """Kinematic (constant-acceleration) Kalman filter on the encoder signal, per joint."""
 
     description = "kinematic constant-acceleration Kalman filter, noise from the encoder"
     Options = KalmanOptions
     estimates_position = True
+    kernels = ObserverKernels(init, step)
 
     def __init__(
         self,
@@ -102,20 +134,8 @@ class KalmanObserver(ObserverBase):
         self.F, _, self.H = discrete_model(dt, o.model)
         self.K = steady_state_gain(dt, o.model, o.process_std, self.meas_std)
         self.m = len(self.K)
-
-    def init(self, q_meas: Array, qh0: Array, aux0: Array) -> Array:
-        """State (m x n, flattened row-major by derivative order) from the first reading."""
-        x = np.zeros((self.m, self.n))
-        x[0] = q_meas
-        return x.ravel()
-
-    def step(self, state: Array, q_meas: Array, ctx: TaskContext) -> tuple[Array, Array, Array]:
-        """Predict with F, update with the reading; estimates at this sample."""
-        x = state.reshape(self.m, self.n)
-        pred = self.F @ x
-        innov = q_meas - pred[0]
-        upd = pred + np.outer(self.K, innov)
-        return upd.ravel(), upd[0].copy(), upd[1].copy()
+        self.params = KalmanParams(np.ascontiguousarray(self.F), np.ascontiguousarray(self.K))
+        self.state_size, self.work_size = self.m * n, self.m
 
     def describe(self) -> dict[str, Any]:
         """Settings for the table."""

@@ -25,14 +25,17 @@ It is exact for constant-velocity motion and does not chatter at 1 kHz.
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 from typing import Any
 
-import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from robotfb.control.gains import Gains
-from robotfb.control.task_space import TaskContext
-from robotfb.observers.base import Array, ObserverBase
+from robotfb.kernels import ObserverKernels, kernel
+from robotfb.observers.base import KernelObserver
+
+#: ``dt`` (s), ``k1 = lambda1 L^(1/2)``, ``k2 = lambda0 L``.
+LevantParams = namedtuple("LevantParams", "dt k1 k2")
 
 
 class LevantOptions(BaseModel):
@@ -45,39 +48,56 @@ class LevantOptions(BaseModel):
     lambda0: float = Field(1.1, gt=0, description="lambda_0 (Levant 2003)")
 
 
-class LevantObserver(ObserverBase):
+@kernel
+def init(P, q0, qh0, aux0, st):
+    """State ``[z0; z1]`` from the first reading, at rest."""
+    n = q0.size
+    for i in range(n):
+        st[i] = q0[i]
+        st[n + i] = 0.0
+
+
+@kernel
+def step(P, st, inp, qh, qhd, work):
+    """Implicit super-twisting step; estimates at this sample (they are also the state)."""
+    n = inp.q.size
+    dt, k1, k2 = P.dt, P.k1, P.k2
+    thr = dt * dt * k2
+    for i in range(n):
+        z0, z1 = st[i], st[n + i]
+        wv = z0 + dt * z1 - inp.q[i]
+        aw = abs(wv)
+        if aw <= thr:
+            s = 0.0
+            sg = wv / thr
+        else:
+            root = 0.5 * (-dt * k1 + math.sqrt((dt * k1) ** 2 + 4.0 * max(aw - thr, 0.0)))
+            sw = 1.0 if wv > 0 else -1.0
+            s = sw * root**2
+            sg = sw
+        z0n = inp.q[i] + s
+        z1n = z1 - dt * k2 * sg
+        st[i] = z0n
+        st[n + i] = z1n
+        qh[i] = z0n
+        qhd[i] = z1n
+
+
+class LevantObserver(KernelObserver):
     """Levant robust exact differentiator (super-twisting), implicit discretisation."""
 
     description = "Levant robust exact differentiator (super-twisting), implicit Euler"
     Options = LevantOptions
     estimates_position = True
+    kernels = ObserverKernels(init, step)
 
     def __init__(
         self, n: int, dt: float, gains: Gains, options: LevantOptions | None = None, **kw: Any
     ) -> None:
         o = self._setup(n, dt, options, kw)
         self.name = "levant"
-        self._k1 = o.lambda1 * math.sqrt(o.L)
-        self._k2 = o.lambda0 * o.L
-
-    def init(self, q_meas: Array, qh0: Array, aux0: Array) -> Array:
-        """State ``[z0; z1]`` from the first reading, at rest."""
-        return np.concatenate([np.asarray(q_meas, float), np.zeros(self.n)])
-
-    def step(self, state: Array, q_meas: Array, ctx: TaskContext) -> tuple[Array, Array, Array]:
-        """Implicit super-twisting step; estimates at this sample (they are also the state)."""
-        n, dt, k1, k2 = self.n, self.dt, self._k1, self._k2
-        z0, z1 = state[:n], state[n:]
-        w = z0 + dt * z1 - q_meas
-        thr = dt * dt * k2
-        aw = np.abs(w)
-        inside = aw <= thr
-        root = 0.5 * (-dt * k1 + np.sqrt((dt * k1) ** 2 + 4.0 * np.maximum(aw - thr, 0.0)))
-        s = np.where(inside, 0.0, np.sign(w) * root**2)
-        sg = np.where(inside, w / thr, np.sign(w))
-        z0n = q_meas + s
-        z1n = z1 - dt * k2 * sg
-        return np.concatenate([z0n, z1n]), z0n, z1n
+        self.params = LevantParams(self.dt, o.lambda1 * math.sqrt(o.L), o.lambda0 * o.L)
+        self.state_size = 2 * n
 
     def describe(self) -> dict[str, Any]:
         """Settings for the table."""

@@ -31,14 +31,23 @@ With ``qh'_k = y_k + Ko1 qt_k + Kc q_k`` (24) the estimate given to the controll
 
 from __future__ import annotations
 
+from collections import namedtuple
 from typing import Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from robotfb.control.gains import Gains
-from robotfb.control.task_space import TaskContext
-from robotfb.observers.base import Array, ObserverBase
+from robotfb.kernels import ObserverKernels, kernel
+from robotfb.observers.base import Array, KernelObserver
+
+IMPLICIT, EULER, ZOH = 0, 1, 2
+_MODES = {"implicit": IMPLICIT, "euler": EULER, "zoh": ZOH}
+
+#: ``mode`` (IMPLICIT, EULER, ZOH), ``dt`` (s), ``dt2 = dt^2``, per joint ``Ko1``, ``Ko2p1 =
+#: Ko2 + 1``, ``Ko3``, ``Kc``, ``pred = 1 - dt^2 (Ko2 + 1)``, and the discrete linear part
+#: ``z+ = Ad z + Bd f`` (euler, zoh) of ``z = [qh; y]``.
+ModelFreeParams = namedtuple("ModelFreeParams", "mode dt dt2 Ko1 Ko2p1 Ko3 Kc pred Ad Bd")
 
 
 class ModelFreeOptions(BaseModel):
@@ -53,76 +62,110 @@ class ModelFreeOptions(BaseModel):
     )
 
 
-class ModelFreeObserver(ObserverBase):
+@kernel
+def init(P, q0, qh0, aux0, st):
+    """State ``[qh; y]`` from ``qh(0)`` (rad) and ``y(0)`` (rad/s)."""
+    n = q0.size
+    for i in range(n):
+        st[i] = qh0[i]
+        st[n + i] = aux0[i]
+
+
+@kernel
+def step(P, st, inp, qh, qhd, work):
+    """(24)-(26) at this sample and the state at the next one (module docstring); ``work``
+    holds 4 n floats."""
+    n = inp.q.size
+    dt, dt2 = P.dt, P.dt2
+    qm, w = inp.q, inp.w
+    for i in range(n):
+        qt = qm[i] - st[i]  # (26)
+        qh[i] = st[i]
+        qhd[i] = st[n + i] + P.Ko1[i] * qt + P.Kc[i] * qm[i]  # (24)
+        if P.mode == IMPLICIT:
+            sg = P.pred[i] * qt / (dt2 * P.Ko3[i])
+            sg = min(max(sg, -1.0), 1.0)
+            acc = P.Ko2p1[i] * qt + P.Ko3[i] * sg
+            y_next = st[n + i] + dt * (acc - P.Kc[i] * w[i])  # (25), implicit Sgn
+            st[i] = st[i] + dt * qhd[i] + dt2 * acc
+            st[n + i] = y_next
+        else:
+            sgn = 1.0 if qt > 0 else (-1.0 if qt < 0 else 0.0)
+            work[i] = (P.Ko1[i] + P.Kc[i]) * qm[i]  # the held forcing f of the linear system
+            work[n + i] = P.Ko2p1[i] * qm[i] + P.Ko3[i] * sgn - P.Kc[i] * w[i]
+    if P.mode != IMPLICIT:
+        m = 2 * n
+        for r in range(m):
+            acc_r = 0.0
+            for c in range(m):
+                acc_r += P.Ad[r, c] * st[c]
+            for c in range(m):
+                acc_r += P.Bd[r, c] * work[c]
+            work[m + r] = acc_r
+        for r in range(m):
+            st[r] = work[m + r]
+
+
+@kernel
+def rhs(P, st, q, w, qhd, yd):
+    """Continuous-time (24)-(25) at ``st = [qh; y]``: ``qh'`` into ``qhd``, ``y'`` into ``yd``
+    (``Sgn`` as the sign function, 0 at 0)."""
+    n = q.size
+    for i in range(n):
+        qt = q[i] - st[i]  # (26)
+        sgn = 1.0 if qt > 0 else (-1.0 if qt < 0 else 0.0)
+        qhd[i] = st[n + i] + P.Ko1[i] * qt + P.Kc[i] * q[i]  # (24)
+        yd[i] = P.Ko2p1[i] * qt + P.Ko3[i] * sgn - P.Kc[i] * w[i]  # (25)
+
+
+class ModelFreeObserver(KernelObserver):
     """Paper's dynamic-model-free observer, eqs. (24)-(25) (Cobanoglu et al.)."""
 
     description = "paper's dynamic-model-free observer, eqs. (24)-(25)"
     Options = ModelFreeOptions
     estimates_position = True
+    kernels = ObserverKernels(init, step)
+    rhs_kernel = rhs
 
     def __init__(
         self, n: int, dt: float, gains: Gains, options: ModelFreeOptions | None = None, **kw: Any
     ) -> None:
         self._setup(n, dt, options, kw)
         self.name = "model-free"
-        self.gains = gains
-        g = gains
-        self._Ko1, self._Ko2p1, self._Ko3, self._Kc = g.Ko1, g.Ko2 + 1.0, g.Ko3, g.Kc
-        self._mode = self.options.discretization
-        self._dt2 = self.dt**2
-        self._pred = 1.0 - self._dt2 * self._Ko2p1  # qt coefficient of the predicted error
+        self.gains = g = gains
+        mode = self.options.discretization
+        dt2 = self.dt**2
         # continuous linear part d/dt [qh; y] = A [qh; y] + f (f held over the sample)
         A = np.block([[-np.diag(g.Ko1), np.eye(n)], [-np.diag(g.Ko2 + 1.0), np.zeros((n, n))]])
-        if self._mode == "zoh":
+        if mode == "zoh":
             big = np.zeros((4 * n, 4 * n))
             big[: 2 * n, : 2 * n] = A * dt
             big[: 2 * n, 2 * n :] = np.eye(2 * n) * dt
             from scipy.linalg import expm  # only here: scipy costs ~0.3 s of import
 
             E = expm(big)
-            self._Ad, self._Bd = E[: 2 * n, : 2 * n], E[: 2 * n, 2 * n :]
+            Ad, Bd = E[: 2 * n, : 2 * n], E[: 2 * n, 2 * n :]
         else:
-            self._Ad, self._Bd = np.eye(2 * n) + A * dt, np.eye(2 * n) * dt
-
-    def init(self, q_meas: Array, qh0: Array, aux0: Array) -> Array:
-        """State ``[qh; y]`` from ``qh(0)`` (rad) and ``y(0)`` (rad/s)."""
-        return np.concatenate([np.asarray(qh0, float), np.asarray(aux0, float)])
+            Ad, Bd = np.eye(2 * n) + A * dt, np.eye(2 * n) * dt
+        f = lambda a: np.ascontiguousarray(a, dtype=float)
+        Ko2p1 = f(g.Ko2 + 1.0)
+        self.params = ModelFreeParams(
+            _MODES[mode], self.dt, dt2, f(g.Ko1), Ko2p1, f(g.Ko3), f(g.Kc),
+            f(1.0 - dt2 * Ko2p1), f(Ad), f(Bd),
+        )  # fmt: skip
+        self.state_size, self.work_size = 2 * n, 4 * n
 
     def at_rest_aux(self, q_meas: Array) -> Array:
         """``y(0) = -Kc q(0)``: with ``qh(0) = q(0)`` the estimate (24) starts at ``qh'(0) = 0``."""
-        return -self._Kc * np.asarray(q_meas, float)
+        return -self.params.Kc * np.asarray(q_meas, float)
 
-    def rhs(self, state: Array, q: Array, ctx: TaskContext) -> tuple[Array, Array]:
-        """Continuous-time ``(qh', y')`` of (24)-(25) at ``state = [qh; y]``."""
-        n = self.n
-        qh, y = state[:n], state[n:]
-        qt = q - qh  # (26)
-        qh_dot = y + self._Ko1 * qt + self._Kc * q  # (24)
-        y_dot = self._Ko2p1 * qt + self._Ko3 * np.sign(qt) - self._Kc * ctx.w  # (25)
+    def rhs(self, state: Array, q: Array, w: Array) -> tuple[Array, Array]:
+        """Continuous-time ``(qh', y')`` of (24)-(25) at ``state = [qh; y]``, with ``w`` the
+        controller's ``J^{-1}(xd' + alpha e)``."""
+        qh_dot, y_dot = np.empty(self.n), np.empty(self.n)
+        f = lambda a: np.ascontiguousarray(a, dtype=float)
+        rhs(self.params, f(state), f(q), f(w), qh_dot, y_dot)
         return qh_dot, y_dot
-
-    def step(self, state: Array, q_meas: Array, ctx: TaskContext) -> tuple[Array, Array, Array]:
-        """Estimates at this sample and the state at the next one (see module docstring)."""
-        n = self.n
-        qh, y = state[:n], state[n:]
-        qt = q_meas - qh  # (26)
-        qh_dot = y + self._Ko1 * qt + self._Kc * q_meas  # (24)
-        if self._mode == "implicit":
-            sigma = np.clip(self._pred * qt / (self._dt2 * self._Ko3), -1.0, 1.0)
-            acc = self._Ko2p1 * qt + self._Ko3 * sigma
-            y_next = y + self.dt * (acc - self._Kc * ctx.w)  # (25), implicit Sgn
-            qh_next = qh + self.dt * qh_dot + self._dt2 * acc
-            return np.concatenate([qh_next, y_next]), qh, qh_dot
-        # held forcing of the linear system: qh' = -Ko1 qh + y + (Ko1 + Kc) q,
-        # y' = -(Ko2 + 1) qh + (Ko2 + 1) q + Ko3 Sgn(qt) - Kc w
-        f = np.concatenate(
-            [
-                (self._Ko1 + self._Kc) * q_meas,
-                self._Ko2p1 * q_meas + self._Ko3 * np.sign(qt) - self._Kc * ctx.w,
-            ]
-        )
-        new_state = self._Ad @ state + self._Bd @ f
-        return new_state, qh, qh_dot
 
     def describe(self) -> dict[str, Any]:
         """Settings shown in the run's table."""

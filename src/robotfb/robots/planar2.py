@@ -16,12 +16,20 @@ paper's parameters; ``l2`` is not given by the paper and defaults to 0.6 m (a pr
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 from typing import Any
 
 import numpy as np
+from numba import njit
 from pydantic import BaseModel, ConfigDict, Field
 
+from robotfb.kernels import Family, kernel
 from robotfb.robots.base import Array, RobotBase
+
+#: The model's parameters (m, kg m^2, N m, N m s/rad).
+Planar2Params = namedtuple("Planar2Params", "l1 l2 p1 p2 p3 p4 p5 p6 p7")
+#: Scratch: ``trig = (cos q1, sin q1, cos q2, sin q2, cos(q1 + q2), sin(q1 + q2))`` at ``qc``.
+Planar2Work = namedtuple("Planar2Work", "trig qc")
 
 
 class Planar2Options(BaseModel):
@@ -41,6 +49,160 @@ class Planar2Options(BaseModel):
     q0: tuple[float, float] = Field((0.4, 0.4), description="default initial joints, rad")
 
 
+# ----------------------------------------------------------------------------------------------
+# the family kernels (robotfb.kernels.Family): sin/cos are evaluated once per configuration
+# (prepare, base) and the RK4 stages rotate them by their small offsets (angle addition, within
+# an ulp of libm; tested), so a control sample costs 6 libm calls instead of about 22.
+
+
+@kernel
+def prepare(P, W, q):
+    """The trigonometric terms at ``q``."""
+    T = W.trig
+    T[0], T[1], T[2], T[3] = math.cos(q[0]), math.sin(q[0]), math.cos(q[1]), math.sin(q[1])
+    T[4], T[5] = math.cos(q[0] + q[1]), math.sin(q[0] + q[1])
+    W.qc[0], W.qc[1] = q[0], q[1]
+
+
+@kernel
+def task(P, W, xd, x, e):
+    """``x = [l1 c1 + l2 c12, l1 s1 + l2 s12]`` (1) and ``e = xd - x`` (23)."""
+    T = W.trig
+    x[0] = P.l1 * T[0] + P.l2 * T[4]
+    x[1] = P.l1 * T[1] + P.l2 * T[5]
+    e[0], e[1] = xd[0] - x[0], xd[1] - x[1]
+
+
+@kernel
+def jacobian(P, W, J):
+    """J (3)."""
+    T = W.trig
+    J[0, 0] = -P.l1 * T[1] - P.l2 * T[5]
+    J[0, 1] = -P.l2 * T[5]
+    J[1, 0] = P.l1 * T[0] + P.l2 * T[4]
+    J[1, 1] = P.l2 * T[4]
+
+
+@kernel
+def near_singular(P, W, J, max_cond, info):
+    """The singular values of the 2x2 J in closed form against ``max_cond``."""
+    a, b, c, d = J[0, 0], J[0, 1], J[1, 0], J[1, 1]
+    s1 = a * a + b * b + c * c + d * d
+    det = abs(a * d - b * c)
+    disc = math.sqrt(max(s1 * s1 - 4.0 * det * det, 0.0))
+    big = math.sqrt(0.5 * (s1 + disc))
+    small = det / big if big > 0 else 0.0
+    if small <= big / max_cond:
+        info[0] = big / small if small > 0 else np.inf
+        info[1] = small
+        return True
+    return False
+
+
+@kernel
+def solve(P, W, J, b, out):
+    """``J^{-1} b`` by the closed-form 2x2 inverse; False when J is exactly singular."""
+    det = J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0]
+    if det == 0.0:
+        return False
+    b0, b1 = b[0], b[1]
+    out[0] = (J[1, 1] * b0 - J[0, 1] * b1) / det
+    out[1] = (J[0, 0] * b1 - J[1, 0] * b0) / det
+    return True
+
+
+@kernel
+def jdot_w(P, W, v, w, out):
+    """``Jdot(q, v) w``."""
+    T = W.trig
+    w1, w12 = v[0], v[0] + v[1]
+    d00 = -P.l1 * T[0] * w1 - P.l2 * T[4] * w12
+    d01 = -P.l2 * T[4] * w12
+    d10 = -P.l1 * T[1] * w1 - P.l2 * T[5] * w12
+    d11 = -P.l2 * T[5] * w12
+    out[0] = d00 * w[0] + d01 * w[1]
+    out[1] = d10 * w[0] + d11 * w[1]
+
+
+@kernel
+def mass(P, W, M):
+    """M (60), corrected."""
+    c2 = W.trig[2]
+    M[0, 0] = P.p2 + P.p3 + 2 * P.p1 * c2
+    M[0, 1] = M[1, 0] = P.p2 + P.p1 * c2
+    M[1, 1] = P.p2
+
+
+@kernel
+def bias(P, W, v, w, out):
+    """``Vm(q, v) w`` (61, corrected) ``+ G(q)`` (62)."""
+    T = W.trig
+    k = P.p1 * T[3]
+    out[0] = (-k * v[1] * w[0] - k * (v[0] + v[1]) * w[1]) + (P.p4 * T[0] + P.p5 * T[4])
+    out[1] = (k * v[0] * w[0] + 0.0 * w[1]) + P.p5 * T[4]
+
+
+@kernel
+def friction(P, v, out):
+    """``Fd v`` (63)."""
+    out[0] = P.p6 * v[0]
+    out[1] = P.p7 * v[1]
+
+
+@kernel
+def base(P, W, q):
+    """``cos q1, sin q1, cos q2, sin q2`` at the step's base (kept when q is where they are)."""
+    if q[0] != W.qc[0] or q[1] != W.qc[1]:
+        T = W.trig
+        T[0], T[1] = math.cos(q[0]), math.sin(q[0])
+        T[2], T[3] = math.cos(q[1]), math.sin(q[1])
+        T[4] = T[5] = np.nan  # not valid at the new point (prepare recomputes them)
+        W.qc[0], W.qc[1] = q[0], q[1]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _rotate(a, c, s, d):
+    """``(cos(a + d), sin(a + d))`` from ``c = cos a``, ``s = sin a`` by angle addition.
+
+    For ``|d| <= 0.01`` rad (an RK4 stage's offset h q'/2 below 20 rad/s for h = 1 ms), sin d
+    and cos d are their Taylor polynomials to d^7 and d^6, whose truncation (< 3e-21) is far
+    below double rounding; beyond it, libm at ``a + d``.
+    """
+    if abs(d) > 0.01:
+        return math.cos(a + d), math.sin(a + d)
+    d2 = d * d
+    sd = d * (1.0 + d2 * (-1.0 / 6 + d2 * (1.0 / 120 - d2 * (1.0 / 5040))))
+    cd = 1.0 + d2 * (-0.5 + d2 * (1.0 / 24 - d2 * (1.0 / 720)))
+    return c * cd - s * sd, s * cd + c * sd
+
+
+@kernel
+def accel(P, W, q, dq, v, tau, qdd):
+    """q'' of (12) at ``q + dq`` with the closed-form 2x2 inverse of M, its trigonometric
+    terms rotated from those at ``q``, which must be the configuration of the last
+    :func:`prepare` or :func:`base` (the integrators and the driver call them first: a test
+    checks it against libm); False when M is not positive definite."""
+    T = W.trig
+    c1, s1 = _rotate(q[0], T[0], T[1], dq[0])
+    c2, s2 = _rotate(q[1], T[2], T[3], dq[1])
+    c12 = c1 * c2 - s1 * s2
+    v0, v1 = v[0], v[1]
+    k = P.p1 * s2
+    h1 = -k * v1 * v0 - k * (v0 + v1) * v1 + P.p4 * c1 + P.p5 * c12 + P.p6 * v0
+    h2 = k * v0 * v0 + P.p5 * c12 + P.p7 * v1
+    a, b, d = P.p2 + P.p3 + 2 * P.p1 * c2, P.p2 + P.p1 * c2, P.p2
+    det = a * d - b * b
+    r1, r2 = tau[0] - h1, tau[1] - h2
+    qdd[0] = (d * r1 - b * r2) / det
+    qdd[1] = (a * r2 - b * r1) / det
+    return a > 0.0 and det > 0.0
+
+
+KERNELS = Family(
+    prepare, task, jacobian, near_singular, solve, jdot_w, mass, bias, friction, base, accel
+)
+
+
 class Planar2(RobotBase):
     """Planar 2-link arm of the paper's simulation (Section V, (60)-(63), corrected)."""
 
@@ -48,6 +210,7 @@ class Planar2(RobotBase):
     Options = Planar2Options
     task_labels = ("x", "y")
     task_units = ("m", "m")
+    kernels = KERNELS
 
     def __init__(self, options: Planar2Options | None = None, **kwargs: Any) -> None:
         opts = options if options is not None else Planar2Options(**kwargs)
@@ -58,6 +221,12 @@ class Planar2(RobotBase):
         self.p = (opts.p1, opts.p2, opts.p3, opts.p4, opts.p5)
         self.Fd = np.diag([opts.p6, opts.p7])
         self._fd = (opts.p6, opts.p7)
+        o = opts
+        self.params = Planar2Params(o.l1, o.l2, o.p1, o.p2, o.p3, o.p4, o.p5, o.p6, o.p7)
+
+    def work(self) -> Planar2Work:
+        """Scratch of the family kernels for one run."""
+        return Planar2Work(np.zeros(6), np.full(2, np.nan))
 
     # -- kinematics ---------------------------------------------------------------------------
     def kinematics(self, q: Array) -> tuple[Array, Array]:

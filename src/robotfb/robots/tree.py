@@ -23,6 +23,9 @@ Spatial quantities are expressed in the world frame at the world origin (Feather
 backward pass and the composite inertias need no coordinate transforms. Agreement with Pinocchio
 is tested to 1e-12 on every stock robot (tests/test_tree.py).
 
+The family kernel set of :data:`robotfb.kernels.Family` over these kernels (and the task-space
+ones: pose error, damped pseudo-inverse, singularity test) is :mod:`robotfb.robots.tree_family`.
+
 Supported joints: revolute and prismatic about any fixed axis (Pinocchio's RX/RY/RZ,
 RevoluteUnaligned, PX/PY/PZ, PrismaticUnaligned), on any kinematic tree. Anything else returns
 a reason from :func:`unsupported_model` and the run takes the reference path.
@@ -81,27 +84,6 @@ class Tree:
         return int(self.TK[2])
 
 
-def unsupported_model(robot: Any) -> str | None:
-    """Why :func:`tree_of` cannot extract ``robot``, or None when it can."""
-    from robotfb.robots.urdf import UrdfRobot
-
-    if not isinstance(robot, UrdfRobot):
-        return f"{robot.name!r} is not a URDF robot"
-    for meth in ("kinematics", "jacobian_dot", "task_error", "task_solve", "mass", "coriolis",
-                 "gravity", "forward_dynamics"):  # fmt: skip
-        if getattr(type(robot), meth) is not getattr(UrdfRobot, meth):
-            return f"{type(robot).__name__} overrides {meth}"
-    model = robot.model
-    for i in range(1, model.njoints):
-        kind = model.joints[i].shortname()
-        if _joint(kind, model.joints[i]) is None:
-            return f"joint {model.names[i]!r} is {kind} (fast path: revolute and prismatic)"
-    parent = model.frames[robot.fid].parentJoint
-    if parent == 0:
-        return f"frame {robot.frame!r} is fixed to the base"
-    return None
-
-
 def _joint(kind: str, joint: Any) -> tuple[int, tuple[float, float, float]] | None:
     if kind in ("JointModelRX", "JointModelRY", "JointModelRZ"):
         return REVOLUTE, _AXES[kind[-1]]
@@ -150,25 +132,6 @@ def tree_of(robot: Any) -> Tree:
     TK[3] = 1 if robot.redundant else 0
     TK[4 : 4 + robot.m] = robot._rows
     return Tree(TI, TF, TG, TK)
-
-
-class Work:
-    """Scratch arrays for the kernels of one tree (allocated once per run)."""
-
-    def __init__(self, n: int) -> None:
-        self.R = np.zeros((n + 1, 3, 3))
-        self.p = np.zeros((n + 1, 3))
-        self.S = np.zeros((n + 1, 6))
-        self.IC = np.zeros((n + 1, 10))
-        self.CC = np.zeros((n + 1, 10))
-        self.V = np.zeros((n + 1, 6))
-        self.W = np.zeros((n + 1, 6))
-        self.A = np.zeros((n + 1, 6))
-        self.F = np.zeros((n + 1, 6))
-        self.R[0] = np.eye(3)
-
-    def arrays(self) -> tuple[Array, ...]:
-        return (self.R, self.p, self.S, self.IC, self.CC, self.V, self.W, self.A, self.F)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -448,9 +411,11 @@ def cholesky(A, n):
 
 @njit(cache=True, error_model="numpy")
 def cholesky_solve(M, b, x):
-    """``x = M^{-1} b`` for symmetric positive definite ``M`` (overwritten by its factor)."""
+    """``x = M^{-1} b`` for symmetric positive definite ``M`` (overwritten by its factor);
+    False (x not written) when ``M`` is not positive definite."""
     n = b.size
-    cholesky(M, n)
+    if not cholesky(M, n):
+        return False
     for i in range(n):
         s = b[i]
         for k in range(i):
@@ -461,6 +426,7 @@ def cholesky_solve(M, b, x):
         for k in range(i + 1, n):
             s -= M[k, i] * x[k]
         x[i] = s / M[i, i]
+    return True
 
 
 @njit(cache=True, error_model="numpy")
@@ -497,11 +463,12 @@ def lu_solve(A, b, x):
 
 @njit(cache=True, error_model="numpy")
 def forward_dynamics(TI, TF, TG, q, v, tau, qdd, R, p, S, IC, CC, V, W, A, F, M, b):
-    """``q'' = M^{-1}(tau - Fd v - Vm(q, v) v - G(q))`` of (12) (what Pinocchio's ABA gives)."""
+    """``q'' = M^{-1}(tau - Fd v - Vm(q, v) v - G(q))`` of (12) (what Pinocchio's ABA gives);
+    False when M is not positive definite."""
     fk(TI, TF, q, R, p, S)
     inertias(TF, R, p, IC)
     composite(TI, IC, CC)
-    forward_dynamics_at(TI, TF, TG, v, tau, qdd, S, IC, CC, V, W, A, F, M, b)
+    return forward_dynamics_at(TI, TF, TG, v, tau, qdd, S, IC, CC, V, W, A, F, M, b)
 
 
 @njit(cache=True, error_model="numpy")
@@ -513,66 +480,4 @@ def forward_dynamics_at(TI, TF, TG, v, tau, qdd, S, IC, CC, V, W, A, F, M, b):
     for i in range(n):
         b[i] = tau[i] - TF[i + 1, 29] * v[i] - b[i]
     crba(TI, TF, S, CC, M)
-    cholesky_solve(M, b, qdd)
-
-
-# ----------------------------------------------------------------------------------------------
-# rotations
-
-
-@njit(cache=True, error_model="numpy")
-def log3(R, out):
-    """The SO(3) log map: the rotation vector of ``R`` (rad), angle in [0, pi].
-
-    ``theta = atan2(|vee(R - R^T)| / 2, (tr R - 1) / 2)`` (accurate at every angle, where
-    ``acos`` loses half the digits near 0 and pi). Away from pi the vector is
-    ``theta / sin(theta) vee(R - R^T) / 2``, as Pinocchio's log3; near pi the axis comes from
-    the largest column of the symmetric part ``(R + R^T)/2 - cos(theta) I = (1 - cos) a a^T``
-    and its sign from the antisymmetric part.
-    """
-    s0 = 0.5 * (R[2, 1] - R[1, 2])
-    s1 = 0.5 * (R[0, 2] - R[2, 0])
-    s2 = 0.5 * (R[1, 0] - R[0, 1])
-    sn = math.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
-    c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
-    theta = math.atan2(sn, c)
-    if theta < math.pi - 1e-2:
-        t = theta / sn if theta > 1e-5 else 1.0 + theta * theta / 6.0
-        out[0], out[1], out[2] = t * s0, t * s1, t * s2
-        return
-    k = 0
-    for i in range(1, 3):
-        if R[i, i] > R[k, k]:
-            k = i
-    omc = 1.0 - c
-    ak = math.sqrt(max((R[k, k] - c) / omc, 0.0))
-    d = omc * ak
-    a0 = (0.5 * (R[0, k] + R[k, 0]) - (c if k == 0 else 0.0)) / d
-    a1 = (0.5 * (R[1, k] + R[k, 1]) - (c if k == 1 else 0.0)) / d
-    a2 = (0.5 * (R[2, k] + R[k, 2]) - (c if k == 2 else 0.0)) / d
-    if a0 * s0 + a1 * s1 + a2 * s2 < 0.0:
-        a0, a1, a2 = -a0, -a1, -a2
-    out[0], out[1], out[2] = theta * a0, theta * a1, theta * a2
-
-
-@njit(cache=True, error_model="numpy")
-def exp3(r, R):
-    """Rotation matrix of the rotation vector ``r`` (rad), Rodrigues' formula."""
-    theta2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2]
-    theta = math.sqrt(theta2)
-    if theta > 1e-5:
-        a = math.sin(theta) / theta
-        b = (1.0 - math.cos(theta)) / theta2
-    else:
-        a = 1.0 - theta2 / 6.0
-        b = 0.5 - theta2 / 24.0
-    x, y, z = r[0], r[1], r[2]
-    R[0, 0] = 1.0 - b * (y * y + z * z)
-    R[1, 1] = 1.0 - b * (x * x + z * z)
-    R[2, 2] = 1.0 - b * (x * x + y * y)
-    R[0, 1] = b * x * y - a * z
-    R[1, 0] = b * x * y + a * z
-    R[0, 2] = b * x * z + a * y
-    R[2, 0] = b * x * z - a * y
-    R[1, 2] = b * y * z - a * x
-    R[2, 1] = b * y * z + a * x
+    return cholesky_solve(M, b, qdd)

@@ -239,6 +239,27 @@ class UrdfRobot(RobotBase):
         """``[robot] q0``, else Pinocchio's neutral configuration."""
         return self._q0.copy()
 
+    @property
+    def kernels(self) -> Any:
+        """The compiled family kernels of :mod:`robotfb.robots.tree_family`, or None when a
+        joint or the frame is not supported by them (the run then takes the Python loop)."""
+        from robotfb.robots import tree_family
+
+        return tree_family.KERNELS if tree_family.unsupported_model(self) is None else None
+
+    @property
+    def params(self) -> Any:
+        """The kernels' parameter record (the model as flat arrays)."""
+        from robotfb.robots import tree_family
+
+        return tree_family.params_of(self)
+
+    def work(self) -> Any:
+        """Scratch of the kernels for one run."""
+        from robotfb.robots import tree_family
+
+        return tree_family.work_of(self.params)
+
     def frames(self) -> list[str]:
         """Names of every frame of the model."""
         return [f.name for f in self.model.frames]

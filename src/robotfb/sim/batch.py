@@ -1,9 +1,11 @@
 """Many runs in one call: different gains, seeds or initial conditions, on every core.
 
-Runs that the compiled loop covers execute on a thread pool (the kernel releases the GIL, so
-the threads run in parallel) and share the evaluation of their trajectory on the sample grid.
-The others (plugin robots and observers written in Python) run on the reference loop in worker
-processes, one per core, when there are several of them.
+Runs that the compiled driver covers execute on a thread pool (the kernels release the GIL, so
+the threads run in parallel) and share the evaluation of their trajectory on the sample grid
+when it is the same trajectory (same class, the same validated options to the last bit, the
+same initial pose for trajectories relative to it) on the same grid. The others (plugin blocks
+written in Python) run on the generic Python loop in worker processes, one per core, when there
+are several of them.
 """
 
 from __future__ import annotations
@@ -13,13 +15,49 @@ from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from typing import Any
 
+import numpy as np
+
 from robotfb.config import RunConfig, parse_config
 from robotfb.sim.build import Setup, build
 from robotfb.sim.result import SimResult
 
+#: share a trajectory grid only up to this many samples (longer runs evaluate it per chunk)
+MAX_SHARED_GRID = 2_000_000
+
 
 def _setup(cfg: RunConfig | dict[str, Any]) -> Setup:
     return build(cfg if isinstance(cfg, RunConfig) else parse_config(cfg))
+
+
+def _exact(value: Any) -> Any:
+    """A hashable, exact form of validated option values (floats by their bits)."""
+    if isinstance(value, dict):
+        return tuple(sorted((k, _exact(v)) for k, v in value.items()))
+    if isinstance(value, list | tuple):
+        return tuple(_exact(v) for v in value)
+    if isinstance(value, np.ndarray):
+        return (value.dtype.str, value.shape, value.tobytes())
+    if isinstance(value, float):
+        return ("f", float(value).hex())
+    return value
+
+
+def grid_key(s: Setup) -> Any:
+    """The key of a setup's trajectory grid: trajectory class, its validated options (exact),
+    its initial pose ``x0`` when it has one, dt and the number of samples."""
+    traj = s.trajectory
+    opts = getattr(traj, "options", None)
+    dumped = opts.model_dump() if hasattr(opts, "model_dump") else opts
+    x0 = getattr(traj, "x0", None)
+    sim = s.config.simulation
+    return (
+        type(traj).__module__,
+        type(traj).__qualname__,
+        _exact(dumped),
+        _exact(None if x0 is None else np.asarray(x0, float)),
+        _exact(float(sim.dt)),
+        sim.n_steps,
+    )
 
 
 def simulate_batch(
@@ -39,31 +77,37 @@ def simulate_batch(
     robotfb.errors.ConfigError
         For an invalid configuration (before any run starts).
     """
-    from robotfb.sim import fast
+    from robotfb.sim import engine
     from robotfb.sim.simulate import reference_grid, run
 
     setups = [_setup(c) for c in configs]
+    for s in setups:
+        engine.check_size(s, True)
     compiled = [
-        s.config.simulation.engine != "reference" and fast.unsupported(s) is None for s in setups
+        s.config.simulation.engine != "reference" and engine.unsupported(s) is None for s in setups
     ]
-    grids: dict[str, Any] = {}
+    grids: dict[Any, Any] = {}
 
     def grid(s: Setup) -> Any:
-        sim = s.config.simulation
-        key = repr((s.trajectory.name, s.trajectory.describe(), sim.dt, sim.duration))
+        if s.config.simulation.n_steps + 1 > MAX_SHARED_GRID:
+            return None
+        key = grid_key(s)
         if key not in grids:
-            grids[key] = reference_grid(s, sim.n_steps)
+            grids[key] = reference_grid(s, s.config.simulation.n_steps)
         return grids[key]
+
+    def one(i: int, g: Any) -> SimResult:
+        return engine.run_setup(setups[i], compiled=True, grid=g)
 
     results: list[SimResult | None] = [None] * len(setups)
     idx = [i for i, c in enumerate(compiled) if c]
     if idx:
-        # the first run compiles the kernel (or loads it from numba's cache), once
-        results[idx[0]] = fast.run_fast(setups[idx[0]], grid(setups[idx[0]]))
+        # the first run compiles the driver (or loads it from numba's cache), once
+        results[idx[0]] = one(idx[0], grid(setups[idx[0]]))
         work = [(i, grid(setups[i])) for i in idx[1:]]
         if work:
             with ThreadPoolExecutor(max_workers=workers or os.cpu_count() or 1) as pool:
-                done = pool.map(lambda item: fast.run_fast(setups[item[0]], item[1]), work)
+                done = pool.map(lambda item: one(*item), work)
                 for (i, _), res in zip(work, done, strict=True):
                     results[i] = res
     slow = [i for i, c in enumerate(compiled) if not c]

@@ -1,32 +1,64 @@
-"""Fixed-step integrators of the plant ``q'' = forward_dynamics(q, q', tau)`` with tau held."""
+"""Fixed-step integrators of the plant ``q'' = accel(q, q', tau)`` with tau held (ZOH).
+
+One kernel each, over a robot family's ``base`` and ``accel`` kernels (see
+:data:`robotfb.kernels.Family`); ``accel`` evaluates the dynamics at ``q + dq`` from the step's
+base ``q`` (so a family can reuse terms computed at q for the stages). Both return False when a
+stage's forward dynamics failed (M not positive definite), leaving q and q' unchanged. ``S`` is
+an :data:`IntegratorWork`.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections import namedtuple
 
-from robotfb.robots.base import Array
+import numpy as np
 
-Dynamics = Callable[[Array, Array, Array], Array]
+from robotfb.kernels import kernel
 
-
-def rk4(f: Dynamics, q: Array, v: Array, tau: Array, h: float) -> tuple[Array, Array]:
-    """One classical Runge-Kutta step of size ``h`` (s); local error O(h^5)."""
-    a1 = f(q, v, tau)
-    v2 = v + 0.5 * h * a1
-    a2 = f(q + 0.5 * h * v, v2, tau)
-    v3 = v + 0.5 * h * a2
-    a3 = f(q + 0.5 * h * v2, v3, tau)
-    v4 = v + h * a3
-    a4 = f(q + h * v3, v4, tau)
-    q_new = q + (h / 6.0) * (v + 2.0 * v2 + 2.0 * v3 + v4)
-    v_new = v + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-    return q_new, v_new
+IntegratorWork = namedtuple("IntegratorWork", "k1 k2 k3 k4 v2 v3 v4 d zero")
+RK4, EULER = 0, 1
+INTEGRATORS = {"rk4": RK4, "euler": EULER}
 
 
-def euler(f: Dynamics, q: Array, v: Array, tau: Array, h: float) -> tuple[Array, Array]:
-    """One semi-implicit (symplectic) Euler step of size ``h`` (s); for comparison only."""
-    v_new = v + h * f(q, v, tau)
-    return q + h * v_new, v_new
+def integrator_work(n: int) -> IntegratorWork:
+    """Scratch arrays of the integrators for ``n`` joints."""
+    return IntegratorWork(*(np.zeros(n) for _ in range(9)))
 
 
-INTEGRATORS: dict[str, Callable[..., tuple[Array, Array]]] = {"rk4": rk4, "euler": euler}
+@kernel(inline="always")
+def rk4(fam, P, W, q, v, tau, h, S):
+    """One classical Runge-Kutta step of size ``h`` (s) in place; local error O(h^5)."""
+    n = q.size
+    fam.base(P, W, q)
+    ok1 = fam.accel(P, W, q, S.zero, v, tau, S.k1)
+    for i in range(n):
+        S.v2[i] = v[i] + 0.5 * h * S.k1[i]
+        S.d[i] = 0.5 * h * v[i]
+    ok2 = fam.accel(P, W, q, S.d, S.v2, tau, S.k2)
+    for i in range(n):
+        S.v3[i] = v[i] + 0.5 * h * S.k2[i]
+        S.d[i] = 0.5 * h * S.v2[i]
+    ok3 = fam.accel(P, W, q, S.d, S.v3, tau, S.k3)
+    for i in range(n):
+        S.v4[i] = v[i] + h * S.k3[i]
+        S.d[i] = h * S.v3[i]
+    ok4 = fam.accel(P, W, q, S.d, S.v4, tau, S.k4)
+    # (four flags, not `ok = ... and ok`: numba compiles that chain about 7x slower)
+    if not (ok1 and ok2 and ok3 and ok4):
+        return False
+    for i in range(n):
+        q[i] = q[i] + (h / 6.0) * (v[i] + 2.0 * S.v2[i] + 2.0 * S.v3[i] + S.v4[i])
+        v[i] = v[i] + (h / 6.0) * (S.k1[i] + 2.0 * S.k2[i] + 2.0 * S.k3[i] + S.k4[i])
+    return True
+
+
+@kernel(inline="always")
+def euler(fam, P, W, q, v, tau, h, S):
+    """One semi-implicit (symplectic) Euler step of size ``h`` (s) in place; for comparison."""
+    fam.base(P, W, q)
+    if not fam.accel(P, W, q, S.zero, v, tau, S.k1):
+        return False
+    for i in range(q.size):
+        v[i] = v[i] + h * S.k1[i]
+        q[i] = q[i] + h * v[i]
+    return True

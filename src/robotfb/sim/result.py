@@ -42,6 +42,13 @@ class SimResult:
         When and why a stopped run ended.
     wall_time : float
         Wall-clock time of the simulation loop, s.
+    online : dict or None
+        Metrics accumulated from every sample by the driver (:mod:`robotfb.sim.online`), also
+        when the series are decimated.
+    e2_cumulative, k_recorded : ndarray or None
+        The running sum of ``|e|^2`` and the sample index at each recorded row.
+    dt : float or None
+        The sample period, s.
     """
 
     t: Array
@@ -58,10 +65,16 @@ class SimResult:
     stop_time: float | None = None
     stop_cause: str | None = None
     wall_time: float = 0.0
+    online: dict[str, float] | None = None
+    e2_cumulative: Array | None = None
+    k_recorded: Array | None = None
+    dt: float | None = None
 
     @property
     def simulated_time(self) -> float:
         """Simulated time actually covered, s."""
+        if self.online is not None and self.online["count"] > 0:
+            return self.online["t_last"]
         return float(self.t[-1]) if self.t.size else 0.0
 
     def metrics(self) -> dict[str, Any]:

@@ -7,18 +7,54 @@ The encoder reading at sample k is, in this order::
     reading = q_meas of sample k - delay                (whole samples; before the first
                                                          `delay` samples: the first reading)
 
+The delay line is a ring buffer of ``delay + 1`` readings: O(1) per sample whatever the delay.
 Torque saturation clips the commanded torque per joint to [-limit, limit] before the plant.
-The same seed gives the same noise sequence, bit for bit.
+The same seed gives the same noise sequence, bit for bit. The kernels :func:`sense` and
+:func:`saturate` are the one implementation, used by :class:`Sensor` and by the driver.
 """
 
 from __future__ import annotations
 
 import math
-from collections import deque
+from collections import namedtuple
 
 import numpy as np
 
+from robotfb.kernels import kernel
 from robotfb.robots.base import Array
+
+#: Sensor parameters: ``delta`` the quantum (rad, 0 = none), ``delay`` (samples), ``noisy``.
+SensorParams = namedtuple("SensorParams", "delta delay noisy")
+
+
+@kernel(inline="always")
+def sense(S, k, q, noise, line, qm):
+    """The reading of sample ``k`` (k = 0, 1, ...) into ``qm``: noise (``noise`` is this
+    sample's draw, read when ``S.noisy``), quantization, then the delay ring ``line``
+    (``delay + 1`` rows)."""
+    n = q.size
+    for i in range(n):
+        m = q[i]
+        if S.noisy:
+            m = m + noise[i]
+        if S.delta > 0:
+            m = S.delta * np.round(m / S.delta)
+        qm[i] = m
+    if S.delay > 0:
+        d1 = S.delay + 1
+        slot = k % d1
+        for i in range(n):
+            line[slot, i] = qm[i]
+        src = 0 if k < S.delay else (k - S.delay) % d1
+        for i in range(n):
+            qm[i] = line[src, i]
+
+
+@kernel(inline="always")
+def saturate(limit, tau):
+    """Clip ``tau`` per joint to ``[-limit, limit]`` (N m) in place."""
+    for i in range(tau.size):
+        tau[i] = min(max(tau[i], -limit[i]), limit[i])
 
 
 class Sensor:
@@ -43,7 +79,13 @@ class Sensor:
         self.delay = int(delay)
         self.seed = int(seed)
         self._rng = np.random.default_rng(self.seed)
-        self._line: deque[Array] = deque(maxlen=self.delay + 1)
+        self._line = np.zeros((self.delay + 1 if self.delay else 1, n))
+        self._k = 0
+
+    @property
+    def params(self) -> SensorParams:
+        """The record of :func:`sense`."""
+        return SensorParams(float(self.delta), int(self.delay), bool(self.noise_std))
 
     @property
     def ideal(self) -> bool:
@@ -58,16 +100,18 @@ class Sensor:
         """The reading at this sample for true joint position ``q`` (rad)."""
         if self.ideal:
             return q
-        m = q + self._rng.normal(0.0, self.noise_std, self.n) if self.noise_std else q.copy()
-        if self.delta:
-            m = self.delta * np.round(m / self.delta)
-        if not self.delay:
-            return m
-        if not self._line:
-            for _ in range(self.delay):
-                self._line.append(m)
-        self._line.append(m)
-        return self._line[0]
+        noise = self.draws(1)[0]
+        qm = np.empty(self.n)
+        sense(self.params, self._k, np.asarray(q, float), noise, self._line, qm)
+        self._k += 1
+        return qm
+
+    def draws(self, count: int) -> Array:
+        """The noise of the next ``count`` samples, (count, n), from this sensor's generator
+        (consecutive calls continue one stream: the same draws as one call for all)."""
+        if not self.noise_std:
+            return np.zeros((count, self.n))
+        return self._rng.normal(0.0, self.noise_std, (count, self.n))
 
     def describe(self) -> dict[str, object]:
         """Settings for the run's table."""

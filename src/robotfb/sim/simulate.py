@@ -16,8 +16,6 @@ singular value reported). The partial time series is kept.
 
 from __future__ import annotations
 
-import math
-import time
 from collections.abc import Callable
 from typing import Any
 
@@ -25,9 +23,8 @@ import numpy as np
 
 from robotfb.config import RunConfig
 from robotfb.errors import ConfigError
-from robotfb.robots.base import Array, singular_values
-from robotfb.sim.build import Setup, build, task_dim
-from robotfb.sim.integrators import INTEGRATORS
+from robotfb.robots.base import Array
+from robotfb.sim.build import Setup, build
 from robotfb.sim.result import SimResult
 
 
@@ -79,8 +76,8 @@ def stop_cause(
 ) -> str:
     """The message of a stop rule, the same for both loops.
 
-    ``rule`` is ``singular`` (``value`` = cond(J)), ``tau``, ``plant``, ``observer``, ``dq``,
-    ``q`` or ``observer_bound`` (``value`` = the largest observer state).
+    ``rule`` is ``singular`` (``value`` = cond(J)), ``tau``, ``plant``, ``mass``, ``observer``,
+    ``dq``, ``q`` or ``observer_bound`` (``value`` = the largest observer state).
     """
     stop, obs = setup.config.stop, setup.observer.name
     bound = f"state beyond bound {stop.state_bound:g}"
@@ -93,6 +90,11 @@ def stop_cause(
         return f"non-finite torque ({_fmt_vec('tau', tau, 'N m')})"  # type: ignore[arg-type]
     if rule == "plant":
         return "non-finite plant state (q or q')"
+    if rule == "mass":
+        return (
+            "the plant's forward dynamics failed: its mass matrix M(q) is not positive "
+            f"definite ({_fmt_vec('q', q, 'rad')})"  # type: ignore[arg-type]
+        )
     if rule == "observer":
         return f"non-finite {obs} observer state"
     if rule == "dq":
@@ -151,124 +153,24 @@ def simulate(
 def run(setup: Setup, *, progress: Callable[[float], None] | None = None) -> SimResult:
     """Run the sampled closed loop of a built :class:`Setup` on the engine it asks for.
 
-    ``[simulation] engine = "auto"`` takes the compiled loop of :mod:`robotfb.sim.fast` when it
-    covers the run and the reference loop (:func:`run_reference`) otherwise.
+    ``[simulation] engine = "auto"`` takes the compiled driver when every block has kernels
+    and the generic Python loop otherwise (:mod:`robotfb.sim.engine`); ``"fast"`` refuses a run
+    it cannot compile, ``"reference"`` always takes the Python loop.
 
     Raises
     ------
     robotfb.errors.ConfigError
-        For ``engine = "fast"`` on a run the compiled loop does not cover.
+        For ``engine = "fast"`` on a run with a block without kernels, or a run too large to
+        finish (see :func:`robotfb.sim.engine.check_size`).
     """
-    engine = setup.config.simulation.engine
-    if engine != "reference":
-        from robotfb.sim import fast
+    from robotfb.sim import engine
 
-        why = fast.unsupported(setup)
-        if why is None:
-            if progress is not None:
-                progress(0.0)
-            res = fast.run_fast(setup)
-            if progress is not None:
-                progress(1.0)
-            return res
-        if engine == "fast":
-            raise ConfigError(f'[simulation -> engine] "fast" is not available: {why}')
-    res = run_reference(setup, progress=progress)
-    res.settings["engine"] = "reference (numpy)"
-    return res
-
-
-def run_reference(setup: Setup, *, progress: Callable[[float], None] | None = None) -> SimResult:
-    """The reference (numpy) sampled closed loop of a built :class:`Setup`."""
-    cfg = setup.config
-    sim, stop = cfg.simulation, cfg.stop
-    n, dt = setup.n, sim.dt
-    n_steps = sim.n_steps
-    every = sim.record_every
-    m = n_steps // every + 1
-    nt = task_dim(setup.model)
-    rec = {k: np.empty((m, n)) for k in ("q", "dq", "qh", "dqh", "tau")}
-    rec.update({k: np.empty((m, nt)) for k in ("x", "xd", "e")})
-    t_rec = np.empty(m)
-
-    plant, ctrl, obs = setup.plant, setup.controller, setup.observer
-    f = plant.forward_dynamics
-    integ = INTEGRATORS[sim.integrator]
-    h, sub = dt / sim.substeps, sim.substeps
-    bound, max_cond = stop.state_bound, stop.max_condition
-    tick = max(n_steps // 100, 1)
-
-    XD, XD1, XD2 = reference_grid(setup, n_steps)
-    sensor = setup.sensor.fresh()
-    ideal = sensor.ideal
-    limit = setup.torque_limit
-    q, v = setup.q0.copy(), setup.dq0.copy()
-    tau = np.zeros(n)  # the torque applied before t = 0 (for observers that use it)
-    state = obs.init(sensor.fresh().read(q), setup.qh0, setup.y0)
-    cause: str | None = None
-    stop_time: float | None = None
-    j = 0
-    wall0 = time.perf_counter()
-    for k in range(n_steps + 1):
-        t = k * dt
-        q_meas = sensor.read(q)
-        try:
-            ctx = ctrl.context(t, q_meas, tau, v, (XD[k], XD1[k], XD2[k]))
-            sv = singular_values(ctx.J)
-        except np.linalg.LinAlgError:  # exactly singular J: report it like a near-singular one
-            sv = singular_values(plant.kinematics(q_meas)[1])
-        if sv[-1] <= sv[0] / max_cond:
-            cond = sv[0] / sv[-1] if sv[-1] > 0 else math.inf
-            cause = stop_cause("singular", setup, value=cond, sigma_min=sv[-1])
-            stop_time = t
-            break
-        state_next, qh, qh_dot = obs.step(state, q_meas, ctx)
-        tau = ctrl.torque(ctx, q_meas, qh, qh_dot)
-        if limit is not None:
-            tau = np.clip(tau, -limit, limit)
-        if k % every == 0:
-            t_rec[j] = t
-            rec["q"][j], rec["dq"][j], rec["qh"][j], rec["dqh"][j] = q, v, qh, qh_dot
-            x_true = ctx.x if ideal else plant.kinematics(q)[0]
-            e_true = ctx.e if ideal else ctrl.task_error(ctx.xd, x_true)
-            rec["x"][j], rec["xd"][j], rec["e"][j] = x_true, ctx.xd, e_true
-            rec["tau"][j] = tau
-            j += 1
-        if not math.isfinite(tau.sum()):  # a NaN or inf anywhere makes the sum non-finite
-            cause, stop_time = stop_cause("tau", setup, tau=tau), t
-            break
-        if k == n_steps:
-            break
-        for _ in range(sub):
-            q, v = integ(f, q, v, tau, h)
-        state = state_next
-        t_next = (k + 1) * dt
-        rule = None
-        if not math.isfinite(q.sum() + v.sum()):
-            rule = "plant"
-        elif not math.isfinite(state.sum()):
-            rule = "observer"
-        elif np.abs(v).max() > bound:
-            rule = "dq"
-        elif np.abs(q).max() > bound:
-            rule = "q"
-        elif state.size and np.abs(state).max() > bound:
-            rule = "observer_bound"
-        if rule is not None:
-            peak = float(np.max(np.abs(state))) if state.size else 0.0
-            cause, stop_time = stop_cause(rule, setup, q=q, v=v, value=peak), t_next
-            break
-        if progress is not None and k % tick == 0:
-            progress(k / n_steps)
-    wall = time.perf_counter() - wall0
+    mode = setup.config.simulation.engine
+    why = engine.unsupported(setup)
+    if mode == "fast" and why is not None:
+        raise ConfigError(f'[simulation -> engine] "fast" is not available: {why}')
+    compiled = mode != "reference" and why is None
+    res = engine.run_setup(setup, compiled=compiled, progress=progress)
     if progress is not None:
         progress(1.0)
-    return SimResult(
-        t=t_rec[:j].copy(),
-        **{key: arr[:j].copy() for key, arr in rec.items()},
-        settings=settings_of(setup),
-        completed=cause is None,
-        stop_time=stop_time,
-        stop_cause=cause,
-        wall_time=wall,
-    )
+    return res

@@ -1,0 +1,84 @@
+"""Compiled kernels: the one implementation of each block, and the records they exchange.
+
+Every block of the closed loop (observer, controller, sensing, actuation, integrator, stop
+rules, robot family) owns its arithmetic as small pure functions compiled by numba, written
+with :func:`kernel`, over a parameter record (a namedtuple with named fields). The Python
+classes users see build the record and call the same functions, and the compiled driver of
+:mod:`robotfb.sim.driver` composes them: a Python-side step and a compiled step are the same
+code.
+
+Kernel sets are passed to the driver as namedtuples of kernels (numba compiles the driver once
+per combination and keeps it in its on-disk cache). numba keys that cache on the argument
+types, and a kernel's type includes an identifier that numba draws at random in each process;
+:func:`kernel` gives every kernel a stable identifier (its module and name) so that a cached
+driver is found again by a new process. Plugin packages write their kernels with it too.
+"""
+
+from __future__ import annotations
+
+from collections import namedtuple
+from collections.abc import Callable
+from typing import Any
+
+from numba import njit
+
+#: The kernel set of a robot family. Every kernel takes the family's parameter record ``P``
+#: and its scratch record ``W`` (made by the family's ``work(P)`` in Python):
+#:
+#: - ``prepare(P, W, q)``: evaluate what depends on the configuration q (kinematics, link
+#:   inertias) into W; the kernels below read it;
+#: - ``task(P, W, xd, x, e)``: task position ``x = f(q)`` (1) and error ``e`` (23) of xd;
+#: - ``jacobian(P, W, J)``: ``J(q)`` (3), (m, n);
+#: - ``near_singular(P, W, J, max_cond, info)``: True when ``sigma_min <= sigma_max /
+#:   max_cond``, writing cond(J) and sigma_min into ``info[0:2]``;
+#: - ``solve(P, W, J, b, out)``: ``out = J^{-1} b`` (or the robot's damped pseudo-inverse);
+#:   False when the matrix is exactly singular;
+#: - ``jdot_w(P, W, v, w, out)``: ``Jdot(q, v) w``, (m,);
+#: - ``mass(P, W, M)``: ``M(q)`` of (12);
+#: - ``bias(P, W, v, w, out)``: ``Vm(q, v) w + G(q)`` of (12);
+#: - ``friction(P, v, out)``: ``Fd v``;
+#: - ``base(P, W, q)``: the plant integrator is about to take a step from q (a family may
+#:   cache terms at q for the stages);
+#: - ``accel(P, W, q, dq, v, tau, qdd)``: forward dynamics (12) at ``(q + dq, v, tau)``;
+#:   False when M(q + dq) could not be factorised (not positive definite).
+Family = namedtuple(
+    "Family",
+    "prepare task jacobian near_singular solve jdot_w mass bias friction base accel",
+)
+
+#: The kernel set of an observer:
+#:
+#: - ``init(P, q0, qh0, aux0, st)``: initial state into ``st`` from the first reading;
+#: - ``step(P, st, inp, qh, qhd, work)``: the estimates of this sample into ``qh``, ``qhd``
+#:   and ``st`` advanced to the next sample; ``inp`` is an :data:`ObserverInput`, ``work``
+#:   scratch of the observer's ``work_size``.
+ObserverKernels = namedtuple("ObserverKernels", "init step")
+
+#: What an observer may read at a sample (all arrays of length n):
+#:
+#: - ``q``: the measured joint position (rad);
+#: - ``w``: ``J^{-1}(q)(xd' + alpha e)`` (rad/s), the controller's quantity of (25), (28);
+#: - ``tau_prev``: the torque applied over the previous sample (N m);
+#: - ``dq_true``: the plant's true velocity (rad/s), filled only for an observer that declares
+#:   ``"true_velocity"`` in its ``inputs`` (NaN otherwise);
+#: - ``acc``: the controller model's acceleration (12) at ``(q, st[n:2n], tau_prev)``, filled
+#:   only for an observer that declares ``"model_acceleration"`` (NaN otherwise).
+ObserverInput = namedtuple("ObserverInput", "q w tau_prev dq_true acc")
+
+
+def kernel(fn: Callable[..., Any] | None = None, **options: Any) -> Any:
+    """Compile ``fn`` as a kernel: ``numba.njit(cache=True, error_model="numpy")`` with a
+    stable identity (see the module docstring). Use as ``@kernel`` or ``@kernel(nogil=True)``.
+    """
+
+    def wrap(f: Callable[..., Any]) -> Any:
+        d = njit(cache=True, error_model="numpy", **options)(f)
+        d._set_uuid(f"robotfb-kernel:{f.__module__}.{f.__qualname__}")
+        return d
+
+    return wrap(fn) if fn is not None else wrap
+
+
+def has_kernels(obj: Any) -> bool:
+    """True when a robot or observer ships compiled kernels (``kernels`` attribute set)."""
+    return getattr(obj, "kernels", None) is not None

@@ -1,0 +1,83 @@
+"""A robot family over the Python methods of a robot without kernels (a plugin written in
+Python): the same kernel set (:data:`robotfb.kernels.Family`), interpreted. The generic Python
+loop of :mod:`robotfb.sim.driver` runs such a robot through it (about 100x slower than the
+compiled driver)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from robotfb.kernels import Family
+from robotfb.robots.base import Array, singular_values
+
+
+class PyWork:
+    """Scratch of the adapter: the prepared configuration and its kinematics."""
+
+    q: Array
+    x: Array
+    J: Array
+
+
+def python_family(robot: Any) -> tuple[Family, Any, PyWork]:
+    """``(family, P, W)`` for ``robot``: P is the robot itself."""
+    err = getattr(robot, "task_error", lambda xd, x: xd - x)
+    solve_ = getattr(robot, "task_solve", np.linalg.solve)
+
+    def prepare(P: Any, W: PyWork, q: Array) -> None:
+        W.q = np.array(q, dtype=float)
+        W.x, W.J = P.kinematics(W.q)
+
+    def task(P: Any, W: PyWork, xd: Array, x: Array, e: Array) -> None:
+        x[:] = W.x
+        e[:] = err(xd, W.x)
+
+    def jacobian(P: Any, W: PyWork, J: Array) -> None:
+        J[:] = W.J
+
+    def near_singular(P: Any, W: PyWork, J: Array, max_cond: float, info: Array) -> bool:
+        if not np.all(np.isfinite(J)):
+            info[0], info[1] = np.inf, 0.0
+            return True
+        sv = singular_values(np.ascontiguousarray(J))
+        if sv[-1] <= sv[0] / max_cond:
+            info[0] = sv[0] / sv[-1] if sv[-1] > 0 else np.inf
+            info[1] = sv[-1]
+            return True
+        return False
+
+    def solve(P: Any, W: PyWork, J: Array, b: Array, out: Array) -> bool:
+        try:
+            out[:] = solve_(J, b)
+        except np.linalg.LinAlgError:
+            return False
+        return True
+
+    def jdot_w(P: Any, W: PyWork, v: Array, w: Array, out: Array) -> None:
+        out[:] = P.jacobian_dot(W.q, v) @ w
+
+    def mass(P: Any, W: PyWork, M: Array) -> None:
+        M[:] = P.mass(W.q)
+
+    def bias(P: Any, W: PyWork, v: Array, w: Array, out: Array) -> None:
+        out[:] = P.coriolis(W.q, v) @ w + P.gravity(W.q)
+
+    def friction(P: Any, v: Array, out: Array) -> None:
+        out[:] = P.Fd @ v
+
+    def base(P: Any, W: PyWork, q: Array) -> None:
+        pass
+
+    def accel(P: Any, W: PyWork, q: Array, dq: Array, v: Array, tau: Array, qdd: Array) -> bool:
+        try:
+            qdd[:] = P.forward_dynamics(q + dq, v, tau)
+        except np.linalg.LinAlgError:
+            return False
+        return True
+
+    fam = Family(
+        prepare, task, jacobian, near_singular, solve, jdot_w, mass, bias, friction, base, accel
+    )
+    return fam, robot, PyWork()

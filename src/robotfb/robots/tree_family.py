@@ -1,0 +1,331 @@
+"""The robot-family kernels of URDF robots (:data:`robotfb.kernels.Family`) over the rigid-body
+kernels of :mod:`robotfb.robots.tree`.
+
+A URDF robot's family parameters are the flat arrays of :func:`robotfb.robots.tree.tree_of`
+(:data:`TreeParams`); its scratch is a :data:`TreeWork`. The task-space parts live here: the
+pose task's coordinates and orientation error (SO(3) log and exp maps), the damped
+pseudo-inverse of a redundant robot, and the singularity test of the stop rule.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import namedtuple
+from typing import Any
+
+import numpy as np
+from numba import njit
+
+from robotfb.kernels import Family, kernel
+from robotfb.robots import tree
+
+#: the arrays of :class:`robotfb.robots.tree.Tree`
+TreeParams = namedtuple("TreeParams", "TI TF TG TK")
+#: scratch: joint frames ``R, p``, motion subspaces ``S``, link and composite inertias ``IC,
+#: CC``, Newton-Euler passes ``V, Wv, A, F``, ``M`` and ``b`` of the forward dynamics, frame pose
+#: ``Re, pe``, frame Jacobian ``J6``, rotations ``R1, R2, r3``, solves ``Am, ym, L2``, ``jd``
+#: (6 rows of Jdot w), the stage configuration ``qs``
+TreeWork = namedtuple("TreeWork", "R p S IC CC V Wv A F M b Re pe J6 R1 R2 r3 Am ym L2 jd qs")
+
+
+def params_of(robot: Any) -> TreeParams:
+    """The family record of a URDF robot (call :func:`unsupported_model` first)."""
+    t = tree.tree_of(robot)
+    return TreeParams(t.TI, t.TF, t.TG, t.TK)
+
+
+def work_of(P: TreeParams) -> TreeWork:
+    """Scratch of the kernels for one run."""
+    n, mt = P.TI.shape[0] - 1, int(P.TK[2])
+    z = np.zeros
+    R = z((n + 1, 3, 3))
+    R[0] = np.eye(3)
+    return TreeWork(
+        R, z((n + 1, 3)), z((n + 1, 6)), z((n + 1, 10)), z((n + 1, 10)), z((n + 1, 6)),
+        z((n + 1, 6)), z((n + 1, 6)), z((n + 1, 6)), z((n, n)), z(n), z((3, 3)), z(3),
+        z((6, n)), z((3, 3)), z((3, 3)), z(3), z((mt, max(mt, n))), z(mt), z((mt, mt)), z(6),
+        z(n),
+    )  # fmt: skip
+
+
+def unsupported_model(robot: Any) -> str | None:
+    """Why :func:`tree_of` cannot extract ``robot``, or None when it can."""
+    from robotfb.robots.urdf import UrdfRobot
+
+    if not isinstance(robot, UrdfRobot):
+        return f"{robot.name!r} is not a URDF robot"
+    for meth in ("kinematics", "jacobian_dot", "task_error", "task_solve", "mass", "coriolis",
+                 "gravity", "forward_dynamics"):  # fmt: skip
+        if getattr(type(robot), meth) is not getattr(UrdfRobot, meth):
+            return f"{type(robot).__name__} overrides {meth}"
+    model = robot.model
+    for i in range(1, model.njoints):
+        kind = model.joints[i].shortname()
+        if tree._joint(kind, model.joints[i]) is None:
+            return f"joint {model.names[i]!r} is {kind} (fast path: revolute and prismatic)"
+    parent = model.frames[robot.fid].parentJoint
+    if parent == 0:
+        return f"frame {robot.frame!r} is fixed to the base"
+    return None
+
+
+# ----------------------------------------------------------------------------------------------
+# rotations
+
+
+@njit(cache=True, error_model="numpy")
+def log3(R, out):
+    """The SO(3) log map: the rotation vector of ``R`` (rad), angle in [0, pi].
+
+    ``theta = atan2(|vee(R - R^T)| / 2, (tr R - 1) / 2)`` (accurate at every angle, where
+    ``acos`` loses half the digits near 0 and pi). Away from pi the vector is
+    ``theta / sin(theta) vee(R - R^T) / 2``, as Pinocchio's log3; near pi the axis comes from
+    the largest column of the symmetric part ``(R + R^T)/2 - cos(theta) I = (1 - cos) a a^T``
+    and its sign from the antisymmetric part.
+    """
+    s0 = 0.5 * (R[2, 1] - R[1, 2])
+    s1 = 0.5 * (R[0, 2] - R[2, 0])
+    s2 = 0.5 * (R[1, 0] - R[0, 1])
+    sn = math.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
+    c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
+    theta = math.atan2(sn, c)
+    if theta < math.pi - 1e-2:
+        t = theta / sn if theta > 1e-5 else 1.0 + theta * theta / 6.0
+        out[0], out[1], out[2] = t * s0, t * s1, t * s2
+        return
+    k = 0
+    for i in range(1, 3):
+        if R[i, i] > R[k, k]:
+            k = i
+    omc = 1.0 - c
+    ak = math.sqrt(max((R[k, k] - c) / omc, 0.0))
+    d = omc * ak
+    a0 = (0.5 * (R[0, k] + R[k, 0]) - (c if k == 0 else 0.0)) / d
+    a1 = (0.5 * (R[1, k] + R[k, 1]) - (c if k == 1 else 0.0)) / d
+    a2 = (0.5 * (R[2, k] + R[k, 2]) - (c if k == 2 else 0.0)) / d
+    if a0 * s0 + a1 * s1 + a2 * s2 < 0.0:
+        a0, a1, a2 = -a0, -a1, -a2
+    out[0], out[1], out[2] = theta * a0, theta * a1, theta * a2
+
+
+@njit(cache=True, error_model="numpy")
+def exp3(r, R):
+    """Rotation matrix of the rotation vector ``r`` (rad), Rodrigues' formula."""
+    theta2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2]
+    theta = math.sqrt(theta2)
+    if theta > 1e-5:
+        a = math.sin(theta) / theta
+        b = (1.0 - math.cos(theta)) / theta2
+    else:
+        a = 1.0 - theta2 / 6.0
+        b = 0.5 - theta2 / 24.0
+    x, y, z = r[0], r[1], r[2]
+    R[0, 0] = 1.0 - b * (y * y + z * z)
+    R[1, 1] = 1.0 - b * (x * x + z * z)
+    R[2, 2] = 1.0 - b * (x * x + y * y)
+    R[0, 1] = b * x * y - a * z
+    R[1, 0] = b * x * y + a * z
+    R[0, 2] = b * x * z + a * y
+    R[2, 0] = b * x * z - a * y
+    R[1, 2] = b * y * z - a * x
+    R[2, 1] = b * y * z + a * x
+
+
+# ----------------------------------------------------------------------------------------------
+# task space
+
+
+@njit(cache=True, error_model="numpy")
+def task_x_e(TG, TK, Re, pe, xd, x, e, R1, R2, r3):
+    """Task coordinates ``x`` and error ``e = xd - x`` of the frame at ``(Re, pe)``; for the
+    pose task ``x = [p; log3(R0^T R)]`` and the orientation error is ``log3(Rd R^T)`` with
+    ``Rd = R0 exp3(xd_rot)``, as :class:`robotfb.robots.urdf.UrdfRobot` defines them."""
+    mt = TK[2]
+    if TK[1] == tree.TASK_POSE:
+        for r in range(3):
+            x[r] = pe[r]
+            e[r] = xd[r] - pe[r]
+        for r in range(3):  # R1 = R0^T Re
+            for c in range(3):
+                R1[r, c] = TG[15 + r] * Re[0, c] + TG[18 + r] * Re[1, c] + TG[21 + r] * Re[2, c]
+        log3(R1, r3)
+        x[3], x[4], x[5] = r3[0], r3[1], r3[2]
+        exp3(xd[3:6], R1)
+        for r in range(3):  # R2 = R0 exp3(xd_rot)
+            for c in range(3):
+                R2[r, c] = (
+                    TG[15 + 3 * r] * R1[0, c]
+                    + TG[16 + 3 * r] * R1[1, c]
+                    + (TG[17 + 3 * r] * R1[2, c])
+                )
+        for r in range(3):  # R1 = Rd Re^T
+            for c in range(3):
+                R1[r, c] = R2[r, 0] * Re[c, 0] + R2[r, 1] * Re[c, 1] + R2[r, 2] * Re[c, 2]
+        log3(R1, r3)
+        e[3], e[4], e[5] = r3[0], r3[1], r3[2]
+    else:
+        for r in range(mt):
+            x[r] = pe[TK[4 + r]]
+            e[r] = xd[r] - x[r]
+
+
+@njit(cache=True, error_model="numpy")
+def task_solve(TG, TK, J, b, out, A, y):
+    """``J^{-1} b``, or ``J^T (J J^T + lambda^2 I)^{-1} b`` for a redundant robot (``b`` is
+    overwritten); False when the matrix is exactly singular."""
+    mt, n = J.shape
+    if TK[3] == 0:
+        for r in range(mt):
+            y[r] = b[r]
+            for c in range(n):
+                A[r, c] = J[r, c]
+        return tree.lu_solve(A, y, out)
+    for r in range(mt):
+        y[r] = b[r]
+        for c in range(mt):
+            s = 0.0
+            for i in range(n):
+                s += J[r, i] * J[c, i]
+            A[r, c] = s
+        A[r, r] += TG[24]
+    ok = tree.lu_solve(A, y, b)  # b <- (J J^T + lambda^2 I)^{-1} b
+    for i in range(n):
+        s = 0.0
+        for r in range(mt):
+            s += J[r, i] * b[r]
+        out[i] = s
+    return ok
+
+
+@njit(cache=True, error_model="numpy")
+def singular_test(J, max_cond, A, L2, info):
+    """The stop rule ``sigma_min <= sigma_max / max_cond`` on J.
+
+    The singular values are LAPACK's SVD, but the SVD runs only when the cheap bound
+    ``cond(J)^2 <= ||J J^T||_F ||(J J^T)^{-1}||_F`` (Cholesky) does not already show the
+    condition number below ``max_cond``.
+    """
+    mt, n = J.shape
+    fro = 0.0
+    for r in range(mt):
+        for c in range(mt):
+            s = 0.0
+            for i in range(n):
+                s += J[r, i] * J[c, i]
+            A[r, c] = s
+            fro += s * s
+    fro = math.sqrt(fro)
+    ok = tree.cholesky(A, mt)  # J J^T = L L^T
+    if ok:
+        # L^-1 (lower triangle) into L2
+        for c in range(mt):
+            for r in range(c, mt):
+                s = 1.0 if r == c else 0.0
+                for k in range(c, r):
+                    s -= A[r, k] * L2[k, c]
+                L2[r, c] = s / A[r, r]
+        inv = 0.0  # ||(J J^T)^-1||_F^2 = ||L^-T L^-1||_F^2
+        for r in range(mt):
+            for c in range(mt):
+                s = 0.0
+                for k in range(max(r, c), mt):
+                    s += L2[k, r] * L2[k, c]
+                inv += s * s
+        if fro * math.sqrt(inv) < max_cond * max_cond * (1.0 - 1e-9):
+            return False
+    sv = np.linalg.svd(J)[1]
+    big, small = sv[0], sv[-1]
+    if small <= big / max_cond:
+        info[0] = big / small if small > 0 else np.inf
+        info[1] = small
+        return True
+    return False
+
+
+# ----------------------------------------------------------------------------------------------
+# the family
+
+
+@kernel
+def prepare(P, W, q):
+    """Joint frames, the end-effector pose and the link and composite inertias at ``q``."""
+    tree.fk(P.TI, P.TF, q, W.R, W.p, W.S)
+    tree.frame_pose(P.TG, P.TK, W.R, W.p, W.Re, W.pe)
+    tree.inertias(P.TF, W.R, W.p, W.IC)
+    tree.composite(P.TI, W.IC, W.CC)
+
+
+@kernel
+def task(P, W, xd, x, e):
+    """x (1) and e (23) of the prepared pose."""
+    task_x_e(P.TG, P.TK, W.Re, W.pe, xd, x, e, W.R1, W.R2, W.r3)
+
+
+@kernel
+def jacobian(P, W, J):
+    """The task rows of the frame Jacobian (LOCAL_WORLD_ALIGNED)."""
+    tree.frame_jacobian(P.TI, P.TK, W.S, W.pe, W.J6)
+    mt, n = J.shape
+    for r in range(mt):
+        for c in range(n):
+            J[r, c] = W.J6[P.TK[4 + r], c]
+
+
+@kernel
+def near_singular(P, W, J, max_cond, info):
+    """:func:`singular_test`."""
+    return singular_test(J, max_cond, W.Am, W.L2, info)
+
+
+@kernel
+def solve(P, W, J, b, out):
+    """:func:`task_solve` (``b`` is overwritten)."""
+    return task_solve(P.TG, P.TK, J, b, out, W.Am, W.ym)
+
+
+@kernel
+def jdot_w(P, W, v, w, out):
+    """The task rows of ``Jdot(q, v) w``."""
+    tree.velocities(P.TI, W.S, v, W.V)
+    tree.jdot_times(P.TI, P.TK, W.S, W.V, W.pe, w, W.jd)
+    for r in range(out.size):
+        out[r] = W.jd[P.TK[4 + r]]
+
+
+@kernel
+def mass(P, W, M):
+    """M(q) by CRBA."""
+    tree.crba(P.TI, P.TF, W.S, W.CC, M)
+
+
+@kernel
+def bias(P, W, v, w, out):
+    """``Vm(q, v) w + G(q)`` by one Newton-Euler pass."""
+    tree.bilinear_rnea(P.TI, P.TG, W.S, W.IC, v, w, True, out, W.V, W.Wv, W.A, W.F)
+
+
+@kernel
+def friction(P, v, out):
+    """``Fd v`` (viscous joint damping)."""
+    for i in range(v.size):
+        out[i] = P.TF[i + 1, 29] * v[i]
+
+
+@kernel
+def base(P, W, q):
+    """Nothing kept between stages (each stage evaluates its configuration)."""
+
+
+@kernel
+def accel(P, W, q, dq, v, tau, qdd):
+    """Forward dynamics (12) at ``q + dq`` by CRBA and a Cholesky solve; False when M is not
+    positive definite."""
+    for i in range(q.size):
+        W.qs[i] = q[i] + dq[i]
+    return tree.forward_dynamics(P.TI, P.TF, P.TG, W.qs, v, tau, qdd, W.R, W.p, W.S, W.IC,
+                                 W.CC, W.V, W.Wv, W.A, W.F, W.M, W.b)  # fmt: skip
+
+
+KERNELS = Family(
+    prepare, task, jacobian, near_singular, solve, jdot_w, mass, bias, friction, base, accel
+)

@@ -1,0 +1,177 @@
+"""The one driver of the sampled closed loop, composing the blocks' kernels.
+
+At each sample ``t_k = k dt`` (see :mod:`robotfb.sim.simulate` for the block diagram): the
+reading (:func:`robotfb.sim.sensing.sense`), the task context and the torque (37)
+(:mod:`robotfb.control.task_space`), the observer's step, saturation, the online metrics and the
+recorded row, then ``substeps`` plant steps (:mod:`robotfb.sim.integrators`) and the stop rules
+(:mod:`robotfb.sim.stop`). The robot families (controller model and plant) and the observer
+are arguments: namedtuples of their kernels (:data:`robotfb.kernels.Family`,
+:data:`robotfb.kernels.ObserverKernels`).
+
+:func:`run_chunk` runs a stretch of samples and returns, so the caller gets control back about
+every 0.2 s (progress, Ctrl-C) and memory stays bounded (the trajectory and the noise are
+evaluated per chunk, the recorded series decimated to at most :data:`MAX_RECORDED` rows). It is
+compiled by numba once per combination of kernel types (kept in numba's on-disk cache), or, when
+a block has no kernels (a plugin written in Python), interpreted: the same source with the
+blocks' Python functions (:func:`python_chunk`).
+"""
+
+from __future__ import annotations
+
+import math
+import types
+from collections import namedtuple
+from typing import Any
+
+import numpy as np
+
+from robotfb.control.task_space import task_context, torque
+from robotfb.kernels import ObserverInput, kernel
+from robotfb.sim import integrators, stop
+from robotfb.sim.integrators import euler, rk4
+from robotfb.sim.online import update
+from robotfb.sim.sensing import saturate, sense
+from robotfb.sim.stop import check_state, finite
+
+#: at most this many recorded rows (the series is decimated beyond; stated in the settings)
+MAX_RECORDED = 200_000
+
+#: ``n_steps`` (sample periods), ``dt``, ``h = dt / substeps`` (s), ``sub``, ``integ`` (RK4 or
+#: EULER), ``every`` (record every k-th sample), ``bound``, ``max_cond``, ``alpha``,
+#: ``use_lim``, ``truth`` (the reading is not exact: evaluate x, e at the plant's q),
+#: ``needs_true`` / ``needs_acc`` (the observer reads the true velocity / model acceleration),
+#: ``transient`` (s, for the metrics)
+LoopParams = namedtuple(
+    "LoopParams",
+    "n_steps dt h sub integ every bound max_cond alpha use_lim truth needs_true needs_acc "
+    "transient",
+)
+#: kernel sets: the controller's model family, the plant family, the observer
+Kernels = namedtuple("Kernels", "model plant observer")
+#: parameter records: loop, model, plant, observer, sensor, ``Kc`` (n), torque ``limit`` (n)
+Params = namedtuple("Params", "loop model plant observer sensor Kc limit")
+#: scratch: model and plant family scratch (the same record when the families are the same),
+#: integrator and controller scratch
+Scratch = namedtuple("Scratch", "model plant integ control")
+#: the loop's state between chunks: plant ``q, v``, torque, estimates, observer state ``st``,
+#: reading ``qm``, delay ring ``line``, observer scratch, ``nan`` (n NaN), model acceleration
+#: ``acc``, ``zero`` (n), ``info`` (stop values), true ``xt, et``, and ``cnt`` (int64: next
+#: sample, next recorded row, stop code, stop sample)
+LoopState = namedtuple("LoopState", "q v tau qh qhd st qm line owork nan acc zero info xt et cnt")
+#: recorded rows: time, sample index, series, and the running sum of |e|^2 (online metrics)
+Records = namedtuple("Records", "T K Q DQ QH DQH X XD E TAU E2")
+#: one chunk's inputs: trajectory rows and noise draws of its samples
+Chunk = namedtuple("Chunk", "XD XD1 XD2 noise")
+
+
+# NRT (numba's reference counting) off: the loop allocates nothing, and with it on, every
+# array of the records passed to an inlined kernel with a branch costs a pair of atomic
+# reference-count calls per sample (measured: 3 ns -> 100 ns for a 2x2 solve)
+@kernel(nogil=True, _nrt=False)
+def run_chunk(K, P, S, X, O, R, T, k_end):
+    """Samples ``X.cnt[0] .. k_end - 1`` (at most); returns the stop code (``stop.OK`` when
+    the chunk ran through). Row ``r`` of ``T`` belongs to sample ``X.cnt[0] + r``."""
+    L = P.loop
+    n = X.q.size
+    C = S.control
+    dq_in = X.v if L.needs_true else X.nan
+    acc_in = X.acc if L.needs_acc else X.nan
+    inp = ObserverInput(X.qm, C.w, X.tau, dq_in, acc_in)
+    k0 = X.cnt[0]
+    j = X.cnt[1]
+    code = stop.OK
+    stop_k = -1
+    k = k0
+    while k < k_end:
+        r = k - k0
+        t = k * L.dt
+        sense(P.sensor, k, X.q, T.noise[r], X.line, X.qm)
+        if not task_context(
+            K.model, P.model, S.model, X.qm, T.XD[r], T.XD1[r], L.alpha, L.max_cond, C, X.info
+        ):
+            code, stop_k = stop.SINGULAR, k
+            break
+        if L.needs_acc:  # the model's acceleration at (q, vh) under the previous torque
+            if not K.model.accel(P.model, S.model, X.qm, X.zero, X.st[n : 2 * n], X.tau, X.acc):
+                X.acc[:] = np.nan
+        K.observer.step(P.observer, X.st, inp, X.qh, X.qhd, X.owork)
+        if not torque(K.model, P.model, S.model, L.alpha, P.Kc, T.XD1[r], T.XD2[r], X.qm, X.qh,
+                      X.qhd, C, X.tau):  # fmt: skip
+            code, stop_k = stop.SINGULAR, k
+            break
+        if L.use_lim:
+            saturate(P.limit, X.tau)
+        xt, et = C.x, C.e
+        if L.truth:  # x and e at the plant's q
+            K.plant.prepare(P.plant, S.plant, X.q)
+            K.plant.task(P.plant, S.plant, T.XD[r], X.xt, X.et)
+            xt, et = X.xt, X.et
+        update(O, t, et, X.q, X.qh, X.v, X.qhd, X.tau, L.transient)
+        if k % L.every == 0:
+            R.T[j] = t
+            R.K[j] = k
+            R.E2[j] = O.sum_e2[0]
+            for i in range(n):
+                R.Q[j, i], R.DQ[j, i], R.QH[j, i] = X.q[i], X.v[i], X.qh[i]
+                R.DQH[j, i], R.TAU[j, i] = X.qhd[i], X.tau[i]
+            for i in range(et.size):
+                R.X[j, i], R.XD[j, i], R.E[j, i] = xt[i], T.XD[r, i], et[i]
+            j += 1
+        if not finite(X.tau):
+            code, stop_k = stop.NONFINITE_TAU, k
+            break
+        if k == L.n_steps:
+            k += 1
+            break
+        ok = True
+        for _ in range(L.sub):
+            if L.integ == integrators.RK4:
+                ok = rk4(K.plant, P.plant, S.plant, X.q, X.v, X.tau, L.h, S.integ)
+            else:
+                ok = euler(K.plant, P.plant, S.plant, X.q, X.v, X.tau, L.h, S.integ)
+            if not ok:
+                break
+        if not ok:
+            code, stop_k = stop.MASS_NOT_PD, k
+            break
+        code = check_state(X.q, X.v, X.st, L.bound, X.info)
+        if code != stop.OK:
+            stop_k = k + 1
+            break
+        k += 1
+    if code == stop.OK:
+        X.cnt[0] = k
+    else:
+        X.cnt[0] = L.n_steps + 1
+    X.cnt[1] = j
+    X.cnt[2] = code
+    X.cnt[3] = stop_k
+    return code
+
+
+_PY_CHUNK: list[Any] = []
+
+
+def python_chunk() -> Any:
+    """:func:`run_chunk` interpreted: its source with every kernel it calls replaced by the
+    kernel's Python function (so blocks without kernels can take part)."""
+    if not _PY_CHUNK:
+        g = dict(run_chunk.py_func.__globals__)
+        for f in (task_context, torque, sense, saturate, update, finite, check_state, rk4, euler):
+            g[f.py_func.__name__] = f.py_func
+        f = run_chunk.py_func
+        _PY_CHUNK.append(types.FunctionType(f.__code__, g, f.__name__, f.__defaults__))
+    return _PY_CHUNK[0]
+
+
+def chunk_rows(rate: float | None, left: int) -> int:
+    """Samples of the next chunk: about 0.2 s of wall time at ``rate`` samples/s."""
+    if rate is None:
+        return min(left, 2000)
+    return int(min(left, max(1000, min(rate * 0.2, 1 << 22))))
+
+
+def record_every(n_steps: int, asked: int) -> int:
+    """The recording stride: the one asked, or larger so that at most MAX_RECORDED rows are
+    kept."""
+    return max(asked, math.ceil((n_steps + 1) / MAX_RECORDED))

@@ -1,0 +1,228 @@
+"""Running a built :class:`~robotfb.sim.build.Setup` on the driver of :mod:`robotfb.sim.driver`.
+
+Two engines run the same driver source:
+
+- ``fast`` (compiled): every block has kernels (the controller model's and the plant's robot
+  families, the observer); numba compiles the driver for their combination once and keeps it in
+  its on-disk cache (``__pycache__``). The kernels release the GIL, so
+  :func:`robotfb.sim.batch.simulate_batch` runs several on threads.
+- ``reference`` (the generic Python loop): the driver interpreted; blocks with kernels are
+  called one by one from Python, blocks without (plugins written in Python) through their
+  Python methods. About 100x slower; ``engine = "auto"`` takes it only when a block has no
+  kernels.
+
+Runs are refused up front (:class:`~robotfb.errors.ConfigError`) when their size is absurd: a
+delay longer than the run, or an estimated run time over :data:`MAX_SECONDS`.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+from robotfb.control.task_space import control_work
+from robotfb.errors import ConfigError
+from robotfb.kernels import ObserverKernels, has_kernels
+from robotfb.robots.base import Array
+from robotfb.sim import driver, integrators, online, stop
+from robotfb.sim.build import Setup, task_dim
+from robotfb.sim.result import SimResult
+
+#: refuse a run whose lower-bound time estimate exceeds this, s
+MAX_SECONDS = 6 * 3600.0
+#: lower bounds of the cost of one plant step (compiled, interpreted), s
+_STEP_COST = (2e-8, 2e-5)
+
+
+def unsupported(setup: Setup) -> str | None:
+    """Why the compiled engine cannot run this setup, or None when it can."""
+    for role, block in (("robot", setup.plant), ("model", setup.model)):
+        if not has_kernels(block):
+            return f"{role} {block.name!r} has no compiled kernels"
+    if not has_kernels(setup.observer):
+        return f"observer {setup.observer.name!r} has no compiled kernels"
+    return None
+
+
+def _python_observer(obs: Any) -> ObserverKernels:
+    """Kernel-shaped wrappers of an observer's Python ``init`` and ``step``."""
+
+    def init(P: Any, q0: Array, qh0: Array, aux0: Array, st: Array) -> None:
+        st[:] = obs.init(q0, qh0, aux0)
+
+    def step(P: Any, st: Array, inp: Any, qh: Array, qhd: Array, work: Array) -> None:
+        nxt, a, b = obs.step(st.copy(), inp)
+        st[:] = nxt
+        qh[:] = a
+        qhd[:] = b
+
+    return ObserverKernels(init, step)
+
+
+def _family(robot: Any) -> tuple[Any, Any, Any]:
+    if has_kernels(robot):
+        return robot.kernels, robot.params, robot.work()
+    from robotfb.robots.adapter import python_family
+
+    return python_family(robot)
+
+
+def check_size(setup: Setup, compiled: bool) -> None:
+    """Refuse a run that cannot end in reasonable time or memory (see module docstring)."""
+    sim, sens = setup.config.simulation, setup.sensor
+    n_steps = sim.n_steps
+    if sens.delay > n_steps:
+        raise ConfigError(
+            f"[sensing -> delay] {sens.delay} samples is longer than the run ({n_steps} sample "
+            "periods): the controller would never see a measurement"
+        )
+    steps = (n_steps + 1) * sim.substeps
+    est = steps * _STEP_COST[0 if compiled else 1] * max(1.0, setup.n / 2)
+    if est > MAX_SECONDS:
+        raise ConfigError(
+            f"[simulation] {n_steps + 1:.3g} samples x {sim.substeps} substeps = {steps:.3g} "
+            f"plant steps: at least {est / 3600:.3g} h on this engine (limit "
+            f"{MAX_SECONDS / 3600:g} h); shorten duration, raise dt or lower substeps"
+        )
+
+
+def _state(setup: Setup, n_state: int, work: int, mt: int) -> driver.LoopState:
+    n = setup.n
+    d = setup.sensor.delay
+    return driver.LoopState(
+        setup.q0.astype(float).copy(), setup.dq0.astype(float).copy(), np.zeros(n),
+        np.zeros(n), np.zeros(n), np.zeros(n_state), np.zeros(n), np.zeros((d + 1, n)),
+        np.zeros(max(work, 1)), np.full(n, np.nan), np.zeros(n), np.zeros(n), np.zeros(2),
+        np.zeros(mt), np.zeros(mt), np.zeros(4, dtype=np.int64),
+    )  # fmt: skip
+
+
+_WARM: set[Any] = set()
+
+
+def run_setup(
+    setup: Setup,
+    *,
+    compiled: bool,
+    grid: tuple[Array, Array, Array] | None = None,
+    progress: Any = None,
+) -> SimResult:
+    """Run ``setup`` on the compiled driver or the generic Python loop.
+
+    ``grid`` is the trajectory on the whole sample grid when already computed (batches share
+    it); otherwise it is evaluated chunk by chunk. Ctrl-C stops the run between chunks (about
+    0.2 s) with ``stop_cause = "interrupted at t = ..."``.
+    """
+    from robotfb.sim.simulate import settings_of, stop_cause
+
+    check_size(setup, compiled)
+    cfg = setup.config
+    sim, st_cfg = cfg.simulation, cfg.stop
+    n, dt, n_steps = setup.n, sim.dt, sim.n_steps
+    mt = task_dim(setup.model)
+    every = driver.record_every(n_steps, sim.record_every)
+    obs = setup.observer
+    famM, PM, WM = _family(setup.model)
+    if setup.plant is setup.model:
+        famP, PP, WP = famM, PM, WM
+    else:
+        famP, PP, WP = _family(setup.plant)
+        if famP is famM and type(PP) is type(PM) and type(WP) is type(WM):
+            WP = WM  # one scratch: a family may reuse terms of the reading in the plant step
+    okern = obs.kernels if has_kernels(obs) else _python_observer(obs)
+    OP = getattr(obs, "params", None)
+    sens = setup.sensor
+    q_first = sens.fresh().read(setup.q0)
+    st0 = np.ascontiguousarray(obs.init(q_first, setup.qh0, setup.y0), dtype=float)
+    inputs = getattr(obs, "inputs", frozenset())
+    lim = setup.torque_limit
+    L = driver.LoopParams(
+        n_steps, dt, dt / sim.substeps, sim.substeps, integrators.INTEGRATORS[sim.integrator],
+        every, float(st_cfg.state_bound), float(st_cfg.max_condition),
+        float(setup.gains.alpha), lim is not None, not sens.ideal,
+        "true_velocity" in inputs, "model_acceleration" in inputs, online.TRANSIENT,
+    )  # fmt: skip
+    K = driver.Kernels(famM, famP, okern)
+    P = driver.Params(
+        L, PM, PP, OP, sens.params, np.ascontiguousarray(setup.gains.Kc, dtype=float),
+        np.full(n, np.inf) if lim is None else np.asarray(lim, float),
+    )  # fmt: skip
+    S = driver.Scratch(WM, WP, integrators.integrator_work(n), control_work(n, mt))
+    X = _state(setup, st0.size, int(getattr(obs, "work_size", 1)), mt)
+    X.st[:] = st0
+    O = online.online(n)
+    m = n_steps // every + 1
+    R = driver.Records(
+        np.empty(m), np.empty(m, dtype=np.int64), *(np.empty((m, n)) for _ in range(4)),
+        *(np.empty((m, mt)) for _ in range(3)), np.empty((m, n)), np.empty(m),
+    )  # fmt: skip
+    chunk = driver.run_chunk if compiled else driver.python_chunk()
+    rng = np.random.default_rng(sens.seed)
+    load = None
+    if compiled:
+        key = (*tuple(type(x) for x in (PM, PP, OP)), K)
+        if key not in _WARM:  # compile or load from the cache before timing
+            t0 = time.perf_counter()
+            XW = _state(setup, st0.size, int(getattr(obs, "work_size", 1)), mt)
+            XW.cnt[0] = 0
+            TW = driver.Chunk(*(np.zeros((1, mt)) for _ in range(3)), np.zeros((1, n)))
+            chunk(K, P, S, XW, online.online(n), R, TW, 0)
+            _WARM.add(key)
+            load = time.perf_counter() - t0
+    wall = 0.0
+    rate: float | None = None
+    interrupted = None
+    if progress is not None:
+        progress(0.0)
+    while X.cnt[0] <= n_steps:
+        k0 = int(X.cnt[0])
+        rows = driver.chunk_rows(rate, n_steps + 1 - k0)
+        if grid is not None:
+            T = driver.Chunk(*(g[k0 : k0 + rows] for g in grid), _noise(rng, sens, rows, n))
+        else:
+            ts = np.arange(k0, k0 + rows) * dt
+            xd = setup.trajectory.derivatives(ts, 2)
+            T = driver.Chunk(*(np.ascontiguousarray(a.T) for a in xd), _noise(rng, sens, rows, n))
+        try:
+            w0 = time.perf_counter()
+            chunk(K, P, S, X, O, R, T, k0 + rows)
+            dw = time.perf_counter() - w0
+        except KeyboardInterrupt:
+            interrupted = max(int(X.cnt[0]) - 1, 0) * dt
+            break
+        wall += dw
+        rate = rows / max(dw, 1e-9)
+        if progress is not None:
+            progress(min(int(X.cnt[0]), n_steps) / max(n_steps, 1))
+    code, stop_k, j = int(X.cnt[2]), int(X.cnt[3]), int(X.cnt[1])
+    cause, stop_time = None, None
+    if interrupted is not None:
+        cause, stop_time = f"interrupted at t = {interrupted:.6g} s", interrupted
+    elif code != stop.OK:
+        cause = stop_cause(
+            stop.RULES[code], setup, q=X.q, v=X.v, tau=X.tau, value=X.info[0],
+            sigma_min=X.info[1],
+        )  # fmt: skip
+        stop_time = stop_k * dt
+    t, _, Q, DQ, QH, DQH, Xs, XDR, E, TAU, E2 = (a if j == a.shape[0] else a[:j].copy() for a in R)
+    settings = settings_of(setup)
+    settings["engine"] = "fast (compiled)" if compiled else "reference (Python loop)"
+    if every != sim.record_every:
+        settings["record_every (raised to keep at most "
+                 f"{driver.MAX_RECORDED} rows)"] = every  # fmt: skip
+    if load is not None:
+        settings["fast path compile/load in this process [s]"] = round(load, 3)
+    return SimResult(
+        t=t, q=Q, dq=DQ, qh=QH, dqh=DQH, x=Xs, xd=XDR, e=E, tau=TAU, settings=settings,
+        completed=cause is None, stop_time=stop_time, stop_cause=cause, wall_time=wall,
+        online={f: float(getattr(O, f)[0]) for f in online.Online._fields if f != "prev"},
+        e2_cumulative=E2, k_recorded=R.K[:j].copy(), dt=dt,
+    )  # fmt: skip
+
+
+def _noise(rng: np.random.Generator, sens: Any, rows: int, n: int) -> Array:
+    if not sens.noise_std:
+        return np.zeros((rows, n))
+    return rng.normal(0.0, sens.noise_std, (rows, n))
