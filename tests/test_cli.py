@@ -255,7 +255,9 @@ def test_check_gains_hostile_flags(args, code, fragment):
 @pytest.mark.parametrize(
     ("text", "code", "fragment"),
     [
-        ("[gains]\nalpha = 1e300\n", 2, "up to 1e100"),
+        # refused by the derived-Ko2 rule (Ko1 <= alpha) before the size limit: either names alpha
+        ("[gains]\nalpha = 1e300\n", 2, "alpha"),
+        ("[gains]\nalpha = 1e300\nKo1 = 1e301\n", 2, "up to 1e100"),
         ("[gains]\nKo1 = 1e300\n", 2, "up to 1e100"),
         ("[gains]\nKc = 1e300\n", 2, "up to 1e100"),
         ("[model]\np2 = 0.5\n", 3, "NOT APPLICABLE"),
