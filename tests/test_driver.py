@@ -100,10 +100,15 @@ def test_stop_rules_agree():
         assert_agree(a, b)
 
 
-def test_mass_not_positive_definite_stops_both_engines():
+def test_mass_not_positive_definite_stops_both_engines(monkeypatch):
     """p1^2 > p2 p3 makes det M = p2 p3 - p1^2 cos^2 q2 negative near q2 = 0: the plant's
-    forward dynamics reports the failed factorisation, on both engines alike."""
+    forward dynamics reports the failed factorisation, on both engines alike (the model
+    validation that refuses such parameters when the robot is built is switched off here, to
+    reach the driver's own rule)."""
+    from robotfb.robots import planar2
     from robotfb.robots.planar2 import Planar2, Planar2Options
+
+    monkeypatch.setattr(planar2, "check_planar2", lambda *a, **k: None)
 
     out = []
     for eng in ("auto", "reference"):

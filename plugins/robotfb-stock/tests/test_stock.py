@@ -90,9 +90,12 @@ def test_check_gains_runs_on_a_urdf_arm():
     from robotfb.sim.build import build
 
     s = build(load_config(overrides={"robot": {"name": "ur5"}, "simulation": {"duration": 5.0}}))
-    c = check_gains(s, samples=50, local_starts=1, local_evals=50, grid_step=0.05)
-    assert len(c.zeta_N1) == 6 and all(np.isfinite(c.zeta_N1))
-    assert np.isfinite(c.bounds.rho_o) and c.bounds.valid_samples > 0
+    c = check_gains(s, samples=50, effort=0.02)
+    # no certified enclosure for a URDF arm: sampled lower bounds only, so never a PASS
+    assert c.verdict != "pass"
+    for name in ("zeta_N1", "zeta_N2", "rho_o", "rho_c"):
+        b = c.bounds[name]
+        assert np.isfinite(b.lo) and b.lo > 0 and b.hi == np.inf, (name, b)
 
 
 @pytest.mark.parametrize("name", STOCK)
