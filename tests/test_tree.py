@@ -316,3 +316,50 @@ def test_singularity_rule_equals_the_svd_rule(m, n):
         if expected:
             assert info[0] == pytest.approx(s[0] / s[-1], rel=1e-9)
             assert info[1] == pytest.approx(s[-1], rel=1e-9)
+
+
+def test_velocity_product_pass_equals_pinocchio_and_the_bilinear_pass(robot):
+    """``same=True`` (the forward dynamics' pass): Pinocchio's nonLinearEffects to 1e-12 and
+    the polarised pass at w = v to rounding."""
+    tr = T.tree_of(robot)
+    wk = TF.work_of(TF.params_of(robot))
+    for q, v, _, _ in samples(robot):
+        T.fk(tr.TI, tr.TF, q, wk.R, wk.p, wk.S)
+        T.inertias(tr.TF, wk.R, wk.p, wk.IC)
+        fast, slow = np.zeros(robot.n), np.zeros(robot.n)
+        T.bilinear_rnea(tr.TI, tr.TG, wk.S, wk.IC, v, v, True, fast, wk.V, wk.Wv, wk.A, wk.F,
+                        True)  # fmt: skip
+        T.bilinear_rnea(tr.TI, tr.TG, wk.S, wk.IC, v, v, True, slow, wk.V, wk.Wv, wk.A, wk.F)
+        close(fast, pin.nonLinearEffects(robot.model, robot.data, q, v), rel=1e-12)
+        close(fast, slow, rel=1e-14)
+
+
+def test_accel_memo_reuses_only_what_is_valid(robot):
+    """The family's accel after prepare + mass at the same q (the memo hit of an exact
+    reading) equals a fresh forward dynamics bit for bit; a different q, or the same scratch
+    under other parameters (a mismatched model), recomputes."""
+    P = TF.params_of(robot)
+    n = robot.n
+    zero = np.zeros(n)
+    for q, v, _, tau in samples(robot, 3):
+        fresh = np.zeros(n)
+        TF.accel(P, TF.work_of(P), q, zero, v, tau, fresh)
+        W = TF.work_of(P)
+        TF.prepare(P, W, q)
+        TF.mass(P, W, np.zeros((n, n)))
+        hit = np.zeros(n)
+        assert TF.accel(P, W, q, zero, v, tau, hit) and W.kc[2] == 0
+        assert np.array_equal(hit, fresh)
+        dq = np.full(n, 1e-3)
+        moved = np.zeros(n)
+        TF.accel(P, W, q, dq, v, tau, moved)
+        close(moved, robot.forward_dynamics(q + dq, v, tau), rel=1e-9)
+        # other parameters (heavier links) on the same scratch, at the same q
+        P2 = P._replace(TF=P.TF.copy())
+        P2.TF[:, 15] *= 2.0
+        TF.prepare(P, W, q)
+        TF.mass(P, W, np.zeros((n, n)))
+        other, ref = np.zeros(n), np.zeros(n)
+        TF.accel(P2, W, q, zero, v, tau, other)
+        TF.accel(P2, TF.work_of(P2), q, zero, v, tau, ref)
+        assert np.array_equal(other, ref) and not np.allclose(other, hit)

@@ -338,9 +338,12 @@ def crba(TI, TF, S, CC, M):
 
 
 @njit(cache=True, error_model="numpy")
-def bilinear_rnea(TI, TG, S, IC, v, w, gravity, out, V, W, A, F):
+def bilinear_rnea(TI, TG, S, IC, v, w, gravity, out, V, W, A, F, same=False):
     """``Vm(q, v) w + G(q)`` (``gravity`` true) or ``Vm(q, v) w`` by one Newton-Euler pass with
-    link (not composite) inertias ``IC``. ``v is w`` gives the bias ``Vm v + G`` of (12)."""
+    link (not composite) inertias ``IC``. ``v is w`` gives the bias ``Vm v + G`` of (12);
+    ``same`` (``w`` is not read) says so, and the pass is then the plain Newton-Euler one of
+    the velocity product (``A_i = A_par + v_i V_i x S_i``, ``F_i = I A_i + V_i x* I V_i``: the
+    two halves of the polarisation merged, equal up to rounding; half the work)."""
     n = v.size
     for r in range(6):
         V[0, r] = 0.0
@@ -350,6 +353,28 @@ def bilinear_rnea(TI, TG, S, IC, v, w, gravity, out, V, W, A, F):
         A[0, 3], A[0, 4], A[0, 5] = -TG[0], -TG[1], -TG[2]
     for i in range(1, n + 1):
         par = TI[i, 0]
+        if same:
+            vi = v[i - 1]
+            for r in range(6):
+                V[i, r] = V[par, r] + S[i, r] * vi
+            g0, g1, g2, h0, h1, h2 = S[i, 0], S[i, 1], S[i, 2], S[i, 3], S[i, 4], S[i, 5]
+            a0, a1, a2, u0, u1, u2 = V[i, 0], V[i, 1], V[i, 2], V[i, 3], V[i, 4], V[i, 5]
+            A[i, 0] = A[par, 0] + vi * (a1 * g2 - a2 * g1)
+            A[i, 1] = A[par, 1] + vi * (a2 * g0 - a0 * g2)
+            A[i, 2] = A[par, 2] + vi * (a0 * g1 - a1 * g0)
+            A[i, 3] = A[par, 3] + vi * (a1 * h2 - a2 * h1 + u1 * g2 - u2 * g1)
+            A[i, 4] = A[par, 4] + vi * (a2 * h0 - a0 * h2 + u2 * g0 - u0 * g2)
+            A[i, 5] = A[par, 5] + vi * (a0 * h1 - a1 * h0 + u0 * g1 - u1 * g0)
+            n0, n1, n2, f0, f1, f2 = _apply(IC, i, A[i, 0], A[i, 1], A[i, 2], A[i, 3], A[i, 4],
+                                            A[i, 5])  # fmt: skip
+            p0, p1, p2, l0, l1, l2 = _apply(IC, i, a0, a1, a2, u0, u1, u2)  # I V
+            F[i, 0] = n0 + a1 * p2 - a2 * p1 + u1 * l2 - u2 * l1
+            F[i, 1] = n1 + a2 * p0 - a0 * p2 + u2 * l0 - u0 * l2
+            F[i, 2] = n2 + a0 * p1 - a1 * p0 + u0 * l1 - u1 * l0
+            F[i, 3] = f0 + a1 * l2 - a2 * l1
+            F[i, 4] = f1 + a2 * l0 - a0 * l2
+            F[i, 5] = f2 + a0 * l1 - a1 * l0
+            continue
         vi, wi = v[i - 1], w[i - 1]
         for r in range(6):
             V[i, r] = V[par, r] + S[i, r] * vi
@@ -470,16 +495,18 @@ def forward_dynamics(TI, TF, TG, q, v, tau, qdd, R, p, S, IC, CC, V, W, A, F, M,
     fk(TI, TF, q, R, p, S)
     inertias(TF, R, p, IC)
     composite(TI, IC, CC)
-    return forward_dynamics_at(TI, TF, TG, v, tau, qdd, S, IC, CC, V, W, A, F, M, b)
+    return forward_dynamics_at(TI, TF, TG, v, tau, qdd, S, IC, CC, V, W, A, F, M, b, False)
 
 
 @njit(cache=True, error_model="numpy")
-def forward_dynamics_at(TI, TF, TG, v, tau, qdd, S, IC, CC, V, W, A, F, M, b):
+def forward_dynamics_at(TI, TF, TG, v, tau, qdd, S, IC, CC, V, W, A, F, M, b, have_m):
     """:func:`forward_dynamics` with ``S`` (:func:`fk`), the link inertias ``IC`` and their
-    composites ``CC`` already computed at ``q``; ``M`` is overwritten by its Cholesky factor."""
+    composites ``CC`` already computed at ``q`` (and ``M`` = M(q) when ``have_m``); ``M`` is
+    overwritten by its Cholesky factor."""
     n = v.size
-    bilinear_rnea(TI, TG, S, IC, v, v, True, b, V, W, A, F)
+    bilinear_rnea(TI, TG, S, IC, v, v, True, b, V, W, A, F, True)
     for i in range(n):
         b[i] = tau[i] - TF[i + 1, 29] * v[i] - b[i]
-    crba(TI, TF, S, CC, M)
+    if not have_m:
+        crba(TI, TF, S, CC, M)
     return cholesky_solve(M, b, qdd)

@@ -24,8 +24,12 @@ TreeParams = namedtuple("TreeParams", "TI TF TG TK")
 #: scratch: joint frames ``R, p``, motion subspaces ``S``, link and composite inertias ``IC,
 #: CC``, Newton-Euler passes ``V, Wv, A, F``, ``M`` and ``b`` of the forward dynamics, frame pose
 #: ``Re, pe``, frame Jacobian ``J6``, rotations ``R1, R2, r3``, solves ``Am, ym, L2``, ``jd``
-#: (6 rows of Jdot w), the stage configuration ``qs``, ``Jt`` (n, m) for the singular values
-TreeWork = namedtuple("TreeWork", "R p S IC CC V Wv A F M b Re pe J6 R1 R2 r3 Am ym L2 jd qs Jt")
+#: (6 rows of Jdot w), the stage configuration ``qs``, ``Jt`` (n, m) for the singular values,
+#: and the memo of :func:`accel`: ``qc`` (n), the configuration ``R, p, S, IC, CC`` hold, and
+#: ``kc`` (int64: they are valid, the address of the ``TF`` they came from, ``M`` holds M(qc))
+TreeWork = namedtuple(
+    "TreeWork", "R p S IC CC V Wv A F M b Re pe J6 R1 R2 r3 Am ym L2 jd qs Jt qc kc"
+)
 
 
 def params_of(robot: Any) -> TreeParams:
@@ -44,7 +48,7 @@ def work_of(P: TreeParams) -> TreeWork:
         R, z((n + 1, 3)), z((n + 1, 6)), z((n + 1, 10)), z((n + 1, 10)), z((n + 1, 6)),
         z((n + 1, 6)), z((n + 1, 6)), z((n + 1, 6)), z((n, n)), z(n), z((3, 3)), z(3),
         z((6, n)), z((3, 3)), z((3, 3)), z(3), z((mt, max(mt, n))), z(mt), z((mt, mt)), z(6),
-        z(n), z((n, mt)),
+        z(n), z((n, mt)), z(n), np.zeros(3, dtype=np.int64),
     )  # fmt: skip
 
 
@@ -286,13 +290,30 @@ def singular_test(J, max_cond, A, L2, Jt, info):
 # the family
 
 
+@kernel(inline="always")
+def _configure(P, W, q):
+    """Joint frames and link and composite inertias at ``q``, unless the memo holds them."""
+    n = q.size
+    same = W.kc[0] == 1 and W.kc[1] == P.TF.ctypes.data
+    i = 0
+    while same and i < n:
+        same = q[i] == W.qc[i]
+        i += 1
+    if same:
+        return
+    tree.fk(P.TI, P.TF, q, W.R, W.p, W.S)
+    tree.inertias(P.TF, W.R, W.p, W.IC)
+    tree.composite(P.TI, W.IC, W.CC)
+    for i in range(n):
+        W.qc[i] = q[i]
+    W.kc[0], W.kc[1], W.kc[2] = 1, P.TF.ctypes.data, 0
+
+
 @kernel
 def prepare(P, W, q):
     """Joint frames, the end-effector pose and the link and composite inertias at ``q``."""
-    tree.fk(P.TI, P.TF, q, W.R, W.p, W.S)
+    _configure(P, W, q)
     tree.frame_pose(P.TG, P.TK, W.R, W.p, W.Re, W.pe)
-    tree.inertias(P.TF, W.R, W.p, W.IC)
-    tree.composite(P.TI, W.IC, W.CC)
 
 
 @kernel
@@ -334,8 +355,13 @@ def jdot_w(P, W, v, w, out):
 
 @kernel
 def mass(P, W, M):
-    """M(q) by CRBA."""
-    tree.crba(P.TI, P.TF, W.S, W.CC, M)
+    """M(q) by CRBA (kept in the memo: the plant's first RK4 stage at the same q reuses it)."""
+    tree.crba(P.TI, P.TF, W.S, W.CC, W.M)
+    n = M.shape[0]
+    for i in range(n):
+        for j in range(n):
+            M[i, j] = W.M[i, j]
+    W.kc[2] = 1
 
 
 @kernel
@@ -359,11 +385,20 @@ def base(P, W, q):
 @kernel
 def accel(P, W, q, dq, v, tau, qdd):
     """Forward dynamics (12) at ``q + dq`` by CRBA and a Cholesky solve; False when M is not
-    positive definite."""
+    positive definite.
+
+    The configuration terms (joint frames, inertias and, after :func:`mass`, M itself) are
+    taken from the memo when ``q + dq`` is exactly the configuration they were computed at:
+    with an exact reading the controller's and the plant's first RK4 stage share them (the
+    same arithmetic on the same numbers, so the results are bit for bit those of a fresh
+    evaluation)."""
     for i in range(q.size):
         W.qs[i] = q[i] + dq[i]
-    return tree.forward_dynamics(P.TI, P.TF, P.TG, W.qs, v, tau, qdd, W.R, W.p, W.S, W.IC,
-                                 W.CC, W.V, W.Wv, W.A, W.F, W.M, W.b)  # fmt: skip
+    _configure(P, W, W.qs)
+    have_m = W.kc[2] == 1
+    W.kc[2] = 0  # W.M is factorised below
+    return tree.forward_dynamics_at(P.TI, P.TF, P.TG, v, tau, qdd, W.S, W.IC, W.CC, W.V, W.Wv,
+                                    W.A, W.F, W.M, W.b, have_m)  # fmt: skip
 
 
 KERNELS = Family(

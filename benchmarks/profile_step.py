@@ -1,0 +1,157 @@
+"""Where one control step of a URDF arm's compiled closed loop spends its time, per kernel.
+
+Run:  uv run python benchmarks/profile_step.py [--robot ur5] [--reps N]
+
+Each kernel of the tree family (:mod:`robotfb.robots.tree_family`, over :mod:`robotfb.robots.tree`)
+is called ``N`` times in a compiled loop at a representative state (q = q0 + 0.1, random v of
+0.5 rad/s, the run's torque); the figure is the best of 5 such loops, in ns per call. Then the
+stages of one step are summed as the driver composes them (``task_context`` + ``torque`` of
+:mod:`robotfb.control.task_space`, four ``accel`` of RK4) and compared with the whole loop's
+time per step measured by ``run`` on the same setup (20 s at 1 kHz, best of 3): the difference is
+the observer, sensing, metrics, recording and the driver's bookkeeping.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+from numba import njit
+
+from robotfb.robots import tree
+
+REPS = 20000
+
+
+@njit(cache=True)
+def _loop(fn, P, W, a, b, c, d, e, reps):
+    for _ in range(reps):
+        fn(P, W, a, b, c, d, e)
+
+
+def _timed(fn, args, reps: int) -> float:
+    """Best of 5 loops of ``reps`` calls of ``fn(*args)``: ns per call."""
+    best = np.inf
+    for _ in range(5):
+        t0 = time.perf_counter()
+        fn(*args, reps)
+        best = min(best, time.perf_counter() - t0)
+    return best / reps * 1e9
+
+
+# kernel adaptors with one signature (P, W, a, b, c, d, e) for _loop
+@njit(cache=True)
+def k_fk(P, W, q, v, tau, w, out):
+    tree.fk(P.TI, P.TF, q, W.R, W.p, W.S)
+
+
+@njit(cache=True)
+def k_inertias(P, W, q, v, tau, w, out):
+    tree.inertias(P.TF, W.R, W.p, W.IC)
+
+
+@njit(cache=True)
+def k_composite(P, W, q, v, tau, w, out):
+    tree.composite(P.TI, W.IC, W.CC)
+
+
+@njit(cache=True)
+def k_crba(P, W, q, v, tau, w, out):
+    tree.crba(P.TI, P.TF, W.S, W.CC, W.M)
+
+
+@njit(cache=True)
+def k_rnea(P, W, q, v, tau, w, out):
+    tree.bilinear_rnea(P.TI, P.TG, W.S, W.IC, v, w, True, out, W.V, W.Wv, W.A, W.F)
+
+
+@njit(cache=True)
+def k_chol(P, W, q, v, tau, w, out):
+    tree.crba(P.TI, P.TF, W.S, W.CC, W.M)
+    tree.cholesky_solve(W.M, tau, out)
+
+
+@njit(cache=True)
+def k_accel(P, W, q, v, tau, w, out):
+    P.fam.accel(P.P, W, q, P.zero, v, tau, out)
+
+
+def main() -> None:
+    from collections import namedtuple
+
+    from robotfb.config import parse_config
+    from robotfb.control.task_space import control_work, task_context, torque
+    from robotfb.sim.build import build
+    from robotfb.sim.simulate import run
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--robot", default="ur5")
+    ap.add_argument("--reps", type=int, default=REPS)
+    args = ap.parse_args()
+    setup = build(parse_config({"robot": {"name": args.robot}, "simulation": {"duration": 20}}))
+    robot = setup.plant
+    fam, P, W = robot.kernels, robot.params, robot.work()
+    n = robot.n
+    rng = np.random.default_rng(0)
+    q = np.asarray(setup.q0, float) + 0.1
+    v = rng.normal(0.0, 0.5, n)
+    w = rng.normal(0.0, 0.5, n)
+    tau = robot.gravity(q).copy()
+    out = np.zeros(n)
+    Wrap = namedtuple("Wrap", "fam P zero")
+    PW = Wrap(fam, P, np.zeros(n))
+    fam.prepare(P, W, q)
+    reps = args.reps
+    ns: dict[str, float] = {}
+    for name, k in (("fk", k_fk), ("link inertias", k_inertias), ("composite", k_composite),
+                    ("crba (M)", k_crba), ("bilinear rnea (Vm w + G)", k_rnea)):  # fmt: skip
+        ns[name] = _timed(_loop, (k, P, W, q, v, tau, w, out), reps)
+    ns["cholesky solve"] = _timed(_loop, (k_chol, P, W, q, v, tau, w, out), reps) - ns["crba (M)"]
+    ns["accel (one forward dynamics)"] = _timed(_loop, (k_accel, PW, W, q, v, tau, w, out), reps)
+
+    # the controller's stages as the driver calls them
+    mt = setup.trajectory.n
+    C = control_work(n, mt)
+    xd, xd1, xd2 = (np.ascontiguousarray(a[:, 0]) for a in setup.trajectory.derivatives(
+        np.array([0.3]), 2))  # fmt: skip
+    alpha, Kc, info = float(setup.gains.alpha), np.asarray(setup.gains.Kc, float), np.zeros(2)
+    t_ctx = _timed(_ctx_loop, (task_context, fam, P, W, q, xd, xd1, alpha, C, info), reps)
+    t_tq = _timed(_tq_loop, (torque, fam, P, W, alpha, Kc, xd1, xd2, q, v, C, out), reps)
+    ns["task_context (prepare, J, cond test, e, solve)"] = t_ctx
+    ns["torque (Jdot w, solve, M, Vm w + G, Fd)"] = t_tq
+
+    run(setup)  # compile / load
+    best = min(_whole(setup, run) for _ in range(3))
+    n_steps = setup.config.simulation.n_steps + 1
+    step = best / n_steps * 1e9
+    sub = setup.config.simulation.substeps
+    plant = 4 * sub * ns["accel (one forward dynamics)"]
+    ns[f"plant: RK4 x {sub} substeps = {4 * sub} accel"] = plant
+    ns["observer, sensing, metrics, recording, bookkeeping (rest)"] = step - plant - t_ctx - t_tq
+    ns["whole step (run, 20 s, best of 3)"] = step
+    print(f"{args.robot}: {n} joints, task size {mt}; ns per call, best of 5 x {reps}")
+    for k, t in ns.items():
+        print(f"  {k:62s} {t:8.0f} {100 * t / step:5.0f}%")
+
+
+@njit(cache=True)
+def _ctx_loop(tc, fam, P, W, q, xd, xd1, alpha, C, info, reps):
+    for _ in range(reps):
+        tc(fam, P, W, q, xd, xd1, alpha, np.inf, C, info)
+
+
+@njit(cache=True)
+def _tq_loop(tq, fam, P, W, alpha, Kc, xd1, xd2, q, v, C, out, reps):
+    for _ in range(reps):
+        tq(fam, P, W, alpha, Kc, xd1, xd2, q, q, v, C, out)
+
+
+def _whole(setup, run) -> float:
+    t0 = time.perf_counter()
+    run(setup)
+    return time.perf_counter() - t0
+
+
+if __name__ == "__main__":
+    main()
