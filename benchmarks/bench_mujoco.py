@@ -13,8 +13,9 @@ all with visual and collision geometry stripped), 20 s at dt = 1 ms:
 
 The ratio is robotfb's best per-step time over MuJoCo's best RK4 step (issue 15's goal: <= 0.75).
 
-Each figure is the best of ``--repeat`` runs, with the median; runs of the two engines are
-interleaved so that the machine's drift hits both alike. MuJoCo is a benchmark-only dependency
+Each figure is the best of ``--repeat`` runs, with the median, of the calling thread's CPU time
+(``--clock wall`` for wall time); runs of the two engines are interleaved so that the
+machine's drift hits both alike. MuJoCo is a benchmark-only dependency
 (the ``bench`` dependency group), not a runtime one.
 """
 
@@ -30,6 +31,9 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
+#: the clock of every figure (``--clock``): the calling thread's CPU time by default (both
+#: engines run on the calling thread; on a shared machine wall time mostly measures the others)
+CLOCK = [time.thread_time]
 
 
 def arms() -> dict[str, Path]:
@@ -83,9 +87,9 @@ def mujoco_rollout_time(m, nstep: int) -> float:
     size = mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS)
     state = np.empty(size)
     mujoco.mj_getState(m, d, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
-    t0 = time.perf_counter()
+    t0 = CLOCK[0]()
     rollout.rollout(m, d, state[None, :], nstep=nstep)
-    return time.perf_counter() - t0
+    return CLOCK[0]() - t0
 
 
 def robotfb_setup(urdf: Path, duration: float):
@@ -103,19 +107,22 @@ def robotfb_time(setup) -> tuple[float, bool]:
     """Seconds of one ``run(setup)`` and whether it completed."""
     from robotfb.sim.simulate import run
 
-    t0 = time.perf_counter()
+    t0 = CLOCK[0]()
     res = run(setup)
-    return time.perf_counter() - t0, res.completed
+    return CLOCK[0]() - t0, res.completed
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--duration", type=float, default=20.0)
+    ap.add_argument("--clock", choices=("thread", "wall"), default="thread",
+                    help="thread CPU time (default) or wall time")  # fmt: skip
     args = ap.parse_args()
+    CLOCK[0] = time.thread_time if args.clock == "thread" else time.perf_counter
     nstep = round(args.duration / 1e-3)
-    print(f"{args.duration:g} s at dt = 1 ms ({nstep} steps); us per step, best of "
-          f"{args.repeat} (median)")  # fmt: skip
+    print(f"{args.duration:g} s at dt = 1 ms ({nstep} steps); us per step ({args.clock} "
+          f"clock), best of {args.repeat} (median)")  # fmt: skip
     head = ("arm", "mujoco rk4", "mujoco euler", "robotfb loop", "substeps", "ratio rk4")
     print("{:18s} {:>18s} {:>18s} {:>18s} {:>8s} {:>10s}".format(*head))
     with tempfile.TemporaryDirectory() as tmp:

@@ -4,7 +4,9 @@ Run:  uv run python benchmarks/profile_step.py [--robot ur5] [--reps N]
 
 Each kernel of the tree family (:mod:`robotfb.robots.tree_family`, over :mod:`robotfb.robots.tree`)
 is called ``N`` times in a compiled loop at a representative state (q = q0 + 0.1, random v of
-0.5 rad/s, the run's torque); the figure is the best of 5 such loops, in ns per call. Then the
+0.5 rad/s, the run's torque); the figure is the best of 5 such loops, in ns per call of the
+thread's CPU time (``time.thread_time``: on a shared machine wall time mostly measures the
+other processes). Then the
 stages of one step are summed as the driver composes them (``task_context`` + ``torque`` of
 :mod:`robotfb.control.task_space`, four ``accel`` of RK4) and compared with the whole loop's
 time per step measured by ``run`` on the same setup (20 s at 1 kHz, best of 3): the difference is
@@ -14,17 +16,26 @@ the observer, sensing, metrics, recording and the driver's bookkeeping.
 from __future__ import annotations
 
 import argparse
+import os
+import tempfile
 import time
+
+# a numba cache of its own: the kernels compiled here for these loops, cached next to the
+# driver's, made the driver loaded afterwards about 30% slower (measured)
+os.environ.setdefault("NUMBA_CACHE_DIR", tempfile.mkdtemp(prefix="robotfb-profile-"))
 
 import numpy as np
 from numba import njit
 
 from robotfb.robots import tree
+from robotfb.robots import tree_family as TF
 
 REPS = 20000
+# numba reference counting off, as in the driver (with it on, each array passed to a kernel
+# costs a pair of atomic reference-count updates per call)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _loop(fn, P, W, a, b, c, d, e, reps):
     for _ in range(reps):
         fn(P, W, a, b, c, d, e)
@@ -34,52 +45,57 @@ def _timed(fn, args, reps: int) -> float:
     """Best of 5 loops of ``reps`` calls of ``fn(*args)``: ns per call."""
     best = np.inf
     for _ in range(5):
-        t0 = time.perf_counter()
+        t0 = time.thread_time()
         fn(*args, reps)
-        best = min(best, time.perf_counter() - t0)
+        best = min(best, time.thread_time() - t0)
     return best / reps * 1e9
 
 
 # kernel adaptors with one signature (P, W, a, b, c, d, e) for _loop
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def k_fk(P, W, q, v, tau, w, out):
     tree.fk(P.TI, P.TF, q, W.R, W.p, W.S)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def k_inertias(P, W, q, v, tau, w, out):
     tree.inertias(P.TF, W.R, W.p, W.IC)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def k_composite(P, W, q, v, tau, w, out):
     tree.composite(P.TI, W.IC, W.CC)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def k_crba(P, W, q, v, tau, w, out):
     tree.crba(P.TI, P.TF, W.S, W.CC, W.M)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def k_rnea(P, W, q, v, tau, w, out):
     tree.bilinear_rnea(P.TI, P.TG, W.S, W.IC, v, w, True, out, W.V, W.Wv, W.A, W.F)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def k_chol(P, W, q, v, tau, w, out):
     tree.crba(P.TI, P.TF, W.S, W.CC, W.M)
     tree.cholesky_solve(W.M, tau, out)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def k_accel(P, W, q, v, tau, w, out):
-    P.fam.accel(P.P, W, q, P.zero, v, tau, out)
+    W.kc[0] = 0  # a new configuration (the memo misses)
+    TF.accel(P, W, q, w, v, tau, out)
+
+
+@njit(cache=True, _nrt=False)
+def k_accel_hit(P, W, q, v, tau, w, out):
+    TF.mass(P, W, W.Am)  # (M into the memo as the controller leaves it; into scratch)
+    TF.accel(P, W, q, w, v, tau, out)
 
 
 def main() -> None:
-    from collections import namedtuple
-
     from robotfb.config import parse_config
     from robotfb.control.task_space import control_work, task_context, torque
     from robotfb.sim.build import build
@@ -99,8 +115,6 @@ def main() -> None:
     w = rng.normal(0.0, 0.5, n)
     tau = robot.gravity(q).copy()
     out = np.zeros(n)
-    Wrap = namedtuple("Wrap", "fam P zero")
-    PW = Wrap(fam, P, np.zeros(n))
     fam.prepare(P, W, q)
     reps = args.reps
     ns: dict[str, float] = {}
@@ -108,7 +122,11 @@ def main() -> None:
                     ("crba (M)", k_crba), ("bilinear rnea (Vm w + G)", k_rnea)):  # fmt: skip
         ns[name] = _timed(_loop, (k, P, W, q, v, tau, w, out), reps)
     ns["cholesky solve"] = _timed(_loop, (k_chol, P, W, q, v, tau, w, out), reps) - ns["crba (M)"]
-    ns["accel (one forward dynamics)"] = _timed(_loop, (k_accel, PW, W, q, v, tau, w, out), reps)
+    z = np.zeros(n)
+    ns["accel (one forward dynamics)"] = _timed(_loop, (k_accel, P, W, q, v, tau, z, out), reps)
+    ns["accel at the reading's q (memo hit, + M copy)"] = _timed(
+        _loop, (k_accel_hit, P, W, q, v, tau, np.zeros(n), out), reps
+    )
 
     # the controller's stages as the driver calls them
     mt = setup.trajectory.n
@@ -126,8 +144,9 @@ def main() -> None:
     n_steps = setup.config.simulation.n_steps + 1
     step = best / n_steps * 1e9
     sub = setup.config.simulation.substeps
-    plant = 4 * sub * ns["accel (one forward dynamics)"]
-    ns[f"plant: RK4 x {sub} substeps = {4 * sub} accel"] = plant
+    hit = ns["accel at the reading's q (memo hit, + M copy)"]
+    plant = (4 * sub - 1) * ns["accel (one forward dynamics)"] + hit
+    ns[f"plant: RK4 x {sub} substeps = {4 * sub} accel (the first a memo hit)"] = plant
     ns["observer, sensing, metrics, recording, bookkeeping (rest)"] = step - plant - t_ctx - t_tq
     ns["whole step (run, 20 s, best of 3)"] = step
     print(f"{args.robot}: {n} joints, task size {mt}; ns per call, best of 5 x {reps}")
@@ -135,22 +154,22 @@ def main() -> None:
         print(f"  {k:62s} {t:8.0f} {100 * t / step:5.0f}%")
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _ctx_loop(tc, fam, P, W, q, xd, xd1, alpha, C, info, reps):
     for _ in range(reps):
         tc(fam, P, W, q, xd, xd1, alpha, np.inf, C, info)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _tq_loop(tq, fam, P, W, alpha, Kc, xd1, xd2, q, v, C, out, reps):
     for _ in range(reps):
         tq(fam, P, W, alpha, Kc, xd1, xd2, q, q, v, C, out)
 
 
 def _whole(setup, run) -> float:
-    t0 = time.perf_counter()
+    t0 = time.thread_time()
     run(setup)
-    return time.perf_counter() - t0
+    return time.thread_time() - t0
 
 
 if __name__ == "__main__":
