@@ -92,6 +92,7 @@ def k_accel(P, W, q, v, tau, w, out):
 @njit(cache=True, _nrt=False)
 def k_accel_hit(P, W, q, v, tau, w, out):
     TF.mass(P, W, W.Am)  # (M into the memo as the controller leaves it; into scratch)
+    W.kc[3] = 0  # (Am is the solve's factor)
     TF.accel(P, W, q, w, v, tau, out)
 
 

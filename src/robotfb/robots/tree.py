@@ -155,7 +155,24 @@ def fk(TI, TF, q, R, p, S):
         z1 = R[i, 1, 0] * a0 + R[i, 1, 1] * a1 + R[i, 1, 2] * a2
         z2 = R[i, 2, 0] * a0 + R[i, 2, 1] * a1 + R[i, 2, 2] * a2
         qi = q[i - 1]
-        if TI[i, 1] == 0:  # revolute: R_i = R_par Rp exp(axis q)
+        k = -1  # the axis is e_k (Pinocchio's RX, RY, RZ)
+        if a1 == 0.0 and a2 == 0.0 and a0 == 1.0:
+            k = 0
+        elif a0 == 0.0 and a2 == 0.0 and a1 == 1.0:
+            k = 1
+        elif a0 == 0.0 and a1 == 0.0 and a2 == 1.0:
+            k = 2
+        if TI[i, 1] == 0 and k >= 0:  # R_i = R_par Rp exp(e_k q): columns a, b turn
+            c, s = math.cos(qi), math.sin(qi)
+            ca, cb = (k + 1) % 3, (k + 2) % 3
+            for r in range(3):
+                ya, yb = R[i, r, ca], R[i, r, cb]
+                R[i, r, ca] = c * ya + s * yb
+                R[i, r, cb] = c * yb - s * ya
+            px, py, pz = p[i, 0], p[i, 1], p[i, 2]
+            S[i, 0], S[i, 1], S[i, 2] = z0, z1, z2
+            S[i, 3], S[i, 4], S[i, 5] = py * z2 - pz * z1, pz * z0 - px * z2, px * z1 - py * z0
+        elif TI[i, 1] == 0:  # revolute: R_i = R_par Rp exp(axis q)
             c, s = math.cos(qi), math.sin(qi)
             t = 1.0 - c
             j00, j01, j02 = t * a0 * a0 + c, t * a0 * a1 - s * a2, t * a0 * a2 + s * a1
@@ -457,35 +474,46 @@ def cholesky_solve(M, b, x):
 
 
 @njit(cache=True, error_model="numpy")
-def lu_solve(A, b, x):
-    """``x = A^{-1} b`` by LU with partial pivoting (LAPACK dgesv's algorithm); ``A`` and ``b``
-    are overwritten. Returns False when ``A`` is exactly singular."""
-    n = b.size
+def lu_factor(A, n, piv):
+    """``A[:n, :n] = P L U`` in place by partial pivoting (LAPACK dgetrf's algorithm): U in the
+    upper triangle, the multipliers of L below it, the row swapped with row k in ``piv[k]``.
+    Returns False when ``A`` is exactly singular."""
     for k in range(n):
-        piv = k
+        p = k
         big = abs(A[k, k])
         for i in range(k + 1, n):
             if abs(A[i, k]) > big:
                 big = abs(A[i, k])
-                piv = i
+                p = i
         if big == 0.0:
             return False
-        if piv != k:
+        piv[k] = p
+        if p != k:
             for c in range(n):
-                A[k, c], A[piv, c] = A[piv, c], A[k, c]
-            b[k], b[piv] = b[piv], b[k]
+                A[k, c], A[p, c] = A[p, c], A[k, c]
         for i in range(k + 1, n):
             f = A[i, k] / A[k, k]
             A[i, k] = f
             for c in range(k + 1, n):
                 A[i, c] -= f * A[k, c]
-            b[i] -= f * b[k]
+    return True
+
+
+@njit(cache=True, error_model="numpy")
+def lu_subst(A, n, piv, b, x):
+    """``x = A^{-1} b`` from the factor of :func:`lu_factor` (dgetrs); ``b`` is overwritten."""
+    for k in range(n):
+        p = piv[k]
+        if p != k:
+            b[k], b[p] = b[p], b[k]
+    for k in range(n):
+        for i in range(k + 1, n):
+            b[i] -= A[i, k] * b[k]
     for i in range(n - 1, -1, -1):
         s = b[i]
         for c in range(i + 1, n):
             s -= A[i, c] * x[c]
         x[i] = s / A[i, i]
-    return True
 
 
 @njit(cache=True, error_model="numpy")

@@ -25,10 +25,11 @@ TreeParams = namedtuple("TreeParams", "TI TF TG TK")
 #: CC``, Newton-Euler passes ``V, Wv, A, F``, ``M`` and ``b`` of the forward dynamics, frame pose
 #: ``Re, pe``, frame Jacobian ``J6``, rotations ``R1, R2, r3``, solves ``Am, ym, L2``, ``jd``
 #: (6 rows of Jdot w), the stage configuration ``qs``, ``Jt`` (n, m) for the singular values,
-#: and the memo of :func:`accel`: ``qc`` (n), the configuration ``R, p, S, IC, CC`` hold, and
-#: ``kc`` (int64: they are valid, the address of the ``TF`` they came from, ``M`` holds M(qc))
+#: the memo of :func:`accel`: ``qc`` (n), the configuration ``R, p, S, IC, CC`` hold, and
+#: ``kc`` (int64: they are valid, the address of the ``TF`` they came from, ``M`` holds M(qc),
+#: ``Am`` holds the LU factor of :func:`task_solve` for ``Jf`` (m, n) with pivots ``piv``)
 TreeWork = namedtuple(
-    "TreeWork", "R p S IC CC V Wv A F M b Re pe J6 R1 R2 r3 Am ym L2 jd qs Jt qc kc"
+    "TreeWork", "R p S IC CC V Wv A F M b Re pe J6 R1 R2 r3 Am ym L2 jd qs Jt qc kc Jf piv"
 )
 
 
@@ -48,7 +49,8 @@ def work_of(P: TreeParams) -> TreeWork:
         R, z((n + 1, 3)), z((n + 1, 6)), z((n + 1, 10)), z((n + 1, 10)), z((n + 1, 6)),
         z((n + 1, 6)), z((n + 1, 6)), z((n + 1, 6)), z((n, n)), z(n), z((3, 3)), z(3),
         z((6, n)), z((3, 3)), z((3, 3)), z(3), z((mt, max(mt, n))), z(mt), z((mt, mt)), z(6),
-        z(n), z((n, mt)), z(n), np.zeros(3, dtype=np.int64),
+        z(n), z((n, mt)), z(n), np.zeros(4, dtype=np.int64), z((mt, n)),
+        np.zeros(mt, dtype=np.int64),
     )  # fmt: skip
 
 
@@ -174,31 +176,53 @@ def task_x_e(TG, TK, Re, pe, xd, x, e, R1, R2, r3):
 
 
 @njit(cache=True, error_model="numpy")
-def task_solve(TG, TK, J, b, out, A, y):
+def task_solve(TG, TK, J, b, out, A, y, piv, Jf, kc):
     """``J^{-1} b``, or ``J^T (J J^T + lambda^2 I)^{-1} b`` for a redundant robot (``b`` is
-    overwritten); False when the matrix is exactly singular."""
+    overwritten); False when the matrix is exactly singular.
+
+    The LU factor stays in ``A`` (``kc[3] = 1``, ``Jf`` the J it belongs to) and is reused
+    while J is unchanged: the controller solves twice with one J per sample, and the second
+    solve is then the substitution alone (the same arithmetic as a fresh factorisation)."""
     mt, n = J.shape
-    if TK[3] == 0:
+    same = kc[3] == 1
+    r = 0
+    while same and r < mt:
+        for c in range(n):
+            if J[r, c] != Jf[r, c]:
+                same = False
+        r += 1
+    if not same:
+        kc[3] = 0
         for r in range(mt):
-            y[r] = b[r]
             for c in range(n):
-                A[r, c] = J[r, c]
-        return tree.lu_solve(A, y, out)
+                Jf[r, c] = J[r, c]
+        if TK[3] == 0:
+            for r in range(mt):
+                for c in range(n):
+                    A[r, c] = J[r, c]
+        else:
+            for r in range(mt):
+                for c in range(mt):
+                    s = 0.0
+                    for i in range(n):
+                        s += J[r, i] * J[c, i]
+                    A[r, c] = s
+                A[r, r] += TG[24]
+        if not tree.lu_factor(A, mt, piv):
+            return False
+        kc[3] = 1
     for r in range(mt):
         y[r] = b[r]
-        for c in range(mt):
-            s = 0.0
-            for i in range(n):
-                s += J[r, i] * J[c, i]
-            A[r, c] = s
-        A[r, r] += TG[24]
-    ok = tree.lu_solve(A, y, b)  # b <- (J J^T + lambda^2 I)^{-1} b
+    if TK[3] == 0:
+        tree.lu_subst(A, mt, piv, y, out)
+        return True
+    tree.lu_subst(A, mt, piv, y, b)  # b <- (J J^T + lambda^2 I)^{-1} b
     for i in range(n):
         s = 0.0
         for r in range(mt):
             s += J[r, i] * b[r]
         out[i] = s
-    return ok
+    return True
 
 
 @njit(cache=True, error_model="numpy")
@@ -334,14 +358,15 @@ def jacobian(P, W, J):
 
 @kernel
 def near_singular(P, W, J, max_cond, info):
-    """:func:`singular_test`."""
+    """:func:`singular_test` (its scratch is that of :func:`task_solve`'s factor)."""
+    W.kc[3] = 0
     return singular_test(J, max_cond, W.Am, W.L2, W.Jt, info)
 
 
 @kernel
 def solve(P, W, J, b, out):
     """:func:`task_solve` (``b`` is overwritten)."""
-    return task_solve(P.TG, P.TK, J, b, out, W.Am, W.ym)
+    return task_solve(P.TG, P.TK, J, b, out, W.Am, W.ym, W.piv, W.Jf, W.kc)
 
 
 @kernel
