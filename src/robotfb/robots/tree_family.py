@@ -201,12 +201,13 @@ def task_solve(TG, TK, J, b, out, A, y, piv, Jf, kc):
                 for c in range(n):
                     A[r, c] = J[r, c]
         else:
-            for r in range(mt):
-                for c in range(mt):
+            for r in range(mt):  # J J^T + lambda^2 I (symmetric)
+                for c in range(r + 1):
                     s = 0.0
                     for i in range(n):
                         s += J[r, i] * J[c, i]
                     A[r, c] = s
+                    A[c, r] = s
                 A[r, r] += TG[24]
         if not tree.lu_factor(A, mt, piv):
             return False
@@ -276,13 +277,13 @@ def singular_test(J, max_cond, A, L2, Jt, info):
     """
     mt, n = J.shape
     fro = 0.0
-    for r in range(mt):
-        for c in range(mt):
+    for r in range(mt):  # the lower triangle of J J^T (all that the Cholesky reads)
+        for c in range(r + 1):
             s = 0.0
             for i in range(n):
                 s += J[r, i] * J[c, i]
             A[r, c] = s
-            fro += s * s
+            fro += s * s if c == r else 2.0 * s * s
     fro = math.sqrt(fro)
     ok = tree.cholesky(A, mt)  # J J^T = L L^T
     if ok:
@@ -293,13 +294,13 @@ def singular_test(J, max_cond, A, L2, Jt, info):
                 for k in range(c, r):
                     s -= A[r, k] * L2[k, c]
                 L2[r, c] = s / A[r, r]
-        inv = 0.0  # ||(J J^T)^-1||_F^2 = ||L^-T L^-1||_F^2
+        inv = 0.0  # ||(J J^T)^-1||_F^2 = ||L^-T L^-1||_F^2 (symmetric: c <= r, twice)
         for r in range(mt):
-            for c in range(mt):
+            for c in range(r + 1):
                 s = 0.0
-                for k in range(max(r, c), mt):
+                for k in range(r, mt):
                     s += L2[k, r] * L2[k, c]
-                inv += s * s
+                inv += s * s if c == r else 2.0 * s * s
         if fro * math.sqrt(inv) < max_cond * max_cond * (1.0 - 1e-9):
             return False
     big, small = singular_values(J, Jt)
