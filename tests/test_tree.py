@@ -337,7 +337,8 @@ def test_velocity_product_pass_equals_pinocchio_and_the_bilinear_pass(robot):
 def test_accel_memo_reuses_only_what_is_valid(robot):
     """The family's accel after prepare + mass at the same q (the memo hit of an exact
     reading) equals a fresh forward dynamics bit for bit; a different q, or the same scratch
-    under other parameters (a mismatched model), recomputes."""
+    under other parameters (a mismatched model), recomputes; a stage from the base q takes its
+    trigonometry by angle addition, equal to libm's to rounding."""
     P = TF.params_of(robot)
     n = robot.n
     zero = np.zeros(n)
@@ -351,9 +352,12 @@ def test_accel_memo_reuses_only_what_is_valid(robot):
         assert TF.accel(P, W, q, zero, v, tau, hit) and W.kc[2] == 0
         assert np.array_equal(hit, fresh)
         dq = np.full(n, 1e-3)
-        moved = np.zeros(n)
-        TF.accel(P, W, q, dq, v, tau, moved)
+        moved, rotated = np.zeros(n), np.zeros(n)
+        TF.accel(P, W, q, dq, v, tau, moved)  # libm at q + dq
         close(moved, robot.forward_dynamics(q + dq, v, tau), rel=1e-9)
+        TF.base(P, W, q)  # a stage of a step from q: cos, sin by angle addition
+        TF.accel(P, W, q, dq, v, tau, rotated)
+        close(rotated, moved, rel=1e-13)
         # other parameters (heavier links) on the same scratch, at the same q
         P2 = P._replace(TF=P.TF.copy())
         P2.TF[:, 15] *= 2.0

@@ -139,9 +139,10 @@ def tree_of(robot: Any) -> Tree:
 
 
 @njit(cache=True, error_model="numpy")
-def fk(TI, TF, q, R, p, S):
+def fk(TI, TF, q, R, p, S, CS=None):
     """World placements ``(R[i], p[i])`` of the joint frames at ``q`` and their motion
-    subspaces ``S[i] = (axis, p x axis)`` (revolute) or ``(0, axis)`` (prismatic)."""
+    subspaces ``S[i] = (axis, p x axis)`` (revolute) or ``(0, axis)`` (prismatic).
+    ``CS[j] = (cos q_j, sin q_j)`` when given (of the revolute joints), else libm's."""
     n = q.size
     for i in range(1, n + 1):
         par = TI[i, 0]
@@ -162,8 +163,12 @@ def fk(TI, TF, q, R, p, S):
             k = 1
         elif a0 == 0.0 and a1 == 0.0 and a2 == 1.0:
             k = 2
+        if TI[i, 1] == 0:
+            if CS is None:
+                c, s = math.cos(qi), math.sin(qi)
+            else:
+                c, s = CS[i - 1, 0], CS[i - 1, 1]
         if TI[i, 1] == 0 and k >= 0:  # R_i = R_par Rp exp(e_k q): columns a, b turn
-            c, s = math.cos(qi), math.sin(qi)
             ca, cb = (k + 1) % 3, (k + 2) % 3
             for r in range(3):
                 ya, yb = R[i, r, ca], R[i, r, cb]
@@ -173,7 +178,6 @@ def fk(TI, TF, q, R, p, S):
             S[i, 0], S[i, 1], S[i, 2] = z0, z1, z2
             S[i, 3], S[i, 4], S[i, 5] = py * z2 - pz * z1, pz * z0 - px * z2, px * z1 - py * z0
         elif TI[i, 1] == 0:  # revolute: R_i = R_par Rp exp(axis q)
-            c, s = math.cos(qi), math.sin(qi)
             t = 1.0 - c
             j00, j01, j02 = t * a0 * a0 + c, t * a0 * a1 - s * a2, t * a0 * a2 + s * a1
             j10, j11, j12 = t * a0 * a1 + s * a2, t * a1 * a1 + c, t * a1 * a2 - s * a0

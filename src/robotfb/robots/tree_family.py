@@ -18,6 +18,7 @@ from numba import njit
 
 from robotfb.kernels import Family, kernel
 from robotfb.robots import tree
+from robotfb.robots.planar2 import _rotate
 
 #: the arrays of :class:`robotfb.robots.tree.Tree`
 TreeParams = namedtuple("TreeParams", "TI TF TG TK")
@@ -27,9 +28,11 @@ TreeParams = namedtuple("TreeParams", "TI TF TG TK")
 #: (6 rows of Jdot w), the stage configuration ``qs``, ``Jt`` (n, m) for the singular values,
 #: the memo of :func:`accel`: ``qc`` (n), the configuration ``R, p, S, IC, CC`` hold, and
 #: ``kc`` (int64: they are valid, the address of the ``TF`` they came from, ``M`` holds M(qc),
-#: ``Am`` holds the LU factor of :func:`task_solve` for ``Jf`` (m, n) with pivots ``piv``)
+#: ``Am`` holds the LU factor of :func:`task_solve` for ``Jf`` (m, n) with pivots ``piv``),
+#: and ``(cos, sin)`` of the step's base ``qb`` (``CB``, n x 2) and of a stage (``CSt``)
 TreeWork = namedtuple(
-    "TreeWork", "R p S IC CC V Wv A F M b Re pe J6 R1 R2 r3 Am ym L2 jd qs Jt qc kc Jf piv"
+    "TreeWork",
+    "R p S IC CC V Wv A F M b Re pe J6 R1 R2 r3 Am ym L2 jd qs Jt qc kc Jf piv CB CSt qb",
 )
 
 
@@ -50,7 +53,7 @@ def work_of(P: TreeParams) -> TreeWork:
         z((n + 1, 6)), z((n + 1, 6)), z((n + 1, 6)), z((n, n)), z(n), z((3, 3)), z(3),
         z((6, n)), z((3, 3)), z((3, 3)), z(3), z((mt, max(mt, n))), z(mt), z((mt, mt)), z(6),
         z(n), z((n, mt)), z(n), np.zeros(4, dtype=np.int64), z((mt, n)),
-        np.zeros(mt, dtype=np.int64),
+        np.zeros(mt, dtype=np.int64), z((n, 2)), z((n, 2)), np.full(n, np.nan),
     )  # fmt: skip
 
 
@@ -316,8 +319,9 @@ def singular_test(J, max_cond, A, L2, Jt, info):
 
 
 @kernel(inline="always")
-def _configure(P, W, q):
-    """Joint frames and link and composite inertias at ``q``, unless the memo holds them."""
+def _configure(P, W, q, CS=None):
+    """Joint frames and link and composite inertias at ``q``, unless the memo holds them
+    (``CS``: the joints' cos and sin, when known)."""
     n = q.size
     same = W.kc[0] == 1 and W.kc[1] == P.TF.ctypes.data
     i = 0
@@ -326,7 +330,7 @@ def _configure(P, W, q):
         i += 1
     if same:
         return
-    tree.fk(P.TI, P.TF, q, W.R, W.p, W.S)
+    tree.fk(P.TI, P.TF, q, W.R, W.p, W.S, CS)
     tree.inertias(P.TF, W.R, W.p, W.IC)
     tree.composite(P.TI, W.IC, W.CC)
     for i in range(n):
@@ -405,7 +409,10 @@ def friction(P, v, out):
 
 @kernel
 def base(P, W, q):
-    """Nothing kept between stages (each stage evaluates its configuration)."""
+    """``cos q``, ``sin q`` at the step's base, for :func:`accel`'s stages."""
+    for i in range(q.size):
+        W.qb[i] = q[i]
+        W.CB[i, 0], W.CB[i, 1] = math.cos(q[i]), math.sin(q[i])
 
 
 @kernel
@@ -418,9 +425,17 @@ def accel(P, W, q, dq, v, tau, qdd):
     with an exact reading the controller's and the plant's first RK4 stage share them (the
     same arithmetic on the same numbers, so the results are bit for bit those of a fresh
     evaluation)."""
-    for i in range(q.size):
+    n = q.size
+    based = True  # q is the base of the last :func:`base` call: the stage's trigonometry by
+    for i in range(n):  # angle addition from there (planar2's _rotate: equal to rounding)
         W.qs[i] = q[i] + dq[i]
-    _configure(P, W, W.qs)
+        based = based and q[i] == W.qb[i]
+    if based:
+        for i in range(n):
+            W.CSt[i, 0], W.CSt[i, 1] = _rotate(q[i], W.CB[i, 0], W.CB[i, 1], dq[i])
+        _configure(P, W, W.qs, W.CSt)
+    else:
+        _configure(P, W, W.qs)
     have_m = W.kc[2] == 1
     W.kc[2] = 0  # W.M is factorised below
     return tree.forward_dynamics_at(P.TI, P.TF, P.TG, v, tau, qdd, W.S, W.IC, W.CC, W.V, W.Wv,
