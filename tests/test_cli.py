@@ -16,9 +16,10 @@ def invoke(*args):
 
 
 def test_simulate_prints_tables():
-    r = invoke("simulate", "--robot", "planar2", "--duration", "2")
+    r = invoke("simulate", "--robot", "planar2", "--duration", "2", "--settings")
     assert r.exit_code == 0, r.output
     out = r.stdout
+    assert out.index("Metrics") < out.index("Settings")  # metrics first
     for text in (
         "Settings",
         "Metrics",
@@ -268,8 +269,9 @@ def test_compare_table_and_json(tmp_path):
         "model-free",
         "kalman",
         "dirty-derivative",
-        "RMS|e| 0-10s [m]",
-        "TV(tau)/s [N m/s]",
+        "RMS |e|",
+        "TV(tau)/s",
+        "N m/s",
         "counts/rev 4096",
         "noise 0.0001 rad",
     ):

@@ -9,7 +9,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from robotfb.sim.result import SimResult
 
 
-def plot_run(res: SimResult, path: str | Path) -> Path:
+def plot_run(res: SimResult, path: str | Path, dpi: int = 110) -> Path:
     """Draw Figs. 1-4 of the paper for ``res`` into one PNG at ``path``."""
     import matplotlib
 
@@ -38,6 +38,6 @@ def plot_run(res: SimResult, path: str | Path) -> Path:
         a.legend(loc="best", fontsize=8)
     if not res.completed:
         fig.suptitle(f"run stopped at t = {res.stop_time:.4g} s: {res.stop_cause}", color="red")
-    fig.savefig(p, dpi=110)
+    fig.savefig(p, dpi=dpi)
     plt.close(fig)
     return p

@@ -116,7 +116,7 @@ def compare(
     return rows
 
 
-def plot_compare(rows: list[ObserverRow], path: str) -> str:
+def plot_compare(rows: list[ObserverRow], path: str, dpi: int = 110) -> str:
     """|e(t)| and |qh' - q'| of every observer, overlaid (log scale), into a PNG."""
     import matplotlib
 
@@ -138,6 +138,6 @@ def plot_compare(rows: list[ObserverRow], path: str) -> str:
     for a in ax:
         a.grid(True, which="both", alpha=0.3)
         a.legend(fontsize=8)
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=dpi)
     plt.close(fig)
     return path

@@ -8,9 +8,16 @@ from typing import Annotated
 import typer
 
 from robotfb.cli.common import (
+    DtOpt,
+    DurOpt,
     JsonOpt,
+    ObserverOpt,
+    Q0Opt,
+    RobotOpt,
+    SetOpt,
+    TrajOpt,
     _console,
-    _load,
+    _scenario,
     _user_errors,
     app,
 )
@@ -42,6 +49,13 @@ def check_gains_cmd(
     margin: Annotated[
         float, typer.Option("--margin", help="With --suggest: relative margin on every condition.")
     ] = 0.1,
+    robot: RobotOpt = None,
+    observer: ObserverOpt = None,
+    trajectory: TrajOpt = None,
+    dt: DtOpt = None,
+    duration: DurOpt = None,
+    q0: Q0Opt = None,
+    sets: SetOpt = None,
     json_out: JsonOpt = False,
 ) -> None:
     """Check gains against Theorem 1's sufficient conditions (48), (51), (52), alpha > 1/(2 kn).
@@ -61,7 +75,21 @@ def check_gains_cmd(
             raise RobotfbError(f"--kn must be > 0 (got {kn})")
         if margin < 0:
             raise RobotfbError(f"--margin must be >= 0 (got {margin})")
-        cfg, source = _load(config, lambda base: {})
+        cfg, source = _scenario(
+            config,
+            robot,
+            observer,
+            trajectory,
+            dt,
+            duration,
+            None,
+            None,
+            None,
+            None,
+            None,
+            sets,
+            q0,
+        )
         setup = build(cfg, source)
         try:
             result = check_gains(setup, samples=samples, seed=seed, radius=radius, kn=kn)

@@ -21,13 +21,14 @@ app = typer.Typer(
     help="Output-feedback task-space tracking of robot manipulators "
     "(model-free velocity observer (24)-(25) + controller (37)).",
     no_args_is_help=True,
-    add_completion=False,
+    add_completion=True,
+    context_settings={"help_option_names": ["-h", "--help"]},
     pretty_exceptions_enable=False,
     # plain click help: rich's help formatter costs ~0.25 s of imports on every --help
     rich_markup_mode=None,
 )
 
-_state = {"debug": False}
+_state: dict[str, Any] = {"debug": False, "sets": [], "source": None}
 
 
 def _console(stderr: bool = False) -> Any:
@@ -42,8 +43,12 @@ def _user_errors() -> Iterator[None]:
     try:
         yield
     except RobotfbError as exc:
+        if _state["sets"]:
+            from robotfb.cli.overrides import attribute
+
+            exc = attribute(exc, _state["sets"], _state["source"])
         if _state["debug"]:
-            raise
+            raise exc
         from rich.text import Text
 
         err = _console(stderr=True)
@@ -52,10 +57,24 @@ def _user_errors() -> Iterator[None]:
         raise typer.Exit(2) from None
 
 
+def _version(value: bool) -> None:
+    if value:
+        from importlib.metadata import version
+
+        typer.echo(f"robotfb {version('robotfb')}")
+        raise typer.Exit()
+
+
 @app.callback()
 def _root(
     debug: Annotated[
         bool, typer.Option("--debug", help="Show tracebacks instead of one-line errors.")
+    ] = False,
+    version: Annotated[
+        bool,
+        typer.Option(
+            "--version", callback=_version, is_eager=True, help="Print the version and exit."
+        ),
     ] = False,
 ) -> None:
     _state["debug"] = debug
@@ -96,9 +115,19 @@ def _overrides(
     return out
 
 
-def _load(config: Path | None, overrides_fn: Any) -> tuple[Any, str | None]:
+def _load(
+    config: Path | None,
+    overrides_fn: Any,
+    sets: list[str] | None = None,
+    q0: str | None = None,
+) -> tuple[Any, str | None]:
+    """The configuration: the file, the options, ``--q0`` and the ``--set`` values on top."""
+    from robotfb.cli.overrides import as_dict, parse_q0, parse_sets
     from robotfb.config import deep_merge, parse_config, read_toml
 
+    source = str(config) if config is not None else None
+    parsed = parse_sets(sets)
+    _state["sets"], _state["source"] = parsed, source
     data = read_toml(config) if config is not None else {}
     over = overrides_fn(data)
     merged = deep_merge(data, over)
@@ -106,7 +135,11 @@ def _load(config: Path | None, overrides_fn: Any) -> tuple[Any, str | None]:
     for key in over:
         if key in ("robot", "observer", "trajectory"):
             merged[key] = over[key]
-    source = str(config) if config is not None else None
+    q = parse_q0(q0)
+    if q is not None:
+        merged = deep_merge(merged, {"initial": {"q0": q}})
+    if parsed:
+        merged = deep_merge(merged, as_dict(parsed))
     return parse_config(merged, source), source
 
 
@@ -122,14 +155,19 @@ def _scenario(
     seed: int | None,
     delay: int | None,
     torque_limit: float | None,
+    sets: list[str] | None = None,
+    q0: str | None = None,
 ) -> tuple[Any, str | None]:
-    """The run configuration of a command: the file (if any) with the options on top."""
+    """The run configuration of a command: the file (if any) with the options, ``--q0`` and
+    ``--set`` on top."""
     sensing = {"counts_per_rev": counts, "noise_std": noise, "seed": seed, "delay": delay}
     return _load(
         config,
         lambda base: _overrides(
             robot, observer, trajectory, dt, duration, base, sensing, torque_limit
         ),
+        sets,
+        q0,
     )
 
 
@@ -139,31 +177,76 @@ ConfigOpt = Annotated[
 RobotOpt = Annotated[
     str | None,
     typer.Option(
-        "--robot", "-r", help="Robot name (robotfb robots) or urdf:PATH. Default planar2."
+        "--robot", "-r", help="Robot name (robotfb robots) or urdf:PATH.", show_default="planar2"
     ),
 ]
 ObserverOpt = Annotated[
     str | None,
-    typer.Option("--observer", "-o", help="Observer name (robotfb observers). Default model-free."),
+    typer.Option(
+        "--observer", "-o", help="Observer name (robotfb observers).", show_default="model-free"
+    ),
 ]
 TrajOpt = Annotated[
-    str | None, typer.Option("--trajectory", "-t", help="Trajectory name. Default paper.")
+    str | None,
+    typer.Option(
+        "--trajectory",
+        "-t",
+        help="Trajectory name (robotfb trajectories).",
+        show_default="paper; URDF robots: circle",
+    ),
 ]
 DtOpt = Annotated[
-    float | None, typer.Option("--dt", help="Control sample period, s. Default 0.001.")
+    float | None, typer.Option("--dt", help="Control sample period, s.", show_default="0.001")
 ]
-DurOpt = Annotated[float | None, typer.Option("--duration", help="Simulated time, s. Default 60.")]
+DurOpt = Annotated[
+    float | None,
+    typer.Option("--duration", help="Simulated time, s.", show_default="60; URDF robots: 20"),
+]
 CountsOpt = Annotated[
-    int | None, typer.Option("--counts", help="Encoder counts per revolution (quantization).")
+    int | None,
+    typer.Option(
+        "--counts", help="Encoder counts per revolution (quantization).", show_default="ideal"
+    ),
 ]
 NoiseOpt = Annotated[
-    float | None, typer.Option("--noise", help="Gaussian noise std on the encoder reading, rad.")
+    float | None,
+    typer.Option(
+        "--noise", help="Gaussian noise std on the encoder reading, rad.", show_default="0"
+    ),
 ]
-SeedOpt = Annotated[int | None, typer.Option("--seed", help="Seed of the sensor noise.")]
-DelayOpt = Annotated[int | None, typer.Option("--delay", help="Measurement delay, whole samples.")]
+SeedOpt = Annotated[
+    int | None, typer.Option("--seed", help="Seed of the sensor noise.", show_default="0")
+]
+DelayOpt = Annotated[
+    int | None,
+    typer.Option("--delay", help="Measurement delay, whole samples.", show_default="0"),
+]
 TorqueOpt = Annotated[
-    float | None, typer.Option("--torque-limit", help="Torque saturation, N m (every joint).")
+    float | None,
+    typer.Option(
+        "--torque-limit", help="Torque saturation, N m (every joint).", show_default="none"
+    ),
 ]
 JsonOpt = Annotated[
     bool, typer.Option("--json", help="Print settings and metrics as JSON (only JSON on stdout).")
+]
+SetOpt = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--set",
+        "-s",
+        metavar="KEY=VALUE",
+        help="KEY=VALUE for any configuration key, dotted (repeatable), e.g. "
+        "--set gains.Ko1=60 --set robot.frame=tool0; VALUE is a TOML value or a string.",
+        show_default=False,
+    ),
+]
+Q0Opt = Annotated[
+    str | None,
+    typer.Option(
+        "--q0",
+        metavar="Q1,Q2,...",
+        help="Initial joint positions, rad, comma-separated ([initial] q0).",
+        show_default="the robot's default",
+    ),
 ]

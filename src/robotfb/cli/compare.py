@@ -15,11 +15,12 @@ from robotfb.cli.common import (
     DurOpt,
     JsonOpt,
     NoiseOpt,
+    Q0Opt,
     RobotOpt,
     SeedOpt,
+    SetOpt,
     TorqueOpt,
     TrajOpt,
-    _console,
     _scenario,
     _user_errors,
     app,
@@ -47,22 +48,47 @@ def compare(
     seed: SeedOpt = None,
     delay: DelayOpt = None,
     torque_limit: TorqueOpt = None,
+    q0: Q0Opt = None,
+    sets: SetOpt = None,
+    fmt: Annotated[
+        str,
+        typer.Option(
+            "--format",
+            "-f",
+            help="Output: table (80 columns, headline metrics), markdown, csv or json "
+            "(every metric with its std over the seeds).",
+        ),
+    ] = "table",
     json_out: JsonOpt = False,
     plot: Annotated[
-        Path | None, typer.Option("--plot", help="|e(t)| and |qh' - q'| of every observer, PNG.")
+        Path | None,
+        typer.Option(
+            "--plot", help="|e(t)| and |qh' - q'| of every observer, FILE.png, .svg or .pdf."
+        ),
     ] = None,
+    dpi: Annotated[int, typer.Option("--dpi", help="Resolution of .png figures.")] = 110,
 ) -> None:
-    """Compare velocity observers with the paper's model-free observer on one scenario."""
+    """Compare velocity observers with the paper's model-free observer on one scenario.
+
+    Rows: model-free (the baseline) first, then the observers in the order given (--all:
+    alphabetical).
+    """
     with _user_errors():
         from robotfb import registry
         from robotfb.analysis.compare import compare as run_compare
         from robotfb.analysis.compare import plot_compare
-        from robotfb.report import compare_table, to_json
+        from robotfb.report import to_json
 
         if seeds < 1:
             raise RobotfbError(f"--seeds must be >= 1 (got {seeds})")
-        if plot is not None and plot.suffix.lower() != ".png":
-            raise RobotfbError(f"--plot {plot}: the file must end in .png")
+        from robotfb.analysis.compare_format import FORMATS
+        from robotfb.cli.simulate import check_plot_path
+
+        check_plot_path(plot)
+        if fmt not in FORMATS:
+            raise RobotfbError(f"--format {fmt}: must be one of {', '.join(FORMATS)}")
+        if json_out:
+            fmt = "json"
         names = list(observer or [])
         if all_observers:
             names = registry.observers.names()
@@ -80,25 +106,22 @@ def compare(
             seed,
             delay,
             torque_limit,
+            sets,
+            q0,
         )
-        err = _console(stderr=True)
-        total = (len(set(names) - {"model-free"}) + 1) * seeds
-        if not json_out and err.is_terminal:
-            from rich.progress import Progress
+        from robotfb.cli.progress import bar
 
-            with Progress(console=err, transient=True) as bar:
-                task = bar.add_task("comparing", total=total)
-                rows = run_compare(
-                    cfg,
-                    names,
-                    seeds=seeds,
-                    source=source,
-                    progress=lambda name, i: bar.advance(task),
-                )
-        else:
-            rows = run_compare(cfg, names, seeds=seeds, source=source)
-        written = [plot_compare(rows, str(plot))] if plot is not None else []
-        if json_out:
+        total = (len(set(names) - {"model-free"}) + 1) * seeds
+        done = [0]
+
+        def advance(name: str, i: int) -> None:
+            done[0] += 1
+            update(done[0], f"comparing: {name} done ({done[0]}/{total} runs)")
+
+        with bar("comparing (a first run compiles the fast path)", total, fmt == "table") as update:
+            rows = run_compare(cfg, names, seeds=seeds, source=source, progress=advance)
+        written = [plot_compare(rows, str(plot), dpi=dpi)] if plot is not None else []
+        if fmt == "json":
             typer.echo(
                 to_json(
                     {
@@ -111,7 +134,27 @@ def compare(
                 )
             )
         else:
-            out = _console()
-            out.print(compare_table(rows, cfg, seeds))
+            from robotfb.analysis import compare_format as cf
+
+            summaries = [r.summary() for r in rows]
+            sn = cfg.sensing
+            caption = (
+                f"{cfg.robot.name} / {cfg.trajectory.name}; dt {cfg.simulation.dt:g} s, "
+                f"{cfg.simulation.duration:g} s; counts/rev {sn.counts_per_rev or 'ideal'}, "
+                f"noise {sn.noise_std:g} rad, delay {sn.delay}, seed {sn.seed}"
+                f"{f' (+{seeds - 1})' if seeds > 1 else ''}; torque limit "
+                f"{cfg.actuation.torque_limit or 'none'}"
+            )
+            if fmt == "table":
+                text = cf.table(summaries, caption, seeds)
+            elif fmt == "markdown":
+                text = cf.markdown(summaries, caption, seeds)
+            else:
+                text = cf.to_csv(summaries)
+            typer.echo(text.rstrip("\n"))
             for f in written:
-                out.print(f"wrote {f}")
+                (typer.echo if fmt != "csv" else _err_echo)(f"wrote {f}")
+
+
+def _err_echo(text: str) -> None:
+    typer.echo(text, err=True)

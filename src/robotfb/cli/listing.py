@@ -2,10 +2,19 @@
 
 from __future__ import annotations
 
+from typing import Annotated
+
+import typer
+
 from robotfb.cli.common import _console, app
 
+PLURAL = {"robot": "robots", "observer": "observers", "trajectory": "trajectories"}
+ListJsonOpt = Annotated[
+    bool, typer.Option("--json", help="Print the list as JSON (name, package, description).")
+]
 
-def _list(kind: str) -> None:
+
+def _list(kind: str, json_out: bool = False) -> None:
     from rich.table import Table
 
     from robotfb import registry
@@ -15,7 +24,21 @@ def _list(kind: str) -> None:
         "observer": registry.observers,
         "trajectory": registry.trajectories,
     }[kind]
-    table = Table(title=f"registered {kind}s ({reg.group})", header_style="bold")
+    if json_out:
+        from robotfb.report import to_json
+
+        items = [
+            {
+                "name": i.name,
+                "package": i.package,
+                "description": i.description,
+                "error": i.error,
+            }
+            for i in reg.info()
+        ]
+        typer.echo(to_json({PLURAL[kind]: items, "group": reg.group}))
+        return
+    table = Table(title=f"registered {PLURAL[kind]} ({reg.group})", header_style="bold")
     for col in ("name", "package", "description"):
         table.add_column(col, overflow="fold")
     for item in reg.info():
@@ -31,18 +54,18 @@ def _list(kind: str) -> None:
 
 
 @app.command()
-def robots() -> None:
+def robots(json_out: ListJsonOpt = False) -> None:
     """List registered robots (name, source package, description); builds no model."""
-    _list("robot")
+    _list("robot", json_out)
 
 
 @app.command()
-def observers() -> None:
+def observers(json_out: ListJsonOpt = False) -> None:
     """List registered velocity observers."""
-    _list("observer")
+    _list("observer", json_out)
 
 
 @app.command()
-def trajectories() -> None:
+def trajectories(json_out: ListJsonOpt = False) -> None:
     """List registered desired trajectories."""
-    _list("trajectory")
+    _list("trajectory", json_out)

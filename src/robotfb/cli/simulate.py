@@ -16,8 +16,10 @@ from robotfb.cli.common import (
     JsonOpt,
     NoiseOpt,
     ObserverOpt,
+    Q0Opt,
     RobotOpt,
     SeedOpt,
+    SetOpt,
     TorqueOpt,
     TrajOpt,
     _console,
@@ -26,6 +28,47 @@ from robotfb.cli.common import (
     app,
 )
 from robotfb.errors import RobotfbError
+
+PLOT_SUFFIXES = (".png", ".svg", ".pdf")
+
+DpiOpt = Annotated[int, typer.Option("--dpi", help="Resolution of .png figures, dots per inch.")]
+
+
+def check_plot_path(plot: Path | None, flag: str = "--plot") -> None:
+    """A figure file must end in .png, .svg or .pdf."""
+    if plot is not None and plot.suffix.lower() not in PLOT_SUFFIXES:
+        raise RobotfbError(f"{flag} {plot}: the file must end in .png, .svg or .pdf")
+
+
+def print_differences(con: object, cfg: object, notes: dict[str, str]) -> None:
+    """The few values of ``cfg`` that differ from the paper's scenario (``--settings`` shows
+    every setting)."""
+    from rich.table import Table
+
+    from robotfb.config_toml import differences
+
+    diff = differences(cfg)
+    if not diff:
+        con.print("settings: the paper's Section V scenario (--settings shows every value)")
+        return
+    table = Table(
+        title="Differs from the paper's scenario (--settings: every value)",
+        header_style="bold",
+        title_justify="left",
+    )
+    table.add_column("key")
+    table.add_column("value", overflow="fold")
+    for key, val in diff:
+        shown = (
+            ", ".join(f"{x:.4g}" if isinstance(x, float) else str(x) for x in val)
+            if (isinstance(val, list))
+            else (f"{val:.6g}" if isinstance(val, float) else str(val))
+        )
+        table.add_row(key, shown if not isinstance(val, list) else f"[{shown}]")
+    con.print(table)
+    for key, note in notes.items():
+        if key != "warning":
+            con.print(f"  {key}: {note}", markup=False, highlight=False)
 
 
 @app.command()
@@ -41,24 +84,42 @@ def simulate(
     seed: SeedOpt = None,
     delay: DelayOpt = None,
     torque_limit: TorqueOpt = None,
+    q0: Q0Opt = None,
+    sets: SetOpt = None,
     json_out: JsonOpt = False,
     save: Annotated[
-        Path | None, typer.Option("--save", help="Write the time series to FILE.csv or FILE.npz.")
+        Path | None,
+        typer.Option(
+            "--save", help="Write the time series to FILE.csv or FILE.npz (with the settings)."
+        ),
     ] = None,
     plot: Annotated[
-        Path | None, typer.Option("--plot", help="Draw the paper's Figs. 1-4 into FILE.png.")
+        Path | None,
+        typer.Option("--plot", help="Draw the paper's Figs. 1-4 into FILE.png, .svg or .pdf."),
     ] = None,
+    dpi: DpiOpt = 110,
+    settings: Annotated[
+        bool, typer.Option("--settings", help="Print every setting of the run (a long table).")
+    ] = False,
+    quiet: Annotated[
+        bool, typer.Option("--quiet", "-q", help="Print nothing but errors and a stopped run.")
+    ] = False,
 ) -> None:
-    """Simulate the closed loop (default: the paper's Section V scenario on planar2)."""
+    """Simulate the closed loop (default: the paper's Section V scenario on planar2).
+
+    Prints the metrics, then the values that differ from the paper (--settings: all of them).
+    """
     with _user_errors():
+        from robotfb.cli.progress import bar, compile_pending
         from robotfb.report import metrics_table, settings_table, to_json
         from robotfb.sim.build import build
         from robotfb.sim.simulate import run
 
         if save is not None and save.suffix.lower() not in (".csv", ".npz"):
             raise RobotfbError(f"--save {save}: the file must end in .csv or .npz")
-        if plot is not None and plot.suffix.lower() != ".png":
-            raise RobotfbError(f"--plot {plot}: the file must end in .png")
+        check_plot_path(plot)
+        if dpi < 10:
+            raise RobotfbError(f"--dpi must be >= 10 (got {dpi})")
         cfg, source = _scenario(
             config,
             robot,
@@ -71,18 +132,21 @@ def simulate(
             seed,
             delay,
             torque_limit,
+            sets,
+            q0,
         )
         setup = build(cfg, source)
         err = _console(stderr=True)
-        if not json_out and err.is_terminal:
-            from rich.progress import Progress
-
-            with Progress(console=err, transient=True) as bar:
-                # a first run on a machine also compiles the fast path (5-20 s, cached)
-                task = bar.add_task("simulating (the first run compiles the fast path)", total=1.0)
-                res = run(setup, progress=lambda f: bar.update(task, completed=f))
-        else:
-            res = run(setup)
+        warning = setup.defaults.get("warning")
+        if warning and not json_out:
+            err.print(f"warning: {warning}", markup=False, soft_wrap=True)
+        label = (
+            "compiling the fast path (first run only; cached for later runs)"
+            if compile_pending(setup)
+            else f"simulating {setup.config.simulation.duration:g} s"
+        )
+        with bar(label, 1.0, enabled=not (json_out or quiet)) as update:
+            res = run(setup, progress=lambda f: update(f))
         metrics = res.metrics()
         written = []
         if save is not None:
@@ -90,22 +154,26 @@ def simulate(
         if plot is not None:
             from robotfb.plots import plot_run
 
-            written.append(str(plot_run(res, plot)))
+            written.append(str(plot_run(res, plot, dpi=dpi)))
         if json_out:
             typer.echo(to_json({"settings": res.settings, "metrics": metrics, "files": written}))
-        else:
+        elif not quiet:
             out = _console()
-            out.print(settings_table(res.settings, "Settings"))
             out.print(metrics_table(metrics, "Metrics"))
+            if settings:
+                out.print(settings_table(res.settings, "Settings"))
+            else:
+                print_differences(out, setup.config, setup.defaults)
             for f in written:
                 out.print(f"wrote {f}")
         if not res.completed:
             from rich.text import Text
 
+            cause = res.stop_cause or ""
+            if warning:
+                cause += f" (likely why: {warning})"
             err.print(
-                Text.assemble(
-                    (f"run stopped at t = {res.stop_time:.6g} s:", "red"), " ", res.stop_cause or ""
-                ),
+                Text.assemble((f"run stopped at t = {res.stop_time:.6g} s:", "red"), " ", cause),
                 soft_wrap=True,
             )
             raise typer.Exit(1)

@@ -1,0 +1,113 @@
+"""``robotfb config``: the resolved run configuration as TOML.
+
+Every value is written, the robot's chosen defaults (q0, frame, locked joints, Kc, substeps)
+included, so ``robotfb simulate --config`` of the output reproduces the run bit for bit.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from robotfb.cli.common import (
+    ConfigOpt,
+    CountsOpt,
+    DelayOpt,
+    DtOpt,
+    DurOpt,
+    NoiseOpt,
+    ObserverOpt,
+    Q0Opt,
+    RobotOpt,
+    SeedOpt,
+    SetOpt,
+    TorqueOpt,
+    TrajOpt,
+    _scenario,
+    _user_errors,
+    app,
+)
+
+
+def resolved_toml(setup: object, header: str = "") -> str:
+    """The configuration of a built setup as TOML, the plugins' own option values included."""
+    from pydantic import BaseModel
+
+    from robotfb.config_toml import config_data, dumps
+
+    data = config_data(setup.config)  # type: ignore[attr-defined]
+    for key, block in (
+        ("robot", setup.plant),  # type: ignore[attr-defined]
+        ("observer", setup.observer),  # type: ignore[attr-defined]
+        ("trajectory", setup.trajectory),  # type: ignore[attr-defined]
+    ):
+        opts = getattr(block, "options", None)
+        if isinstance(opts, BaseModel):
+            given = data.get(key, {})
+            full = config_data_of(opts)
+            data[key] = {"name": given.get("name"), **full, **given}
+    return dumps(data, header)
+
+
+def config_data_of(opts: object) -> dict:
+    """A plugin's options model as plain TOML-able data (None values left out)."""
+    from robotfb.config_toml import _plain
+
+    return _plain(opts.model_dump(mode="python"))  # type: ignore[attr-defined]
+
+
+@app.command("config")
+def config_cmd(
+    config: ConfigOpt = None,
+    robot: RobotOpt = None,
+    observer: ObserverOpt = None,
+    trajectory: TrajOpt = None,
+    dt: DtOpt = None,
+    duration: DurOpt = None,
+    counts: CountsOpt = None,
+    noise: NoiseOpt = None,
+    seed: SeedOpt = None,
+    delay: DelayOpt = None,
+    torque_limit: TorqueOpt = None,
+    q0: Q0Opt = None,
+    sets: SetOpt = None,
+    out: Annotated[
+        Path | None, typer.Option("--out", help="Write the TOML to FILE instead of stdout.")
+    ] = None,
+) -> None:
+    """Print the resolved configuration (same options as simulate) as TOML.
+
+    Robot defaults included: `robotfb simulate --config` of it reproduces the run exactly.
+    """
+    with _user_errors():
+        from robotfb.sim.build import build
+
+        cfg, source = _scenario(
+            config,
+            robot,
+            observer,
+            trajectory,
+            dt,
+            duration,
+            counts,
+            noise,
+            seed,
+            delay,
+            torque_limit,
+            sets,
+            q0,
+        )
+        setup = build(cfg, source)
+        notes = "\n".join(f"{k}: {v}" for k, v in setup.defaults.items())
+        header = "robotfb run configuration (robotfb config)" + (
+            f"\nrobot defaults:\n{notes}" if notes else ""
+        )
+        text = resolved_toml(setup, header)
+        if out is None:
+            typer.echo(text, nl=False)
+        else:
+            out.parent.mkdir(parents=True, exist_ok=True)
+            out.write_text(text, encoding="utf-8")
+            typer.echo(f"wrote {out}")

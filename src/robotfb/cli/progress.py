@@ -1,0 +1,73 @@
+"""Progress on stderr for long commands: a bar with elapsed time and ETA, and the first-run
+compilation of the fast path named as such. Nothing is shown when stderr is not a terminal."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+
+def compile_pending(setup: Any) -> bool:
+    """Whether running ``setup`` will compile the fast path first (no numba cache of its loop
+    on disk and not yet loaded in this process)."""
+    try:
+        from robotfb.sim import fast
+    except Exception:  # pragma: no cover - numba missing
+        return False
+    try:
+        engine, _ = fast._engine(setup)
+    except Exception:
+        return False
+    if engine is None or setup.config.simulation.engine == "reference":
+        return False
+    name = "_loop" if engine == "planar2" else "_loop_tree"
+    if name in getattr(fast, "_WARM", set()):
+        return False
+    import os
+
+    cache = Path(os.environ.get("NUMBA_CACHE_DIR") or Path(fast.__file__).parent / "__pycache__")
+    return not any(cache.glob(f"**/fast.{name}-*.nbi"))
+
+
+@contextmanager
+def bar(
+    label: str, total: float, enabled: bool = True
+) -> Iterator[Callable[[float, str | None], None]]:
+    """A transient progress bar on stderr; yields ``update(completed, label=None)``."""
+    from robotfb.cli.common import _console
+
+    err = _console(stderr=True)
+    if not enabled or not err.is_terminal:
+        yield lambda completed, label=None: None
+        return
+    from rich.progress import (
+        BarColumn,
+        Progress,
+        SpinnerColumn,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
+
+    with Progress(
+        SpinnerColumn(),
+        TextColumn("{task.description}"),
+        BarColumn(),
+        TextColumn("{task.percentage:>3.0f}%"),
+        TimeElapsedColumn(),
+        TextColumn("eta"),
+        TimeRemainingColumn(),
+        console=err,
+        transient=True,
+    ) as prog:
+        task = prog.add_task(label, total=total)
+
+        def update(completed: float, text: str | None = None) -> None:
+            if text is not None:
+                prog.update(task, completed=completed, description=text)
+            else:
+                prog.update(task, completed=completed)
+
+        yield update
