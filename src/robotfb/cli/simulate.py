@@ -26,18 +26,14 @@ from robotfb.cli.common import (
     _scenario,
     _user_errors,
     app,
+    print_errors,
 )
+from robotfb.cli.outputs import Outputs, check_output, quantization_hint
 from robotfb.errors import RobotfbError
 
 PLOT_SUFFIXES = (".png", ".svg", ".pdf")
 
 DpiOpt = Annotated[int, typer.Option("--dpi", help="Resolution of .png figures, dots per inch.")]
-
-
-def check_plot_path(plot: Path | None, flag: str = "--plot") -> None:
-    """A figure file must end in .png, .svg or .pdf."""
-    if plot is not None and plot.suffix.lower() not in PLOT_SUFFIXES:
-        raise RobotfbError(f"{flag} {plot}: the file must end in .png, .svg or .pdf")
 
 
 def print_differences(con: object, cfg: object, notes: dict[str, str]) -> None:
@@ -115,9 +111,10 @@ def simulate(
         from robotfb.sim.build import build
         from robotfb.sim.simulate import run
 
-        if save is not None and save.suffix.lower() not in (".csv", ".npz"):
-            raise RobotfbError(f"--save {save}: the file must end in .csv or .npz")
-        check_plot_path(plot)
+        if save is not None:
+            check_output(save, "--save", (".csv", ".npz"))
+        if plot is not None:
+            check_output(plot, "--plot", PLOT_SUFFIXES)
         if dpi < 10:
             raise RobotfbError(f"--dpi must be >= 10 (got {dpi})")
         cfg, source = _scenario(
@@ -148,15 +145,19 @@ def simulate(
         with bar(label, 1.0, enabled=not (json_out or quiet)) as update:
             res = run(setup, progress=lambda f: update(f))
         metrics = res.metrics()
-        written = []
+        files = Outputs()
         if save is not None:
-            written.append(str(res.save(save)))
+            files.write("--save", save, lambda: res.save(save))
         if plot is not None:
             from robotfb.plots import plot_run
 
-            written.append(str(plot_run(res, plot, dpi=dpi)))
+            files.write("--plot", plot, lambda: plot_run(res, plot, dpi=dpi))
+        written = files.written
         if json_out:
-            typer.echo(to_json({"settings": res.settings, "metrics": metrics, "files": written}))
+            doc = {"settings": res.settings, "metrics": metrics, "files": written}
+            if files.failed:
+                doc["failed_files"] = files.failed
+            typer.echo(to_json(doc))
         elif not quiet:
             out = _console()
             out.print(metrics_table(metrics, "Metrics"))
@@ -166,6 +167,8 @@ def simulate(
                 print_differences(out, setup.config, setup.defaults)
             for f in written:
                 out.print(f"wrote {f}")
+        if files.failed:
+            print_errors("\n".join(files.failed))
         if not res.completed:
             from rich.text import Text
 
@@ -176,4 +179,8 @@ def simulate(
                 Text.assemble((f"run stopped at t = {res.stop_time:.6g} s:", "red"), " ", cause),
                 soft_wrap=True,
             )
+            hint = quantization_hint(setup, res)
+            if hint:
+                err.print(hint, soft_wrap=True)
+        if not res.completed or files.failed:
             raise typer.Exit(1)

@@ -32,7 +32,7 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from robotfb.robots import defaults
+from robotfb.robots import defaults, validate
 from robotfb.robots.base import Array, RobotBase, solve_small
 from robotfb.validators import TwoAxes
 
@@ -94,14 +94,24 @@ class UrdfRobot(RobotBase):
         opts = options if options is not None else self.Options(**kwargs)
         self.options = opts
         self._pin = pin
+        validate.check_urdf_options(opts)
         path = Path(opts.path).expanduser()
-        if not path.is_file():
+        if not path.exists():
             raise ValueError(f"path: no such URDF file: {path}")
+        if not path.is_file():
+            raise ValueError(f"path: {path} is not a regular file")
+        validate.check_urdf_file(path, opts.locked_joints)
         try:
-            model = pin.buildModelFromUrdf(str(path))
+            with validate.capture_stderr() as chatter:  # urdfdom prints its errors on fd 2
+                model = pin.buildModelFromUrdf(str(path))
         except Exception as exc:  # Pinocchio raises ValueError/RuntimeError on bad XML
             first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
             raise ValueError(f"path: {path} is not a valid URDF: {first}") from None
+        said = validate.parser_message("".join(chatter))
+        if said is not None:
+            raise ValueError(
+                f"path: {path} is not a valid URDF: the URDF parser could not read it ({said})"
+            )
         self.defaults: dict[str, str] = {}
         locked = opts.locked_joints
         if locked is None:
@@ -112,6 +122,8 @@ class UrdfRobot(RobotBase):
                     "([robot] locked_joints = [] keeps them)"
                 )
         self.locked_joints = locked
+        if opts.locked_joints is None:  # the mimic check, now that the locked joints are known
+            validate.check_urdf_file(path, locked)
         frame = opts.frame
         if frame is None:
             frame, why = defaults.default_frame(model, list(locked))
@@ -214,6 +226,14 @@ class UrdfRobot(RobotBase):
             self._check_rows()
             self._q0, why = defaults.default_q0(model, self._task_jacobian)
             self.defaults["q0"] = why
+        #: joint names and position limits (rad or m) of the URDF, per coordinate
+        self.joint_names = tuple(list(model.names)[1:])
+        self.position_limits = (
+            np.asarray(model.lowerPositionLimit, float).copy(),
+            np.asarray(model.upperPositionLimit, float).copy(),
+        )
+        validate.check_limits(self._q0, *self.position_limits, self.joint_names, "q0")
+        validate.check_mass_matrix(self.mass(self._q0), self.joint_names, self._q0)
         # orientation coordinates are rotation vectors relative to the orientation at q0, so
         # that they stay far from the log map singularity at pi
         self._Rref = self._placement(self._q0).rotation.copy()
