@@ -203,7 +203,10 @@ def _load(
         merged = deep_merge(merged, {"initial": {"q0": q}})
     if parsed:
         merged = deep_merge(merged, as_dict(parsed))
-    return parse_config(merged, source, flags=FLAGS), source
+    # a value given with --set is named by its --set (robotfb.cli.overrides.attribute)
+    set_keys = {tuple(k.split(".")) for k, _, _ in parsed}
+    flags = {k: v for k, v in FLAGS.items() if k not in set_keys}
+    return parse_config(merged, source, flags=flags), source
 
 
 def _scenario(

@@ -100,7 +100,8 @@ class UrdfRobot(RobotBase):
             raise ValueError(f"path: no such URDF file: {path}")
         if not path.is_file():
             raise ValueError(f"path: {path} is not a regular file")
-        validate.check_urdf_file(path, opts.locked_joints)
+        # the mimic check waits for the locked joints (gripper fingers are locked by default)
+        facts = validate.check_urdf_file(path, None)
         try:
             with validate.capture_stderr() as chatter:  # urdfdom prints its errors on fd 2
                 model = pin.buildModelFromUrdf(str(path))
@@ -122,8 +123,7 @@ class UrdfRobot(RobotBase):
                     "([robot] locked_joints = [] keeps them)"
                 )
         self.locked_joints = locked
-        if opts.locked_joints is None:  # the mimic check, now that the locked joints are known
-            validate.check_urdf_file(path, locked)
+        validate.check_mimic(facts, locked, path.name)
         frame = opts.frame
         if frame is None:
             frame, why = defaults.default_frame(model, list(locked))
@@ -218,6 +218,12 @@ class UrdfRobot(RobotBase):
         self.effort_limit = np.where(lim > 0, lim, np.inf)  # 0 in a URDF means "no limit"
         if opts.q0 is not None and len(opts.q0) != n:
             raise ValueError(f"q0: has {len(opts.q0)} values, {path.name} has {n} joints")
+        #: joint names and position limits (rad or m) of the URDF, per coordinate
+        self.joint_names = tuple(list(model.names)[1:])
+        self.position_limits = (
+            np.asarray(model.lowerPositionLimit, float).copy(),
+            np.asarray(model.upperPositionLimit, float).copy(),
+        )
         if opts.q0 is not None:
             self._q0 = np.asarray(opts.q0, float)
             if defaults.condition(self._task_jacobian(self._q0)) > 1e12:
@@ -226,12 +232,6 @@ class UrdfRobot(RobotBase):
             self._check_rows()
             self._q0, why = defaults.default_q0(model, self._task_jacobian)
             self.defaults["q0"] = why
-        #: joint names and position limits (rad or m) of the URDF, per coordinate
-        self.joint_names = tuple(list(model.names)[1:])
-        self.position_limits = (
-            np.asarray(model.lowerPositionLimit, float).copy(),
-            np.asarray(model.upperPositionLimit, float).copy(),
-        )
         validate.check_limits(self._q0, *self.position_limits, self.joint_names, "q0")
         validate.check_mass_matrix(self.mass(self._q0), self.joint_names, self._q0)
         # orientation coordinates are rotation vectors relative to the orientation at q0, so
