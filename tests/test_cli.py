@@ -84,7 +84,9 @@ def test_simulate_save_npz(tmp_path):
     r = invoke("simulate", "--duration", "0.5", "--save", str(f))
     assert r.exit_code == 0
     with np.load(f) as z:
-        assert set(z.files) == {"t", "q", "dq", "qh", "dqh", "x", "xd", "e", "tau"}
+        series = {"t", "q", "dq", "qh", "dqh", "x", "xd", "e", "tau"}
+        meta = {"config_toml", "settings_json", "units_json", "status_json"}
+        assert set(z.files) == series | meta
         assert z["q"].shape == (501, 2)
 
 

@@ -42,6 +42,8 @@ class ObserverRow:
     settings: dict[str, Any]
     runs: list[dict[str, Any]] = field(default_factory=list)
     result: SimResult | None = None  # the first seed's run, for plots
+    #: per seed: t, |e(t)| and |qh'(t) - q'(t)|, for the mean +- band of the plot
+    curves: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=list)
     error: str | None = None  # the observer could not be built for this scenario
 
     @property
@@ -109,6 +111,9 @@ def compare(
             row.runs.append(m)
             if row.result is None:
                 row.result = res
+            row.curves.append(
+                (res.t, np.linalg.norm(res.e, axis=1), np.linalg.norm(res.dqh - res.dq, axis=1))
+            )
             if progress is not None:
                 progress(name, i)
         assert row is not None
@@ -117,27 +122,53 @@ def compare(
 
 
 def plot_compare(rows: list[ObserverRow], path: str, dpi: int = 110) -> str:
-    """|e(t)| and |qh' - q'| of every observer, overlaid (log scale), into a PNG."""
+    """|e(t)| and |qh' - q'| of every observer on log axes, into .png, .svg or .pdf.
+
+    With several seeds each observer is drawn as its mean over the seeds with a band from the
+    smallest to the largest seed. Zeros (the exact observer's velocity error) are not drawn and
+    the legend says so (no artificial floor); the legend sits beside the axes, off the data.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(2, 1, figsize=(10, 7), sharex=True, layout="constrained")
-    for row in rows:
-        r = row.result
-        if r is None or r.t.size == 0:
+    fig, ax = plt.subplots(2, 1, figsize=(11, 7), sharex=True, layout="constrained")
+    seeds = max((len(r.curves) for r in rows), default=1)
+    for k, row in enumerate(rows):
+        if not row.curves:
             continue
-        e = np.linalg.norm(r.e, axis=1)
-        ve = np.linalg.norm(r.dqh - r.dq, axis=1)
-        label = row.name + ("" if r.completed else f" (stopped at {r.stop_time:.3g} s)")
-        ax[0].semilogy(r.t, np.maximum(e, 1e-12), label=label, lw=1)
-        ax[1].semilogy(r.t, np.maximum(ve, 1e-12), label=label, lw=1)
+        color = f"C{k % 10}"
+        r = row.result
+        label = row.name
+        if r is not None and not r.completed:
+            label += f" (stopped at {r.stop_time:.3g} s)"
+        for i, a in enumerate(ax):
+            t, mean, lo, hi = _band([(c[0], c[1 + i]) for c in row.curves])
+            shown = mean > 0
+            lab = label if shown.any() else f"{label} (0 on this axis: not drawn)"
+            a.plot(t, np.where(shown, mean, np.nan), lw=1, color=color, label=lab)
+            if len(row.curves) > 1:
+                a.fill_between(t, np.where(lo > 0, lo, np.nan), hi, color=color, alpha=0.2, lw=0)
+    for a in ax:
+        a.set_yscale("log")
     ax[0].set(ylabel="|e| [m]", title="task error")
     ax[1].set(ylabel="|qh' - q'| [rad/s]", xlabel="time [s]", title="velocity-estimation error")
     for a in ax:
         a.grid(True, which="both", alpha=0.3)
-        a.legend(fontsize=8)
+    handles, labels = ax[1].get_legend_handles_labels()
+    note = f"mean over {seeds} seeds, band: min to max" if seeds > 1 else "one run each"
+    fig.legend(handles, labels, loc="outside right upper", fontsize=8, title=note)
     fig.savefig(path, dpi=dpi)
     plt.close(fig)
     return path
+
+
+def _band(
+    curves: list[tuple[np.ndarray, np.ndarray]],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Mean, min and max over the seeds on the common (shortest) time grid."""
+    m = min(len(c[0]) for c in curves)
+    t = curves[0][0][:m]
+    ys = np.array([c[1][:m] for c in curves])
+    return t, ys.mean(axis=0), ys.min(axis=0), ys.max(axis=0)

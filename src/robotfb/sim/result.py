@@ -58,6 +58,8 @@ class SimResult:
     stop_time: float | None = None
     stop_cause: str | None = None
     wall_time: float = 0.0
+    #: the resolved run configuration (sections of plain values, as ``robotfb config`` writes)
+    config: dict[str, Any] | None = None
 
     @property
     def simulated_time(self) -> float:
@@ -80,22 +82,28 @@ class SimResult:
         return names, np.hstack(cols)
 
     def save(self, path: str | Path) -> Path:
-        """Write the time series as ``.csv`` (header row) or ``.npz`` (one array per series).
+        """Write the run as ``.csv`` or ``.npz``, with its configuration, settings and units
+        (:mod:`robotfb.runfile`).
 
         Raises
         ------
         ValueError
             For another extension.
         """
-        p = Path(path)
-        suffix = p.suffix.lower()
-        if suffix not in (".csv", ".npz"):
-            raise ValueError(f"{p}: --save takes a .csv or .npz file (got {suffix or 'none'!r})")
-        p.parent.mkdir(parents=True, exist_ok=True)
-        if suffix == ".csv":
-            names, table = self.columns()
-            np.savetxt(p, table, delimiter=",", header=",".join(names), comments="", fmt="%.10g")
-        else:  # through a file object: numpy would append ".npz" to a name like run.NPZ
-            with open(p, "wb") as f:
-                np.savez_compressed(f, **{k: getattr(self, k) for k in SERIES})
-        return p
+        from robotfb.runfile import save_run
+
+        return save_run(self, path)
+
+    @classmethod
+    def load(cls, path: str | Path) -> SimResult:
+        """A run saved by :meth:`save` (``.npz`` or ``.csv``)."""
+        from robotfb.runfile import load_run
+
+        return load_run(path)
+
+    def plot(self, path: str | Path, dpi: int = 110) -> Path:
+        """Draw the run's figures into ``path`` (.png, .svg or .pdf), see
+        :func:`robotfb.plots.plot_run`."""
+        from robotfb.plots import plot_run
+
+        return plot_run(self, path, dpi=dpi)

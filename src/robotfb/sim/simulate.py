@@ -162,6 +162,14 @@ def run(setup: Setup, *, progress: Callable[[float], None] | None = None) -> Sim
     robotfb.errors.ConfigError
         For ``engine = "fast"`` on a run the compiled loop does not cover.
     """
+    res = _run(setup, progress)
+    from robotfb.config_toml import config_data
+
+    res.config = config_data(setup.config)  # the resolved configuration, for saved runs
+    return res
+
+
+def _run(setup: Setup, progress: Callable[[float], None] | None) -> SimResult:
     engine = setup.config.simulation.engine
     if engine != "reference":
         from robotfb.sim import fast
