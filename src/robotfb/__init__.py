@@ -9,6 +9,9 @@ The library API is importable without the CLI::
     from robotfb import RunConfig, simulate
     result = simulate(RunConfig())          # the paper's Section V scenario
     print(result.metrics()["final_abs_e"])
+
+``simulate``, ``check_gains`` and ``compare`` take a run the same way: a dict, a RunConfig, a
+TOML path or None (:mod:`robotfb.api`).
 """
 
 from __future__ import annotations
@@ -17,9 +20,10 @@ from typing import TYPE_CHECKING, Any
 
 __version__ = "0.1.0"
 
-__all__ = ["RunConfig", "SimResult", "__version__", "simulate"]
+__all__ = ["RunConfig", "SimResult", "__version__", "check_gains", "compare", "simulate"]
 
 if TYPE_CHECKING:  # pragma: no cover
+    from robotfb.api import check_gains, compare
     from robotfb.config import RunConfig
     from robotfb.sim.result import SimResult
     from robotfb.sim.simulate import simulate
@@ -35,6 +39,10 @@ def __getattr__(name: str) -> Any:
         from robotfb.sim.simulate import simulate
 
         return simulate
+    if name in ("check_gains", "compare"):
+        from robotfb import api
+
+        return getattr(api, name)
     if name == "SimResult":
         from robotfb.sim.result import SimResult
 

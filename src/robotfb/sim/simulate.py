@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -113,7 +114,7 @@ def reference_grid(setup: Setup, n_steps: int) -> tuple[Array, Array, Array]:
 
 
 def simulate(
-    config: RunConfig | dict[str, Any] | None = None,
+    config: RunConfig | dict[str, Any] | str | Path | None = None,
     *,
     source: str | None = None,
     progress: Callable[[float], None] | None = None,
@@ -122,8 +123,9 @@ def simulate(
 
     Parameters
     ----------
-    config : RunConfig, dict or None
-        The run; None is the paper's Section V scenario. A dict is validated as a RunConfig.
+    config : RunConfig, dict, str, Path or None
+        The run; None is the paper's Section V scenario. A dict is validated as a RunConfig,
+        a path read as a TOML file.
     source : str, optional
         Name of the file the configuration came from, for error messages.
     progress : callable, optional
@@ -139,14 +141,9 @@ def simulate(
     robotfb.errors.ConfigError
         For an invalid configuration.
     """
-    from robotfb.config import parse_config
+    from robotfb.api import as_config
 
-    if config is None:
-        cfg = RunConfig()
-    elif isinstance(config, dict):
-        cfg = parse_config(config, source)
-    else:
-        cfg = config
+    cfg, source = as_config(config, source)
     setup = build(cfg, source)
     return run(setup, progress=progress)
 
