@@ -8,9 +8,17 @@ stopped by a stop rule exits with code 1 after its results are summarised and sa
 
 from __future__ import annotations
 
+import os
 import sys
 
-from robotfb.cli.common import app
+# Startup time: with PYTHONDONTWRITEBYTECODE=1 (set on some machines) no import would ever be
+# cached, and every command would compile numpy, scipy, pydantic, typer ... from source again
+# (2.7-3.1 s per command against 0.9 s). The command line writes the bytecode caches anyway,
+# as numba writes its own; ROBOTFB_NO_BYTECODE=1 keeps Python's setting.
+if sys.dont_write_bytecode and not os.environ.get("ROBOTFB_NO_BYTECODE"):
+    sys.dont_write_bytecode = False
+
+from robotfb.cli.common import app  # noqa: E402
 
 # importing a command module registers its command on the app, in this order in --help
 # isort: off
