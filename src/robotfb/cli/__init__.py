@@ -18,7 +18,7 @@ import sys
 if sys.dont_write_bytecode and not os.environ.get("ROBOTFB_NO_BYTECODE"):
     sys.dont_write_bytecode = False
 
-from robotfb.cli.common import app  # noqa: E402
+from robotfb.cli.common import app
 
 # importing a command module registers its command on the app, in this order in --help
 # isort: off
