@@ -134,7 +134,11 @@ def test_missing_meshes_still_load():
     assert r.n == 7 and r.frame == "link_ee" and r.task == "pose"
 
 
-@pytest.mark.parametrize("path", [IIWA, erd(PANDA)], ids=["iiwa7-handwritten", "panda-9"])
+@pytest.mark.parametrize(
+    "path",
+    [IIWA, erd(PANDA), erd("talos_data/robots/talos_left_arm.urdf")],
+    ids=["iiwa7-handwritten", "panda-9", "talos-arm-7"],  # talos: fixed joints with <mimic>
+)
 def test_arm_tracks_with_no_configuration(path):
     res = simulate({"robot": {"name": "urdf", "path": path}})
     assert res.completed and res.simulated_time == pytest.approx(20.0)

@@ -222,7 +222,7 @@ def _check_joint(joint: ElementTree.Element, facts: UrdfFacts) -> None:
                 if v < 0:
                     raise ValueError(f"{where}: dynamics {k} must be >= 0 (got {v:g})")
     mimic = joint.find("mimic")
-    if mimic is not None:
+    if mimic is not None and jtype != "fixed":  # a fixed joint does not move: nothing to mimic
         facts.mimic[name] = mimic.get("joint", "?")
 
 
