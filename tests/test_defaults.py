@@ -106,7 +106,8 @@ def test_stiffness_closed_form():
     assert "'b'" in msg and "substeps >= 10" in msg and "2e+04" in msg
     assert defaults.substeps_message(st, 1e-3, 10, ["a", "b"]) is None
     fast = defaults.stiffness(M, np.zeros((2, 2)), np.array([10.0, 10.0]), 1e-3)
-    assert "'b'" in defaults.loop_message(fast, 1e-3, ["a", "b"])
+    assert "'b'" in defaults.loop_message(fast, 1e-3, ["a", "b"])  # 10 / 1e-4 = 1e5 rad/s
+    assert defaults.loop_message(st, 1e-3, ["a", "b"]) is None  # Kc/M = 10 rad/s
 
 
 def test_xarm_wrist_pole_gets_substeps():
@@ -116,9 +117,24 @@ def test_xarm_wrist_pole_gets_substeps():
     assert "joint7" in s.defaults["substeps"]
 
 
-def test_scalar_kc_on_a_light_wrist_is_named():
+def test_scalar_kc_on_a_light_wrist_is_a_hint_not_a_verdict():
     s = build(parse_config({"robot": {"name": "urdf", "path": erd(XARM)}, "gains": {"Kc": 10.0}}))
-    assert "closed-loop pole" in s.defaults["warning"] and "joint7" in s.defaults["warning"]
+    hint = s.defaults["if the run stops"]
+    assert "joint7" in hint and "Kc/M" in hint and "warning" not in s.defaults
+
+
+def test_too_few_substeps_warn_and_name_the_stop(tmp_path):
+    from typer.testing import CliRunner
+
+    from robotfb.cli import app
+
+    r = CliRunner().invoke(
+        app,
+        ["simulate", "--robot", f"urdf:{erd(XARM)}", "--set", "simulation.substeps=1", "-q"],
+    )
+    assert r.exit_code == 1
+    assert "warning: joint 'joint7': plant pole Fd/M = 1.47e+04 rad/s" in r.stderr
+    assert "substeps >= 8" in r.stderr and "likely why" in r.stderr
 
 
 def test_a_task_row_no_joint_moves_names_working_axes():

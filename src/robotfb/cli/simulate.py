@@ -63,7 +63,7 @@ def print_differences(con: object, cfg: object, notes: dict[str, str]) -> None:
         table.add_row(key, shown if not isinstance(val, list) else f"[{shown}]")
     con.print(table)
     for key, note in notes.items():
-        if key != "warning":
+        if key not in ("warning", "if the run stops"):
             con.print(f"  {key}: {note}", markup=False, highlight=False)
 
 
@@ -173,8 +173,9 @@ def simulate(
             from rich.text import Text
 
             cause = res.stop_cause or ""
-            if warning:
-                cause += f" (likely why: {warning})"
+            why = warning or setup.defaults.get("if the run stops")
+            if why:
+                cause += f" (likely why: {why})"
             err.print(
                 Text.assemble((f"run stopped at t = {res.stop_time:.6g} s:", "red"), " ", cause),
                 soft_wrap=True,

@@ -256,13 +256,18 @@ def substeps_message(st: Stiffness, dt: float, substeps: int, names: list[str]) 
 
 
 def loop_message(st: Stiffness, dt: float, names: list[str]) -> str | None:
-    """Why the sampled controller cannot follow its own r dynamics (40), or None."""
+    """A note when ``Kc / M dt`` is large, or None.
+
+    Not a verdict: the plant's damping and the observer change what the sampled loop does (the
+    xArm7 with the scalar Kc = 10, Kc/M dt = 73, still converges with its 2 N m s/rad wrist
+    damping), so the note is shown only as a likely reason when a run stops.
+    """
     if st.loop_pole * dt <= CLOSED_LOOP_STEP:
         return None
     return (
-        f"joint {names[st.loop_joint]!r}: closed-loop pole Kc/M = {st.loop_pole:.3g} rad/s is "
-        f"too fast for dt = {dt:g} s (Kc/M dt = {st.loop_pole * dt:.3g} > "
-        f"{CLOSED_LOOP_STEP:g}); scale Kc by M (omit [gains] Kc for Kc = {KC_RATE:g} diag M(q0)) "
+        f"joint {names[st.loop_joint]!r}: Kc/M = {st.loop_pole:.3g} rad/s at dt = {dt:g} s "
+        f"(Kc/M dt = {st.loop_pole * dt:.3g} > {CLOSED_LOOP_STEP:g}), the sampled r dynamics of "
+        f"(40) may not follow; scale Kc by M (omit [gains] Kc for Kc = {KC_RATE:g} diag M(q0)) "
         f"or use dt <= {CLOSED_LOOP_STEP / st.loop_pole:.2g} s"
     )
 
@@ -291,8 +296,9 @@ def resolve(cfg: Any, plant: Any, model: Any) -> tuple[Any, dict[str, str]]:
     Returns
     -------
     cfg, notes : RunConfig, dict
-        ``notes`` maps a setting to how it was chosen; a key ``warning`` explains a loop that
-        cannot be stable at this sample period.
+        ``notes`` maps a setting to how it was chosen; ``warning`` says that RK4 is unstable on
+        the plant's own damping at these substeps, ``if the run stops`` a likely reason (a fast
+        Kc/M against dt) shown when a run stops.
     """
     from robotfb.config import RunConfig
 
@@ -335,16 +341,12 @@ def resolve(cfg: Any, plant: Any, model: Any) -> tuple[Any, dict[str, str]]:
             f"rad/s at joint {names[st.plant_joint]!r}; RK4 substeps keep lambda dt / substeps "
             f"<= {RK4_STEP:g}"
         )
-    warn = [
-        m
-        for m in (
-            substeps_message(st, dt, int(sim.get("substeps", cfg.simulation.substeps)), names),
-            loop_message(st, dt, names),
-        )
-        if m
-    ]
+    warn = substeps_message(st, dt, int(sim.get("substeps", cfg.simulation.substeps)), names)
     if warn:
-        notes["warning"] = "; ".join(warn)
+        notes["warning"] = warn  # RK4 on the plant's own damping is unstable: certain
+    hint = loop_message(st, dt, names)
+    if hint:
+        notes["if the run stops"] = hint  # a likely reason, not a verdict
     return RunConfig.model_validate(data), notes
 
 
