@@ -203,10 +203,17 @@ def _load(
         merged = deep_merge(merged, {"initial": {"q0": q}})
     if parsed:
         merged = deep_merge(merged, as_dict(parsed))
-    # a value given with --set is named by its --set (robotfb.cli.overrides.attribute)
+    # an error names the option typed; a value given with --set is named by its --set
+    # (robotfb.cli.overrides.attribute)
     set_keys = {tuple(k.split(".")) for k, _, _ in parsed}
-    flags = {k: v for k, v in FLAGS.items() if k not in set_keys}
-    return parse_config(merged, source, flags=flags), source
+    typed = {
+        place: flag
+        for place, flag in FLAGS.items()
+        if isinstance(over.get(place[0]), dict)
+        and place[1] in over[place[0]]
+        and place not in set_keys
+    }
+    return parse_config(merged, source, flags=typed), source
 
 
 def _scenario(

@@ -24,8 +24,9 @@ from robotfb.cli.common import (
     _scenario,
     _user_errors,
     app,
+    print_errors,
 )
-from robotfb.cli.outputs import check_output
+from robotfb.cli.outputs import Outputs, check_output
 from robotfb.errors import RobotfbError, UnknownNameError
 
 
@@ -153,7 +154,10 @@ def compare(
 
         with bar("comparing (a first run compiles the fast path)", total, fmt == "table") as update:
             rows = run_compare(cfg, names, seeds=seeds, source=source, progress=advance)
-        written = [plot_compare(rows, str(plot), dpi=dpi)] if plot is not None else []
+        files = Outputs()
+        if plot is not None:
+            files.write("--plot", plot, lambda: plot_compare(rows, str(plot), dpi=dpi))
+        written = files.written
         if fmt == "json":
             typer.echo(
                 to_json(
@@ -187,6 +191,9 @@ def compare(
             typer.echo(text.rstrip("\n"))
             for f in written:
                 (typer.echo if fmt != "csv" else _err_echo)(f"wrote {f}")
+        if files.failed:
+            print_errors("\n".join(files.failed))
+            raise typer.Exit(1)
 
 
 def _err_echo(text: str) -> None:
