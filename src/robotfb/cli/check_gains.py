@@ -91,18 +91,22 @@ def check_gains_cmd(
             q0,
         )
         setup = build(cfg, source)
+        from robotfb.cli.progress import bar
+
         try:
-            result = check_gains(setup, samples=samples, seed=seed, radius=radius, kn=kn)
-            sug = None
-            if suggest:
-                sug = suggest_gains(
-                    setup,
-                    margin=margin,
-                    search_alpha=search_alpha,
-                    samples=samples,
-                    seed=seed,
-                    radius=radius,
-                )
+            with bar("checking the conditions", None, not json_out) as update:
+                result = check_gains(setup, samples=samples, seed=seed, radius=radius, kn=kn)
+                sug = None
+                if suggest:
+                    update(0, "searching gains (--suggest; about a minute)")
+                    sug = suggest_gains(
+                        setup,
+                        margin=margin,
+                        search_alpha=search_alpha,
+                        samples=samples,
+                        seed=seed,
+                        radius=radius,
+                    )
         except ValueError as exc:
             raise RobotfbError(f"{source or 'configuration'}: {exc}") from None
         if json_out:

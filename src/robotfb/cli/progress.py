@@ -33,9 +33,12 @@ def compile_pending(setup: Any) -> bool:
 
 @contextmanager
 def bar(
-    label: str, total: float, enabled: bool = True
+    label: str, total: float | None, enabled: bool = True
 ) -> Iterator[Callable[[float, str | None], None]]:
-    """A transient progress bar on stderr; yields ``update(completed, label=None)``."""
+    """A transient progress bar on stderr; yields ``update(completed, label=None)``.
+
+    ``total = None``: the amount of work is not known; the bar pulses and shows the elapsed
+    time only (no ETA is made up)."""
     from robotfb.cli.common import _console
 
     err = _console(stderr=True)
@@ -51,17 +54,13 @@ def bar(
         TimeRemainingColumn,
     )
 
-    with Progress(
-        SpinnerColumn(),
-        TextColumn("{task.description}"),
-        BarColumn(),
-        TextColumn("{task.percentage:>3.0f}%"),
-        TimeElapsedColumn(),
-        TextColumn("eta"),
-        TimeRemainingColumn(),
-        console=err,
-        transient=True,
-    ) as prog:
+    columns: list[Any] = [SpinnerColumn(), TextColumn("{task.description}"), BarColumn()]
+    if total is not None:
+        columns.append(TextColumn("{task.percentage:>3.0f}%"))
+    columns.append(TimeElapsedColumn())
+    if total is not None:
+        columns += [TextColumn("eta"), TimeRemainingColumn()]
+    with Progress(*columns, console=err, transient=True) as prog:
         task = prog.add_task(label, total=total)
 
         def update(completed: float, text: str | None = None) -> None:
