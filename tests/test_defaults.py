@@ -179,3 +179,12 @@ def test_continuous_joints_become_revolute_with_the_same_dynamics():
     M = np.triu(M) + np.triu(M, 1).T
     np.testing.assert_allclose(r.mass(q), M, atol=1e-12)
     assert defaults.continuous_as_revolute("<robot/>") is None
+
+
+def test_default_axes_that_do_not_fit_are_replaced_by_the_one_pair_that_does():
+    # the double pendulum turns about x: the default planar axes "xz" have x, no joint moves it
+    r = UrdfRobot(path=erd("double_pendulum_description/urdf/double_pendulum_simple.urdf"))
+    assert r.task_labels == ("y", "z") and "'yz'" in r.defaults["axes"]
+    assert r.frame == "link3"  # the tip link (fixed to the last joint), not link2
+    res = simulate({"robot": {"name": "urdf", "path": r.options.path}})
+    assert res.completed and np.linalg.norm(res.e[-1]) < 1e-3

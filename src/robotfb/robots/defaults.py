@@ -7,8 +7,9 @@ here, each an explicit, documented default shown in the run's settings (``robot 
   ``claw`` or ``thumb``, two or more leaf joints sharing one parent (a two-finger gripper), and
   everything below them, are locked at their neutral position (:func:`finger_joints`);
 - **end-effector frame**: the frame whose name says ``tcp``, else ``tool``, ``flange``,
-  ``eef``/``ee_link``/``end_effector``, on the arm (never on a finger); without one, the link
-  where the arm's chain ends, before the gripper (:func:`default_frame`);
+  ``eef``/``ee_link``/``end_effector``, on the arm (never on a finger); without one, the last
+  link carried by the last arm joint, where the arm's chain ends before the gripper
+  (:func:`default_frame`);
 - **q0**: the neutral configuration when it lies inside the joint limits and
   ``cond(J) <= Q0_MAX_COND``; otherwise the best of ``Q0_SAMPLES`` points of an unscrambled
   Halton sequence over the joint ranges shrunk by ``Q0_MARGIN`` at each end, by
@@ -131,8 +132,26 @@ def default_frame(model: Any, locked: list[str]) -> tuple[str, str]:
             return f.name, f"named as {label} frame"
     last = max(arm, key=lambda j: (_depth(model, j), j))
     body = [f for f in frames if int(f.parentJoint) == last and str(f.type) == "BODY"]
-    name = body[0].name if body else frames[-1].name
-    return name, f"the link of the last arm joint {model.names[last]!r} (no tool/TCP frame named)"
+    plain = [f for f in body if not FINGER.search(f.name)]
+    # the last link the arm's last joint carries (fixed children included: a tip link), not a
+    # gripper's; a link named like a finger only when there is no other
+    name = (plain or body)[-1].name if body else frames[-1].name
+    return name, (
+        f"the last link carried by the last arm joint {model.names[last]!r} (no tool/TCP frame "
+        "named)"
+    )
+
+
+def frame_id(model: Any, name: str) -> int:
+    """The id of frame ``name``, preferring a link (BODY) frame when a joint has the same name
+    (e.g. a link and a joint both called ``gripper``)."""
+    import pinocchio as pin
+
+    for ftype in (pin.FrameType.BODY, pin.FrameType.OP_FRAME):
+        ids = [i for i, f in enumerate(model.frames) if f.name == name and f.type == ftype]
+        if ids:
+            return ids[0]
+    return int(model.getFrameId(name))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -312,6 +331,8 @@ def resolve(cfg: Any, plant: Any, model: Any) -> tuple[Any, dict[str, str]]:
         robot["q0"] = [float(x) for x in plant.default_q0()]
     if "end-effector frame" in notes and "frame" not in robot:
         robot["frame"] = plant.frame
+    if "axes" in notes and "axes" not in robot:
+        robot["axes"] = "".join(plant.task_labels)
     if "locked_joints" not in robot and getattr(plant, "locked_joints", None) is not None:
         robot["locked_joints"] = list(plant.locked_joints)
     q0 = plant.default_q0() if cfg.initial.q0 is None else np.asarray(cfg.initial.q0, float)

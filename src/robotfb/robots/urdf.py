@@ -175,7 +175,7 @@ class UrdfRobot(RobotBase):
                 f"frame: no frame {frame!r} in {path.name} (frames: {', '.join(names)})"
             )
         self.frame = frame
-        self.fid = model.getFrameId(frame)
+        self.fid = defaults.frame_id(model, frame)
         if opts.payload > 0:
             f = model.frames[self.fid]
             placement = f.placement
@@ -249,7 +249,8 @@ class UrdfRobot(RobotBase):
 
     def _check_rows(self) -> None:
         """A task coordinate no joint can move (zero Jacobian row at every q) is an error that
-        names the coordinate and the planar axes that would work."""
+        names the coordinate and the planar axes that would work; with the default axes and
+        exactly one pair that works, that pair is taken (stated in the robot defaults)."""
         lo, hi = defaults.joint_box(self.model, 0.0)
         dead = defaults.dead_rows(self._task_jacobian, self.n, lo, hi)
         if not dead:
@@ -268,6 +269,18 @@ class UrdfRobot(RobotBase):
             if pairs and self.task == "planar"
             else (f"; the frame moves along {', '.join(live)} only" if live else "")
         )
+        if (
+            self.task == "planar"
+            and len(pairs) == 1
+            and "axes" not in self.options.model_fields_set
+        ):
+            # the default axes do not fit and exactly one pair does: take it, and say so
+            self._rows = ["xyz".index(a) for a in pairs[0]]
+            self.task_labels = tuple(pairs[0])
+            self.defaults["axes"] = (
+                f"{pairs[0]!r}: the default 'xz' has {', '.join(labels)}, which no joint moves"
+            )
+            return
         field = "axes" if self.task == "planar" else "task"
         raise ValueError(
             f"{field}: task coordinate{'s' if len(labels) > 1 else ''} {', '.join(labels)} of "
