@@ -188,3 +188,11 @@ def test_default_axes_that_do_not_fit_are_replaced_by_the_one_pair_that_does():
     assert r.frame == "link3"  # the tip link (fixed to the last joint), not link2
     res = simulate({"robot": {"name": "urdf", "path": r.options.path}})
     assert res.completed and np.linalg.norm(res.e[-1]) < 1e-3
+
+
+def test_a_locked_joint_named_like_a_link_is_locked_under_another_name():
+    # SO-100: a joint and a link are both called "gripper"; Pinocchio refuses to lock it
+    r = UrdfRobot(path=erd("so_arm_description/urdf/so100.urdf"))
+    assert r.n == 5 and r.locked_joints == ("gripper",)
+    assert "'gripper' locked as 'gripper_joint'" in r.defaults["joint names"]
+    assert r.frame == "gripper" and r.model.frames[r.fid].type == pin.FrameType.BODY

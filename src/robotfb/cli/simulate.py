@@ -40,6 +40,7 @@ def print_differences(con: object, cfg: object, notes: dict[str, str]) -> None:
     """The few values of ``cfg`` that differ from the paper's scenario (``--settings`` shows
     every setting)."""
     from rich.table import Table
+    from rich.text import Text
 
     from robotfb.config_toml import differences
 
@@ -60,7 +61,8 @@ def print_differences(con: object, cfg: object, notes: dict[str, str]) -> None:
             if (isinstance(val, list))
             else (f"{val:.6g}" if isinstance(val, float) else str(val))
         )
-        table.add_row(key, shown if not isinstance(val, list) else f"[{shown}]")
+        text = shown if not isinstance(val, list) else f"[{shown}]"
+        table.add_row(Text(key), Text(text))  # Text: "[]" is not rich markup
     con.print(table)
     for key, note in notes.items():
         if key not in ("warning", "if the run stops"):

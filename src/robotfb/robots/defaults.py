@@ -384,3 +384,23 @@ def continuous_as_revolute(text: str) -> str | None:
     """
     out, k = _CONTINUOUS.subn('type="revolute"', text)
     return out if k else None
+
+
+def rename_joints_named_like_links(
+    text: str, joints: tuple[str, ...] | list[str]
+) -> tuple[str, dict[str, str]]:
+    """The URDF ``text`` with each of ``joints`` that shares its name with a link renamed
+    ``NAME_joint`` (in ``<joint name=...>`` and ``<mimic joint=...>``), and the renames."""
+    links = set(re.findall(r"""<link\s+name\s*=\s*["']([^"']+)["']""", text))
+    renamed: dict[str, str] = {}
+    for j in joints:
+        if j not in links:
+            continue
+        new = f"{j}_joint"
+        while new in links:
+            new += "_"
+        esc = re.escape(j)
+        text = re.sub(rf"""(<joint\s+name\s*=\s*["']){esc}(["'])""", rf"\g<1>{new}\g<2>", text)
+        text = re.sub(rf"""(<mimic\s+joint\s*=\s*["']){esc}(["'])""", rf"\g<1>{new}\g<2>", text)
+        renamed[j] = new
+    return text, renamed

@@ -138,8 +138,7 @@ class UrdfRobot(RobotBase):
                     f"locked_joints: no joint {missing[0]!r} in {path.name} "
                     f"(joints: {', '.join(list(model.names)[1:])})"
                 )
-            ids = [model.getJointId(j) for j in locked]
-            model = pin.buildReducedModel(model, ids, pin.neutral(model))
+            model = self._reduce(model, locked, path)
         if model.nq != model.nv:
             text = defaults.continuous_as_revolute(path.read_text(encoding="utf-8"))
             if text is not None:
@@ -149,8 +148,7 @@ class UrdfRobot(RobotBase):
                     "made revolute (the angle as coordinate; same dynamics)"
                 )
                 if locked:
-                    ids = [model.getJointId(j) for j in locked]
-                    model = pin.buildReducedModel(model, ids, pin.neutral(model))
+                    model = self._reduce(model, locked, path, text)
         if model.nq != model.nv:
             raise ValueError(
                 f"path: {path.name} has joints whose configuration is not one angle "
@@ -241,6 +239,33 @@ class UrdfRobot(RobotBase):
         # orientation coordinates are rotation vectors relative to the orientation at q0, so
         # that they stay far from the log map singularity at pi
         self._Rref = self._placement(self._q0).rotation.copy()
+
+    def _reduce(
+        self, model: Any, locked: tuple[str, ...], path: Path, text: str | None = None
+    ) -> Any:
+        """``model`` with the ``locked`` joints fixed at their neutral position.
+
+        Pinocchio cannot lock a joint that has the name of a link (SO-100: joint and link
+        ``gripper``); such joints are renamed ``NAME_joint`` in the XML first.
+        """
+        pin = self._pin
+        try:
+            return pin.buildReducedModel(
+                model, [model.getJointId(j) for j in locked], pin.neutral(model)
+            )
+        except ValueError as exc:
+            if "Several frames" not in str(exc):
+                raise
+        text = text if text is not None else path.read_text(encoding="utf-8")
+        fixed, renamed = defaults.rename_joints_named_like_links(text, locked)
+        with validate.capture_stderr():  # the same file: its chatter was read above
+            model = pin.buildModelFromXML(fixed)
+        if renamed:
+            self.defaults["joint names"] = ", ".join(
+                f"{a!r} locked as {b!r} (a link has the same name)" for a, b in renamed.items()
+            )
+        ids = [model.getJointId(renamed.get(j, j)) for j in locked]
+        return pin.buildReducedModel(model, ids, pin.neutral(model))
 
     def _task_jacobian(self, q: Array) -> Array:
         pin = self._pin
