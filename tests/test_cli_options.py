@@ -129,9 +129,11 @@ def test_compare_table_fits_80_columns_and_formats():
     assert r.exit_code == 0, r.output
     lines = r.stdout.splitlines()
     table = lines[: lines.index("")]
-    assert max(len(x) for x in table) <= 80
+    assert max(len(x) for x in r.stdout.splitlines()) <= 80
     assert "..." not in r.stdout and "…" not in r.stdout
-    assert table[3].startswith("model-free")  # the baseline first
+    assert table[0] == "Observers on planar2 / paper"
+    rule = next(i for i, x in enumerate(table) if x.startswith("---"))
+    assert table[rule + 1].startswith("model-free")  # the baseline first
     c = invoke(*args, "--format", "csv")
     rows = list(csv.DictReader(io.StringIO(c.stdout)))
     assert rows[0]["observer"] == "model-free" and len(rows) >= 6

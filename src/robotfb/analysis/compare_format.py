@@ -68,8 +68,9 @@ def _notes(summaries: list[dict[str, Any]]) -> list[str]:
     return out
 
 
-def table(summaries: list[dict[str, Any]], caption: str, seeds: int) -> str:
-    """The default plain-text table; at most 80 columns for up to 16-character names."""
+def table(summaries: list[dict[str, Any]], caption: str, seeds: int, title: str = "") -> str:
+    """The default plain-text table (``title`` on the first line); at most 80 columns for up to
+    16-character names."""
     name_w = max([len("observer")] + [len(s["observer"]) + 1 for s in summaries])
     widths = [max(len(h), len(u), 8) for _, h, u, _ in TABLE_COLS]
     # wall time is short
@@ -81,11 +82,12 @@ def table(summaries: list[dict[str, Any]], caption: str, seeds: int) -> str:
             + "".join("  " + c.rjust(w) for c, w in zip(cells, widths, strict=True))
         ).rstrip()
 
-    out = [
+    out = [title] if title else []
+    out += [
         line("observer", [h for _, h, _, _ in TABLE_COLS]),
         line("", [u for _, _, u, _ in TABLE_COLS]),
     ]
-    out.append("-" * len(out[0]))
+    out.append("-" * len(out[-1 if not title else 1]))
     for s in summaries:
         mark = "" if _status(s) == "ok" else "*"
         out.append(line(s["observer"] + mark, [_num(s[k], f) for k, _, _, f in TABLE_COLS]))

@@ -183,7 +183,8 @@ def compare(
                 f"{cfg.actuation.torque_limit or 'none'}"
             )
             if fmt == "table":
-                text = cf.table(summaries, caption, seeds)
+                title = f"Observers on {cfg.robot.name} / {cfg.trajectory.name}"
+                text = cf.table(summaries, caption, seeds, title)
             elif fmt == "markdown":
                 text = cf.markdown(summaries, caption, seeds)
             else:

@@ -69,6 +69,12 @@ def print_differences(con: object, cfg: object, notes: dict[str, str]) -> None:
             con.print(f"  {key}: {note}", markup=False, highlight=False)
 
 
+def dt_of(settings: dict) -> str:
+    """The sample period of a run's settings, as written."""
+    dt = settings.get("dt [s] (sample period, not in the paper)")
+    return f"{dt:g}" if isinstance(dt, int | float) else "?"
+
+
 @app.command()
 def simulate(
     config: ConfigOpt = None,
@@ -162,7 +168,9 @@ def simulate(
             typer.echo(to_json(doc))
         elif not quiet:
             out = _console()
-            out.print(metrics_table(metrics, "Metrics"))
+            st = res.settings
+            head = f"Metrics: {st.get('robot')}, {st.get('observer')} observer, dt = {dt_of(st)} s"
+            out.print(metrics_table(metrics, head))
             if settings:
                 out.print(settings_table(res.settings, "Settings"))
             else:
