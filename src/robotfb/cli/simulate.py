@@ -66,7 +66,7 @@ def print_differences(con: object, cfg: object, notes: dict[str, str]) -> None:
     con.print(table)
     for key, note in notes.items():
         if key not in ("warning", "if the run stops"):
-            con.print(f"  {key}: {note}", markup=False, highlight=False)
+            con.print(f"  {key}: {note}", markup=False, highlight=False, soft_wrap=True)
 
 
 def dt_of(settings: dict) -> str:
@@ -169,8 +169,13 @@ def simulate(
         elif not quiet:
             out = _console()
             st = res.settings
-            head = f"Metrics: {st.get('robot')}, {st.get('observer')} observer, dt = {dt_of(st)} s"
-            out.print(metrics_table(metrics, head))
+            out.print(
+                f"robot {st.get('robot')}, observer {st.get('observer')}, trajectory "
+                f"{st.get('trajectory')}, dt = {dt_of(st)} s",
+                markup=False,
+                soft_wrap=True,
+            )
+            out.print(metrics_table(metrics, "Metrics"))
             if settings:
                 out.print(settings_table(res.settings, "Settings"))
             else:
