@@ -3,7 +3,9 @@
 Each class is a :class:`robotfb.robots.urdf.UrdfRobot` whose options default to a sensible
 end-effector frame, task mode and non-singular initial configuration; ``run_defaults`` give the
 trajectory (a circle or Lissajous figure through the initial end-effector position, orientation
-held), the observer started at rest at the first reading, and the duration.
+held), the observer started at rest at the first reading, and the duration. Kc and the plant
+substeps are robotfb's URDF defaults (10 rad/s x diag M(q0), substeps from the stiffest plant
+pole: :mod:`robotfb.robots.defaults`), as for any URDF robot.
 """
 
 from __future__ import annotations
@@ -17,17 +19,14 @@ from robotfb.validators import TwoAxes
 from robotfb_stock.locate import urdf
 
 
-def _defaults(
-    trajectory: dict[str, Any], Kc: list[float], duration: float = 20.0, substeps: int = 1
-) -> dict[str, Any]:
-    """Run defaults. ``Kc`` is per joint, 10 rad/s times the diagonal of M(q0) (rounded):
-    the paper's scalar Kc = 10 N m s/rad would put the r dynamics of (40) of a light wrist
-    (M_ii ~ 1e-4 kg m^2) far beyond what a 1 kHz loop can follow."""
+def _defaults(trajectory: dict[str, Any], duration: float = 20.0) -> dict[str, Any]:
+    """Run defaults: the trajectory, the observer started at rest and the duration. Kc
+    (10 rad/s x diag M(q0) per joint) and the plant substeps come from robotfb's URDF defaults
+    (:mod:`robotfb.robots.defaults`), as for any URDF robot."""
     return {
         "trajectory": trajectory,
-        "gains": {"Kc": Kc},
         "initial": {"observer_init": "at-rest"},
-        "simulation": {"duration": duration, "substeps": substeps},
+        "simulation": {"duration": duration},
     }
 
 
@@ -46,10 +45,7 @@ class UR5(UrdfRobot):
 
     description = "Universal Robots UR5, pose task (6x6 J) at tool0"
     Options = UR5Options
-    run_defaults = _defaults(
-        {"name": "circle", "radius": 0.05, "period": 10.0, "plane": "xy"},
-        Kc=[17.0, 27.2, 8.5, 2.41, 2.53, 0.171],
-    )
+    run_defaults = _defaults({"name": "circle", "radius": 0.05, "period": 10.0, "plane": "xy"})
 
 
 class PandaOptions(UrdfOptions):
@@ -68,10 +64,7 @@ class Panda(UrdfRobot):
 
     description = "Franka Panda, pose task, redundant 6x7 J (damped pseudo-inverse)"
     Options = PandaOptions
-    run_defaults = _defaults(
-        {"name": "circle", "radius": 0.05, "period": 10.0, "plane": "xy"},
-        Kc=[5.3, 15.5, 9.85, 9.56, 0.434, 0.543, 0.0668],
-    )
+    run_defaults = _defaults({"name": "circle", "radius": 0.05, "period": 10.0, "plane": "xy"})
 
 
 class Z1Options(UrdfOptions):
@@ -90,10 +83,7 @@ class Z1(UrdfRobot):
 
     description = "Unitree Z1, pose task (6x6 J) at link06, gripper locked"
     Options = Z1Options
-    run_defaults = _defaults(
-        {"name": "circle", "radius": 0.04, "period": 10.0, "plane": "xz"},
-        Kc=[1.4, 5.41, 2.98, 0.505, 0.224, 0.00761],
-    )
+    run_defaults = _defaults({"name": "circle", "radius": 0.04, "period": 10.0, "plane": "xz"})
 
 
 class SO101Options(UrdfOptions):
@@ -112,10 +102,7 @@ class SO101(UrdfRobot):
 
     description = "SO-101 arm, position task, redundant 3x5 J (damped pseudo-inverse)"
     Options = SO101Options
-    run_defaults = _defaults(
-        {"name": "circle", "radius": 0.02, "period": 10.0, "plane": "xy"},
-        Kc=[0.0715, 0.0807, 0.0801, 0.00997, 0.000406],
-    )
+    run_defaults = _defaults({"name": "circle", "radius": 0.02, "period": 10.0, "plane": "xy"})
 
 
 class XArm7Options(UrdfOptions):
@@ -132,16 +119,12 @@ class XArm7(UrdfRobot):
     """UFactory xArm7, pose task, redundant (6x7 J).
 
     Its URDF damping (2 N m s/rad) on a 1.4e-4 kg m^2 wrist is a 1.4e4 rad/s plant pole: the
-    plant is integrated with 8 RK4 substeps per 1 ms sample.
+    plant is integrated with 8 RK4 substeps per 1 ms sample (chosen by robotfb's URDF defaults).
     """
 
     description = "UFactory xArm7, pose task, redundant 6x7 J (damped pseudo-inverse)"
     Options = XArm7Options
-    run_defaults = _defaults(
-        {"name": "circle", "radius": 0.05, "period": 10.0, "plane": "xy"},
-        Kc=[2.78, 8.34, 4.9, 4.45, 0.0521, 0.116, 0.0014],
-        substeps=8,
-    )
+    run_defaults = _defaults({"name": "circle", "radius": 0.05, "period": 10.0, "plane": "xy"})
 
 
 class DoublePendulumOptions(UrdfOptions):
@@ -162,7 +145,4 @@ class DoublePendulum(UrdfRobot):
 
     description = "double pendulum, planar task (y-z) at the tip"
     Options = DoublePendulumOptions
-    # its links weigh 0.2 kg (M ~ 0.01 kg m^2)
-    run_defaults = _defaults(
-        {"name": "circle", "radius": 0.03, "period": 10.0, "plane": "xy"}, Kc=[0.119, 0.0402]
-    )
+    run_defaults = _defaults({"name": "circle", "radius": 0.03, "period": 10.0, "plane": "xy"})
