@@ -154,3 +154,16 @@ def test_simulate_default_output_is_metrics_and_differences():
     assert "simulation.duration" in out and "Settings" not in out
     q = invoke("simulate", "--duration", "1", "--quiet")
     assert q.exit_code == 0 and q.stdout == ""
+
+
+def test_compile_pending_is_false_once_the_loop_is_loaded():
+    from robotfb.cli.progress import compile_pending
+    from robotfb.config import parse_config
+    from robotfb.sim.build import build
+    from robotfb.sim.simulate import run
+
+    setup = build(parse_config({"simulation": {"duration": 0.01}}))
+    run(setup)  # compiles or loads the planar2 loop in this process
+    assert compile_pending(setup) is False
+    ref = build(parse_config({"simulation": {"duration": 0.01, "engine": "reference"}}))
+    assert compile_pending(ref) is False  # the reference loop compiles nothing
