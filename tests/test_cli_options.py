@@ -82,6 +82,19 @@ def test_config_reproduces_the_run_bit_for_bit(tmp_path):
                 np.testing.assert_array_equal(za[key], zb[key])
 
 
+def test_config_written_elsewhere_finds_a_relative_urdf(tmp_path, monkeypatch):
+    monkeypatch.chdir(Path(__file__).parent.parent)
+    toml = tmp_path / "sub" / "run.toml"
+    r = invoke(
+        "config", "--robot", "urdf:tests/data/iiwa7_nomesh.urdf", "--duration", "0.1",
+        "--out", str(toml),
+    )  # fmt: skip
+    assert r.exit_code == 0, r.output
+    assert f'path = "{Path(IIWA).resolve()}"' in toml.read_text()
+    monkeypatch.chdir(tmp_path)
+    assert invoke("simulate", "--config", str(toml), "-q").exit_code == 0
+
+
 def test_config_prints_the_robot_defaults():
     r = invoke("config", "--robot", f"urdf:{IIWA}")
     assert r.exit_code == 0

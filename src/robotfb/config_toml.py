@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import re
+from pathlib import Path
 from typing import Any
 
 #: section order of the written file (the order of :class:`robotfb.config.RunConfig`)
@@ -80,9 +81,14 @@ def dumps(data: dict[str, Any], header: str = "") -> str:
 def config_data(cfg: Any) -> dict[str, Any]:
     """Every value of a :class:`robotfb.config.RunConfig`, as plain data for :func:`dumps`.
 
-    ``qh0`` and ``y0`` are left out when ``observer_init = "at-rest"`` sets them.
+    ``qh0`` and ``y0`` are left out when ``observer_init = "at-rest"`` sets them; URDF paths
+    are made absolute (a configuration file resolves relative paths against its own folder).
     """
     data = cfg.model_dump(mode="python")
+    for key in ("robot", "model"):  # absolute: a written file resolves paths against its folder
+        sec = data.get(key)
+        if isinstance(sec, dict) and isinstance(sec.get("path"), str):
+            sec["path"] = str(Path(sec["path"]).expanduser().resolve())
     if data.get("initial", {}).get("observer_init") == "at-rest":
         data["initial"].pop("qh0", None)
         data["initial"].pop("y0", None)
