@@ -180,3 +180,13 @@ def test_compile_pending_is_false_once_the_loop_is_loaded():
     assert compile_pending(setup) is False
     ref = build(parse_config({"simulation": {"duration": 0.01, "engine": "reference"}}))
     assert compile_pending(ref) is False  # the reference loop compiles nothing
+
+
+def test_compare_table_with_seeds_shows_the_std_below_each_row():
+    r = invoke("compare", "-o", "kalman", "--duration", "0.3", "--seeds", "2", "--noise", "1e-4")
+    assert r.exit_code == 0, r.output
+    lines = r.stdout.splitlines()
+    assert max(len(x) for x in lines) <= 80
+    i = next(k for k, x in enumerate(lines) if x.startswith("kalman"))
+    assert lines[i + 1].startswith("  +- std")
+    assert "mean and standard deviation over 2 seeds" in r.stdout
