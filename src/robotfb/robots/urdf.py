@@ -126,18 +126,20 @@ class UrdfRobot(RobotBase):
                     "([robot] locked_joints = [] keeps them)"
                 )
         self.locked_joints = locked
+        missing = [j for j in locked if not model.existJointName(j)]
+        if missing:
+            raise ValueError(
+                f"locked_joints: no joint {missing[0]!r} in {path.name} "
+                f"(joints: {', '.join(list(model.names)[1:])})"
+            )
+        if locked and set(list(model.names)[1:]) <= set(locked):
+            raise ValueError(f"locked_joints: lock every movable joint of {path.name}")
         validate.check_mimic(facts, locked, path.name)
         frame = opts.frame
         if frame is None:
             frame, why = defaults.default_frame(model, list(locked))
             self.defaults["end-effector frame"] = f"{frame}: {why}"
         if locked:
-            missing = [j for j in locked if not model.existJointName(j)]
-            if missing:
-                raise ValueError(
-                    f"locked_joints: no joint {missing[0]!r} in {path.name} "
-                    f"(joints: {', '.join(list(model.names)[1:])})"
-                )
             model = self._reduce(model, locked, path)
         if model.nq != model.nv:
             text = defaults.continuous_as_revolute(path.read_text(encoding="utf-8"))
@@ -210,6 +212,10 @@ class UrdfRobot(RobotBase):
             fd = np.asarray(model.damping, float).copy()
             self.friction_source = "URDF joint damping"
         else:
+            if isinstance(opts.friction, tuple) and len(opts.friction) not in (1, n):
+                raise ValueError(
+                    f"friction: has {len(opts.friction)} values, {path.name} has {n} joints"
+                )
             fd = np.broadcast_to(np.asarray(opts.friction, float), (n,)).copy()
             self.friction_source = "[robot] friction"
         self.Fd = np.diag(fd)
@@ -378,6 +384,27 @@ class UrdfRobot(RobotBase):
     def default_q0(self) -> Array:
         """``[robot] q0``, else Pinocchio's neutral configuration."""
         return self._q0.copy()
+
+    @property
+    def kernels(self) -> Any:
+        """The compiled family kernels of :mod:`robotfb.robots.tree_family`, or None when a
+        joint or the frame is not supported by them (the run then takes the Python loop)."""
+        from robotfb.robots import tree_family
+
+        return tree_family.KERNELS if tree_family.unsupported_model(self) is None else None
+
+    @property
+    def params(self) -> Any:
+        """The kernels' parameter record (the model as flat arrays)."""
+        from robotfb.robots import tree_family
+
+        return tree_family.params_of(self)
+
+    def work(self) -> Any:
+        """Scratch of the kernels for one run."""
+        from robotfb.robots import tree_family
+
+        return tree_family.work_of(self.params)
 
     def frames(self) -> list[str]:
         """Names of every frame of the model."""
