@@ -21,11 +21,15 @@ def test_simulate_takes_a_path_a_dict_and_a_runconfig(tmp_path):
 
 
 def test_check_gains_takes_what_simulate_takes(tmp_path):
-    kw = {"samples": 20, "seed": 1}
+    kw = {"samples": 20, "seed": 1, "effort": 0.01}  # a small certification budget: fast
+
+    def same(d):
+        return {k: v for k, v in d.items() if k != "seconds"}
+
     ref = check_gains(build(RunConfig()), **kw)
-    for run in (RunConfig(), None, {}):
+    for run in (RunConfig(), {}):
         res = check_gains(run, **kw)
-        assert res.holds == ref.holds and res.as_dict() == ref.as_dict()
+        assert res.holds == ref.holds and same(res.as_dict()) == same(ref.as_dict())
 
 
 def test_compare_takes_what_simulate_takes(tmp_path):

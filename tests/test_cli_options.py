@@ -108,9 +108,13 @@ def test_config_prints_the_robot_defaults():
 
 
 def test_check_gains_takes_robot_and_set():
-    r = invoke("check-gains", "--samples", "20", "--set", "gains.Kc=20", "--json")
-    assert r.exit_code in (0, 1), r.output
-    json.loads(r.stdout)
+    r = invoke(
+        "check-gains", "--samples", "20", "--effort", "0.01", "--set", "gains.Kc=20",
+        "--q0", "0.4,0.5", "--json",
+    )  # fmt: skip
+    assert r.exit_code in (0, 1, 3), r.output  # PASS, FAIL, INCONCLUSIVE: not an input error
+    out = json.loads(r.stdout)
+    assert out["gains"]["Kc"] == [20.0, 20.0]
     bad = invoke("check-gains", "--set", "gains.Kc=-1")
     assert bad.exit_code == 2 and "--set gains.Kc=-1" in bad.stderr
 
