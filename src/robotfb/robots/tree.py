@@ -295,7 +295,9 @@ def composite(TI, IC, CC):
     """Composite inertias of the subtrees (CRBA) into ``CC``, from the link inertias ``IC``
     (:func:`inertias`): in the world frame they are plain sums."""
     n = IC.shape[0] - 1
-    CC[:, :] = IC
+    for i in range(IC.shape[0]):  # element loop: an array copy would need numba's runtime (NRT)
+        for k in range(IC.shape[1]):
+            CC[i, k] = IC[i, k]
     for i in range(n, 0, -1):
         par = TI[i, 0]
         if par > 0:

@@ -198,10 +198,60 @@ def task_solve(TG, TK, J, b, out, A, y):
 
 
 @njit(cache=True, error_model="numpy")
+def extreme_singular_values(J, A):
+    """Largest and smallest singular value of ``J`` (mt x n, mt <= n) by one-sided Jacobi
+    (Hestenes) rotations of its rows, copied into ``A`` (scratch of at least mt x n).
+
+    No allocation: numba's LAPACK SVD allocates, and the compiled driver runs without numba's
+    runtime (NRT), so the SVD did not compile in a fresh clone (a cache compiled earlier with
+    NRT hid it). One-sided Jacobi keeps the relative accuracy of every singular value (it does
+    not form ``J J^T``); the rows are rotated until pairwise orthogonal, and the singular
+    values are their norms.
+    """
+    mt, n = J.shape
+    for r in range(mt):
+        for c in range(n):
+            A[r, c] = J[r, c]
+    for _ in range(60):
+        rotated = False
+        for p in range(mt - 1):
+            for q in range(p + 1, mt):
+                alpha, beta, gamma = 0.0, 0.0, 0.0
+                for k in range(n):
+                    alpha += A[p, k] * A[p, k]
+                    beta += A[q, k] * A[q, k]
+                    gamma += A[p, k] * A[q, k]
+                if gamma == 0.0 or abs(gamma) <= 1e-15 * math.sqrt(alpha * beta):
+                    continue
+                rotated = True
+                zeta = (beta - alpha) / (2.0 * gamma)
+                t = 1.0 / (abs(zeta) + math.sqrt(1.0 + zeta * zeta))
+                if zeta < 0.0:
+                    t = -t
+                c = 1.0 / math.sqrt(1.0 + t * t)
+                s = c * t
+                for k in range(n):
+                    apk, aqk = A[p, k], A[q, k]
+                    A[p, k] = c * apk - s * aqk
+                    A[q, k] = s * apk + c * aqk
+        if not rotated:
+            break
+    lo, hi = math.inf, 0.0
+    for p in range(mt):
+        s2 = 0.0
+        for k in range(n):
+            s2 += A[p, k] * A[p, k]
+        lo = min(lo, s2)
+        hi = max(hi, s2)
+    return math.sqrt(hi), math.sqrt(lo)
+
+
+@njit(cache=True, error_model="numpy")
 def singular_test(J, max_cond, A, L2, info):
     """The stop rule ``sigma_min <= sigma_max / max_cond`` on J.
 
-    The singular values are LAPACK's SVD, but the SVD runs only when the cheap bound
+    The extreme singular values come from :func:`extreme_singular_values`, which runs only
+    when the cheap bound
     ``cond(J)^2 <= ||J J^T||_F ||(J J^T)^{-1}||_F`` (Cholesky) does not already show the
     condition number below ``max_cond``.
     """
@@ -233,8 +283,7 @@ def singular_test(J, max_cond, A, L2, info):
                 inv += s * s
         if fro * math.sqrt(inv) < max_cond * max_cond * (1.0 - 1e-9):
             return False
-    sv = np.linalg.svd(J)[1]
-    big, small = sv[0], sv[-1]
+    big, small = extreme_singular_values(J, A)
     if small <= big / max_cond:
         info[0] = big / small if small > 0 else np.inf
         info[1] = small
