@@ -297,8 +297,9 @@ def test_fast_urdf_loop_stops_like_the_reference(arm_path):
 @pytest.mark.parametrize(("m", "n"), [(2, 2), (3, 5), (6, 6), (6, 7)])
 def test_singularity_rule_equals_the_svd_rule(m, n):
     """The compiled loop's stop rule (a Cholesky bound first, one-sided Jacobi singular values
-    when the bound does not decide) takes the reference rule's (LAPACK SVD) decision ``sigma_min <= sigma_max / max_cond`` on
-    Jacobians whose condition number straddles the threshold."""
+    when the bound does not decide) takes the reference rule's (LAPACK SVD) decision
+    ``sigma_min <= sigma_max / max_cond`` on Jacobians whose condition number straddles the
+    threshold."""
     from robotfb.robots.tree_family import singular_test as _near_singular
 
     rng = np.random.default_rng(m * 10 + n)
