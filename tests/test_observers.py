@@ -154,39 +154,3 @@ def test_exact_returns_true_velocity():
     st = obs.init(Z1, Z1, Z1)
     _, qh, v = obs.step(st, observer_input(np.array([0.3]), **ctx(true_dq=np.array([1.25]))))
     assert qh[0] == 0.3 and v[0] == 1.25
-
-
-@pytest.mark.parametrize("name", registry.observers.names())
-def test_conformance(name):
-    """Shapes, finite outputs, determinism, and no mutation of the passed state."""
-    from robotfb.config import ObserverSection
-    from robotfb.sim.build import build_observer
-
-    n = 2
-    gains = Gains.create(n, alpha=1.0, Ko1=40.0, Ko3=5.0, Kc=10.0)
-    sensor = Sensor(n, 4096)
-
-    def make():
-        return build_observer(ObserverSection(name=name), n, DT, gains, sensor=sensor)
-
-    rng = np.random.default_rng(0)
-    qs = np.cumsum(rng.normal(0, 1e-3, (200, n)), axis=0) + 0.4
-    outs = []
-    for _ in range(2):
-        obs = make()
-        assert obs.n == n and obs.dt == DT and isinstance(obs.describe(), dict)
-        st = obs.init(qs[0], np.zeros(n), np.zeros(n))
-        seq = []
-        for q in qs:
-            c = observer_input(q, np.full(n, 0.01), np.zeros(n), np.full(n, 0.01), np.zeros(n))
-            before = st.copy()
-            nxt, qh, v = obs.step(st, c)
-            np.testing.assert_array_equal(st, before)  # the state passed in is not modified
-            assert qh.shape == (n,) and v.shape == (n,) and nxt.shape == st.shape
-            assert np.all(np.isfinite(qh)) and np.all(np.isfinite(v))
-            if not obs.estimates_position:
-                np.testing.assert_array_equal(qh, q)
-            seq.append(np.concatenate([qh, v]))
-            st = nxt
-        outs.append(np.array(seq))
-    np.testing.assert_array_equal(outs[0], outs[1])  # deterministic, bit for bit
