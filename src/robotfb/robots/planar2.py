@@ -25,6 +25,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from robotfb.kernels import Family, kernel
 from robotfb.robots.base import Array, RobotBase
+from robotfb.robots.validate import check_planar2
 
 #: The model's parameters (m, kg m^2, N m, N m s/rad).
 Planar2Params = namedtuple("Planar2Params", "l1 l2 p1 p2 p3 p4 p5 p6 p7")
@@ -214,6 +215,7 @@ class Planar2(RobotBase):
 
     def __init__(self, options: Planar2Options | None = None, **kwargs: Any) -> None:
         opts = options if options is not None else Planar2Options(**kwargs)
+        check_planar2(opts)
         self.options = opts
         self.name = "planar2"
         self.n = 2
