@@ -103,13 +103,13 @@ def test_stop_rules_agree():
 def test_mass_not_positive_definite_stops_both_engines():
     """p1^2 > p2 p3 makes det M = p2 p3 - p1^2 cos^2 q2 negative near q2 = 0: the plant's
     forward dynamics reports the failed factorisation, on both engines alike."""
-    from robotfb.robots.planar2 import Planar2, Planar2Options
+    from robotfb.robots.planar2 import Planar2
 
     out = []
     for eng in ("auto", "reference"):
         s = build(RunConfig.model_validate({"simulation": {"duration": 1.0, "engine": eng}}))
-        bad = Planar2(Planar2Options.model_construct(**{**Planar2Options().model_dump(),
-                                                        "p1": 2.0}))  # fmt: skip
+        bad = Planar2()  # the model validation refuses such p1: set it in the kernels' record
+        bad.params = bad.params._replace(p1=2.0)
         object.__setattr__(s, "plant", bad)
         from robotfb.sim.simulate import run
 

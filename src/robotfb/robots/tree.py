@@ -2,7 +2,7 @@
 
 The reference path of a URDF robot calls Pinocchio through its Python bindings: about 15 us of
 Pinocchio's C++ per control sample, but 100-200 us with the Python around it. The fast path
-(:mod:`robotfb.sim.fast`) runs the whole loop as one compiled kernel instead, so it needs the
+(:mod:`robotfb.sim.driver`) runs the whole loop as one compiled kernel instead, so it needs the
 robot's kinematics and dynamics as code numba can call. This module extracts a Pinocchio model
 (after URDF parsing, joint locking, mass scaling and payload, so Pinocchio stays the source of
 the model) into flat arrays, and evaluates on them the same quantities the reference path takes
