@@ -304,6 +304,7 @@ def test_singularity_rule_equals_the_svd_rule(m, n):
     rng = np.random.default_rng(m * 10 + n)
     max_cond = 1e4
     A, L2, info = np.zeros((m, max(m, n))), np.zeros((m, m)), np.zeros(4)
+    Jt = np.zeros((n, m))
     for cond in np.geomspace(1.0, 1e6, 61):
         U, _ = np.linalg.qr(rng.normal(size=(m, m)))
         V, _ = np.linalg.qr(rng.normal(size=(n, n)))
@@ -311,7 +312,7 @@ def test_singularity_rule_equals_the_svd_rule(m, n):
         J = U @ np.diag(sv) @ V[:m]
         s = np.linalg.svd(J, compute_uv=False)
         expected = s[-1] <= s[0] / max_cond
-        assert _near_singular(np.ascontiguousarray(J), max_cond, A, L2, info) == expected, cond
+        assert _near_singular(np.ascontiguousarray(J), max_cond, A, L2, Jt, info) == expected, cond
         if expected:
             assert info[0] == pytest.approx(s[0] / s[-1], rel=1e-9)
             assert info[1] == pytest.approx(s[-1], rel=1e-9)

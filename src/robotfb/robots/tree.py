@@ -295,7 +295,9 @@ def composite(TI, IC, CC):
     """Composite inertias of the subtrees (CRBA) into ``CC``, from the link inertias ``IC``
     (:func:`inertias`): in the world frame they are plain sums."""
     n = IC.shape[0] - 1
-    CC[:, :] = IC
+    for i in range(n + 1):  # (a loop: the driver runs without numba's allocator)
+        for r in range(10):
+            CC[i, r] = IC[i, r]
     for i in range(n, 0, -1):
         par = TI[i, 0]
         if par > 0:

@@ -24,8 +24,8 @@ TreeParams = namedtuple("TreeParams", "TI TF TG TK")
 #: scratch: joint frames ``R, p``, motion subspaces ``S``, link and composite inertias ``IC,
 #: CC``, Newton-Euler passes ``V, Wv, A, F``, ``M`` and ``b`` of the forward dynamics, frame pose
 #: ``Re, pe``, frame Jacobian ``J6``, rotations ``R1, R2, r3``, solves ``Am, ym, L2``, ``jd``
-#: (6 rows of Jdot w), the stage configuration ``qs``
-TreeWork = namedtuple("TreeWork", "R p S IC CC V Wv A F M b Re pe J6 R1 R2 r3 Am ym L2 jd qs")
+#: (6 rows of Jdot w), the stage configuration ``qs``, ``Jt`` (n, m) for the singular values
+TreeWork = namedtuple("TreeWork", "R p S IC CC V Wv A F M b Re pe J6 R1 R2 r3 Am ym L2 jd qs Jt")
 
 
 def params_of(robot: Any) -> TreeParams:
@@ -44,7 +44,7 @@ def work_of(P: TreeParams) -> TreeWork:
         R, z((n + 1, 3)), z((n + 1, 6)), z((n + 1, 10)), z((n + 1, 10)), z((n + 1, 6)),
         z((n + 1, 6)), z((n + 1, 6)), z((n + 1, 6)), z((n, n)), z(n), z((3, 3)), z(3),
         z((6, n)), z((3, 3)), z((3, 3)), z(3), z((mt, max(mt, n))), z(mt), z((mt, mt)), z(6),
-        z(n),
+        z(n), z((n, mt)),
     )  # fmt: skip
 
 
@@ -198,12 +198,53 @@ def task_solve(TG, TK, J, b, out, A, y):
 
 
 @njit(cache=True, error_model="numpy")
-def singular_test(J, max_cond, A, L2, info):
+def singular_values(J, Jt):
+    """``(sigma_max, sigma_min)`` of J (m x n, m <= n) by one-sided Jacobi rotations (Hestenes)
+    on the columns of ``Jt = J^T`` (scratch, n x m): high relative accuracy, no allocation."""
+    mt, n = J.shape
+    for r in range(mt):
+        for i in range(n):
+            Jt[i, r] = J[r, i]
+    for _ in range(60):
+        rotated = False
+        for p in range(mt - 1):
+            for q in range(p + 1, mt):
+                a = b = g = 0.0
+                for i in range(n):
+                    a += Jt[i, p] * Jt[i, p]
+                    b += Jt[i, q] * Jt[i, q]
+                    g += Jt[i, p] * Jt[i, q]
+                if abs(g) <= 1e-17 * math.sqrt(a * b) or g == 0.0:
+                    continue
+                rotated = True
+                zeta = (b - a) / (2.0 * g)
+                t = (1.0 if zeta >= 0 else -1.0) / (abs(zeta) + math.sqrt(1.0 + zeta * zeta))
+                c = 1.0 / math.sqrt(1.0 + t * t)
+                s = c * t
+                for i in range(n):
+                    x, y = Jt[i, p], Jt[i, q]
+                    Jt[i, p] = c * x - s * y
+                    Jt[i, q] = s * x + c * y
+        if not rotated:
+            break
+    big, small = 0.0, np.inf
+    for r in range(mt):
+        s2 = 0.0
+        for i in range(n):
+            s2 += Jt[i, r] * Jt[i, r]
+        sv = math.sqrt(s2)
+        big = max(big, sv)
+        small = min(small, sv)
+    return big, small
+
+
+@njit(cache=True, error_model="numpy")
+def singular_test(J, max_cond, A, L2, Jt, info):
     """The stop rule ``sigma_min <= sigma_max / max_cond`` on J.
 
-    The singular values are LAPACK's SVD, but the SVD runs only when the cheap bound
-    ``cond(J)^2 <= ||J J^T||_F ||(J J^T)^{-1}||_F`` (Cholesky) does not already show the
-    condition number below ``max_cond``.
+    The singular values come from :func:`singular_values` (one-sided Jacobi), which runs only
+    when the cheap bound ``cond(J)^2 <= ||J J^T||_F ||(J J^T)^{-1}||_F`` (Cholesky) does not
+    already show the condition number below ``max_cond``.
     """
     mt, n = J.shape
     fro = 0.0
@@ -233,8 +274,7 @@ def singular_test(J, max_cond, A, L2, info):
                 inv += s * s
         if fro * math.sqrt(inv) < max_cond * max_cond * (1.0 - 1e-9):
             return False
-    sv = np.linalg.svd(J)[1]
-    big, small = sv[0], sv[-1]
+    big, small = singular_values(J, Jt)
     if small <= big / max_cond:
         info[0] = big / small if small > 0 else np.inf
         info[1] = small
@@ -274,7 +314,7 @@ def jacobian(P, W, J):
 @kernel
 def near_singular(P, W, J, max_cond, info):
     """:func:`singular_test`."""
-    return singular_test(J, max_cond, W.Am, W.L2, info)
+    return singular_test(J, max_cond, W.Am, W.L2, W.Jt, info)
 
 
 @kernel
