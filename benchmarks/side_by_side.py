@@ -70,12 +70,6 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=3)
     a = ap.parse_args()
     res: dict[str, dict[str, list[float]]] = {}
-    for _ in range(a.rounds):
-        for name, cfg in RUNS.items():
-            for label, src in (("before", a.baseline_src), ("after", None)):
-                res.setdefault(name, {}).setdefault(label, []).append(float(run(src, TIMING, cfg)))
-        for name, cfg in PLUGIN.items():
-            res.setdefault(name, {}).setdefault("after", []).append(float(run(None, TIMING, cfg)))
     for robot in ("planar2", "ur5"):
         for label, src in (("before", a.baseline_src), ("after", None)):
             with tempfile.TemporaryDirectory() as cache:
@@ -84,6 +78,13 @@ def main() -> None:
                 warm = min(process_seconds(src, COMPILE % robot, env) for _ in range(2))
             key = f"first compile, {robot} (s, cold - warm process)"
             res.setdefault(key, {})[label] = [cold - warm]
+            print(key, label, f"{cold - warm:.1f}", flush=True)
+    for _ in range(a.rounds):
+        for name, cfg in RUNS.items():
+            for label, src in (("before", a.baseline_src), ("after", None)):
+                res.setdefault(name, {}).setdefault(label, []).append(float(run(src, TIMING, cfg)))
+        for name, cfg in PLUGIN.items():
+            res.setdefault(name, {}).setdefault("after", []).append(float(run(None, TIMING, cfg)))
     print(f"{'figure':<48} {'before':>12} {'after':>12} {'after/before':>12}")
     for name, d in res.items():
         b, f = d.get("before"), d.get("after")
