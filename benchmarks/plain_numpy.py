@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import math
 import time
-from types import SimpleNamespace
 
 import numpy as np
 
@@ -28,6 +27,7 @@ def plain_loop(duration: float = 60.0, dt: float = 1e-3) -> tuple[np.ndarray, fl
     n_steps = math.floor(duration / dt + 1e-9)
     q, v = s.q0.copy(), s.dq0.copy()
     state = obs.init(q, s.qh0, s.y0)
+    P = obs.params
     es = np.empty((n_steps + 1, 2))
     t0 = time.perf_counter()
     for k in range(n_steps + 1):
@@ -39,8 +39,12 @@ def plain_loop(duration: float = 60.0, dt: float = 1e-3) -> tuple[np.ndarray, fl
             raise RuntimeError("singular")
         e = xd - x
         w = np.linalg.solve(J, xd1 + alpha * e)
-        ctx = SimpleNamespace(w=w)  # what the observer reads
-        state_next, qh, qhd = obs.step(state, q, ctx)
+        # the model-free observer (24)-(25), implicit Sgn, written out in numpy (a baseline)
+        qh, y = state[:2], state[2:]
+        qt = q - qh
+        qhd = y + P.Ko1 * qt + P.Kc * q
+        acc = P.Ko2p1 * qt + P.Ko3 * np.clip(P.pred * qt / (P.dt2 * P.Ko3), -1.0, 1.0)
+        state_next = np.concatenate([qh + dt * qhd + P.dt2 * acc, y + dt * (acc - P.Kc * w)])
         M = robot.mass(q)
         a = np.linalg.solve(J, xd2 + alpha * xd1 - robot.jacobian_dot(q, qhd) @ w)
         omega1 = M @ (a - alpha * qhd) + robot.coriolis(q, qhd) @ w + robot.Fd @ qhd

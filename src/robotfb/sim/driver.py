@@ -164,11 +164,15 @@ def python_chunk() -> Any:
     return _PY_CHUNK[0]
 
 
+#: at most this many samples per chunk (its trajectory rows and noise: ~25 MB for 6 task rows)
+MAX_CHUNK = 1 << 18
+
+
 def chunk_rows(rate: float | None, left: int) -> int:
     """Samples of the next chunk: about 0.2 s of wall time at ``rate`` samples/s."""
     if rate is None:
         return min(left, 2000)
-    return int(min(left, max(1000, min(rate * 0.2, 1 << 22))))
+    return int(min(left, max(1000, min(rate * 0.2, MAX_CHUNK))))
 
 
 def record_every(n_steps: int, asked: int) -> int:
