@@ -136,14 +136,24 @@ FLAGS: dict[tuple[str, ...], str] = {
 _PLUGIN_FLAGS = {"robot": "--robot", "observer": "--observer", "trajectory": "--trajectory"}
 
 
-def _load(config: Path | None, overrides_fn: Any) -> tuple[Any, str | None]:
+def merge_options(data: dict[str, Any], over: dict[str, Any], source: str | None) -> dict[str, Any]:
+    """The file's ``data`` with the command-line options ``over`` on top.
+
+    Refuses an option aimed at a section the file gives as a value (``simulation = 5`` with
+    ``--dt``) and an unknown plugin name of ``--robot/--observer/--trajectory`` (naming the
+    flag). A plugin section named differently by a flag is replaced whole (the old plugin's
+    options would not apply); the same plugin keeps the file's other keys (``--robot
+    urdf:OTHER.urdf`` keeps q0, frame, ...).
+
+    Raises
+    ------
+    ConfigError, UnknownNameError
+        One line naming the section or the flag.
+    """
     from robotfb import registry
-    from robotfb.config import _cut, deep_merge, parse_config, read_toml
+    from robotfb.config import _cut, deep_merge
     from robotfb.errors import ConfigError, UnknownNameError
 
-    data = read_toml(config) if config is not None else {}
-    source = str(config) if config is not None else None
-    over = overrides_fn(data)
     for key, value in over.items():
         if key in data and not isinstance(data[key], dict):
             typed = [FLAGS[(key, k)] for k in value if (key, k) in FLAGS]
@@ -163,13 +173,21 @@ def _load(config: Path | None, overrides_fn: Any) -> tuple[Any, str | None]:
             except UnknownNameError as exc:
                 raise UnknownNameError(f"{_PLUGIN_FLAGS[key]}: {exc}") from None
     merged = deep_merge(data, over)
-    # a section replaced by another plugin must not keep the file's options for the old one;
-    # the same plugin (--robot urdf:OTHER.urdf on a URDF configuration) keeps them (e.g. q0)
     for key in over:
         if key not in _PLUGIN_FLAGS:
             continue
         if data.get(key, {}).get("name", _DEFAULT_NAMES[key]) != over[key]["name"]:
             merged[key] = over[key]
+    return merged
+
+
+def _load(config: Path | None, overrides_fn: Any) -> tuple[Any, str | None]:
+    from robotfb.config import parse_config, read_toml
+
+    data = read_toml(config) if config is not None else {}
+    source = str(config) if config is not None else None
+    over = overrides_fn(data)
+    merged = merge_options(data, over, source)
     typed = {
         place: flag
         for place, flag in FLAGS.items()

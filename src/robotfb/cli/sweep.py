@@ -22,6 +22,7 @@ from robotfb.cli.common import (
     _overrides,
     _user_errors,
     app,
+    merge_options,
 )
 from robotfb.errors import RobotfbError
 
@@ -107,14 +108,11 @@ def progress_bar(
 
 def base_data(config: Path | None, robot: str | None, duration: float | None) -> dict[str, Any]:
     """The base configuration dict: the file with --robot and --duration on top."""
-    from robotfb.config import deep_merge, read_toml
+    from robotfb.config import read_toml
 
     data = read_toml(config) if config is not None else {}
     over = _overrides(robot, None, None, None, duration, data)
-    merged = deep_merge(data, over)
-    if "robot" in over:
-        merged["robot"] = over["robot"]
-    return merged
+    return merge_options(data, over, str(config) if config is not None else None)
 
 
 @app.command()
