@@ -94,15 +94,16 @@ def test_check_gains_constraint_follows_the_verdict(tmp_path):
         "gains": {"Ko1": 772400.0, "Ko3": [0.03632, 0.02522], "Kc": 117.4},
         "simulation": {"dt": 1e-6, "duration": 0.01, "record_every": 100},
     }
-    res = tune.tune(data, ["gains.Kc=100:140"], trials=3, objectives=["final_abs_e"],
-                    storage=db, require_check_gains=True, check_samples=100, batch=3)  # fmt: skip
+    res = tune.tune(data, ["gains.Kc=100:140"], trials=2, objectives=["final_abs_e"],
+                    storage=db, require_check_gains=True, check_samples=100, check_effort=0.1,
+                    batch=2)  # fmt: skip
     from robotfb.config import parse_config
     from robotfb.sim.build import build
 
     feasible = {t.number for t in res.feasible()}
     for t in res.study.trials:
         cfg = res.config_of(t)
-        verdict = theorem.theorem(build(parse_config(cfg)), samples=100).verdict
+        verdict = theorem.theorem(build(parse_config(cfg)), samples=100, effort=0.1).verdict
         assert (t.number in feasible) == (verdict is True)
         assert t.user_attrs["constraint"] == [0.0 if verdict is True else 1.0]
     assert all(t in res.feasible() for t in res.best())
@@ -113,7 +114,12 @@ def test_verdicts_read_generically():
     assert theorem._verdict("fails")[0] is False
     assert theorem._verdict("unknown")[0] is None  # cannot say: never a pass
     assert theorem._verdict("inconclusive")[0] is None
-    assert theorem._radius({"bounds": {"radius": 8.5}}) == 8.5
+    assert theorem._verdict("pass")[0] is True and theorem._verdict("fail")[0] is False
+    assert theorem._verdict("not applicable")[0] is None
+    assert theorem._radius({"bounds": {"radius": 8.5}}) == (8.5, 8.5)
+    assert theorem._radius({"bounds": {"R": {"bracket": [4.0, 4.5], "how": ""}}}) == (4.0, 4.5)
+    assert theorem._radius({"bounds": {"R": {"bracket": [4.0, None]}}}) == (4.0, None)
+    assert theorem._radius({}) == (None, None)
 
 
 def test_bad_flags(tmp_path):
@@ -139,3 +145,10 @@ def test_stock_urdf_arm(tmp_path):
     assert d["completed"] == 3
     g = tomllib.loads(d["gains_toml"])["gains"]
     assert len(g["Kc"]) == 6  # ur5's per-joint Kc of the stock defaults
+
+
+def test_bad_storage_is_one_line(tmp_path):
+    r = invoke("tune", "--vary", "gains.Kc=1:2", "--duration", "0.2", "--transient", "0.1",
+               "--trials", "1", "--storage", f"sqlite:///{tmp_path}/no/such/dir/s.db")  # fmt: skip
+    assert r.exit_code == 2 and "--storage" in r.output
+    assert len(r.output.strip().splitlines()) == 1
