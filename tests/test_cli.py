@@ -255,7 +255,7 @@ def test_check_gains_hostile_flags(args, code, fragment):
 @pytest.mark.parametrize(
     ("text", "code", "fragment"),
     [
-        ("[gains]\nalpha = 1e300\n", 2, "up to 1e100"),
+        ("[gains]\nalpha = 1e300\n", 2, "must exceed alpha"),  # Ko1 = 40 <= alpha: Ko2 < 0
         ("[gains]\nKo1 = 1e300\n", 2, "up to 1e100"),
         ("[gains]\nKc = 1e300\n", 2, "up to 1e100"),
         ("[model]\np2 = 0.5\n", 3, "NOT APPLICABLE"),

@@ -178,6 +178,12 @@ class GainsSection(_Section):
                 f"Ko2 = alpha (Ko1 - alpha I) = {_show(ko2 if ko2.size > 1 else ko2[0])} must be "
                 "positive (the relation the observer analysis (42) relies on)"
             )
+        ko2 = self.alpha * (ko1 - self.alpha)
+        if not np.all(np.isfinite(ko2)):
+            raise ValueError(
+                f"the derived Ko2 = alpha (Ko1 - alpha I) overflows (alpha = {_show(self.alpha)}, "
+                f"Ko1 = {_show(self.Ko1)}); choose smaller gains"
+            )
         return self
 
 
