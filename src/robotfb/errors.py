@@ -13,3 +13,11 @@ class ConfigError(RobotfbError):
 
 class UnknownNameError(RobotfbError):
     """A plugin name that is not registered; the message suggests close matches."""
+
+
+def cut(text: str, limit: int = 80) -> str:
+    """``text`` cut to ``limit`` characters, saying how many more there were (a huge bad value
+    is not echoed whole into a message)."""
+    if len(text) <= limit:
+        return text
+    return f"{text[:limit]}... ({len(text) - limit} more characters)"

@@ -16,7 +16,7 @@ from typing import Annotated, Any
 
 import typer
 
-from robotfb.errors import RobotfbError
+from robotfb.errors import RobotfbError, cut
 
 app = typer.Typer(
     name="robotfb",
@@ -44,19 +44,13 @@ def _console(stderr: bool = False) -> Any:
 MAX_ERROR_LINE = 400
 
 
-def _cut_line(line: str) -> str:
-    if len(line) <= MAX_ERROR_LINE:
-        return line
-    return f"{line[:MAX_ERROR_LINE]}... ({len(line) - MAX_ERROR_LINE} more characters)"
-
-
 def print_errors(message: str) -> None:
     """Each line of ``message`` as one red ``error:`` line on stderr (long lines cut)."""
     from rich.text import Text
 
     err = _console(stderr=True)
     for line in message.splitlines() or ["error"]:
-        err.print(Text.assemble(("error:", "red"), " ", _cut_line(line)), soft_wrap=True)
+        err.print(Text.assemble(("error:", "red"), " ", cut(line, MAX_ERROR_LINE)), soft_wrap=True)
 
 
 @contextmanager
@@ -151,7 +145,7 @@ def merge_options(data: dict[str, Any], over: dict[str, Any], source: str | None
         One line naming the section or the flag.
     """
     from robotfb import registry
-    from robotfb.config import _cut, deep_merge
+    from robotfb.config import deep_merge
     from robotfb.errors import ConfigError, UnknownNameError
 
     for key, value in over.items():
@@ -159,7 +153,7 @@ def merge_options(data: dict[str, Any], over: dict[str, Any], source: str | None
             typed = [FLAGS[(key, k)] for k in value if (key, k) in FLAGS]
             flag = _PLUGIN_FLAGS.get(key) or " and ".join(typed) or "an option"
             raise ConfigError(
-                f"{source}: [{key}] must be a table (got {_cut(repr(data[key]))}); "
+                f"{source}: [{key}] must be a table (got {cut(repr(data[key]))}); "
                 f"{flag} cannot be combined with it"
             )
         if key in _PLUGIN_FLAGS:

@@ -38,6 +38,8 @@ from xml.etree import ElementTree
 
 import numpy as np
 
+from robotfb.errors import cut
+
 #: relative tolerance of the inertia checks (positive semi-definite, triangle inequality)
 INERTIA_RTOL = 1e-9
 #: absolute tolerance of the inertia checks (rounding in a file's tiny moments), kg m^2
@@ -46,13 +48,6 @@ INERTIA_ATOL = 1e-12
 MAX_URDF_BYTES = 64 * 2**20
 
 _NUMBER = re.compile(r"^[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$")
-
-
-def cut(text: str, limit: int = 60) -> str:
-    """``text`` cut to ``limit`` characters, saying how much was cut."""
-    if len(text) <= limit:
-        return text
-    return f"{text[:limit]}... ({len(text) - limit} more characters)"
 
 
 def _finite(name: str, value: Any) -> None:
