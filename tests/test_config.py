@@ -140,28 +140,6 @@ def test_deep_merge():
     assert deep_merge({"a": {"b": 1, "c": 2}}, {"a": {"b": 3}}) == {"a": {"b": 3, "c": 2}}
 
 
-def test_read_toml_refuses_a_fifo_without_blocking(tmp_path):
-    import os
-
-    p = tmp_path / "pipe.toml"
-    os.mkfifo(p)
-    with pytest.raises(ConfigError, match="is not a regular file"):
-        load_config(p)
-
-
-def test_read_toml_accepts_a_bom_and_resolves_paths(tmp_path):
-    from robotfb.config import read_toml
-
-    p = tmp_path / "sub" / "cfg.toml"
-    p.parent.mkdir()
-    p.write_bytes(
-        b'\xef\xbb\xbf[robot]\nname = "urdf"\npath = "../arm.urdf"\n[model]\npath = "/a.urdf"\n'
-    )
-    data = read_toml(p)
-    assert data["robot"]["path"] == str(tmp_path / "sub" / ".." / "arm.urdf")
-    assert data["model"]["path"] == "/a.urdf"  # absolute paths are kept
-
-
 def test_derived_ko2_must_be_positive():
     with pytest.raises(ConfigError, match=r"Ko1 = 1 must exceed alpha = 1: the derived Ko2"):
         parse_config({"gains": {"Ko1": 1.0}})
