@@ -94,6 +94,9 @@ def _prepare(case: dict, d: Path) -> dict[str, str]:
         (d / name).mkdir(parents=True)
     for name in case.get("touch", []):
         (d / name).write_text("")
+    for name, size in case.get("sparse", {}).items():  # a large file that takes no disk space
+        with open(d / name, "wb") as f:
+            f.truncate(int(size))
     fifos = [d / name for name in case.get("fifo", [])]
     for p in fifos:
         os.mkfifo(p)
