@@ -113,11 +113,8 @@ def test_mass_not_positive_definite_stops_both_engines(monkeypatch):
     out = []
     for eng in ("auto", "reference"):
         s = build(RunConfig.model_validate({"simulation": {"duration": 1.0, "engine": eng}}))
-        from unittest import mock
-
-        with mock.patch("robotfb.robots.planar2.check_planar2"):  # build_robot refuses it
-            bad = Planar2(Planar2Options.model_construct(**{**Planar2Options().model_dump(),
-                                                            "p1": 2.0}))  # fmt: skip
+        bad = Planar2(Planar2Options.model_construct(**{**Planar2Options().model_dump(),
+                                                        "p1": 2.0}))  # fmt: skip
         object.__setattr__(s, "plant", bad)
         from robotfb.sim.simulate import run
 
