@@ -106,3 +106,12 @@ def test_validate_like_the_config_file():
         assert str(exc.value).startswith(f"--vary {text}: ")
     with pytest.raises(RobotfbError, match="twice"):
         spec.validate(base, [spec.parse_vary("gains.Kc=1,2"), spec.parse_vary("gains.Kc=3")])
+
+
+def test_too_many_points_is_an_error_not_a_hang():
+    v = spec.parse_vary("gains.Kc=1:2:100000")
+    w = spec.parse_vary("gains.Ko1=1:2:1000")
+    with pytest.raises(RobotfbError, match="more than"):
+        spec.points([v, w], "grid", None, 0)
+    with pytest.raises(RobotfbError, match="more than"):
+        spec.points([v], "random", 10**9, 0)

@@ -265,8 +265,8 @@ def region(
     from robotfb.errors import ConfigError
     from robotfb.sim.build import build
 
-    if samples < 1:
-        raise RobotfbError(f"--samples must be >= 1 (got {samples})")
+    if not 1 <= samples <= 1_000_000:
+        raise RobotfbError(f"--samples must be in 1..1000000 (got {samples})")
     if not tol > 0:
         raise RobotfbError(f"--tol must be > 0 (got {tol})")
     if not 0 < tail <= 1:

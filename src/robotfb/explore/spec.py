@@ -37,6 +37,8 @@ from robotfb.errors import ConfigError, RobotfbError
 
 _KEY = re.compile(r"^([A-Za-z_][\w-]*(?:\.[A-Za-z_][\w-]*)*)(?:\[(\d+)\])?$")
 METHODS = ("grid", "random", "sobol")
+MAX_POINTS = 10_000_000
+"""Largest number of points a sweep may have (a guard against a typo such as a:b:1e9)."""
 
 
 @dataclass(frozen=True)
@@ -316,9 +318,14 @@ def points(
     if method == "grid":
         if samples is not None:
             raise RobotfbError("--samples is for --method random|sobol (the grid is a:b:n)")
+        size = math.prod(len(v.values) if v.values is not None else (v.n or 0) for v in varies)
+        if size > MAX_POINTS:
+            raise RobotfbError(f"--vary: the grid has {size:.3g} points (more than {MAX_POINTS:g})")
         return list(itertools.product(*(v.grid() for v in varies)))
     if samples is None or samples < 1:
         raise RobotfbError(f"--method {method} needs --samples N >= 1")
+    if samples > MAX_POINTS:
+        raise RobotfbError(f"--samples {samples} is more than {MAX_POINTS:g}")
     d = len(varies)
     if method == "sobol":
         from scipy.stats import qmc

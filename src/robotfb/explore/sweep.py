@@ -89,14 +89,18 @@ def plan(
     RobotfbError
         For invalid flags or values (the message names the flag).
     """
-    if seeds < 1:
-        raise RobotfbError(f"--seeds must be >= 1 (got {seeds})")
+    if not 1 <= seeds <= 100_000:
+        raise RobotfbError(f"--seeds must be in 1..100000 (got {seeds})")
     varies = [spec.parse_vary(v) for v in vary]
     if seeds > 1 and any(v.path == ("sensing", "seed") for v in varies):
         raise RobotfbError("--seeds cannot be used with --vary sensing.seed")
     base = spec.Base.of(data, source)
     spec.validate(base, varies)
     pts = spec.points(varies, method, samples, seed)
+    if len(pts) * seeds > spec.MAX_POINTS:
+        raise RobotfbError(
+            f"{len(pts)} points x --seeds {seeds} is more than {spec.MAX_POINTS:g} runs"
+        )
     base_seed = int(base.data.get("sensing", {}).get("seed", 0))
     return Plan(base, varies, pts, seeds, base_seed, method)
 
