@@ -149,14 +149,17 @@ def test_stock_urdf_arm(tmp_path):
     assert all(math.isfinite(float(x["final_abs_e"])) for x in rows)
 
 
+N_INTERRUPT = 4000  # enough runs that the sweep is still running when the signal comes
+
+
 def test_ctrl_c_keeps_finished_rows_and_resume_finishes(tmp_path):
     out = tmp_path / "s.csv"
     args = [
         "sweep",
         "--vary",
-        "gains.Kc=5:20:1500",
+        f"gains.Kc=5:20:{N_INTERRUPT}",
         "--duration",
-        "2",
+        "1",
         "--out",
         str(out),
         "--jobs",
@@ -178,13 +181,13 @@ def test_ctrl_c_keeps_finished_rows_and_resume_finishes(tmp_path):
     assert "interrupted" in err and "--resume" in err
     rows = read_csv(out)
     ids = [int(x["run"]) for x in rows]
-    assert 0 < len(ids) < 1500 and len(set(ids)) == len(ids)
+    assert 0 < len(ids) < N_INTERRUPT and len(set(ids)) == len(ids)
     assert all(x["status"] == "completed" for x in rows)
-    r = invoke(*args[:-2], "--jobs", "1", "--resume", "--json")
+    r = invoke(*args, "--resume", "--json")
     assert r.exit_code == 0, r.output
     assert json.loads(r.stdout)["skipped"] == len(ids)
     rows = read_csv(out)
-    assert sorted(int(x["run"]) for x in rows) == list(range(1500))
+    assert sorted(int(x["run"]) for x in rows) == list(range(N_INTERRUPT))
 
 
 def test_plan_values_and_configs():
