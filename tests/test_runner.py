@@ -85,3 +85,26 @@ def test_cli_cluster_address(tmp_path):
     with out.open(newline="") as fh:
         row = next(x for x in csv.DictReader(fh) if x["gains.Kc"] == "5")
     assert float(row["final_abs_e"]) == local[0]["final_abs_e"]
+
+
+def test_a_failing_task_is_one_error_and_earlier_rows_stay(tmp_path):
+    from concurrent.futures import Future
+
+    from robotfb.errors import RobotfbError
+
+    class Flaky(runner._Inline):
+        calls = 0
+
+        def submit(self, items, transient):
+            Flaky.calls += 1
+            if Flaky.calls == 1:
+                return super().submit(items, transient)
+            fut = Future()
+            fut.set_exception(OSError("worker lost"))
+            return fut
+
+    got = []
+    items = [(i, {"simulation": {"duration": 0.2}}) for i in range(6)]
+    with pytest.raises(RobotfbError, match="worker lost"):
+        runner.execute(iter(items), Flaky(1), got.extend, fixed_size=2)
+    assert [r["run"] for r in got] == [0, 1]

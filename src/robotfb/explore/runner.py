@@ -303,7 +303,13 @@ def execute(
                 break
             for fut in be.wait(list(inflight), timeout=0.1):
                 n = inflight.pop(fut)
-                rows, seconds = be.result(fut)
+                try:
+                    rows, seconds = be.result(fut)
+                except Exception as exc:  # a worker that died, lacks robotfb, ...
+                    raise RobotfbError(
+                        f"a task of {n} runs failed on its worker: {type(exc).__name__}: {exc}"
+                        " (the rows written so far are kept; --resume continues)"
+                    ) from exc
                 per_run = seconds / max(n, 1)
                 on_rows(rows)
                 if stop():
