@@ -108,22 +108,27 @@ def main() -> None:
         tmp = Path(d)
         from distributed import Client, LocalCluster
 
-        t0 = time.perf_counter()
-        lc = LocalCluster(n_workers=cores, threads_per_worker=1, dashboard_address=None)
-        client = Client(lc)
-        start = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        timed_sweep(2 * cores, tmp, cluster=client)  # loads numba's cache on every worker
-        warm = time.perf_counter() - t0
-        # interleaved repeats, best of each (noise on a shared machine only adds time)
+        # interleaved repeats, best of each (noise on a shared machine only adds time); the
+        # cluster is started after the local runs of a repeat and closed before the next, so
+        # that the local pool never forks a process that holds a Dask client's threads
         res: dict[str, list[tuple[float, float, float]]] = {"proc": [], "thread": [], "dask": []}
+        starts, warms = [], []
         for _ in range(REPEAT):
-            for key, kw in (("proc", {"jobs": cores}), ("thread", {"jobs": 1}),
-                            ("dask", {"cluster": client})):  # fmt: skip
+            for key, kw in (("proc", {"jobs": cores}), ("thread", {"jobs": 1})):
                 total, rest = timed_sweep(1000, tmp, **kw)
                 res[key].append((total, rest, CPU[-1]))
-        client.close()
-        lc.close()
+            t0 = time.perf_counter()
+            with (
+                LocalCluster(n_workers=cores, threads_per_worker=1, dashboard_address=None) as lc,
+                Client(lc) as client,
+            ):
+                starts.append(time.perf_counter() - t0)
+                t0 = time.perf_counter()
+                timed_sweep(2 * cores, tmp, cluster=client)  # loads numba's cache on the workers
+                warms.append(time.perf_counter() - t0)
+                total, rest = timed_sweep(1000, tmp, cluster=client)
+                res["dask"].append((total, rest, CPU[-1]))
+        start, warm = min(starts), min(warms)
         for key, label in (("proc", f"{cores} worker processes"), ("thread", "this process")):
             total, rest, c = min(res[key])
             add(f"1000 runs, {label}", f"{total:.2f} s ({total / ideal:.2f}x ideal)",
