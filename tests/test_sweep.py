@@ -223,3 +223,16 @@ def test_out_must_be_a_writable_file(tmp_path):
     (tmp_path / "d.csv").mkdir()
     r = invoke("sweep", "--vary", "gains.Kc=1,2", "--out", str(tmp_path / "d.csv"), "--resume")
     assert r.exit_code == 2 and "is a directory" in r.output
+
+
+def test_csv_store_round_trips_quoted_fields(tmp_path):
+    from robotfb.explore.store import Store
+
+    cols = ["run", "status", "message", "x"]
+    st = Store(tmp_path / "q.csv", cols)
+    st.open([])
+    st.write([{"run": 0, "status": "refused", "message": 'a\n"b", c', "x": 0.1 + 0.2}])
+    st.close()
+    (row,) = Store(tmp_path / "q.csv", cols).read()
+    assert row == {"run": 0, "status": "refused", "message": 'a\n"b", c', "x": 0.1 + 0.2}
+    assert runner.refused_row(3, "line one\n  line two\n", [])["message"] == "line one; line two"

@@ -59,7 +59,8 @@ def _row(run_id: int, res: Any, transient: float, names: Sequence[str]) -> Row:
 
 def refused_row(run_id: int, message: str, names: Sequence[str]) -> Row:
     """The row of a run whose configuration was refused."""
-    row: Row = {"run": run_id, "status": "refused", "stop_time": None, "message": message}
+    one_line = "; ".join(x.strip() for x in message.splitlines() if x.strip())
+    row: Row = {"run": run_id, "status": "refused", "stop_time": None, "message": one_line}
     row.update({k: math.nan for k in names})
     return row
 

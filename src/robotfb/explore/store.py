@@ -11,6 +11,7 @@
 from __future__ import annotations
 
 import csv
+import io
 import math
 import os
 import time
@@ -97,7 +98,7 @@ class Store:
             if text and not text.endswith("\n"):  # a line cut short by a hard kill
                 text = text[: text.rfind("\n") + 1]
                 self.path.write_text(text, encoding="utf-8")
-            lines = list(csv.reader(text.splitlines()))
+            lines = list(csv.reader(io.StringIO(text, newline="")))
             if not lines:
                 return []
             names, body = lines[0], lines[1:]
