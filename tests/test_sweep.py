@@ -109,7 +109,7 @@ def test_resume_skips_rows_and_checks_they_belong(tmp_path):
     # another sweep's file is refused
     r = invoke("sweep", "--vary", "gains.Kc=5:30:4", "--duration", "0.5", "--seeds", "2",
                "--out", str(out), "--resume")  # fmt: skip
-    assert r.exit_code == 2 and "another sweep" in r.output
+    assert r.exit_code == 2 and "use another --out file" in r.output
 
 
 def test_parquet_rows_equal_csv_rows(tmp_path):
@@ -193,7 +193,8 @@ def test_ctrl_c_keeps_finished_rows_and_resume_finishes(tmp_path):
 def test_plan_values_and_configs():
     p = sweep.plan({}, ["gains.Kc=1,2"], seeds=3)
     assert p.total == 6
-    assert p.values(4) == {"gains.Kc": 2, "sensing.seed": 1}
+    assert p.values(4) == {"sweep": p.fingerprint, "gains.Kc": 2, "sensing.seed": 1}
+    assert p.fingerprint != sweep.plan({}, ["gains.Kc=1,2"], seeds=2).fingerprint
     assert p.config(4)["sensing"]["seed"] == 1 and p.config(4)["gains"]["Kc"] == 2
     assert runner.task_size(1000, 2) == 250 and runner.task_size(100, 2) == 50
     assert runner.task_size(5000, 4) == 250 and runner.task_size(3, 8) == 1
@@ -236,3 +237,13 @@ def test_csv_store_round_trips_quoted_fields(tmp_path):
     (row,) = Store(tmp_path / "q.csv", cols).read()
     assert row == {"run": 0, "status": "refused", "message": 'a\n"b", c', "x": 0.1 + 0.2}
     assert runner.refused_row(3, "line one\n  line two\n", [])["message"] == "line one; line two"
+
+
+def test_resume_refuses_rows_of_another_base(tmp_path):
+    out = tmp_path / "s.csv"
+    args = ["sweep", "--vary", "gains.Kc=5,10", "--jobs", "1", "--out", str(out)]
+    assert invoke(*args, "--duration", "0.3").exit_code == 0
+    r = invoke(*args, "--duration", "0.4", "--resume")
+    assert r.exit_code == 2 and "another base configuration" in r.output
+    r = invoke(*args, "--duration", "0.3", "--resume", "--json")
+    assert r.exit_code == 0 and json.loads(r.stdout)["skipped"] == 2

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -43,12 +44,28 @@ class Plan:
     def columns(self) -> list[str]:
         """The output file's columns."""
         keys = [v.key for v in self.varies]
-        return ["run", *keys, "sensing.seed", "status", "stop_time", "message", *self.metrics]
+        cols = ["run", "sweep", *keys, "sensing.seed", "status", "stop_time", "message"]
+        return cols + self.metrics
+
+    @cached_property
+    def fingerprint(self) -> str:
+        """A short hash of the base configuration and the flags that make the points: rows
+        of another base (another --duration, file, robot...) are refused by --resume."""
+        import hashlib
+        import json
+
+        text = json.dumps(
+            [self.base.data, [v.text for v in self.varies], self.method, self.seeds,
+             self.base_seed, [list(map(str, p)) for p in self.points[:1]], len(self.points)],
+            sort_keys=True, default=str,
+        )  # fmt: skip
+        return "s-" + hashlib.sha256(text.encode()).hexdigest()[:12]
 
     def values(self, run_id: int) -> dict[str, Any]:
         """The varied values and the seed of a run."""
         point = self.points[run_id // self.seeds]
-        out = {v.key: x for v, x in zip(self.varies, point, strict=True)}
+        out = {"sweep": self.fingerprint}
+        out.update({v.key: x for v, x in zip(self.varies, point, strict=True)})
         out["sensing.seed"] = self.base_seed + run_id % self.seeds
         return out
 
@@ -116,6 +133,12 @@ def _check_rows(p: Plan, rows: list[dict[str, Any]], out: Path) -> None:
         rid = r.get("run")
         if not isinstance(rid, int) or not 0 <= rid < p.total:
             raise RobotfbError(f"--out {out}: run {rid!r} is not a run of this sweep")
+        if r.get("sweep") != p.fingerprint:
+            raise RobotfbError(
+                f"--out {out}: its rows come from a sweep with another base configuration or "
+                "other flags (--config, --robot, --duration, --method, --samples, --seed, "
+                "--seeds, --vary); use another --out file"
+            )
         for k, v in p.values(rid).items():
             if not _same(r.get(k), v):
                 raise RobotfbError(
