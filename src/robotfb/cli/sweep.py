@@ -166,6 +166,10 @@ def sweep(
             raise RobotfbError(f"--plot {plot}: the file must end in .png")
         if jobs is not None and jobs < 1:
             raise RobotfbError(f"--jobs must be >= 1 (got {jobs})")
+        if top < 1:
+            raise RobotfbError(f"--top must be >= 1 (got {top})")
+        if not transient > 0:
+            raise RobotfbError(f"--transient must be > 0 s (got {transient:g})")
         names = runner.metric_names()
         if metric not in names:
             raise RobotfbError(f"--metric {metric!r} is not a metric; one of: {', '.join(names)}")

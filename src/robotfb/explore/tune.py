@@ -156,6 +156,8 @@ def tune(
 
     if trials < 1:
         raise RobotfbError(f"--trials must be >= 1 (got {trials})")
+    if not transient > 0:
+        raise RobotfbError(f"--transient must be > 0 s (got {transient:g})")
     if not 1 <= len(objectives) <= 2:
         raise RobotfbError("--objective: give one or two objectives")
     metrics = [objective_metric(o) for o in objectives]
