@@ -180,3 +180,52 @@ def test_common_period():
     assert C.common_period((0.1, 0.2)) == pytest.approx(2 * math.pi / 0.1)
     assert C.common_period((0.3, 0.2)) == pytest.approx(2 * math.pi / 0.1)
     assert C.common_period((1.0, math.sqrt(2))) is None
+
+
+def test_rotated_frame_equals_the_loop(p):
+    """The loop at (t, q1, q2) equals the loop at (0, q2) with xd rotated: psi = angle(xd) - q1."""
+    rng = np.random.default_rng(5)
+    t = rng.uniform(0, 60, 20)
+    q1, q2 = rng.uniform(-3, 3, 20), rng.uniform(0.3, 2.9, 20)
+    a = P.loop_at(p, t, P.trig_q(q1, q2))
+    x = P.xd_derivs(p, t, 0)[0]
+    psi = np.arctan2(x[1], x[0]) - q1
+    b = P.loop_at(p, t, P.trig_q2(q2), P.xd_rotated(p, t, psi, 2))
+    for name in ("B", "N0", "Lr", "Lqt", "Ls"):
+        np.testing.assert_allclose(np.array(getattr(b, name)), np.array(getattr(a, name)), 1e-10)
+    np.testing.assert_allclose(np.hypot(*b.e), np.hypot(*a.e), rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(C.to_q1(p, t, psi), q1)
+
+
+@pytest.mark.parametrize("on_path", [True, False])
+def test_rho_o_box_bound_contains_sampled_ratios(p, on_path):
+    """A box of (t, psi, q2) on the desired path (mean-value form) or off it (c0/|e|): the
+    bound exceeds |Nb|/||z|| at random states of the box (random r, qt, s in the ball)."""
+    period = C.common_period(p.omega)
+    floor, R = 0.2, 1.5
+    reg = C.Region(p, period, floor, (R * R, R * R), C.q2_domain(p, floor), C.kappa_bound())
+    t0 = 12.0
+    x = P.xd_derivs(p, np.array([t0]), 0)[0]
+    trp = P.trig_path(p, x)
+    psid = float(np.arctan2(x[1], x[0])[0] - np.arctan2(trp.s1, trp.c1)[0])
+    q2d = float(np.arctan2(trp.s2, trp.c2)[0])
+    c = np.array([t0, psid, q2d]) + (0.0 if on_path else np.array([0.0, 0.2, -0.15]))
+    w = np.array([0.2, 0.01, 0.01])
+    ub = C.rho_o_objective(reg)((c - w)[None], (c + w)[None])[0][0]
+    assert np.isfinite(ub)
+    rng = np.random.default_rng(6)
+    m = 4000
+    pts = c - w + rng.uniform(size=(m, 3)) * 2 * w
+    tr = P.trig_q2(pts[:, 2])
+    lp = P.loop_at(p, pts[:, 0], tr, P.xd_rotated(p, pts[:, 0], pts[:, 1], 2))
+    pa = P.path_at(p, P.xd_derivs(p, pts[:, 0], 3))
+    c0 = P.vsub(lp.N0, pa.qd2)
+    e2 = lp.e[0] ** 2 + lp.e[1] ** 2
+    v = rng.normal(size=(m, 6))
+    v *= (
+        np.sqrt(np.maximum(R * R - e2, 0)) * rng.uniform(size=m) ** 3 / np.linalg.norm(v, axis=1)
+    )[:, None]
+    nb = C._nb_float(p, lp, tr, c0, v)
+    ratio = np.linalg.norm(nb, axis=1) / np.sqrt(e2 + (v**2).sum(1))
+    assert ratio.max() <= ub
+    assert ratio.max() > 0.3 * ub  # the bound is not vacuous

@@ -224,12 +224,12 @@ def test_check_gains_json(tmp_path):
 
 def test_check_gains_suggest_then_pass_exit_0(tmp_path):
     cfg = _cfg(tmp_path, '[initial]\nobserver_init = "at-rest"\n')
-    r = invoke("check-gains", str(cfg), "--effort", "0.03", "--suggest", "--json")
+    r = invoke("check-gains", str(cfg), "--effort", "0.1", "--suggest", "--json")
     data = json.loads(r.stdout)
     sug = data["suggestion"]
     assert sug["found"] is True and sug["check"]["verdict"] == "pass"
     good = _cfg(tmp_path, '[initial]\nobserver_init = "at-rest"\n' + sug["toml"] + "\n")
-    r2 = invoke("check-gains", str(good), "--effort", "0.03")
+    r2 = invoke("check-gains", str(good), "--effort", "0.1")
     assert r2.exit_code == 0, r2.stdout
     assert "verdict: PASS" in r2.stdout
 

@@ -237,19 +237,19 @@ def test_suggest_prints_gains_that_pass():
     import tomllib
 
     s = build(RunConfig.model_validate({"initial": {"observer_init": "at-rest"}}))
-    sug = suggest_gains(s, effort=0.03)
+    sug = suggest_gains(s, effort=0.1)
     assert sug.found and sug.check.verdict == "pass"
     data = tomllib.loads(sug.toml())
     s2 = build(
         RunConfig.model_validate({"gains": data["gains"], "initial": {"observer_init": "at-rest"}})
     )
-    again = check_gains(s2, effort=0.03, sensitivity=False)
+    again = check_gains(s2, effort=0.1, sensitivity=False)
     assert again.verdict == "pass" and again.exit_code == 0
     assert again.bounds["rho_o"].hi < math.inf
 
 
 def test_suggest_default_init_reports_growing_region(setup):
-    sug = suggest_gains(setup, effort=0.02, max_iter=3)
+    sug = suggest_gains(setup, effort=0.1, max_iter=2)
     assert not sug.found
     assert "region grows with the gains" in sug.note
 

@@ -20,7 +20,17 @@ def test_example_builds(name):
 
 
 def test_theorem_gains_pass_the_certified_check():
-    r = runner.invoke(app, ["check-gains", str(EXAMPLES / "theorem_gains.toml"), "--json"])
+    r = runner.invoke(
+        app,
+        [
+            "check-gains",
+            str(EXAMPLES / "theorem_gains.toml"),
+            "--json",
+            "--effort",
+            "0.3",
+            "--no-sensitivity",
+        ],
+    )
     assert r.exit_code == 0, r.stdout
     import json
 

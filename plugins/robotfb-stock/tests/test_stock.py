@@ -90,9 +90,10 @@ def test_check_gains_runs_on_a_urdf_arm():
     from robotfb.sim.build import build
 
     s = build(load_config(overrides={"robot": {"name": "ur5"}, "simulation": {"duration": 5.0}}))
-    c = check_gains(s, samples=50, local_starts=1, local_evals=50, grid_step=0.05)
-    assert len(c.zeta_N1) == 6 and all(np.isfinite(c.zeta_N1))
-    assert np.isfinite(c.bounds.rho_o) and c.bounds.valid_samples > 0
+    c = check_gains(s, samples=50)
+    assert c.method == "sampled" and c.verdict != "pass"  # sampled bounds: never a PASS
+    assert np.isfinite(c.bounds["zeta_N1"].lo) and c.bounds["zeta_N1"].hi == np.inf
+    assert np.isfinite(c.bounds["rho_o"].lo) and c.region["valid_samples"] > 0
 
 
 @pytest.mark.parametrize("name", STOCK)

@@ -44,6 +44,9 @@ from robotfb.robots.base import Array
 
 Progress = Callable[[int, int], None]
 
+#: weight of q2 against psi (rad) and omega_max t when choosing the side to bisect
+SPLIT_Q2 = 30.0
+
 
 def common_period(omega: tuple[float, ...], max_den: int = 64) -> float | None:
     """Common period ``2 pi / w`` of sinusoids with angular frequencies ``omega`` (or None)."""
@@ -143,6 +146,7 @@ def q2_domain(p: P.Plant2, floor: float, boxes: int = 8192) -> tuple[float, floa
 
 
 def _boxes(reg: Region, nt: int, n1: int, n2: int) -> tuple[Array, Array]:
+    """Initial boxes of ``(t, psi, q2)``, ``psi = angle(xd(t)) - q1`` over one turn."""
     pi = math.pi * (1 + 1e-12)
     t = np.linspace(0.0, np.nextafter(reg.period, math.inf), nt + 1)
     q1 = np.linspace(-pi, pi, n1 + 1)
@@ -152,6 +156,12 @@ def _boxes(reg: Region, nt: int, n1: int, n2: int) -> tuple[Array, Array]:
     lo = np.stack([t[g[:, 0]], q1[g[:, 1]], q2[g[:, 2]]], 1)
     hi = np.stack([t[g[:, 0] + 1], q1[g[:, 1] + 1], q2[g[:, 2] + 1]], 1)
     return lo, hi
+
+
+def to_q1(p: P.Plant2, t: Array, psi: Array) -> Array:
+    """``q1 = angle(xd(t)) - psi``."""
+    x = P.xd_derivs(p, np.asarray(t, float), 0)[0]
+    return np.arctan2(x[1], x[0]) - psi
 
 
 def _centre_ok(reg: Region, trc: P.Trig, e2c: Array) -> Array:
@@ -167,29 +177,23 @@ def _outside(reg: Region, tr: P.Trig, e2: Interval) -> Array:
     return (e2.lo > reg.R2[1]) | (P.sigma_min_J(reg.p, tr.c2).hi < reg.floor)
 
 
-def _outside_box(reg: Region, lo: Array, hi: Array) -> Array:
-    T, Q1, Q2 = (Interval(lo[:, k], hi[:, k]) for k in range(3))
-    tr = P.trig_q(Q1, Q2)
-    e = P.vsub(P.xd_derivs(reg.p, T, 0)[0], P.fk(reg.p, tr))
-    return _outside(reg, tr, sqr(e[0]) + sqr(e[1]))
+def _split(lo: Array, hi: Array) -> tuple[Interval, Interval, Interval]:
+    return tuple(Interval(lo[:, k], hi[:, k]) for k in range(3))  # type: ignore[return-value]
 
 
 def rho_c_objective(reg: Region) -> Callable[[Array, Array], tuple[Array, Array, Array]]:
-    """Objective of the rho_c branch-and-bound over (t, q1, q2) boxes."""
+    """Objective of the rho_c branch-and-bound over ``(t, psi, q2)`` boxes."""
     p = reg.p
     sa = sqrt(Interval(1.0) + p.alpha * p.alpha)
-
     R2 = Interval(reg.R2[1])
 
-    def f(t: object, q1: object, q2: object) -> object:
-        lp = P.loop_at(p, t, P.trig_q(q1, q2))
-        e2 = sqr(lp.e[0]) + sqr(lp.e[1])
-        return sa * norm_2xk((list(lp.B[0]), list(lp.B[1]))) * sqrt(1.0 - e2 / R2)
-
     def fn(lo: Array, hi: Array) -> tuple[Array, Array, Array]:
-        T, Q1, Q2 = (Interval(lo[:, k], hi[:, k]) for k in range(3))
-        ub = f(T, Q1, Q2).hi
-        ub = np.where(_outside_box(reg, lo, hi), -math.inf, ub)
+        T, PSI, Q2 = _split(lo, hi)
+        tr = P.trig_q2(Q2)
+        lp = P.loop_at(p, T, tr, P.xd_rotated(p, T, PSI, 2))
+        e2 = sqr(lp.e[0]) + sqr(lp.e[1])
+        ub = (sa * norm_2xk((list(lp.B[0]), list(lp.B[1]))) * sqrt(1.0 - e2 / R2)).hi
+        ub = np.where(_outside(reg, tr, e2), -math.inf, ub)
         val, wit = _rho_c_centres(reg, 0.5 * (lo + hi))
         return ub, val, wit
 
@@ -198,8 +202,8 @@ def rho_c_objective(reg: Region) -> Callable[[Array, Array], tuple[Array, Array,
 
 def _rho_c_centres(reg: Region, c: Array) -> tuple[Array, Array]:
     p = reg.p
-    trc = P.trig_q(c[:, 1], c[:, 2])
-    lc = P.loop_at(p, c[:, 0], trc)
+    trc = P.trig_q2(c[:, 2])
+    lc = P.loop_at(p, c[:, 0], trc, P.xd_rotated(p, c[:, 0], c[:, 1], 2))
     Bc = np.stack([np.stack(lc.B[0], -1), np.stack(lc.B[1], -1)], 1)
     e2c = lc.e[0] ** 2 + lc.e[1] ** 2
     val = math.sqrt(1 + p.alpha**2) * np.linalg.norm(Bc, 2, axis=(1, 2))
@@ -232,59 +236,58 @@ def _rows(lp: P.Loop, i: int) -> list:
 
 
 def rho_o_objective(reg: Region) -> Callable[[Array, Array], tuple[Array, Array, Array]]:
-    """Objective of the rho_o branch-and-bound; witnesses are ``(t, q1, q2, r, qt, s)``."""
+    """Objective of the rho_o branch-and-bound; witnesses are ``(t, psi, q2, r, qt, s)``."""
     p = reg.p
     quad_k = Interval(p.p1) * Interval(reg.kappa)
     R2 = Interval(reg.R2[1])
 
-    def f(t: object, q1: object, q2: object) -> object:
-        tr = P.trig_q(q1, q2)
-        xd = P.xd_derivs(p, t, 3)
-        lp = P.loop_at(p, t, tr, xd)
-        c0 = P.vsub(lp.N0, P.path_at(p, xd).qd2)
-        e2 = sqr(lp.e[0]) + sqr(lp.e[1])
-        en = sqrt(e2)
-        lin = norm_2xk(([c0[0] / en, *_rows(lp, 0)], [c0[1] / en, *_rows(lp, 1)]))
-        lam = P.mass_eig_min(p, tr.c2)
-        return lin + quad_k * (p.branch * tr.s2) / lam * sqrt(R2 - e2)
-
     def fn(lo: Array, hi: Array) -> tuple[Array, Array, Array]:
-        T, Q1, Q2 = (Interval(lo[:, k], hi[:, k]) for k in range(3))
-        tr = P.trig_q(Q1, Q2)
-        xd = P.xd_derivs(p, T, 3)
-        lp = P.loop_at(p, T, tr, xd)
-        pa = P.path_at(p, xd)
+        T, PSI, Q2 = _split(lo, hi)
+        tr = P.trig_q2(Q2)
+        xr = P.xd_rotated(p, T, PSI, 2)
+        lp = P.loop_at(p, T, tr, xr)
+        pa = P.path_at(p, P.xd_derivs(p, T, 3))
         c0 = P.vsub(lp.N0, pa.qd2)
         e2 = sqr(lp.e[0]) + sqr(lp.e[1])
-        en = sqrt(e2)
         r0, r1 = _rows(lp, 0), _rows(lp, 1)
+        en = sqrt(e2)
         naive = norm_2xk_upper(([c0[0] / en, *r0], [c0[1] / en, *r1]))
-        # mean-value form on the hull of the box and of qd(T)
+        # mean-value form in (psi, q2) on the hull H of the box and of the path's (psi, q2)
+        # over T: g(psi, q2) - g(path) = G (d psi, d q2), e = Je (d psi, d q2) with G, Je
+        # enclosed over H, so c0 = (G Je^{-1} + K) e
         tc = T.mid
         xc = P.xd_derivs(p, tc, 0)[0]
         trp = P.trig_path(p, xc)
-        qd2c = np.arctan2(trp.s2, trp.c2)
-        qd1c = np.arctan2(trp.s1, trp.c1)
-        qd1c = qd1c + 2 * math.pi * np.round((Q1.mid - qd1c) / (2 * math.pi))
+        psid = np.arctan2(xc[1], xc[0]) - np.arctan2(trp.s1, trp.c1)  # angle(xd) - qd1
+        psid = psid + 2 * math.pi * np.round((PSI.mid - psid) / (2 * math.pi))
+        q2d = np.arctan2(trp.s2, trp.c2)
+        x0, x1 = P.xd_derivs(p, T, 1)
+        theta_dot = (x0[0] * x1[1] - x0[1] * x1[0]) / (sqr(x0[0]) + sqr(x0[1]))
         halfw = 0.5 * T.width
-        rad1 = halfw * pa.qd1[0].mag() * (1 + 1e-12) + 1e-9
+        radp = halfw * (theta_dot - pa.qd1[0]).mag() * (1 + 1e-12) + 1e-9
         rad2 = halfw * pa.qd1[1].mag() * (1 + 1e-12) + 1e-9
-        H1 = Interval(np.minimum(Q1.lo, qd1c - rad1), np.maximum(Q1.hi, qd1c + rad1))
-        H2 = Interval(np.minimum(Q2.lo, qd2c - rad2), np.maximum(Q2.hi, qd2c + rad2))
-        gd = P.g_term(p, T, P.trig_q(Dual.variable(H1, 0, 2), Dual.variable(H2, 1, 2)), xd)
+        Hp = Interval(np.minimum(PSI.lo, psid - radp), np.maximum(PSI.hi, psid + radp))
+        H2 = Interval(np.minimum(Q2.lo, q2d - rad2), np.maximum(Q2.hi, q2d + rad2))
+        dp, d2 = Dual.variable(Hp, 0, 2), Dual.variable(H2, 1, 2)
+        gd = P.g_term(p, T, P.trig_q2(d2), P.xd_rotated(p, T, dp, 2))
         G = ((gd[0].grad[0], gd[0].grad[1]), (gd[1].grad[0], gd[1].grad[1]))
-        C = P.madd(P.mscale(-1.0, P.mm(G, P.jinv(p, P.trig_q(H1, H2)))), P.k_matrix(p, tr))
+        nx = sqrt(sqr(x0[0]) + sqr(x0[1]))
+        cp, sp, c2, s2 = P.cos(Hp), P.sin(Hp), P.cos(H2), P.sin(H2)
+        # e = (|xd| cos psi, |xd| sin psi) - f(0, q2): its Jacobian Je in (psi, q2) over H;
+        # the mean of Je on the segment has each entry in that entry's range, so its inverse
+        # is enclosed by the 2 x 2 inverse formula on the entry intervals
+        E = ((-(nx * sp), p.l2 * s2), (nx * cp, -(p.l2 * c2)))
+        det = E[0][0] * E[1][1] - E[0][1] * E[1][0]
+        Je_inv = ((E[1][1] / det, -E[0][1] / det), (-E[1][0] / det, E[0][0] / det))
+        C = P.madd(P.mm(G, Je_inv), P.k_matrix(p, tr))
         mvf = norm_2xk_upper(([C[0][0], C[0][1], *r0], [C[1][0], C[1][1], *r1]))
-        lin = np.minimum(naive, mvf)
         lam = P.mass_eig_min(p, tr.c2)
         lam = Interval(np.where(lam.lo > 0, lam.lo, 0.0))
-        rest = sqrt(Interval(reg.R2[1]) - Interval(e2.lo))
-        quad = quad_k * Interval(tr.s2.mag()) / lam * rest
-        ub = np.minimum((Interval(lin) + quad).hi, f(T, Q1, Q2).hi)
+        rest = sqrt(R2 - Interval(e2.lo))
+        quad = quad_k * Interval((p.branch * tr.s2).hi) / lam * rest
+        ub = (Interval(np.minimum(naive, mvf)) + quad).hi
         ub = np.where(_outside(reg, tr, e2), -math.inf, ub)
-        # values at the centres: the linear part's best direction, then scaled out
-        c = 0.5 * (lo + hi)
-        val, wit = _rho_o_centres(reg, c)
+        val, wit = _rho_o_centres(reg, 0.5 * (lo + hi))
         return ub, val, wit
 
     return fn
@@ -299,10 +302,9 @@ def _nb_float(p: P.Plant2, lp: P.Loop, tr: P.Trig, c0: tuple, v: Array) -> Array
 
 def _rho_o_centres(reg: Region, c: Array) -> tuple[Array, Array]:
     p = reg.p
-    trc = P.trig_q(c[:, 1], c[:, 2])
-    xd = P.xd_derivs(p, c[:, 0], 3)
-    lc = P.loop_at(p, c[:, 0], trc, xd)
-    pc = P.path_at(p, xd)
+    trc = P.trig_q2(c[:, 2])
+    lc = P.loop_at(p, c[:, 0], trc, P.xd_rotated(p, c[:, 0], c[:, 1], 2))
+    pc = P.path_at(p, P.xd_derivs(p, c[:, 0], 3))
     c0 = P.vsub(lc.N0, pc.qd2)
     e2 = lc.e[0] ** 2 + lc.e[1] ** 2
     en = np.sqrt(e2)
@@ -337,7 +339,8 @@ def _rho_o_centres(reg: Region, c: Array) -> tuple[Array, Array]:
 def witness_rho_c(reg: Region, w: Array) -> tuple[float, dict[str, list[float]]]:
     """Certified lower bound of rho_c from the state built at ``w = (t, q1, q2)``."""
     p, a = reg.p, reg.p.alpha
-    t, q1, q2 = (float(x) for x in w)
+    t, psi, q2 = (float(x) for x in w)
+    q1 = float(to_q1(p, np.array(t), psi))
     lc = P.loop_at(p, np.array([t]), P.trig_q(np.array([q1]), np.array([q2])))
     Bc = np.array([[lc.B[0][0][0], lc.B[0][1][0]], [lc.B[1][0][0], lc.B[1][1][0]]])
     u = np.linalg.svd(Bc)[2][0]
@@ -352,7 +355,7 @@ def witness_rho_o(reg: Region, w: Array) -> tuple[float, dict[str, list[float]]]
     """Certified lower bound of rho_o at ``w = (t, q1, q2, r, qt, s)``."""
     state = {
         "t": [float(w[0])],
-        "q": [float(w[1]), float(w[2])],
+        "q": [float(to_q1(reg.p, np.array(w[0]), w[1])), float(w[2])],
         "r": [float(x) for x in w[3:5]],
         "qt": [float(x) for x in w[5:7]],
         "s": [float(x) for x in w[7:9]],
@@ -399,7 +402,7 @@ def bracket_rho(
 ) -> tuple[BBResult, float, dict[str, list[float]] | None]:
     """Branch-and-bound of rho_c (``which = "c"``) or rho_o (``"o"``) and the certified witness."""
     lo, hi = _boxes(reg, 24, 12, 4)
-    scale = np.array([max(abs(w) for w in reg.p.omega), 1.0, 1.0])
+    scale = np.array([max(abs(w) for w in reg.p.omega), 1.0, SPLIT_Q2])
     fn = rho_c_objective(reg) if which == "c" else rho_o_objective(reg)
     res = branch_and_bound(
         fn, lo, hi, scale, tol=tol, max_boxes=max_boxes, min_width=1e-6, progress=progress

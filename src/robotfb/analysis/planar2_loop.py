@@ -122,6 +122,34 @@ def trig_q(q1: Scalar, q2: Scalar) -> Trig:
     return Trig(cos(q1), sin(q1), cos(q2), sin(q2), cos(q1 + q2), sin(q1 + q2))
 
 
+def trig_q2(q2: Scalar) -> Trig:
+    """Trig values at ``(0, q2)``: the arm in the frame of its first link."""
+    c2, s2 = cos(q2), sin(q2)
+    return Trig(1.0 + 0.0 * c2, 0.0 * c2, c2, s2, c2, s2)
+
+
+def xd_rotated(p: Plant2, t: Scalar, psi: Scalar, order: int) -> list[Vec]:
+    """``xd, ..., xd^(order)`` in the frame of link 1 when ``q1 = angle(xd(t)) - psi``.
+
+    Every term of the loop is invariant under a rotation of the plane, so the loop at
+    ``(t, q1, q2)`` equals the loop at ``(0, q2)`` with the task vectors rotated by ``-q1``,
+    i.e. by ``psi`` after being expressed in the frame of ``xd(t)`` itself (components along
+    ``xd / |xd|`` and across it). Boxes in ``(t, psi, q2)`` avoid the cancellation between the
+    rotation by ``q1`` in ``J`` and its inverse in ``J^{-1}``.
+    """
+    xs = xd_derivs(p, t, order)
+    x0 = xs[0]
+    n = sqrt(sqr(x0[0]) + sqr(x0[1]))
+    ux, uy = x0[0] / n, x0[1] / n
+    cp, sp = cos(psi), sin(psi)
+    out: list[Vec] = [(n * cp, n * sp)]
+    for v in xs[1:]:
+        a = v[0] * ux + v[1] * uy
+        b = ux * v[1] - uy * v[0]
+        out.append((cp * a - sp * b, sp * a + cp * b))
+    return out
+
+
 def trig_path(p: Plant2, x: Vec) -> Trig:
     """Trig values of the inverse kinematics of task point ``x`` on ``p.branch`` (closed form)."""
     l1, l2 = p.l1, p.l2

@@ -129,6 +129,13 @@ def _for_alpha(
     check: GainCheck | None = None
     for it in range(1, max_iter + 1):
         st = with_gains(setup, cur)
+        if check is not None and radius is None:
+            # the region of the new gains, before any bracketing: stop if it keeps growing
+            lam = check.bounds["lambda_min(M)"].hi
+            r_new = _radius_estimate(st, lam)
+            if r_new > 1.5 * radii[0]:
+                radii.append(r_new)
+                break
         check = check_gains(
             st,
             radius=radius,
@@ -173,6 +180,22 @@ def _for_alpha(
         else ""
     )
     return Suggestion(cur, check, max_iter, margin, False, note)
+
+
+def _radius_estimate(setup: Setup, lam_min: float) -> float:
+    """``R = sqrt(V(0) / lambda_1)`` of (53)-(54) in floats (for the growth test only)."""
+    g = setup.gains
+    z0, _ = initial_z(setup)
+    n = setup.n
+    m = z0.size - 3 * n
+    e0, r0, qt0, s0 = z0[:m], z0[m : m + n], z0[m + n : m + 2 * n], z0[m + 2 * n :]
+    xd = setup.trajectory.derivatives(0.0, 3)
+    from robotfb.analysis.desired import joint_derivatives
+
+    nd0 = joint_derivatives(setup.model, setup.q0, xd[1], xd[2], xd[3])[1]
+    v0 = 0.5 * (e0 @ e0 + r0 @ setup.model.mass(setup.q0) @ r0 + qt0 @ qt0 + s0 @ s0)
+    v0 += float(np.sum(g.Ko3 * np.abs(qt0)) - qt0 @ nd0)
+    return math.sqrt(max(v0, 0.0) / (0.5 * min(1.0, lam_min)))
 
 
 def _round(g: dict[str, Any]) -> dict[str, Any]:

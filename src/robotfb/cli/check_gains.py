@@ -37,6 +37,12 @@ def check_gains_cmd(
             help="Assumption 1's floor on sigma_min(J), m/rad (default: min at q(0), on the path).",
         ),
     ] = None,
+    sensitivity: Annotated[
+        bool,
+        typer.Option(
+            "--sensitivity/--no-sensitivity", help="Bracket rho_c at twice and half the floor."
+        ),
+    ] = True,
     effort: Annotated[
         float, typer.Option("--effort", help="Scale of the branch-and-bound box budgets.")
     ] = 1.0,
@@ -95,6 +101,7 @@ def check_gains_cmd(
                     kn=kn,
                     sigma_floor=sigma_floor,
                     effort=effort,
+                    sensitivity=sensitivity,
                     progress=progress,
                 )
                 sug = None
