@@ -170,8 +170,10 @@ def test_config_error_is_one_line(tmp_path):
 def test_debug_shows_traceback(tmp_path):
     cfg = _cfg(tmp_path, "[gains]\nKo1 = -3\n")
     r = invoke("--debug", "simulate", "--config", str(cfg))
-    assert r.exit_code != 0
-    assert r.exception is not None and type(r.exception).__name__ == "ConfigError"
+    assert r.exit_code == 2  # --debug adds the traceback and keeps the exit code
+    assert "Traceback (most recent call last)" in r.stderr
+    assert "robotfb.errors.ConfigError" in r.stderr
+    assert r.stderr.strip().endswith(f"error: {cfg}: [gains -> Ko1] must be > 0 (got -3)")
 
 
 @pytest.mark.parametrize(
@@ -253,7 +255,9 @@ def test_check_gains_hostile_flags(args, code, fragment):
 @pytest.mark.parametrize(
     ("text", "code", "fragment"),
     [
-        ("[gains]\nalpha = 1e300\n", 2, "up to 1e100"),
+        # refused by the derived-Ko2 rule (Ko1 <= alpha) before the size limit: either names alpha
+        ("[gains]\nalpha = 1e300\n", 2, "alpha"),
+        ("[gains]\nalpha = 1e300\nKo1 = 1e301\n", 2, "up to 1e100"),
         ("[gains]\nKo1 = 1e300\n", 2, "up to 1e100"),
         ("[gains]\nKc = 1e300\n", 2, "up to 1e100"),
         ("[model]\np2 = 0.5\n", 3, "NOT APPLICABLE"),

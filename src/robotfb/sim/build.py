@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import inspect
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -16,6 +16,7 @@ from robotfb.control.task_space import TaskSpaceController
 from robotfb.errors import ConfigError, UnknownNameError
 from robotfb.observers.base import Array, Observer
 from robotfb.robots.base import Robot
+from robotfb.robots.validate import check_limits, nonfinite_option
 from robotfb.sim.sensing import Sensor
 from robotfb.trajectories.base import Trajectory
 
@@ -25,9 +26,13 @@ def _options(cls: Any, section: _PluginSection, where: str, source: str | None) 
     if opts_model is None:
         return section.options
     try:
-        return opts_model(**section.options)
+        opts = opts_model(**section.options)
     except ValidationError as exc:
         raise ConfigError(format_validation_error(exc, source, (where,))) from exc
+    bad = nonfinite_option(opts)
+    if bad is not None:
+        raise ConfigError(f"{_src(source)}[{where} -> {bad[0]}] must be finite (got {bad[1]:g})")
+    return opts
 
 
 def _load(reg: registry.Registry, name: str, where: str, source: str | None) -> Any:
@@ -133,6 +138,8 @@ class Setup:
     y0: Array
     sensor: Sensor
     torque_limit: Array | None
+    #: how the robot's defaults were chosen (robotfb.robots.defaults), shown in the settings
+    defaults: dict[str, str] = field(default_factory=dict)
 
     @property
     def n(self) -> int:
@@ -148,8 +155,17 @@ def build(cfg: RunConfig, source: str | None = None) -> Setup:
     rname = f"robot {plant.name!r}"
     if model.n != n:
         raise ConfigError(f"{_src(source)}[model] has {model.n} joints, the robot has {n}")
+    from robotfb.robots.defaults import resolve
+
+    cfg, notes = resolve(cfg, plant, model)
     ic = cfg.initial
     q0 = plant.default_q0() if ic.q0 is None else _vec(ic.q0, n, "initial -> q0", source, rname)
+    limits = getattr(plant, "position_limits", None)  # URDF robots: q0 within the joint limits
+    if ic.q0 is not None and limits is not None:
+        try:
+            check_limits(q0, *limits, plant.joint_names, "q0")  # type: ignore[attr-defined]
+        except ValueError as exc:
+            raise ConfigError(f"{_src(source)}[initial -> q0] {str(exc)[4:]}") from None
     try:
         x0, J0 = model.kinematics(q0)
         sv0 = np.linalg.svd(J0, compute_uv=False)
@@ -223,4 +239,5 @@ def build(cfg: RunConfig, source: str | None = None) -> Setup:
         torque_limit=torque_limit,
         qh0=qh0,
         y0=np.asarray(y0, float),
+        defaults=notes,
     )
