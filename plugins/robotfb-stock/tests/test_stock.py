@@ -90,10 +90,13 @@ def test_check_gains_runs_on_a_urdf_arm():
     from robotfb.sim.build import build
 
     s = build(load_config(overrides={"robot": {"name": "ur5"}, "simulation": {"duration": 5.0}}))
-    c = check_gains(s, samples=50)
-    assert c.method == "sampled" and c.verdict != "pass"  # sampled bounds: never a PASS
-    assert np.isfinite(c.bounds["zeta_N1"].lo) and c.bounds["zeta_N1"].hi == np.inf
-    assert np.isfinite(c.bounds["rho_o"].lo) and c.region["valid_samples"] > 0
+    c = check_gains(s, samples=50, effort=0.02)
+    # no certified enclosure for a URDF arm: sampled lower bounds only, so never a PASS
+    assert c.method == "sampled" and c.verdict != "pass"
+    for name in ("zeta_N1", "zeta_N2", "rho_o", "rho_c"):
+        b = c.bounds[name]
+        assert np.isfinite(b.lo) and b.lo > 0 and b.hi == np.inf, (name, b)
+    assert c.region["valid_samples"] > 0
 
 
 @pytest.mark.parametrize("name", STOCK)
