@@ -100,21 +100,16 @@ def test_stop_rules_agree():
         assert_agree(a, b)
 
 
-def test_mass_not_positive_definite_stops_both_engines(monkeypatch):
+def test_mass_not_positive_definite_stops_both_engines():
     """p1^2 > p2 p3 makes det M = p2 p3 - p1^2 cos^2 q2 negative near q2 = 0: the plant's
-    forward dynamics reports the failed factorisation, on both engines alike (the model
-    validation that refuses such parameters when the robot is built is switched off here, to
-    reach the driver's own rule)."""
-    from robotfb.robots import planar2
-    from robotfb.robots.planar2 import Planar2, Planar2Options
-
-    monkeypatch.setattr(planar2, "check_planar2", lambda *a, **k: None)
+    forward dynamics reports the failed factorisation, on both engines alike."""
+    from robotfb.robots.planar2 import Planar2
 
     out = []
     for eng in ("auto", "reference"):
         s = build(RunConfig.model_validate({"simulation": {"duration": 1.0, "engine": eng}}))
-        bad = Planar2(Planar2Options.model_construct(**{**Planar2Options().model_dump(),
-                                                        "p1": 2.0}))  # fmt: skip
+        bad = Planar2()  # the model validation refuses such p1: set it in the kernels' record
+        bad.params = bad.params._replace(p1=2.0)
         object.__setattr__(s, "plant", bad)
         from robotfb.sim.simulate import run
 
