@@ -226,12 +226,12 @@ def test_check_gains_json(tmp_path):
 
 def test_check_gains_suggest_then_pass_exit_0(tmp_path):
     cfg = _cfg(tmp_path, '[initial]\nobserver_init = "at-rest"\n')
-    r = invoke("check-gains", str(cfg), "--effort", "0.03", "--suggest", "--json")
+    r = invoke("check-gains", str(cfg), "--effort", "0.1", "--suggest", "--json")
     data = json.loads(r.stdout)
     sug = data["suggestion"]
     assert sug["found"] is True and sug["check"]["verdict"] == "pass"
     good = _cfg(tmp_path, '[initial]\nobserver_init = "at-rest"\n' + sug["toml"] + "\n")
-    r2 = invoke("check-gains", str(good), "--effort", "0.03")
+    r2 = invoke("check-gains", str(good), "--effort", "0.1")
     assert r2.exit_code == 0, r2.stdout
     assert "verdict: PASS" in r2.stdout
 
@@ -255,7 +255,13 @@ def test_check_gains_hostile_flags(args, code, fragment):
 @pytest.mark.parametrize(
     ("text", "code", "fragment"),
     [
-        ("[gains]\nalpha = 1e300\n", 2, "up to 1e100"),
+        # refused by the derived-Ko2 rules before the size limit: Ko1 <= alpha, Ko2 overflowing
+        ("[gains]\nalpha = 1e300\n", 2, "alpha"),
+        (
+            "[gains]\nalpha = 1e300\nKo1 = 1e301\n",
+            2,
+            "derived Ko2 = alpha (Ko1 - alpha I) overflows",
+        ),
         ("[gains]\nKo1 = 1e300\n", 2, "up to 1e100"),
         ("[gains]\nKc = 1e300\n", 2, "up to 1e100"),
         ("[model]\np2 = 0.5\n", 3, "NOT APPLICABLE"),

@@ -59,7 +59,8 @@ def _row(run_id: int, res: Any, transient: float, names: Sequence[str]) -> Row:
 
 def refused_row(run_id: int, message: str, names: Sequence[str]) -> Row:
     """The row of a run whose configuration was refused."""
-    row: Row = {"run": run_id, "status": "refused", "stop_time": None, "message": message}
+    one_line = "; ".join(x.strip() for x in message.splitlines() if x.strip())
+    row: Row = {"run": run_id, "status": "refused", "stop_time": None, "message": one_line}
     row.update({k: math.nan for k in names})
     return row
 
@@ -303,7 +304,13 @@ def execute(
                 break
             for fut in be.wait(list(inflight), timeout=0.1):
                 n = inflight.pop(fut)
-                rows, seconds = be.result(fut)
+                try:
+                    rows, seconds = be.result(fut)
+                except Exception as exc:  # a worker that died, lacks robotfb, ...
+                    raise RobotfbError(
+                        f"a task of {n} runs failed on its worker: {type(exc).__name__}: {exc}"
+                        " (the rows written so far are kept; --resume continues)"
+                    ) from exc
                 per_run = seconds / max(n, 1)
                 on_rows(rows)
                 if stop():
