@@ -270,7 +270,7 @@ def arm_config(arm_path, case):
 
 @pytest.mark.parametrize("case", CASES, ids=lambda c: json.dumps(c)[:60])
 def test_fast_urdf_loop_equals_reference(arm_path, case):
-    a, b = both(arm_config(arm_path, case), 1.0)
+    a, b = both(arm_config(arm_path, case), 0.3)
     assert a.completed and b.completed
     assert_agree(a, b)
 
