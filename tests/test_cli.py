@@ -231,9 +231,13 @@ def test_check_gains_suggest_then_pass_exit_0(tmp_path):
     sug = data["suggestion"]
     assert sug["found"] is True and sug["check"]["verdict"] == "pass"
     good = _cfg(tmp_path, '[initial]\nobserver_init = "at-rest"\n' + sug["toml"] + "\n")
-    r2 = invoke("check-gains", str(good), "--effort", "0.1")
+    r2 = invoke("check-gains", str(good), "--effort", "0.1", "--no-sensitivity")
     assert r2.exit_code == 0, r2.stdout
     assert "verdict: PASS" in r2.stdout
+    # the printed gains are the ones checked, and (52) holds with the certified upper end
+    assert f"Kc = {sug['gains']['Kc']!r}" in sug["toml"]
+    rc_hi = sug["check"]["bounds"]["rho_c"]["bracket"][1]
+    assert sug["gains"]["Kc"] >= 1 + 0.5 * rc_hi**2
 
 
 @pytest.mark.parametrize(

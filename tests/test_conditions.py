@@ -233,21 +233,6 @@ def test_old_example_gains_no_longer_pass():
     assert c.bounds["rho_c"].lo > 15.674  # the witness, in the smaller region
 
 
-def test_suggest_prints_gains_that_pass():
-    import tomllib
-
-    s = build(RunConfig.model_validate({"initial": {"observer_init": "at-rest"}}))
-    sug = suggest_gains(s, effort=0.1)
-    assert sug.found and sug.check.verdict == "pass"
-    data = tomllib.loads(sug.toml())
-    s2 = build(
-        RunConfig.model_validate({"gains": data["gains"], "initial": {"observer_init": "at-rest"}})
-    )
-    again = check_gains(s2, effort=0.1, sensitivity=False)
-    assert again.verdict == "pass" and again.exit_code == 0
-    assert again.bounds["rho_o"].hi < math.inf
-
-
 def test_suggest_default_init_reports_growing_region(setup):
     sug = suggest_gains(setup, effort=0.1, max_iter=2)
     assert not sug.found

@@ -19,6 +19,10 @@ from robotfb.cli.common import (
 from robotfb.errors import RobotfbError
 
 
+#: alpha values tried by ``--suggest --search-alpha``, 1/s
+ALPHAS = (0.5, 1.0, 2.0)
+
+
 @app.command("check-gains")
 def check_gains_cmd(
     config: Annotated[
@@ -53,6 +57,13 @@ def check_gains_cmd(
     suggest: Annotated[
         bool,
         typer.Option("--suggest", help="Search the smallest gains that PASS the certified check."),
+    ] = False,
+    search_alpha: Annotated[
+        bool,
+        typer.Option(
+            "--search-alpha",
+            help="With --suggest: also try alpha = 0.5, 1, 2 (three times slower).",
+        ),
     ] = False,
     margin: Annotated[
         float, typer.Option("--margin", help="With --suggest: relative margin on every condition.")
@@ -108,6 +119,7 @@ def check_gains_cmd(
                 if suggest:
                     sug = suggest_gains(
                         setup,
+                        alphas=ALPHAS if search_alpha else None,
                         margin=margin,
                         radius=radius,
                         sigma_floor=sigma_floor,
