@@ -18,7 +18,6 @@ from robotfb.cli.common import (
 )
 from robotfb.errors import RobotfbError
 
-
 #: alpha values tried by ``--suggest --search-alpha``, 1/s
 ALPHAS = (0.5, 1.0, 2.0)
 
