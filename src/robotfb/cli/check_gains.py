@@ -174,7 +174,8 @@ def _progress(show: bool) -> Iterator[Any]:
 def verdict_line(c: Any) -> str:
     """One line: the verdict and why."""
     text = {
-        "pass": "PASS: every condition holds with the certified upper bounds",
+        "pass": "PASS: every condition holds with the certified upper bounds, on the region "
+        "||z|| <= R with sigma_min(J) >= the floor (Assumption 1 along the motion)",
         "fail": "FAIL: a condition fails already with the "
         + ("certified " if c.method == "certified" else "sampled ")
         + "lower bounds (witness states below); the conditions are sufficient, not "
