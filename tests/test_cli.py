@@ -377,3 +377,18 @@ def test_compare_all_runs_every_observer():
     from robotfb import registry
 
     assert names == set(registry.observers.names())
+
+
+def test_check_gains_zero_mass_link_gives_a_verdict(tmp_path):
+    """A URDF link of zero mass (issue 11: ZeroDivisionError): sampled bounds, a verdict that
+    is never PASS, no traceback; a joint carrying only massless links is refused (exit 2)."""
+    from pathlib import Path
+
+    ex = Path(__file__).parent.parent / "examples"
+    urdf = (ex / "planar2.urdf").read_text().replace('<mass value="1.2"/>', '<mass value="0"/>')
+    (tmp_path / "zm.urdf").write_text(urdf)
+    cfg = (ex / "planar2_urdf.toml").read_text().replace("planar2.urdf", "zm.urdf")
+    (tmp_path / "zm.toml").write_text(cfg)
+    r = invoke("check-gains", str(tmp_path / "zm.toml"), "--samples", "50")
+    assert r.exit_code in (1, 3), r.stdout + r.stderr
+    assert "Traceback" not in r.stdout + r.stderr and "never PASS" in r.stdout
