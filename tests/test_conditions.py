@@ -255,3 +255,18 @@ def test_floor_excluding_q0_never_passes():
     s = build(RunConfig.model_validate({"initial": {"observer_init": "at-rest"}}))
     c = check_gains(s, sigma_floor=0.3, effort=0.02, sensitivity=False)
     assert c.verdict != "pass" and "excludes q(0)" in " ".join(c.reasons)
+
+
+def test_inconclusive_reports_the_gap():
+    """Gains between the brackets: INCONCLUSIVE (exit 3), the open rows named with numbers."""
+    s = build(
+        RunConfig.model_validate(
+            {"initial": {"observer_init": "at-rest"}, "gains": {"Ko1": 1e9, "Kc": 940.0}}
+        )
+    )
+    c = check_gains(s, effort=0.02, sensitivity=False)
+    # (52) at kn -> 1/2 needs Kc > 1 + rho_c^2 / 2 with rho_c in [42.35, ...]: 940 is above the
+    # lower end's 898 and below what the coarse upper end (effort 0.02) needs
+    assert c.verdict == "inconclusive" and c.exit_code == 3, c.bounds["rho_c"]
+    assert any(g.startswith("(52): 940 vs [") for g in c.gap)
+    assert c.as_dict()["gap"] == c.gap

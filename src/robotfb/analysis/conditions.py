@@ -101,6 +101,20 @@ class GainCheck:
         return self.verdict == "pass"
 
     @property
+    def gap(self) -> list[str]:
+        """What keeps an INCONCLUSIVE verdict open: each undecided row, lhs vs its bracket."""
+        if self.verdict != "inconclusive":
+            return []
+        out = [
+            f"{c.name}: {c.lhs:.6g} vs [{c.rhs_lo:.6g}, {c.rhs_hi:.6g}]"
+            for c in self.conditions
+            if c.status == "undecided"
+        ]
+        if self.kn_interval is None and not out and self.conditions:
+            out.append("kn: the lower bounds allow some kn, the upper bounds none")
+        return out
+
+    @property
     def exit_code(self) -> int:
         """0 pass, 1 fail, 3 inconclusive or not applicable."""
         return {"pass": 0, "fail": 1}.get(self.verdict, 3)
@@ -110,6 +124,7 @@ class GainCheck:
         return {
             "verdict": self.verdict,
             "reasons": self.reasons,
+            "gap": self.gap,
             "method": self.method,
             "gains": self.gains,
             "bounds": {k: b.as_dict() for k, b in self.bounds.items()},

@@ -183,6 +183,8 @@ def verdict_line(c: Any) -> str:
         "inconclusive": "INCONCLUSIVE: the brackets straddle a condition",
         "not applicable": "NOT APPLICABLE",
     }[c.verdict]
+    if c.gap:
+        text += "; open: " + "; ".join(c.gap)
     if c.reasons:
         text += " (" + "; ".join(c.reasons) + ")"
     return f"verdict: {text}"
