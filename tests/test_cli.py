@@ -259,9 +259,13 @@ def test_check_gains_hostile_flags(args, code, fragment):
 @pytest.mark.parametrize(
     ("text", "code", "fragment"),
     [
-        # refused by the derived-Ko2 rule (Ko1 <= alpha) before the size limit: either names alpha
+        # refused by the derived-Ko2 rules before the size limit: Ko1 <= alpha, Ko2 overflowing
         ("[gains]\nalpha = 1e300\n", 2, "alpha"),
-        ("[gains]\nalpha = 1e300\nKo1 = 1e301\n", 2, "up to 1e100"),
+        (
+            "[gains]\nalpha = 1e300\nKo1 = 1e301\n",
+            2,
+            "derived Ko2 = alpha (Ko1 - alpha I) overflows",
+        ),
         ("[gains]\nKo1 = 1e300\n", 2, "up to 1e100"),
         ("[gains]\nKc = 1e300\n", 2, "up to 1e100"),
         ("[model]\np2 = 0.5\n", 3, "NOT APPLICABLE"),

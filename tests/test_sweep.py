@@ -78,6 +78,8 @@ def test_bad_input_is_one_line_exit_2(tmp_path):
         (["--vary", "gains.Kc=1:2"], "a:b:n"),
         (["--vary", "gains.Kc=1:2:2", "--metric", "nope"], "--metric 'nope' is not a metric"),
         (["--vary", "gains.Kc=1:2:2", "--method", "halton"], "--method must be one of"),
+        (["--vary", "gains.Kc=1:2:2", "--top", "0"], "--top must be >= 1"),
+        (["--vary", "gains.Kc=1:2:2", "--transient", "-1"], "--transient must be > 0"),
     ]:
         r = invoke("sweep", *args, "--out", str(out))
         assert r.exit_code == 2, (args, r.output)
@@ -109,7 +111,7 @@ def test_resume_skips_rows_and_checks_they_belong(tmp_path):
     # another sweep's file is refused
     r = invoke("sweep", "--vary", "gains.Kc=5:30:4", "--duration", "0.5", "--seeds", "2",
                "--out", str(out), "--resume")  # fmt: skip
-    assert r.exit_code == 2 and "another sweep" in r.output
+    assert r.exit_code == 2 and "use another --out file" in r.output
 
 
 def test_parquet_rows_equal_csv_rows(tmp_path):
@@ -149,14 +151,17 @@ def test_stock_urdf_arm(tmp_path):
     assert all(math.isfinite(float(x["final_abs_e"])) for x in rows)
 
 
+N_INTERRUPT = 4000  # enough runs that the sweep is still running when the signal comes
+
+
 def test_ctrl_c_keeps_finished_rows_and_resume_finishes(tmp_path):
     out = tmp_path / "s.csv"
     args = [
         "sweep",
         "--vary",
-        "gains.Kc=5:20:1500",
+        f"gains.Kc=5:20:{N_INTERRUPT}",
         "--duration",
-        "2",
+        "1",
         "--out",
         str(out),
         "--jobs",
@@ -178,19 +183,20 @@ def test_ctrl_c_keeps_finished_rows_and_resume_finishes(tmp_path):
     assert "interrupted" in err and "--resume" in err
     rows = read_csv(out)
     ids = [int(x["run"]) for x in rows]
-    assert 0 < len(ids) < 1500 and len(set(ids)) == len(ids)
+    assert 0 < len(ids) < N_INTERRUPT and len(set(ids)) == len(ids)
     assert all(x["status"] == "completed" for x in rows)
-    r = invoke(*args[:-2], "--jobs", "1", "--resume", "--json")
+    r = invoke(*args, "--resume", "--json")
     assert r.exit_code == 0, r.output
     assert json.loads(r.stdout)["skipped"] == len(ids)
     rows = read_csv(out)
-    assert sorted(int(x["run"]) for x in rows) == list(range(1500))
+    assert sorted(int(x["run"]) for x in rows) == list(range(N_INTERRUPT))
 
 
 def test_plan_values_and_configs():
     p = sweep.plan({}, ["gains.Kc=1,2"], seeds=3)
     assert p.total == 6
-    assert p.values(4) == {"gains.Kc": 2, "sensing.seed": 1}
+    assert p.values(4) == {"sweep": p.fingerprint, "gains.Kc": 2, "sensing.seed": 1}
+    assert p.fingerprint != sweep.plan({}, ["gains.Kc=1,2"], seeds=2).fingerprint
     assert p.config(4)["sensing"]["seed"] == 1 and p.config(4)["gains"]["Kc"] == 2
     assert runner.task_size(1000, 2) == 250 and runner.task_size(100, 2) == 50
     assert runner.task_size(5000, 4) == 250 and runner.task_size(3, 8) == 1
@@ -220,3 +226,26 @@ def test_out_must_be_a_writable_file(tmp_path):
     (tmp_path / "d.csv").mkdir()
     r = invoke("sweep", "--vary", "gains.Kc=1,2", "--out", str(tmp_path / "d.csv"), "--resume")
     assert r.exit_code == 2 and "is a directory" in r.output
+
+
+def test_csv_store_round_trips_quoted_fields(tmp_path):
+    from robotfb.explore.store import Store
+
+    cols = ["run", "status", "message", "x"]
+    st = Store(tmp_path / "q.csv", cols)
+    st.open([])
+    st.write([{"run": 0, "status": "refused", "message": 'a\n"b", c', "x": 0.1 + 0.2}])
+    st.close()
+    (row,) = Store(tmp_path / "q.csv", cols).read()
+    assert row == {"run": 0, "status": "refused", "message": 'a\n"b", c', "x": 0.1 + 0.2}
+    assert runner.refused_row(3, "line one\n  line two\n", [])["message"] == "line one; line two"
+
+
+def test_resume_refuses_rows_of_another_base(tmp_path):
+    out = tmp_path / "s.csv"
+    args = ["sweep", "--vary", "gains.Kc=5,10", "--jobs", "1", "--out", str(out)]
+    assert invoke(*args, "--duration", "0.3").exit_code == 0
+    r = invoke(*args, "--duration", "0.4", "--resume")
+    assert r.exit_code == 2 and "another base configuration" in r.output
+    r = invoke(*args, "--duration", "0.3", "--resume", "--json")
+    assert r.exit_code == 0 and json.loads(r.stdout)["skipped"] == 2
