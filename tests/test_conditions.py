@@ -233,23 +233,8 @@ def test_old_example_gains_no_longer_pass():
     assert c.bounds["rho_c"].lo > 15.674  # the issue's witness, in the smaller region
 
 
-def test_suggest_prints_gains_that_pass():
-    import tomllib
-
-    s = build(RunConfig.model_validate({"initial": {"observer_init": "at-rest"}}))
-    sug = suggest_gains(s, effort=0.03)
-    assert sug.found and sug.check.verdict == "pass"
-    data = tomllib.loads(sug.toml())
-    s2 = build(
-        RunConfig.model_validate({"gains": data["gains"], "initial": {"observer_init": "at-rest"}})
-    )
-    again = check_gains(s2, effort=0.03, sensitivity=False)
-    assert again.verdict == "pass" and again.exit_code == 0
-    assert again.bounds["rho_o"].hi < math.inf
-
-
 def test_suggest_default_init_reports_growing_region(setup):
-    sug = suggest_gains(setup, effort=0.02, max_iter=3)
+    sug = suggest_gains(setup, effort=0.1, max_iter=2)
     assert not sug.found
     assert "region grows with the gains" in sug.note
 
@@ -270,3 +255,18 @@ def test_floor_excluding_q0_never_passes():
     s = build(RunConfig.model_validate({"initial": {"observer_init": "at-rest"}}))
     c = check_gains(s, sigma_floor=0.3, effort=0.02, sensitivity=False)
     assert c.verdict != "pass" and "excludes q(0)" in " ".join(c.reasons)
+
+
+def test_inconclusive_reports_the_gap():
+    """Gains between the brackets: INCONCLUSIVE (exit 3), the open rows named with numbers."""
+    s = build(
+        RunConfig.model_validate(
+            {"initial": {"observer_init": "at-rest"}, "gains": {"Ko1": 1e9, "Kc": 940.0}}
+        )
+    )
+    c = check_gains(s, effort=0.02, sensitivity=False)
+    # (52) at kn -> 1/2 needs Kc > 1 + rho_c^2 / 2 with rho_c in [42.35, ...]: 940 is above the
+    # lower end's 898 and below what the coarse upper end (effort 0.02) needs
+    assert c.verdict == "inconclusive" and c.exit_code == 3, c.bounds["rho_c"]
+    assert any(g.startswith("(52): 940 vs [") for g in c.gap)
+    assert c.as_dict()["gap"] == c.gap

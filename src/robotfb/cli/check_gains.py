@@ -25,6 +25,9 @@ from robotfb.cli.common import (
 )
 from robotfb.errors import RobotfbError
 
+#: alpha values tried by ``--suggest --search-alpha``, 1/s
+ALPHAS = (0.5, 1.0, 2.0)
+
 
 @app.command("check-gains")
 def check_gains_cmd(
@@ -44,6 +47,12 @@ def check_gains_cmd(
             help="Assumption 1's floor on sigma_min(J), m/rad (default: min at q(0), on the path).",
         ),
     ] = None,
+    sensitivity: Annotated[
+        bool,
+        typer.Option(
+            "--sensitivity/--no-sensitivity", help="Bracket rho_c at twice and half the floor."
+        ),
+    ] = True,
     effort: Annotated[
         float, typer.Option("--effort", help="Scale of the branch-and-bound box budgets.")
     ] = 1.0,
@@ -54,6 +63,13 @@ def check_gains_cmd(
     suggest: Annotated[
         bool,
         typer.Option("--suggest", help="Search the smallest gains that PASS the certified check."),
+    ] = False,
+    search_alpha: Annotated[
+        bool,
+        typer.Option(
+            "--search-alpha",
+            help="With --suggest: also try alpha = 0.5, 1, 2 (three times slower).",
+        ),
     ] = False,
     margin: Annotated[
         float, typer.Option("--margin", help="With --suggest: relative margin on every condition.")
@@ -123,12 +139,14 @@ def check_gains_cmd(
                     kn=kn,
                     sigma_floor=sigma_floor,
                     effort=effort,
+                    sensitivity=sensitivity,
                     progress=progress,
                 )
                 sug = None
                 if suggest:
                     sug = suggest_gains(
                         setup,
+                        alphas=ALPHAS if search_alpha else None,
                         margin=margin,
                         radius=radius,
                         sigma_floor=sigma_floor,
@@ -184,7 +202,8 @@ def _progress(show: bool) -> Iterator[Any]:
 def verdict_line(c: Any) -> str:
     """One line: the verdict and why."""
     text = {
-        "pass": "PASS: every condition holds with the certified upper bounds",
+        "pass": "PASS: every condition holds with the certified upper bounds, on the region "
+        "||z|| <= R with sigma_min(J) >= the floor (Assumption 1 along the motion)",
         "fail": "FAIL: a condition fails already with the "
         + ("certified " if c.method == "certified" else "sampled ")
         + "lower bounds (witness states below); the conditions are sufficient, not "
@@ -192,6 +211,8 @@ def verdict_line(c: Any) -> str:
         "inconclusive": "INCONCLUSIVE: the brackets straddle a condition",
         "not applicable": "NOT APPLICABLE",
     }[c.verdict]
+    if c.gap:
+        text += "; open: " + "; ".join(c.gap)
     if c.reasons:
         text += " (" + "; ".join(c.reasons) + ")"
     return f"verdict: {text}"

@@ -16,7 +16,7 @@ from typing import Annotated, Any
 
 import typer
 
-from robotfb.errors import RobotfbError
+from robotfb.errors import RobotfbError, cut
 
 app = typer.Typer(
     name="robotfb",
@@ -45,19 +45,13 @@ def _console(stderr: bool = False) -> Any:
 MAX_ERROR_LINE = 400
 
 
-def _cut_line(line: str) -> str:
-    if len(line) <= MAX_ERROR_LINE:
-        return line
-    return f"{line[:MAX_ERROR_LINE]}... ({len(line) - MAX_ERROR_LINE} more characters)"
-
-
 def print_errors(message: str) -> None:
     """Each line of ``message`` as one red ``error:`` line on stderr (long lines cut)."""
     from rich.text import Text
 
     err = _console(stderr=True)
     for line in message.splitlines() or ["error"]:
-        err.print(Text.assemble(("error:", "red"), " ", _cut_line(line)), soft_wrap=True)
+        err.print(Text.assemble(("error:", "red"), " ", cut(line, MAX_ERROR_LINE)), soft_wrap=True)
 
 
 @contextmanager
@@ -155,29 +149,30 @@ FLAGS: dict[tuple[str, ...], str] = {
 _PLUGIN_FLAGS = {"robot": "--robot", "observer": "--observer", "trajectory": "--trajectory"}
 
 
-def _load(
-    config: Path | None,
-    overrides_fn: Any,
-    sets: list[str] | None = None,
-    q0: str | None = None,
-) -> tuple[Any, str | None]:
-    """The configuration: the file, the options, ``--q0`` and the ``--set`` values on top."""
+def merge_options(data: dict[str, Any], over: dict[str, Any], source: str | None) -> dict[str, Any]:
+    """The file's ``data`` with the command-line options ``over`` on top.
+
+    Refuses an option aimed at a section the file gives as a value (``simulation = 5`` with
+    ``--dt``) and an unknown plugin name of ``--robot/--observer/--trajectory`` (naming the
+    flag). A plugin section named differently by a flag is replaced whole (the old plugin's
+    options would not apply); the same plugin keeps the file's other keys (``--robot
+    urdf:OTHER.urdf`` keeps q0, frame, ...).
+
+    Raises
+    ------
+    ConfigError, UnknownNameError
+        One line naming the section or the flag.
+    """
     from robotfb import registry
-    from robotfb.cli.overrides import as_dict, parse_q0, parse_sets
-    from robotfb.config import _cut, deep_merge, parse_config, read_toml
+    from robotfb.config import deep_merge
     from robotfb.errors import ConfigError, UnknownNameError
 
-    source = str(config) if config is not None else None
-    parsed = parse_sets(sets)
-    _state["sets"], _state["source"] = parsed, source
-    data = read_toml(config) if config is not None else {}
-    over = overrides_fn(data)
     for key, value in over.items():
         if key in data and not isinstance(data[key], dict):
             typed = [FLAGS[(key, k)] for k in value if (key, k) in FLAGS]
             flag = _PLUGIN_FLAGS.get(key) or " and ".join(typed) or "an option"
             raise ConfigError(
-                f"{source}: [{key}] must be a table (got {_cut(repr(data[key]))}); "
+                f"{source}: [{key}] must be a table (got {cut(repr(data[key]))}); "
                 f"{flag} cannot be combined with it"
             )
         if key in _PLUGIN_FLAGS:
@@ -191,13 +186,30 @@ def _load(
             except UnknownNameError as exc:
                 raise UnknownNameError(f"{_PLUGIN_FLAGS[key]}: {exc}") from None
     merged = deep_merge(data, over)
-    # a section replaced by another plugin must not keep the file's options for the old one;
-    # the same plugin (--robot urdf:OTHER.urdf on a URDF configuration) keeps them (e.g. q0)
     for key in over:
         if key not in _PLUGIN_FLAGS:
             continue
         if data.get(key, {}).get("name", _DEFAULT_NAMES[key]) != over[key]["name"]:
             merged[key] = over[key]
+    return merged
+
+
+def _load(
+    config: Path | None,
+    overrides_fn: Any,
+    sets: list[str] | None = None,
+    q0: str | None = None,
+) -> tuple[Any, str | None]:
+    """The configuration: the file, the options, ``--q0`` and the ``--set`` values on top."""
+    from robotfb.cli.overrides import as_dict, parse_q0, parse_sets
+    from robotfb.config import deep_merge, parse_config, read_toml
+
+    source = str(config) if config is not None else None
+    parsed = parse_sets(sets)
+    _state["sets"], _state["source"] = parsed, source
+    data = read_toml(config) if config is not None else {}
+    over = overrides_fn(data)
+    merged = merge_options(data, over, source)
     q = parse_q0(q0)
     if q is not None:
         merged = deep_merge(merged, {"initial": {"q0": q}})

@@ -24,8 +24,12 @@ TreeParams = namedtuple("TreeParams", "TI TF TG TK")
 #: scratch: joint frames ``R, p``, motion subspaces ``S``, link and composite inertias ``IC,
 #: CC``, Newton-Euler passes ``V, Wv, A, F``, ``M`` and ``b`` of the forward dynamics, frame pose
 #: ``Re, pe``, frame Jacobian ``J6``, rotations ``R1, R2, r3``, solves ``Am, ym, L2``, ``jd``
-#: (6 rows of Jdot w), the stage configuration ``qs``
-TreeWork = namedtuple("TreeWork", "R p S IC CC V Wv A F M b Re pe J6 R1 R2 r3 Am ym L2 jd qs")
+#: (6 rows of Jdot w), the stage configuration ``qs``, ``Jt`` (n, m) for the singular values,
+#: and the memo of :func:`accel`: ``qc`` (n), the configuration ``R, p, S, IC, CC`` hold, and
+#: ``kc`` (int64: they are valid, the address of the ``TF`` they came from, ``M`` holds M(qc))
+TreeWork = namedtuple(
+    "TreeWork", "R p S IC CC V Wv A F M b Re pe J6 R1 R2 r3 Am ym L2 jd qs Jt qc kc"
+)
 
 
 def params_of(robot: Any) -> TreeParams:
@@ -44,7 +48,7 @@ def work_of(P: TreeParams) -> TreeWork:
         R, z((n + 1, 3)), z((n + 1, 6)), z((n + 1, 10)), z((n + 1, 10)), z((n + 1, 6)),
         z((n + 1, 6)), z((n + 1, 6)), z((n + 1, 6)), z((n, n)), z(n), z((3, 3)), z(3),
         z((6, n)), z((3, 3)), z((3, 3)), z(3), z((mt, max(mt, n))), z(mt), z((mt, mt)), z(6),
-        z(n),
+        z(n), z((n, mt)), z(n), np.zeros(3, dtype=np.int64),
     )  # fmt: skip
 
 
@@ -198,62 +202,53 @@ def task_solve(TG, TK, J, b, out, A, y):
 
 
 @njit(cache=True, error_model="numpy")
-def extreme_singular_values(J, A):
-    """Largest and smallest singular value of ``J`` (mt x n, mt <= n) by one-sided Jacobi
-    (Hestenes) rotations of its rows, copied into ``A`` (scratch of at least mt x n).
-
-    No allocation: numba's LAPACK SVD allocates, and the compiled driver runs without numba's
-    runtime (NRT), so the SVD did not compile in a fresh clone (a cache compiled earlier with
-    NRT hid it). One-sided Jacobi keeps the relative accuracy of every singular value (it does
-    not form ``J J^T``); the rows are rotated until pairwise orthogonal, and the singular
-    values are their norms.
-    """
+def singular_values(J, Jt):
+    """``(sigma_max, sigma_min)`` of J (m x n, m <= n) by one-sided Jacobi rotations (Hestenes)
+    on the columns of ``Jt = J^T`` (scratch, n x m): high relative accuracy, no allocation."""
     mt, n = J.shape
     for r in range(mt):
-        for c in range(n):
-            A[r, c] = J[r, c]
+        for i in range(n):
+            Jt[i, r] = J[r, i]
     for _ in range(60):
         rotated = False
         for p in range(mt - 1):
             for q in range(p + 1, mt):
-                alpha, beta, gamma = 0.0, 0.0, 0.0
-                for k in range(n):
-                    alpha += A[p, k] * A[p, k]
-                    beta += A[q, k] * A[q, k]
-                    gamma += A[p, k] * A[q, k]
-                if gamma == 0.0 or abs(gamma) <= 1e-15 * math.sqrt(alpha * beta):
+                a = b = g = 0.0
+                for i in range(n):
+                    a += Jt[i, p] * Jt[i, p]
+                    b += Jt[i, q] * Jt[i, q]
+                    g += Jt[i, p] * Jt[i, q]
+                if abs(g) <= 1e-17 * math.sqrt(a * b) or g == 0.0:
                     continue
                 rotated = True
-                zeta = (beta - alpha) / (2.0 * gamma)
-                t = 1.0 / (abs(zeta) + math.sqrt(1.0 + zeta * zeta))
-                if zeta < 0.0:
-                    t = -t
+                zeta = (b - a) / (2.0 * g)
+                t = (1.0 if zeta >= 0 else -1.0) / (abs(zeta) + math.sqrt(1.0 + zeta * zeta))
                 c = 1.0 / math.sqrt(1.0 + t * t)
                 s = c * t
-                for k in range(n):
-                    apk, aqk = A[p, k], A[q, k]
-                    A[p, k] = c * apk - s * aqk
-                    A[q, k] = s * apk + c * aqk
+                for i in range(n):
+                    x, y = Jt[i, p], Jt[i, q]
+                    Jt[i, p] = c * x - s * y
+                    Jt[i, q] = s * x + c * y
         if not rotated:
             break
-    lo, hi = math.inf, 0.0
-    for p in range(mt):
+    big, small = 0.0, np.inf
+    for r in range(mt):
         s2 = 0.0
-        for k in range(n):
-            s2 += A[p, k] * A[p, k]
-        lo = min(lo, s2)
-        hi = max(hi, s2)
-    return math.sqrt(hi), math.sqrt(lo)
+        for i in range(n):
+            s2 += Jt[i, r] * Jt[i, r]
+        sv = math.sqrt(s2)
+        big = max(big, sv)
+        small = min(small, sv)
+    return big, small
 
 
 @njit(cache=True, error_model="numpy")
-def singular_test(J, max_cond, A, L2, info):
+def singular_test(J, max_cond, A, L2, Jt, info):
     """The stop rule ``sigma_min <= sigma_max / max_cond`` on J.
 
-    The extreme singular values come from :func:`extreme_singular_values`, which runs only
-    when the cheap bound
-    ``cond(J)^2 <= ||J J^T||_F ||(J J^T)^{-1}||_F`` (Cholesky) does not already show the
-    condition number below ``max_cond``.
+    The singular values come from :func:`singular_values` (one-sided Jacobi), which runs only
+    when the cheap bound ``cond(J)^2 <= ||J J^T||_F ||(J J^T)^{-1}||_F`` (Cholesky) does not
+    already show the condition number below ``max_cond``.
     """
     mt, n = J.shape
     fro = 0.0
@@ -283,7 +278,7 @@ def singular_test(J, max_cond, A, L2, info):
                 inv += s * s
         if fro * math.sqrt(inv) < max_cond * max_cond * (1.0 - 1e-9):
             return False
-    big, small = extreme_singular_values(J, A)
+    big, small = singular_values(J, Jt)
     if small <= big / max_cond:
         info[0] = big / small if small > 0 else np.inf
         info[1] = small
@@ -295,13 +290,30 @@ def singular_test(J, max_cond, A, L2, info):
 # the family
 
 
+@kernel(inline="always")
+def _configure(P, W, q):
+    """Joint frames and link and composite inertias at ``q``, unless the memo holds them."""
+    n = q.size
+    same = W.kc[0] == 1 and W.kc[1] == P.TF.ctypes.data
+    i = 0
+    while same and i < n:
+        same = q[i] == W.qc[i]
+        i += 1
+    if same:
+        return
+    tree.fk(P.TI, P.TF, q, W.R, W.p, W.S)
+    tree.inertias(P.TF, W.R, W.p, W.IC)
+    tree.composite(P.TI, W.IC, W.CC)
+    for i in range(n):
+        W.qc[i] = q[i]
+    W.kc[0], W.kc[1], W.kc[2] = 1, P.TF.ctypes.data, 0
+
+
 @kernel
 def prepare(P, W, q):
     """Joint frames, the end-effector pose and the link and composite inertias at ``q``."""
-    tree.fk(P.TI, P.TF, q, W.R, W.p, W.S)
+    _configure(P, W, q)
     tree.frame_pose(P.TG, P.TK, W.R, W.p, W.Re, W.pe)
-    tree.inertias(P.TF, W.R, W.p, W.IC)
-    tree.composite(P.TI, W.IC, W.CC)
 
 
 @kernel
@@ -323,7 +335,7 @@ def jacobian(P, W, J):
 @kernel
 def near_singular(P, W, J, max_cond, info):
     """:func:`singular_test`."""
-    return singular_test(J, max_cond, W.Am, W.L2, info)
+    return singular_test(J, max_cond, W.Am, W.L2, W.Jt, info)
 
 
 @kernel
@@ -343,8 +355,13 @@ def jdot_w(P, W, v, w, out):
 
 @kernel
 def mass(P, W, M):
-    """M(q) by CRBA."""
-    tree.crba(P.TI, P.TF, W.S, W.CC, M)
+    """M(q) by CRBA (kept in the memo: the plant's first RK4 stage at the same q reuses it)."""
+    tree.crba(P.TI, P.TF, W.S, W.CC, W.M)
+    n = M.shape[0]
+    for i in range(n):
+        for j in range(n):
+            M[i, j] = W.M[i, j]
+    W.kc[2] = 1
 
 
 @kernel
@@ -368,11 +385,20 @@ def base(P, W, q):
 @kernel
 def accel(P, W, q, dq, v, tau, qdd):
     """Forward dynamics (12) at ``q + dq`` by CRBA and a Cholesky solve; False when M is not
-    positive definite."""
+    positive definite.
+
+    The configuration terms (joint frames, inertias and, after :func:`mass`, M itself) are
+    taken from the memo when ``q + dq`` is exactly the configuration they were computed at:
+    with an exact reading the controller's and the plant's first RK4 stage share them (the
+    same arithmetic on the same numbers, so the results are bit for bit those of a fresh
+    evaluation)."""
     for i in range(q.size):
         W.qs[i] = q[i] + dq[i]
-    return tree.forward_dynamics(P.TI, P.TF, P.TG, W.qs, v, tau, qdd, W.R, W.p, W.S, W.IC,
-                                 W.CC, W.V, W.Wv, W.A, W.F, W.M, W.b)  # fmt: skip
+    _configure(P, W, W.qs)
+    have_m = W.kc[2] == 1
+    W.kc[2] = 0  # W.M is factorised below
+    return tree.forward_dynamics_at(P.TI, P.TF, P.TG, v, tau, qdd, W.S, W.IC, W.CC, W.V, W.Wv,
+                                    W.A, W.F, W.M, W.b, have_m)  # fmt: skip
 
 
 KERNELS = Family(
