@@ -2,7 +2,9 @@
 
 Everything is an enclosure by :mod:`robotfb.analysis.interval` (outward rounding) of the
 closed forms of :mod:`robotfb.analysis.planar2_loop`, refined by
-:func:`robotfb.analysis.bnb.branch_and_bound` over boxes of ``(t, q1, q2)``:
+:func:`robotfb.analysis.bnb.branch_and_bound` over boxes of ``(t, psi, q2)`` with
+``psi = angle(xd(t)) - q1`` (the loop evaluated in the frame of link 1,
+:func:`~robotfb.analysis.planar2_loop.xd_rotated`):
 
 * the time boxes cover one period of ``xd`` (the common period of its sinusoids), so the
   bounds hold for every ``t >= 0``;
@@ -14,9 +16,9 @@ closed forms of :mod:`robotfb.analysis.planar2_loop`, refined by
 * ``rho_o``: for fixed ``(t, q)``, ``Nb = c0 + L v - M^{-1} Vm(q, r) r``, so
   ``||Nb|| / ||z|| <= ||[C | L]|| + ||M^{-1}|| p1 |sin q2| kappa sqrt(R^2 - |e|^2)`` with
   ``c0 = C e``; ``C`` is enclosed either by ``c0 / |e|`` (boxes away from the path) or by the
-  mean-value form ``C = -dg/dq(H) J(H)^{-1} + K`` over the hull ``H`` of the box and of
-  ``qd`` (boxes on the path, where ``c0 / |e|`` is 0/0); ``kappa = max_{|r|=1} |Vm(q,r) r| /
-  (p1 |sin q2|)``;
+  mean-value form ``C = dg/dx(H) Je(H)^{-1} + K`` in ``x = (psi, q2)`` over the hull ``H`` of
+  the box and of the path's ``x`` (boxes on the path, where ``c0 / |e|`` is 0/0);
+  ``kappa = max_{|r|=1} |Vm(q,r) r| / (p1 |sin q2|)``;
 * lower bounds are values at admissible states (witnesses), re-evaluated in interval
   arithmetic, so they are certified too.
 """
@@ -337,7 +339,7 @@ def _rho_o_centres(reg: Region, c: Array) -> tuple[Array, Array]:
 
 
 def witness_rho_c(reg: Region, w: Array) -> tuple[float, dict[str, list[float]]]:
-    """Certified lower bound of rho_c from the state built at ``w = (t, q1, q2)``."""
+    """Certified lower bound of rho_c from the state built at ``w = (t, psi, q2)``."""
     p, a = reg.p, reg.p.alpha
     t, psi, q2 = (float(x) for x in w)
     q1 = float(to_q1(p, np.array(t), psi))
@@ -352,7 +354,7 @@ def witness_rho_c(reg: Region, w: Array) -> tuple[float, dict[str, list[float]]]
 
 
 def witness_rho_o(reg: Region, w: Array) -> tuple[float, dict[str, list[float]]]:
-    """Certified lower bound of rho_o at ``w = (t, q1, q2, r, qt, s)``."""
+    """Certified lower bound of rho_o at ``w = (t, psi, q2, r, qt, s)``."""
     state = {
         "t": [float(w[0])],
         "q": [float(to_q1(reg.p, np.array(w[0]), w[1])), float(w[2])],
