@@ -21,6 +21,8 @@ from robotfb.sim.build import Setup
 BOXES = (300_000, 200_000)
 #: relative tolerances of the branch-and-bound (rho_c, rho_o)
 TOLS = (2e-3, 1e-2)
+#: points of the desired motion (over the horizon) for the sampled zeta and states
+SAMPLED_GRID = 500
 
 
 def certified_reason(setup: Setup) -> str | None:
@@ -233,7 +235,7 @@ def sampled_check(
         horizon = C.common_period(opts.omega) or horizon
     elif opts is not None and isinstance(getattr(opts, "period", None), float):
         horizon = float(opts.period)
-    dm = desired_motion(model, setup.trajectory, setup.q0, horizon, horizon / 2000)
+    dm = desired_motion(model, setup.trajectory, setup.q0, horizon, horizon / SAMPLED_GRID)
     zeta1 = np.abs(dm.qd2).max(axis=0)
     zeta2 = np.abs(dm.qd3).max(axis=0)
     rng = np.random.default_rng(seed)
