@@ -116,7 +116,7 @@ def kappa_bound(boxes: int = 4096) -> float:
 def path_bounds(p: P.Plant2, period: float, boxes: int = 16384) -> dict[str, object]:
     """Brackets of ``zeta_N1 = sup |qd''|``, ``zeta_N2 = sup |qd'''|`` and ``min sigma(J(qd))``."""
     edges = np.linspace(0.0, period, boxes + 1)
-    edges[-1] = np.nextafter(period, math.inf)
+    edges[-1] = period * (1 + 1e-9)  # a little over one period (float rounding of 2 pi / w)
     T = Interval(edges[:-1], edges[1:])
     pa = P.path_at(p, P.xd_derivs(p, T, 3))
     mids = 0.5 * (edges[:-1] + edges[1:])
@@ -150,7 +150,7 @@ def q2_domain(p: P.Plant2, floor: float, boxes: int = 8192) -> tuple[float, floa
 def _boxes(reg: Region, nt: int, n1: int, n2: int) -> tuple[Array, Array]:
     """Initial boxes of ``(t, psi, q2)``, ``psi = angle(xd(t)) - q1`` over one turn."""
     pi = math.pi * (1 + 1e-12)
-    t = np.linspace(0.0, np.nextafter(reg.period, math.inf), nt + 1)
+    t = np.linspace(0.0, reg.period * (1 + 1e-9), nt + 1)  # a little over one period
     q1 = np.linspace(-pi, pi, n1 + 1)
     q2 = np.linspace(*reg.q2_domain, n2 + 1)
     g = np.stack(np.meshgrid(np.arange(nt), np.arange(n1), np.arange(n2), indexing="ij"), -1)
