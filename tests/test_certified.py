@@ -229,3 +229,28 @@ def test_rho_o_box_bound_contains_sampled_ratios(p, on_path):
     ratio = np.linalg.norm(nb, axis=1) / np.sqrt(e2 + (v**2).sum(1))
     assert ratio.max() <= ub
     assert ratio.max() > 0.3 * ub  # the bound is not vacuous
+
+
+@pytest.mark.parametrize("name", ["paper", "circle", "lissajous"])
+def test_trajectories_as_sinusoids(name):
+    """paper, circle and lissajous are one sinusoid per axis: the closed form used by the
+    enclosures equals the trajectory's own derivatives, and its interval form encloses them."""
+    s = build(RunConfig.model_validate({"trajectory": {"name": name}}))
+    p = plant2(s, 1.0)
+    t = np.linspace(0.0, 30.0, 301)
+    want = s.trajectory.derivatives(t, 3)
+    got = P.xd_derivs(p, t, 3)
+    enc = P.xd_derivs(p, Interval(t - 1e-3, t + 1e-3), 3)
+    for k in range(4):
+        np.testing.assert_allclose(np.array(got[k]), want[k], rtol=1e-12, atol=1e-14)
+        for i in range(2):
+            assert np.all(enc[k][i].lo <= want[k][i]) and np.all(want[k][i] <= enc[k][i].hi)
+
+
+def test_circle_on_planar2_is_certified():
+    from robotfb.analysis.conditions import check_gains
+
+    s = build(RunConfig.model_validate({"trajectory": {"name": "circle"}}))
+    c = check_gains(s, effort=0.05, sensitivity=False)
+    assert c.method == "certified" and c.region["period_s"] == pytest.approx(10.0)
+    assert c.verdict == "fail" and c.bounds["rho_c"].lo > 0

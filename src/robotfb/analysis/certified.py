@@ -1,4 +1,5 @@
-"""Certified brackets of Theorem 1's bounds for the planar arm on a sinusoidal trajectory.
+"""Certified brackets of Theorem 1's bounds for the planar arm on a trajectory that is one
+sinusoid per axis (paper, circle, lissajous).
 
 Everything is an enclosure by :mod:`robotfb.analysis.interval` (outward rounding) of the
 closed forms of :mod:`robotfb.analysis.planar2_loop`, refined by

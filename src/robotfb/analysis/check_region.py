@@ -25,23 +25,52 @@ TOLS = (2e-3, 1e-2)
 SAMPLED_GRID = 500
 
 
+def sinusoid_of(traj: Any) -> tuple[tuple[float, ...], ...] | None:
+    """``(center, amplitude, omega, phase, phase_tol)`` of a 2-D trajectory that is one sinusoid
+    per axis (paper, circle, lissajous), or None."""
+    from robotfb.trajectories.paper import PaperTrajectory
+    from robotfb.trajectories.relative import CircleTrajectory, LissajousTrajectory
+
+    if getattr(traj, "n", None) != 2:
+        return None
+    if isinstance(traj, PaperTrajectory):
+        o = traj.options
+        return (tuple(o.center), tuple(o.amplitude), tuple(o.omega), tuple(o.phase), (0.0,))
+    if isinstance(traj, CircleTrajectory):
+        r, w, i, j = traj.options.radius, traj._w, traj._i, traj._j
+        c, a, ph = [0.0, 0.0], [r, r], [0.0, 0.0]
+        c[i], c[j] = float(traj.x0[i]) - r, float(traj.x0[j])
+        ph[i] = math.pi / 2  # r cos(w t) = r sin(w t + pi/2): pi/2 rounded, hence phase_tol
+        return (tuple(c), tuple(a), (w, w), tuple(ph), (1e-15,))
+    if isinstance(traj, LissajousTrajectory):
+        a, w = traj._a[:, 0], traj._w[:, 0]
+        return (tuple(map(float, traj.x0)), tuple(map(float, a)), tuple(map(float, w)),
+                (0.0, 0.0), (0.0,))  # fmt: skip
+    return None
+
+
 def certified_reason(setup: Setup) -> str | None:
     """Why certified bounds are out of reach for this run (None: they are available)."""
     from robotfb.robots.planar2 import Planar2
-    from robotfb.trajectories.paper import PaperTrajectory
 
     if not isinstance(setup.plant, Planar2):
         return f"no certified bounds for robot {setup.plant.name!r} (only planar2)"
-    if not isinstance(setup.trajectory, PaperTrajectory) or setup.trajectory.n != 2:
-        return f"no certified bounds for trajectory {setup.trajectory.name!r} (only the sinusoid)"
-    if C.common_period(setup.trajectory.options.omega) is None:
+    sin_ = sinusoid_of(setup.trajectory)
+    if sin_ is None:
+        return (
+            f"no certified bounds for trajectory {setup.trajectory.name!r} "
+            "(only paper, circle, lissajous in 2-D)"
+        )
+    if C.common_period(sin_[2]) is None:
         return "the trajectory's frequencies have no common period"
     return None
 
 
 def plant2(setup: Setup, branch: float) -> P.Plant2:
     """The :class:`~robotfb.analysis.planar2_loop.Plant2` of a planar run."""
-    m, o, g = setup.plant, setup.trajectory.options, setup.gains
+    m, g = setup.plant, setup.gains
+    sin_ = sinusoid_of(setup.trajectory)
+    assert sin_ is not None
     return P.Plant2(
         m.l1,
         m.l2,
@@ -49,11 +78,9 @@ def plant2(setup: Setup, branch: float) -> P.Plant2:
         (float(m.Fd[0, 0]), float(m.Fd[1, 1])),
         float(g.alpha),
         (float(g.Kc[0]), float(g.Kc[1])),
-        tuple(o.center),
-        tuple(o.amplitude),
-        tuple(o.omega),
-        tuple(o.phase),
+        *sin_[:4],  # type: ignore[arg-type]
         branch,
+        sin_[4][0],
     )
 
 
@@ -84,7 +111,9 @@ def certified_check(
     _finite_gains(setup)
     g = setup.gains
     reasons: list[str] = []
-    period = float(C.common_period(setup.trajectory.options.omega) or 0.0)
+    sin_ = sinusoid_of(setup.trajectory)
+    assert sin_ is not None
+    period = float(C.common_period(sin_[2]) or 0.0)
     qd0 = setup.plant.inverse_kinematics(setup.trajectory.derivatives(0.0, 0)[0], setup.q0)
     branch = 1.0 if math.sin(qd0[1]) > 0 else -1.0
     p = plant2(setup, branch)

@@ -29,7 +29,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
-from robotfb.analysis.interval import Scalar, cos, sin, sqr, sqrt
+from robotfb.analysis.interval import Dual, Interval, Scalar, cos, sin, sqr, sqrt
 
 Vec = tuple[Scalar, Scalar]
 Mat = tuple[Vec, Vec]
@@ -52,6 +52,7 @@ class Plant2:
     omega: tuple[float, float]
     phase: tuple[float, float]
     branch: float  # +1: sin q2 > 0 along qd, -1: sin q2 < 0
+    phase_tol: float = 0.0  # the phases are known to within this (e.g. cos = sin(. + pi/2))
 
 
 class Trig(NamedTuple):
@@ -229,7 +230,10 @@ def xd_derivs(p: Plant2, t: Scalar, order: int) -> list[Vec]:
     """``xd, xd', ..., xd^(order)`` at ``t`` (the sinusoid of the paper's trajectory)."""
     out: list[list[Scalar]] = [[], []]
     for i in range(2):
-        arg = p.omega[i] * t + p.phase[i]
+        ph = p.phase[i]
+        if p.phase_tol > 0 and isinstance(t, Interval | Dual):
+            ph = Interval(ph - p.phase_tol, ph + p.phase_tol)
+        arg = p.omega[i] * t + ph
         s, c = sin(arg), cos(arg)
         cycle = (s, c, -s, -c)
         for k in range(order + 1):
