@@ -106,7 +106,8 @@ def test_stiffness_closed_form():
     assert "'b'" in msg and "substeps >= 10" in msg and "2e+04" in msg
     assert defaults.substeps_message(st, 1e-3, 10, ["a", "b"]) is None
     fast = defaults.stiffness(M, np.zeros((2, 2)), np.array([10.0, 10.0]), 1e-3)
-    assert "'b'" in defaults.loop_message(fast, 1e-3, ["a", "b"])
+    assert "'b'" in defaults.loop_message(fast, 1e-3, ["a", "b"])  # 10 / 1e-4 = 1e5 rad/s
+    assert defaults.loop_message(st, 1e-3, ["a", "b"]) is None  # Kc/M = 10 rad/s
 
 
 def test_xarm_wrist_pole_gets_substeps():
@@ -116,9 +117,24 @@ def test_xarm_wrist_pole_gets_substeps():
     assert "joint7" in s.defaults["substeps"]
 
 
-def test_scalar_kc_on_a_light_wrist_is_named():
+def test_scalar_kc_on_a_light_wrist_is_a_hint_not_a_verdict():
     s = build(parse_config({"robot": {"name": "urdf", "path": erd(XARM)}, "gains": {"Kc": 10.0}}))
-    assert "closed-loop pole" in s.defaults["warning"] and "joint7" in s.defaults["warning"]
+    hint = s.defaults["if the run stops"]
+    assert "joint7" in hint and "Kc/M" in hint and "warning" not in s.defaults
+
+
+def test_too_few_substeps_warn_and_name_the_stop(tmp_path):
+    from typer.testing import CliRunner
+
+    from robotfb.cli import app
+
+    r = CliRunner().invoke(
+        app,
+        ["simulate", "--robot", f"urdf:{erd(XARM)}", "--set", "simulation.substeps=1", "-q"],
+    )
+    assert r.exit_code == 1
+    assert "warning: joint 'joint7': plant pole Fd/M = 1.47e+04 rad/s" in r.stderr
+    assert "substeps >= 8" in r.stderr and "likely why" in r.stderr
 
 
 def test_a_task_row_no_joint_moves_names_working_axes():
@@ -134,7 +150,11 @@ def test_missing_meshes_still_load():
     assert r.n == 7 and r.frame == "link_ee" and r.task == "pose"
 
 
-@pytest.mark.parametrize("path", [IIWA, erd(PANDA)], ids=["iiwa7-handwritten", "panda-9"])
+@pytest.mark.parametrize(
+    "path",
+    [IIWA, erd(PANDA), erd("talos_data/robots/talos_left_arm.urdf")],
+    ids=["iiwa7-handwritten", "panda-9", "talos-arm-7"],  # talos: fixed joints with <mimic>
+)
 def test_arm_tracks_with_no_configuration(path):
     res = simulate({"robot": {"name": "urdf", "path": path}})
     assert res.completed and res.simulated_time == pytest.approx(20.0)
@@ -159,3 +179,20 @@ def test_continuous_joints_become_revolute_with_the_same_dynamics():
     M = np.triu(M) + np.triu(M, 1).T
     np.testing.assert_allclose(r.mass(q), M, atol=1e-12)
     assert defaults.continuous_as_revolute("<robot/>") is None
+
+
+def test_default_axes_that_do_not_fit_are_replaced_by_the_one_pair_that_does():
+    # the double pendulum turns about x: the default planar axes "xz" have x, no joint moves it
+    r = UrdfRobot(path=erd("double_pendulum_description/urdf/double_pendulum_simple.urdf"))
+    assert r.task_labels == ("y", "z") and "'yz'" in r.defaults["axes"]
+    assert r.frame == "link3"  # the tip link (fixed to the last joint), not link2
+    res = simulate({"robot": {"name": "urdf", "path": r.options.path}})
+    assert res.completed and np.linalg.norm(res.e[-1]) < 1e-3
+
+
+def test_a_locked_joint_named_like_a_link_is_locked_under_another_name():
+    # SO-100: a joint and a link are both called "gripper"; Pinocchio refuses to lock it
+    r = UrdfRobot(path=erd("so_arm_description/urdf/so100.urdf"))
+    assert r.n == 5 and r.locked_joints == ("gripper",)
+    assert "'gripper' locked as 'gripper_joint'" in r.defaults["joint names"]
+    assert r.frame == "gripper" and r.model.frames[r.fid].type == pin.FrameType.BODY

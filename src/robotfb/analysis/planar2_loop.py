@@ -29,7 +29,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
-from robotfb.analysis.interval import Scalar, cos, sin, sqr, sqrt
+from robotfb.analysis.interval import Dual, Interval, Scalar, cos, sin, sqr, sqrt
 
 Vec = tuple[Scalar, Scalar]
 Mat = tuple[Vec, Vec]
@@ -52,6 +52,7 @@ class Plant2:
     omega: tuple[float, float]
     phase: tuple[float, float]
     branch: float  # +1: sin q2 > 0 along qd, -1: sin q2 < 0
+    phase_tol: float = 0.0  # the phases are known to within this (e.g. cos = sin(. + pi/2))
 
 
 class Trig(NamedTuple):
@@ -120,6 +121,34 @@ def diag(d: tuple[float, float]) -> Mat:
 def trig_q(q1: Scalar, q2: Scalar) -> Trig:
     """Trig values at joint angles (boxes, points or duals)."""
     return Trig(cos(q1), sin(q1), cos(q2), sin(q2), cos(q1 + q2), sin(q1 + q2))
+
+
+def trig_q2(q2: Scalar) -> Trig:
+    """Trig values at ``(0, q2)``: the arm in the frame of its first link."""
+    c2, s2 = cos(q2), sin(q2)
+    return Trig(1.0 + 0.0 * c2, 0.0 * c2, c2, s2, c2, s2)
+
+
+def xd_rotated(p: Plant2, t: Scalar, psi: Scalar, order: int) -> list[Vec]:
+    """``xd, ..., xd^(order)`` in the frame of link 1 when ``q1 = angle(xd(t)) - psi``.
+
+    Every term of the loop is invariant under a rotation of the plane, so the loop at
+    ``(t, q1, q2)`` equals the loop at ``(0, q2)`` with the task vectors rotated by ``-q1``,
+    i.e. by ``psi`` after being expressed in the frame of ``xd(t)`` itself (components along
+    ``xd / |xd|`` and across it). Boxes in ``(t, psi, q2)`` avoid the cancellation between the
+    rotation by ``q1`` in ``J`` and its inverse in ``J^{-1}``.
+    """
+    xs = xd_derivs(p, t, order)
+    x0 = xs[0]
+    n = sqrt(sqr(x0[0]) + sqr(x0[1]))
+    ux, uy = x0[0] / n, x0[1] / n
+    cp, sp = cos(psi), sin(psi)
+    out: list[Vec] = [(n * cp, n * sp)]
+    for v in xs[1:]:
+        a = v[0] * ux + v[1] * uy
+        b = ux * v[1] - uy * v[0]
+        out.append((cp * a - sp * b, sp * a + cp * b))
+    return out
 
 
 def trig_path(p: Plant2, x: Vec) -> Trig:
@@ -201,7 +230,10 @@ def xd_derivs(p: Plant2, t: Scalar, order: int) -> list[Vec]:
     """``xd, xd', ..., xd^(order)`` at ``t`` (the sinusoid of the paper's trajectory)."""
     out: list[list[Scalar]] = [[], []]
     for i in range(2):
-        arg = p.omega[i] * t + p.phase[i]
+        ph = p.phase[i]
+        if p.phase_tol > 0 and isinstance(t, Interval | Dual):
+            ph = Interval(ph - p.phase_tol, ph + p.phase_tol)
+        arg = p.omega[i] * t + ph
         s, c = sin(arg), cos(arg)
         cycle = (s, c, -s, -c)
         for k in range(order + 1):

@@ -10,13 +10,23 @@ from typing import Annotated, Any
 import typer
 
 from robotfb.cli.common import (
+    DtOpt,
+    DurOpt,
     JsonOpt,
+    ObserverOpt,
+    Q0Opt,
+    RobotOpt,
+    SetOpt,
+    TrajOpt,
     _console,
-    _load,
+    _scenario,
     _user_errors,
     app,
 )
 from robotfb.errors import RobotfbError
+
+#: alpha values tried by ``--suggest --search-alpha``, 1/s
+ALPHAS = (0.5, 1.0, 2.0)
 
 
 @app.command("check-gains")
@@ -37,6 +47,12 @@ def check_gains_cmd(
             help="Assumption 1's floor on sigma_min(J), m/rad (default: min at q(0), on the path).",
         ),
     ] = None,
+    sensitivity: Annotated[
+        bool,
+        typer.Option(
+            "--sensitivity/--no-sensitivity", help="Bracket rho_c at twice and half the floor."
+        ),
+    ] = True,
     effort: Annotated[
         float, typer.Option("--effort", help="Scale of the branch-and-bound box budgets.")
     ] = 1.0,
@@ -48,9 +64,23 @@ def check_gains_cmd(
         bool,
         typer.Option("--suggest", help="Search the smallest gains that PASS the certified check."),
     ] = False,
+    search_alpha: Annotated[
+        bool,
+        typer.Option(
+            "--search-alpha",
+            help="With --suggest: also try alpha = 0.5, 1, 2 (three times slower).",
+        ),
+    ] = False,
     margin: Annotated[
         float, typer.Option("--margin", help="With --suggest: relative margin on every condition.")
     ] = 0.1,
+    robot: RobotOpt = None,
+    observer: ObserverOpt = None,
+    trajectory: TrajOpt = None,
+    dt: DtOpt = None,
+    duration: DurOpt = None,
+    q0: Q0Opt = None,
+    sets: SetOpt = None,
     json_out: JsonOpt = False,
 ) -> None:
     """Check gains against Theorem 1's sufficient conditions (48), (51), (52), alpha > 1/(2 kn).
@@ -81,7 +111,21 @@ def check_gains_cmd(
             raise RobotfbError(f"--sigma-floor must be a finite number > 0 (got {sigma_floor})")
         if not (0.01 <= effort <= 100):
             raise RobotfbError(f"--effort must be between 0.01 and 100 (got {effort})")
-        cfg, source = _load(config, lambda base: {})
+        cfg, source = _scenario(
+            config,
+            robot,
+            observer,
+            trajectory,
+            dt,
+            duration,
+            None,
+            None,
+            None,
+            None,
+            None,
+            sets,
+            q0,
+        )
         with warnings.catch_warnings(), np.errstate(all="ignore"):
             warnings.simplefilter("ignore", RuntimeWarning)  # e.g. Ko2 = alpha (Ko1 - alpha)
             setup = build(cfg, source)  # overflowing for alpha = 1e300: refused below
@@ -95,12 +139,14 @@ def check_gains_cmd(
                     kn=kn,
                     sigma_floor=sigma_floor,
                     effort=effort,
+                    sensitivity=sensitivity,
                     progress=progress,
                 )
                 sug = None
                 if suggest:
                     sug = suggest_gains(
                         setup,
+                        alphas=ALPHAS if search_alpha else None,
                         margin=margin,
                         radius=radius,
                         sigma_floor=sigma_floor,
@@ -156,7 +202,8 @@ def _progress(show: bool) -> Iterator[Any]:
 def verdict_line(c: Any) -> str:
     """One line: the verdict and why."""
     text = {
-        "pass": "PASS: every condition holds with the certified upper bounds",
+        "pass": "PASS: every condition holds with the certified upper bounds, on the region "
+        "||z|| <= R with sigma_min(J) >= the floor (Assumption 1 along the motion)",
         "fail": "FAIL: a condition fails already with the "
         + ("certified " if c.method == "certified" else "sampled ")
         + "lower bounds (witness states below); the conditions are sufficient, not "
@@ -164,6 +211,8 @@ def verdict_line(c: Any) -> str:
         "inconclusive": "INCONCLUSIVE: the brackets straddle a condition",
         "not applicable": "NOT APPLICABLE",
     }[c.verdict]
+    if c.gap:
+        text += "; open: " + "; ".join(c.gap)
     if c.reasons:
         text += " (" + "; ".join(c.reasons) + ")"
     return f"verdict: {text}"

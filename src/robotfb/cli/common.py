@@ -16,20 +16,21 @@ from typing import Annotated, Any
 
 import typer
 
-from robotfb.errors import RobotfbError
+from robotfb.errors import RobotfbError, cut
 
 app = typer.Typer(
     name="robotfb",
     help="Output-feedback task-space tracking of robot manipulators "
     "(model-free velocity observer (24)-(25) + controller (37)).",
     no_args_is_help=True,
-    add_completion=False,
+    add_completion=True,
+    context_settings={"help_option_names": ["-h", "--help"]},
     pretty_exceptions_enable=False,
     # plain click help: rich's help formatter costs ~0.25 s of imports on every --help
     rich_markup_mode=None,
 )
 
-_state = {"debug": False}
+_state: dict[str, Any] = {"debug": False, "sets": [], "source": None}
 #: the plugin of each section when the configuration names none
 _DEFAULT_NAMES = {"robot": "planar2", "observer": "model-free", "trajectory": "paper"}
 
@@ -44,19 +45,13 @@ def _console(stderr: bool = False) -> Any:
 MAX_ERROR_LINE = 400
 
 
-def _cut_line(line: str) -> str:
-    if len(line) <= MAX_ERROR_LINE:
-        return line
-    return f"{line[:MAX_ERROR_LINE]}... ({len(line) - MAX_ERROR_LINE} more characters)"
-
-
 def print_errors(message: str) -> None:
     """Each line of ``message`` as one red ``error:`` line on stderr (long lines cut)."""
     from rich.text import Text
 
     err = _console(stderr=True)
     for line in message.splitlines() or ["error"]:
-        err.print(Text.assemble(("error:", "red"), " ", _cut_line(line)), soft_wrap=True)
+        err.print(Text.assemble(("error:", "red"), " ", cut(line, MAX_ERROR_LINE)), soft_wrap=True)
 
 
 @contextmanager
@@ -72,16 +67,34 @@ def _user_errors() -> Iterator[None]:
             warnings.simplefilter("ignore", RuntimeWarning)
             yield
     except RobotfbError as exc:
+        if _state["sets"]:
+            from robotfb.cli.overrides import attribute
+
+            exc = attribute(exc, _state["sets"], _state["source"])
         if _state["debug"]:
             traceback.print_exc()
         print_errors(str(exc) or type(exc).__name__)
         raise typer.Exit(2) from None
 
 
+def _version(value: bool) -> None:
+    if value:
+        from importlib.metadata import version
+
+        typer.echo(f"robotfb {version('robotfb')}")
+        raise typer.Exit()
+
+
 @app.callback()
 def _root(
     debug: Annotated[
         bool, typer.Option("--debug", help="Show tracebacks instead of one-line errors.")
+    ] = False,
+    version: Annotated[
+        bool,
+        typer.Option(
+            "--version", callback=_version, is_eager=True, help="Print the version and exit."
+        ),
     ] = False,
 ) -> None:
     _state["debug"] = debug
@@ -136,20 +149,30 @@ FLAGS: dict[tuple[str, ...], str] = {
 _PLUGIN_FLAGS = {"robot": "--robot", "observer": "--observer", "trajectory": "--trajectory"}
 
 
-def _load(config: Path | None, overrides_fn: Any) -> tuple[Any, str | None]:
+def merge_options(data: dict[str, Any], over: dict[str, Any], source: str | None) -> dict[str, Any]:
+    """The file's ``data`` with the command-line options ``over`` on top.
+
+    Refuses an option aimed at a section the file gives as a value (``simulation = 5`` with
+    ``--dt``) and an unknown plugin name of ``--robot/--observer/--trajectory`` (naming the
+    flag). A plugin section named differently by a flag is replaced whole (the old plugin's
+    options would not apply); the same plugin keeps the file's other keys (``--robot
+    urdf:OTHER.urdf`` keeps q0, frame, ...).
+
+    Raises
+    ------
+    ConfigError, UnknownNameError
+        One line naming the section or the flag.
+    """
     from robotfb import registry
-    from robotfb.config import _cut, deep_merge, parse_config, read_toml
+    from robotfb.config import deep_merge
     from robotfb.errors import ConfigError, UnknownNameError
 
-    data = read_toml(config) if config is not None else {}
-    source = str(config) if config is not None else None
-    over = overrides_fn(data)
     for key, value in over.items():
         if key in data and not isinstance(data[key], dict):
             typed = [FLAGS[(key, k)] for k in value if (key, k) in FLAGS]
             flag = _PLUGIN_FLAGS.get(key) or " and ".join(typed) or "an option"
             raise ConfigError(
-                f"{source}: [{key}] must be a table (got {_cut(repr(data[key]))}); "
+                f"{source}: [{key}] must be a table (got {cut(repr(data[key]))}); "
                 f"{flag} cannot be combined with it"
             )
         if key in _PLUGIN_FLAGS:
@@ -163,17 +186,44 @@ def _load(config: Path | None, overrides_fn: Any) -> tuple[Any, str | None]:
             except UnknownNameError as exc:
                 raise UnknownNameError(f"{_PLUGIN_FLAGS[key]}: {exc}") from None
     merged = deep_merge(data, over)
-    # a section replaced by another plugin must not keep the file's options for the old one;
-    # the same plugin (--robot urdf:OTHER.urdf on a URDF configuration) keeps them (e.g. q0)
     for key in over:
         if key not in _PLUGIN_FLAGS:
             continue
         if data.get(key, {}).get("name", _DEFAULT_NAMES[key]) != over[key]["name"]:
             merged[key] = over[key]
+    return merged
+
+
+def _load(
+    config: Path | None,
+    overrides_fn: Any,
+    sets: list[str] | None = None,
+    q0: str | None = None,
+) -> tuple[Any, str | None]:
+    """The configuration: the file, the options, ``--q0`` and the ``--set`` values on top."""
+    from robotfb.cli.overrides import as_dict, parse_q0, parse_sets
+    from robotfb.config import deep_merge, parse_config, read_toml
+
+    source = str(config) if config is not None else None
+    parsed = parse_sets(sets)
+    _state["sets"], _state["source"] = parsed, source
+    data = read_toml(config) if config is not None else {}
+    over = overrides_fn(data)
+    merged = merge_options(data, over, source)
+    q = parse_q0(q0)
+    if q is not None:
+        merged = deep_merge(merged, {"initial": {"q0": q}})
+    if parsed:
+        merged = deep_merge(merged, as_dict(parsed))
+    # an error names the option typed; a value given with --set is named by its --set
+    # (robotfb.cli.overrides.attribute)
+    set_keys = {tuple(k.split(".")) for k, _, _ in parsed}
     typed = {
         place: flag
         for place, flag in FLAGS.items()
-        if isinstance(over.get(place[0]), dict) and place[1] in over[place[0]]
+        if isinstance(over.get(place[0]), dict)
+        and place[1] in over[place[0]]
+        and place not in set_keys
     }
     return parse_config(merged, source, flags=typed), source
 
@@ -190,14 +240,19 @@ def _scenario(
     seed: int | None,
     delay: int | None,
     torque_limit: float | None,
+    sets: list[str] | None = None,
+    q0: str | None = None,
 ) -> tuple[Any, str | None]:
-    """The run configuration of a command: the file (if any) with the options on top."""
+    """The run configuration of a command: the file (if any) with the options, ``--q0`` and
+    ``--set`` on top."""
     sensing = {"counts_per_rev": counts, "noise_std": noise, "seed": seed, "delay": delay}
     return _load(
         config,
         lambda base: _overrides(
             robot, observer, trajectory, dt, duration, base, sensing, torque_limit
         ),
+        sets,
+        q0,
     )
 
 
@@ -207,31 +262,76 @@ ConfigOpt = Annotated[
 RobotOpt = Annotated[
     str | None,
     typer.Option(
-        "--robot", "-r", help="Robot name (robotfb robots) or urdf:PATH. Default planar2."
+        "--robot", "-r", help="Robot name (robotfb robots) or urdf:PATH.", show_default="planar2"
     ),
 ]
 ObserverOpt = Annotated[
     str | None,
-    typer.Option("--observer", "-o", help="Observer name (robotfb observers). Default model-free."),
+    typer.Option(
+        "--observer", "-o", help="Observer name (robotfb observers).", show_default="model-free"
+    ),
 ]
 TrajOpt = Annotated[
-    str | None, typer.Option("--trajectory", "-t", help="Trajectory name. Default paper.")
+    str | None,
+    typer.Option(
+        "--trajectory",
+        "-t",
+        help="Trajectory name (robotfb trajectories).",
+        show_default="paper; URDF robots: circle",
+    ),
 ]
 DtOpt = Annotated[
-    float | None, typer.Option("--dt", help="Control sample period, s. Default 0.001.")
+    float | None, typer.Option("--dt", help="Control sample period, s.", show_default="0.001")
 ]
-DurOpt = Annotated[float | None, typer.Option("--duration", help="Simulated time, s. Default 60.")]
+DurOpt = Annotated[
+    float | None,
+    typer.Option("--duration", help="Simulated time, s.", show_default="60; URDF robots: 20"),
+]
 CountsOpt = Annotated[
-    int | None, typer.Option("--counts", help="Encoder counts per revolution (quantization).")
+    int | None,
+    typer.Option(
+        "--counts", help="Encoder counts per revolution (quantization).", show_default="ideal"
+    ),
 ]
 NoiseOpt = Annotated[
-    float | None, typer.Option("--noise", help="Gaussian noise std on the encoder reading, rad.")
+    float | None,
+    typer.Option(
+        "--noise", help="Gaussian noise std on the encoder reading, rad.", show_default="0"
+    ),
 ]
-SeedOpt = Annotated[int | None, typer.Option("--seed", help="Seed of the sensor noise.")]
-DelayOpt = Annotated[int | None, typer.Option("--delay", help="Measurement delay, whole samples.")]
+SeedOpt = Annotated[
+    int | None, typer.Option("--seed", help="Seed of the sensor noise.", show_default="0")
+]
+DelayOpt = Annotated[
+    int | None,
+    typer.Option("--delay", help="Measurement delay, whole samples.", show_default="0"),
+]
 TorqueOpt = Annotated[
-    float | None, typer.Option("--torque-limit", help="Torque saturation, N m (every joint).")
+    float | None,
+    typer.Option(
+        "--torque-limit", help="Torque saturation, N m (every joint).", show_default="none"
+    ),
 ]
 JsonOpt = Annotated[
     bool, typer.Option("--json", help="Print settings and metrics as JSON (only JSON on stdout).")
+]
+SetOpt = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--set",
+        "-s",
+        metavar="KEY=VALUE",
+        help="KEY=VALUE for any configuration key, dotted (repeatable), e.g. "
+        "--set gains.Ko1=60 --set robot.frame=tool0; VALUE is a TOML value or a string.",
+        show_default=False,
+    ),
+]
+Q0Opt = Annotated[
+    str | None,
+    typer.Option(
+        "--q0",
+        metavar="Q1,Q2,...",
+        help="Initial joint positions, rad, comma-separated ([initial] q0).",
+        show_default="the robot's default",
+    ),
 ]

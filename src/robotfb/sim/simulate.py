@@ -17,6 +17,7 @@ singular value reported). The partial time series is kept.
 from __future__ import annotations
 
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -115,7 +116,7 @@ def reference_grid(setup: Setup, n_steps: int) -> tuple[Array, Array, Array]:
 
 
 def simulate(
-    config: RunConfig | dict[str, Any] | None = None,
+    config: RunConfig | dict[str, Any] | str | Path | None = None,
     *,
     source: str | None = None,
     progress: Callable[[float], None] | None = None,
@@ -124,8 +125,9 @@ def simulate(
 
     Parameters
     ----------
-    config : RunConfig, dict or None
-        The run; None is the paper's Section V scenario. A dict is validated as a RunConfig.
+    config : RunConfig, dict, str, Path or None
+        The run; None is the paper's Section V scenario. A dict is validated as a RunConfig,
+        a path read as a TOML file.
     source : str, optional
         Name of the file the configuration came from, for error messages.
     progress : callable, optional
@@ -141,14 +143,9 @@ def simulate(
     robotfb.errors.ConfigError
         For an invalid configuration.
     """
-    from robotfb.config import parse_config
+    from robotfb.api import as_config
 
-    if config is None:
-        cfg = RunConfig()
-    elif isinstance(config, dict):
-        cfg = parse_config(config, source)
-    else:
-        cfg = config
+    cfg, source = as_config(config, source)
     setup = build(cfg, source)
     return run(setup, progress=progress)
 
@@ -166,6 +163,14 @@ def run(setup: Setup, *, progress: Callable[[float], None] | None = None) -> Sim
         For ``engine = "fast"`` on a run with a block without kernels, or a run too large to
         finish (see :func:`robotfb.sim.engine.check_size`).
     """
+    res = _run(setup, progress)
+    from robotfb.config_toml import config_data
+
+    res.config = config_data(setup.config)  # the resolved configuration, for saved runs
+    return res
+
+
+def _run(setup: Setup, progress: Callable[[float], None] | None) -> SimResult:
     from robotfb.sim import engine
 
     mode = setup.config.simulation.engine
