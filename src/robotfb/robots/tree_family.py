@@ -318,11 +318,10 @@ def singular_test(J, max_cond, A, L2, Jt, info):
 # the family
 
 
-@kernel
-def _configure(P, W, q, based):
-    """Joint frames and link and composite inertias at ``q``, unless the memo holds them.
-    The joints' cos and sin: by angle addition from the step's base when ``based`` (``q`` is
-    ``W.qb + dq`` of :func:`accel`, ``dq`` in ``W.CSt[:, 0]`` on entry), else libm's."""
+@kernel(inline="always")
+def _configure(P, W, q, CS=None):
+    """Joint frames and link and composite inertias at ``q``, unless the memo holds them
+    (``CS``: the joints' cos and sin, when known)."""
     n = q.size
     same = W.kc[0] == 1 and W.kc[1] == P.TF.ctypes.data
     i = 0
@@ -331,12 +330,7 @@ def _configure(P, W, q, based):
         i += 1
     if same:
         return
-    for i in range(n):
-        if based:
-            W.CSt[i, 0], W.CSt[i, 1] = _rotate(W.qb[i], W.CB[i, 0], W.CB[i, 1], W.CSt[i, 0])
-        else:
-            W.CSt[i, 0], W.CSt[i, 1] = math.cos(q[i]), math.sin(q[i])
-    tree.fk(P.TI, P.TF, q, W.R, W.p, W.S, W.CSt)
+    tree.fk(P.TI, P.TF, q, W.R, W.p, W.S, CS)
     tree.inertias(P.TF, W.R, W.p, W.IC)
     tree.composite(P.TI, W.IC, W.CC)
     for i in range(n):
@@ -347,7 +341,7 @@ def _configure(P, W, q, based):
 @kernel
 def prepare(P, W, q):
     """Joint frames, the end-effector pose and the link and composite inertias at ``q``."""
-    _configure(P, W, q, False)
+    _configure(P, W, q)
     tree.frame_pose(P.TG, P.TK, W.R, W.p, W.Re, W.pe)
 
 
@@ -431,12 +425,17 @@ def accel(P, W, q, dq, v, tau, qdd):
     with an exact reading the controller's and the plant's first RK4 stage share them (the
     same arithmetic on the same numbers, so the results are bit for bit those of a fresh
     evaluation)."""
+    n = q.size
     based = True  # q is the base of the last :func:`base` call: the stage's trigonometry by
-    for i in range(q.size):  # angle addition from there (planar2's _rotate: equal to rounding)
+    for i in range(n):  # angle addition from there (planar2's _rotate: equal to rounding)
         W.qs[i] = q[i] + dq[i]
-        W.CSt[i, 0] = dq[i]
         based = based and q[i] == W.qb[i]
-    _configure(P, W, W.qs, based)
+    if based:
+        for i in range(n):
+            W.CSt[i, 0], W.CSt[i, 1] = _rotate(q[i], W.CB[i, 0], W.CB[i, 1], dq[i])
+        _configure(P, W, W.qs, W.CSt)
+    else:
+        _configure(P, W, W.qs)
     have_m = W.kc[2] == 1
     W.kc[2] = 0  # W.M is factorised below
     return tree.forward_dynamics_at(P.TI, P.TF, P.TG, v, tau, qdd, W.S, W.IC, W.CC, W.V, W.Wv,
