@@ -231,9 +231,13 @@ def test_check_gains_suggest_then_pass_exit_0(tmp_path):
     sug = data["suggestion"]
     assert sug["found"] is True and sug["check"]["verdict"] == "pass"
     good = _cfg(tmp_path, '[initial]\nobserver_init = "at-rest"\n' + sug["toml"] + "\n")
-    r2 = invoke("check-gains", str(good), "--effort", "0.1")
+    r2 = invoke("check-gains", str(good), "--effort", "0.1", "--no-sensitivity")
     assert r2.exit_code == 0, r2.stdout
     assert "verdict: PASS" in r2.stdout
+    # the printed gains are the ones checked, and (52) holds with the certified upper end
+    assert f"Kc = {sug['gains']['Kc']!r}" in sug["toml"]
+    rc_hi = sug["check"]["bounds"]["rho_c"]["bracket"][1]
+    assert sug["gains"]["Kc"] >= 1 + 0.5 * rc_hi**2
 
 
 @pytest.mark.parametrize(
@@ -377,3 +381,18 @@ def test_compare_all_runs_every_observer():
     from robotfb import registry
 
     assert names == set(registry.observers.names())
+
+
+def test_check_gains_zero_mass_link_gives_a_verdict(tmp_path):
+    """A URDF link of zero mass (issue 11: ZeroDivisionError): sampled bounds, a verdict that
+    is never PASS, no traceback; a joint carrying only massless links is refused (exit 2)."""
+    from pathlib import Path
+
+    ex = Path(__file__).parent.parent / "examples"
+    urdf = (ex / "planar2.urdf").read_text().replace('<mass value="1.2"/>', '<mass value="0"/>')
+    (tmp_path / "zm.urdf").write_text(urdf)
+    cfg = (ex / "planar2_urdf.toml").read_text().replace("planar2.urdf", "zm.urdf")
+    (tmp_path / "zm.toml").write_text(cfg)
+    r = invoke("check-gains", str(tmp_path / "zm.toml"), "--samples", "50")
+    assert r.exit_code in (1, 3), r.stdout + r.stderr
+    assert "Traceback" not in r.stdout + r.stderr and "never PASS" in r.stdout

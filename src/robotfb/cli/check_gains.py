@@ -18,6 +18,9 @@ from robotfb.cli.common import (
 )
 from robotfb.errors import RobotfbError
 
+#: alpha values tried by ``--suggest --search-alpha``, 1/s
+ALPHAS = (0.5, 1.0, 2.0)
+
 
 @app.command("check-gains")
 def check_gains_cmd(
@@ -53,6 +56,13 @@ def check_gains_cmd(
     suggest: Annotated[
         bool,
         typer.Option("--suggest", help="Search the smallest gains that PASS the certified check."),
+    ] = False,
+    search_alpha: Annotated[
+        bool,
+        typer.Option(
+            "--search-alpha",
+            help="With --suggest: also try alpha = 0.5, 1, 2 (three times slower).",
+        ),
     ] = False,
     margin: Annotated[
         float, typer.Option("--margin", help="With --suggest: relative margin on every condition.")
@@ -108,6 +118,7 @@ def check_gains_cmd(
                 if suggest:
                     sug = suggest_gains(
                         setup,
+                        alphas=ALPHAS if search_alpha else None,
                         margin=margin,
                         radius=radius,
                         sigma_floor=sigma_floor,
@@ -163,7 +174,8 @@ def _progress(show: bool) -> Iterator[Any]:
 def verdict_line(c: Any) -> str:
     """One line: the verdict and why."""
     text = {
-        "pass": "PASS: every condition holds with the certified upper bounds",
+        "pass": "PASS: every condition holds with the certified upper bounds, on the region "
+        "||z|| <= R with sigma_min(J) >= the floor (Assumption 1 along the motion)",
         "fail": "FAIL: a condition fails already with the "
         + ("certified " if c.method == "certified" else "sampled ")
         + "lower bounds (witness states below); the conditions are sufficient, not "
@@ -171,6 +183,8 @@ def verdict_line(c: Any) -> str:
         "inconclusive": "INCONCLUSIVE: the brackets straddle a condition",
         "not applicable": "NOT APPLICABLE",
     }[c.verdict]
+    if c.gap:
+        text += "; open: " + "; ".join(c.gap)
     if c.reasons:
         text += " (" + "; ".join(c.reasons) + ")"
     return f"verdict: {text}"
