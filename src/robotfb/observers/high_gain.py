@@ -19,7 +19,7 @@ sample.
 from __future__ import annotations
 
 from collections import namedtuple
-from typing import Any
+from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -41,6 +41,17 @@ class HighGainOptions(BaseModel):
     a1: float = Field(2.0, gt=0, description="coefficient a1 (s^2 + a1 s + a2 Hurwitz)")
     a2: float = Field(1.0, gt=0, description="coefficient a2")
     model_based: bool = Field(False, description="add the model's acceleration to vh'")
+    start: Literal["given", "at-rest"] | None = Field(
+        None,
+        description="initial state: given (qh0, vh0) or at-rest (qh(0) = q(0), vh(0) = 0); "
+        "unset: [initial] observer_init",
+    )
+    qh0: float | tuple[float, ...] | None = Field(
+        None, description="qh(0), rad (scalar or per joint); unset: [initial] qh0 (default 0)"
+    )
+    vh0: float | tuple[float, ...] | None = Field(
+        None, description="vh(0), rad/s (scalar or per joint); unset: [initial] y0 (default 0)"
+    )
 
 
 @kernel
@@ -75,6 +86,7 @@ class HighGainObserver(KernelObserver):
     Options = HighGainOptions
     estimates_position = True
     kernels = ObserverKernels(init, step)
+    aux_option = "vh0"  # the option holding the auxiliary initial state
 
     def __init__(
         self,

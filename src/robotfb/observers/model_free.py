@@ -60,6 +60,17 @@ class ModelFreeOptions(BaseModel):
         description="implicit: Euler with implicit Sgn (default); euler: explicit Sgn; "
         "zoh: exact for held inputs (biased)",
     )
+    start: Literal["given", "at-rest"] | None = Field(
+        None,
+        description="initial state: given (qh0, y0) or at-rest (qh(0) = q(0), y(0) = -Kc q(0)); "
+        "unset: [initial] observer_init",
+    )
+    qh0: float | tuple[float, ...] | None = Field(
+        None, description="qh(0), rad (scalar or per joint); unset: [initial] qh0 (default 0)"
+    )
+    y0: float | tuple[float, ...] | None = Field(
+        None, description="y(0), rad/s (scalar or per joint); unset: [initial] y0 (default 0)"
+    )
 
 
 @kernel
@@ -126,6 +137,7 @@ class ModelFreeObserver(KernelObserver):
     estimates_position = True
     kernels = ObserverKernels(init, step)
     rhs_kernel = rhs
+    aux_option = "y0"  # the option holding the auxiliary initial state
 
     def __init__(
         self, n: int, dt: float, gains: Gains, options: ModelFreeOptions | None = None, **kw: Any

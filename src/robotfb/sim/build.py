@@ -138,6 +138,8 @@ class Setup:
     y0: Array
     sensor: Sensor
     torque_limit: Array | None
+    #: the observer's initial state rule ("given" or "at-rest") and where it was set
+    observer_start: str = "given"
     #: how the robot's defaults were chosen (robotfb.robots.defaults), shown in the settings
     defaults: dict[str, str] = field(default_factory=dict)
 
@@ -145,6 +147,37 @@ class Setup:
     def n(self) -> int:
         """Number of joints."""
         return self.plant.n
+
+
+def _observer_start(
+    observer: Any, ic: Any, q0: Array, n: int, source: str | None, rname: str
+) -> tuple[str, Array, Array]:
+    """The observer's initial state: its own options (``start``, ``qh0`` and its auxiliary
+    option, e.g. ``y0``) where it has them and they are set, else ``[initial] observer_init,
+    qh0, y0`` (the older place, still read). Returns the rule (with where it came from),
+    ``qh(0)`` and the auxiliary state."""
+    o = getattr(observer, "options", None)
+    own = getattr(o, "start", None)
+    start = own or ic.observer_init
+    rule = f"{start} ([observer] start)" if own else f"{start} ([initial] observer_init)"
+    if start == "at-rest":
+        qh0 = np.asarray(q0, float).copy()
+        at_rest = getattr(observer, "at_rest_aux", None)
+        return rule, qh0, (at_rest(qh0) if at_rest is not None else np.zeros(n))
+    aux_name = getattr(type(observer), "aux_option", None)
+    got_qh0 = getattr(o, "qh0", None)
+    got_aux = getattr(o, aux_name, None) if aux_name else None
+    qh0 = (
+        _vec(ic.qh0, n, "initial -> qh0", source, rname)
+        if got_qh0 is None
+        else _vec(got_qh0, n, "observer -> qh0", source, rname)
+    )
+    aux = (
+        _vec(ic.y0, n, "initial -> y0", source, rname)
+        if got_aux is None
+        else _vec(got_aux, n, f"observer -> {aux_name}", source, rname)
+    )
+    return rule, qh0, aux
 
 
 def build(cfg: RunConfig, source: str | None = None) -> Setup:
@@ -218,13 +251,7 @@ def build(cfg: RunConfig, source: str | None = None) -> Setup:
     observer = build_observer(
         cfg.observer, n, cfg.simulation.dt, gains, source, sensor=sensor, model=model
     )
-    if ic.observer_init == "at-rest":
-        qh0 = np.asarray(q0, float).copy()
-        at_rest = getattr(observer, "at_rest_aux", None)
-        y0 = at_rest(qh0) if at_rest is not None else np.zeros(n)
-    else:
-        qh0 = _vec(ic.qh0, n, "initial -> qh0", source, rname)
-        y0 = _vec(ic.y0, n, "initial -> y0", source, rname)
+    start, qh0, y0 = _observer_start(observer, ic, q0, n, source, rname)
     return Setup(
         config=cfg,
         plant=plant,
@@ -239,5 +266,6 @@ def build(cfg: RunConfig, source: str | None = None) -> Setup:
         torque_limit=torque_limit,
         qh0=qh0,
         y0=np.asarray(y0, float),
+        observer_start=start,
         defaults=notes,
     )

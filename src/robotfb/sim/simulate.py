@@ -49,7 +49,7 @@ def settings_of(setup: Setup) -> dict[str, Any]:
         "initial": {
             "q0 [rad]": setup.q0.tolist(),
             "dq0 [rad/s]": setup.dq0.tolist(),
-            "observer_init": cfg.initial.observer_init,
+            "observer start": setup.observer_start,
             "qh0 [rad] (not in the paper)": setup.qh0.tolist(),
             "y0 [rad/s] (not in the paper)": setup.y0.tolist(),
         },

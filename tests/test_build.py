@@ -1,0 +1,36 @@
+"""The observer's initial state in its own options, and the older [initial] keys still read."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from robotfb import simulate
+from robotfb.config import RunConfig
+from robotfb.errors import ConfigError
+from robotfb.sim.build import build
+
+
+def test_observer_options_hold_the_initial_state():
+    old = build(RunConfig.model_validate({"initial": {"observer_init": "at-rest"}}))
+    new = build(RunConfig.model_validate({"observer": {"name": "model-free", "start": "at-rest"}}))
+    np.testing.assert_array_equal(old.qh0, new.qh0)
+    np.testing.assert_array_equal(old.y0, new.y0)
+    np.testing.assert_array_equal(new.y0, -new.gains.Kc * new.q0)  # qh'(0) = 0
+    assert new.observer_start == "at-rest ([observer] start)"
+    assert old.observer_start == "at-rest ([initial] observer_init)"
+    a = simulate({"initial": {"qh0": 0.3, "y0": [0.1, 0.2]}, "simulation": {"duration": 0.5}})
+    b = simulate({"observer": {"name": "model-free", "qh0": 0.3, "y0": [0.1, 0.2]},
+                  "simulation": {"duration": 0.5}})  # fmt: skip
+    np.testing.assert_array_equal(a.e, b.e)
+    assert b.settings["initial"]["observer start"] == "given ([initial] observer_init)"
+
+
+def test_observer_options_win_over_initial_and_are_checked():
+    s = build(RunConfig.model_validate({"initial": {"qh0": 0.1},
+                                        "observer": {"name": "high-gain", "qh0": 0.2,
+                                                     "vh0": [1.0, 2.0]}}))  # fmt: skip
+    np.testing.assert_array_equal(s.qh0, [0.2, 0.2])
+    np.testing.assert_array_equal(s.y0, [1.0, 2.0])
+    with pytest.raises(ConfigError, match=r"\[observer -> qh0\]"):
+        build(RunConfig.model_validate({"observer": {"name": "model-free", "qh0": [1, 2, 3]}}))
