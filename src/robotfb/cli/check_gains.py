@@ -10,9 +10,16 @@ from typing import Annotated, Any
 import typer
 
 from robotfb.cli.common import (
+    DtOpt,
+    DurOpt,
     JsonOpt,
+    ObserverOpt,
+    Q0Opt,
+    RobotOpt,
+    SetOpt,
+    TrajOpt,
     _console,
-    _load,
+    _scenario,
     _user_errors,
     app,
 )
@@ -67,6 +74,13 @@ def check_gains_cmd(
     margin: Annotated[
         float, typer.Option("--margin", help="With --suggest: relative margin on every condition.")
     ] = 0.1,
+    robot: RobotOpt = None,
+    observer: ObserverOpt = None,
+    trajectory: TrajOpt = None,
+    dt: DtOpt = None,
+    duration: DurOpt = None,
+    q0: Q0Opt = None,
+    sets: SetOpt = None,
     json_out: JsonOpt = False,
 ) -> None:
     """Check gains against Theorem 1's sufficient conditions (48), (51), (52), alpha > 1/(2 kn).
@@ -97,7 +111,21 @@ def check_gains_cmd(
             raise RobotfbError(f"--sigma-floor must be a finite number > 0 (got {sigma_floor})")
         if not (0.01 <= effort <= 100):
             raise RobotfbError(f"--effort must be between 0.01 and 100 (got {effort})")
-        cfg, source = _load(config, lambda base: {})
+        cfg, source = _scenario(
+            config,
+            robot,
+            observer,
+            trajectory,
+            dt,
+            duration,
+            None,
+            None,
+            None,
+            None,
+            None,
+            sets,
+            q0,
+        )
         with warnings.catch_warnings(), np.errstate(all="ignore"):
             warnings.simplefilter("ignore", RuntimeWarning)  # e.g. Ko2 = alpha (Ko1 - alpha)
             setup = build(cfg, source)  # overflowing for alpha = 1e300: refused below

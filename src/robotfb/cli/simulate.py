@@ -16,8 +16,10 @@ from robotfb.cli.common import (
     JsonOpt,
     NoiseOpt,
     ObserverOpt,
+    Q0Opt,
     RobotOpt,
     SeedOpt,
+    SetOpt,
     TorqueOpt,
     TrajOpt,
     _console,
@@ -27,6 +29,50 @@ from robotfb.cli.common import (
     print_errors,
 )
 from robotfb.cli.outputs import Outputs, check_output, quantization_hint
+from robotfb.errors import RobotfbError
+
+PLOT_SUFFIXES = (".png", ".svg", ".pdf")
+
+DpiOpt = Annotated[int, typer.Option("--dpi", help="Resolution of .png figures, dots per inch.")]
+
+
+def print_differences(con: object, cfg: object, notes: dict[str, str]) -> None:
+    """The few values of ``cfg`` that differ from the paper's scenario (``--settings`` shows
+    every setting)."""
+    from rich.table import Table
+    from rich.text import Text
+
+    from robotfb.config_toml import differences
+
+    diff = differences(cfg)
+    if not diff:
+        con.print("settings: the paper's Section V scenario (--settings shows every value)")
+        return
+    table = Table(
+        title="Differs from the paper's scenario (--settings: every value)",
+        header_style="bold",
+        title_justify="left",
+    )
+    table.add_column("key")
+    table.add_column("value", overflow="fold")
+    for key, val in diff:
+        shown = (
+            ", ".join(f"{x:.4g}" if isinstance(x, float) else str(x) for x in val)
+            if (isinstance(val, list))
+            else (f"{val:.6g}" if isinstance(val, float) else str(val))
+        )
+        text = shown if not isinstance(val, list) else f"[{shown}]"
+        table.add_row(Text(key), Text(text))  # Text: "[]" is not rich markup
+    con.print(table)
+    for key, note in notes.items():
+        if key not in ("warning", "if the run stops"):
+            con.print(f"  {key}: {note}", markup=False, highlight=False, soft_wrap=True)
+
+
+def dt_of(settings: dict) -> str:
+    """The sample period of a run's settings, as written."""
+    dt = settings.get("dt [s] (sample period, not in the paper)")
+    return f"{dt:g}" if isinstance(dt, int | float) else "?"
 
 
 @app.command()
@@ -42,16 +88,33 @@ def simulate(
     seed: SeedOpt = None,
     delay: DelayOpt = None,
     torque_limit: TorqueOpt = None,
+    q0: Q0Opt = None,
+    sets: SetOpt = None,
     json_out: JsonOpt = False,
     save: Annotated[
-        Path | None, typer.Option("--save", help="Write the time series to FILE.csv or FILE.npz.")
+        Path | None,
+        typer.Option(
+            "--save", help="Write the time series to FILE.csv or FILE.npz (with the settings)."
+        ),
     ] = None,
     plot: Annotated[
-        Path | None, typer.Option("--plot", help="Draw the paper's Figs. 1-4 into FILE.png.")
+        Path | None,
+        typer.Option("--plot", help="Draw the paper's Figs. 1-4 into FILE.png, .svg or .pdf."),
     ] = None,
+    dpi: DpiOpt = 110,
+    settings: Annotated[
+        bool, typer.Option("--settings", help="Print every setting of the run (a long table).")
+    ] = False,
+    quiet: Annotated[
+        bool, typer.Option("--quiet", "-q", help="Print nothing but errors and a stopped run.")
+    ] = False,
 ) -> None:
-    """Simulate the closed loop (default: the paper's Section V scenario on planar2)."""
+    """Simulate the closed loop (default: the paper's Section V scenario on planar2).
+
+    Prints the metrics, then the values that differ from the paper (--settings: all of them).
+    """
     with _user_errors():
+        from robotfb.cli.progress import bar, compile_pending
         from robotfb.report import metrics_table, settings_table, to_json
         from robotfb.sim.build import build
         from robotfb.sim.simulate import run
@@ -59,7 +122,9 @@ def simulate(
         if save is not None:
             check_output(save, "--save", (".csv", ".npz"))
         if plot is not None:
-            check_output(plot, "--plot", (".png",))
+            check_output(plot, "--plot", PLOT_SUFFIXES)
+        if dpi < 10:
+            raise RobotfbError(f"--dpi must be >= 10 (got {dpi})")
         cfg, source = _scenario(
             config,
             robot,
@@ -72,18 +137,21 @@ def simulate(
             seed,
             delay,
             torque_limit,
+            sets,
+            q0,
         )
         setup = build(cfg, source)
         err = _console(stderr=True)
-        if not json_out and err.is_terminal:
-            from rich.progress import Progress
-
-            with Progress(console=err, transient=True) as bar:
-                # a first run on a machine also compiles the fast path (5-20 s, cached)
-                task = bar.add_task("simulating (the first run compiles the fast path)", total=1.0)
-                res = run(setup, progress=lambda f: bar.update(task, completed=f))
-        else:
-            res = run(setup)
+        warning = setup.defaults.get("warning")
+        if warning and not json_out:
+            err.print(f"warning: {warning}", markup=False, soft_wrap=True)
+        label = (
+            "compiling the fast path (first run only; cached for later runs)"
+            if compile_pending(setup)
+            else f"simulating {setup.config.simulation.duration:g} s"
+        )
+        with bar(label, 1.0, enabled=not (json_out or quiet)) as update:
+            res = run(setup, progress=lambda f: update(f))
         metrics = res.metrics()
         files = Outputs()
         if save is not None:
@@ -91,17 +159,27 @@ def simulate(
         if plot is not None:
             from robotfb.plots import plot_run
 
-            files.write("--plot", plot, lambda: plot_run(res, plot))
+            files.write("--plot", plot, lambda: plot_run(res, plot, dpi=dpi))
         written = files.written
         if json_out:
             doc = {"settings": res.settings, "metrics": metrics, "files": written}
             if files.failed:
                 doc["failed_files"] = files.failed
             typer.echo(to_json(doc))
-        else:
+        elif not quiet:
             out = _console()
-            out.print(settings_table(res.settings, "Settings"))
+            st = res.settings
+            out.print(
+                f"robot {st.get('robot')}, observer {st.get('observer')}, trajectory "
+                f"{st.get('trajectory')}, dt = {dt_of(st)} s",
+                markup=False,
+                soft_wrap=True,
+            )
             out.print(metrics_table(metrics, "Metrics"))
+            if settings:
+                out.print(settings_table(res.settings, "Settings"))
+            else:
+                print_differences(out, setup.config, setup.defaults)
             for f in written:
                 out.print(f"wrote {f}")
         if files.failed:
@@ -109,10 +187,12 @@ def simulate(
         if not res.completed:
             from rich.text import Text
 
+            cause = res.stop_cause or ""
+            why = warning or setup.defaults.get("if the run stops")
+            if why:
+                cause += f" (likely why: {why})"
             err.print(
-                Text.assemble(
-                    (f"run stopped at t = {res.stop_time:.6g} s:", "red"), " ", res.stop_cause or ""
-                ),
+                Text.assemble((f"run stopped at t = {res.stop_time:.6g} s:", "red"), " ", cause),
                 soft_wrap=True,
             )
             hint = quantization_hint(setup, res)

@@ -7,8 +7,9 @@ here, each an explicit, documented default shown in the run's settings (``robot 
   ``claw`` or ``thumb``, two or more leaf joints sharing one parent (a two-finger gripper), and
   everything below them, are locked at their neutral position (:func:`finger_joints`);
 - **end-effector frame**: the frame whose name says ``tcp``, else ``tool``, ``flange``,
-  ``eef``/``ee_link``/``end_effector``, on the arm (never on a finger); without one, the link
-  where the arm's chain ends, before the gripper (:func:`default_frame`);
+  ``eef``/``ee_link``/``end_effector``, on the arm (never on a finger); without one, the last
+  link carried by the last arm joint, where the arm's chain ends before the gripper
+  (:func:`default_frame`);
 - **q0**: the neutral configuration when it lies inside the joint limits and
   ``cond(J) <= Q0_MAX_COND``; otherwise the best of ``Q0_SAMPLES`` points of an unscrambled
   Halton sequence over the joint ranges shrunk by ``Q0_MARGIN`` at each end, by
@@ -131,8 +132,26 @@ def default_frame(model: Any, locked: list[str]) -> tuple[str, str]:
             return f.name, f"named as {label} frame"
     last = max(arm, key=lambda j: (_depth(model, j), j))
     body = [f for f in frames if int(f.parentJoint) == last and str(f.type) == "BODY"]
-    name = body[0].name if body else frames[-1].name
-    return name, f"the link of the last arm joint {model.names[last]!r} (no tool/TCP frame named)"
+    plain = [f for f in body if not FINGER.search(f.name)]
+    # the last link the arm's last joint carries (fixed children included: a tip link), not a
+    # gripper's; a link named like a finger only when there is no other
+    name = (plain or body)[-1].name if body else frames[-1].name
+    return name, (
+        f"the last link carried by the last arm joint {model.names[last]!r} (no tool/TCP frame "
+        "named)"
+    )
+
+
+def frame_id(model: Any, name: str) -> int:
+    """The id of frame ``name``, preferring a link (BODY) frame when a joint has the same name
+    (e.g. a link and a joint both called ``gripper``)."""
+    import pinocchio as pin
+
+    for ftype in (pin.FrameType.BODY, pin.FrameType.OP_FRAME):
+        ids = [i for i, f in enumerate(model.frames) if f.name == name and f.type == ftype]
+        if ids:
+            return ids[0]
+    return int(model.getFrameId(name))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -256,13 +275,18 @@ def substeps_message(st: Stiffness, dt: float, substeps: int, names: list[str]) 
 
 
 def loop_message(st: Stiffness, dt: float, names: list[str]) -> str | None:
-    """Why the sampled controller cannot follow its own r dynamics (40), or None."""
+    """A note when ``Kc / M dt`` is large, or None.
+
+    Not a verdict: the plant's damping and the observer change what the sampled loop does (the
+    xArm7 with the scalar Kc = 10, Kc/M dt = 73, still converges with its 2 N m s/rad wrist
+    damping), so the note is shown only as a likely reason when a run stops.
+    """
     if st.loop_pole * dt <= CLOSED_LOOP_STEP:
         return None
     return (
-        f"joint {names[st.loop_joint]!r}: closed-loop pole Kc/M = {st.loop_pole:.3g} rad/s is "
-        f"too fast for dt = {dt:g} s (Kc/M dt = {st.loop_pole * dt:.3g} > "
-        f"{CLOSED_LOOP_STEP:g}); scale Kc by M (omit [gains] Kc for Kc = {KC_RATE:g} diag M(q0)) "
+        f"joint {names[st.loop_joint]!r}: Kc/M = {st.loop_pole:.3g} rad/s at dt = {dt:g} s "
+        f"(Kc/M dt = {st.loop_pole * dt:.3g} > {CLOSED_LOOP_STEP:g}), the sampled r dynamics of "
+        f"(40) may not follow; scale Kc by M (omit [gains] Kc for Kc = {KC_RATE:g} diag M(q0)) "
         f"or use dt <= {CLOSED_LOOP_STEP / st.loop_pole:.2g} s"
     )
 
@@ -291,8 +315,9 @@ def resolve(cfg: Any, plant: Any, model: Any) -> tuple[Any, dict[str, str]]:
     Returns
     -------
     cfg, notes : RunConfig, dict
-        ``notes`` maps a setting to how it was chosen; a key ``warning`` explains a loop that
-        cannot be stable at this sample period.
+        ``notes`` maps a setting to how it was chosen; ``warning`` says that RK4 is unstable on
+        the plant's own damping at these substeps, ``if the run stops`` a likely reason (a fast
+        Kc/M against dt) shown when a run stops.
     """
     from robotfb.config import RunConfig
 
@@ -306,6 +331,8 @@ def resolve(cfg: Any, plant: Any, model: Any) -> tuple[Any, dict[str, str]]:
         robot["q0"] = [float(x) for x in plant.default_q0()]
     if "end-effector frame" in notes and "frame" not in robot:
         robot["frame"] = plant.frame
+    if "axes" in notes and "axes" not in robot:
+        robot["axes"] = "".join(plant.task_labels)
     if "locked_joints" not in robot and getattr(plant, "locked_joints", None) is not None:
         robot["locked_joints"] = list(plant.locked_joints)
     q0 = plant.default_q0() if cfg.initial.q0 is None else np.asarray(cfg.initial.q0, float)
@@ -335,16 +362,12 @@ def resolve(cfg: Any, plant: Any, model: Any) -> tuple[Any, dict[str, str]]:
             f"rad/s at joint {names[st.plant_joint]!r}; RK4 substeps keep lambda dt / substeps "
             f"<= {RK4_STEP:g}"
         )
-    warn = [
-        m
-        for m in (
-            substeps_message(st, dt, int(sim.get("substeps", cfg.simulation.substeps)), names),
-            loop_message(st, dt, names),
-        )
-        if m
-    ]
+    warn = substeps_message(st, dt, int(sim.get("substeps", cfg.simulation.substeps)), names)
     if warn:
-        notes["warning"] = "; ".join(warn)
+        notes["warning"] = warn  # RK4 on the plant's own damping is unstable: certain
+    hint = loop_message(st, dt, names)
+    if hint:
+        notes["if the run stops"] = hint  # a likely reason, not a verdict
     return RunConfig.model_validate(data), notes
 
 
@@ -361,3 +384,23 @@ def continuous_as_revolute(text: str) -> str | None:
     """
     out, k = _CONTINUOUS.subn('type="revolute"', text)
     return out if k else None
+
+
+def rename_joints_named_like_links(
+    text: str, joints: tuple[str, ...] | list[str]
+) -> tuple[str, dict[str, str]]:
+    """The URDF ``text`` with each of ``joints`` that shares its name with a link renamed
+    ``NAME_joint`` (in ``<joint name=...>`` and ``<mimic joint=...>``), and the renames."""
+    links = set(re.findall(r"""<link\s+name\s*=\s*["']([^"']+)["']""", text))
+    renamed: dict[str, str] = {}
+    for j in joints:
+        if j not in links:
+            continue
+        new = f"{j}_joint"
+        while new in links:
+            new += "_"
+        esc = re.escape(j)
+        text = re.sub(rf"""(<joint\s+name\s*=\s*["']){esc}(["'])""", rf"\g<1>{new}\g<2>", text)
+        text = re.sub(rf"""(<mimic\s+joint\s*=\s*["']){esc}(["'])""", rf"\g<1>{new}\g<2>", text)
+        renamed[j] = new
+    return text, renamed

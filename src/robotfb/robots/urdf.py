@@ -140,8 +140,7 @@ class UrdfRobot(RobotBase):
             frame, why = defaults.default_frame(model, list(locked))
             self.defaults["end-effector frame"] = f"{frame}: {why}"
         if locked:
-            ids = [model.getJointId(j) for j in locked]
-            model = pin.buildReducedModel(model, ids, pin.neutral(model))
+            model = self._reduce(model, locked, path)
         if model.nq != model.nv:
             text = defaults.continuous_as_revolute(path.read_text(encoding="utf-8"))
             if text is not None:
@@ -151,8 +150,7 @@ class UrdfRobot(RobotBase):
                     "made revolute (the angle as coordinate; same dynamics)"
                 )
                 if locked:
-                    ids = [model.getJointId(j) for j in locked]
-                    model = pin.buildReducedModel(model, ids, pin.neutral(model))
+                    model = self._reduce(model, locked, path, text)
         if model.nq != model.nv:
             raise ValueError(
                 f"path: {path.name} has joints whose configuration is not one angle "
@@ -177,7 +175,7 @@ class UrdfRobot(RobotBase):
                 f"frame: no frame {frame!r} in {path.name} (frames: {', '.join(names)})"
             )
         self.frame = frame
-        self.fid = model.getFrameId(frame)
+        self.fid = defaults.frame_id(model, frame)
         if opts.payload > 0:
             f = model.frames[self.fid]
             placement = f.placement
@@ -248,6 +246,33 @@ class UrdfRobot(RobotBase):
         # that they stay far from the log map singularity at pi
         self._Rref = self._placement(self._q0).rotation.copy()
 
+    def _reduce(
+        self, model: Any, locked: tuple[str, ...], path: Path, text: str | None = None
+    ) -> Any:
+        """``model`` with the ``locked`` joints fixed at their neutral position.
+
+        Pinocchio cannot lock a joint that has the name of a link (SO-100: joint and link
+        ``gripper``); such joints are renamed ``NAME_joint`` in the XML first.
+        """
+        pin = self._pin
+        try:
+            return pin.buildReducedModel(
+                model, [model.getJointId(j) for j in locked], pin.neutral(model)
+            )
+        except ValueError as exc:
+            if "Several frames" not in str(exc):
+                raise
+        text = text if text is not None else path.read_text(encoding="utf-8")
+        fixed, renamed = defaults.rename_joints_named_like_links(text, locked)
+        with validate.capture_stderr():  # the same file: its chatter was read above
+            model = pin.buildModelFromXML(fixed)
+        if renamed:
+            self.defaults["joint names"] = ", ".join(
+                f"{a!r} locked as {b!r} (a link has the same name)" for a, b in renamed.items()
+            )
+        ids = [model.getJointId(renamed.get(j, j)) for j in locked]
+        return pin.buildReducedModel(model, ids, pin.neutral(model))
+
     def _task_jacobian(self, q: Array) -> Array:
         pin = self._pin
         J6 = pin.computeFrameJacobian(self.model, self.data, q, self.fid, self._lwa)
@@ -255,7 +280,8 @@ class UrdfRobot(RobotBase):
 
     def _check_rows(self) -> None:
         """A task coordinate no joint can move (zero Jacobian row at every q) is an error that
-        names the coordinate and the planar axes that would work."""
+        names the coordinate and the planar axes that would work; with the default axes and
+        exactly one pair that works, that pair is taken (stated in the robot defaults)."""
         lo, hi = defaults.joint_box(self.model, 0.0)
         dead = defaults.dead_rows(self._task_jacobian, self.n, lo, hi)
         if not dead:
@@ -274,6 +300,18 @@ class UrdfRobot(RobotBase):
             if pairs and self.task == "planar"
             else (f"; the frame moves along {', '.join(live)} only" if live else "")
         )
+        if (
+            self.task == "planar"
+            and len(pairs) == 1
+            and "axes" not in self.options.model_fields_set
+        ):
+            # the default axes do not fit and exactly one pair does: take it, and say so
+            self._rows = ["xyz".index(a) for a in pairs[0]]
+            self.task_labels = tuple(pairs[0])
+            self.defaults["axes"] = (
+                f"{pairs[0]!r}: the default 'xz' has {', '.join(labels)}, which no joint moves"
+            )
+            return
         field = "axes" if self.task == "planar" else "task"
         raise ValueError(
             f"{field}: task coordinate{'s' if len(labels) > 1 else ''} {', '.join(labels)} of "
