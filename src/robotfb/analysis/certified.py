@@ -1,8 +1,11 @@
-"""Certified brackets of Theorem 1's bounds for the planar arm on a sinusoidal trajectory.
+"""Certified brackets of Theorem 1's bounds for the planar arm on a trajectory that is one
+sinusoid per axis (paper, circle, lissajous).
 
 Everything is an enclosure by :mod:`robotfb.analysis.interval` (outward rounding) of the
 closed forms of :mod:`robotfb.analysis.planar2_loop`, refined by
-:func:`robotfb.analysis.bnb.branch_and_bound` over boxes of ``(t, q1, q2)``:
+:func:`robotfb.analysis.bnb.branch_and_bound` over boxes of ``(t, psi, q2)`` with
+``psi = angle(xd(t)) - q1`` (the loop evaluated in the frame of link 1,
+:func:`~robotfb.analysis.planar2_loop.xd_rotated`):
 
 * the time boxes cover one period of ``xd`` (the common period of its sinusoids), so the
   bounds hold for every ``t >= 0``;
@@ -14,9 +17,9 @@ closed forms of :mod:`robotfb.analysis.planar2_loop`, refined by
 * ``rho_o``: for fixed ``(t, q)``, ``Nb = c0 + L v - M^{-1} Vm(q, r) r``, so
   ``||Nb|| / ||z|| <= ||[C | L]|| + ||M^{-1}|| p1 |sin q2| kappa sqrt(R^2 - |e|^2)`` with
   ``c0 = C e``; ``C`` is enclosed either by ``c0 / |e|`` (boxes away from the path) or by the
-  mean-value form ``C = -dg/dq(H) J(H)^{-1} + K`` over the hull ``H`` of the box and of
-  ``qd`` (boxes on the path, where ``c0 / |e|`` is 0/0); ``kappa = max_{|r|=1} |Vm(q,r) r| /
-  (p1 |sin q2|)``;
+  mean-value form ``C = dg/dx(H) Je(H)^{-1} + K`` in ``x = (psi, q2)`` over the hull ``H`` of
+  the box and of the path's ``x`` (boxes on the path, where ``c0 / |e|`` is 0/0);
+  ``kappa = max_{|r|=1} |Vm(q,r) r| / (p1 |sin q2|)``;
 * lower bounds are values at admissible states (witnesses), re-evaluated in interval
   arithmetic, so they are certified too.
 """
@@ -114,7 +117,7 @@ def kappa_bound(boxes: int = 4096) -> float:
 def path_bounds(p: P.Plant2, period: float, boxes: int = 16384) -> dict[str, object]:
     """Brackets of ``zeta_N1 = sup |qd''|``, ``zeta_N2 = sup |qd'''|`` and ``min sigma(J(qd))``."""
     edges = np.linspace(0.0, period, boxes + 1)
-    edges[-1] = np.nextafter(period, math.inf)
+    edges[-1] = period * (1 + 1e-9)  # a little over one period (float rounding of 2 pi / w)
     T = Interval(edges[:-1], edges[1:])
     pa = P.path_at(p, P.xd_derivs(p, T, 3))
     mids = 0.5 * (edges[:-1] + edges[1:])
@@ -148,7 +151,7 @@ def q2_domain(p: P.Plant2, floor: float, boxes: int = 8192) -> tuple[float, floa
 def _boxes(reg: Region, nt: int, n1: int, n2: int) -> tuple[Array, Array]:
     """Initial boxes of ``(t, psi, q2)``, ``psi = angle(xd(t)) - q1`` over one turn."""
     pi = math.pi * (1 + 1e-12)
-    t = np.linspace(0.0, np.nextafter(reg.period, math.inf), nt + 1)
+    t = np.linspace(0.0, reg.period * (1 + 1e-9), nt + 1)  # a little over one period
     q1 = np.linspace(-pi, pi, n1 + 1)
     q2 = np.linspace(*reg.q2_domain, n2 + 1)
     g = np.stack(np.meshgrid(np.arange(nt), np.arange(n1), np.arange(n2), indexing="ij"), -1)
@@ -337,7 +340,7 @@ def _rho_o_centres(reg: Region, c: Array) -> tuple[Array, Array]:
 
 
 def witness_rho_c(reg: Region, w: Array) -> tuple[float, dict[str, list[float]]]:
-    """Certified lower bound of rho_c from the state built at ``w = (t, q1, q2)``."""
+    """Certified lower bound of rho_c from the state built at ``w = (t, psi, q2)``."""
     p, a = reg.p, reg.p.alpha
     t, psi, q2 = (float(x) for x in w)
     q1 = float(to_q1(p, np.array(t), psi))
@@ -352,7 +355,7 @@ def witness_rho_c(reg: Region, w: Array) -> tuple[float, dict[str, list[float]]]
 
 
 def witness_rho_o(reg: Region, w: Array) -> tuple[float, dict[str, list[float]]]:
-    """Certified lower bound of rho_o at ``w = (t, q1, q2, r, qt, s)``."""
+    """Certified lower bound of rho_o at ``w = (t, psi, q2, r, qt, s)``."""
     state = {
         "t": [float(w[0])],
         "q": [float(to_q1(reg.p, np.array(w[0]), w[1])), float(w[2])],

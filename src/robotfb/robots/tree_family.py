@@ -18,6 +18,7 @@ from numba import njit
 
 from robotfb.kernels import Family, kernel
 from robotfb.robots import tree
+from robotfb.robots.planar2 import _rotate
 
 #: the arrays of :class:`robotfb.robots.tree.Tree`
 TreeParams = namedtuple("TreeParams", "TI TF TG TK")
@@ -25,10 +26,13 @@ TreeParams = namedtuple("TreeParams", "TI TF TG TK")
 #: CC``, Newton-Euler passes ``V, Wv, A, F``, ``M`` and ``b`` of the forward dynamics, frame pose
 #: ``Re, pe``, frame Jacobian ``J6``, rotations ``R1, R2, r3``, solves ``Am, ym, L2``, ``jd``
 #: (6 rows of Jdot w), the stage configuration ``qs``, ``Jt`` (n, m) for the singular values,
-#: and the memo of :func:`accel`: ``qc`` (n), the configuration ``R, p, S, IC, CC`` hold, and
-#: ``kc`` (int64: they are valid, the address of the ``TF`` they came from, ``M`` holds M(qc))
+#: the memo of :func:`accel`: ``qc`` (n), the configuration ``R, p, S, IC, CC`` hold, and
+#: ``kc`` (int64: they are valid, the address of the ``TF`` they came from, ``M`` holds M(qc),
+#: ``Am`` holds the LU factor of :func:`task_solve` for ``Jf`` (m, n) with pivots ``piv``),
+#: and ``(cos, sin)`` of the step's base ``qb`` (``CB``, n x 2) and of a stage (``CSt``)
 TreeWork = namedtuple(
-    "TreeWork", "R p S IC CC V Wv A F M b Re pe J6 R1 R2 r3 Am ym L2 jd qs Jt qc kc"
+    "TreeWork",
+    "R p S IC CC V Wv A F M b Re pe J6 R1 R2 r3 Am ym L2 jd qs Jt qc kc Jf piv CB CSt qb",
 )
 
 
@@ -48,7 +52,8 @@ def work_of(P: TreeParams) -> TreeWork:
         R, z((n + 1, 3)), z((n + 1, 6)), z((n + 1, 10)), z((n + 1, 10)), z((n + 1, 6)),
         z((n + 1, 6)), z((n + 1, 6)), z((n + 1, 6)), z((n, n)), z(n), z((3, 3)), z(3),
         z((6, n)), z((3, 3)), z((3, 3)), z(3), z((mt, max(mt, n))), z(mt), z((mt, mt)), z(6),
-        z(n), z((n, mt)), z(n), np.zeros(3, dtype=np.int64),
+        z(n), z((n, mt)), z(n), np.zeros(4, dtype=np.int64), z((mt, n)),
+        np.zeros(mt, dtype=np.int64), z((n, 2)), z((n, 2)), np.full(n, np.nan),
     )  # fmt: skip
 
 
@@ -174,31 +179,54 @@ def task_x_e(TG, TK, Re, pe, xd, x, e, R1, R2, r3):
 
 
 @njit(cache=True, error_model="numpy")
-def task_solve(TG, TK, J, b, out, A, y):
+def task_solve(TG, TK, J, b, out, A, y, piv, Jf, kc):
     """``J^{-1} b``, or ``J^T (J J^T + lambda^2 I)^{-1} b`` for a redundant robot (``b`` is
-    overwritten); False when the matrix is exactly singular."""
+    overwritten); False when the matrix is exactly singular.
+
+    The LU factor stays in ``A`` (``kc[3] = 1``, ``Jf`` the J it belongs to) and is reused
+    while J is unchanged: the controller solves twice with one J per sample, and the second
+    solve is then the substitution alone (the same arithmetic as a fresh factorisation)."""
     mt, n = J.shape
-    if TK[3] == 0:
+    same = kc[3] == 1
+    r = 0
+    while same and r < mt:
+        for c in range(n):
+            if J[r, c] != Jf[r, c]:
+                same = False
+        r += 1
+    if not same:
+        kc[3] = 0
         for r in range(mt):
-            y[r] = b[r]
             for c in range(n):
-                A[r, c] = J[r, c]
-        return tree.lu_solve(A, y, out)
+                Jf[r, c] = J[r, c]
+        if TK[3] == 0:
+            for r in range(mt):
+                for c in range(n):
+                    A[r, c] = J[r, c]
+        else:
+            for r in range(mt):  # J J^T + lambda^2 I (symmetric)
+                for c in range(r + 1):
+                    s = 0.0
+                    for i in range(n):
+                        s += J[r, i] * J[c, i]
+                    A[r, c] = s
+                    A[c, r] = s
+                A[r, r] += TG[24]
+        if not tree.lu_factor(A, mt, piv):
+            return False
+        kc[3] = 1
     for r in range(mt):
         y[r] = b[r]
-        for c in range(mt):
-            s = 0.0
-            for i in range(n):
-                s += J[r, i] * J[c, i]
-            A[r, c] = s
-        A[r, r] += TG[24]
-    ok = tree.lu_solve(A, y, b)  # b <- (J J^T + lambda^2 I)^{-1} b
+    if TK[3] == 0:
+        tree.lu_subst(A, mt, piv, y, out)
+        return True
+    tree.lu_subst(A, mt, piv, y, b)  # b <- (J J^T + lambda^2 I)^{-1} b
     for i in range(n):
         s = 0.0
         for r in range(mt):
             s += J[r, i] * b[r]
         out[i] = s
-    return ok
+    return True
 
 
 @njit(cache=True, error_model="numpy")
@@ -252,13 +280,13 @@ def singular_test(J, max_cond, A, L2, Jt, info):
     """
     mt, n = J.shape
     fro = 0.0
-    for r in range(mt):
-        for c in range(mt):
+    for r in range(mt):  # the lower triangle of J J^T (all that the Cholesky reads)
+        for c in range(r + 1):
             s = 0.0
             for i in range(n):
                 s += J[r, i] * J[c, i]
             A[r, c] = s
-            fro += s * s
+            fro += s * s if c == r else 2.0 * s * s
     fro = math.sqrt(fro)
     ok = tree.cholesky(A, mt)  # J J^T = L L^T
     if ok:
@@ -269,13 +297,13 @@ def singular_test(J, max_cond, A, L2, Jt, info):
                 for k in range(c, r):
                     s -= A[r, k] * L2[k, c]
                 L2[r, c] = s / A[r, r]
-        inv = 0.0  # ||(J J^T)^-1||_F^2 = ||L^-T L^-1||_F^2
+        inv = 0.0  # ||(J J^T)^-1||_F^2 = ||L^-T L^-1||_F^2 (symmetric: c <= r, twice)
         for r in range(mt):
-            for c in range(mt):
+            for c in range(r + 1):
                 s = 0.0
-                for k in range(max(r, c), mt):
+                for k in range(r, mt):
                     s += L2[k, r] * L2[k, c]
-                inv += s * s
+                inv += s * s if c == r else 2.0 * s * s
         if fro * math.sqrt(inv) < max_cond * max_cond * (1.0 - 1e-9):
             return False
     big, small = singular_values(J, Jt)
@@ -291,8 +319,9 @@ def singular_test(J, max_cond, A, L2, Jt, info):
 
 
 @kernel(inline="always")
-def _configure(P, W, q):
-    """Joint frames and link and composite inertias at ``q``, unless the memo holds them."""
+def _configure(P, W, q, CS=None):
+    """Joint frames and link and composite inertias at ``q``, unless the memo holds them
+    (``CS``: the joints' cos and sin, when known)."""
     n = q.size
     same = W.kc[0] == 1 and W.kc[1] == P.TF.ctypes.data
     i = 0
@@ -301,7 +330,7 @@ def _configure(P, W, q):
         i += 1
     if same:
         return
-    tree.fk(P.TI, P.TF, q, W.R, W.p, W.S)
+    tree.fk(P.TI, P.TF, q, W.R, W.p, W.S, CS)
     tree.inertias(P.TF, W.R, W.p, W.IC)
     tree.composite(P.TI, W.IC, W.CC)
     for i in range(n):
@@ -334,14 +363,15 @@ def jacobian(P, W, J):
 
 @kernel
 def near_singular(P, W, J, max_cond, info):
-    """:func:`singular_test`."""
+    """:func:`singular_test` (its scratch is that of :func:`task_solve`'s factor)."""
+    W.kc[3] = 0
     return singular_test(J, max_cond, W.Am, W.L2, W.Jt, info)
 
 
 @kernel
 def solve(P, W, J, b, out):
     """:func:`task_solve` (``b`` is overwritten)."""
-    return task_solve(P.TG, P.TK, J, b, out, W.Am, W.ym)
+    return task_solve(P.TG, P.TK, J, b, out, W.Am, W.ym, W.piv, W.Jf, W.kc)
 
 
 @kernel
@@ -379,7 +409,10 @@ def friction(P, v, out):
 
 @kernel
 def base(P, W, q):
-    """Nothing kept between stages (each stage evaluates its configuration)."""
+    """``cos q``, ``sin q`` at the step's base, for :func:`accel`'s stages."""
+    for i in range(q.size):
+        W.qb[i] = q[i]
+        W.CB[i, 0], W.CB[i, 1] = math.cos(q[i]), math.sin(q[i])
 
 
 @kernel
@@ -392,9 +425,17 @@ def accel(P, W, q, dq, v, tau, qdd):
     with an exact reading the controller's and the plant's first RK4 stage share them (the
     same arithmetic on the same numbers, so the results are bit for bit those of a fresh
     evaluation)."""
-    for i in range(q.size):
+    n = q.size
+    based = True  # q is the base of the last :func:`base` call: the stage's trigonometry by
+    for i in range(n):  # angle addition from there (planar2's _rotate: equal to rounding)
         W.qs[i] = q[i] + dq[i]
-    _configure(P, W, W.qs)
+        based = based and q[i] == W.qb[i]
+    if based:
+        for i in range(n):
+            W.CSt[i, 0], W.CSt[i, 1] = _rotate(q[i], W.CB[i, 0], W.CB[i, 1], dq[i])
+        _configure(P, W, W.qs, W.CSt)
+    else:
+        _configure(P, W, W.qs)
     have_m = W.kc[2] == 1
     W.kc[2] = 0  # W.M is factorised below
     return tree.forward_dynamics_at(P.TI, P.TF, P.TG, v, tau, qdd, W.S, W.IC, W.CC, W.V, W.Wv,
