@@ -25,6 +25,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from robotfb.kernels import Family, kernel
 from robotfb.robots.base import Array, RobotBase
+from robotfb.robots.kernel_methods import KernelMethods
 from robotfb.robots.validate import check_planar2
 
 #: The model's parameters (m, kg m^2, N m, N m s/rad).
@@ -204,8 +205,13 @@ KERNELS = Family(
 )
 
 
-class Planar2(RobotBase):
-    """Planar 2-link arm of the paper's simulation (Section V, (60)-(63), corrected)."""
+class Planar2(KernelMethods, RobotBase):
+    """Planar 2-link arm of the paper's simulation (Section V, (60)-(63), corrected).
+
+    Its model methods (``kinematics``, ``jacobian_dot``, ``task_solve``, ``mass``,
+    ``coriolis``, ``gravity``, ``forward_dynamics``) evaluate the family kernels above
+    (:class:`robotfb.robots.kernel_methods.KernelMethods`): one implementation of the model.
+    """
 
     description = "planar 2-link arm of the paper, Section V, eqs. (60)-(63) corrected"
     Options = Planar2Options
@@ -222,45 +228,12 @@ class Planar2(RobotBase):
         self.l1, self.l2 = opts.l1, opts.l2
         self.p = (opts.p1, opts.p2, opts.p3, opts.p4, opts.p5)
         self.Fd = np.diag([opts.p6, opts.p7])
-        self._fd = (opts.p6, opts.p7)
         o = opts
         self.params = Planar2Params(o.l1, o.l2, o.p1, o.p2, o.p3, o.p4, o.p5, o.p6, o.p7)
 
     def work(self) -> Planar2Work:
         """Scratch of the family kernels for one run."""
         return Planar2Work(np.zeros(6), np.full(2, np.nan))
-
-    # -- kinematics ---------------------------------------------------------------------------
-    def kinematics(self, q: Array) -> tuple[Array, Array]:
-        """Position ``x = f(q)`` (1), m, and Jacobian ``J`` (3), m/rad."""
-        l1, l2 = self.l1, self.l2
-        c1, s1 = math.cos(q[0]), math.sin(q[0])
-        c12, s12 = math.cos(q[0] + q[1]), math.sin(q[0] + q[1])
-        x = np.array([l1 * c1 + l2 * c12, l1 * s1 + l2 * s12])
-        J = np.array([[-l1 * s1 - l2 * s12, -l2 * s12], [l1 * c1 + l2 * c12, l2 * c12]])
-        return x, J
-
-    def jacobian_dot(self, q: Array, v: Array) -> Array:
-        """``Jdot(q, v)``, the derivative of J along joint velocity ``v``, m/rad/s."""
-        l1, l2 = self.l1, self.l2
-        c1, s1 = math.cos(q[0]), math.sin(q[0])
-        c12, s12 = math.cos(q[0] + q[1]), math.sin(q[0] + q[1])
-        w1, w12 = v[0], v[0] + v[1]
-        return np.array(
-            [
-                [-l1 * c1 * w1 - l2 * c12 * w12, -l2 * c12 * w12],
-                [-l1 * s1 * w1 - l2 * s12 * w12, -l2 * s12 * w12],
-            ]
-        )
-
-    def task_solve(self, J: Array, b: Array) -> Array:
-        """``J^{-1} b`` by the closed-form 2x2 inverse (the same arithmetic as the fast path)."""
-        det = J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0]
-        if det == 0.0:
-            raise np.linalg.LinAlgError("Singular matrix")
-        return np.array(
-            [(J[1, 1] * b[0] - J[0, 1] * b[1]) / det, (J[0, 0] * b[1] - J[1, 0] * b[0]) / det]
-        )
 
     def inverse_kinematics(self, x: Array, q_guess: Array, **_: Any) -> Array:
         """Closed-form inverse kinematics ``q = h(x)`` (4) on the elbow branch of ``q_guess``.
@@ -283,39 +256,6 @@ class Planar2(RobotBase):
         # keep q1 on the same 2 pi sheet as the guess
         q1 = q1 + 2 * np.pi * np.round((np.asarray(q_guess)[0] - q1) / (2 * np.pi))
         return np.array([q1, q2])
-
-    # -- dynamics (12) ------------------------------------------------------------------------
-    def mass(self, q: Array) -> Array:
-        """Inertia matrix M(q), (60) corrected, kg m^2."""
-        p1, p2, p3, _, _ = self.p
-        c2 = math.cos(q[1])
-        m12 = p2 + p1 * c2
-        return np.array([[p2 + p3 + 2 * p1 * c2, m12], [m12, p2]])
-
-    def coriolis(self, q: Array, v: Array) -> Array:
-        """Centripetal-Coriolis matrix Vm(q, v), (61) corrected, kg m^2/s."""
-        k = self.p[0] * math.sin(q[1])
-        return np.array([[-k * v[1], -k * (v[0] + v[1])], [k * v[0], 0.0]])
-
-    def gravity(self, q: Array) -> Array:
-        """Gravity torque G(q), (62), N m."""
-        c12 = math.cos(q[0] + q[1])
-        return np.array([self.p[3] * math.cos(q[0]) + self.p[4] * c12, self.p[4] * c12])
-
-    def forward_dynamics(self, q: Array, v: Array, tau: Array) -> Array:
-        """q'' from (12) with the closed-form 2x2 inverse of M, rad/s^2."""
-        p1, p2, p3, p4, p5 = self.p
-        c2, s2 = math.cos(q[1]), math.sin(q[1])
-        c1, c12 = math.cos(q[0]), math.cos(q[0] + q[1])
-        v1, v2 = v[0], v[1]
-        k = p1 * s2
-        # h = Vm v + G + Fd v
-        h1 = -k * v2 * v1 - k * (v1 + v2) * v2 + p4 * c1 + p5 * c12 + self._fd[0] * v1
-        h2 = k * v1 * v1 + p5 * c12 + self._fd[1] * v2
-        a, b, d = p2 + p3 + 2 * p1 * c2, p2 + p1 * c2, p2
-        det = a * d - b * b
-        r1, r2 = tau[0] - h1, tau[1] - h2
-        return np.array([(d * r1 - b * r2) / det, (a * r2 - b * r1) / det])
 
     def default_q0(self) -> Array:
         """The paper's q(0) = [0.4, 0.4] rad unless configured."""
