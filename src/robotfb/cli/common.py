@@ -38,7 +38,9 @@ _DEFAULT_NAMES = {"robot": "planar2", "observer": "model-free", "trajectory": "p
 def _console(stderr: bool = False) -> Any:
     from rich.console import Console
 
-    return Console(stderr=stderr, highlight=False)
+    # soft_wrap: a line of text (a path written, a message) is never broken at the terminal's
+    # width, so it can be copied and matched whole; tables still fit the width
+    return Console(stderr=stderr, highlight=False, soft_wrap=True)
 
 
 #: an error line longer than this is cut (a huge bad value is not echoed whole), characters
