@@ -9,18 +9,20 @@ import numpy as np
 import pytest
 
 from robotfb.robots import validate
-from robotfb.robots.planar2 import Planar2, Planar2Options
+from robotfb.robots.planar2 import Planar2Options
 
 EXAMPLE = Path(__file__).parent.parent / "examples" / "planar2.urdf"
 
 
 def _min_eig_over_q(p1: float, p2: float, p3: float) -> float:
     """Smallest eigenvalue of planar2's M(q) over a fine grid of q2 (M does not depend on q1),
-    with the check bypassed: M evaluated from (60) directly."""
-    robot = Planar2.__new__(Planar2)
-    robot.p = (p1, p2, p3, 0.0, 0.0)
-    grid = np.linspace(-np.pi, np.pi, 2001)
-    return min(np.linalg.eigvalsh(Planar2.mass(robot, np.array([0.0, q2])))[0] for q2 in grid)
+    M written out here from (60), corrected, independently of the robot's code."""
+    c2 = np.cos(np.linspace(-np.pi, np.pi, 2001))
+    M = np.empty((c2.size, 2, 2))
+    M[:, 0, 0] = p2 + p3 + 2 * p1 * c2
+    M[:, 0, 1] = M[:, 1, 0] = p2 + p1 * c2
+    M[:, 1, 1] = p2
+    return float(np.linalg.eigvalsh(M)[:, 0].min())
 
 
 @pytest.mark.parametrize("seed", range(40))
