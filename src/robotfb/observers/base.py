@@ -28,9 +28,28 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import NDArray
 
-from robotfb.kernels import ObserverInput
+from robotfb.kernels import ObserverInput, kernel
 
 Array = NDArray[np.float64]
+
+
+@kernel
+def init_given(P, q0, qh0, aux0, st):
+    """Observer state ``[qh; aux]`` from the given ``qh(0)`` (rad) and auxiliary state
+    ``aux(0)`` (the model-free observer's y(0), the high-gain observer's vh(0), rad/s)."""
+    n = q0.size
+    for i in range(n):
+        st[i] = qh0[i]
+        st[n + i] = aux0[i]
+
+
+@kernel
+def init_at_reading(P, q0, qh0, aux0, st):
+    """Observer state ``[q(0); 0; ...]``: the first reading, every further block (velocity,
+    acceleration, ...) at rest."""
+    n = q0.size
+    for i in range(st.size):
+        st[i] = q0[i] if i < n else 0.0
 
 
 @runtime_checkable

@@ -21,7 +21,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from robotfb.control.gains import Gains
 from robotfb.kernels import ObserverKernels, kernel
-from robotfb.observers.base import KernelObserver
+from robotfb.observers.base import KernelObserver, init_at_reading
 
 #: ``dt`` (s) and the discrete pole ``a = exp(-b dt)``.
 DirtyParams = namedtuple("DirtyParams", "dt a")
@@ -33,15 +33,6 @@ class DirtyDerivativeOptions(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     bandwidth: float = Field(100.0, gt=0, description="filter bandwidth b, rad/s")
-
-
-@kernel
-def init(P, q0, qh0, aux0, st):
-    """State ``[q_prev; v]``: the first reading and ``v(0) = 0``."""
-    n = q0.size
-    for i in range(n):
-        st[i] = q0[i]
-        st[n + i] = 0.0
 
 
 @kernel
@@ -63,7 +54,7 @@ class DirtyDerivativeObserver(KernelObserver):
     description = "filtered backward difference b s/(s+b), exact pole exp(-b dt)"
     Options = DirtyDerivativeOptions
     estimates_position = False
-    kernels = ObserverKernels(init, step)
+    kernels = ObserverKernels(init_at_reading, step)
 
     def __init__(
         self,

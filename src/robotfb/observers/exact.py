@@ -13,7 +13,7 @@ from pydantic import BaseModel, ConfigDict
 
 from robotfb.control.gains import Gains
 from robotfb.kernels import ObserverKernels, kernel
-from robotfb.observers.base import KernelObserver
+from robotfb.observers.base import KernelObserver, init_at_reading
 
 ExactParams = namedtuple("ExactParams", "dt")
 
@@ -22,11 +22,6 @@ class ExactOptions(BaseModel):
     """No options."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
-
-
-@kernel
-def init(P, q0, qh0, aux0, st):
-    """No state."""
 
 
 @kernel
@@ -44,7 +39,7 @@ class ExactObserver(KernelObserver):
     Options = ExactOptions
     estimates_position = False
     inputs = frozenset({"true_velocity"})
-    kernels = ObserverKernels(init, step)
+    kernels = ObserverKernels(init_at_reading, step)
 
     def __init__(
         self, n: int, dt: float, gains: Gains, options: ExactOptions | None = None, **kw: Any

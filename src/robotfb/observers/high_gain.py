@@ -25,7 +25,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from robotfb.control.gains import Gains
 from robotfb.kernels import ObserverKernels, kernel
-from robotfb.observers.base import KernelObserver
+from robotfb.observers.base import KernelObserver, init_given
 from robotfb.robots.base import Robot
 
 #: ``dt`` (s), ``k1 = a1 / eps`` (1/s), ``k2 = a2 / eps^2`` (1/s^2), ``model_based``.
@@ -55,15 +55,6 @@ class HighGainOptions(BaseModel):
 
 
 @kernel
-def init(P, q0, qh0, aux0, st):
-    """State ``[qh; vh]`` from ``qh(0)`` (rad) and ``vh(0)`` (rad/s)."""
-    n = q0.size
-    for i in range(n):
-        st[i] = qh0[i]
-        st[n + i] = aux0[i]
-
-
-@kernel
 def step(P, st, inp, qh, qhd, work):
     """Forward Euler from the current measurement; the model term is ``inp.acc``, the model's
     acceleration at ``(q, vh)`` under the previous torque."""
@@ -85,7 +76,7 @@ class HighGainObserver(KernelObserver):
     description = "Khalil high-gain observer: qh' = vh + a1/eps qt, vh' = a2/eps^2 qt"
     Options = HighGainOptions
     estimates_position = True
-    kernels = ObserverKernels(init, step)
+    kernels = ObserverKernels(init_given, step)
     aux_option = "vh0"  # the option holding the auxiliary initial state
 
     def __init__(

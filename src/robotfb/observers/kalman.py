@@ -27,7 +27,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from robotfb.control.gains import Gains
 from robotfb.kernels import ObserverKernels, kernel
-from robotfb.observers.base import Array, KernelObserver
+from robotfb.observers.base import Array, KernelObserver, init_at_reading
 from robotfb.sim.sensing import Sensor
 
 #: ``F`` (m, m) the transition matrix and ``K`` (m,) the steady-state gain.
@@ -76,15 +76,6 @@ def steady_state_gain(dt: float, model: str, process_std: float, meas_std: float
 
 
 @kernel
-def init(P, q0, qh0, aux0, st):
-    """State (m x n, row-major by derivative order) from the first reading, at rest."""
-    n = q0.size
-    for r in range(P.K.size):
-        for i in range(n):
-            st[r * n + i] = q0[i] if r == 0 else 0.0
-
-
-@kernel
 def step(P, st, inp, qh, qhd, work):
     """Predict with F, update with the reading; the updated estimates of this sample."""
     n = inp.q.size
@@ -108,7 +99,7 @@ class KalmanObserver(KernelObserver):
     description = "kinematic constant-acceleration Kalman filter, noise from the encoder"
     Options = KalmanOptions
     estimates_position = True
-    kernels = ObserverKernels(init, step)
+    kernels = ObserverKernels(init_at_reading, step)
 
     def __init__(
         self,

@@ -32,7 +32,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from robotfb.control.gains import Gains
 from robotfb.kernels import ObserverKernels, kernel
-from robotfb.observers.base import KernelObserver
+from robotfb.observers.base import KernelObserver, init_at_reading
 
 #: ``dt`` (s), ``k1 = lambda1 L^(1/2)``, ``k2 = lambda0 L``.
 LevantParams = namedtuple("LevantParams", "dt k1 k2")
@@ -46,15 +46,6 @@ class LevantOptions(BaseModel):
     L: float = Field(100.0, gt=0, description="Lipschitz bound of q' (bound on |q''|), rad/s^2")
     lambda1: float = Field(1.5, gt=0, description="lambda_1 (Levant 2003)")
     lambda0: float = Field(1.1, gt=0, description="lambda_0 (Levant 2003)")
-
-
-@kernel
-def init(P, q0, qh0, aux0, st):
-    """State ``[z0; z1]`` from the first reading, at rest."""
-    n = q0.size
-    for i in range(n):
-        st[i] = q0[i]
-        st[n + i] = 0.0
 
 
 @kernel
@@ -89,7 +80,7 @@ class LevantObserver(KernelObserver):
     description = "Levant robust exact differentiator (super-twisting), implicit Euler"
     Options = LevantOptions
     estimates_position = True
-    kernels = ObserverKernels(init, step)
+    kernels = ObserverKernels(init_at_reading, step)
 
     def __init__(
         self, n: int, dt: float, gains: Gains, options: LevantOptions | None = None, **kw: Any

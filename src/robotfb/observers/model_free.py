@@ -39,7 +39,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from robotfb.control.gains import Gains
 from robotfb.kernels import ObserverKernels, kernel
-from robotfb.observers.base import Array, KernelObserver
+from robotfb.observers.base import Array, KernelObserver, init_given
 
 IMPLICIT, EULER, ZOH = 0, 1, 2
 _MODES = {"implicit": IMPLICIT, "euler": EULER, "zoh": ZOH}
@@ -71,15 +71,6 @@ class ModelFreeOptions(BaseModel):
     y0: float | tuple[float, ...] | None = Field(
         None, description="y(0), rad/s (scalar or per joint); unset: [initial] y0 (default 0)"
     )
-
-
-@kernel
-def init(P, q0, qh0, aux0, st):
-    """State ``[qh; y]`` from ``qh(0)`` (rad) and ``y(0)`` (rad/s)."""
-    n = q0.size
-    for i in range(n):
-        st[i] = qh0[i]
-        st[n + i] = aux0[i]
 
 
 @kernel
@@ -135,7 +126,7 @@ class ModelFreeObserver(KernelObserver):
     description = "paper's dynamic-model-free observer, eqs. (24)-(25)"
     Options = ModelFreeOptions
     estimates_position = True
-    kernels = ObserverKernels(init, step)
+    kernels = ObserverKernels(init_given, step)
     rhs_kernel = rhs
     aux_option = "y0"  # the option holding the auxiliary initial state
 

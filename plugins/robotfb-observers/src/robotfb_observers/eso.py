@@ -30,7 +30,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from robotfb.kernels import ObserverKernels, kernel
-from robotfb.observers.base import KernelObserver
+from robotfb.observers.base import KernelObserver, init_at_reading
 
 #: ``Phi`` (3, 3), ``G`` = Gamma (3,) per unit torque, ``L`` (3,) the correction gain
 ESOParams = namedtuple("ESOParams", "Phi G L")
@@ -60,16 +60,6 @@ def discrete_gain(dt: float, omega0: float) -> tuple[np.ndarray, np.ndarray, flo
 
 
 @kernel
-def init(P, q0, qh0, aux0, st):
-    """State ``[z1; z2; z3]`` (3 x n, row-major) from the first reading, at rest."""
-    n = q0.size
-    for i in range(n):
-        st[i] = q0[i]
-        st[n + i] = 0.0
-        st[2 * n + i] = 0.0
-
-
-@kernel
 def step(P, st, inp, qh, qhd, work):
     """Predict with the held torque, correct with the reading; estimates of this sample."""
     n = inp.q.size
@@ -93,7 +83,7 @@ class ExtendedStateObserver(KernelObserver):
     description = "discrete extended state observer (Han 2009; Miklosovic et al. 2006)"
     Options = ESOOptions
     estimates_position = True
-    kernels = ObserverKernels(init, step)
+    kernels = ObserverKernels(init_at_reading, step)
 
     def __init__(
         self, n: int, dt: float, gains: Any, options: ESOOptions | None = None, **kw: Any
