@@ -16,6 +16,7 @@ from robotfb.cli.common import (
     ObserverOpt,
     Q0Opt,
     RobotOpt,
+    Scenario,
     SetOpt,
     TrajOpt,
     _console,
@@ -111,21 +112,8 @@ def check_gains_cmd(
             raise RobotfbError(f"--sigma-floor must be a finite number > 0 (got {sigma_floor})")
         if not (0.01 <= effort <= 100):
             raise RobotfbError(f"--effort must be between 0.01 and 100 (got {effort})")
-        cfg, source = _scenario(
-            config,
-            robot,
-            observer,
-            trajectory,
-            dt,
-            duration,
-            None,
-            None,
-            None,
-            None,
-            None,
-            sets,
-            q0,
-        )
+        # its --seed seeds the sampling of the bounds, not the sensor
+        cfg, source = _scenario(Scenario.of(locals(), seed=None))
         with warnings.catch_warnings(), np.errstate(all="ignore"):
             warnings.simplefilter("ignore", RuntimeWarning)  # e.g. Ko2 = alpha (Ko1 - alpha)
             setup = build(cfg, source)  # overflowing for alpha = 1e300: refused below

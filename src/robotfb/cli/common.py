@@ -11,6 +11,7 @@ import traceback
 import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -230,31 +231,54 @@ def _load(
     return parse_config(merged, source, flags=typed), source
 
 
-def _scenario(
-    config: Path | None,
-    robot: str | None,
-    observer: str | None,
-    trajectory: str | None,
-    dt: float | None,
-    duration: float | None,
-    counts: int | None,
-    noise: float | None,
-    seed: int | None,
-    delay: int | None,
-    torque_limit: float | None,
-    sets: list[str] | None = None,
-    q0: str | None = None,
-) -> tuple[Any, str | None]:
+@dataclass(frozen=True)
+class Scenario:
+    """The scenario options a command was given (None: not given), by their parameter names."""
+
+    config: Path | None = None
+    robot: str | None = None
+    observer: str | None = None
+    trajectory: str | None = None
+    dt: float | None = None
+    duration: float | None = None
+    counts: int | None = None
+    noise: float | None = None
+    seed: int | None = None
+    delay: int | None = None
+    torque_limit: float | None = None
+    sets: list[str] | None = None
+    q0: str | None = None
+
+    @classmethod
+    def of(cls, args: dict[str, Any], **replace: Any) -> Scenario:
+        """The fields found among a command's ``args`` (its ``locals()``), then ``replace``."""
+        names = {f.name for f in fields(cls)}
+        return cls(**{**{k: v for k, v in args.items() if k in names}, **replace})
+
+
+def _scenario(sc: Scenario) -> tuple[Any, str | None]:
     """The run configuration of a command: the file (if any) with the options, ``--q0`` and
     ``--set`` on top."""
-    sensing = {"counts_per_rev": counts, "noise_std": noise, "seed": seed, "delay": delay}
+    sensing = {
+        "counts_per_rev": sc.counts,
+        "noise_std": sc.noise,
+        "seed": sc.seed,
+        "delay": sc.delay,
+    }
     return _load(
-        config,
+        sc.config,
         lambda base: _overrides(
-            robot, observer, trajectory, dt, duration, base, sensing, torque_limit
+            sc.robot,
+            sc.observer,
+            sc.trajectory,
+            sc.dt,
+            sc.duration,
+            base,
+            sensing,
+            sc.torque_limit,
         ),
-        sets,
-        q0,
+        sc.sets,
+        sc.q0,
     )
 
 

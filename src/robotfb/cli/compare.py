@@ -17,6 +17,7 @@ from robotfb.cli.common import (
     NoiseOpt,
     Q0Opt,
     RobotOpt,
+    Scenario,
     SeedOpt,
     SetOpt,
     TorqueOpt,
@@ -127,21 +128,8 @@ def compare(
                 registry.observers.load(name)  # unknown names fail before any run
             except UnknownNameError as exc:
                 raise UnknownNameError(f"--observer: {exc}") from None
-        cfg, source = _scenario(
-            config,
-            robot,
-            None,
-            trajectory,
-            dt,
-            duration,
-            counts,
-            noise,
-            seed,
-            delay,
-            torque_limit,
-            sets,
-            q0,
-        )
+        # --observer names the compared observers, not the scenario's
+        cfg, source = _scenario(Scenario.of(locals(), observer=None))
         preflight(cfg, names, source)
         from robotfb.cli.progress import bar
 

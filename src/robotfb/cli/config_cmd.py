@@ -21,6 +21,7 @@ from robotfb.cli.common import (
     ObserverOpt,
     Q0Opt,
     RobotOpt,
+    Scenario,
     SeedOpt,
     SetOpt,
     TorqueOpt,
@@ -84,21 +85,7 @@ def config_cmd(
     with _user_errors():
         from robotfb.sim.build import build
 
-        cfg, source = _scenario(
-            config,
-            robot,
-            observer,
-            trajectory,
-            dt,
-            duration,
-            counts,
-            noise,
-            seed,
-            delay,
-            torque_limit,
-            sets,
-            q0,
-        )
+        cfg, source = _scenario(Scenario.of(locals()))
         setup = build(cfg, source)
         notes = "\n".join(f"{k}: {v}" for k, v in setup.defaults.items())
         header = "robotfb run configuration (robotfb config)" + (

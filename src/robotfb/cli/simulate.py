@@ -18,6 +18,7 @@ from robotfb.cli.common import (
     ObserverOpt,
     Q0Opt,
     RobotOpt,
+    Scenario,
     SeedOpt,
     SetOpt,
     TorqueOpt,
@@ -125,21 +126,7 @@ def simulate(
             check_output(plot, "--plot", PLOT_SUFFIXES)
         if dpi < 10:
             raise RobotfbError(f"--dpi must be >= 10 (got {dpi})")
-        cfg, source = _scenario(
-            config,
-            robot,
-            observer,
-            trajectory,
-            dt,
-            duration,
-            counts,
-            noise,
-            seed,
-            delay,
-            torque_limit,
-            sets,
-            q0,
-        )
+        cfg, source = _scenario(Scenario.of(locals()))
         setup = build(cfg, source)
         err = _console(stderr=True)
         warning = setup.defaults.get("warning")
