@@ -8,8 +8,8 @@ from typing import Annotated
 import typer
 
 from robotfb.cli.common import ConfigOpt, DurOpt, JsonOpt, RobotOpt, _console, _user_errors, app
+from robotfb.cli.outputs import check_output
 from robotfb.cli.sweep import base_data, progress_bar
-from robotfb.errors import RobotfbError
 
 
 @app.command()
@@ -54,8 +54,8 @@ def roa(
         from robotfb.explore import roa as ra
         from robotfb.report import to_json
 
-        if plot is not None and plot.suffix.lower() != ".png":
-            raise RobotfbError(f"--plot {plot}: the file must end in .png")
+        if plot is not None:
+            check_output(plot, "--plot", (".png",))
         data = base_data(config, robot, duration)
         with progress_bar("roa", json_out, "samples") as prog:
             reg = ra.region(

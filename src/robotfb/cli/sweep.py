@@ -24,6 +24,7 @@ from robotfb.cli.common import (
     app,
     merge_options,
 )
+from robotfb.cli.outputs import check_output
 from robotfb.errors import RobotfbError
 
 VaryOpt = Annotated[
@@ -160,8 +161,9 @@ def sweep(
 
         if out is None:
             raise RobotfbError("--out FILE.csv|FILE.parquet is required")
-        if plot is not None and plot.suffix.lower() != ".png":
-            raise RobotfbError(f"--plot {plot}: the file must end in .png")
+        check_output(out, "--out", (".csv", ".parquet"))
+        if plot is not None:
+            check_output(plot, "--plot", (".png",))
         if jobs is not None and jobs < 1:
             raise RobotfbError(f"--jobs must be >= 1 (got {jobs})")
         if top < 1:

@@ -8,8 +8,8 @@ from typing import Annotated
 import typer
 
 from robotfb.cli.common import ConfigOpt, DurOpt, JsonOpt, RobotOpt, _console, _user_errors, app
+from robotfb.cli.outputs import check_output
 from robotfb.cli.sweep import base_data, interruptible, progress_bar
-from robotfb.errors import RobotfbError
 
 
 @app.command()
@@ -62,8 +62,8 @@ def tune(
         from robotfb.explore import tune as tn
         from robotfb.report import fmt, to_json
 
-        if plot is not None and plot.suffix.lower() != ".png":
-            raise RobotfbError(f"--plot {plot}: the file must end in .png")
+        if plot is not None:
+            check_output(plot, "--plot", (".png",))
         data = base_data(config, robot, duration)
         with interruptible() as stop, progress_bar("tune", json_out, "trials") as prog:
             res = tn.tune(
