@@ -27,7 +27,7 @@ os.environ.setdefault("NUMBA_CACHE_DIR", tempfile.mkdtemp(prefix="robotfb-profil
 import numpy as np
 from numba import njit
 
-from robotfb.robots import tree
+from robotfb.robots import linalg, tree
 from robotfb.robots import tree_family as TF
 
 REPS = 20000
@@ -80,7 +80,7 @@ def k_rnea(P, W, q, v, tau, w, out):
 @njit(cache=True, _nrt=False)
 def k_chol(P, W, q, v, tau, w, out):
     tree.crba(P.TI, P.TF, W.S, W.CC, W.M)
-    tree.cholesky_solve(W.M, tau, out)
+    linalg.cholesky_solve(W.M, tau, out)
 
 
 @njit(cache=True, _nrt=False)

@@ -22,6 +22,11 @@ from typing import Any
 
 from numba import njit
 
+from robotfb import cache_guard
+
+# before any kernel is compiled or loaded from numba's cache: drop caches made from other sources
+cache_guard.check_package()
+
 #: The kernel set of a robot family. Every kernel takes the family's parameter record ``P``
 #: and its scratch record ``W`` (made by the family's ``work(P)`` in Python):
 #:

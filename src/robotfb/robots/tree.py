@@ -41,6 +41,7 @@ import numpy as np
 from numba import njit
 
 from robotfb.robots.base import Array
+from robotfb.robots.linalg import cholesky_solve
 
 REVOLUTE, PRISMATIC = 0, 1
 TASK_LINEAR, TASK_POSE = 0, 2
@@ -435,89 +436,6 @@ def bilinear_rnea(TI, TG, S, IC, v, w, gravity, out, V, W, A, F, same=False):
         if par > 0:
             for r in range(6):
                 F[par, r] += F[i, r]
-
-
-@njit(cache=True, error_model="numpy")
-def cholesky(A, n):
-    """``A[:n, :n] = L L^T`` in place (L in the lower triangle); False when ``A`` is not
-    positive definite."""
-    for j in range(n):
-        d = A[j, j]
-        for k in range(j):
-            d -= A[j, k] * A[j, k]
-        if not d > 0.0:
-            return False
-        d = math.sqrt(d)
-        A[j, j] = d
-        for i in range(j + 1, n):
-            s = A[i, j]
-            for k in range(j):
-                s -= A[i, k] * A[j, k]
-            A[i, j] = s / d
-    return True
-
-
-@njit(cache=True, error_model="numpy")
-def cholesky_solve(M, b, x):
-    """``x = M^{-1} b`` for symmetric positive definite ``M`` (overwritten by its factor);
-    False (x not written) when ``M`` is not positive definite."""
-    n = b.size
-    if not cholesky(M, n):
-        return False
-    for i in range(n):
-        s = b[i]
-        for k in range(i):
-            s -= M[i, k] * x[k]
-        x[i] = s / M[i, i]
-    for i in range(n - 1, -1, -1):
-        s = x[i]
-        for k in range(i + 1, n):
-            s -= M[k, i] * x[k]
-        x[i] = s / M[i, i]
-    return True
-
-
-@njit(cache=True, error_model="numpy")
-def lu_factor(A, n, piv):
-    """``A[:n, :n] = P L U`` in place by partial pivoting (LAPACK dgetrf's algorithm): U in the
-    upper triangle, the multipliers of L below it, the row swapped with row k in ``piv[k]``.
-    Returns False when ``A`` is exactly singular."""
-    for k in range(n):
-        p = k
-        big = abs(A[k, k])
-        for i in range(k + 1, n):
-            if abs(A[i, k]) > big:
-                big = abs(A[i, k])
-                p = i
-        if big == 0.0:
-            return False
-        piv[k] = p
-        if p != k:
-            for c in range(n):
-                A[k, c], A[p, c] = A[p, c], A[k, c]
-        for i in range(k + 1, n):
-            f = A[i, k] / A[k, k]
-            A[i, k] = f
-            for c in range(k + 1, n):
-                A[i, c] -= f * A[k, c]
-    return True
-
-
-@njit(cache=True, error_model="numpy")
-def lu_subst(A, n, piv, b, x):
-    """``x = A^{-1} b`` from the factor of :func:`lu_factor` (dgetrs); ``b`` is overwritten."""
-    for k in range(n):
-        p = piv[k]
-        if p != k:
-            b[k], b[p] = b[p], b[k]
-    for k in range(n):
-        for i in range(k + 1, n):
-            b[i] -= A[i, k] * b[k]
-    for i in range(n - 1, -1, -1):
-        s = b[i]
-        for c in range(i + 1, n):
-            s -= A[i, c] * x[c]
-        x[i] = s / A[i, i]
 
 
 @njit(cache=True, error_model="numpy")

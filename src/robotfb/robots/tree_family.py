@@ -17,7 +17,7 @@ import numpy as np
 from numba import njit
 
 from robotfb.kernels import Family, kernel
-from robotfb.robots import tree
+from robotfb.robots import linalg, tree
 from robotfb.robots.planar2 import _rotate
 
 #: the arrays of :class:`robotfb.robots.tree.Tree`
@@ -212,15 +212,15 @@ def task_solve(TG, TK, J, b, out, A, y, piv, Jf, kc):
                     A[r, c] = s
                     A[c, r] = s
                 A[r, r] += TG[24]
-        if not tree.lu_factor(A, mt, piv):
+        if not linalg.lu_factor(A, mt, piv):
             return False
         kc[3] = 1
     for r in range(mt):
         y[r] = b[r]
     if TK[3] == 0:
-        tree.lu_subst(A, mt, piv, y, out)
+        linalg.lu_subst(A, mt, piv, y, out)
         return True
-    tree.lu_subst(A, mt, piv, y, b)  # b <- (J J^T + lambda^2 I)^{-1} b
+    linalg.lu_subst(A, mt, piv, y, b)  # b <- (J J^T + lambda^2 I)^{-1} b
     for i in range(n):
         s = 0.0
         for r in range(mt):
@@ -288,7 +288,7 @@ def singular_test(J, max_cond, A, L2, Jt, info):
             A[r, c] = s
             fro += s * s if c == r else 2.0 * s * s
     fro = math.sqrt(fro)
-    ok = tree.cholesky(A, mt)  # J J^T = L L^T
+    ok = linalg.cholesky(A, mt)  # J J^T = L L^T
     if ok:
         # L^-1 (lower triangle) into L2
         for c in range(mt):
