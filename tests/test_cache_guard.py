@@ -24,6 +24,7 @@ def _cached(tmp_path):
 def _check(monkeypatch, pkg):
     monkeypatch.setattr(cache_guard, "PACKAGE", pkg)
     monkeypatch.setattr(cache_guard, "_checked", set())
+    monkeypatch.setattr(cache_guard, "_seen", set())
     monkeypatch.delenv("ROBOTFB_NO_CACHE_GUARD", raising=False)
     cache_guard.check_package()
 
@@ -56,9 +57,11 @@ def test_plugin_files_purge_the_driver(tmp_path, monkeypatch):
     cache_guard.check_files([str(plugin / "obs.py")])  # first sight: stamped, and purged
     drv.write_bytes(b"compiled with obs v1")
     monkeypatch.setattr(cache_guard, "_checked", {"package"})
+    monkeypatch.setattr(cache_guard, "_seen", set())
     cache_guard.check_files([str(plugin / "obs.py")])  # unchanged: kept
     assert drv.exists()
     (plugin / "obs.py").write_text("# v2\n")
     monkeypatch.setattr(cache_guard, "_checked", {"package"})
+    monkeypatch.setattr(cache_guard, "_seen", set())
     cache_guard.check_files([str(plugin / "obs.py")])
     assert not drv.exists()

@@ -24,6 +24,7 @@ from pathlib import Path
 PACKAGE = Path(__file__).resolve().parent
 STAMP = "robotfb-kernel-sources.json"
 _checked: set[str] = set()
+_seen: set[str] = set()  # file names as the kernels give them
 
 
 def _kernel_files() -> list[Path]:
@@ -104,7 +105,11 @@ def check_package() -> None:
 def check_files(paths: Iterable[str]) -> None:
     """Before the driver runs kernels from ``paths`` (a plugin's modules): purge the driver's
     cache (and theirs) when one of them changed since the driver was compiled with it."""
-    new = sorted({str(Path(p).resolve()) for p in paths} - _checked)
+    raw = set(paths) - _seen  # a run's kernels are known after the first: no file system calls
+    if not raw:
+        return
+    _seen.update(raw)
+    new = sorted({str(Path(p).resolve()) for p in raw} - _checked)
     new = [p for p in new if not p.startswith(str(PACKAGE)) and Path(p).is_file()]
     if not new or os.environ.get("ROBOTFB_NO_CACHE_GUARD"):
         return
