@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import inspect
 from dataclasses import dataclass, field
 from typing import Any
@@ -78,7 +79,7 @@ def build_trajectory(
     trajectories whose constructor takes it (those defined relative to the initial pose)."""
     cls = _load(registry.trajectories, section.name, "trajectory", source)
     opts = _options(cls, section, "trajectory", source)
-    extra = {"x0": x0} if "x0" in inspect.signature(cls).parameters else {}
+    extra = {"x0": x0} if "x0" in _parameters(cls) else {}
     try:
         return cls(opts, **extra)
     except ValueError as exc:
@@ -102,12 +103,18 @@ def build_observer(
     """
     cls = _load(registry.observers, section.name, "observer", source)
     opts = _options(cls, section, "observer", source)
-    params = inspect.signature(cls).parameters
+    params = _parameters(cls)
     extra = {k: v for k, v in (("sensor", sensor), ("model", model)) if k in params}
     try:
         return cls(n, dt, gains, opts, **extra)
     except ValueError as exc:
         raise ConfigError(f"{_src(source)}[observer] {section.name}: {exc}") from exc
+
+
+@functools.cache
+def _parameters(cls: type) -> frozenset[str]:
+    """The keyword names a plugin class's constructor takes (inspected once per class)."""
+    return frozenset(inspect.signature(cls).parameters)
 
 
 def _src(source: str | None) -> str:
