@@ -52,6 +52,29 @@ def init_at_reading(P, q0, qh0, aux0, st):
         st[i] = q0[i] if i < n else 0.0
 
 
+@kernel(inline="always")
+def predict_correct(F, G, K, with_input, st, inp, qh, qhd, work):
+    """One sample of a per-joint linear observer on the state ``z = [z0; z1; ...]`` (m blocks
+    of n, row-major): predict ``z- = F z (+ G u)`` with ``u`` the previous torque when
+    ``with_input``, correct ``z = z- + K (q - z-[0])`` with the reading; ``qh = z0``,
+    ``qh' = z1`` of this sample. ``work`` holds m floats."""
+    n = inp.q.size
+    m = K.size
+    for i in range(n):
+        for r in range(m):
+            acc = 0.0
+            for c in range(m):
+                acc += F[r, c] * st[c * n + i]
+            if with_input:
+                acc += G[r] * inp.tau_prev[i]
+            work[r] = acc
+        innov = inp.q[i] - work[0]
+        for r in range(m):
+            st[r * n + i] = work[r] + K[r] * innov
+        qh[i] = st[i]
+        qhd[i] = st[n + i]
+
+
 @runtime_checkable
 class Observer(Protocol):
     """A discrete-time joint-velocity observer running at the control sample period."""

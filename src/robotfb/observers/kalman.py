@@ -27,7 +27,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from robotfb.control.gains import Gains
 from robotfb.kernels import ObserverKernels, kernel
-from robotfb.observers.base import Array, KernelObserver, init_at_reading
+from robotfb.observers.base import Array, KernelObserver, init_at_reading, predict_correct
 from robotfb.sim.sensing import Sensor
 
 #: ``F`` (m, m) the transition matrix and ``K`` (m,) the steady-state gain.
@@ -78,19 +78,7 @@ def steady_state_gain(dt: float, model: str, process_std: float, meas_std: float
 @kernel
 def step(P, st, inp, qh, qhd, work):
     """Predict with F, update with the reading; the updated estimates of this sample."""
-    n = inp.q.size
-    m = P.K.size
-    for i in range(n):
-        for r in range(m):
-            acc_r = 0.0
-            for c in range(m):
-                acc_r += P.F[r, c] * st[c * n + i]
-            work[r] = acc_r  # the prediction
-        innov = inp.q[i] - work[0]
-        for r in range(m):
-            st[r * n + i] = work[r] + P.K[r] * innov
-        qh[i] = st[i]
-        qhd[i] = st[n + i]
+    predict_correct(P.F, P.K, P.K, False, st, inp, qh, qhd, work)
 
 
 class KalmanObserver(KernelObserver):

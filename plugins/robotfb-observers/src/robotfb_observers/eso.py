@@ -30,7 +30,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from robotfb.kernels import ObserverKernels, kernel
-from robotfb.observers.base import KernelObserver, init_at_reading
+from robotfb.observers.base import KernelObserver, init_at_reading, predict_correct
 
 #: ``Phi`` (3, 3), ``G`` = Gamma (3,) per unit torque, ``L`` (3,) the correction gain
 ESOParams = namedtuple("ESOParams", "Phi G L")
@@ -62,19 +62,7 @@ def discrete_gain(dt: float, omega0: float) -> tuple[np.ndarray, np.ndarray, flo
 @kernel
 def step(P, st, inp, qh, qhd, work):
     """Predict with the held torque, correct with the reading; estimates of this sample."""
-    n = inp.q.size
-    for i in range(n):
-        u = inp.tau_prev[i]
-        for r in range(3):
-            work[r] = (
-                P.Phi[r, 0] * st[i] + P.Phi[r, 1] * st[n + i] + P.Phi[r, 2] * st[2 * n + i]
-                + P.G[r] * u
-            )  # fmt: skip
-        innov = inp.q[i] - work[0]
-        for r in range(3):
-            st[r * n + i] = work[r] + P.L[r] * innov
-        qh[i] = st[i]
-        qhd[i] = st[n + i]
+    predict_correct(P.Phi, P.G, P.L, True, st, inp, qh, qhd, work)
 
 
 class ExtendedStateObserver(KernelObserver):
