@@ -54,7 +54,8 @@ def _timed(fn, args, reps: int) -> float:
 # kernel adaptors with one signature (P, W, a, b, c, d, e) for _loop
 @njit(cache=True, _nrt=False)
 def k_fk(P, W, q, v, tau, w, out):
-    tree.fk(P.TI, P.TF, q, W.R, W.p, W.S)
+    tree.trig(q, W.CSt)
+    tree.fk(P.TI, P.TF, q, W.R, W.p, W.S, W.CSt)
 
 
 @njit(cache=True, _nrt=False)

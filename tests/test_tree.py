@@ -123,7 +123,8 @@ class Kernels:
         n = robot.n
         wk = TF.work_of(TF.params_of(robot))
         R, p, S, IC, CC, V, W, A, F = wk.R, wk.p, wk.S, wk.IC, wk.CC, wk.V, wk.Wv, wk.A, wk.F
-        T.fk(tr.TI, tr.TF, q, R, p, S)
+        T.trig(q, wk.CSt)
+        T.fk(tr.TI, tr.TF, q, R, p, S, wk.CSt)
         self.Re, self.pe = np.zeros((3, 3)), np.zeros(3)
         T.frame_pose(tr.TG, tr.TK, R, p, self.Re, self.pe)
         self.J6 = np.zeros((6, n))
@@ -140,8 +141,8 @@ class Kernels:
         self.M = np.zeros((n, n))
         T.crba(tr.TI, tr.TF, S, CC, self.M)
         self.qdd = np.zeros(n)
-        T.forward_dynamics(tr.TI, tr.TF, tr.TG, q, v, tau, self.qdd, R, p, S, IC, CC, V, W, A, F,
-                           np.zeros((n, n)), np.zeros(n))  # fmt: skip
+        T.forward_dynamics(tr.TI, tr.TF, tr.TG, q, v, tau, self.qdd, R, p, S, IC, CC, V, A, F,
+                           np.zeros((n, n)), np.zeros(n), np.zeros((n, 2)))  # fmt: skip
 
 
 def samples(robot, k=6, seed=4):
@@ -319,16 +320,16 @@ def test_singularity_rule_equals_the_svd_rule(m, n):
 
 
 def test_velocity_product_pass_equals_pinocchio_and_the_bilinear_pass(robot):
-    """``same=True`` (the forward dynamics' pass): Pinocchio's nonLinearEffects to 1e-12 and
-    the polarised pass at w = v to rounding."""
+    """``rnea`` (the forward dynamics' pass): Pinocchio's nonLinearEffects to 1e-12 and the
+    polarised pass at w = v to rounding."""
     tr = T.tree_of(robot)
     wk = TF.work_of(TF.params_of(robot))
     for q, v, _, _ in samples(robot):
-        T.fk(tr.TI, tr.TF, q, wk.R, wk.p, wk.S)
+        T.trig(q, wk.CSt)
+        T.fk(tr.TI, tr.TF, q, wk.R, wk.p, wk.S, wk.CSt)
         T.inertias(tr.TF, wk.R, wk.p, wk.IC)
         fast, slow = np.zeros(robot.n), np.zeros(robot.n)
-        T.bilinear_rnea(tr.TI, tr.TG, wk.S, wk.IC, v, v, True, fast, wk.V, wk.Wv, wk.A, wk.F,
-                        True)  # fmt: skip
+        T.rnea(tr.TI, tr.TG, wk.S, wk.IC, v, True, fast, wk.V, wk.A, wk.F)
         T.bilinear_rnea(tr.TI, tr.TG, wk.S, wk.IC, v, v, True, slow, wk.V, wk.Wv, wk.A, wk.F)
         close(fast, pin.nonLinearEffects(robot.model, robot.data, q, v), rel=1e-12)
         close(fast, slow, rel=1e-14)

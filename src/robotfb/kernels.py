@@ -72,12 +72,18 @@ ObserverInput = namedtuple("ObserverInput", "q w tau_prev dq_true acc")
 
 
 def kernel(fn: Callable[..., Any] | None = None, **options: Any) -> Any:
-    """Compile ``fn`` as a kernel: ``numba.njit(cache=True, error_model="numpy")`` with a
-    stable identity (see the module docstring). Use as ``@kernel`` or ``@kernel(nogil=True)``.
+    """Compile ``fn`` as a kernel: ``numba.njit(cache=True, error_model="numpy",
+    no_cfunc_wrapper=True)`` with a stable identity (see the module docstring). Use as
+    ``@kernel`` or ``@kernel(nogil=True)``.
+
+    Kernels are called from Python and from other kernels, never as C function pointers, so
+    numba's C-callable wrapper is not generated (it is about a tenth of the code numba
+    compiles for the URDF driver on a first run).
     """
 
     def wrap(f: Callable[..., Any]) -> Any:
-        d = njit(cache=True, error_model="numpy", **options)(f)
+        opts = {"cache": True, "error_model": "numpy", "no_cfunc_wrapper": True, **options}
+        d = njit(**opts)(f)
         d._set_uuid(f"robotfb-kernel:{f.__module__}.{f.__qualname__}")
         return d
 

@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from robotfb.kernels import kernel
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def cholesky(A, n):
     """``A[:n, :n] = L L^T`` in place (L in the lower triangle); False when ``A`` is not
     positive definite."""
@@ -33,7 +33,7 @@ def cholesky(A, n):
     return True
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def cholesky_solve(M, b, x):
     """``x = M^{-1} b`` for symmetric positive definite ``M`` (overwritten by its factor);
     False (x not written) when ``M`` is not positive definite."""
@@ -53,7 +53,7 @@ def cholesky_solve(M, b, x):
     return True
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def lu_factor(A, n, piv):
     """``A[:n, :n] = P L U`` in place by partial pivoting (LAPACK dgetrf's algorithm): U in the
     upper triangle, the multipliers of L below it, the row swapped with row k in ``piv[k]``.
@@ -79,7 +79,7 @@ def lu_factor(A, n, piv):
     return True
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def lu_subst(A, n, piv, b, x):
     """``x = A^{-1} b`` from the factor of :func:`lu_factor` (dgetrs); ``b`` is overwritten."""
     for k in range(n):

@@ -20,7 +20,6 @@ from collections import namedtuple
 from typing import Any
 
 import numpy as np
-from numba import njit
 from pydantic import BaseModel, ConfigDict, Field
 
 from robotfb.kernels import Family, kernel
@@ -162,7 +161,7 @@ def base(P, W, q):
         W.qc[0], W.qc[1] = q[0], q[1]
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@kernel(inline="always")
 def _rotate(a, c, s, d):
     """``(cos(a + d), sin(a + d))`` from ``c = cos a``, ``s = sin a`` by angle addition.
 

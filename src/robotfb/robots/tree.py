@@ -38,8 +38,8 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numba import njit
 
+from robotfb.kernels import kernel
 from robotfb.robots.base import Array
 from robotfb.robots.linalg import cholesky_solve
 
@@ -139,11 +139,18 @@ def tree_of(robot: Any) -> Tree:
 # kinematics
 
 
-@njit(cache=True, error_model="numpy")
-def fk(TI, TF, q, R, p, S, CS=None):
+@kernel
+def trig(q, CS):
+    """``CS[j] = (cos q_j, sin q_j)`` (libm) for :func:`fk`."""
+    for j in range(q.size):
+        CS[j, 0], CS[j, 1] = math.cos(q[j]), math.sin(q[j])
+
+
+@kernel
+def fk(TI, TF, q, R, p, S, CS):
     """World placements ``(R[i], p[i])`` of the joint frames at ``q`` and their motion
-    subspaces ``S[i] = (axis, p x axis)`` (revolute) or ``(0, axis)`` (prismatic).
-    ``CS[j] = (cos q_j, sin q_j)`` when given (of the revolute joints), else libm's."""
+    subspaces ``S[i] = (axis, p x axis)`` (revolute) or ``(0, axis)`` (prismatic), with
+    ``CS[j] = (cos q_j, sin q_j)`` given (:func:`trig`, or the integrator's angle addition)."""
     n = q.size
     for i in range(1, n + 1):
         par = TI[i, 0]
@@ -164,11 +171,7 @@ def fk(TI, TF, q, R, p, S, CS=None):
             k = 1
         elif a0 == 0.0 and a1 == 0.0 and a2 == 1.0:
             k = 2
-        if TI[i, 1] == 0:
-            if CS is None:
-                c, s = math.cos(qi), math.sin(qi)
-            else:
-                c, s = CS[i - 1, 0], CS[i - 1, 1]
+        c, s = CS[i - 1, 0], CS[i - 1, 1]
         if TI[i, 1] == 0 and k >= 0:  # R_i = R_par Rp exp(e_k q): columns a, b turn
             ca, cb = (k + 1) % 3, (k + 2) % 3
             for r in range(3):
@@ -199,7 +202,7 @@ def fk(TI, TF, q, R, p, S, CS=None):
             S[i, 3], S[i, 4], S[i, 5] = z0, z1, z2
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def frame_pose(TG, TK, R, p, Re, pe):
     """World placement ``(Re, pe)`` of the end-effector frame (after :func:`fk`)."""
     f = TK[0]
@@ -210,7 +213,7 @@ def frame_pose(TG, TK, R, p, Re, pe):
         pe[r] = p[f, r] + x0 * TG[12] + x1 * TG[13] + x2 * TG[14]
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def frame_jacobian(TI, TK, S, pe, J6):
     """The frame Jacobian in LOCAL_WORLD_ALIGNED, rows (linear, angular), into ``J6`` (6, n)."""
     J6[:, :] = 0.0
@@ -224,7 +227,7 @@ def frame_jacobian(TI, TK, S, pe, J6):
         j = TI[j, 0]
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def velocities(TI, S, v, V):
     """Spatial velocities ``V[i]`` (world frame, at the origin) of every body for ``q' = v``."""
     for i in range(1, v.size + 1):
@@ -233,7 +236,7 @@ def velocities(TI, S, v, V):
             V[i, r] = V[par, r] + S[i, r] * v[i - 1]
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def jdot_times(TI, TK, S, V, pe, w, out):
     """``Jdot(q, v) w`` (6 rows, linear then angular) with ``V`` from :func:`velocities` at
     ``v``: column j of J changes as ``dS_j/dt = V_j x S_j`` and with the frame origin's
@@ -273,7 +276,7 @@ def jdot_times(TI, TK, S, V, pe, w, out):
 # dynamics
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def inertias(TF, R, p, IC):
     """Spatial inertias of the links in the world frame about the origin, ``IC[i] = (m,
     m c (3), I_O (6: xx yy zz xy xz yz))``."""
@@ -312,7 +315,7 @@ def inertias(TF, R, p, IC):
         IC[i, 9] = iyz - m * c1 * c2
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def composite(TI, IC, CC):
     """Composite inertias of the subtrees (CRBA) into ``CC``, from the link inertias ``IC``
     (:func:`inertias`): in the world frame they are plain sums."""
@@ -327,7 +330,7 @@ def composite(TI, IC, CC):
                 CC[par, r] += CC[i, r]
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@kernel
 def _apply(IC, i, w0, w1, w2, u0, u1, u2):
     """Momentum ``I (omega, v_O) = (I_O omega + h x v, m v + omega x h)`` of ``IC[i]``."""
     m, h0, h1, h2 = IC[i, 0], IC[i, 1], IC[i, 2], IC[i, 3]
@@ -341,7 +344,7 @@ def _apply(IC, i, w0, w1, w2, u0, u1, u2):
     return n0, n1, n2, f0, f1, f2
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def crba(TI, TF, S, CC, M):
     """``M(q)`` (full, symmetric) from the composite inertias ``CC`` (:func:`composite`)."""
     n = M.shape[0]
@@ -359,13 +362,24 @@ def crba(TI, TF, S, CC, M):
         M[i - 1, i - 1] += TF[i, 28]
 
 
-@njit(cache=True, error_model="numpy")
-def bilinear_rnea(TI, TG, S, IC, v, w, gravity, out, V, W, A, F, same=False):
+@kernel
+def backward(TI, S, F, out):
+    """The Newton-Euler backward pass: joint forces ``out[i - 1] = S_i . F_i`` with the link
+    forces ``F`` accumulated into their parents (``F`` is overwritten)."""
+    for i in range(out.size, 0, -1):
+        out[i - 1] = (S[i, 0] * F[i, 0] + S[i, 1] * F[i, 1] + S[i, 2] * F[i, 2]
+                      + S[i, 3] * F[i, 3] + S[i, 4] * F[i, 4] + S[i, 5] * F[i, 5])  # fmt: skip
+        par = TI[i, 0]
+        if par > 0:
+            for r in range(6):
+                F[par, r] += F[i, r]
+
+
+@kernel
+def bilinear_rnea(TI, TG, S, IC, v, w, gravity, out, V, W, A, F):
     """``Vm(q, v) w + G(q)`` (``gravity`` true) or ``Vm(q, v) w`` by one Newton-Euler pass with
-    link (not composite) inertias ``IC``. ``v is w`` gives the bias ``Vm v + G`` of (12);
-    ``same`` (``w`` is not read) says so, and the pass is then the plain Newton-Euler one of
-    the velocity product (``A_i = A_par + v_i V_i x S_i``, ``F_i = I A_i + V_i x* I V_i``: the
-    two halves of the polarisation merged, equal up to rounding; half the work)."""
+    link (not composite) inertias ``IC`` (the polarisation of the module docstring); for
+    ``w = v``, :func:`rnea` does half the work."""
     n = v.size
     for r in range(6):
         V[0, r] = 0.0
@@ -375,28 +389,6 @@ def bilinear_rnea(TI, TG, S, IC, v, w, gravity, out, V, W, A, F, same=False):
         A[0, 3], A[0, 4], A[0, 5] = -TG[0], -TG[1], -TG[2]
     for i in range(1, n + 1):
         par = TI[i, 0]
-        if same:
-            vi = v[i - 1]
-            for r in range(6):
-                V[i, r] = V[par, r] + S[i, r] * vi
-            g0, g1, g2, h0, h1, h2 = S[i, 0], S[i, 1], S[i, 2], S[i, 3], S[i, 4], S[i, 5]
-            a0, a1, a2, u0, u1, u2 = V[i, 0], V[i, 1], V[i, 2], V[i, 3], V[i, 4], V[i, 5]
-            A[i, 0] = A[par, 0] + vi * (a1 * g2 - a2 * g1)
-            A[i, 1] = A[par, 1] + vi * (a2 * g0 - a0 * g2)
-            A[i, 2] = A[par, 2] + vi * (a0 * g1 - a1 * g0)
-            A[i, 3] = A[par, 3] + vi * (a1 * h2 - a2 * h1 + u1 * g2 - u2 * g1)
-            A[i, 4] = A[par, 4] + vi * (a2 * h0 - a0 * h2 + u2 * g0 - u0 * g2)
-            A[i, 5] = A[par, 5] + vi * (a0 * h1 - a1 * h0 + u0 * g1 - u1 * g0)
-            n0, n1, n2, f0, f1, f2 = _apply(IC, i, A[i, 0], A[i, 1], A[i, 2], A[i, 3], A[i, 4],
-                                            A[i, 5])  # fmt: skip
-            p0, p1, p2, l0, l1, l2 = _apply(IC, i, a0, a1, a2, u0, u1, u2)  # I V
-            F[i, 0] = n0 + a1 * p2 - a2 * p1 + u1 * l2 - u2 * l1
-            F[i, 1] = n1 + a2 * p0 - a0 * p2 + u2 * l0 - u0 * l2
-            F[i, 2] = n2 + a0 * p1 - a1 * p0 + u0 * l1 - u1 * l0
-            F[i, 3] = f0 + a1 * l2 - a2 * l1
-            F[i, 4] = f1 + a2 * l0 - a0 * l2
-            F[i, 5] = f2 + a0 * l1 - a1 * l0
-            continue
         vi, wi = v[i - 1], w[i - 1]
         for r in range(6):
             V[i, r] = V[par, r] + S[i, r] * vi
@@ -429,32 +421,64 @@ def bilinear_rnea(TI, TG, S, IC, v, w, gravity, out, V, W, A, F, same=False):
         F[i, 3] = f0 + 0.5 * (a1 * k2 - a2 * k1 + b1 * l2 - b2 * l1)
         F[i, 4] = f1 + 0.5 * (a2 * k0 - a0 * k2 + b2 * l0 - b0 * l2)
         F[i, 5] = f2 + 0.5 * (a0 * k1 - a1 * k0 + b0 * l1 - b1 * l0)
-    for i in range(n, 0, -1):
-        out[i - 1] = (S[i, 0] * F[i, 0] + S[i, 1] * F[i, 1] + S[i, 2] * F[i, 2]
-                      + S[i, 3] * F[i, 3] + S[i, 4] * F[i, 4] + S[i, 5] * F[i, 5])  # fmt: skip
+    backward(TI, S, F, out)
+
+
+@kernel
+def rnea(TI, TG, S, IC, v, gravity, out, V, A, F):
+    """``Vm(q, v) v + G(q)`` (``gravity`` true) or ``Vm(q, v) v``: the plain Newton-Euler pass
+    of the velocity product (``A_i = A_par + v_i V_i x S_i``, ``F_i = I A_i + V_i x* I V_i``),
+    :func:`bilinear_rnea` at ``w = v`` with the two halves of the polarisation merged (equal
+    up to rounding, half the work)."""
+    n = v.size
+    for r in range(6):
+        V[0, r] = 0.0
+        A[0, r] = 0.0
+    if gravity:
+        A[0, 3], A[0, 4], A[0, 5] = -TG[0], -TG[1], -TG[2]
+    for i in range(1, n + 1):
         par = TI[i, 0]
-        if par > 0:
-            for r in range(6):
-                F[par, r] += F[i, r]
+        vi = v[i - 1]
+        for r in range(6):
+            V[i, r] = V[par, r] + S[i, r] * vi
+        g0, g1, g2, h0, h1, h2 = S[i, 0], S[i, 1], S[i, 2], S[i, 3], S[i, 4], S[i, 5]
+        a0, a1, a2, u0, u1, u2 = V[i, 0], V[i, 1], V[i, 2], V[i, 3], V[i, 4], V[i, 5]
+        A[i, 0] = A[par, 0] + vi * (a1 * g2 - a2 * g1)
+        A[i, 1] = A[par, 1] + vi * (a2 * g0 - a0 * g2)
+        A[i, 2] = A[par, 2] + vi * (a0 * g1 - a1 * g0)
+        A[i, 3] = A[par, 3] + vi * (a1 * h2 - a2 * h1 + u1 * g2 - u2 * g1)
+        A[i, 4] = A[par, 4] + vi * (a2 * h0 - a0 * h2 + u2 * g0 - u0 * g2)
+        A[i, 5] = A[par, 5] + vi * (a0 * h1 - a1 * h0 + u0 * g1 - u1 * g0)
+        n0, n1, n2, f0, f1, f2 = _apply(IC, i, A[i, 0], A[i, 1], A[i, 2], A[i, 3], A[i, 4],
+                                        A[i, 5])  # fmt: skip
+        p0, p1, p2, l0, l1, l2 = _apply(IC, i, a0, a1, a2, u0, u1, u2)  # I V
+        F[i, 0] = n0 + a1 * p2 - a2 * p1 + u1 * l2 - u2 * l1
+        F[i, 1] = n1 + a2 * p0 - a0 * p2 + u2 * l0 - u0 * l2
+        F[i, 2] = n2 + a0 * p1 - a1 * p0 + u0 * l1 - u1 * l0
+        F[i, 3] = f0 + a1 * l2 - a2 * l1
+        F[i, 4] = f1 + a2 * l0 - a0 * l2
+        F[i, 5] = f2 + a0 * l1 - a1 * l0
+    backward(TI, S, F, out)
 
 
-@njit(cache=True, error_model="numpy")
-def forward_dynamics(TI, TF, TG, q, v, tau, qdd, R, p, S, IC, CC, V, W, A, F, M, b):
+@kernel
+def forward_dynamics(TI, TF, TG, q, v, tau, qdd, R, p, S, IC, CC, V, A, F, M, b, CS):
     """``q'' = M^{-1}(tau - Fd v - Vm(q, v) v - G(q))`` of (12) (what Pinocchio's ABA gives);
-    False when M is not positive definite."""
-    fk(TI, TF, q, R, p, S)
+    False when M is not positive definite. ``CS`` (n, 2) is scratch for :func:`trig`."""
+    trig(q, CS)
+    fk(TI, TF, q, R, p, S, CS)
     inertias(TF, R, p, IC)
     composite(TI, IC, CC)
-    return forward_dynamics_at(TI, TF, TG, v, tau, qdd, S, IC, CC, V, W, A, F, M, b, False)
+    return forward_dynamics_at(TI, TF, TG, v, tau, qdd, S, IC, CC, V, A, F, M, b, False)
 
 
-@njit(cache=True, error_model="numpy")
-def forward_dynamics_at(TI, TF, TG, v, tau, qdd, S, IC, CC, V, W, A, F, M, b, have_m):
+@kernel
+def forward_dynamics_at(TI, TF, TG, v, tau, qdd, S, IC, CC, V, A, F, M, b, have_m):
     """:func:`forward_dynamics` with ``S`` (:func:`fk`), the link inertias ``IC`` and their
     composites ``CC`` already computed at ``q`` (and ``M`` = M(q) when ``have_m``); ``M`` is
     overwritten by its Cholesky factor."""
     n = v.size
-    bilinear_rnea(TI, TG, S, IC, v, v, True, b, V, W, A, F, True)
+    rnea(TI, TG, S, IC, v, True, b, V, A, F)
     for i in range(n):
         b[i] = tau[i] - TF[i + 1, 29] * v[i] - b[i]
     if not have_m:

@@ -14,7 +14,6 @@ from collections import namedtuple
 from typing import Any
 
 import numpy as np
-from numba import njit
 
 from robotfb.kernels import Family, kernel
 from robotfb.robots import linalg, tree
@@ -82,7 +81,7 @@ def unsupported_model(robot: Any) -> str | None:
 # rotations
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def log3(R, out):
     """The SO(3) log map: the rotation vector of ``R`` (rad), angle in [0, pi].
 
@@ -117,7 +116,7 @@ def log3(R, out):
     out[0], out[1], out[2] = theta * a0, theta * a1, theta * a2
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def exp3(r, R):
     """Rotation matrix of the rotation vector ``r`` (rad), Rodrigues' formula."""
     theta2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2]
@@ -144,7 +143,7 @@ def exp3(r, R):
 # task space
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def task_x_e(TG, TK, Re, pe, xd, x, e, R1, R2, r3):
     """Task coordinates ``x`` and error ``e = xd - x`` of the frame at ``(Re, pe)``; for the
     pose task ``x = [p; log3(R0^T R)]`` and the orientation error is ``log3(Rd R^T)`` with
@@ -178,7 +177,7 @@ def task_x_e(TG, TK, Re, pe, xd, x, e, R1, R2, r3):
             e[r] = xd[r] - x[r]
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def task_solve(TG, TK, J, b, out, A, y, piv, Jf, kc):
     """``J^{-1} b``, or ``J^T (J J^T + lambda^2 I)^{-1} b`` for a redundant robot (``b`` is
     overwritten); False when the matrix is exactly singular.
@@ -229,7 +228,7 @@ def task_solve(TG, TK, J, b, out, A, y, piv, Jf, kc):
     return True
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def singular_values(J, Jt):
     """``(sigma_max, sigma_min)`` of J (m x n, m <= n) by one-sided Jacobi rotations (Hestenes)
     on the columns of ``Jt = J^T`` (scratch, n x m): high relative accuracy, no allocation."""
@@ -270,7 +269,7 @@ def singular_values(J, Jt):
     return big, small
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def singular_test(J, max_cond, A, L2, Jt, info):
     """The stop rule ``sigma_min <= sigma_max / max_cond`` on J.
 
@@ -319,21 +318,24 @@ def singular_test(J, max_cond, A, L2, Jt, info):
 
 
 @kernel(inline="always")
-def _configure(P, W, q, CS=None):
-    """Joint frames and link and composite inertias at ``q``, unless the memo holds them
-    (``CS``: the joints' cos and sin, when known)."""
-    n = q.size
+def _memo_holds(P, W, q):
+    """True when the memo holds the configuration terms at ``q`` (of this robot's arrays)."""
     same = W.kc[0] == 1 and W.kc[1] == P.TF.ctypes.data
     i = 0
-    while same and i < n:
+    while same and i < q.size:
         same = q[i] == W.qc[i]
         i += 1
-    if same:
-        return
-    tree.fk(P.TI, P.TF, q, W.R, W.p, W.S, CS)
+    return same
+
+
+@kernel(inline="always")
+def _configure(P, W, q):
+    """Joint frames and link and composite inertias at ``q`` into the memo, from the joints'
+    cos and sin in ``W.CSt`` (filled by the caller)."""
+    tree.fk(P.TI, P.TF, q, W.R, W.p, W.S, W.CSt)
     tree.inertias(P.TF, W.R, W.p, W.IC)
     tree.composite(P.TI, W.IC, W.CC)
-    for i in range(n):
+    for i in range(q.size):
         W.qc[i] = q[i]
     W.kc[0], W.kc[1], W.kc[2] = 1, P.TF.ctypes.data, 0
 
@@ -341,7 +343,9 @@ def _configure(P, W, q, CS=None):
 @kernel
 def prepare(P, W, q):
     """Joint frames, the end-effector pose and the link and composite inertias at ``q``."""
-    _configure(P, W, q)
+    if not _memo_holds(P, W, q):
+        tree.trig(q, W.CSt)
+        _configure(P, W, q)
     tree.frame_pose(P.TG, P.TK, W.R, W.p, W.Re, W.pe)
 
 
@@ -430,16 +434,17 @@ def accel(P, W, q, dq, v, tau, qdd):
     for i in range(n):  # angle addition from there (planar2's _rotate: equal to rounding)
         W.qs[i] = q[i] + dq[i]
         based = based and q[i] == W.qb[i]
-    if based:
-        for i in range(n):
-            W.CSt[i, 0], W.CSt[i, 1] = _rotate(q[i], W.CB[i, 0], W.CB[i, 1], dq[i])
-        _configure(P, W, W.qs, W.CSt)
-    else:
+    if not _memo_holds(P, W, W.qs):
+        if based:
+            for i in range(n):
+                W.CSt[i, 0], W.CSt[i, 1] = _rotate(q[i], W.CB[i, 0], W.CB[i, 1], dq[i])
+        else:
+            tree.trig(W.qs, W.CSt)
         _configure(P, W, W.qs)
     have_m = W.kc[2] == 1
     W.kc[2] = 0  # W.M is factorised below
-    return tree.forward_dynamics_at(P.TI, P.TF, P.TG, v, tau, qdd, W.S, W.IC, W.CC, W.V, W.Wv,
-                                    W.A, W.F, W.M, W.b, have_m)  # fmt: skip
+    return tree.forward_dynamics_at(P.TI, P.TF, P.TG, v, tau, qdd, W.S, W.IC, W.CC, W.V, W.A,
+                                    W.F, W.M, W.b, have_m)  # fmt: skip
 
 
 KERNELS = Family(
