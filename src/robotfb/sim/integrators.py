@@ -30,21 +30,28 @@ def rk4(fam, P, W, q, v, tau, h, S):
     """One classical Runge-Kutta step of size ``h`` (s) in place; local error O(h^5)."""
     n = q.size
     fam.base(P, W, q)
-    ok1 = fam.accel(P, W, q, S.zero, v, tau, S.k1)
-    for i in range(n):
-        S.v2[i] = v[i] + 0.5 * h * S.k1[i]
-        S.d[i] = 0.5 * h * v[i]
-    ok2 = fam.accel(P, W, q, S.d, S.v2, tau, S.k2)
-    for i in range(n):
-        S.v3[i] = v[i] + 0.5 * h * S.k2[i]
-        S.d[i] = 0.5 * h * S.v2[i]
-    ok3 = fam.accel(P, W, q, S.d, S.v3, tau, S.k3)
-    for i in range(n):
-        S.v4[i] = v[i] + h * S.k3[i]
-        S.d[i] = h * S.v3[i]
-    ok4 = fam.accel(P, W, q, S.d, S.v4, tau, S.k4)
-    # (four flags, not `ok = ... and ok`: numba compiles that chain about 7x slower)
-    if not (ok1 and ok2 and ok3 and ok4):
+    ok = True
+    for s in range(4):  # one accel call site for the four stages (numba compiles each site)
+        if s == 0:
+            d, vs, k = S.zero, v, S.k1
+        elif s == 1:
+            for i in range(n):
+                S.v2[i] = v[i] + 0.5 * h * S.k1[i]
+                S.d[i] = 0.5 * h * v[i]
+            d, vs, k = S.d, S.v2, S.k2
+        elif s == 2:
+            for i in range(n):
+                S.v3[i] = v[i] + 0.5 * h * S.k2[i]
+                S.d[i] = 0.5 * h * S.v2[i]
+            d, vs, k = S.d, S.v3, S.k3
+        else:
+            for i in range(n):
+                S.v4[i] = v[i] + h * S.k3[i]
+                S.d[i] = h * S.v3[i]
+            d, vs, k = S.d, S.v4, S.k4
+        if not fam.accel(P, W, q, d, vs, tau, k):
+            ok = False
+    if not ok:
         return False
     for i in range(n):
         q[i] = q[i] + (h / 6.0) * (v[i] + 2.0 * S.v2[i] + 2.0 * S.v3[i] + S.v4[i])
