@@ -54,46 +54,47 @@ def _timed(fn, args, reps: int) -> float:
 # kernel adaptors with one signature (P, W, a, b, c, d, e) for _loop
 @njit(cache=True, _nrt=False)
 def k_fk(P, W, q, v, tau, w, out):
-    tree.trig(q, W.CSt)
-    tree.fk(P.TI, P.TF, q, W.R, W.p, W.S, W.CSt)
+    tree.trig(q, W.CS[TF._CST])
+    tree.fk(P.TI, P.TF, q, W.R, W.p, W.B6[TF._S], W.CS[TF._CST])
 
 
 @njit(cache=True, _nrt=False)
 def k_inertias(P, W, q, v, tau, w, out):
-    tree.inertias(P.TF, W.R, W.p, W.IC)
+    tree.inertias(P.TF, W.R, W.p, W.IN[TF._IC])
 
 
 @njit(cache=True, _nrt=False)
 def k_composite(P, W, q, v, tau, w, out):
-    tree.composite(P.TI, W.IC, W.CC)
+    tree.composite(P.TI, W.IN[TF._IC], W.IN[TF._CC])
 
 
 @njit(cache=True, _nrt=False)
 def k_crba(P, W, q, v, tau, w, out):
-    tree.crba(P.TI, P.TF, W.S, W.CC, W.M)
+    tree.crba(P.TI, P.TF, W.B6[TF._S], W.IN[TF._CC], W.M)
 
 
 @njit(cache=True, _nrt=False)
 def k_rnea(P, W, q, v, tau, w, out):
-    tree.bilinear_rnea(P.TI, P.TG, W.S, W.IC, v, w, True, out, W.V, W.Wv, W.A, W.F)
+    tree.bilinear_rnea(P.TI, P.TG, W.B6[TF._S], W.IN[TF._IC], v, w, True, out, W.B6[TF._V],
+                       W.B6[TF._WV], W.B6[TF._A], W.B6[TF._F])  # fmt: skip
 
 
 @njit(cache=True, _nrt=False)
 def k_chol(P, W, q, v, tau, w, out):
-    tree.crba(P.TI, P.TF, W.S, W.CC, W.M)
+    tree.crba(P.TI, P.TF, W.B6[TF._S], W.IN[TF._CC], W.M)
     linalg.cholesky_solve(W.M, tau, out)
 
 
 @njit(cache=True, _nrt=False)
 def k_accel(P, W, q, v, tau, w, out):
-    W.kc[0] = 0  # a new configuration (the memo misses)
+    W.iw[0] = 0  # a new configuration (the memo misses)
     TF.accel(P, W, q, w, v, tau, out)
 
 
 @njit(cache=True, _nrt=False)
 def k_accel_hit(P, W, q, v, tau, w, out):
-    TF.mass(P, W, W.Am)  # (M into the memo as the controller leaves it; into scratch)
-    W.kc[3] = 0  # (Am is the solve's factor)
+    TF.mass(P, W, W.AL[0])  # (M into the memo as the controller leaves it; into scratch)
+    W.iw[3] = 0  # (AL[0] is the solve's factor)
     TF.accel(P, W, q, w, v, tau, out)
 
 

@@ -21,18 +21,62 @@ from robotfb.robots.planar2 import _rotate
 
 #: the arrays of :class:`robotfb.robots.tree.Tree`
 TreeParams = namedtuple("TreeParams", "TI TF TG TK")
-#: scratch: joint frames ``R, p``, motion subspaces ``S``, link and composite inertias ``IC,
-#: CC``, Newton-Euler passes ``V, Wv, A, F``, ``M`` and ``b`` of the forward dynamics, frame pose
-#: ``Re, pe``, frame Jacobian ``J6``, rotations ``R1, R2, r3``, solves ``Am, ym, L2``, ``jd``
-#: (6 rows of Jdot w), the stage configuration ``qs``, ``Jt`` (n, m) for the singular values,
-#: the memo of :func:`accel`: ``qc`` (n), the configuration ``R, p, S, IC, CC`` hold, and
-#: ``kc`` (int64: they are valid, the address of the ``TF`` they came from, ``M`` holds M(qc),
-#: ``Am`` holds the LU factor of :func:`task_solve` for ``Jf`` (m, n) with pivots ``piv``),
-#: and ``(cos, sin)`` of the step's base ``qb`` (``CB``, n x 2) and of a stage (``CSt``)
-TreeWork = namedtuple(
-    "TreeWork",
-    "R p S IC CC V Wv A F M b Re pe J6 R1 R2 r3 Am ym L2 jd qs Jt qc kc Jf piv CB CSt qb",
-)
+
+# Rows of the stacked scratch arrays of TreeWork (a record of few arrays compiles much faster:
+# numba passes a record's arrays one by one, at every call site of every kernel taking it).
+_S, _V, _WV, _A, _F = range(5)  # B6: motion subspaces, Newton-Euler passes V, W, A, F
+_IC, _CC = range(2)  # IN: link and composite inertias
+_B, _QS, _QC, _QB = range(4)  # VN: forward-dynamics rhs, stage q, memo q, step base q
+_RE, _R1, _R2 = range(3)  # R3: frame rotation, two rotation scratches
+_CB, _CST = range(2)  # CS: (cos, sin) of the step's base and of the configuration set up
+# sm: frame position pe [0:3], rotation vector r3 [3:6], Jdot w (6 rows) jd [6:12], ym [12:]
+# iw (int64): kc [0:4] (memo valid, address of the TF it came from, M holds M(qc), AL[0]
+# holds the LU factor of task_solve for Jf), LU pivots piv [4:]
+
+
+class TreeWork(namedtuple("TreeWork", "R p B6 IN M VN R3 sm J6 AL Jt Jf iw CS")):
+    """Scratch of the URDF family kernels for one run (made by :func:`work_of`).
+
+    ``R`` (n+1, 3, 3) and ``p`` (n+1, 3): joint frames; ``B6`` (5, n+1, 6): motion subspaces
+    ``S`` and the Newton-Euler passes ``V, Wv, A, F``; ``IN`` (2, n+1, 10): link and composite
+    inertias ``IC, CC``; ``M`` (n, n) and ``VN`` (4, n): M and the rhs ``b`` of the forward
+    dynamics, the stage configuration ``qs``, the memo's ``qc`` and the step's base ``qb``;
+    ``R3`` (3, 3, 3): the frame rotation ``Re`` and rotations ``R1, R2``; ``sm``: frame
+    position ``pe``, rotation vector ``r3``, ``jd`` (6 rows of Jdot w), ``ym`` (m); ``J6`` (6,
+    n): the frame Jacobian; ``AL`` (2, m, max(m, n)): the solves' matrix ``Am`` and ``L2``;
+    ``Jt`` (n, m), ``Jf`` (m, n); ``iw`` (int64): memo flags ``kc`` and pivots ``piv``;
+    ``CS`` (2, n, 2): (cos, sin) of the step's base ``CB`` and of a stage ``CSt``.
+
+    The kernels index the stacked arrays with the module's row constants; the properties
+    give Python code the same arrays by name.
+    """
+
+    __slots__ = ()
+
+    S = property(lambda w: w.B6[_S])
+    V = property(lambda w: w.B6[_V])
+    Wv = property(lambda w: w.B6[_WV])
+    A = property(lambda w: w.B6[_A])
+    F = property(lambda w: w.B6[_F])
+    IC = property(lambda w: w.IN[_IC])
+    CC = property(lambda w: w.IN[_CC])
+    b = property(lambda w: w.VN[_B])
+    qs = property(lambda w: w.VN[_QS])
+    qc = property(lambda w: w.VN[_QC])
+    qb = property(lambda w: w.VN[_QB])
+    Re = property(lambda w: w.R3[_RE])
+    R1 = property(lambda w: w.R3[_R1])
+    R2 = property(lambda w: w.R3[_R2])
+    pe = property(lambda w: w.sm[0:3])
+    r3 = property(lambda w: w.sm[3:6])
+    jd = property(lambda w: w.sm[6:12])
+    ym = property(lambda w: w.sm[12:])
+    Am = property(lambda w: w.AL[0])
+    L2 = property(lambda w: w.AL[1])
+    kc = property(lambda w: w.iw[0:4])
+    piv = property(lambda w: w.iw[4:])
+    CB = property(lambda w: w.CS[_CB])
+    CSt = property(lambda w: w.CS[_CST])
 
 
 def params_of(robot: Any) -> TreeParams:
@@ -47,12 +91,12 @@ def work_of(P: TreeParams) -> TreeWork:
     z = np.zeros
     R = z((n + 1, 3, 3))
     R[0] = np.eye(3)
+    VN = z((4, n))
+    VN[_QB] = np.nan
     return TreeWork(
-        R, z((n + 1, 3)), z((n + 1, 6)), z((n + 1, 10)), z((n + 1, 10)), z((n + 1, 6)),
-        z((n + 1, 6)), z((n + 1, 6)), z((n + 1, 6)), z((n, n)), z(n), z((3, 3)), z(3),
-        z((6, n)), z((3, 3)), z((3, 3)), z(3), z((mt, max(mt, n))), z(mt), z((mt, mt)), z(6),
-        z(n), z((n, mt)), z(n), np.zeros(4, dtype=np.int64), z((mt, n)),
-        np.zeros(mt, dtype=np.int64), z((n, 2)), z((n, 2)), np.full(n, np.nan),
+        R, z((n + 1, 3)), z((5, n + 1, 6)), z((2, n + 1, 10)), z((n, n)), VN, z((3, 3, 3)),
+        z(12 + mt), z((6, n)), z((2, mt, max(mt, n))), z((n, mt)), z((mt, n)),
+        np.zeros(4 + mt, dtype=np.int64), z((2, n, 2)),
     )  # fmt: skip
 
 
@@ -320,10 +364,10 @@ def singular_test(J, max_cond, A, L2, Jt, info):
 @kernel(inline="always")
 def _memo_holds(P, W, q):
     """True when the memo holds the configuration terms at ``q`` (of this robot's arrays)."""
-    same = W.kc[0] == 1 and W.kc[1] == P.TF.ctypes.data
+    same = W.iw[0] == 1 and W.iw[1] == P.TF.ctypes.data
     i = 0
     while same and i < q.size:
-        same = q[i] == W.qc[i]
+        same = q[i] == W.VN[_QC, i]
         i += 1
     return same
 
@@ -331,34 +375,34 @@ def _memo_holds(P, W, q):
 @kernel(inline="always")
 def _configure(P, W, q):
     """Joint frames and link and composite inertias at ``q`` into the memo, from the joints'
-    cos and sin in ``W.CSt`` (filled by the caller)."""
-    tree.fk(P.TI, P.TF, q, W.R, W.p, W.S, W.CSt)
-    tree.inertias(P.TF, W.R, W.p, W.IC)
-    tree.composite(P.TI, W.IC, W.CC)
+    cos and sin in ``CSt`` (filled by the caller)."""
+    tree.fk(P.TI, P.TF, q, W.R, W.p, W.B6[_S], W.CS[_CST])
+    tree.inertias(P.TF, W.R, W.p, W.IN[_IC])
+    tree.composite(P.TI, W.IN[_IC], W.IN[_CC])
     for i in range(q.size):
-        W.qc[i] = q[i]
-    W.kc[0], W.kc[1], W.kc[2] = 1, P.TF.ctypes.data, 0
+        W.VN[_QC, i] = q[i]
+    W.iw[0], W.iw[1], W.iw[2] = 1, P.TF.ctypes.data, 0
 
 
 @kernel
 def prepare(P, W, q):
     """Joint frames, the end-effector pose and the link and composite inertias at ``q``."""
     if not _memo_holds(P, W, q):
-        tree.trig(q, W.CSt)
+        tree.trig(q, W.CS[_CST])
         _configure(P, W, q)
-    tree.frame_pose(P.TG, P.TK, W.R, W.p, W.Re, W.pe)
+    tree.frame_pose(P.TG, P.TK, W.R, W.p, W.R3[_RE], W.sm[0:3])
 
 
 @kernel
 def task(P, W, xd, x, e):
     """x (1) and e (23) of the prepared pose."""
-    task_x_e(P.TG, P.TK, W.Re, W.pe, xd, x, e, W.R1, W.R2, W.r3)
+    task_x_e(P.TG, P.TK, W.R3[_RE], W.sm[0:3], xd, x, e, W.R3[_R1], W.R3[_R2], W.sm[3:6])
 
 
 @kernel
 def jacobian(P, W, J):
     """The task rows of the frame Jacobian (LOCAL_WORLD_ALIGNED)."""
-    tree.frame_jacobian(P.TI, P.TK, W.S, W.pe, W.J6)
+    tree.frame_jacobian(P.TI, P.TK, W.B6[_S], W.sm[0:3], W.J6)
     mt, n = J.shape
     for r in range(mt):
         for c in range(n):
@@ -368,40 +412,41 @@ def jacobian(P, W, J):
 @kernel
 def near_singular(P, W, J, max_cond, info):
     """:func:`singular_test` (its scratch is that of :func:`task_solve`'s factor)."""
-    W.kc[3] = 0
-    return singular_test(J, max_cond, W.Am, W.L2, W.Jt, info)
+    W.iw[3] = 0
+    return singular_test(J, max_cond, W.AL[0], W.AL[1], W.Jt, info)
 
 
 @kernel
 def solve(P, W, J, b, out):
     """:func:`task_solve` (``b`` is overwritten)."""
-    return task_solve(P.TG, P.TK, J, b, out, W.Am, W.ym, W.piv, W.Jf, W.kc)
+    return task_solve(P.TG, P.TK, J, b, out, W.AL[0], W.sm[12:], W.iw[4:], W.Jf, W.iw[0:4])
 
 
 @kernel
 def jdot_w(P, W, v, w, out):
     """The task rows of ``Jdot(q, v) w``."""
-    tree.velocities(P.TI, W.S, v, W.V)
-    tree.jdot_times(P.TI, P.TK, W.S, W.V, W.pe, w, W.jd)
+    tree.velocities(P.TI, W.B6[_S], v, W.B6[_V])
+    tree.jdot_times(P.TI, P.TK, W.B6[_S], W.B6[_V], W.sm[0:3], w, W.sm[6:12])
     for r in range(out.size):
-        out[r] = W.jd[P.TK[4 + r]]
+        out[r] = W.sm[6 + P.TK[4 + r]]
 
 
 @kernel
 def mass(P, W, M):
     """M(q) by CRBA (kept in the memo: the plant's first RK4 stage at the same q reuses it)."""
-    tree.crba(P.TI, P.TF, W.S, W.CC, W.M)
+    tree.crba(P.TI, P.TF, W.B6[_S], W.IN[_CC], W.M)
     n = M.shape[0]
     for i in range(n):
         for j in range(n):
             M[i, j] = W.M[i, j]
-    W.kc[2] = 1
+    W.iw[2] = 1
 
 
 @kernel
 def bias(P, W, v, w, out):
     """``Vm(q, v) w + G(q)`` by one Newton-Euler pass."""
-    tree.bilinear_rnea(P.TI, P.TG, W.S, W.IC, v, w, True, out, W.V, W.Wv, W.A, W.F)
+    tree.bilinear_rnea(P.TI, P.TG, W.B6[_S], W.IN[_IC], v, w, True, out, W.B6[_V], W.B6[_WV],
+                       W.B6[_A], W.B6[_F])  # fmt: skip
 
 
 @kernel
@@ -415,8 +460,8 @@ def friction(P, v, out):
 def base(P, W, q):
     """``cos q``, ``sin q`` at the step's base, for :func:`accel`'s stages."""
     for i in range(q.size):
-        W.qb[i] = q[i]
-        W.CB[i, 0], W.CB[i, 1] = math.cos(q[i]), math.sin(q[i])
+        W.VN[_QB, i] = q[i]
+        W.CS[_CB, i, 0], W.CS[_CB, i, 1] = math.cos(q[i]), math.sin(q[i])
 
 
 @kernel
@@ -432,19 +477,23 @@ def accel(P, W, q, dq, v, tau, qdd):
     n = q.size
     based = True  # q is the base of the last :func:`base` call: the stage's trigonometry by
     for i in range(n):  # angle addition from there (planar2's _rotate: equal to rounding)
-        W.qs[i] = q[i] + dq[i]
-        based = based and q[i] == W.qb[i]
-    if not _memo_holds(P, W, W.qs):
+        W.VN[_QS, i] = q[i] + dq[i]
+        based = based and q[i] == W.VN[_QB, i]
+    qs = W.VN[_QS]
+    if not _memo_holds(P, W, qs):
         if based:
             for i in range(n):
-                W.CSt[i, 0], W.CSt[i, 1] = _rotate(q[i], W.CB[i, 0], W.CB[i, 1], dq[i])
+                W.CS[_CST, i, 0], W.CS[_CST, i, 1] = _rotate(
+                    q[i], W.CS[_CB, i, 0], W.CS[_CB, i, 1], dq[i]
+                )
         else:
-            tree.trig(W.qs, W.CSt)
-        _configure(P, W, W.qs)
-    have_m = W.kc[2] == 1
-    W.kc[2] = 0  # W.M is factorised below
-    return tree.forward_dynamics_at(P.TI, P.TF, P.TG, v, tau, qdd, W.S, W.IC, W.CC, W.V, W.A,
-                                    W.F, W.M, W.b, have_m)  # fmt: skip
+            tree.trig(qs, W.CS[_CST])
+        _configure(P, W, qs)
+    have_m = W.iw[2] == 1
+    W.iw[2] = 0  # W.M is factorised below
+    return tree.forward_dynamics_at(P.TI, P.TF, P.TG, v, tau, qdd, W.B6[_S], W.IN[_IC],
+                                    W.IN[_CC], W.B6[_V], W.B6[_A], W.B6[_F], W.M, W.VN[_B],
+                                    have_m)  # fmt: skip
 
 
 KERNELS = Family(
