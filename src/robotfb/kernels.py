@@ -82,7 +82,13 @@ def kernel(fn: Callable[..., Any] | None = None, **options: Any) -> Any:
     """
 
     def wrap(f: Callable[..., Any]) -> Any:
-        opts = {"cache": True, "error_model": "numpy", "no_cfunc_wrapper": True, **options}
+        opts = {
+            "cache": True,
+            "error_model": "numpy",
+            "no_cfunc_wrapper": True,
+            "_nrt": False,
+            **options,
+        }
         d = njit(**opts)(f)
         d._set_uuid(f"robotfb-kernel:{f.__module__}.{f.__qualname__}")
         return d
