@@ -73,12 +73,17 @@ ObserverInput = namedtuple("ObserverInput", "q w tau_prev dq_true acc")
 
 def kernel(fn: Callable[..., Any] | None = None, **options: Any) -> Any:
     """Compile ``fn`` as a kernel: ``numba.njit(cache=True, error_model="numpy",
-    no_cfunc_wrapper=True)`` with a stable identity (see the module docstring). Use as
-    ``@kernel`` or ``@kernel(nogil=True)``.
+    no_cfunc_wrapper=True, _nrt=False)`` with a stable identity (see the module docstring).
+    Use as ``@kernel`` or ``@kernel(nogil=True)``.
 
-    Kernels are called from Python and from other kernels, never as C function pointers, so
-    numba's C-callable wrapper is not generated (it is about a tenth of the code numba
-    compiles for the URDF driver on a first run).
+    - Kernels write into arrays they are given and allocate nothing, so they compile without
+      numba's reference counting (``_nrt=False``): a view such as ``W.B6[1]`` then costs no
+      atomic increments (with them the URDF loop's step was 15% slower). A kernel that
+      allocates (``np.zeros`` inside) fails to compile with a TypingError; one that must
+      allocate is written ``@kernel(_nrt=True)`` and kept out of the driver's loop.
+    - Kernels are called from Python and from other kernels, never as C function pointers,
+      so numba's C-callable wrapper is not generated (about a tenth of the code numba
+      compiles for the URDF driver on a first run).
     """
 
     def wrap(f: Callable[..., Any]) -> Any:

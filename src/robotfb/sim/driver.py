@@ -64,10 +64,10 @@ Records = namedtuple("Records", "T K Q DQ QH DQH X XD E TAU E2")
 Chunk = namedtuple("Chunk", "XD XD1 XD2 noise")
 
 
-# NRT (numba's reference counting) off: the loop allocates nothing, and with it on, every
-# array of the records passed to an inlined kernel with a branch costs a pair of atomic
-# reference-count calls per sample (measured: 3 ns -> 100 ns for a 2x2 solve)
-@kernel(nogil=True, _nrt=False)
+# (NRT, numba's reference counting, is off in every kernel: the loop allocates nothing, and
+# with it on, every array of the records passed to an inlined kernel with a branch costs a
+# pair of atomic reference-count calls per sample; measured: 3 ns -> 100 ns for a 2x2 solve)
+@kernel(nogil=True)
 def run_chunk(K, P, S, X, O, R, T, k_end):
     """Samples ``X.cnt[0] .. k_end - 1`` (at most); returns the stop code (``stop.OK`` when
     the chunk ran through). Row ``r`` of ``T`` belongs to sample ``X.cnt[0] + r``."""

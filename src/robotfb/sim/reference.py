@@ -40,7 +40,7 @@ def _f(K, P, S, z, xd, xd1, xd2, dz, tau, info):
     return ok
 
 
-@kernel(_nrt=False)
+@kernel
 def _integrate(K, P, S, z0, h, XD, XD1, XD2, e_out, qt_out, work, tau, info):
     """RK4 of step h; row 2k of XD.. is t = k h, row 2k + 1 is t = (k + 1/2) h."""
     n = S[3].size
