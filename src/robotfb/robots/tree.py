@@ -281,28 +281,34 @@ def inertias(TF, R, p, IC):
     """Spatial inertias of the links in the world frame about the origin, ``IC[i] = (m,
     m c (3), I_O (6: xx yy zz xy xz yz))``."""
     n = IC.shape[0] - 1
-    for i in range(1, n + 1):
+    for i in range(1, n + 1):  # (each entry read once: numba's code grows with every index)
+        r00, r01, r02 = R[i, 0, 0], R[i, 0, 1], R[i, 0, 2]
+        r10, r11, r12 = R[i, 1, 0], R[i, 1, 1], R[i, 1, 2]
+        r20, r21, r22 = R[i, 2, 0], R[i, 2, 1], R[i, 2, 2]
         m = TF[i, 15]
         cl0, cl1, cl2 = TF[i, 16], TF[i, 17], TF[i, 18]
-        c0 = p[i, 0] + R[i, 0, 0] * cl0 + R[i, 0, 1] * cl1 + R[i, 0, 2] * cl2
-        c1 = p[i, 1] + R[i, 1, 0] * cl0 + R[i, 1, 1] * cl1 + R[i, 1, 2] * cl2
-        c2 = p[i, 2] + R[i, 2, 0] * cl0 + R[i, 2, 1] * cl1 + R[i, 2, 2] * cl2
+        i00, i01, i02 = TF[i, 19], TF[i, 20], TF[i, 21]
+        i10, i11, i12 = TF[i, 22], TF[i, 23], TF[i, 24]
+        i20, i21, i22 = TF[i, 25], TF[i, 26], TF[i, 27]
+        c0 = p[i, 0] + r00 * cl0 + r01 * cl1 + r02 * cl2
+        c1 = p[i, 1] + r10 * cl0 + r11 * cl1 + r12 * cl2
+        c2 = p[i, 2] + r20 * cl0 + r21 * cl1 + r22 * cl2
         # B = R Ic; Iw = B R^T (symmetric: six entries)
-        b00 = R[i, 0, 0] * TF[i, 19] + R[i, 0, 1] * TF[i, 22] + R[i, 0, 2] * TF[i, 25]
-        b01 = R[i, 0, 0] * TF[i, 20] + R[i, 0, 1] * TF[i, 23] + R[i, 0, 2] * TF[i, 26]
-        b02 = R[i, 0, 0] * TF[i, 21] + R[i, 0, 1] * TF[i, 24] + R[i, 0, 2] * TF[i, 27]
-        b10 = R[i, 1, 0] * TF[i, 19] + R[i, 1, 1] * TF[i, 22] + R[i, 1, 2] * TF[i, 25]
-        b11 = R[i, 1, 0] * TF[i, 20] + R[i, 1, 1] * TF[i, 23] + R[i, 1, 2] * TF[i, 26]
-        b12 = R[i, 1, 0] * TF[i, 21] + R[i, 1, 1] * TF[i, 24] + R[i, 1, 2] * TF[i, 27]
-        b20 = R[i, 2, 0] * TF[i, 19] + R[i, 2, 1] * TF[i, 22] + R[i, 2, 2] * TF[i, 25]
-        b21 = R[i, 2, 0] * TF[i, 20] + R[i, 2, 1] * TF[i, 23] + R[i, 2, 2] * TF[i, 26]
-        b22 = R[i, 2, 0] * TF[i, 21] + R[i, 2, 1] * TF[i, 24] + R[i, 2, 2] * TF[i, 27]
-        ixx = b00 * R[i, 0, 0] + b01 * R[i, 0, 1] + b02 * R[i, 0, 2]
-        iyy = b10 * R[i, 1, 0] + b11 * R[i, 1, 1] + b12 * R[i, 1, 2]
-        izz = b20 * R[i, 2, 0] + b21 * R[i, 2, 1] + b22 * R[i, 2, 2]
-        ixy = b00 * R[i, 1, 0] + b01 * R[i, 1, 1] + b02 * R[i, 1, 2]
-        ixz = b00 * R[i, 2, 0] + b01 * R[i, 2, 1] + b02 * R[i, 2, 2]
-        iyz = b10 * R[i, 2, 0] + b11 * R[i, 2, 1] + b12 * R[i, 2, 2]
+        b00 = r00 * i00 + r01 * i10 + r02 * i20
+        b01 = r00 * i01 + r01 * i11 + r02 * i21
+        b02 = r00 * i02 + r01 * i12 + r02 * i22
+        b10 = r10 * i00 + r11 * i10 + r12 * i20
+        b11 = r10 * i01 + r11 * i11 + r12 * i21
+        b12 = r10 * i02 + r11 * i12 + r12 * i22
+        b20 = r20 * i00 + r21 * i10 + r22 * i20
+        b21 = r20 * i01 + r21 * i11 + r22 * i21
+        b22 = r20 * i02 + r21 * i12 + r22 * i22
+        ixx = b00 * r00 + b01 * r01 + b02 * r02
+        iyy = b10 * r10 + b11 * r11 + b12 * r12
+        izz = b20 * r20 + b21 * r21 + b22 * r22
+        ixy = b00 * r10 + b01 * r11 + b02 * r12
+        ixz = b00 * r20 + b01 * r21 + b02 * r22
+        iyz = b10 * r20 + b11 * r21 + b12 * r22
         # about the origin: I_O = Iw + m ((c.c) I - c c^T)
         cc = c0 * c0 + c1 * c1 + c2 * c2
         IC[i, 0] = m
