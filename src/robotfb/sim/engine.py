@@ -26,7 +26,7 @@ from robotfb.control.task_space import control_work
 from robotfb.errors import ConfigError
 from robotfb.kernels import ObserverKernels, has_kernels
 from robotfb.robots.base import Array
-from robotfb.sim import driver, integrators, online, stop
+from robotfb.sim import driver, integrators, online, precompile, stop
 from robotfb.sim.build import Setup, task_dim
 from robotfb.sim.result import SimResult
 
@@ -161,6 +161,7 @@ def run_setup(
     chunk = driver.run_chunk if compiled else driver.python_chunk()
     rng = np.random.default_rng(sens.seed)
     load = None
+    helped = False
     if compiled:
         from robotfb.cache_guard import check_files
 
@@ -171,7 +172,12 @@ def run_setup(
             XW = _state(setup, st0.size, int(getattr(obs, "work_size", 1)), mt)
             XW.cnt[0] = 0
             TW = driver.Chunk(*(np.zeros((1, mt)) for _ in range(3)), np.zeros((1, n)))
-            chunk(K, P, S, XW, online.online(n), R, TW, 0)
+            if precompile.enabled():  # a new driver: a helper compiles some kernels alongside
+                with precompile.Helper(precompile.jobs(K, P, S, XW)) as helper:
+                    chunk(K, P, S, XW, online.online(n), R, TW, 0)
+                helped = helper.started
+            else:
+                chunk(K, P, S, XW, online.online(n), R, TW, 0)
             _WARM.add(key)
             load = time.perf_counter() - t0
     wall = 0.0
@@ -217,6 +223,8 @@ def run_setup(
                  f"{driver.MAX_RECORDED} rows)"] = every  # fmt: skip
     if load is not None:
         settings["fast path compile/load in this process [s]"] = round(load, 3)
+        if helped:
+            settings["fast path compile"] = "with a helper process (robotfb.sim.precompile)"
     return SimResult(
         t=t, q=Q, dq=DQ, qh=QH, dqh=DQH, x=Xs, xd=XDR, e=E, tau=TAU, settings=settings,
         completed=cause is None, stop_time=stop_time, stop_cause=cause, wall_time=wall,
