@@ -72,6 +72,19 @@ def test_no_helper_when_the_driver_is_cached_or_turned_off(monkeypatch):
     assert precompile.enabled() == (len(os.sched_getaffinity(0)) > 1)
 
 
+def _enabled_in_worker(_):
+    return precompile.enabled()
+
+
+def test_no_helper_in_a_pool_worker(monkeypatch):
+    import concurrent.futures as cf
+    import multiprocessing as mp
+
+    monkeypatch.setenv("ROBOTFB_PRECOMPILE", "1")
+    with cf.ProcessPoolExecutor(1, mp_context=mp.get_context("spawn")) as ex:
+        assert ex.submit(_enabled_in_worker, 0).result(timeout=120) is False
+
+
 def test_a_helper_that_cannot_compile_its_jobs_is_harmless(tmp_path):
     """Unknown modules and wrong signatures: the helper skips them and exits 0."""
     import pickle

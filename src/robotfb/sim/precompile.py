@@ -13,7 +13,8 @@ returns.
 
 Nothing depends on the helper for correctness: a kernel it has not finished is compiled here as
 it would be without it, and the compiled code is the same. It runs only when the machine has
-more than one CPU, and ``ROBOTFB_PRECOMPILE=0`` turns it off. Measured on this project's 2-core
+more than one CPU and not in a pool's worker process, and ``ROBOTFB_PRECOMPILE=0`` turns it
+off. Measured on this project's 2-core
 machine (quiet), the first UR5 run's compilation: see the README (issue 15).
 
 Run as ``python -m robotfb.sim.precompile``: reads a pickled list of ``(module, qualified name,
@@ -74,8 +75,13 @@ def _signatures(js: Iterable[tuple[Any, tuple[Any, ...]]]) -> list[tuple[str, st
 
 
 def enabled() -> bool:
-    """The helper may run: more than one CPU, and not turned off by ``ROBOTFB_PRECOMPILE=0``."""
+    """The helper may run: more than one CPU, not in a worker process of a pool (a sweep's
+    workers already use the cores), and not turned off by ``ROBOTFB_PRECOMPILE=0``."""
     if os.environ.get("ROBOTFB_PRECOMPILE", "1").strip().lower() in ("0", "false", "no", "off"):
+        return False
+    import multiprocessing
+
+    if multiprocessing.parent_process() is not None:
         return False
     try:
         ncpu = len(os.sched_getaffinity(0))
