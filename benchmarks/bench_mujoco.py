@@ -7,11 +7,15 @@ all with visual and collision geometry stripped), 20 s at dt = 1 ms:
 
 - ``mujoco rk4``: ``mujoco.rollout`` (C, open loop, no control, contacts disabled), RK4, per step;
 - ``mujoco euler``: the same with MuJoCo's semi-implicit Euler;
-- ``robotfb``: the compiled closed loop (sensor, model-free observer (24)-(25), controller (37),
-  RK4 plant with the substeps the run chose, printed), per control step, ``run(setup)`` only
-  (no build).
+- ``robotfb rk4``: the compiled closed loop (sensor, model-free observer (24)-(25), controller
+  (37), RK4 plant with the substeps the run chose, printed), per control step, ``run(setup)``
+  only (no build);
+- ``robotfb euler``: the same loop with the plant stepped by semi-implicit Euler, one forward
+  dynamics per step (``[simulation] integrator = "euler"``, one substep), against MuJoCo's
+  Euler.
 
-The ratio is robotfb's best per-step time over MuJoCo's best RK4 step (issue 15's goal: <= 0.75).
+The ratios are robotfb's best per-step time over MuJoCo's best step with the same integrator
+(issue 15's goal for RK4: <= 0.75).
 
 Each figure is the best of ``--repeat`` runs, with the median, of the calling thread's CPU time
 (``--clock wall`` for wall time); runs of the two engines are interleaved so that the
@@ -92,14 +96,17 @@ def mujoco_rollout_time(m, nstep: int) -> float:
     return CLOCK[0]() - t0
 
 
-def robotfb_setup(urdf: Path, duration: float):
-    """The built run (robot defaults of a plain ``urdf:PATH``), ready for ``run``."""
+def robotfb_setup(urdf: Path, duration: float, integrator: str = "rk4"):
+    """The built run (robot defaults of a plain ``urdf:PATH``), ready for ``run``; ``euler``:
+    the plant stepped by semi-implicit Euler (one forward dynamics per step, as MuJoCo's
+    Euler) with one substep."""
     from robotfb.config import parse_config
     from robotfb.sim.build import build
 
-    cfg = parse_config(
-        {"robot": {"name": "urdf", "path": str(urdf)}, "simulation": {"duration": duration}}
-    )
+    sim = {"duration": duration, "integrator": integrator}
+    if integrator == "euler":
+        sim["substeps"] = 1
+    cfg = parse_config({"robot": {"name": "urdf", "path": str(urdf)}, "simulation": sim})
     return build(cfg)
 
 
@@ -123,33 +130,39 @@ def main() -> None:
     nstep = round(args.duration / 1e-3)
     print(f"{args.duration:g} s at dt = 1 ms ({nstep} steps); us per step ({args.clock} "
           f"clock), best of {args.repeat} (median)")  # fmt: skip
-    head = ("arm", "mujoco rk4", "mujoco euler", "robotfb loop", "substeps", "ratio rk4")
-    print("{:18s} {:>18s} {:>18s} {:>18s} {:>8s} {:>10s}".format(*head))
+    head = ("arm", "mujoco rk4", "robotfb rk4", "substeps", "ratio rk4", "mujoco euler",
+            "robotfb euler", "ratio euler")  # fmt: skip
+    print("{:18s} {:>18s} {:>18s} {:>8s} {:>10s} {:>18s} {:>18s} {:>11s}".format(*head))
     with tempfile.TemporaryDirectory() as tmp:
         for name, path in arms().items():
             setup = robotfb_setup(stripped(path, Path(tmp)), args.duration)
+            setup_e = robotfb_setup(stripped(path, Path(tmp)), args.duration, "euler")
             locked = tuple(getattr(setup.plant, "locked_joints", None) or ())
             urdf = stripped(path, Path(tmp), locked)
             models = {k: mujoco_model(urdf, k) for k in ("rk4", "euler")}
             if models["rk4"].nv != setup.n:
                 raise SystemExit(f"{name}: MuJoCo has {models['rk4'].nv} joints, robotfb {setup.n}")
             robotfb_time(setup)  # compile or load the cached driver
-            times: dict[str, list[float]] = {"rk4": [], "euler": [], "robotfb": []}
+            robotfb_time(setup_e)
+            times: dict[str, list[float]] = {"rk4": [], "euler": [], "robotfb": [], "robotfb_e": []}
             completed = True
             for _ in range(args.repeat):  # interleaved
                 for k, m in models.items():
                     times[k].append(mujoco_rollout_time(m, nstep))
-                t, ok = robotfb_time(setup)
-                times["robotfb"].append(t)
-                completed &= ok
+                for k, s in (("robotfb", setup), ("robotfb_e", setup_e)):
+                    t, ok = robotfb_time(s)
+                    times[k].append(t)
+                    completed &= ok
             us = {k: (min(v) / nstep * 1e6, statistics.median(v) / nstep * 1e6)
                   for k, v in times.items()}  # fmt: skip
             cells = {k: f"{b:7.2f} ({m:7.2f})" for k, (b, m) in us.items()}
             ratio = us["robotfb"][0] / us["rk4"][0]
-            flag = "" if completed else "  (robotfb run stopped)"
+            ratio_e = us["robotfb_e"][0] / us["euler"][0]
+            flag = "" if completed else "  (a robotfb run stopped)"
             sub = setup.config.simulation.substeps
-            print(f"{name:18s} {cells['rk4']:>18s} {cells['euler']:>18s} {cells['robotfb']:>18s} "
-                  f"{sub:8d} {ratio:9.2f}x{flag}")  # fmt: skip
+            print(f"{name:18s} {cells['rk4']:>18s} {cells['robotfb']:>18s} {sub:8d} "
+                  f"{ratio:9.2f}x {cells['euler']:>18s} {cells['robotfb_e']:>18s} "
+                  f"{ratio_e:10.2f}x{flag}")  # fmt: skip
 
 
 if __name__ == "__main__":
