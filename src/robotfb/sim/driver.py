@@ -27,7 +27,7 @@ import numpy as np
 
 from robotfb.control.task_space import task_context, torque
 from robotfb.kernels import ObserverInput, kernel
-from robotfb.sim import integrators, stop
+from robotfb.sim import integrators, online, stop
 from robotfb.sim.integrators import euler, rk4
 from robotfb.sim.online import update
 from robotfb.sim.sensing import saturate, sense
@@ -110,7 +110,7 @@ def run_chunk(K, P, S, X, O, R, T, k_end):
         if k % L.every == 0:
             R.T[j] = t
             R.K[j] = k
-            R.E2[j] = O.sum_e2[0]
+            R.E2[j] = O.acc[online.SUM_E2]
             for i in range(n):
                 R.Q[j, i], R.DQ[j, i], R.QH[j, i] = X.q[i], X.v[i], X.qh[i]
                 R.DQH[j, i], R.TAU[j, i] = X.qhd[i], X.tau[i]

@@ -228,7 +228,7 @@ def run_setup(
     return SimResult(
         t=t, q=Q, dq=DQ, qh=QH, dqh=DQH, x=Xs, xd=XDR, e=E, tau=TAU, settings=settings,
         completed=cause is None, stop_time=stop_time, stop_cause=cause, wall_time=wall,
-        online={f: float(getattr(O, f)[0]) for f in online.Online._fields if f != "prev"},
+        online=online.values(O),
         e2_cumulative=E2, k_recorded=R.K[:j].copy(), dt=dt,
     )  # fmt: skip
 

@@ -4,25 +4,25 @@ One kernel each, over a robot family's ``base`` and ``accel`` kernels (see
 :data:`robotfb.kernels.Family`); ``accel`` evaluates the dynamics at ``q + dq`` from the step's
 base ``q`` (so a family can reuse terms computed at q for the stages). Both return False when a
 stage's forward dynamics failed (M not positive definite), leaving q and q' unchanged. ``S`` is
-an :data:`IntegratorWork`.
+an :func:`integrator_work` array.
 """
 
 from __future__ import annotations
-
-from collections import namedtuple
 
 import numpy as np
 
 from robotfb.kernels import kernel
 
-IntegratorWork = namedtuple("IntegratorWork", "k1 k2 k3 k4 v2 v3 v4 d zero")
 RK4, EULER = 0, 1
 INTEGRATORS = {"rk4": RK4, "euler": EULER}
+#: rows of the integrators' scratch (one (9, n) array): the stage accelerations k1..k4, stage
+#: velocities v2..v4, the stage's offset d of q, and zeros
+K1, K2, K3, K4, V2, V3, V4, D, ZERO = range(9)
 
 
-def integrator_work(n: int) -> IntegratorWork:
-    """Scratch arrays of the integrators for ``n`` joints."""
-    return IntegratorWork(*(np.zeros(n) for _ in range(9)))
+def integrator_work(n: int) -> np.ndarray:
+    """Scratch of the integrators for ``n`` joints, (9, n) (rows :data:`K1` ... :data:`ZERO`)."""
+    return np.zeros((9, n))
 
 
 @kernel(inline="always")
@@ -33,29 +33,29 @@ def rk4(fam, P, W, q, v, tau, h, S):
     ok = True
     for s in range(4):  # one accel call site for the four stages (numba compiles each site)
         if s == 0:
-            d, vs, k = S.zero, v, S.k1
+            d, vs, k = S[ZERO], v, S[K1]
         elif s == 1:
             for i in range(n):
-                S.v2[i] = v[i] + 0.5 * h * S.k1[i]
-                S.d[i] = 0.5 * h * v[i]
-            d, vs, k = S.d, S.v2, S.k2
+                S[V2, i] = v[i] + 0.5 * h * S[K1, i]
+                S[D, i] = 0.5 * h * v[i]
+            d, vs, k = S[D], S[V2], S[K2]
         elif s == 2:
             for i in range(n):
-                S.v3[i] = v[i] + 0.5 * h * S.k2[i]
-                S.d[i] = 0.5 * h * S.v2[i]
-            d, vs, k = S.d, S.v3, S.k3
+                S[V3, i] = v[i] + 0.5 * h * S[K2, i]
+                S[D, i] = 0.5 * h * S[V2, i]
+            d, vs, k = S[D], S[V3], S[K3]
         else:
             for i in range(n):
-                S.v4[i] = v[i] + h * S.k3[i]
-                S.d[i] = h * S.v3[i]
-            d, vs, k = S.d, S.v4, S.k4
+                S[V4, i] = v[i] + h * S[K3, i]
+                S[D, i] = h * S[V3, i]
+            d, vs, k = S[D], S[V4], S[K4]
         if not fam.accel(P, W, q, d, vs, tau, k):
             ok = False
     if not ok:
         return False
     for i in range(n):
-        q[i] = q[i] + (h / 6.0) * (v[i] + 2.0 * S.v2[i] + 2.0 * S.v3[i] + S.v4[i])
-        v[i] = v[i] + (h / 6.0) * (S.k1[i] + 2.0 * S.k2[i] + 2.0 * S.k3[i] + S.k4[i])
+        q[i] = q[i] + (h / 6.0) * (v[i] + 2.0 * S[V2, i] + 2.0 * S[V3, i] + S[V4, i])
+        v[i] = v[i] + (h / 6.0) * (S[K1, i] + 2.0 * S[K2, i] + 2.0 * S[K3, i] + S[K4, i])
     return True
 
 
@@ -63,9 +63,9 @@ def rk4(fam, P, W, q, v, tau, h, S):
 def euler(fam, P, W, q, v, tau, h, S):
     """One semi-implicit (symplectic) Euler step of size ``h`` (s) in place; for comparison."""
     fam.base(P, W, q)
-    if not fam.accel(P, W, q, S.zero, v, tau, S.k1):
+    if not fam.accel(P, W, q, S[ZERO], v, tau, S[K1]):
         return False
     for i in range(q.size):
-        v[i] = v[i] + h * S.k1[i]
+        v[i] = v[i] + h * S[K1, i]
         q[i] = q[i] + h * v[i]
     return True

@@ -15,27 +15,37 @@ import numpy as np
 
 from robotfb.kernels import kernel
 
-#: accumulators (1-element arrays except ``prev``): sample count, time of the last sample (s),
-#: max and last |e| (m), sum |e|^2, max and last |qt| (rad), sum and max of |qh' - q'|^2 /
+#: the accumulators, in this order in ``Online.acc``: sample count, time of the last sample
+#: (s), max and last |e| (m), sum |e|^2, max and last |qt| (rad), sum and max of |qh' - q'|^2 /
 #: |qh' - q'| (rad/s), sums of |e|^2 and counts before / from ``transient`` s, total variation
-#: of tau (N m), max |tau_i| and sum |tau|^2, and the previous torque ``prev``.
-Online = namedtuple(
-    "Online",
-    "count t_last max_e final_e sum_e2 max_qt final_qt sum_ve2 max_ve sum_e2_tr n_tr "
-    "sum_e2_rest n_rest tv max_tau sum_tau2 prev",
-)
+#: of tau (N m), max |tau_i| and sum |tau|^2
+FIELDS = (
+    "count", "t_last", "max_e", "final_e", "sum_e2", "max_qt", "final_qt", "sum_ve2", "max_ve",
+    "sum_e2_tr", "n_tr", "sum_e2_rest", "n_rest", "tv", "max_tau", "sum_tau2",
+)  # fmt: skip
+(COUNT, T_LAST, MAX_E, FINAL_E, SUM_E2, MAX_QT, FINAL_QT, SUM_VE2, MAX_VE, SUM_E2_TR, N_TR,
+ SUM_E2_REST, N_REST, TV, MAX_TAU, SUM_TAU2) = range(len(FIELDS))  # fmt: skip
+#: ``acc``: the accumulators (one array: a record's arrays each cost compile time), ``prev``:
+#: the previous torque (n)
+Online = namedtuple("Online", "acc prev")
 
 TRANSIENT = 10.0  # s, the split of rms_abs_e_transient / rms_abs_e_rest
 
 
 def online(n: int) -> Online:
     """Zeroed accumulators for n joints."""
-    return Online(*(np.zeros(1) for _ in range(16)), np.zeros(n))
+    return Online(np.zeros(len(FIELDS)), np.zeros(n))
+
+
+def values(O: Online) -> dict[str, float]:
+    """The accumulators by name."""
+    return {f: float(O.acc[i]) for i, f in enumerate(FIELDS)}
 
 
 @kernel(inline="always")
 def update(O, t, e, q, qh, v, qhd, tau, transient):
     """Add one sample (true task error ``e``, plant ``q, q'``, estimates ``qh, qh'``)."""
+    A = O.acc
     e2 = 0.0
     for r in range(e.size):
         e2 += e[r] * e[r]
@@ -43,7 +53,7 @@ def update(O, t, e, q, qh, v, qhd, tau, transient):
     ve2 = 0.0
     tau2 = 0.0
     tv = 0.0
-    tmax = O.max_tau[0]
+    tmax = A[MAX_TAU]
     for i in range(q.size):
         d = q[i] - qh[i]
         qt2 += d * d
@@ -53,23 +63,23 @@ def update(O, t, e, q, qh, v, qhd, tau, transient):
         tmax = max(tmax, abs(tau[i]))
         tv += abs(tau[i] - O.prev[i])
         O.prev[i] = tau[i]
-    if O.count[0] > 0:
-        O.tv[0] += tv
+    if A[COUNT] > 0:
+        A[TV] += tv
     ae, aq, av = math.sqrt(e2), math.sqrt(qt2), math.sqrt(ve2)
-    O.count[0] += 1
-    O.t_last[0] = t
-    O.max_e[0] = max(O.max_e[0], ae)
-    O.final_e[0] = ae
-    O.sum_e2[0] += e2
-    O.max_qt[0] = max(O.max_qt[0], aq)
-    O.final_qt[0] = aq
-    O.sum_ve2[0] += ve2
-    O.max_ve[0] = max(O.max_ve[0], av)
+    A[COUNT] += 1
+    A[T_LAST] = t
+    A[MAX_E] = max(A[MAX_E], ae)
+    A[FINAL_E] = ae
+    A[SUM_E2] += e2
+    A[MAX_QT] = max(A[MAX_QT], aq)
+    A[FINAL_QT] = aq
+    A[SUM_VE2] += ve2
+    A[MAX_VE] = max(A[MAX_VE], av)
     if t < transient:
-        O.sum_e2_tr[0] += e2
-        O.n_tr[0] += 1
+        A[SUM_E2_TR] += e2
+        A[N_TR] += 1
     else:
-        O.sum_e2_rest[0] += e2
-        O.n_rest[0] += 1
-    O.max_tau[0] = tmax
-    O.sum_tau2[0] += tau2
+        A[SUM_E2_REST] += e2
+        A[N_REST] += 1
+    A[MAX_TAU] = tmax
+    A[SUM_TAU2] += tau2
