@@ -17,6 +17,7 @@ import pytest
 
 from robotfb.robots import tree as T
 from robotfb.robots import tree_family as TF
+from robotfb.robots.planar2 import _rotate
 from robotfb.robots.urdf import UrdfRobot
 from test_driver import assert_agree, both  # tests/ is on sys.path
 
@@ -356,8 +357,12 @@ def test_accel_memo_reuses_only_what_is_valid(robot):
         moved, rotated = np.zeros(n), np.zeros(n)
         TF.accel(P, W, q, dq, v, tau, moved)  # libm at q + dq
         close(moved, robot.forward_dynamics(q + dq, v, tau), rel=1e-9)
-        TF.base(P, W, q)  # a stage of a step from q: cos, sin by angle addition
-        TF.accel(P, W, q, dq, v, tau, rotated)
+        W3 = TF.work_of(P)  # a stage of a step from q: cos, sin by angle addition
+        TF.base(P, W3, q)
+        TF.accel(P, W3, q, dq, v, tau, rotated)
+        want = [_rotate.py_func(q[i], math.cos(q[i]), math.sin(q[i]), dq[i]) for i in range(n)]
+        assert np.array_equal(W3.CSt, np.array(want))  # the angle-addition path ran
+        close(W3.CSt, np.stack([np.cos(q + dq), np.sin(q + dq)], axis=1), rel=1e-15)
         close(rotated, moved, rel=1e-13)
         # other parameters (heavier links) on the same scratch, at the same q
         P2 = P._replace(TF=P.TF.copy())

@@ -25,6 +25,9 @@ PACKAGE = Path(__file__).resolve().parent
 STAMP = "robotfb-kernel-sources.json"
 _checked: set[str] = set()
 _seen: set[str] = set()  # file names as the kernels give them
+#: the digest of every kernel source file as this process checked it (at import, and at the
+#: first run of a plugin's kernels): the sources its compiled code comes from
+SOURCES: dict[str, str] = {}
 
 
 def _kernel_files() -> list[Path]:
@@ -80,6 +83,7 @@ def _sync(files: list[Path], purge_with: list[Path]) -> None:
     except (OSError, ValueError):
         old = None
     now = _digest(files)
+    SOURCES.update(now)
     if old is None or any(old.get(f, h) != h for f, h in now.items()):
         _purge(purge_with)
     merged = {**(old or {}), **now}
@@ -100,6 +104,18 @@ def check_package() -> None:
     _checked.add("package")
     files = _kernel_files()
     _sync(files, files)
+
+
+def changed(sources: dict[str, str]) -> list[str]:
+    """The files of ``sources`` (path -> digest, as :data:`SOURCES`) whose content differs now."""
+    out = []
+    for f, h in sources.items():
+        try:
+            if hashlib.sha1(Path(f).read_bytes()).hexdigest() != h:
+                out.append(f)
+        except OSError:
+            out.append(f)
+    return out
 
 
 def check_files(paths: Iterable[str]) -> None:

@@ -13,12 +13,20 @@ returns.
 
 Nothing depends on the helper for correctness: a kernel it has not finished is compiled here as
 it would be without it, and the compiled code is the same. It runs only when the machine has
-more than one CPU and not in a pool's worker process, and ``ROBOTFB_PRECOMPILE=0`` turns it
-off. Measured on this project's 2-core
-machine (quiet), the first UR5 run's compilation: see the README (issue 15).
+more than one CPU, not in a pool's worker process, not in a frozen or embedded application
+(whose ``sys.executable`` is not a Python interpreter), and ``ROBOTFB_PRECOMPILE=0`` turns it
+off; anything that keeps it from starting (a block's records that pickle cannot send, no
+interpreter) only means this process compiles everything, as without it. The helper compiles
+from the sources this process compiled from: it receives their digests (see
+:data:`robotfb.cache_guard.SOURCES`) and compiles nothing when a file changed since, and it
+does not touch the cache guard's stamp. It is stopped (SIGTERM) when the warm-up returns or is
+interrupted; a parent killed outright leaves it to finish its few kernels and exit. Measured on
+this project's 2-core machine (quiet), the first UR5 run's compilation: see the README
+(issue 15).
 
-Run as ``python -m robotfb.sim.precompile``: reads a pickled list of ``(module, qualified name,
-numba signature)`` from stdin and compiles each kernel for its signature.
+Run as ``python -m robotfb.sim.precompile``: reads a pickled ``{"sources": {path: digest},
+"jobs": [(module, qualified name, numba signature), ...]}`` from stdin and compiles each kernel
+for its signature.
 """
 
 from __future__ import annotations
@@ -74,6 +82,14 @@ def _signatures(js: Iterable[tuple[Any, tuple[Any, ...]]]) -> list[tuple[str, st
     return out
 
 
+def _interpreter() -> bool:
+    """``sys.executable`` is a Python interpreter (not a frozen or embedding application)."""
+    exe = sys.executable
+    if not exe or getattr(sys, "frozen", False):
+        return False
+    return os.path.basename(exe).lower().startswith("python")
+
+
 def enabled() -> bool:
     """The helper may run: more than one CPU, not in a worker process of a pool (a sweep's
     workers already use the cores), and not turned off by ``ROBOTFB_PRECOMPILE=0``."""
@@ -96,7 +112,13 @@ class Helper:
     warm-up call."""
 
     def __init__(self, js: list[tuple[Any, tuple[Any, ...]]]) -> None:
-        self._payload = pickle.dumps(_signatures(js))
+        from robotfb import cache_guard
+
+        try:
+            payload = {"sources": dict(cache_guard.SOURCES), "jobs": _signatures(js)}
+            self._payload: bytes | None = pickle.dumps(payload)
+        except Exception:  # a record pickle cannot send (a class defined in a function): no helper
+            self._payload = None
         self._proc: subprocess.Popen[bytes] | None = None
         self._lock = threading.Lock()
         self._stopped = False
@@ -107,13 +129,16 @@ class Helper:
 
     def _start(self) -> None:
         with self._lock:
-            if self._stopped:
+            if self._stopped or self._payload is None or not _interpreter():
                 return
             env = dict(os.environ)
             env["PYTHONPATH"] = os.pathsep.join(p for p in sys.path if p)
+            env["ROBOTFB_NO_CACHE_GUARD"] = "1"  # the stamp is this process's to write
+            proc = None
             try:
                 proc = subprocess.Popen(
-                    [sys.executable, "-m", "robotfb.sim.precompile"],
+                    # -P: not the working directory first (a robotfb/ there would shadow ours)
+                    [sys.executable, "-P", "-m", "robotfb.sim.precompile"],
                     stdin=subprocess.PIPE,
                     stdout=subprocess.DEVNULL,
                     stderr=subprocess.DEVNULL,
@@ -122,7 +147,10 @@ class Helper:
                 assert proc.stdin is not None
                 proc.stdin.write(self._payload)
                 proc.stdin.close()
-            except OSError:  # no helper: this process compiles everything, as without it
+            except Exception:  # no helper: this process compiles everything, as without it
+                if proc is not None:
+                    proc.kill()
+                    proc.wait()
                 return
             self._proc = proc
             self.started = True
@@ -151,11 +179,18 @@ class Helper:
 
 
 def main() -> None:
-    """The helper: compile each ``(module, qualified name, signature)`` read from stdin."""
+    """The helper: compile each job read from stdin (see the module docstring)."""
     import importlib
 
-    work = pickle.loads(sys.stdin.buffer.read())
-    for module, qualname, sig in work:
+    from robotfb import cache_guard
+
+    try:
+        work = pickle.loads(sys.stdin.buffer.read())
+    except Exception:  # a class the parent could pickle but this process cannot import
+        return
+    if cache_guard.changed(work["sources"]):  # edited since the parent compiled: not ours
+        return
+    for module, qualname, sig in work["jobs"]:
         try:
             obj: Any = importlib.import_module(module)
             for part in qualname.split("."):
