@@ -1,6 +1,7 @@
 """Small dense linear algebra for the tree kernels, compiled by numba: Cholesky factorisation
 and solve (the forward dynamics (12) and the singularity bound of the cond(J) stop rule), LU
-with partial pivoting (the controller's J^{-1} b of (37) and its damped pseudo-inverse).
+with partial pivoting (the controller's J^{-1} b of (37) and its damped pseudo-inverse), and
+the singular values of a wide matrix by one-sided Jacobi (the cond(J) stop rule).
 
 Each returns False (or reports it) when the factorisation fails, so that a mass matrix that is
 not positive definite or an exactly singular J stops a run instead of giving garbage.
@@ -94,3 +95,44 @@ def lu_subst(A, n, piv, b, x):
         for c in range(i + 1, n):
             s -= A[i, c] * x[c]
         x[i] = s / A[i, i]
+
+
+@kernel
+def singular_values(J, Jt):
+    """``(sigma_max, sigma_min)`` of J (m x n, m <= n) by one-sided Jacobi rotations (Hestenes)
+    on the columns of ``Jt = J^T`` (scratch, n x m): high relative accuracy, no allocation."""
+    mt, n = J.shape
+    for r in range(mt):
+        for i in range(n):
+            Jt[i, r] = J[r, i]
+    for _ in range(60):
+        rotated = False
+        for p in range(mt - 1):
+            for q in range(p + 1, mt):
+                a = b = g = 0.0
+                for i in range(n):
+                    a += Jt[i, p] * Jt[i, p]
+                    b += Jt[i, q] * Jt[i, q]
+                    g += Jt[i, p] * Jt[i, q]
+                if abs(g) <= 1e-17 * math.sqrt(a * b) or g == 0.0:
+                    continue
+                rotated = True
+                zeta = (b - a) / (2.0 * g)
+                t = (1.0 if zeta >= 0 else -1.0) / (abs(zeta) + math.sqrt(1.0 + zeta * zeta))
+                c = 1.0 / math.sqrt(1.0 + t * t)
+                s = c * t
+                for i in range(n):
+                    x, y = Jt[i, p], Jt[i, q]
+                    Jt[i, p] = c * x - s * y
+                    Jt[i, q] = s * x + c * y
+        if not rotated:
+            break
+    big, small = 0.0, math.inf
+    for r in range(mt):
+        s2 = 0.0
+        for i in range(n):
+            s2 += Jt[i, r] * Jt[i, r]
+        sv = math.sqrt(s2)
+        big = max(big, sv)
+        small = min(small, sv)
+    return big, small

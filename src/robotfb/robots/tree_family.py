@@ -273,51 +273,11 @@ def task_solve(TG, TK, J, b, out, A, y, piv, Jf, kc):
 
 
 @kernel
-def singular_values(J, Jt):
-    """``(sigma_max, sigma_min)`` of J (m x n, m <= n) by one-sided Jacobi rotations (Hestenes)
-    on the columns of ``Jt = J^T`` (scratch, n x m): high relative accuracy, no allocation."""
-    mt, n = J.shape
-    for r in range(mt):
-        for i in range(n):
-            Jt[i, r] = J[r, i]
-    for _ in range(60):
-        rotated = False
-        for p in range(mt - 1):
-            for q in range(p + 1, mt):
-                a = b = g = 0.0
-                for i in range(n):
-                    a += Jt[i, p] * Jt[i, p]
-                    b += Jt[i, q] * Jt[i, q]
-                    g += Jt[i, p] * Jt[i, q]
-                if abs(g) <= 1e-17 * math.sqrt(a * b) or g == 0.0:
-                    continue
-                rotated = True
-                zeta = (b - a) / (2.0 * g)
-                t = (1.0 if zeta >= 0 else -1.0) / (abs(zeta) + math.sqrt(1.0 + zeta * zeta))
-                c = 1.0 / math.sqrt(1.0 + t * t)
-                s = c * t
-                for i in range(n):
-                    x, y = Jt[i, p], Jt[i, q]
-                    Jt[i, p] = c * x - s * y
-                    Jt[i, q] = s * x + c * y
-        if not rotated:
-            break
-    big, small = 0.0, np.inf
-    for r in range(mt):
-        s2 = 0.0
-        for i in range(n):
-            s2 += Jt[i, r] * Jt[i, r]
-        sv = math.sqrt(s2)
-        big = max(big, sv)
-        small = min(small, sv)
-    return big, small
-
-
-@kernel
 def singular_test(J, max_cond, A, L2, Jt, info):
     """The stop rule ``sigma_min <= sigma_max / max_cond`` on J.
 
-    The singular values come from :func:`singular_values` (one-sided Jacobi), which runs only
+    The singular values come from :func:`robotfb.robots.linalg.singular_values` (one-sided
+    Jacobi), which runs only
     when the cheap bound ``cond(J)^2 <= ||J J^T||_F ||(J J^T)^{-1}||_F`` (Cholesky) does not
     already show the condition number below ``max_cond``.
     """
@@ -349,7 +309,7 @@ def singular_test(J, max_cond, A, L2, Jt, info):
                 inv += s * s if c == r else 2.0 * s * s
         if fro * math.sqrt(inv) < max_cond * max_cond * (1.0 - 1e-9):
             return False
-    big, small = singular_values(J, Jt)
+    big, small = linalg.singular_values(J, Jt)
     if small <= big / max_cond:
         info[0] = big / small if small > 0 else np.inf
         info[1] = small
