@@ -100,11 +100,21 @@ def test_helper_compiles_nothing_from_sources_edited_since(tmp_path):
 
 
 def test_a_record_pickle_cannot_send_means_no_helper():
-    Local = namedtuple("Local", "a")  # a class defined in a function: not picklable by name
-    h = precompile.Helper([(T.trig, (Local(np.zeros(2)), np.zeros((2, 2))))])
-    with h:
-        pass
-    assert not h.started
+    """A record made in a function (pickle cannot name its class), or jobs that cannot be
+    described: no payload, and starting is a no-op (this process compiles everything)."""
+    Local = namedtuple("Local", "a")
+    ok = precompile.Helper([(T.trig, (np.zeros(2), np.zeros((2, 2))))])
+    assert ok._payload is not None  # the positive control
+    for js in ([(T.trig, (Local(np.zeros(2)), np.zeros((2, 2))))], _broken_jobs):
+        h = precompile.Helper(js)
+        assert h._payload is None
+        h._start()
+        assert not h.started
+        h.stop()
+
+
+def _broken_jobs():
+    raise AttributeError("a block without the kernel the jobs name")
 
 
 def test_no_helper_from_a_frozen_or_embedding_executable(monkeypatch):

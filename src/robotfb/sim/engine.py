@@ -173,7 +173,7 @@ def run_setup(
             XW.cnt[0] = 0
             TW = driver.Chunk(*(np.zeros((1, mt)) for _ in range(3)), np.zeros((1, n)))
             if precompile.enabled():  # a new driver: a helper compiles some kernels alongside
-                with precompile.Helper(precompile.jobs(K, P, S, XW)) as helper:
+                with precompile.Helper(lambda: precompile.jobs(K, P, S, XW)) as helper:
                     chunk(K, P, S, XW, online.online(n), R, TW, 0)
                 helped = helper.started
             else:

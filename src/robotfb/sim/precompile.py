@@ -107,17 +107,22 @@ def enabled() -> bool:
 
 
 class Helper:
-    """Starts the helper process :data:`AFTER` seconds after :meth:`arm` unless
-    :meth:`stop` came first; :meth:`stop` ends it. Use as a context manager around the
-    warm-up call."""
+    """Starts the helper process :data:`AFTER` seconds after entering unless :meth:`stop`
+    came first; :meth:`stop` (and leaving) ends it. Use as a context manager around the
+    warm-up call.
 
-    def __init__(self, js: list[tuple[Any, tuple[Any, ...]]]) -> None:
+    ``js``: the kernels and arguments (:func:`jobs`), or a callable returning them (evaluated
+    here, so that a block whose arguments cannot be described only means no helper)."""
+
+    def __init__(self, js: Any) -> None:
         from robotfb import cache_guard
 
         try:
+            if callable(js):
+                js = js()
             payload = {"sources": dict(cache_guard.SOURCES), "jobs": _signatures(js)}
             self._payload: bytes | None = pickle.dumps(payload)
-        except Exception:  # a record pickle cannot send (a class defined in a function): no helper
+        except Exception:  # e.g. a record pickle cannot send (a class made in a function)
             self._payload = None
         self._proc: subprocess.Popen[bytes] | None = None
         self._lock = threading.Lock()
@@ -131,11 +136,11 @@ class Helper:
         with self._lock:
             if self._stopped or self._payload is None or not _interpreter():
                 return
-            env = dict(os.environ)
-            env["PYTHONPATH"] = os.pathsep.join(p for p in sys.path if p)
-            env["ROBOTFB_NO_CACHE_GUARD"] = "1"  # the stamp is this process's to write
             proc = None
-            try:
+            try:  # (a thread: nothing may escape it, not even a traceback on stderr)
+                env = dict(os.environ)
+                env["PYTHONPATH"] = os.pathsep.join(str(p) for p in sys.path if p)
+                env["ROBOTFB_NO_CACHE_GUARD"] = "1"  # the stamp is this process's to write
                 proc = subprocess.Popen(
                     # -P: not the working directory first (a robotfb/ there would shadow ours)
                     [sys.executable, "-P", "-m", "robotfb.sim.precompile"],
