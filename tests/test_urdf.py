@@ -158,9 +158,18 @@ def test_cli_robot_urdf_path(tmp_path):
     [
         (
             ["--robot", "urdf:/nonexistent/arm.urdf"],
-            "[robot -> path] no such URDF file: /nonexistent/arm.urdf",
+            "error: --robot: no such URDF file: /nonexistent/arm.urdf",
         ),
-        (["--robot", f"urdf:{EXAMPLES / 'paper.toml'}"], "[robot -> path]"),
+        (["--robot", f"urdf:{EXAMPLES / 'paper.toml'}"], "error: --robot: "),
+        (["--robot", "urdf:"], "error: --robot urdf: needs a file path after the colon"),
+        (
+            ["--robot", "planar2:arm.urdf"],
+            "--robot planar2:arm.urdf: robot 'planar2' takes no file",
+        ),
+        (
+            ["--robot", "urdf:/nonexistent/arm.urdf", "--set", "robot.path=/x.urdf"],
+            "error: --set robot.path=/x.urdf: [robot -> path] no such URDF file: /x.urdf",
+        ),
     ],
 )
 def test_cli_bad_urdf(args, message):
@@ -175,7 +184,7 @@ def test_malformed_urdf(tmp_path):
     bad.write_text("<robot name='x'><link name='a'></robot>")
     r = invoke("simulate", "--robot", f"urdf:{bad}")
     assert r.exit_code == 2
-    assert f"[robot -> path] {bad} is not a valid URDF" in r.stderr
+    assert f"--robot: {bad} is not a valid URDF" in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
 
 

@@ -31,7 +31,7 @@ app = typer.Typer(
     rich_markup_mode=None,
 )
 
-_state: dict[str, Any] = {"debug": False, "sets": [], "source": None}
+_state: dict[str, Any] = {"debug": False, "sets": [], "source": None, "flags": {}}
 #: the plugin of each section when the configuration names none
 _DEFAULT_NAMES = {"robot": "planar2", "observer": "model-free", "trajectory": "paper"}
 
@@ -70,10 +70,10 @@ def _user_errors() -> Iterator[None]:
             warnings.simplefilter("ignore", RuntimeWarning)
             yield
     except RobotfbError as exc:
-        if _state["sets"]:
+        if _state["sets"] or _state["flags"]:
             from robotfb.cli.overrides import attribute
 
-            exc = attribute(exc, _state["sets"], _state["source"])
+            exc = attribute(exc, _state["sets"], _state["source"], _state["flags"])
         if _state["debug"]:
             traceback.print_exc()
         print_errors(str(exc) or type(exc).__name__)
@@ -126,6 +126,7 @@ def _overrides(
         plugin, sep, arg = name.partition(":")
         section = base.get(key)
         if key == "robot" and sep:  # --robot urdf:PATH
+            _check_robot_path(name, plugin, arg)
             out[key] = {"name": plugin, "path": arg}
         elif not isinstance(section, dict) or section.get("name", _DEFAULT_NAMES[key]) != name:
             out[key] = {"name": name}
@@ -137,6 +138,26 @@ def _overrides(
     if sim:
         out["simulation"] = sim
     return out
+
+
+def _check_robot_path(name: str, plugin: str, path: str) -> None:
+    """``--robot PLUGIN:PATH`` needs a path and a robot that takes one (URDF robots)."""
+    from robotfb import registry
+    from robotfb.errors import RobotfbError, UnknownNameError
+
+    if not path.strip():
+        raise RobotfbError(f"--robot {cut(plugin)}: needs a file path after the colon "
+                           f"(--robot {cut(plugin)}:PATH)")  # fmt: skip
+    try:
+        cls = registry.robots.load(plugin)
+    except UnknownNameError:
+        return  # named by merge_options
+    fields = getattr(getattr(cls, "Options", None), "model_fields", {})
+    if "path" not in fields:
+        raise RobotfbError(
+            f"--robot {cut(name)}: robot {plugin!r} takes no file (PLUGIN:PATH is for robots "
+            "with a path option, e.g. urdf:arm.urdf)"
+        )
 
 
 #: the configuration place each shared option sets, so that errors name the option typed
@@ -208,8 +229,9 @@ def _load(
     from robotfb.config import deep_merge, parse_config, read_toml
 
     source = str(config) if config is not None else None
+    _state["sets"], _state["source"], _state["flags"] = [], source, {}
     parsed = parse_sets(sets)
-    _state["sets"], _state["source"] = parsed, source
+    _state["sets"] = parsed
     data = read_toml(config) if config is not None else {}
     over = overrides_fn(data)
     merged = merge_options(data, over, source)
@@ -228,6 +250,10 @@ def _load(
         and place[1] in over[place[0]]
         and place not in set_keys
     }
+    robot_over = over.get("robot")
+    if isinstance(robot_over, dict) and "path" in robot_over and ("robot", "path") not in set_keys:
+        typed[("robot", "path")] = "--robot"  # --robot urdf:PATH
+    _state["flags"] = typed  # the errors of building the run name the option too
     return parse_config(merged, source, flags=typed), source
 
 

@@ -83,22 +83,30 @@ def _place(key: str) -> str:
 
 
 def attribute(
-    exc: RobotfbError, sets: list[tuple[str, str, Any]], source: str | None
+    exc: RobotfbError,
+    sets: list[tuple[str, str, Any]],
+    source: str | None,
+    flags: dict[tuple[str, ...], str] | None = None,
 ) -> RobotfbError:
-    """``exc`` with every line about a ``--set`` key prefixed by that ``--set`` (the file name
-    removed from those lines)."""
-    if not sets:
+    """``exc`` with every line about a ``--set`` key prefixed by that ``--set``, and every line
+    about a place a command-line option set (``flags``: place -> option, e.g. ``("robot",
+    "path")`` -> ``--robot`` for ``--robot urdf:PATH``) naming the option instead of the place
+    (the file name removed from those lines)."""
+    if not sets and not flags:
         return exc
     lines = []
     for line in str(exc).splitlines():
+        body = line[len(source) + 2 :] if source and line.startswith(f"{source}: ") else line
         for key, text, _ in sorted(sets, key=lambda s: -len(s[0])):
-            place = _place(key)
-            if place in line:
-                body = line
-                if source and body.startswith(f"{source}: "):
-                    body = body[len(source) + 2 :]
+            if _place(key) in line:
                 line = f"--set {key}={text}: {body}"
                 break
+        else:
+            for place, flag in (flags or {}).items():
+                tag = _place(".".join(place))
+                if body.startswith(f"{tag} "):
+                    line = f"{flag}: {body[len(tag) + 1 :]}"
+                    break
         lines.append(line)
     cls = type(exc) if isinstance(exc, ConfigError) else RobotfbError
     return cls("\n".join(lines))
