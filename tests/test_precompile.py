@@ -99,9 +99,10 @@ def test_helper_compiles_nothing_from_sources_edited_since(tmp_path):
     assert fresh.returncode == 0 and list((tmp_path / "b").rglob("tree.trig-*.nbi"))
 
 
-def test_a_record_pickle_cannot_send_means_no_helper():
+def test_a_record_pickle_cannot_send_means_no_helper(monkeypatch):
     """A record made in a function (pickle cannot name its class), or jobs that cannot be
     described: no payload, and starting is a no-op (this process compiles everything)."""
+    monkeypatch.setattr(precompile, "enabled", lambda: True)
     Local = namedtuple("Local", "a")
     ok = precompile.Helper([(T.trig, (np.zeros(2), np.zeros((2, 2))))])
     assert ok._payload is not None  # the positive control
@@ -134,6 +135,10 @@ def test_no_helper_when_the_driver_is_cached_or_turned_off(monkeypatch):
     assert not h.started
     monkeypatch.setenv("ROBOTFB_PRECOMPILE", "0")
     assert not precompile.enabled()
+    off = precompile.Helper([(T.trig, (np.zeros(2), np.zeros((2, 2))))])
+    assert off._payload is None  # nothing evaluated or pickled
+    off._start()
+    assert not off.started
     monkeypatch.setenv("ROBOTFB_PRECOMPILE", "1")
     assert precompile.enabled() == (len(os.sched_getaffinity(0)) > 1)
 

@@ -172,12 +172,10 @@ def run_setup(
             XW = _state(setup, st0.size, int(getattr(obs, "work_size", 1)), mt)
             XW.cnt[0] = 0
             TW = driver.Chunk(*(np.zeros((1, mt)) for _ in range(3)), np.zeros((1, n)))
-            if precompile.enabled():  # a new driver: a helper compiles some kernels alongside
-                with precompile.Helper(lambda: precompile.jobs(K, P, S, XW)) as helper:
-                    chunk(K, P, S, XW, online.online(n), R, TW, 0)
-                helped = helper.started
-            else:
+            # a new driver: a helper process may compile some kernels alongside
+            with precompile.Helper(lambda: precompile.jobs(K, P, S, XW)) as helper:
                 chunk(K, P, S, XW, online.online(n), R, TW, 0)
+            helped = helper.started
             _WARM.add(key)
             load = time.perf_counter() - t0
     wall = 0.0

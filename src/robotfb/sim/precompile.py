@@ -112,17 +112,20 @@ class Helper:
     warm-up call.
 
     ``js``: the kernels and arguments (:func:`jobs`), or a callable returning them (evaluated
-    here, so that a block whose arguments cannot be described only means no helper)."""
+    here, so that a block whose arguments cannot be described only means no helper). When
+    :func:`enabled` is false nothing is evaluated and the helper never starts."""
 
     def __init__(self, js: Any) -> None:
         from robotfb import cache_guard
 
         try:
+            if not enabled():
+                raise LookupError("the helper is off")
             if callable(js):
                 js = js()
             payload = {"sources": dict(cache_guard.SOURCES), "jobs": _signatures(js)}
             self._payload: bytes | None = pickle.dumps(payload)
-        except Exception:  # e.g. a record pickle cannot send (a class made in a function)
+        except Exception:  # off, or e.g. a record pickle cannot send (a class made in a function)
             self._payload = None
         self._proc: subprocess.Popen[bytes] | None = None
         self._lock = threading.Lock()
