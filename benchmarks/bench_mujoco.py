@@ -137,7 +137,7 @@ def main() -> None:
         for name, path in arms().items():
             setup = robotfb_setup(stripped(path, Path(tmp)), args.duration)
             setup_e = robotfb_setup(stripped(path, Path(tmp)), args.duration, "euler")
-            locked = tuple(getattr(setup.plant, "locked_joints", None) or ())
+            locked = tuple(getattr(setup.blocks.plant, "locked_joints", None) or ())
             urdf = stripped(path, Path(tmp), locked)
             models = {k: mujoco_model(urdf, k) for k in ("rk4", "euler")}
             if models["rk4"].nv != setup.n:

@@ -22,11 +22,11 @@ from robotfb.sim.build import build
 def plain_loop(duration: float = 60.0, dt: float = 1e-3) -> tuple[np.ndarray, float]:
     """Run the paper scenario; returns (e at every sample, wall time of the loop in s)."""
     s = build(RunConfig.model_validate({"simulation": {"duration": duration, "dt": dt}}))
-    robot, traj, obs, g = s.plant, s.trajectory, s.observer, s.gains
+    robot, traj, obs, g = s.blocks.plant, s.blocks.trajectory, s.blocks.observer, s.blocks.gains
     alpha, Kc = g.alpha, g.Kc
     n_steps = math.floor(duration / dt + 1e-9)
-    q, v = s.q0.copy(), s.dq0.copy()
-    state = obs.init(q, s.qh0, s.y0)
+    q, v = s.initial.q0.copy(), s.initial.dq0.copy()
+    state = obs.init(q, s.initial.qh0, s.initial.y0)
     P = obs.params
     es = np.empty((n_steps + 1, 2))
     t0 = time.perf_counter()

@@ -109,11 +109,11 @@ def main() -> None:
     ap.add_argument("--reps", type=int, default=REPS)
     args = ap.parse_args()
     setup = build(parse_config({"robot": {"name": args.robot}, "simulation": {"duration": 20}}))
-    robot = setup.plant
+    robot = setup.blocks.plant
     fam, P, W = robot.kernels, robot.params, robot.work()
     n = robot.n
     rng = np.random.default_rng(0)
-    q = np.asarray(setup.q0, float) + 0.1
+    q = np.asarray(setup.initial.q0, float) + 0.1
     v = rng.normal(0.0, 0.5, n)
     w = rng.normal(0.0, 0.5, n)
     tau = robot.gravity(q).copy()
@@ -132,11 +132,15 @@ def main() -> None:
     )
 
     # the controller's stages as the driver calls them
-    mt = setup.trajectory.n
+    mt = setup.blocks.trajectory.n
     C = control_work(n, mt)
-    xd, xd1, xd2 = (np.ascontiguousarray(a[:, 0]) for a in setup.trajectory.derivatives(
+    xd, xd1, xd2 = (np.ascontiguousarray(a[:, 0]) for a in setup.blocks.trajectory.derivatives(
         np.array([0.3]), 2))  # fmt: skip
-    alpha, Kc, info = float(setup.gains.alpha), np.asarray(setup.gains.Kc, float), np.zeros(2)
+    alpha, Kc, info = (
+        float(setup.blocks.gains.alpha),
+        np.asarray(setup.blocks.gains.Kc, float),
+        np.zeros(2),
+    )
     t_ctx = _timed(_ctx_loop, (task_context, fam, P, W, q, xd, xd1, alpha, C, info), reps)
     t_tq = _timed(_tq_loop, (torque, fam, P, W, alpha, Kc, xd1, xd2, q, v, C, out), reps)
     ns["task_context (prepare, J, cond test, e, solve)"] = t_ctx

@@ -30,7 +30,7 @@ def test_observer_options_win_over_initial_and_are_checked():
     s = build(RunConfig.model_validate({"initial": {"qh0": 0.1},
                                         "observer": {"name": "high-gain", "qh0": 0.2,
                                                      "vh0": [1.0, 2.0]}}))  # fmt: skip
-    np.testing.assert_array_equal(s.qh0, [0.2, 0.2])
-    np.testing.assert_array_equal(s.y0, [1.0, 2.0])
+    np.testing.assert_array_equal(s.initial.qh0, [0.2, 0.2])
+    np.testing.assert_array_equal(s.initial.y0, [1.0, 2.0])
     with pytest.raises(ConfigError, match=r"\[observer -> qh0\]"):
         build(RunConfig.model_validate({"observer": {"name": "model-free", "qh0": [1, 2, 3]}}))

@@ -93,9 +93,9 @@ def test_path_closed_form_matches_ik_and_differential_kinematics(setup, p):
     from robotfb.analysis.desired import joint_derivatives
 
     for t in (0.0, 7.3, 41.0):
-        xd = setup.trajectory.derivatives(t, 3)
-        qd = setup.model.inverse_kinematics(xd[0], setup.q0)
-        want = joint_derivatives(setup.model, qd, xd[1], xd[2], xd[3])
+        xd = setup.blocks.trajectory.derivatives(t, 3)
+        qd = setup.blocks.model.inverse_kinematics(xd[0], setup.initial.q0)
+        want = joint_derivatives(setup.blocks.model, qd, xd[1], xd[2], xd[3])
         pa = P.path_at(p, P.xd_derivs(p, t, 3))
         for got, ref in zip((pa.qd1, pa.qd2, pa.qd3), want, strict=True):
             np.testing.assert_allclose(got, ref, rtol=1e-6, atol=1e-12)
@@ -238,7 +238,7 @@ def test_trajectories_as_sinusoids(name):
     s = build(RunConfig.model_validate({"trajectory": {"name": name}}))
     p = plant2(s, 1.0)
     t = np.linspace(0.0, 30.0, 301)
-    want = s.trajectory.derivatives(t, 3)
+    want = s.blocks.trajectory.derivatives(t, 3)
     got = P.xd_derivs(p, t, 3)
     enc = P.xd_derivs(p, Interval(t - 1e-3, t + 1e-3), 3)
     for k in range(4):

@@ -20,18 +20,18 @@ def setup():
 
 @pytest.fixture(scope="module")
 def motion(setup):
-    return desired_motion(setup.model, setup.trajectory, setup.q0, 60.0, 0.01)
+    return desired_motion(setup.blocks.model, setup.blocks.trajectory, setup.initial.q0, 60.0, 0.01)
 
 
 def test_zeta_against_finite_differences(setup, motion):
     """qd by IK on a fine grid, differentiated numerically, gives the same maxima."""
     h = 1e-3
     t = np.arange(0, 60 + h / 2, h)
-    xd = setup.trajectory.derivatives(t, 0)[0]
+    xd = setup.blocks.trajectory.derivatives(t, 0)[0]
     q = np.empty((t.size, 2))
-    guess = setup.q0
+    guess = setup.initial.q0
     for i in range(t.size):
-        q[i] = guess = setup.model.inverse_kinematics(xd[:, i], guess)
+        q[i] = guess = setup.blocks.model.inverse_kinematics(xd[:, i], guess)
     d2 = (q[2:] - 2 * q[1:-1] + q[:-2]) / h**2
     d3 = (q[4:] - 2 * q[3:-1] + 2 * q[1:-3] - q[:-4]) / (2 * h**3)
     np.testing.assert_allclose(np.abs(motion.qd2).max(0), np.abs(d2).max(0), rtol=1e-4)
@@ -53,7 +53,7 @@ def test_Nd_is_N_at_z_zero(setup, motion, i):
 
 def test_omega2_satisfies_eq31(setup):
     """M r' = -Vm(q, q') r - tau + Omega1 + Omega2 (31), with r' by finite differences."""
-    m, ctrl, a = setup.model, setup.controller, setup.gains.alpha
+    m, ctrl, a = setup.blocks.model, setup.blocks.controller, setup.blocks.gains.alpha
     t = 3.0
     q, r, qt, s = (
         np.array([0.5, 0.9]),
@@ -64,10 +64,10 @@ def test_omega2_satisfies_eq31(setup):
     st = state_from(setup, t, q, r, qt, s)
     ctx = ctrl.context(t, st.q)
     tau = ctrl.torque(ctx, st.q, st.qh, st.dqh)
-    qdd = setup.plant.forward_dynamics(st.q, st.dq, tau)
+    qdd = setup.blocks.plant.forward_dynamics(st.q, st.dq, tau)
 
     def r_of(tt, qq, vv):
-        xd, xd1 = setup.trajectory.derivatives(tt, 1)
+        xd, xd1 = setup.blocks.trajectory.derivatives(tt, 1)
         x, J = m.kinematics(qq)
         return np.linalg.solve(J, xd1 + a * (xd - x)) - vv  # (28)
 
@@ -76,7 +76,7 @@ def test_omega2_satisfies_eq31(setup):
         r_of(t + h, st.q + h * st.dq, st.dq + h * qdd)
         - r_of(t - h, st.q - h * st.dq, st.dq - h * qdd)
     ) / (2 * h)
-    omega1 = tau - setup.gains.Kc * (ctx.w - st.dqh + a * qt) - ctx.J.T @ ctx.e  # from (37)
+    omega1 = tau - setup.blocks.gains.Kc * (ctx.w - st.dqh + a * qt) - ctx.J.T @ ctx.e  # from (37)
     _, omega2 = loop_terms(setup, st)
     lhs = m.mass(st.q) @ r_dot
     rhs = -m.coriolis(st.q, st.dq) @ r - tau + omega1 + omega2
@@ -92,9 +92,12 @@ def test_region_bracket_by_hand(setup):
     np.testing.assert_allclose(s0, [-19.6, -19.6])
     c = check_gains(setup, effort=0.02, sensitivity=False)
     b = c.bounds
-    Nd0 = desired_motion(setup.model, setup.trajectory, setup.q0, 0.0).qd2[0]
+    Nd0 = desired_motion(setup.blocks.model, setup.blocks.trajectory, setup.initial.q0, 0.0).qd2[0]
     zeta_P = 5 * 0.4 * 2 - qt0 @ Nd0  # (47)
-    V0 = 0.5 * (e0 @ e0 + r0 @ setup.model.mass(setup.q0) @ r0 + qt0 @ qt0 + s0 @ s0) + zeta_P
+    V0 = (
+        0.5 * (e0 @ e0 + r0 @ setup.blocks.model.mass(setup.initial.q0) @ r0 + qt0 @ qt0 + s0 @ s0)
+        + zeta_P
+    )
     lam = 0.5 * 0.1127544  # lambda_min(M) at q2 = 0 (the issue's exact value)
     for name, val in (("zeta_P", zeta_P), ("V(0)", V0), ("||z(0)||", np.linalg.norm(z0))):
         assert b[name].lo - 1e-9 <= val <= b[name].hi + 1e-9, name
@@ -189,11 +192,11 @@ def _ratio_at(setup, state):
         setup, state["t"][0], np.array(state["q"]), *(np.array(state[k]) for k in ("r", "qt", "s"))
     )
     N, om = loop_terms(setup, st)
-    xd = setup.trajectory.derivatives(st.t, 3)
-    qd = setup.model.inverse_kinematics(xd[0], setup.q0)
+    xd = setup.blocks.trajectory.derivatives(st.t, 3)
+    qd = setup.blocks.model.inverse_kinematics(xd[0], setup.initial.q0)
     from robotfb.analysis.desired import joint_derivatives
 
-    Nd = joint_derivatives(setup.model, qd, *xd[1:])[1]
+    Nd = joint_derivatives(setup.blocks.model, qd, *xd[1:])[1]
     nz = np.linalg.norm(st.z)
     return np.linalg.norm(N - Nd) / nz, np.linalg.norm(om) / nz, nz
 

@@ -106,9 +106,12 @@ def test_defaults_are_the_paper():
         "model-free",
     )
     s = build(cfg)
-    assert s.gains.alpha == 1.0
-    assert s.gains.Ko1.tolist() == [40.0, 40.0] and s.gains.Ko2.tolist() == [39.0, 39.0]
-    assert s.q0.tolist() == [0.4, 0.4] and s.qh0.tolist() == [0.0, 0.0]
+    assert s.blocks.gains.alpha == 1.0
+    assert s.blocks.gains.Ko1.tolist() == [40.0, 40.0] and s.blocks.gains.Ko2.tolist() == [
+        39.0,
+        39.0,
+    ]
+    assert s.initial.q0.tolist() == [0.4, 0.4] and s.initial.qh0.tolist() == [0.0, 0.0]
 
 
 def test_paper_example_equals_defaults():
@@ -127,13 +130,13 @@ def test_paper_example_equals_defaults():
 
 def test_consistent_ko2_accepted_and_vector_gains():
     s = build(load_config(overrides={"gains": {"Ko1": [40, 30], "Ko2": [39, 29]}}))
-    assert s.gains.Ko2.tolist() == [39.0, 29.0]
+    assert s.blocks.gains.Ko2.tolist() == [39.0, 29.0]
 
 
 def test_at_rest_init():
     s = build(load_config(overrides={"initial": {"observer_init": "at-rest"}}))
-    assert s.qh0.tolist() == [0.4, 0.4]
-    assert s.y0.tolist() == [-4.0, -4.0]  # y0 = -Kc q0 so that qh'(0) = 0
+    assert s.initial.qh0.tolist() == [0.4, 0.4]
+    assert s.initial.y0.tolist() == [-4.0, -4.0]  # y0 = -Kc q0 so that qh'(0) = 0
 
 
 def test_deep_merge():

@@ -87,8 +87,10 @@ def test_neutral_q0_kept_when_well_conditioned():
 
 def test_kc_is_ten_times_diag_m_and_config_keeps_user_values():
     s = build(parse_config({"robot": {"name": "urdf", "path": IIWA}}))
-    M = pin.crba(s.plant.model, s.plant.model.createData(), s.q0)
-    np.testing.assert_allclose(s.gains.Kc, 10 * np.diag(M), rtol=5e-3)  # 3 significant digits
+    M = pin.crba(s.blocks.plant.model, s.blocks.plant.model.createData(), s.initial.q0)
+    np.testing.assert_allclose(
+        s.blocks.gains.Kc, 10 * np.diag(M), rtol=5e-3
+    )  # 3 significant digits
     assert "diag M(q0)" in s.defaults["Kc"]
     s2 = build(parse_config({"robot": {"name": "urdf", "path": IIWA}, "gains": {"Kc": 3.0}}))
     assert s2.gains.Kc.tolist() == [3.0] * 7 and "Kc" not in s2.defaults

@@ -110,7 +110,7 @@ def test_mass_not_positive_definite_stops_both_engines():
         s = build(RunConfig.model_validate({"simulation": {"duration": 1.0, "engine": eng}}))
         bad = Planar2()  # the model validation refuses such p1: set it in the kernels' record
         bad.params = bad.params._replace(p1=2.0)
-        object.__setattr__(s, "plant", bad)
+        object.__setattr__(s.blocks, "plant", bad)
         from robotfb.sim.simulate import run
 
         out.append(run(s))
@@ -137,7 +137,7 @@ def test_gate_is_has_kernels():
             return state, inp.q, np.zeros(self.n)
 
     s = build(RunConfig.model_validate({"simulation": {"engine": "fast", "duration": 0.1}}))
-    object.__setattr__(s, "observer", PythonOnly(2, 1e-3, s.gains))
+    object.__setattr__(s.blocks, "observer", PythonOnly(2, 1e-3, s.blocks.gains))
     assert "has no compiled kernels" in engine.unsupported(s)
     with pytest.raises(ConfigError, match=r"\[simulation -> engine\] \"fast\" is not available"):
         run(s)
@@ -151,7 +151,7 @@ def test_chunked_noise_is_the_sensor_stream():
     s = build(RunConfig.model_validate({"sensing": {"noise_std": 1e-3, "seed": 5}}))
     rng = np.random.default_rng(5)
     draws = np.vstack([rng.normal(0, 1e-3, (r, 2)) for r in (3, 20, 27)])
-    sensor = s.sensor.fresh()
+    sensor = s.blocks.sensor.fresh()
     for k in range(50):
         np.testing.assert_array_equal(sensor.read(np.zeros(2)), draws[k])
 

@@ -87,8 +87,8 @@ def test_example_config_is_the_paper_on_the_urdf():
     from robotfb.sim.build import build
 
     s = build(load_config(EXAMPLES / "planar2_urdf.toml"))
-    assert s.trajectory.name == "paper" and s.qh0.tolist() == [0.0, 0.0]
-    assert s.plant.task == "planar" and s.plant.frame == "tool"
+    assert s.blocks.trajectory.name == "paper" and s.initial.qh0.tolist() == [0.0, 0.0]
+    assert s.blocks.plant.task == "planar" and s.blocks.plant.frame == "tool"
 
 
 def test_effort_zero_means_no_limit(pair):
@@ -115,10 +115,12 @@ def test_model_mismatch_is_configuration():
         "simulation": {"duration": 10.0},
     }
     s = build(load_config(overrides={**base, "model": {"mass_scale": 1.2}}))
-    assert s.model is not s.plant
+    assert s.blocks.model is not s.blocks.plant
     q = np.array([0.3, 0.9])
-    np.testing.assert_allclose(s.model.mass(q), 1.2 * s.plant.mass(q), rtol=1e-12)
-    np.testing.assert_allclose(s.model.gravity(q), 1.2 * s.plant.gravity(q), rtol=1e-12)
+    np.testing.assert_allclose(s.blocks.model.mass(q), 1.2 * s.blocks.plant.mass(q), rtol=1e-12)
+    np.testing.assert_allclose(
+        s.blocks.model.gravity(q), 1.2 * s.blocks.plant.gravity(q), rtol=1e-12
+    )
     matched = simulate(base)
     wrong = simulate({**base, "model": {"mass_scale": 1.2}})
     assert wrong.completed

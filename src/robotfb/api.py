@@ -8,46 +8,11 @@ or None (the paper's scenario); :func:`check_gains` and :func:`compare` also tak
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any
 
-RunLike = Any  # dict | RunConfig | str | Path | None
+from robotfb.sim.build import RunLike, as_config, as_setup
 
-
-def as_config(config: RunLike = None, source: str | None = None) -> tuple[Any, str | None]:
-    """The :class:`RunConfig` of a dict, RunConfig, TOML path or None, and its source name.
-
-    Raises
-    ------
-    robotfb.errors.ConfigError
-        For an invalid configuration or unreadable file.
-    TypeError
-        For another type.
-    """
-    from robotfb.config import RunConfig, load_config, parse_config
-
-    if config is None:
-        return RunConfig(), source
-    if isinstance(config, RunConfig):
-        return config, source
-    if isinstance(config, dict):
-        return parse_config(config, source), source
-    if isinstance(config, str | Path):
-        return load_config(config), str(config)
-    raise TypeError(
-        f"a run is a dict, a RunConfig, a TOML path or None (got {type(config).__name__})"
-    )
-
-
-def as_setup(config: RunLike = None, source: str | None = None) -> Any:
-    """A built :class:`~robotfb.sim.build.Setup` of anything :func:`as_config` takes (or a
-    Setup, returned as it is)."""
-    from robotfb.sim.build import Setup, build
-
-    if isinstance(config, Setup):
-        return config
-    cfg, src = as_config(config, source)
-    return build(cfg, src)
+__all__ = ["RunLike", "as_config", "as_setup", "check_gains", "compare"]
 
 
 def check_gains(config: RunLike = None, **kwargs: Any) -> Any:

@@ -53,12 +53,12 @@ def certified_reason(setup: Setup) -> str | None:
     """Why certified bounds are out of reach for this run (None: they are available)."""
     from robotfb.robots.planar2 import Planar2
 
-    if not isinstance(setup.plant, Planar2):
-        return f"no certified bounds for robot {setup.plant.name!r} (only planar2)"
-    sin_ = sinusoid_of(setup.trajectory)
+    if not isinstance(setup.blocks.plant, Planar2):
+        return f"no certified bounds for robot {setup.blocks.plant.name!r} (only planar2)"
+    sin_ = sinusoid_of(setup.blocks.trajectory)
     if sin_ is None:
         return (
-            f"no certified bounds for trajectory {setup.trajectory.name!r} "
+            f"no certified bounds for trajectory {setup.blocks.trajectory.name!r} "
             "(only paper, circle, lissajous in 2-D)"
         )
     if C.common_period(sin_[2]) is None:
@@ -68,8 +68,8 @@ def certified_reason(setup: Setup) -> str | None:
 
 def plant2(setup: Setup, branch: float) -> P.Plant2:
     """The :class:`~robotfb.analysis.planar2_loop.Plant2` of a planar run."""
-    m, g = setup.plant, setup.gains
-    sin_ = sinusoid_of(setup.trajectory)
+    m, g = setup.blocks.plant, setup.blocks.gains
+    sin_ = sinusoid_of(setup.blocks.trajectory)
     assert sin_ is not None
     return P.Plant2(
         m.l1,
@@ -85,7 +85,7 @@ def plant2(setup: Setup, branch: float) -> P.Plant2:
 
 
 def _finite_gains(setup: Setup) -> None:
-    g = setup.gains
+    g = setup.blocks.gains
     for k in ("alpha", "Ko1", "Ko2", "Ko3", "Kc"):
         v = np.abs(np.atleast_1d(getattr(g, k)))
         if not np.all(np.isfinite(v)) or v.max() > 1e100:
@@ -109,24 +109,28 @@ def certified_check(
 ) -> GainCheck:
     """Certified brackets for the planar arm on a sinusoid (see :mod:`certified`)."""
     _finite_gains(setup)
-    g = setup.gains
+    g = setup.blocks.gains
     reasons: list[str] = []
-    sin_ = sinusoid_of(setup.trajectory)
+    sin_ = sinusoid_of(setup.blocks.trajectory)
     assert sin_ is not None
     period = float(C.common_period(sin_[2]) or 0.0)
-    qd0 = setup.plant.inverse_kinematics(setup.trajectory.derivatives(0.0, 0)[0], setup.q0)
+    qd0 = setup.blocks.plant.inverse_kinematics(
+        setup.blocks.trajectory.derivatives(0.0, 0)[0], setup.initial.q0
+    )
     branch = 1.0 if math.sin(qd0[1]) > 0 else -1.0
     p = plant2(setup, branch)
     lam = C.lambda_min_mass(p)
     pb = C.path_bounds(p, period)
-    sig0 = P.sigma_min_J(p, P.cos(C._pt(setup.q0[1])))
+    sig0 = P.sigma_min_J(p, P.cos(C._pt(setup.initial.q0[1])))
     sig0 = (float(sig0.lo[0]), float(sig0.hi[0]))
     spath = pb["sigma_path"]
     if sigma_floor is None:
         floor, fsrc = min(sig0[0], spath[0]), "default: min(sigma_min(J(q(0))), along the path)"
     else:
         floor, fsrc = float(sigma_floor), "--sigma-floor"
-    iv = C.initial_values(p, setup.q0, setup.dq0, setup.qh0, setup.y0, g.Ko1, g.Ko3)
+    iv = C.initial_values(
+        p, setup.initial.q0, setup.initial.dq0, setup.initial.qh0, setup.initial.y0, g.Ko1, g.Ko3
+    )
     lam1 = (0.5 * min(1.0, lam[0]), 0.5 * min(1.0, lam[1]))
     if radius is None:
         R2 = (iv["V0"][0] / lam1[1] * (1 - 1e-15), iv["V0"][1] / lam1[0] * (1 + 1e-15))
@@ -136,7 +140,7 @@ def certified_check(
         rsrc = "--radius"
     if not math.isfinite(R2[1]):
         reasons.append("the region is unbounded (R = inf): no finite rho_o")
-    in_branch = math.sin(setup.q0[1]) * branch > 0
+    in_branch = math.sin(setup.initial.q0[1]) * branch > 0
     if not in_branch:
         reasons.append("q(0) is on the other inverse-kinematics branch than qd")
     if sig0[0] < floor:
@@ -257,14 +261,16 @@ def sampled_check(
     from robotfb.analysis.suggest import initial_z
 
     _finite_gains(setup)
-    g, n, model = setup.gains, setup.n, setup.model
+    g, n, model = setup.blocks.gains, setup.n, setup.blocks.model
     horizon = float(setup.config.simulation.duration)
-    opts = getattr(setup.trajectory, "options", None)
+    opts = getattr(setup.blocks.trajectory, "options", None)
     if opts is not None and hasattr(opts, "omega"):
         horizon = C.common_period(opts.omega) or horizon
     elif opts is not None and isinstance(getattr(opts, "period", None), float):
         horizon = float(opts.period)
-    dm = desired_motion(model, setup.trajectory, setup.q0, horizon, horizon / SAMPLED_GRID)
+    dm = desired_motion(
+        model, setup.blocks.trajectory, setup.initial.q0, horizon, horizon / SAMPLED_GRID
+    )
     zeta1 = np.abs(dm.qd2).max(axis=0)
     zeta2 = np.abs(dm.qd3).max(axis=0)
     rng = np.random.default_rng(seed)
@@ -278,14 +284,16 @@ def sampled_check(
     m = z0.size - 3 * n
     e0, r0, qt0, s0 = z0[:m], z0[m : m + n], z0[m + n : m + 2 * n], z0[m + 2 * n :]
     zeta_p = float(np.sum(g.Ko3 * np.abs(qt0)) - qt0 @ dm.qd2[0])
-    V0 = float(0.5 * (e0 @ e0 + r0 @ model.mass(setup.q0) @ r0 + qt0 @ qt0 + s0 @ s0) + zeta_p)
+    V0 = float(
+        0.5 * (e0 @ e0 + r0 @ model.mass(setup.initial.q0) @ r0 + qt0 @ qt0 + s0 @ s0) + zeta_p
+    )
     R_lo = math.sqrt(max(V0, 0.0) / (0.5 * min(1.0, m1))) if radius is None else float(radius)
 
     def sig(q: np.ndarray) -> float:
         return float(np.linalg.svd(model.kinematics(q)[1], compute_uv=False)[-1])
 
     spath = min(sig(q) for q in dm.qd[:: max(len(dm.t) // 500, 1)])
-    floor = min(sig(setup.q0), spath) if sigma_floor is None else float(sigma_floor)
+    floor = min(sig(setup.initial.q0), spath) if sigma_floor is None else float(sigma_floor)
     sr = sample_rho(setup, dm, min(R_lo, 1e150), floor, samples=samples, seed=seed)
     how = f"sampled ({samples} states, seed {seed}, + Nelder-Mead): a lower bound only"
     bounds = {

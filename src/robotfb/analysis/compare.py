@@ -104,7 +104,7 @@ def compare(
                 row = ObserverRow(name, {}, error=str(exc))
                 break
             if row is None:
-                row = ObserverRow(name, setup.observer.describe())
+                row = ObserverRow(name, setup.blocks.observer.describe())
             res = run(setup)
             m = res.metrics()
             m["seed"] = base_seed + i

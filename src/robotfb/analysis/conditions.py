@@ -255,10 +255,10 @@ def decide(
 def not_applicable(setup: Setup) -> str | None:
     """Why Theorem 1 does not apply to the run (or None)."""
     cfg = setup.config
-    if cfg.model is not None and setup.model is not setup.plant:
-        same = type(setup.model) is type(setup.plant) and getattr(
-            setup.model, "options", None
-        ) == getattr(setup.plant, "options", None)
+    if cfg.model is not None and setup.blocks.model is not setup.blocks.plant:
+        same = type(setup.blocks.model) is type(setup.blocks.plant) and getattr(
+            setup.blocks.model, "options", None
+        ) == getattr(setup.blocks.plant, "options", None)
         if not same:
             return (
                 "the controller's [model] differs from the plant: Theorem 1 assumes the "
@@ -301,7 +301,7 @@ def check_gains(
         ``progress(label, done, total)``.
     """
     t0 = time.perf_counter()
-    g = setup.gains
+    g = setup.blocks.gains
     reason = not_applicable(setup)
     if reason is not None:
         return GainCheck("not applicable", [reason], "none", g.as_dict())

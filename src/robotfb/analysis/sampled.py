@@ -32,11 +32,11 @@ class LoopState:
 
 def state_from(setup: Setup, t: float, q: Array, r: Array, qt: Array, s: Array) -> LoopState:
     """The state with joint position ``q`` and errors ``r`` (28), ``qt`` (26), ``s`` (36)."""
-    alpha = setup.gains.alpha
-    xd, xd1 = setup.trajectory.derivatives(t, 1)
-    x, J = setup.model.kinematics(q)
-    e = setup.controller.task_error(xd, x)
-    dq = setup.controller.task_solve(J, xd1 + alpha * e) - r  # (28)
+    alpha = setup.blocks.gains.alpha
+    xd, xd1 = setup.blocks.trajectory.derivatives(t, 1)
+    x, J = setup.blocks.model.kinematics(q)
+    e = setup.blocks.controller.task_error(xd, x)
+    dq = setup.blocks.controller.task_solve(J, xd1 + alpha * e) - r  # (28)
     qh = q - qt  # (26)
     dqh = dq - (s - alpha * qt)  # (36): qt' = s - alpha qt
     return LoopState(t, q, dq, qh, dqh, np.concatenate([e, r, qt, s]))
@@ -44,12 +44,12 @@ def state_from(setup: Setup, t: float, q: Array, r: Array, qt: Array, s: Array) 
 
 def loop_terms(setup: Setup, st: LoopState) -> tuple[Array, Array]:
     """``(N, Omega2)`` at a state: N of (41) with the controller's torque, Omega2 of (33)."""
-    ctrl, m = setup.controller, setup.model
+    ctrl, m = setup.blocks.controller, setup.blocks.model
     ctx = ctrl.context(st.t, st.q)
     tau = ctrl.torque(ctx, st.q, st.qh, st.dqh)
-    N = setup.plant.forward_dynamics(st.q, st.dq, tau)  # M^{-1}[tau - Vm q' - G - Fd q']
+    N = setup.blocks.plant.forward_dynamics(st.q, st.dq, tau)  # M^{-1}[tau - Vm q' - G - Fd q']
     qt_dot = st.dq - st.dqh
-    alpha = setup.gains.alpha
+    alpha = setup.blocks.gains.alpha
     M = m.mass(st.q)
     # (33): M W_J(q, qt')(xd' + alpha e) - alpha M qt' + Vm(q, qt') J^{-1}(xd' + alpha e) + Fd qt'
     wj = -ctrl.task_solve(ctx.J, m.jacobian_dot(st.q, qt_dot) @ ctx.w)
@@ -111,7 +111,7 @@ def sample_rho(
     def make(i: int, p: Array) -> tuple[LoopState, Array] | None:
         t = float(dm.t[i])
         q = dm.qd[i] + p[:n]
-        _, J = setup.model.kinematics(q)
+        _, J = setup.blocks.model.kinematics(q)
         if np.linalg.svd(J, compute_uv=False)[-1] < floor:
             return None
         rest = p[n:]

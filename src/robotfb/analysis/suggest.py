@@ -16,13 +16,13 @@ from robotfb.sim.build import Setup
 
 def initial_z(setup: Setup) -> tuple[Array, Array]:
     """``z(0) = [e; r; qt; s]`` (35) from the initial conditions, and ``qt'(0)``."""
-    g, q0, dq0 = setup.gains, setup.q0, setup.dq0
-    xd, xd1 = setup.trajectory.derivatives(0.0, 1)
-    x, J = setup.model.kinematics(q0)
-    e0 = setup.controller.task_error(xd, x)
-    r0 = setup.controller.task_solve(J, xd1 + g.alpha * e0) - dq0
-    qt0 = q0 - setup.qh0
-    dqh0 = setup.y0 + g.Ko1 * qt0 + g.Kc * q0  # (24)
+    g, q0, dq0 = setup.blocks.gains, setup.initial.q0, setup.initial.dq0
+    xd, xd1 = setup.blocks.trajectory.derivatives(0.0, 1)
+    x, J = setup.blocks.model.kinematics(q0)
+    e0 = setup.blocks.controller.task_error(xd, x)
+    r0 = setup.blocks.controller.task_solve(J, xd1 + g.alpha * e0) - dq0
+    qt0 = q0 - setup.initial.qh0
+    dqh0 = setup.initial.y0 + g.Ko1 * qt0 + g.Kc * q0  # (24)
     qt_dot0 = dq0 - dqh0
     s0 = qt_dot0 + g.alpha * qt0  # (36)
     return np.concatenate([e0, r0, qt0, s0]), qt_dot0
@@ -91,7 +91,7 @@ def suggest_gains(
     settle; then ``found`` is False and ``note`` says why. Without certified bounds (upper ends
     infinite) nothing can be found.
     """
-    tried = [setup.gains.alpha] if alphas is None else [float(a) for a in alphas]
+    tried = [setup.blocks.gains.alpha] if alphas is None else [float(a) for a in alphas]
     best: Suggestion | None = None
     for a in tried:
         sug = _for_alpha(
@@ -116,7 +116,7 @@ def _for_alpha(
     seed: int,
     progress: Progress | None,
 ) -> Suggestion:
-    g = setup.gains
+    g = setup.blocks.gains
     cur = _round(
         {"alpha": alpha, "Ko1": g.Ko1.tolist(), "Ko3": g.Ko3.tolist(), "Kc": g.Kc.tolist()}
     )
@@ -184,16 +184,16 @@ def _for_alpha(
 
 def _radius_estimate(setup: Setup, lam_min: float) -> float:
     """``R = sqrt(V(0) / lambda_1)`` of (53)-(54) in floats (for the growth test only)."""
-    g = setup.gains
+    g = setup.blocks.gains
     z0, _ = initial_z(setup)
     n = setup.n
     m = z0.size - 3 * n
     e0, r0, qt0, s0 = z0[:m], z0[m : m + n], z0[m + n : m + 2 * n], z0[m + 2 * n :]
-    xd = setup.trajectory.derivatives(0.0, 3)
+    xd = setup.blocks.trajectory.derivatives(0.0, 3)
     from robotfb.analysis.desired import joint_derivatives
 
-    nd0 = joint_derivatives(setup.model, setup.q0, xd[1], xd[2], xd[3])[1]
-    v0 = 0.5 * (e0 @ e0 + r0 @ setup.model.mass(setup.q0) @ r0 + qt0 @ qt0 + s0 @ s0)
+    nd0 = joint_derivatives(setup.blocks.model, setup.initial.q0, xd[1], xd[2], xd[3])[1]
+    v0 = 0.5 * (e0 @ e0 + r0 @ setup.blocks.model.mass(setup.initial.q0) @ r0 + qt0 @ qt0 + s0 @ s0)
     v0 += float(np.sum(g.Ko3 * np.abs(qt0)) - qt0 @ nd0)
     return math.sqrt(max(v0, 0.0) / (0.5 * min(1.0, lam_min)))
 

@@ -40,9 +40,9 @@ def resolved_toml(setup: object, header: str = "") -> str:
 
     data = config_data(setup.config)  # type: ignore[attr-defined]
     for key, block in (
-        ("robot", setup.plant),  # type: ignore[attr-defined]
-        ("observer", setup.observer),  # type: ignore[attr-defined]
-        ("trajectory", setup.trajectory),  # type: ignore[attr-defined]
+        ("robot", setup.blocks.plant),  # type: ignore[attr-defined]
+        ("observer", setup.blocks.observer),  # type: ignore[attr-defined]
+        ("trajectory", setup.blocks.trajectory),  # type: ignore[attr-defined]
     ):
         opts = getattr(block, "options", None)
         if isinstance(opts, BaseModel):

@@ -96,10 +96,10 @@ def quantization_hint(setup: object, res: object) -> str | None:
     dt = setup.config.simulation.dt  # type: ignore[attr-defined]
     if not delta or "singular" not in cause or stop_time is None or stop_time > dt:
         return None  # only a stop at the first samples comes from the reading of q(0)
-    q0 = np.asarray(setup.q0, float)  # type: ignore[attr-defined]
+    q0 = np.asarray(setup.initial.q0, float)  # type: ignore[attr-defined]
     q_read = delta * np.round(q0 / delta)
     try:
-        _, J = setup.model.kinematics(q_read)  # type: ignore[attr-defined]
+        _, J = setup.blocks.model.kinematics(q_read)  # type: ignore[attr-defined]
         sv = np.linalg.svd(J, compute_uv=False)
     except (np.linalg.LinAlgError, ValueError):
         return None

@@ -124,7 +124,7 @@ class TaskSpaceController:
     """
 
     def __init__(self, model: Robot, trajectory: Trajectory, gains: Gains) -> None:
-        m = int(getattr(model, "m", model.n))
+        m = int(model.m or model.n)
         if trajectory.n != m:
             raise ValueError(
                 f"trajectory {trajectory.name!r} has {trajectory.n} task coordinates, "

@@ -218,16 +218,16 @@ class Base:
 
         full = with_robot_defaults(copy.deepcopy(data))
         setup = build(parse_config(full, source), source)
-        g = setup.gains
+        g = setup.blocks.gains
         vec = {
-            "initial.q0": setup.q0,
-            "initial.dq0": setup.dq0,
-            "initial.qh0": setup.qh0,
-            "initial.y0": setup.y0,
+            "initial.q0": setup.initial.q0,
+            "initial.dq0": setup.initial.dq0,
+            "initial.qh0": setup.initial.qh0,
+            "initial.y0": setup.initial.y0,
             **{f"gains.{k}": getattr(g, k) for k in ("Ko1", "Ko2", "Ko3", "Kc")},
         }
-        if setup.torque_limit is not None:
-            vec["actuation.torque_limit"] = setup.torque_limit
+        if setup.blocks.torque_limit is not None:
+            vec["actuation.torque_limit"] = setup.blocks.torque_limit
         vectors = {k: [float(x) for x in np.atleast_1d(v)] for k, v in vec.items()}
         return cls(full, setup.n, vectors)
 

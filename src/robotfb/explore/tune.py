@@ -256,7 +256,7 @@ def gains_toml(tuned: Tuned, trial: Any) -> str:
 
     data = tuned.config_of(trial)
     setup = build(parse_config(data))
-    g = setup.gains
+    g = setup.blocks.gains
 
     def val(x: Any) -> str:
         import numpy as np

@@ -115,19 +115,39 @@ def observer_input(
 
 
 class ObserverBase:
-    """Shared plumbing of the built-in observers: options, sizes, the at-rest start."""
+    """Shared plumbing of the observers: options, sizes, the at-rest start, and the optional
+    features an observer may have (declared here with their defaults).
+
+    An observer class is constructed as ``cls(options, context)``: ``context`` (a
+    :class:`~robotfb.context.BuildContext`) gives ``n``, ``dt``, the gains, the sensor and
+    the controller's model.
+    """
 
     name: str = "observer"
+    #: the pydantic model of the observer's options
     Options: Any = None
+    options: Any = None
     estimates_position: bool = True
     #: optional inputs the observer reads ("true_velocity", "model_acceleration")
     inputs: frozenset[str] = frozenset()
+    #: compiled kernels (:data:`robotfb.kernels.ObserverKernels`) over the ``params`` record,
+    #: or None for an observer with Python methods only
     kernels: Any = None
+    params: Any = None
+    #: scratch floats of the kernel ``step``
+    work_size: int = 1
+    #: the option holding the auxiliary initial state (e.g. "y0"), or None
+    aux_option: str | None = None
+    #: the continuous right-hand side kernel, for the reference integration, or None
+    rhs_kernel: Any = None
 
-    def _setup(self, n: int, dt: float, options: Any, kw: dict[str, Any]) -> Any:
-        """Store ``n``, ``dt`` and the options (built from ``kw`` when not given)."""
+    def _setup(self, context: Any, options: Any, kw: dict[str, Any]) -> Any:
+        """Store ``n``, ``dt`` (from the build context) and the options (built from ``kw``
+        when not given)."""
+        if context is None:
+            raise TypeError(f"{type(self).__name__} needs a BuildContext (n, dt, gains)")
         self.options = options if options is not None else self.Options(**kw)
-        self.n, self.dt = n, float(dt)
+        self.n, self.dt = context.n, float(context.dt)
         return self.options
 
     def at_rest_aux(self, q_meas: Array) -> Array:
@@ -139,9 +159,7 @@ class KernelObserver(ObserverBase):
     """An observer implemented by kernels: ``kernels``, ``params`` (the record),
     ``state_size`` and ``work_size`` (scratch floats of ``step``) define it."""
 
-    params: Any = None
     state_size: int = 0
-    work_size: int = 1
 
     def init(self, q_meas: Array, qh0: Array, aux0: Array) -> Array:
         """Initial state from the first reading, ``qh(0)`` (rad) and the auxiliary state."""

@@ -19,7 +19,7 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from robotfb.control.gains import Gains
+from robotfb.context import BuildContext
 from robotfb.kernels import ObserverKernels, kernel
 from robotfb.observers.base import KernelObserver, init_at_reading
 
@@ -58,13 +58,12 @@ class DirtyDerivativeObserver(KernelObserver):
 
     def __init__(
         self,
-        n: int,
-        dt: float,
-        gains: Gains,
         options: DirtyDerivativeOptions | None = None,
+        context: BuildContext | None = None,
         **kw: Any,
     ) -> None:
-        self._setup(n, dt, options, kw)
+        self._setup(context, options, kw)
+        n, dt = self.n, self.dt
         self.name = "dirty-derivative"
         self.params = DirtyParams(self.dt, math.exp(-self.options.bandwidth * dt))
         self.state_size = 2 * n

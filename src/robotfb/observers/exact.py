@@ -11,7 +11,7 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict
 
-from robotfb.control.gains import Gains
+from robotfb.context import BuildContext
 from robotfb.kernels import ObserverKernels, kernel
 from robotfb.observers.base import KernelObserver, init_at_reading
 
@@ -42,9 +42,9 @@ class ExactObserver(KernelObserver):
     kernels = ObserverKernels(init_at_reading, step)
 
     def __init__(
-        self, n: int, dt: float, gains: Gains, options: ExactOptions | None = None, **kw: Any
+        self, options: ExactOptions | None = None, context: BuildContext | None = None, **kw: Any
     ) -> None:
-        self._setup(n, dt, options, kw)
+        self._setup(context, options, kw)
         self.name = "exact"
         self.params = ExactParams(self.dt)
         self.state_size = 0

@@ -23,10 +23,9 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from robotfb.control.gains import Gains
+from robotfb.context import BuildContext
 from robotfb.kernels import ObserverKernels, kernel
 from robotfb.observers.base import KernelObserver, init_given
-from robotfb.robots.base import Robot
 
 #: ``dt`` (s), ``k1 = a1 / eps`` (1/s), ``k2 = a2 / eps^2`` (1/s^2), ``model_based``.
 HighGainParams = namedtuple("HighGainParams", "dt k1 k2 model_based")
@@ -80,16 +79,11 @@ class HighGainObserver(KernelObserver):
     aux_option = "vh0"  # the option holding the auxiliary initial state
 
     def __init__(
-        self,
-        n: int,
-        dt: float,
-        gains: Gains,
-        options: HighGainOptions | None = None,
-        *,
-        model: Robot | None = None,
-        **kw: Any,
+        self, options: HighGainOptions | None = None, context: BuildContext | None = None, **kw: Any
     ) -> None:
-        o = self._setup(n, dt, options, kw)
+        o = self._setup(context, options, kw)
+        n, dt = self.n, self.dt
+        model = context.model
         if o.eps < 2.5 * dt:
             raise ValueError(
                 f"eps = {o.eps:g} s is too small for dt = {dt:g} s (need eps >= 2.5 dt)"

@@ -25,10 +25,9 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from robotfb.control.gains import Gains
+from robotfb.context import BuildContext
 from robotfb.kernels import ObserverKernels, kernel
 from robotfb.observers.base import Array, KernelObserver, init_at_reading, predict_correct
-from robotfb.sim.sensing import Sensor
 
 #: ``F`` (m, m) the transition matrix and ``K`` (m,) the steady-state gain.
 KalmanParams = namedtuple("KalmanParams", "F K")
@@ -90,16 +89,11 @@ class KalmanObserver(KernelObserver):
     kernels = ObserverKernels(init_at_reading, step)
 
     def __init__(
-        self,
-        n: int,
-        dt: float,
-        gains: Gains,
-        options: KalmanOptions | None = None,
-        *,
-        sensor: Sensor | None = None,
-        **kw: Any,
+        self, options: KalmanOptions | None = None, context: BuildContext | None = None, **kw: Any
     ) -> None:
-        o = self._setup(n, dt, options, kw)
+        o = self._setup(context, options, kw)
+        n, dt = self.n, self.dt
+        sensor = context.sensor
         self.name = "kalman"
         if o.measurement_std is not None:
             self.meas_std, src = o.measurement_std, "[observer] measurement_std"

@@ -30,7 +30,7 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from robotfb.control.gains import Gains
+from robotfb.context import BuildContext
 from robotfb.kernels import ObserverKernels, kernel
 from robotfb.observers.base import KernelObserver, init_at_reading
 
@@ -83,9 +83,10 @@ class LevantObserver(KernelObserver):
     kernels = ObserverKernels(init_at_reading, step)
 
     def __init__(
-        self, n: int, dt: float, gains: Gains, options: LevantOptions | None = None, **kw: Any
+        self, options: LevantOptions | None = None, context: BuildContext | None = None, **kw: Any
     ) -> None:
-        o = self._setup(n, dt, options, kw)
+        o = self._setup(context, options, kw)
+        n = self.n
         self.name = "levant"
         self.params = LevantParams(self.dt, o.lambda1 * math.sqrt(o.L), o.lambda0 * o.L)
         self.state_size = 2 * n

@@ -37,7 +37,7 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from robotfb.control.gains import Gains
+from robotfb.context import BuildContext
 from robotfb.kernels import ObserverKernels, kernel
 from robotfb.observers.base import Array, KernelObserver, init_given
 
@@ -131,9 +131,14 @@ class ModelFreeObserver(KernelObserver):
     aux_option = "y0"  # the option holding the auxiliary initial state
 
     def __init__(
-        self, n: int, dt: float, gains: Gains, options: ModelFreeOptions | None = None, **kw: Any
+        self,
+        options: ModelFreeOptions | None = None,
+        context: BuildContext | None = None,
+        **kw: Any,
     ) -> None:
-        self._setup(n, dt, options, kw)
+        self._setup(context, options, kw)
+        n, dt = self.n, self.dt
+        gains = context.gains
         self.name = "model-free"
         self.gains = g = gains
         mode = self.options.discretization

@@ -94,11 +94,32 @@ class Robot(Protocol):
 
 
 class RobotBase:
-    """Shared generic implementations for robots that only define the model terms."""
+    """Shared generic implementations for robots that only define the model terms, and the
+    optional features a robot may have (declared here with their defaults).
+
+    A robot class is constructed as ``cls(options, context)`` (a
+    :class:`~robotfb.context.BuildContext`, which robots may ignore).
+    """
 
     name: str = "robot"
     n: int = 0
     Fd: Array
+    #: the pydantic model of the robot's options (None: a plain dict of options)
+    Options: Any = None
+    #: the validated options the robot was built with
+    options: Any = None
+    #: number of task coordinates when it differs from ``n`` (0: as many as joints)
+    m: int = 0
+    #: compiled kernels (:class:`robotfb.kernels.RobotKernels`) over the ``params`` record, or
+    #: None for a robot with Python methods only
+    kernels: Any = None
+    params: Any = None
+    #: (lower, upper) joint position limits, rad, or None
+    position_limits: tuple[Array, Array] | None = None
+    #: actuator effort limits, N m (inf: none), or None for a robot without them
+    effort_limit: Array | None = None
+    #: robotfb chooses Kc and the plant substeps from the model (robotfb.robots.defaults)
+    auto_defaults: bool = False
 
     def forward_dynamics(self, q: Array, v: Array, tau: Array) -> Array:
         """Joint acceleration from (12) by a dense solve, rad/s^2."""

@@ -218,7 +218,9 @@ class Planar2(KernelMethods, RobotBase):
     task_units = ("m", "m")
     kernels = KERNELS
 
-    def __init__(self, options: Planar2Options | None = None, **kwargs: Any) -> None:
+    def __init__(
+        self, options: Planar2Options | None = None, context: Any = None, **kwargs: Any
+    ) -> None:
         opts = options if options is not None else Planar2Options(**kwargs)
         check_planar2(opts)
         self.options = opts

@@ -88,7 +88,9 @@ class UrdfRobot(RobotBase):
     #: (robotfb.robots.defaults)
     auto_defaults = True
 
-    def __init__(self, options: UrdfOptions | None = None, **kwargs: Any) -> None:
+    def __init__(
+        self, options: UrdfOptions | None = None, context: Any = None, **kwargs: Any
+    ) -> None:
         import pinocchio as pin
 
         opts = options if options is not None else self.Options(**kwargs)

@@ -18,6 +18,8 @@ from typing import Any
 import numpy as np
 
 from robotfb.config import RunConfig, parse_config
+from robotfb.errors import RobotfbError
+from robotfb.sim import engine
 from robotfb.sim.build import Setup, build
 from robotfb.sim.result import SimResult
 
@@ -25,7 +27,9 @@ from robotfb.sim.result import SimResult
 MAX_SHARED_GRID = 2_000_000
 
 
-def _setup(cfg: RunConfig | dict[str, Any]) -> Setup:
+def _setup(cfg: RunConfig | dict[str, Any] | Setup) -> Setup:
+    if isinstance(cfg, Setup):
+        return cfg
     return build(cfg if isinstance(cfg, RunConfig) else parse_config(cfg))
 
 
@@ -45,10 +49,10 @@ def _exact(value: Any) -> Any:
 def grid_key(s: Setup) -> Any:
     """The key of a setup's trajectory grid: trajectory class, its validated options (exact),
     its initial pose ``x0`` when it has one, dt and the number of samples."""
-    traj = s.trajectory
-    opts = getattr(traj, "options", None)
+    traj = s.blocks.trajectory
+    opts = traj.options
     dumped = opts.model_dump() if hasattr(opts, "model_dump") else opts
-    x0 = getattr(traj, "x0", None)
+    x0 = traj.x0
     sim = s.config.simulation
     return (
         type(traj).__module__,
@@ -61,13 +65,13 @@ def grid_key(s: Setup) -> Any:
 
 
 def simulate_batch(
-    configs: Sequence[RunConfig | dict[str, Any]], *, workers: int | None = None
+    configs: Sequence[RunConfig | dict[str, Any] | Setup], *, workers: int | None = None
 ) -> list[SimResult]:
     """Simulate every configuration; results in the same order.
 
     Parameters
     ----------
-    configs : sequence of RunConfig or dict
+    configs : sequence of RunConfig, dict or Setup
         The runs (e.g. the paper scenario with different gains or seeds).
     workers : int, optional
         Threads for the compiled runs; default: the number of CPU cores.
@@ -77,15 +81,49 @@ def simulate_batch(
     robotfb.errors.ConfigError
         For an invalid configuration (before any run starts).
     """
-    from robotfb.sim import engine
-    from robotfb.sim.simulate import reference_grid, run
-
     setups = [_setup(c) for c in configs]
     for s in setups:
         engine.check_size(s, True)
-    compiled = [
-        s.config.simulation.engine != "reference" and engine.unsupported(s) is None for s in setups
-    ]
+    out = run_many(setups, workers=workers)
+    for r in out:
+        if isinstance(r, RobotfbError):
+            raise r
+    return out  # type: ignore[return-value]
+
+
+def run_many(
+    runs: Sequence[RunConfig | dict[str, Any] | Setup], *, workers: int | None = None
+) -> list[SimResult | RobotfbError]:
+    """Run many runs: the one way every command (sweep, tune, roa, compare) runs several.
+
+    Each run is built here unless it is a built :class:`Setup` already; a run whose
+    configuration is refused (at build, or by the size check) gives its error in its place,
+    and the others run. Every result carries its resolved configuration (``config``).
+
+    Parameters
+    ----------
+    runs : sequence of RunConfig, dict or Setup
+        The runs.
+    workers : int, optional
+        Threads for the compiled runs, processes for the others; default: every core.
+
+    Returns
+    -------
+    list of SimResult or RobotfbError
+        In the order of ``runs``.
+    """
+    results: list[SimResult | RobotfbError | None] = [None] * len(runs)
+    setups: dict[int, Setup] = {}
+    compiled: dict[int, bool] = {}
+    for i, r in enumerate(runs):
+        try:
+            s = _setup(r)
+            compiled[i] = engine.compiled(s)
+            engine.check_size(s, compiled[i])
+        except RobotfbError as exc:
+            results[i] = exc
+            continue
+        setups[i] = s
     grids: dict[Any, Any] = {}
 
     def grid(s: Setup) -> Any:
@@ -93,14 +131,13 @@ def simulate_batch(
             return None
         key = grid_key(s)
         if key not in grids:
-            grids[key] = reference_grid(s, s.config.simulation.n_steps)
+            grids[key] = engine.reference_grid(s, s.config.simulation.n_steps)
         return grids[key]
 
     def one(i: int, g: Any) -> SimResult:
         return engine.run_setup(setups[i], compiled=True, grid=g)
 
-    results: list[SimResult | None] = [None] * len(setups)
-    idx = [i for i, c in enumerate(compiled) if c]
+    idx = [i for i in setups if compiled[i]]
     if idx:
         # the first run compiles the driver (or loads it from numba's cache), once
         results[idx[0]] = one(idx[0], grid(setups[idx[0]]))
@@ -110,7 +147,7 @@ def simulate_batch(
                 done = pool.map(lambda item: one(*item), work)
                 for (i, _), res in zip(work, done, strict=True):
                     results[i] = res
-    slow = [i for i, c in enumerate(compiled) if not c]
+    slow = [i for i in setups if not compiled[i]]
     n_proc = min(len(slow), workers or os.cpu_count() or 1)
     if n_proc > 1:
         import multiprocessing as mp
@@ -122,12 +159,10 @@ def simulate_batch(
                 results[i] = res
     else:
         for i in slow:
-            results[i] = run(setups[i])
+            results[i] = engine.run_setup(setups[i], compiled=False)
     return [r for r in results if r is not None]
 
 
 def _run_config(data: dict[str, Any]) -> SimResult:
-    """Worker-process side of :func:`simulate_batch`: build and run one configuration."""
-    from robotfb.sim.simulate import run
-
-    return run(build(RunConfig.model_validate(data)))
+    """Worker-process side of :func:`run_many`: build and run one configuration."""
+    return engine.run_setup(build(RunConfig.model_validate(data)), compiled=False)

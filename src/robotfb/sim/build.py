@@ -1,10 +1,14 @@
-"""Build a run's blocks (plant, controller model, trajectory, observer, controller)."""
+"""Build a run: its blocks (plant, controller model, trajectory, gains, controller, observer,
+sensor, actuation) apart from its configuration and its initial state.
+
+Every block class is constructed the same way, ``cls(options, context)`` with a
+:class:`~robotfb.context.BuildContext`.
+"""
 
 from __future__ import annotations
 
-import functools
-import inspect
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -12,6 +16,7 @@ from pydantic import ValidationError
 
 from robotfb import registry
 from robotfb.config import RobotSection, RunConfig, _PluginSection, format_validation_error
+from robotfb.context import BuildContext
 from robotfb.control.gains import Gains, broadcast_gain, derived_Ko2
 from robotfb.control.task_space import TaskSpaceController
 from robotfb.errors import ConfigError, UnknownNameError
@@ -23,7 +28,7 @@ from robotfb.trajectories.base import Trajectory
 
 
 def _options(cls: Any, section: _PluginSection, where: str, source: str | None) -> Any:
-    opts_model = getattr(cls, "Options", None)
+    opts_model = cls.Options
     if opts_model is None:
         return section.options
     try:
@@ -49,7 +54,7 @@ def build_robot(section: _PluginSection, source: str | None = None, where: str =
     """The robot named in ``section`` with its options."""
     cls = _load(registry.robots, section.name, where, source)
     try:
-        return cls(_options(cls, section, where, source))
+        return cls(_options(cls, section, where, source), BuildContext(source=source))
     except (ValueError, OSError) as exc:
         msg = str(exc)
         head, sep, rest = msg.partition(": ")
@@ -60,7 +65,7 @@ def build_robot(section: _PluginSection, source: str | None = None, where: str =
 
 def task_dim(robot: Robot) -> int:
     """Number of task coordinates (``robot.m`` when it differs from the joint count)."""
-    return int(getattr(robot, "m", robot.n))
+    return int(robot.m or robot.n)
 
 
 def _model_section(cfg: RunConfig) -> RobotSection:
@@ -72,49 +77,28 @@ def _model_section(cfg: RunConfig) -> RobotSection:
     return RobotSection.model_validate({**base, **cfg.model})
 
 
-def build_trajectory(
-    section: _PluginSection, source: str | None = None, x0: Array | None = None
-) -> Trajectory:
-    """The trajectory named in ``section``; ``x0`` (the initial task position) is passed to
-    trajectories whose constructor takes it (those defined relative to the initial pose)."""
+def build_trajectory(section: _PluginSection, context: BuildContext) -> Trajectory:
+    """The trajectory named in ``section`` (``context.x0``: the initial task position, for
+    trajectories defined relative to it)."""
+    source = context.source
     cls = _load(registry.trajectories, section.name, "trajectory", source)
     opts = _options(cls, section, "trajectory", source)
-    extra = {"x0": x0} if "x0" in _parameters(cls) else {}
     try:
-        return cls(opts, **extra)
+        return cls(opts, context)
     except ValueError as exc:
         raise ConfigError(f"{_src(source)}[trajectory] {section.name}: {exc}") from exc
 
 
-def build_observer(
-    section: _PluginSection,
-    n: int,
-    dt: float,
-    gains: Gains,
-    source: str | None = None,
-    *,
-    sensor: Sensor | None = None,
-    model: Robot | None = None,
-) -> Observer:
-    """The observer named in ``section``, for ``n`` joints at sample period ``dt`` (s).
-
-    Observers whose constructor accepts the keywords ``sensor`` (the encoder model, e.g. for a
-    Kalman filter's measurement noise) and ``model`` (the controller's robot model) get them.
-    """
+def build_observer(section: _PluginSection, context: BuildContext) -> Observer:
+    """The observer named in ``section``, for ``context.n`` joints at the sample period
+    ``context.dt`` (s), with the run's gains, sensor and controller model in ``context``."""
+    source = context.source
     cls = _load(registry.observers, section.name, "observer", source)
     opts = _options(cls, section, "observer", source)
-    params = _parameters(cls)
-    extra = {k: v for k, v in (("sensor", sensor), ("model", model)) if k in params}
     try:
-        return cls(n, dt, gains, opts, **extra)
+        return cls(opts, context)
     except ValueError as exc:
         raise ConfigError(f"{_src(source)}[observer] {section.name}: {exc}") from exc
-
-
-@functools.cache
-def _parameters(cls: type) -> frozenset[str]:
-    """The keyword names a plugin class's constructor takes (inspected once per class)."""
-    return frozenset(inspect.signature(cls).parameters)
 
 
 def _src(source: str | None) -> str:
@@ -129,31 +113,87 @@ def _vec(value: Any, n: int, where: str, source: str | None, robot: str = "the r
 
 
 @dataclass(frozen=True)
-class Setup:
-    """Everything a run needs, built and validated."""
+class Blocks:
+    """The built blocks of a run, wired together (like a Drake Diagram): the plant, the
+    controller's model, the trajectory, the gains, the controller, the observer, the sensor
+    and the actuator saturation (``torque_limit``, N m, None for none)."""
 
-    config: RunConfig
     plant: Robot
     model: Robot
     trajectory: Trajectory
     gains: Gains
     controller: TaskSpaceController
     observer: Observer
+    sensor: Sensor
+    torque_limit: Array | None
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return self.plant.n
+
+
+@dataclass(frozen=True)
+class InitialState:
+    """The initial state of a run: the plant's ``q0`` (rad), ``dq0`` (rad/s), the observer's
+    ``qh0`` (rad) and auxiliary state ``y0``, and the rule that set the observer's (``rule``:
+    "given" or "at-rest", with where it was set)."""
+
     q0: Array
     dq0: Array
     qh0: Array
     y0: Array
-    sensor: Sensor
-    torque_limit: Array | None
-    #: the observer's initial state rule ("given" or "at-rest") and where it was set
-    observer_start: str = "given"
+    rule: str = "given"
+
+
+@dataclass(frozen=True)
+class Setup:
+    """A run ready to go: its built ``blocks``, its resolved ``config`` (the simulation and stop
+    settings, and what a saved run records) and its ``initial`` state, kept apart."""
+
+    blocks: Blocks
+    config: RunConfig
+    initial: InitialState
     #: how the robot's defaults were chosen (robotfb.robots.defaults), shown in the settings
     defaults: dict[str, str] = field(default_factory=dict)
 
     @property
     def n(self) -> int:
         """Number of joints."""
-        return self.plant.n
+        return self.blocks.plant.n
+
+    def settings(self) -> dict[str, Any]:
+        """Every setting of the run (defaults and the paper's missing values included)."""
+        cfg, b, ic = self.config, self.blocks, self.initial
+        sim = cfg.simulation
+        gains = b.gains.as_dict()
+        gains["Ko2 source"] = "derived: alpha (Ko1 - alpha I)" if cfg.gains.Ko2 is None else "given"
+        lim = b.torque_limit
+        out = {
+            "robot": b.plant.name,
+            "robot parameters": b.plant.describe(),
+            "trajectory": b.trajectory.name,
+            "trajectory parameters": b.trajectory.describe(),
+            "observer": b.observer.name,
+            "observer parameters": b.observer.describe(),
+            "gains": gains,
+            "dt [s] (sample period, not in the paper)": sim.dt,
+            "duration [s]": sim.duration,
+            "integrator": f"{sim.integrator} x {sim.substeps} per sample, torque held (ZOH)",
+            "initial": {
+                "q0 [rad]": ic.q0.tolist(),
+                "dq0 [rad/s]": ic.dq0.tolist(),
+                "observer start": ic.rule,
+                "qh0 [rad] (not in the paper)": ic.qh0.tolist(),
+                "y0 [rad/s] (not in the paper)": ic.y0.tolist(),
+            },
+            "sensing": b.sensor.describe(),
+            "torque limit [N m]": "none" if lim is None else lim.tolist(),
+            "stop": {"state_bound": cfg.stop.state_bound, "max_condition": cfg.stop.max_condition},
+        }
+        if self.defaults:
+            out["robot defaults"] = dict(self.defaults)
+        return out
 
 
 def _observer_start(
@@ -163,15 +203,14 @@ def _observer_start(
     option, e.g. ``y0``) where it has them and they are set, else ``[initial] observer_init,
     qh0, y0`` (the older place, still read). Returns the rule (with where it came from),
     ``qh(0)`` and the auxiliary state."""
-    o = getattr(observer, "options", None)
+    o = observer.options
     own = getattr(o, "start", None)
     start = own or ic.observer_init
     rule = f"{start} ([observer] start)" if own else f"{start} ([initial] observer_init)"
     if start == "at-rest":
         qh0 = np.asarray(q0, float).copy()
-        at_rest = getattr(observer, "at_rest_aux", None)
-        return rule, qh0, (at_rest(qh0) if at_rest is not None else np.zeros(n))
-    aux_name = getattr(type(observer), "aux_option", None)
+        return rule, qh0, observer.at_rest_aux(qh0)
+    aux_name = observer.aux_option
     got_qh0 = getattr(o, "qh0", None)
     got_aux = getattr(o, aux_name, None) if aux_name else None
     qh0 = (
@@ -200,7 +239,7 @@ def build(cfg: RunConfig, source: str | None = None) -> Setup:
     cfg, notes = resolve(cfg, plant, model)
     ic = cfg.initial
     q0 = plant.default_q0() if ic.q0 is None else _vec(ic.q0, n, "initial -> q0", source, rname)
-    limits = getattr(plant, "position_limits", None)  # URDF robots: q0 within the joint limits
+    limits = plant.position_limits  # URDF robots: q0 within the joint limits
     if ic.q0 is not None and limits is not None:
         try:
             check_limits(q0, *limits, plant.joint_names, "q0")  # type: ignore[attr-defined]
@@ -219,7 +258,7 @@ def build(cfg: RunConfig, source: str | None = None) -> Setup:
             f"{cfg.stop.max_condition:g} (smallest singular value {sv0[-1]:.3g}); choose "
             "another initial configuration"
         )
-    traj = build_trajectory(cfg.trajectory, source, x0)
+    traj = build_trajectory(cfg.trajectory, BuildContext(n=n, x0=x0, source=source))
     m = task_dim(model)
     if traj.n != m:
         raise ConfigError(
@@ -244,7 +283,7 @@ def build(cfg: RunConfig, source: str | None = None) -> Setup:
     sensor = Sensor(n, sn.counts_per_rev, sn.noise_std, sn.delay, sn.seed)
     limit = cfg.actuation.torque_limit
     if limit == "urdf":
-        eff = getattr(plant, "effort_limit", None)
+        eff = plant.effort_limit
         if eff is None:
             raise ConfigError(
                 f'{_src(source)}[actuation -> torque_limit] "urdf" needs a URDF robot '
@@ -255,24 +294,47 @@ def build(cfg: RunConfig, source: str | None = None) -> Setup:
         torque_limit = None
     else:
         torque_limit = _vec(limit, n, "actuation -> torque_limit", source, rname)
-    observer = build_observer(
-        cfg.observer, n, cfg.simulation.dt, gains, source, sensor=sensor, model=model
-    )
+    ctx = BuildContext(n, cfg.simulation.dt, gains, sensor, model, x0, source)
+    observer = build_observer(cfg.observer, ctx)
     start, qh0, y0 = _observer_start(observer, ic, q0, n, source, rname)
-    return Setup(
-        config=cfg,
-        plant=plant,
-        model=model,
-        trajectory=traj,
-        gains=gains,
-        controller=controller,
-        observer=observer,
-        q0=np.asarray(q0, float),
-        dq0=_vec(ic.dq0, n, "initial -> dq0", source, rname),
-        sensor=sensor,
-        torque_limit=torque_limit,
-        qh0=qh0,
-        y0=np.asarray(y0, float),
-        observer_start=start,
-        defaults=notes,
+    blocks = Blocks(plant, model, traj, gains, controller, observer, sensor, torque_limit)
+    dq0 = _vec(ic.dq0, n, "initial -> dq0", source, rname)
+    initial = InitialState(np.asarray(q0, float), dq0, qh0, np.asarray(y0, float), start)
+    return Setup(blocks, cfg, initial, notes)
+
+
+RunLike = Any  # dict | RunConfig | str | Path | None
+
+
+def as_config(config: RunLike = None, source: str | None = None) -> tuple[RunConfig, str | None]:
+    """The :class:`RunConfig` of a dict, RunConfig, TOML path or None, and its source name.
+
+    Raises
+    ------
+    robotfb.errors.ConfigError
+        For an invalid configuration or unreadable file.
+    TypeError
+        For another type.
+    """
+    from robotfb.config import load_config, parse_config
+
+    if config is None:
+        return RunConfig(), source
+    if isinstance(config, RunConfig):
+        return config, source
+    if isinstance(config, dict):
+        return parse_config(config, source), source
+    if isinstance(config, str | Path):
+        return load_config(config), str(config)
+    raise TypeError(
+        f"a run is a dict, a RunConfig, a TOML path or None (got {type(config).__name__})"
     )
+
+
+def as_setup(config: RunLike = None, source: str | None = None) -> Setup:
+    """A built :class:`Setup` of anything :func:`as_config` takes (a Setup is returned as it
+    is)."""
+    if isinstance(config, Setup):
+        return config
+    cfg, src = as_config(config, source)
+    return build(cfg, src)

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from robotfb.config_toml import config_data
 from robotfb.control.task_space import control_work
 from robotfb.errors import ConfigError
 from robotfb.kernels import ObserverKernels, has_kernels
@@ -38,12 +39,27 @@ _STEP_COST = (2e-8, 2e-5)
 
 def unsupported(setup: Setup) -> str | None:
     """Why the compiled engine cannot run this setup, or None when it can."""
-    for role, block in (("robot", setup.plant), ("model", setup.model)):
+    b = setup.blocks
+    for role, block in (("robot", b.plant), ("model", b.model), ("observer", b.observer)):
         if not has_kernels(block):
             return f"{role} {block.name!r} has no compiled kernels"
-    if not has_kernels(setup.observer):
-        return f"observer {setup.observer.name!r} has no compiled kernels"
     return None
+
+
+def compiled(setup: Setup) -> bool:
+    """Whether ``setup`` runs on the compiled driver: ``[simulation] engine`` and the blocks'
+    kernels decide it here, for every caller (one run, a batch, the progress display).
+
+    Raises
+    ------
+    robotfb.errors.ConfigError
+        For ``engine = "fast"`` on a run with a block without kernels.
+    """
+    mode = setup.config.simulation.engine
+    why = unsupported(setup)
+    if mode == "fast" and why is not None:
+        raise ConfigError(f'[simulation -> engine] "fast" is not available: {why}')
+    return mode != "reference" and why is None
 
 
 def _python_observer(obs: Any) -> ObserverKernels:
@@ -71,7 +87,7 @@ def _family(robot: Any) -> tuple[Any, Any, Any]:
 
 def check_size(setup: Setup, compiled: bool) -> None:
     """Refuse a run that cannot end in reasonable time or memory (see module docstring)."""
-    sim, sens = setup.config.simulation, setup.sensor
+    sim, sens = setup.config.simulation, setup.blocks.sensor
     n_steps = sim.n_steps
     if sens.delay > n_steps:
         raise ConfigError(
@@ -90,9 +106,9 @@ def check_size(setup: Setup, compiled: bool) -> None:
 
 def _state(setup: Setup, n_state: int, work: int, mt: int) -> driver.LoopState:
     n = setup.n
-    d = setup.sensor.delay
+    d = setup.blocks.sensor.delay
     return driver.LoopState(
-        setup.q0.astype(float).copy(), setup.dq0.astype(float).copy(), np.zeros(n),
+        setup.initial.q0.astype(float).copy(), setup.initial.dq0.astype(float).copy(), np.zeros(n),
         np.zeros(n), np.zeros(n), np.zeros(n_state), np.zeros(n), np.zeros((d + 1, n)),
         np.zeros(max(work, 1)), np.full(n, np.nan), np.zeros(n), np.zeros(n), np.zeros(2),
         np.zeros(mt), np.zeros(mt), np.zeros(4, dtype=np.int64),
@@ -115,42 +131,40 @@ def run_setup(
     it); otherwise it is evaluated chunk by chunk. Ctrl-C stops the run between chunks (about
     0.2 s) with ``stop_cause = "interrupted at t = ..."``.
     """
-    from robotfb.sim.simulate import settings_of, stop_cause
-
     check_size(setup, compiled)
     cfg = setup.config
     sim, st_cfg = cfg.simulation, cfg.stop
     n, dt, n_steps = setup.n, sim.dt, sim.n_steps
-    mt = task_dim(setup.model)
+    mt = task_dim(setup.blocks.model)
     every = driver.record_every(n_steps, sim.record_every)
-    obs = setup.observer
-    famM, PM, WM = _family(setup.model)
-    if setup.plant is setup.model:
+    obs = setup.blocks.observer
+    famM, PM, WM = _family(setup.blocks.model)
+    if setup.blocks.plant is setup.blocks.model:
         famP, PP, WP = famM, PM, WM
     else:
-        famP, PP, WP = _family(setup.plant)
+        famP, PP, WP = _family(setup.blocks.plant)
         if famP is famM and type(PP) is type(PM) and type(WP) is type(WM):
             WP = WM  # one scratch: a family may reuse terms of the reading in the plant step
     okern = obs.kernels if has_kernels(obs) else _python_observer(obs)
-    OP = getattr(obs, "params", None)
-    sens = setup.sensor
-    q_first = sens.fresh().read(setup.q0)
-    st0 = np.ascontiguousarray(obs.init(q_first, setup.qh0, setup.y0), dtype=float)
-    inputs = getattr(obs, "inputs", frozenset())
-    lim = setup.torque_limit
+    OP = obs.params
+    sens = setup.blocks.sensor
+    q_first = sens.fresh().read(setup.initial.q0)
+    st0 = np.ascontiguousarray(obs.init(q_first, setup.initial.qh0, setup.initial.y0), dtype=float)
+    inputs = obs.inputs
+    lim = setup.blocks.torque_limit
     L = driver.LoopParams(
         n_steps, dt, dt / sim.substeps, sim.substeps, integrators.INTEGRATORS[sim.integrator],
         every, float(st_cfg.state_bound), float(st_cfg.max_condition),
-        float(setup.gains.alpha), lim is not None, not sens.ideal,
+        float(setup.blocks.gains.alpha), lim is not None, not sens.ideal,
         "true_velocity" in inputs, "model_acceleration" in inputs, online.TRANSIENT,
     )  # fmt: skip
     K = driver.Kernels(famM, famP, okern)
     P = driver.Params(
-        L, PM, PP, OP, sens.params, np.ascontiguousarray(setup.gains.Kc, dtype=float),
+        L, PM, PP, OP, sens.params, np.ascontiguousarray(setup.blocks.gains.Kc, dtype=float),
         np.full(n, np.inf) if lim is None else np.asarray(lim, float),
     )  # fmt: skip
     S = driver.Scratch(WM, WP, integrators.integrator_work(n), control_work(n, mt))
-    X = _state(setup, st0.size, int(getattr(obs, "work_size", 1)), mt)
+    X = _state(setup, st0.size, int(obs.work_size), mt)
     X.st[:] = st0
     O = online.online(n)
     m = n_steps // every + 1
@@ -169,7 +183,7 @@ def run_setup(
         key = (*tuple(type(x) for x in (PM, PP, OP)), K)
         if key not in _WARM:  # compile or load from the cache before timing
             t0 = time.perf_counter()
-            XW = _state(setup, st0.size, int(getattr(obs, "work_size", 1)), mt)
+            XW = _state(setup, st0.size, int(obs.work_size), mt)
             XW.cnt[0] = 0
             TW = driver.Chunk(*(np.zeros((1, mt)) for _ in range(3)), np.zeros((1, n)))
             # a new driver: a helper process may compile some kernels alongside
@@ -190,7 +204,7 @@ def run_setup(
             T = driver.Chunk(*(g[k0 : k0 + rows] for g in grid), _noise(rng, sens, rows, n))
         else:
             ts = np.arange(k0, k0 + rows) * dt
-            xd = setup.trajectory.derivatives(ts, 2)
+            xd = setup.blocks.trajectory.derivatives(ts, 2)
             T = driver.Chunk(*(np.ascontiguousarray(a.T) for a in xd), _noise(rng, sens, rows, n))
         try:
             w0 = time.perf_counter()
@@ -214,7 +228,7 @@ def run_setup(
         )  # fmt: skip
         stop_time = stop_k * dt
     t, _, Q, DQ, QH, DQH, Xs, XDR, E, TAU, E2 = (a if j == a.shape[0] else a[:j].copy() for a in R)
-    settings = settings_of(setup)
+    settings = setup.settings()
     settings["engine"] = "fast (compiled)" if compiled else "reference (Python loop)"
     if every != sim.record_every:
         settings["record_every (raised to keep at most "
@@ -227,8 +241,60 @@ def run_setup(
         t=t, q=Q, dq=DQ, qh=QH, dqh=DQH, x=Xs, xd=XDR, e=E, tau=TAU, settings=settings,
         completed=cause is None, stop_time=stop_time, stop_cause=cause, wall_time=wall,
         online=online.values(O),
-        e2_cumulative=E2, k_recorded=R.K[:j].copy(), dt=dt,
+        e2_cumulative=E2, k_recorded=R.K[:j].copy(), dt=dt, config=config_data(cfg),
     )  # fmt: skip
+
+
+def _fmt_vec(name: str, v: np.ndarray, unit: str) -> str:
+    i = int(np.argmax(np.abs(v)))
+    return f"{name}{i + 1} = {v[i]:.4g} {unit}"
+
+
+def stop_cause(
+    rule: str,
+    setup: Setup,
+    *,
+    q: Array | None = None,
+    v: Array | None = None,
+    tau: Array | None = None,
+    value: float = 0.0,
+    sigma_min: float = 0.0,
+) -> str:
+    """The message of a stop rule, the same for both loops.
+
+    ``rule`` is ``singular`` (``value`` = cond(J)), ``tau``, ``plant``, ``mass``, ``observer``,
+    ``dq``, ``q`` or ``observer_bound`` (``value`` = the largest observer state).
+    """
+    stop, obs = setup.config.stop, setup.blocks.observer.name
+    bound = f"state beyond bound {stop.state_bound:g}"
+    if rule == "singular":
+        return (
+            f"Jacobian near singular: cond(J) = {value:.3g} > {stop.max_condition:.3g} "
+            f"(smallest singular value {sigma_min:.3g})"
+        )
+    if rule == "tau":
+        return f"non-finite torque ({_fmt_vec('tau', tau, 'N m')})"  # type: ignore[arg-type]
+    if rule == "plant":
+        return "non-finite plant state (q or q')"
+    if rule == "mass":
+        return (
+            "the plant's forward dynamics failed: its mass matrix M(q) is not positive "
+            f"definite ({_fmt_vec('q', q, 'rad')})"  # type: ignore[arg-type]
+        )
+    if rule == "observer":
+        return f"non-finite {obs} observer state"
+    if rule == "dq":
+        return f"{bound}: {_fmt_vec('dq', v, 'rad/s')}"  # type: ignore[arg-type]
+    if rule == "q":
+        return f"{bound}: {_fmt_vec('q', q, 'rad')}"  # type: ignore[arg-type]
+    return f"{obs} observer {bound} (max {value:.3g})"
+
+
+def reference_grid(setup: Setup, n_steps: int) -> tuple[Array, Array, Array]:
+    """``xd, xd', xd''`` at every sample ``k dt``, k = 0..n_steps, as (n_steps + 1, m) arrays."""
+    ts = np.arange(n_steps + 1) * setup.config.simulation.dt
+    xd, xd1, xd2 = setup.blocks.trajectory.derivatives(ts, 2)
+    return (np.ascontiguousarray(xd.T), np.ascontiguousarray(xd1.T), np.ascontiguousarray(xd2.T))
 
 
 def _noise(rng: np.random.Generator, sens: Any, rows: int, n: int) -> Array:

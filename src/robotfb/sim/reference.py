@@ -86,20 +86,28 @@ def simulate_continuous(setup: Setup, h: float, duration: float) -> tuple[Array,
     """
     from robotfb.sim.engine import _family
 
-    obs, n = setup.observer, setup.n
+    obs, n = setup.blocks.observer, setup.n
     rhs = getattr(type(obs), "rhs_kernel", None)
     if rhs is None:
         raise TypeError(f"observer {obs.name!r} has no continuous-time rhs")
     steps = math.floor(duration / h + 1e-9)
     ts = np.arange(2 * steps + 1) * (h / 2)
-    XD, XD1, XD2 = (np.ascontiguousarray(a.T) for a in setup.trajectory.derivatives(ts, 2))
-    famM, PM, WM = _family(setup.model)
-    famP, PP, WP = _family(setup.plant)
-    mt = task_dim(setup.model)
+    XD, XD1, XD2 = (np.ascontiguousarray(a.T) for a in setup.blocks.trajectory.derivatives(ts, 2))
+    famM, PM, WM = _family(setup.blocks.model)
+    famP, PP, WP = _family(setup.blocks.plant)
+    mt = task_dim(setup.blocks.model)
     K = (famM, famP, rhs)
-    P = (PM, PP, obs.params, float(setup.gains.alpha), np.asarray(setup.gains.Kc, float))
+    P = (
+        PM,
+        PP,
+        obs.params,
+        float(setup.blocks.gains.alpha),
+        np.asarray(setup.blocks.gains.Kc, float),
+    )
     S = (WM, WP, control_work(n, mt), np.zeros(n))
-    z0 = np.concatenate([setup.q0, setup.dq0, setup.qh0, setup.y0]).astype(float)
+    z0 = np.concatenate(
+        [setup.initial.q0, setup.initial.dq0, setup.initial.qh0, setup.initial.y0]
+    ).astype(float)
     e_out, qt_out = np.zeros((steps + 1, mt)), np.zeros((steps + 1, n))
     work = np.zeros((6, z0.size))
     last = _integrate(K, P, S, z0, h, XD, XD1, XD2, e_out, qt_out, work, np.zeros(n),

@@ -28,3 +28,20 @@ class Trajectory(Protocol):
     def describe(self) -> dict[str, Any]:
         """Parameters for the settings table."""
         ...
+
+
+class TrajectoryBase:
+    """The optional features a trajectory may have, declared with their defaults.
+
+    A trajectory class is constructed as ``cls(options, context)``: ``context`` (a
+    :class:`~robotfb.context.BuildContext`) gives ``x0``, the initial task position, to
+    trajectories defined relative to it.
+    """
+
+    name: str = "trajectory"
+    n: int = 0
+    #: the pydantic model of the trajectory's options, and the validated options
+    Options: Any = None
+    options: Any = None
+    #: the initial task position the trajectory is relative to, or None
+    x0: Array | None = None

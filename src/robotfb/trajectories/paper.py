@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from robotfb.trajectories.base import Array
+from robotfb.trajectories.base import Array, TrajectoryBase
 
 
 class SinusoidOptions(BaseModel):
@@ -42,13 +42,15 @@ class SinusoidOptions(BaseModel):
         return self
 
 
-class PaperTrajectory:
+class PaperTrajectory(TrajectoryBase):
     """x_d(t) = [0.5 cos(0.1 t), 0.6 + 0.2 sin(0.2 t)] m, the integral of the paper's (64)."""
 
     description = "paper Section V: xd = [0.5 cos(0.1 t), 0.6 + 0.2 sin(0.2 t)] m, xd' = (64)"
     Options = SinusoidOptions
 
-    def __init__(self, options: SinusoidOptions | None = None, **kwargs: Any) -> None:
+    def __init__(
+        self, options: SinusoidOptions | None = None, context: Any = None, **kwargs: Any
+    ) -> None:
         opts = options if options is not None else SinusoidOptions(**kwargs)
         self.options = opts
         self.name = "paper"

@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from pydantic import BaseModel, ConfigDict, Field
 
-from robotfb.trajectories.base import Array
+from robotfb.trajectories.base import Array, TrajectoryBase
 from robotfb.validators import TwoAxes
 
 
@@ -49,7 +49,7 @@ class LissajousOptions(BaseModel):
     period: tuple[float, ...] = Field((10.0, 5.0, 20.0), description="per axis, s")
 
 
-class _Relative:
+class _Relative(TrajectoryBase):
     name = "relative"
 
     def __init__(self, x0: ArrayLike | None) -> None:
@@ -83,11 +83,11 @@ class CircleTrajectory(_Relative):
     Options = CircleOptions
 
     def __init__(
-        self, options: CircleOptions | None = None, *, x0: ArrayLike | None = None, **kw: Any
+        self, options: CircleOptions | None = None, context: Any = None, **kw: Any
     ) -> None:
         self.options = options if options is not None else CircleOptions(**kw)
         self.name = "circle"
-        super().__init__(x0)
+        super().__init__(None if context is None else context.x0)
         axes = "xy" if self.p == 2 else "xyz"
         plane = self.options.plane
         if not set(plane) <= set(axes):
@@ -121,11 +121,11 @@ class LissajousTrajectory(_Relative):
     Options = LissajousOptions
 
     def __init__(
-        self, options: LissajousOptions | None = None, *, x0: ArrayLike | None = None, **kw: Any
+        self, options: LissajousOptions | None = None, context: Any = None, **kw: Any
     ) -> None:
         self.options = options if options is not None else LissajousOptions(**kw)
         self.name = "lissajous"
-        super().__init__(x0)
+        super().__init__(None if context is None else context.x0)
         a, T = self.options.amplitude, self.options.period
         if len(a) < self.p or len(T) < self.p:
             raise ValueError(f"amplitude and period need {self.p} values (one per position axis)")

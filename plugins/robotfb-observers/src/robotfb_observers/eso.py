@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from robotfb.context import BuildContext
 from robotfb.kernels import ObserverKernels, kernel
 from robotfb.observers.base import KernelObserver, init_at_reading, predict_correct
 
@@ -74,9 +75,10 @@ class ExtendedStateObserver(KernelObserver):
     kernels = ObserverKernels(init_at_reading, step)
 
     def __init__(
-        self, n: int, dt: float, gains: Any, options: ESOOptions | None = None, **kw: Any
+        self, options: ESOOptions | None = None, context: BuildContext | None = None, **kw: Any
     ) -> None:
-        o = self._setup(n, dt, options, kw)
+        o = self._setup(context, options, kw)
+        n, dt = self.n, self.dt
         self.name = "eso"
         Phi, L, self.beta = discrete_gain(self.dt, o.omega0)
         G = o.b0 * np.array([dt * dt / 2, dt, 0.0])
