@@ -14,11 +14,13 @@ from robotfb.sim.build import build
 def test_observer_options_hold_the_initial_state():
     old = build(RunConfig.model_validate({"initial": {"observer_init": "at-rest"}}))
     new = build(RunConfig.model_validate({"observer": {"name": "model-free", "start": "at-rest"}}))
-    np.testing.assert_array_equal(old.qh0, new.qh0)
-    np.testing.assert_array_equal(old.y0, new.y0)
-    np.testing.assert_array_equal(new.y0, -new.gains.Kc * new.q0)  # qh'(0) = 0
-    assert new.observer_start == "at-rest ([observer] start)"
-    assert old.observer_start == "at-rest ([initial] observer_init)"
+    np.testing.assert_array_equal(old.initial.qh0, new.initial.qh0)
+    np.testing.assert_array_equal(old.initial.y0, new.initial.y0)
+    np.testing.assert_array_equal(
+        new.initial.y0, -new.blocks.gains.Kc * new.initial.q0
+    )  # qh'(0) = 0
+    assert new.initial.rule == "at-rest ([observer] start)"
+    assert old.initial.rule == "at-rest ([initial] observer_init)"
     a = simulate({"initial": {"qh0": 0.3, "y0": [0.1, 0.2]}, "simulation": {"duration": 0.5}})
     b = simulate({"observer": {"name": "model-free", "qh0": 0.3, "y0": [0.1, 0.2]},
                   "simulation": {"duration": 0.5}})  # fmt: skip

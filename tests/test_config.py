@@ -120,12 +120,12 @@ def test_paper_example_equals_defaults():
     ex = build(load_config(Path(__file__).parent.parent / "examples" / "paper.toml"))
     de = build(RunConfig())
     for k in ("alpha",):
-        assert getattr(ex.gains, k) == getattr(de.gains, k)
+        assert getattr(ex.blocks.gains, k) == getattr(de.blocks.gains, k)
     for k in ("Ko1", "Ko2", "Ko3", "Kc"):
-        assert getattr(ex.gains, k).tolist() == getattr(de.gains, k).tolist()
-    assert ex.q0.tolist() == de.q0.tolist()
-    assert ex.plant.describe() == de.plant.describe()
-    assert ex.trajectory.describe() == de.trajectory.describe()
+        assert getattr(ex.blocks.gains, k).tolist() == getattr(de.blocks.gains, k).tolist()
+    assert ex.initial.q0.tolist() == de.initial.q0.tolist()
+    assert ex.blocks.plant.describe() == de.blocks.plant.describe()
+    assert ex.blocks.trajectory.describe() == de.blocks.trajectory.describe()
 
 
 def test_consistent_ko2_accepted_and_vector_gains():

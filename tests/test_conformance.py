@@ -9,6 +9,7 @@ import pytest
 
 from robotfb import registry
 from robotfb.config import ObserverSection
+from robotfb.context import BuildContext
 from robotfb.control.gains import Gains
 from robotfb.kernels import has_kernels
 from robotfb.observers.conformance import check_observer, option_variants
@@ -29,8 +30,8 @@ def test_observer_conformance(name, opts):
     gains = Gains.create(n, alpha=1.0, Ko1=40.0, Ko3=5.0, Kc=10.0)
     from robotfb.robots.planar2 import Planar2
 
-    obs = build_observer(ObserverSection(name=name, **opts), n, dt, gains,
-                         sensor=Sensor(n, 4096), model=Planar2())  # fmt: skip
+    ctx = BuildContext(n, dt, gains, sensor=Sensor(n, 4096), model=Planar2())
+    obs = build_observer(ObserverSection(name=name, **opts), ctx)
     out = check_observer(obs)
     assert out["steps"] == 200
     assert out["kernels"] == has_kernels(obs)
@@ -50,7 +51,7 @@ def test_check_observer_catches_a_broken_observer():
             return state.copy(), inp.q, np.zeros(self.n)
 
     with pytest.raises(AssertionError, match="modified the state"):
-        check_observer(Mutating(2, 1e-3, None))
+        check_observer(Mutating(context=BuildContext(2, 1e-3)))
 
 
 @pytest.mark.parametrize("name", registry.robots.names())

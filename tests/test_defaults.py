@@ -93,7 +93,7 @@ def test_kc_is_ten_times_diag_m_and_config_keeps_user_values():
     )  # 3 significant digits
     assert "diag M(q0)" in s.defaults["Kc"]
     s2 = build(parse_config({"robot": {"name": "urdf", "path": IIWA}, "gains": {"Kc": 3.0}}))
-    assert s2.gains.Kc.tolist() == [3.0] * 7 and "Kc" not in s2.defaults
+    assert s2.blocks.gains.Kc.tolist() == [3.0] * 7 and "Kc" not in s2.defaults
     # planar2 keeps the paper's scalar
     assert build(parse_config({})).gains.Kc.tolist() == [10.0, 10.0]
 

@@ -13,6 +13,7 @@ import pytest
 
 from robotfb import registry, simulate
 from robotfb.config import RunConfig
+from robotfb.context import BuildContext
 from robotfb.errors import ConfigError
 from robotfb.sim import engine
 from robotfb.sim.build import build
@@ -137,7 +138,9 @@ def test_gate_is_has_kernels():
             return state, inp.q, np.zeros(self.n)
 
     s = build(RunConfig.model_validate({"simulation": {"engine": "fast", "duration": 0.1}}))
-    object.__setattr__(s.blocks, "observer", PythonOnly(2, 1e-3, s.blocks.gains))
+    object.__setattr__(
+        s.blocks, "observer", PythonOnly(context=BuildContext(2, 1e-3, s.blocks.gains))
+    )
     assert "has no compiled kernels" in engine.unsupported(s)
     with pytest.raises(ConfigError, match=r"\[simulation -> engine\] \"fast\" is not available"):
         run(s)

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from robotfb.context import BuildContext
 from robotfb.control.gains import Gains
 from robotfb.observers.base import observer_input
 from robotfb.observers.model_free import ModelFreeObserver
@@ -15,7 +16,7 @@ def ctx_with(w):
 
 
 def test_rhs_equals_equations_by_hand():
-    obs = ModelFreeObserver(2, 1e-3, GAINS)
+    obs = ModelFreeObserver(context=BuildContext(2, 1e-3, GAINS))
     qh, y = np.array([0.1, -0.2]), np.array([0.3, 0.05])
     q, w = np.array([0.4, 0.35]), np.array([0.02, -0.01])
     qh_dot, y_dot = obs.rhs(np.concatenate([qh, y]), q, ctx_with(w))
@@ -30,7 +31,7 @@ def test_rhs_equals_equations_by_hand():
 
 @pytest.mark.parametrize("mode", ["implicit", "euler", "zoh"])
 def test_step_output_is_eq24_at_the_sample(mode):
-    obs = ModelFreeObserver(2, 1e-3, GAINS, discretization=mode)
+    obs = ModelFreeObserver(context=BuildContext(2, 1e-3, GAINS), discretization=mode)
     state = np.array([0.1, -0.2, 0.3, 0.05])
     q = np.array([0.4, 0.35])
     _, qh, qh_dot = obs.step(state, observer_input(q, ctx_with([0.0, 0.0])))
@@ -43,10 +44,10 @@ def test_step_is_consistent_with_rhs(mode):
     """Away from qt = 0 (where Sgn is smooth), (next - state)/dt -> rhs as dt -> 0, at O(dt)."""
     state = np.array([0.1, -0.2, 0.3, 0.05])
     q, c = np.array([0.4, 0.35]), ctx_with([0.02, -0.01])
-    ref = np.concatenate(ModelFreeObserver(2, 1e-3, GAINS).rhs(state, q, c))
+    ref = np.concatenate(ModelFreeObserver(context=BuildContext(2, 1e-3, GAINS)).rhs(state, q, c))
     errs = []
     for dt in (1e-3, 1e-4):
-        nxt, _, _ = ModelFreeObserver(2, dt, GAINS, discretization=mode).step(
+        nxt, _, _ = ModelFreeObserver(context=BuildContext(2, dt, GAINS), discretization=mode).step(
             state, observer_input(q, c)
         )
         errs.append(np.abs((nxt - state) / dt - ref).max())
@@ -57,7 +58,7 @@ def test_step_is_consistent_with_rhs(mode):
 def test_implicit_sign_inside_boundary_predicts_zero_error():
     """|qt| small: the implicit Sgn value makes the predicted next error exactly zero."""
     dt = 1e-3
-    obs = ModelFreeObserver(2, dt, GAINS)
+    obs = ModelFreeObserver(context=BuildContext(2, dt, GAINS))
     q = np.array([0.4, 0.35])
     qh = q - np.array([1e-7, -2e-7])
     state = np.concatenate([qh, np.array([-3.0, -2.0])])
@@ -78,7 +79,7 @@ def test_constant_velocity_is_estimated_without_lag(mode, gains):
     With Ko3 = 5 only the implicit Sgn settles exactly; explicit Euler chatters (next test).
     """
     dt, v = 1e-3, np.array([0.3, -0.2])
-    obs = ModelFreeObserver(2, dt, gains, discretization=mode)
+    obs = ModelFreeObserver(context=BuildContext(2, dt, gains), discretization=mode)
     state = obs.init(np.zeros(2), np.zeros(2), np.zeros(2))
     c = ctx_with(v)
     for k in range(20000):
@@ -88,7 +89,7 @@ def test_constant_velocity_is_estimated_without_lag(mode, gains):
 
 def test_explicit_sign_chatters():
     dt, v = 1e-3, np.array([0.3, -0.2])
-    obs = ModelFreeObserver(2, dt, GAINS, discretization="euler")
+    obs = ModelFreeObserver(context=BuildContext(2, dt, GAINS), discretization="euler")
     state = obs.init(np.zeros(2), np.zeros(2), np.zeros(2))
     errs = []
     for k in range(20000):
@@ -102,7 +103,7 @@ def test_explicit_sign_chatters():
 def test_zoh_has_the_documented_lag():
     """Holding q over the sample lags it by dt/2: bias (Ko1 + Kc) q' dt / 2 (Ko3 ~ 0)."""
     dt, v = 1e-3, np.array([0.3, -0.2])
-    obs = ModelFreeObserver(2, dt, NO_SGN, discretization="zoh")
+    obs = ModelFreeObserver(context=BuildContext(2, dt, NO_SGN), discretization="zoh")
     state = obs.init(np.zeros(2), np.zeros(2), np.zeros(2))
     for k in range(20000):
         state, _, qh_dot = obs.step(state, observer_input(v * k * dt, ctx_with(v)))
@@ -113,7 +114,7 @@ def test_zoh_matrices_are_the_exact_exponential():
     from scipy.linalg import expm
 
     dt = 2e-3
-    obs = ModelFreeObserver(2, dt, GAINS, discretization="zoh")
+    obs = ModelFreeObserver(context=BuildContext(2, dt, GAINS), discretization="zoh")
     A = np.block([[-np.diag(GAINS.Ko1), np.eye(2)], [-np.diag(GAINS.Ko2 + 1), np.zeros((2, 2))]])
     np.testing.assert_allclose(obs.params.Ad, expm(A * dt), rtol=1e-12)
     np.testing.assert_allclose(

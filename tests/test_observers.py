@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from robotfb import registry
+from robotfb.context import BuildContext
 from robotfb.control.gains import Gains
 from robotfb.observers.base import observer_input
 from robotfb.observers.dirty_derivative import DirtyDerivativeObserver
@@ -43,9 +44,17 @@ def run_on(obs, signal, deriv, T=20.0, sensor=None, w_is_true=False, settle=10.0
 def test_model_free_on_sine():
     """(42) with r = 0 (w = q'): Ko3 = 5 >= |q''| + |q'''| / alpha, so qt, s -> 0; the sampled
     estimate is off by the first-order dt/2 max|q''| of the scheme (continuous time: exact)."""
-    err = run_on(ModelFreeObserver(1, DT, G1), math.sin, math.cos, w_is_true=True)
+    err = run_on(
+        ModelFreeObserver(context=BuildContext(1, DT, G1)), math.sin, math.cos, w_is_true=True
+    )
     assert np.abs(err).max() < DT / 2 * 1.05
-    err2 = run_on(ModelFreeObserver(1, DT / 2, G1), math.sin, math.cos, w_is_true=True, dt=DT / 2)
+    err2 = run_on(
+        ModelFreeObserver(context=BuildContext(1, DT / 2, G1)),
+        math.sin,
+        math.cos,
+        w_is_true=True,
+        dt=DT / 2,
+    )
     assert np.abs(err).max() / np.abs(err2).max() == pytest.approx(2.0, rel=0.05)
 
 
@@ -53,7 +62,7 @@ def test_high_gain_on_sine_error_is_eps_a1_over_a2_times_acceleration():
     """Quasi-steady error of Khalil's observer: q' - vh = (a1 eps / a2) q'' + O(eps^2)."""
     errs = {}
     for eps in (0.02, 0.01):
-        err = run_on(HighGainObserver(1, DT, G1, eps=eps), math.sin, math.cos)
+        err = run_on(HighGainObserver(context=BuildContext(1, DT, G1), eps=eps), math.sin, math.cos)
         errs[eps] = np.abs(err).max()
         assert errs[eps] == pytest.approx(2 * eps, rel=0.1)  # a1 = 2, a2 = 1, max |q''| = 1
     assert errs[0.02] / errs[0.01] == pytest.approx(2.0, rel=0.1)
@@ -61,13 +70,13 @@ def test_high_gain_on_sine_error_is_eps_a1_over_a2_times_acceleration():
 
 def test_high_gain_rejects_too_small_eps():
     with pytest.raises(ValueError, match="too small"):
-        HighGainObserver(1, DT, G1, eps=0.001)
+        HighGainObserver(context=BuildContext(1, DT, G1), eps=0.001)
 
 
 @pytest.mark.parametrize("b", [30.0, 100.0])
 def test_dirty_derivative_matches_its_exact_frequency_response(b):
     """Steady state on sin t equals Re(H(e^{j w dt}) e^{j w t}), H the discrete filter."""
-    obs = DirtyDerivativeObserver(1, DT, G1, bandwidth=b)
+    obs = DirtyDerivativeObserver(context=BuildContext(1, DT, G1), bandwidth=b)
     a = math.exp(-b * DT)
     z = np.exp(1j * DT)
     H = (1 - a) * (1 - 1 / z) / (DT * (1 - a / z))
@@ -86,16 +95,24 @@ def test_dirty_derivative_matches_its_exact_frequency_response(b):
 def test_levant_noise_free_and_quantized():
     """Levant's accuracy: O(L dt) without noise, O(sqrt(L eps)) with |noise| <= eps."""
     L = 2.0  # >= max |q''| = 1
-    err = run_on(LevantObserver(1, DT, G1, L=L), math.sin, math.cos)
+    err = run_on(LevantObserver(context=BuildContext(1, DT, G1), L=L), math.sin, math.cos)
     assert np.abs(err).max() < L * DT
     s = Sensor(1, counts_per_rev=4096)
     eps = s.delta / 2
-    errq = run_on(LevantObserver(1, DT, G1, L=L), math.sin, math.cos, sensor=s)
+    errq = run_on(
+        LevantObserver(context=BuildContext(1, DT, G1), L=L), math.sin, math.cos, sensor=s
+    )
     assert np.abs(errq).max() < 3 * math.sqrt(L * eps)
 
 
 def test_levant_exact_on_ramp():
-    err = run_on(LevantObserver(1, DT, G1), lambda t: 0.3 * t, lambda t: 0.3, T=5, settle=2)
+    err = run_on(
+        LevantObserver(context=BuildContext(1, DT, G1)),
+        lambda t: 0.3 * t,
+        lambda t: 0.3,
+        T=5,
+        settle=2,
+    )
     assert np.abs(err).max() < 1e-9
 
 
@@ -108,7 +125,9 @@ def test_levant_exact_on_ramp():
 )
 def test_kalman_exact_on_its_model_polynomial(model, signal, deriv):
     """A noise-free polynomial of the model's order is tracked with zero steady-state error."""
-    err = run_on(KalmanObserver(1, DT, G1, model=model), signal, deriv, T=6, settle=4)
+    err = run_on(
+        KalmanObserver(context=BuildContext(1, DT, G1, model=model)), signal, deriv, T=6, settle=4
+    )
     assert np.abs(err).max() < 1e-8
 
 
@@ -144,13 +163,15 @@ def test_kalman_ca_gain_against_riccati_iteration():
 
 def test_kalman_measurement_noise_from_encoder():
     s = Sensor(1, counts_per_rev=4096, noise_std=2e-4)
-    k = KalmanObserver(1, DT, G1, sensor=s)
+    k = KalmanObserver(context=BuildContext(1, DT, G1, sensor=s))
     assert k.meas_std == pytest.approx(math.sqrt((2 * math.pi / 4096) ** 2 / 12 + 4e-8))
-    assert KalmanObserver(1, DT, G1).meas_std == 1e-5  # ideal sensing: the documented floor
+    assert (
+        KalmanObserver(context=BuildContext(1, DT, G1)).meas_std == 1e-5
+    )  # ideal sensing: the documented floor
 
 
 def test_exact_returns_true_velocity():
-    obs = registry.observers.load("exact")(1, DT, G1)
+    obs = registry.observers.load("exact")(None, BuildContext(1, DT, G1))
     st = obs.init(Z1, Z1, Z1)
     _, qh, v = obs.step(st, observer_input(np.array([0.3]), **ctx(true_dq=np.array([1.25]))))
     assert qh[0] == 0.3 and v[0] == 1.25

@@ -127,7 +127,7 @@ def test_model_mismatch_is_configuration():
     assert not np.allclose(wrong.e, matched.e)
     # planar2 too: a model section with other parameters
     s2 = build(load_config(overrides={"model": {"p4": 25.0}}))
-    assert s2.model.gravity(q)[0] != s2.plant.gravity(q)[0]
+    assert s2.blocks.model.gravity(q)[0] != s2.blocks.plant.gravity(q)[0]
 
 
 def test_payload_adds_mass_at_the_frame():

@@ -102,5 +102,8 @@ def kernel(fn: Callable[..., Any] | None = None, **options: Any) -> Any:
 
 
 def has_kernels(obj: Any) -> bool:
-    """True when a robot or observer ships compiled kernels (``kernels`` attribute set)."""
-    return getattr(obj, "kernels", None) is not None
+    """True when a robot or observer ships compiled kernels: its ``kernels`` (declared None by
+    :class:`~robotfb.robots.base.RobotBase` and :class:`~robotfb.observers.base.ObserverBase`)
+    is set. The compiled engine's gate, :func:`robotfb.sim.engine.unsupported`, asks this of
+    every block."""
+    return obj.kernels is not None

@@ -9,6 +9,7 @@ import pytest
 from robotfb_observers.eso import ExtendedStateObserver, discrete_gain
 
 from robotfb import registry, simulate
+from robotfb.context import BuildContext
 from robotfb.observers.base import observer_input
 from robotfb.observers.conformance import check_observer
 
@@ -26,7 +27,7 @@ def test_gain_is_the_published_closed_form_and_places_the_triple_pole(dt, omega0
 
 def test_exact_for_constant_acceleration():
     dt, a = 1e-3, np.array([2.0, -0.5])
-    obs = ExtendedStateObserver(2, dt, None, omega0=100.0)
+    obs = ExtendedStateObserver(context=BuildContext(2, dt, None), omega0=100.0)
     st = obs.init(np.zeros(2), np.zeros(2), np.zeros(2))
     for k in range(3000):
         t = k * dt
@@ -37,7 +38,7 @@ def test_exact_for_constant_acceleration():
 
 
 def test_input_gain_uses_the_previous_torque():
-    obs = ExtendedStateObserver(1, 1e-3, None, b0=2.0)
+    obs = ExtendedStateObserver(context=BuildContext(1, 1e-3, None), b0=2.0)
     st = obs.init(np.zeros(1), np.zeros(1), np.zeros(1))
     nxt, _, _ = obs.step(st, observer_input(np.zeros(1), tau_prev=np.array([3.0])))
     # predicted velocity dt b0 tau, corrected by L2 (0 - dt^2/2 b0 tau)
@@ -48,7 +49,7 @@ def test_input_gain_uses_the_previous_torque():
 
 def test_registered_and_conformant():
     assert registry.observers.load("eso") is ExtendedStateObserver
-    out = check_observer(ExtendedStateObserver(3, 1e-3, None))
+    out = check_observer(ExtendedStateObserver(context=BuildContext(3, 1e-3, None)))
     assert out["kernels"]
 
 

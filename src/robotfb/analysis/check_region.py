@@ -31,7 +31,7 @@ def sinusoid_of(traj: Any) -> tuple[tuple[float, ...], ...] | None:
     from robotfb.trajectories.paper import PaperTrajectory
     from robotfb.trajectories.relative import CircleTrajectory, LissajousTrajectory
 
-    if getattr(traj, "n", None) != 2:
+    if traj.n != 2:
         return None
     if isinstance(traj, PaperTrajectory):
         o = traj.options
@@ -263,7 +263,7 @@ def sampled_check(
     _finite_gains(setup)
     g, n, model = setup.blocks.gains, setup.n, setup.blocks.model
     horizon = float(setup.config.simulation.duration)
-    opts = getattr(setup.blocks.trajectory, "options", None)
+    opts = setup.blocks.trajectory.options
     if opts is not None and hasattr(opts, "omega"):
         horizon = C.common_period(opts.omega) or horizon
     elif opts is not None and isinstance(getattr(opts, "period", None), float):

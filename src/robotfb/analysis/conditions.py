@@ -256,9 +256,10 @@ def not_applicable(setup: Setup) -> str | None:
     """Why Theorem 1 does not apply to the run (or None)."""
     cfg = setup.config
     if cfg.model is not None and setup.blocks.model is not setup.blocks.plant:
-        same = type(setup.blocks.model) is type(setup.blocks.plant) and getattr(
-            setup.blocks.model, "options", None
-        ) == getattr(setup.blocks.plant, "options", None)
+        same = (
+            type(setup.blocks.model) is type(setup.blocks.plant)
+            and setup.blocks.model.options == setup.blocks.plant.options
+        )
         if not same:
             return (
                 "the controller's [model] differs from the plant: Theorem 1 assumes the "

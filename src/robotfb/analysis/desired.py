@@ -44,7 +44,7 @@ def joint_derivatives(
 ) -> tuple[Array, Array, Array]:
     """``(qd', qd'', qd''')`` at joint position ``q`` for task derivatives ``xd', xd'', xd'''``."""
     _, J = robot.kinematics(q)
-    solve = getattr(robot, "task_solve", np.linalg.solve)
+    solve = robot.task_solve
     v = solve(J, xd1)
     Jd = robot.jacobian_dot(q, v)
     a = solve(J, xd2 - Jd @ v)
@@ -68,9 +68,7 @@ def desired_motion(
     m, n = ts.size, robot.n
     out = {k: np.empty((m, n)) for k in ("qd", "qd1", "qd2", "qd3")}
     guess = np.asarray(q_start, float)
-    ik = getattr(robot, "inverse_kinematics", None)
-    if ik is None:
-        raise ValueError(f"robot {robot.name!r} has no inverse kinematics")
+    ik = robot.inverse_kinematics
     for i in range(m):
         try:
             q = ik(xd[:, i], guess)

@@ -44,7 +44,7 @@ def resolved_toml(setup: object, header: str = "") -> str:
         ("observer", setup.blocks.observer),  # type: ignore[attr-defined]
         ("trajectory", setup.blocks.trajectory),  # type: ignore[attr-defined]
     ):
-        opts = getattr(block, "options", None)
+        opts = block.options
         if isinstance(opts, BaseModel):
             given = data.get(key, {})
             full = config_data_of(opts)

@@ -89,10 +89,9 @@ def quantization_hint(setup: object, res: object) -> str | None:
     to a singular configuration (checked: the rounded reading's cond(J) exceeds the rule)."""
     import numpy as np
 
-    sensor = getattr(setup, "sensor", None)
-    cause = getattr(res, "stop_cause", None) or ""
-    delta = getattr(sensor, "delta", None)
-    stop_time = getattr(res, "stop_time", None)
+    cause = res.stop_cause or ""  # type: ignore[attr-defined]
+    delta = setup.blocks.sensor.delta  # type: ignore[attr-defined]
+    stop_time = res.stop_time  # type: ignore[attr-defined]
     dt = setup.config.simulation.dt  # type: ignore[attr-defined]
     if not delta or "singular" not in cause or stop_time is None or stop_time > dt:
         return None  # only a stop at the first samples comes from the reading of q(0)
@@ -106,7 +105,7 @@ def quantization_hint(setup: object, res: object) -> str | None:
     max_cond = setup.config.stop.max_condition  # type: ignore[attr-defined]
     if sv[-1] > sv[0] / max_cond:
         return None
-    counts = setup.config.sensing.counts_per_rev  # type: ignore[attr-defined]
+    counts = setup.blocks.sensor.counts_per_rev  # type: ignore[attr-defined]
     return (
         f"hint: the encoder resolution is the cause: {counts} counts/rev (quantum {delta:.4g} "
         f"rad) read q(0) = {np.round(q0, 6).tolist()} as {np.round(q_read, 6).tolist()}, where J "

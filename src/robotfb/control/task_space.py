@@ -136,8 +136,8 @@ class TaskSpaceController:
         self.m = m
         # e = xd - x and J^{-1} b, unless the robot defines an orientation error or a
         # pseudo-inverse (URDF pose tasks, redundant arms)
-        self.task_error = getattr(model, "task_error", _difference)
-        self.task_solve = getattr(model, "task_solve", np.linalg.solve)
+        self.task_error = model.task_error
+        self.task_solve = model.task_solve
         self._blocks: tuple | None = None
 
     def blocks(self) -> tuple:
@@ -187,7 +187,3 @@ class TaskSpaceController:
         kern(fam, P, W, self.gains.alpha, f(self.gains.Kc), ctx.xd1, ctx.xd2, f(q), f(qh),
              f(qh_dot), C, tau)  # fmt: skip
         return tau
-
-
-def _difference(xd: Array, x: Array) -> Array:
-    return xd - x

@@ -274,7 +274,7 @@ def region(
     keys = parse_initial(initial)
     base = Base.of(data, source)
     setup = build(parse_config(base.data, source), source)
-    if any(k == "dqh0" for k, _ in keys) and setup.config.observer.name != "model-free":
+    if any(k == "dqh0" for k, _ in keys) and setup.blocks.observer.name != "model-free":
         raise RobotfbError(
             "--vary-initial dqh0 needs the model-free observer (its y(0) sets qh'(0) by (24))"
         )

@@ -18,7 +18,7 @@ def option_variants(cls: Any) -> list[dict[str, Any]]:
     """The default options of an observer class, then one variant per other value of each
     ``Literal`` field and per flipped ``bool`` field of its ``Options`` model."""
     out: list[dict[str, Any]] = [{}]
-    opts = getattr(cls, "Options", None)
+    opts = cls.Options
     if opts is None:
         return out
     for field, info in opts.model_fields.items():

@@ -23,8 +23,7 @@ class PyWork:
 
 def python_family(robot: Any) -> tuple[Family, Any, PyWork]:
     """``(family, P, W)`` for ``robot``: P is the robot itself."""
-    err = getattr(robot, "task_error", lambda xd, x: xd - x)
-    solve_ = getattr(robot, "task_solve", np.linalg.solve)
+    err, solve_ = robot.task_error, robot.task_solve
 
     def prepare(P: Any, W: PyWork, q: Array) -> None:
         W.q = np.array(q, dtype=float)

@@ -20,8 +20,9 @@ def _fd(fun, q: Array, d: Array, h: float = 1e-6) -> Array:
 def _fd_task(robot: Robot, q: Array, d: Array, h: float = 1e-6) -> Array:
     """Task velocity along d by central differences of the task error (orientation tasks: the
     log map of the relative rotation, i.e. the angular velocity)."""
-    err = getattr(robot, "task_error", lambda a, b: a - b)
-    return err(robot.kinematics(q + h * d)[0], robot.kinematics(q - h * d)[0]) / (2 * h)
+    return robot.task_error(robot.kinematics(q + h * d)[0], robot.kinematics(q - h * d)[0]) / (
+        2 * h
+    )
 
 
 def check_robot(robot: Robot, q: Array, v: Array) -> dict[str, float]:

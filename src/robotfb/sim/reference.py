@@ -87,7 +87,7 @@ def simulate_continuous(setup: Setup, h: float, duration: float) -> tuple[Array,
     from robotfb.sim.engine import _family
 
     obs, n = setup.blocks.observer, setup.n
-    rhs = getattr(type(obs), "rhs_kernel", None)
+    rhs = type(obs).rhs_kernel
     if rhs is None:
         raise TypeError(f"observer {obs.name!r} has no continuous-time rhs")
     steps = math.floor(duration / h + 1e-9)
