@@ -120,3 +120,17 @@ def test_cli_roa_stock_arm_and_errors():
 def test_dqh0_needs_the_model_free_observer():
     with pytest.raises(Exception, match="model-free observer"):
         roa.region({"observer": {"name": "kalman"}}, ["dqh0"], samples=2)
+
+
+def test_each_sample_is_built_once_and_run_from_that_build(monkeypatch):
+    import robotfb.sim.batch as batch
+    import robotfb.sim.build as sim_build
+
+    calls = []
+    real = sim_build.build
+    monkeypatch.setattr(sim_build, "build", lambda *a, **k: calls.append(1) or real(*a, **k))
+    monkeypatch.setattr(batch, "build", lambda *a, **k: pytest.fail("built again to run"))
+    base = {"simulation": {"duration": 0.5}}
+    reg = roa.region(base, ["qh0=0.01"], samples=5, theorem_samples=0, dt_boundary=False)
+    assert len(calls) == 1 + 5  # the base, then each sample once
+    assert len(reg.status) == 5 and np.all(np.isfinite(reg.z0))

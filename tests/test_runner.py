@@ -108,3 +108,58 @@ def test_a_failing_task_is_one_error_and_earlier_rows_stay(tmp_path):
     with pytest.raises(RobotfbError, match="worker lost"):
         runner.execute(iter(items), Flaky(1), got.extend, fixed_size=2)
     assert [r["run"] for r in got] == [0, 1]
+
+
+class _Elsewhere(runner._Inline):
+    """A remote backend whose worker cannot open a file this process can: it refuses run 1 of
+    every task with the worker's message (as a worker in another directory does)."""
+
+    remote = True
+
+    def submit(self, items, transient):
+        from concurrent.futures import Future
+
+        rows, seconds = runner.run_rows(items, transient, 1)
+        for row, (rid, _) in zip(rows, items, strict=True):
+            if rid == 1:
+                row.update(runner.refused_row(rid, "[robot -> path] no such URDF file: a.urdf", []))
+        fut = Future()
+        fut.set_result((rows, seconds))
+        return fut
+
+
+def test_a_run_refused_on_a_worker_but_not_here_fails_the_sweep():
+    from robotfb.errors import RobotfbError
+
+    got = []
+    items = [(i, {"simulation": {"duration": 0.2}}) for i in range(4)]
+    with pytest.raises(RobotfbError, match=r"run 1 was refused on its worker but not here: "
+                       r"\[robot -> path\] no such URDF file"):  # fmt: skip
+        runner.execute(iter(items), _Elsewhere(1), got.extend, fixed_size=1)
+    assert [r["run"] for r in got] == [0]  # the rows before it are kept, no refused row
+
+
+def test_a_refusal_this_process_would_make_stays_a_row():
+    got = []
+    bad = {"initial": {"q0": [0.4, 0.0]}}  # singular: refused anywhere
+    items = [(0, {"simulation": {"duration": 0.2}}), (2, bad)]
+    assert runner.execute(iter(items), _Elsewhere(1), got.extend, fixed_size=1)
+    rows = {r["run"]: r for r in got}
+    assert rows[0]["status"] == "completed"
+    assert rows[2]["status"] == "refused" and "singular" in rows[2]["message"]
+    assert runner.client_refusal(bad) is not None
+    assert runner.client_refusal({}) is None
+
+
+def test_cli_sweep_exits_2_with_one_line_on_a_worker_only_refusal(tmp_path, monkeypatch):
+    monkeypatch.setattr(runner, "backend", lambda cluster, jobs: _Elsewhere(1))
+    out = tmp_path / "w.csv"
+    r = CliRunner().invoke(
+        app,
+        ["sweep", "--vary", "gains.Kc=5,10", "--duration", "0.2", "--cluster", "tcp://x:1",
+         "--out", str(out)],
+    )  # fmt: skip
+    assert r.exit_code == 2, r.output
+    lines = [x for x in r.output.splitlines() if x.strip()]
+    assert len(lines) == 1 and "refused on its worker but not here" in lines[0], r.output
+    assert "Traceback" not in r.output

@@ -2,6 +2,7 @@
 constraint, the [gains] table."""
 
 import json
+import math
 import tomllib
 
 import pytest
@@ -109,17 +110,29 @@ def test_check_gains_constraint_follows_the_verdict(tmp_path):
     assert all(t in res.feasible() for t in res.best())
 
 
-def test_verdicts_read_generically():
-    assert theorem._verdict(True) == (True, "holds")
-    assert theorem._verdict("fails")[0] is False
-    assert theorem._verdict("unknown")[0] is None  # cannot say: never a pass
-    assert theorem._verdict("inconclusive")[0] is None
-    assert theorem._verdict("pass")[0] is True and theorem._verdict("fail")[0] is False
-    assert theorem._verdict("not applicable")[0] is None
-    assert theorem._radius({"bounds": {"radius": 8.5}}) == (8.5, 8.5)
-    assert theorem._radius({"bounds": {"R": {"bracket": [4.0, 4.5], "how": ""}}}) == (4.0, 4.5)
-    assert theorem._radius({"bounds": {"R": {"bracket": [4.0, None]}}}) == (4.0, None)
-    assert theorem._radius({}) == (None, None)
+@pytest.mark.parametrize(
+    ("verdict", "R", "want"),
+    [
+        ("pass", (4.0, 4.5), (True, 4.0, 4.5, "holds")),
+        ("fail", (4.0, math.inf), (False, 4.0, None, "fails")),
+        ("inconclusive", (2.0, 3.0), (None, 2.0, 3.0, "inconclusive")),  # never a pass
+        ("not applicable", None, (None, None, None, "not applicable")),
+    ],
+)
+def test_the_verdict_and_radius_are_the_checks(monkeypatch, verdict, R, want):
+    from robotfb.analysis import conditions
+
+    bounds = {} if R is None else {"R": conditions.Bracket(*R, "test")}
+    got = {}
+
+    def fake(setup, **kw):
+        got.update(kw)
+        return conditions.GainCheck(verdict, [], "test", {}, bounds)
+
+    monkeypatch.setattr(conditions, "check_gains", fake)
+    th = theorem.theorem(None, samples=7, effort=0.5)
+    assert (th.verdict, th.radius, th.radius_hi, th.label) == want
+    assert got == {"samples": 7, "seed": 0, "sensitivity": False, "effort": 0.5}
 
 
 def test_bad_flags(tmp_path):

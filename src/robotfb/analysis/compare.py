@@ -15,10 +15,10 @@ from typing import Any
 import numpy as np
 
 from robotfb.config import RunConfig
-from robotfb.errors import ConfigError
+from robotfb.errors import ConfigError, RobotfbError
+from robotfb.sim.batch import run_many
 from robotfb.sim.build import build
 from robotfb.sim.result import SimResult
-from robotfb.sim.simulate import run
 
 BASELINE = "model-free"
 KEYS = (
@@ -94,18 +94,20 @@ def compare(
     base_seed = cfg.sensing.seed
     for name in order:
         ocfg = observer_config(cfg, name)
-        row: ObserverRow | None = None
-        for i in range(seeds):
-            data = ocfg.model_dump(exclude_unset=True)
-            data.setdefault("sensing", {})["seed"] = base_seed + i
-            try:
-                setup = build(RunConfig.model_validate(data), source)
-            except ConfigError as exc:  # e.g. an observer that refuses this sample period
-                row = ObserverRow(name, {}, error=str(exc))
-                break
-            if row is None:
-                row = ObserverRow(name, setup.blocks.observer.describe())
-            res = run(setup)
+        setups = []
+        try:
+            for i in range(seeds):
+                data = ocfg.model_dump(exclude_unset=True)
+                data.setdefault("sensing", {})["seed"] = base_seed + i
+                setups.append(build(RunConfig.model_validate(data), source))
+        except ConfigError as exc:  # e.g. an observer that refuses this sample period
+            rows.append(ObserverRow(name, {}, error=str(exc)))
+            continue
+        row = ObserverRow(name, setups[0].blocks.observer.describe())
+        results = (r for k in range(0, seeds, 16) for r in run_many(setups[k : k + 16]))
+        for i, res in enumerate(results):  # 16 runs at a time: their series are let go
+            if isinstance(res, RobotfbError):
+                raise res
             m = res.metrics()
             m["seed"] = base_seed + i
             row.runs.append(m)
@@ -116,7 +118,6 @@ def compare(
             )
             if progress is not None:
                 progress(name, i)
-        assert row is not None
         rows.append(row)
     return rows
 

@@ -37,8 +37,11 @@ from typing import Any
 
 import numpy as np
 
+from robotfb.analysis.suggest import initial_z
 from robotfb.errors import RobotfbError
 from robotfb.explore.spec import Base
+
+__all__ = ["Region", "classify", "dt_limit", "initial_z", "region", "start_config"]
 
 WIDTHS = {"q0": 0.3, "qh0": 1.0, "dqh0": 5.0}
 UNITS = {"q0": "rad", "qh0": "rad", "dqh0": "rad/s"}
@@ -177,44 +180,22 @@ def _plane(
     return np.ascontiguousarray(xy[:, :2]), (name.format(1), name.format(2))
 
 
-def initial_z(setup: Any) -> tuple[np.ndarray, np.ndarray]:
-    """``z(0)`` of (35) and ``qt'(0)``, from the analysis package's one implementation (in
-    ``robotfb.analysis.suggest`` since the certified check-gains, ``conditions`` before)."""
-    try:
-        from robotfb.analysis.suggest import initial_z as iz
-    except ImportError:
-        from robotfb.analysis.conditions import initial_z as iz
-    return iz(setup)
-
-
 def _z0(setup: Any) -> float:
     return float(np.linalg.norm(initial_z(setup)[0]))
 
 
-def _run(configs: list[dict[str, Any]], tol: float, tail: float) -> list[tuple[str, str]]:
-    """Classify runs (in chunks through the batch path): (status, message) each."""
-    from robotfb.config import parse_config
-    from robotfb.errors import ConfigError
-    from robotfb.sim.batch import simulate_batch
-    from robotfb.sim.build import build
+def _run(runs: Sequence[Any], tol: float, tail: float) -> list[tuple[str, str]]:
+    """Classify runs (configuration dicts or built setups, through
+    :func:`robotfb.sim.batch.run_many`): (status, message) each."""
+    from robotfb.sim.batch import run_many
 
     out: list[tuple[str, str]] = []
-    for start in range(0, len(configs), 32):
-        chunk = configs[start : start + 32]
-        part: list[tuple[str, str] | None] = [None] * len(chunk)
-        good, cfgs = [], []
-        for i, c in enumerate(chunk):
-            try:
-                cfg = parse_config(c)
-                build(cfg)
-            except ConfigError as exc:
-                part[i] = ("refused", str(exc))
-                continue
-            good.append(i)
-            cfgs.append(cfg)
-        for i, r in zip(good, simulate_batch(cfgs) if cfgs else [], strict=True):
-            part[i] = (classify(r, tol, tail), r.stop_cause or "")
-        out.extend(p for p in part if p is not None)
+    for start in range(0, len(runs), 32):
+        for r in run_many(runs[start : start + 32]):
+            if isinstance(r, RobotfbError):
+                out.append(("refused", str(r)))
+            else:
+                out.append((classify(r, tol, tail), r.stop_cause or ""))
     return out
 
 
@@ -273,7 +254,7 @@ def region(
         raise RobotfbError(f"--tail must be in (0, 1] (got {tail})")
     keys = parse_initial(initial)
     base = Base.of(data, source)
-    setup = build(parse_config(base.data, source), source)
+    setup = base.setup
     if any(k == "dqh0" for k, _ in keys) and setup.blocks.observer.name != "model-free":
         raise RobotfbError(
             "--vary-initial dqh0 needs the model-free observer (its y(0) sets qh'(0) by (24))"
@@ -282,18 +263,22 @@ def region(
     rng = np.random.default_rng(seed)
     widths = np.concatenate([np.full(n, w) for _, w in keys])
     offsets = rng.uniform(-1.0, 1.0, (samples, widths.size)) * widths
-    configs, z0 = [], []
-    for row in offsets:
-        off = {k: row[j * n : (j + 1) * n] for j, (k, _) in enumerate(keys)}
-        cfg = start_config(base, off)
-        configs.append(cfg)
-        try:
-            z0.append(_z0(build(parse_config(cfg))))
-        except ConfigError:
-            z0.append(math.nan)
+    z0: list[float] = []
     status, messages = [], []
     for start in range(0, samples, 64):
-        part = _run(configs[start : start + 64], tol, tail)
+        runs: list[Any] = []  # each sample built once: its z(0), then its run
+        for row in offsets[start : start + 64]:
+            off = {k: row[j * n : (j + 1) * n] for j, (k, _) in enumerate(keys)}
+            cfg = start_config(base, off)
+            try:
+                built = build(parse_config(cfg))
+            except ConfigError:
+                z0.append(math.nan)
+                runs.append(cfg)  # refused again by run_many, with its message
+                continue
+            z0.append(_z0(built))
+            runs.append(built)
+        part = _run(runs, tol, tail)
         status += [s for s, _ in part]
         messages += [m for _, m in part]
         if progress is not None:

@@ -4,10 +4,15 @@ Dask distributed cluster, with one task function (:func:`run_rows`) everywhere.
 A task is a list of ``(run id, configuration dict)``; its result is one flat row per run: the
 status (``completed``, ``stopped`` with the time and cause, ``refused`` with the message of the
 configuration error) and every metric of :func:`robotfb.analysis.metrics.compute_metrics`.
-The runs of a task go through :func:`robotfb.sim.batch.simulate_batch` in chunks of at most
+The runs of a task go through :func:`robotfb.sim.batch.run_many` in chunks of at most
 :data:`CHUNK` runs (their time series are dropped once the metrics are taken). Because every
 backend runs the same function on the same configurations, a run's metrics do not depend on
 where it ran (tested bit for bit, the wall time aside).
+
+A run refused on a cluster's worker is checked again here: when this process would not refuse
+it (a file or a plugin the worker lacks, another working directory), the sweep stops with one
+error naming the run and the worker's message (:class:`~robotfb.errors.RobotfbError`, exit 2
+from the CLI) instead of writing a ``refused`` row that depends on where the run went.
 """
 
 from __future__ import annotations
@@ -24,7 +29,7 @@ import numpy as np
 from robotfb.errors import RobotfbError
 
 CHUNK = 32
-"""Runs per :func:`simulate_batch` call inside a task (bounds the memory of time series)."""
+"""Runs per :func:`run_many` call inside a task (bounds the memory of time series)."""
 
 Item = tuple[int, dict[str, Any]]
 Row = dict[str, Any]
@@ -68,7 +73,7 @@ def refused_row(run_id: int, message: str, names: Sequence[str]) -> Row:
 def run_rows(
     items: Sequence[Item], transient: float = 10.0, threads: int | None = None
 ) -> tuple[list[Row], float]:
-    """Run a task: every configuration, in :data:`CHUNK`-sized :func:`simulate_batch` calls.
+    """Run a task: every configuration, in :data:`CHUNK`-sized :func:`run_many` calls.
 
     Parameters
     ----------
@@ -77,7 +82,7 @@ def run_rows(
     transient : float
         End of the transient for ``rms_abs_e_transient`` / ``rms_abs_e_rest``, s.
     threads : int, optional
-        Threads of :func:`simulate_batch` (default: every core).
+        Threads of :func:`run_many` (default: every core).
 
     Returns
     -------
@@ -88,7 +93,7 @@ def run_rows(
     """
     from robotfb.config import parse_config
     from robotfb.errors import ConfigError
-    from robotfb.sim.batch import simulate_batch
+    from robotfb.sim.batch import run_many
 
     t0 = time.perf_counter()
     names = metric_names()
@@ -103,21 +108,46 @@ def run_rows(
         ok.append((rid, cfg))
     for start in range(0, len(ok), CHUNK):
         chunk = ok[start : start + CHUNK]
-        try:
-            results = simulate_batch([c for _, c in chunk], workers=threads)
-        except RobotfbError:  # a build refused one of them (before any run): isolate it
-            results = []
-            for _, c in chunk:
-                try:
-                    results.append(simulate_batch([c], workers=1)[0])
-                except RobotfbError as exc:
-                    results.append(exc)
+        results = run_many([c for _, c in chunk], workers=threads)
         for (rid, _), res in zip(chunk, results, strict=True):
             if isinstance(res, Exception):
                 rows[rid] = refused_row(rid, str(res), names)
             else:
                 rows[rid] = _row(rid, res, transient, names)
     return [rows[rid] for rid, _ in items], time.perf_counter() - t0
+
+
+def client_refusal(data: dict[str, Any]) -> str | None:
+    """Why this process refuses a run's configuration (as a worker would: parse, build, size
+    check), or None when it would run it."""
+    from robotfb.config import parse_config
+    from robotfb.sim import engine
+    from robotfb.sim.build import build
+
+    try:
+        setup = build(parse_config(data))
+        engine.check_size(setup, engine.compiled(setup))
+    except RobotfbError as exc:
+        return str(exc)
+    return None
+
+
+def check_refusals(rows: Sequence[Row], items: Sequence[Item]) -> None:
+    """Raise when a worker refused a run that this process would run (module docstring).
+
+    Raises
+    ------
+    RobotfbError
+        Naming the first such run and the worker's message.
+    """
+    data = dict(items)
+    for row in rows:
+        if row["status"] == "refused" and client_refusal(data[row["run"]]) is None:
+            raise RobotfbError(
+                f"run {row['run']} was refused on its worker but not here: {row['message']} "
+                "(the worker's files, plugins or working directory differ from this process's;"
+                " the rows written so far are kept, --resume continues)"
+            )
 
 
 # ----------------------------------------------------------------------------------------------
@@ -133,6 +163,8 @@ class _Backend:
 
     parallel = 1
     cancel_running = False
+    #: the tasks run in another environment: its refusals are checked here (check_refusals)
+    remote = False
 
     def submit(self, items: list[Item], transient: float) -> Any:
         raise NotImplementedError
@@ -152,7 +184,7 @@ class _Backend:
 
 
 class _Inline(_Backend):
-    """Tasks run in this process (threads of simulate_batch), one at a time, on submit."""
+    """Tasks run in this process (threads of run_many), one at a time, on submit."""
 
     def __init__(self, threads: int | None) -> None:
         self.threads = threads
@@ -169,7 +201,7 @@ class _Inline(_Backend):
 
 
 class _Processes(_Backend):
-    """Local worker processes, one simulate_batch thread each (no GIL contention)."""
+    """Local worker processes, one run_many thread each (no GIL contention)."""
 
     def __init__(self, jobs: int) -> None:
         import multiprocessing as mp
@@ -197,6 +229,7 @@ class _Dask(_Backend):
     """A Dask distributed cluster: ``local`` starts a LocalCluster, else connect to ADDRESS."""
 
     cancel_running = True
+    remote = True
 
     def __init__(self, address: str | Any, jobs: int | None = None) -> None:
         from distributed import Client, LocalCluster
@@ -285,7 +318,7 @@ def execute(
     it: Iterator[Item] = iter(items)
     size = fixed_size or 2
     per_run: float | None = None
-    inflight: dict[Any, int] = {}
+    inflight: dict[Any, list[Item]] = {}
     finished = True
     try:
         while True:
@@ -299,11 +332,12 @@ def execute(
                 if not chunk:
                     break
                 fut = be.submit(chunk, transient)
-                inflight[fut] = len(chunk)
+                inflight[fut] = chunk
             if not inflight:
                 break
             for fut in be.wait(list(inflight), timeout=0.1):
-                n = inflight.pop(fut)
+                task = inflight.pop(fut)
+                n = len(task)
                 try:
                     rows, seconds = be.result(fut)
                 except Exception as exc:  # a worker that died, lacks robotfb, ...
@@ -312,6 +346,8 @@ def execute(
                         " (the rows written so far are kept; --resume continues)"
                     ) from exc
                 per_run = seconds / max(n, 1)
+                if be.remote:
+                    check_refusals(rows, task)
                 on_rows(rows)
                 if stop():
                     break

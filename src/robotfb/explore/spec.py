@@ -203,6 +203,8 @@ class Base:
     data: dict[str, Any]
     n: int
     vectors: dict[str, list[float]]
+    #: the built base run (robotfb.sim.build.Setup)
+    setup: Any = None
 
     @classmethod
     def of(cls, data: dict[str, Any], source: str | None = None) -> Base:
@@ -229,7 +231,7 @@ class Base:
         if setup.blocks.torque_limit is not None:
             vec["actuation.torque_limit"] = setup.blocks.torque_limit
         vectors = {k: [float(x) for x in np.atleast_1d(v)] for k, v in vec.items()}
-        return cls(full, setup.n, vectors)
+        return cls(full, setup.n, vectors, setup)
 
 
 def apply(base: Base, data: dict[str, Any], vary: Vary, value: Any) -> None:

@@ -1,0 +1,50 @@
+"""Running many runs (robotfb.sim.batch.run_many): errors in place, every result with its
+configuration, the same bits as one run at a time."""
+
+import numpy as np
+import pytest
+
+from robotfb.config import RunConfig
+from robotfb.errors import ConfigError
+from robotfb.sim.batch import run_many, simulate_batch
+from robotfb.sim.build import build
+from robotfb.sim.result import SimResult
+from robotfb.sim.simulate import simulate
+
+SHORT = {"simulation": {"duration": 0.3}}
+
+
+def test_errors_take_the_place_of_their_runs():
+    runs = [SHORT, {"gains": {"Kc": -1}}, {"initial": {"q0": [0.4, 0.0]}, **SHORT}]
+    out = run_many(runs, workers=1)
+    assert isinstance(out[0], SimResult) and out[0].completed
+    assert isinstance(out[1], ConfigError) and "Kc" in str(out[1])
+    assert isinstance(out[2], ConfigError) and "singular" in str(out[2])
+    with pytest.raises(ConfigError, match="Kc"):
+        simulate_batch(runs[:2])
+
+
+def test_every_result_carries_its_configuration(tmp_path):
+    runs = [{**SHORT, "gains": {"Kc": kc}} for kc in (5.0, 7.0)]
+    out = run_many(runs, workers=2)
+    assert [r.config["gains"]["Kc"] for r in out] == [5.0, 7.0]
+    assert all(r.config["simulation"]["duration"] == 0.3 for r in out)
+    path = out[1].save(tmp_path / "r.npz")
+    assert SimResult.load(path).config["gains"]["Kc"] == 7.0
+
+
+def test_a_built_setup_runs_as_it_is_and_equals_one_run():
+    setup = build(RunConfig.model_validate({**SHORT, "sensing": {"noise_std": 1e-4, "seed": 4}}))
+    (many,) = run_many([setup])
+    one = simulate({**SHORT, "sensing": {"noise_std": 1e-4, "seed": 4}})
+    for k in ("q", "dq", "qh", "dqh", "tau"):
+        np.testing.assert_array_equal(getattr(many, k), getattr(one, k))
+    assert many.config == one.config
+
+
+def test_the_python_loop_runs_are_in_the_batch_too():
+    runs = [{**SHORT, "simulation": {"duration": 0.05, "engine": "reference"}}, SHORT]
+    out = run_many(runs, workers=1)
+    assert out[0].settings["engine"] == "reference (Python loop)"
+    assert out[1].settings["engine"] == "fast (compiled)"
+    assert out[0].config["simulation"]["engine"] == "reference"
