@@ -109,7 +109,7 @@ def test_region_bracket_by_hand(setup):
 def _gains(alpha, Ko1, Ko3, Kc):
     return build(
         RunConfig.model_validate({"gains": {"alpha": alpha, "Ko1": Ko1, "Ko3": Ko3, "Kc": Kc}})
-    ).gains
+    ).blocks.gains
 
 
 EPS = 1e-6

@@ -95,7 +95,7 @@ def test_kc_is_ten_times_diag_m_and_config_keeps_user_values():
     s2 = build(parse_config({"robot": {"name": "urdf", "path": IIWA}, "gains": {"Kc": 3.0}}))
     assert s2.blocks.gains.Kc.tolist() == [3.0] * 7 and "Kc" not in s2.defaults
     # planar2 keeps the paper's scalar
-    assert build(parse_config({})).gains.Kc.tolist() == [10.0, 10.0]
+    assert build(parse_config({})).blocks.gains.Kc.tolist() == [10.0, 10.0]
 
 
 def test_stiffness_closed_form():
