@@ -21,6 +21,7 @@ Errors name their place, e.g. ``cfg.toml: [gains -> Ko1] must be > 0 (got -3)``.
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -323,31 +324,73 @@ def _got(value: Any) -> str:
     return cut(repr(value))
 
 
+class Origins(str):
+    """The name of a configuration's file (``""`` without one) that also records which values
+    the command line gave, so that an error names the origin of the value it is about.
+
+    ``given`` maps a place (``("simulation", "dt")``) to the option that set it: a flag
+    (``"--dt"``) or a ``--set KEY=VALUE``; every other value comes from the file (named by the
+    file and its field) or is a default. It is a ``str`` (the file's name), so every function
+    that takes the ``source`` of a configuration takes it unchanged; :func:`where` reads it.
+    """
+
+    given: dict[tuple[str, ...], str]
+
+    def __new__(
+        cls, source: str | None, given: dict[tuple[str, ...], str] | None = None
+    ) -> Origins:
+        self = super().__new__(cls, source or "")
+        self.given = dict(given or {})
+        return self
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (Origins, (str(self), self.given))
+
+    def origin(self, loc: tuple[str, ...]) -> str | None:
+        """The option that gave the value at ``loc`` (or at a section above it), else None."""
+        for i in range(len(loc), 0, -1):
+            found = self.given.get(loc[:i])
+            if found is not None:
+                return found
+        return None
+
+
+def where(source: str | None, place: str | tuple[Any, ...], flag_colon: bool = True) -> str:
+    """The words that name ``place`` (``"gains -> Ko1"`` or a tuple) in an error message.
+
+    ``--set gains.Ko1=-3: [gains -> Ko1]`` for a value given with ``--set``; ``--dt`` (with a
+    colon unless ``flag_colon`` is False: ``--dt must be > 0``) for a value a flag gave;
+    ``cfg.toml: [gains -> Ko1]`` for a file's value, ``[gains -> Ko1]`` without a file.
+    """
+    loc = tuple(place.split(" -> ")) if isinstance(place, str) else tuple(map(str, place))
+    tag = _place(loc) if loc else "[]"
+    origin = source.origin(loc) if isinstance(source, Origins) else None
+    if origin is None:
+        return f"{source}: {tag}" if source else tag
+    if origin.startswith("--set "):
+        return f"{origin}: {tag}"
+    return f"{origin}:" if flag_colon else origin
+
+
+_BOUNDS = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<",
+           "less_than_equal": "<="}  # fmt: skip
+
+
 def format_validation_error(
-    err: ValidationError,
-    source: str | None = None,
-    prefix: tuple[Any, ...] = (),
-    flags: dict[tuple[str, ...], str] | None = None,
+    err: ValidationError, source: str | None = None, prefix: tuple[Any, ...] = ()
 ) -> str:
-    """One line per error: ``source: [section -> field] message``, or ``--flag message`` when
-    the value came from the command-line option ``flags[(section, field)]``."""
+    """One line per error: the place (see :func:`where`: the file and field, the flag or the
+    ``--set`` that gave the value) and the message."""
     lines = []
     for e in err.errors(include_url=False):
         loc = prefix + tuple(p for p in e["loc"] if not str(p).startswith("function-"))
-        flag = (flags or {}).get(tuple(str(p) for p in loc))
         typ, ctx, inp = e["type"], e.get("ctx") or {}, e.get("input")
         if typ == "value_error":
             msg = str(ctx.get("error", e["msg"]))
-        elif typ in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
-            op = {
-                "greater_than": ">",
-                "greater_than_equal": ">=",
-                "less_than": "<",
-                "less_than_equal": "<=",
-            }[typ]
+        elif typ in _BOUNDS:
             bound = next(iter(ctx.values()))
             shown = _show(inp) if isinstance(inp, int | float) else _got(inp)
-            msg = f"must be {op} {_show(bound)} (got {shown})"
+            msg = f"must be {_BOUNDS[typ]} {_show(bound)} (got {shown})"
         elif typ == "extra_forbidden":
             msg = "is not a known setting"
         elif typ == "missing":
@@ -362,12 +405,7 @@ def format_validation_error(
             msg = f"must be a table (got {_got(inp)})"
         else:
             msg = f"{e['msg']} (got {_got(inp)})"
-        msg = cut(msg, 300)
-        if flag is not None:
-            lines.append(f"{flag} {msg}")
-            continue
-        where = _place(loc) if loc else "[]"
-        lines.append(f"{source}: {where} {msg}" if source else f"{where} {msg}")
+        lines.append(f"{where(source, loc, flag_colon=False)} {cut(msg, 300)}")
     return "\n".join(lines)
 
 
@@ -402,26 +440,88 @@ def with_robot_defaults(data: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def parse_config(
-    data: dict[str, Any],
-    source: str | None = None,
-    flags: dict[tuple[str, ...], str] | None = None,
-) -> RunConfig:
+def parse_config(data: dict[str, Any], source: str | None = None) -> RunConfig:
     """Validate a plain dict (e.g. read from TOML) into a :class:`RunConfig`, on top of the
-    robot plugin's run defaults.
+    robot plugin's run defaults, self-contained (:func:`self_contained`).
 
     Raises
     ------
     ConfigError
-        With one line per problem, each naming its place (``flags`` maps the places set by
-        command-line options to the option's name, e.g. ``("sensing", "counts_per_rev")`` to
-        ``--counts``).
+        With one line per problem, each naming its place (:func:`where`: with an
+        :class:`Origins` as ``source``, the flag or ``--set`` that gave the value).
     """
-    data = with_robot_defaults(data)
+    data = self_contained(with_robot_defaults(data))
     try:
         return RunConfig.model_validate(data)
     except ValidationError as exc:
-        raise ConfigError(format_validation_error(exc, source, flags=flags)) from exc
+        raise ConfigError(format_validation_error(exc, source)) from exc
+
+
+#: the option of a robot's Options that carries its file's (path, text): robots.urdf
+CARRIED = "urdf_file"
+
+
+def _carries(name: Any) -> bool:
+    """Whether robot plugin ``name`` takes its file's text with the configuration."""
+    if not isinstance(name, str):
+        return False
+    from robotfb import registry
+
+    try:
+        cls = registry.robots.load(name)
+    except Exception:  # an unknown robot is reported when the run is built
+        return False
+    return CARRIED in getattr(getattr(cls, "Options", None), "model_fields", {})
+
+
+def _read_text(path: str) -> str | None:
+    """The UTF-8 text of the regular file ``path`` within the URDF size limit, else None (the
+    build then reads the file itself and names what is wrong with it)."""
+    import stat
+
+    from robotfb.robots.validate import MAX_URDF_BYTES
+
+    try:
+        st = os.stat(path)
+        if not stat.S_ISREG(st.st_mode) or st.st_size > MAX_URDF_BYTES:
+            return None
+        with open(path, "rb") as f:
+            return f.read().decode("utf-8-sig")
+    except (OSError, UnicodeDecodeError):
+        return None
+
+
+def self_contained(data: dict[str, Any]) -> dict[str, Any]:
+    """``data`` with what its run needs from files carried inside, so that a worker in
+    another directory, or on another file system, runs the same run.
+
+    A relative ``path`` of ``[robot]`` / ``[model]`` (a configuration file's are already
+    relative to its folder: :func:`robotfb.tomlfile.read_toml`) is made absolute against the
+    working directory, and a robot that takes :data:`CARRIED` (URDF robots) gets the file's
+    ``(path, text)``; a carried text of another path is read again. A path the robot's
+    defaults give (the stock robots' example-robot-data files) is not carried: the plugin
+    finds it on the worker where it is installed. Idempotent.
+    """
+    out = dict(data)
+    robot = out.get("robot")
+    robot_name = robot.get("name", "planar2") if isinstance(robot, dict) else None
+    for key in ("robot", "model"):
+        sec = out.get(key)
+        if not isinstance(sec, dict) or not isinstance(sec.get("path"), str):
+            continue
+        if not _carries(sec.get("name", robot_name if key == "model" else "planar2")):
+            continue
+        path = os.path.abspath(os.path.expanduser(sec["path"])) if sec["path"].strip() else ""
+        sec = {k: v for k, v in sec.items() if k != CARRIED} | {"path": path}
+        carried = data[key].get(CARRIED)
+        if isinstance(carried, list | tuple) and len(carried) == 2 and carried[0] == path:
+            sec[CARRIED] = carried
+        elif path:
+            text = _read_text(path)
+            if text is not None:
+                sec[CARRIED] = (path, text)
+        out[key] = sec
+    return out
 
 
 def deep_merge(base: dict[str, Any], override: dict[str, Any]) -> dict[str, Any]:

@@ -82,13 +82,18 @@ def config_data(cfg: Any) -> dict[str, Any]:
     """Every value of a :class:`robotfb.config.RunConfig`, as plain data for :func:`dumps`.
 
     ``qh0`` and ``y0`` are left out when ``observer_init = "at-rest"`` sets them; URDF paths
-    are made absolute (a configuration file resolves relative paths against its own folder).
+    are made absolute (a configuration file resolves relative paths against its own folder)
+    and the URDF text a configuration carries (``urdf_file``) is left out.
     """
+    from robotfb.config import CARRIED
+
     data = cfg.model_dump(mode="python")
     for key in ("robot", "model"):  # absolute: a written file resolves paths against its folder
         sec = data.get(key)
-        if isinstance(sec, dict) and isinstance(sec.get("path"), str):
-            sec["path"] = str(Path(sec["path"]).expanduser().resolve())
+        if isinstance(sec, dict):
+            sec.pop(CARRIED, None)  # the file's text: the path names it
+            if isinstance(sec.get("path"), str):
+                sec["path"] = str(Path(sec["path"]).expanduser().resolve())
     if data.get("initial", {}).get("observer_init") == "at-rest":
         data["initial"].pop("qh0", None)
         data["initial"].pop("y0", None)

@@ -44,11 +44,10 @@ def task_labels(res: SimResult) -> list[str]:
 def title(res: SimResult) -> str:
     """``robot, observer, dt`` of a run (and its stop, if it stopped)."""
     s = res.settings
-    dt = s.get("dt [s] (sample period, not in the paper)")
     parts = [
         f"robot {s.get('robot', '?')}",
         f"observer {s.get('observer', '?')}",
-        f"dt = {dt:g} s" if isinstance(dt, int | float) else "dt = ?",
+        f"dt = {res.dt:g} s" if res.dt is not None else "dt = ?",
         f"trajectory {s.get('trajectory', '?')}",
     ]
     head = ", ".join(parts)

@@ -157,6 +157,8 @@ def load_run(path: str | Path) -> SimResult:
     text = meta.get("config_toml", "")
     if text.strip():
         res.config = tomllib.loads(text)
+        dt = res.config.get("simulation", {}).get("dt")
+        res.dt = float(dt) if isinstance(dt, int | float) else None
     return res
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -10,19 +11,13 @@ from typing import Annotated, Any
 import typer
 
 from robotfb.cli.common import (
-    DtOpt,
-    DurOpt,
     JsonOpt,
-    ObserverOpt,
-    Q0Opt,
-    RobotOpt,
     Scenario,
-    SetOpt,
-    TrajOpt,
     _console,
-    _scenario,
     _user_errors,
-    app,
+    not_nan,
+    positive,
+    scenario_command,
 )
 from robotfb.errors import RobotfbError
 
@@ -30,21 +25,37 @@ from robotfb.errors import RobotfbError
 ALPHAS = (0.5, 1.0, 2.0)
 
 
-@app.command("check-gains")
+@scenario_command("check-gains")
 def check_gains_cmd(
-    config: Annotated[
-        Path | None, typer.Argument(help="TOML run configuration (default: the paper's scenario).")
+    scenario: Scenario,
+    config_file: Annotated[
+        Path | None,
+        typer.Argument(
+            metavar="CONFIG",
+            help="TOML run configuration (as --config; default: the paper's scenario).",
+        ),
     ] = None,
     radius: Annotated[
-        float | None, typer.Option("--radius", help="Region radius R (default: from (53)-(54)).")
+        float | None,
+        typer.Option(
+            "--radius",
+            callback=positive(),
+            help="Region radius R (default: from (53)-(54)).",
+        ),
     ] = None,
     kn: Annotated[
-        float | None, typer.Option("--kn", help="Fix the damping constant kn of (58).")
+        float | None,
+        typer.Option(
+            "--kn",
+            callback=positive(finite=True),
+            help="Fix the damping constant kn of (58).",
+        ),
     ] = None,
     sigma_floor: Annotated[
         float | None,
         typer.Option(
             "--sigma-floor",
+            callback=positive(finite=True),
             help="Assumption 1's floor on sigma_min(J), m/rad (default: min at q(0), on the path).",
         ),
     ] = None,
@@ -55,12 +66,25 @@ def check_gains_cmd(
         ),
     ] = True,
     effort: Annotated[
-        float, typer.Option("--effort", help="Scale of the branch-and-bound box budgets.")
+        float,
+        typer.Option(
+            "--effort",
+            min=0.01,
+            max=100,
+            callback=not_nan,
+            help="Scale of the branch-and-bound box budgets.",
+        ),
     ] = 1.0,
     samples: Annotated[
-        int, typer.Option("--samples", help="Random states (robots without certified bounds).")
+        int,
+        typer.Option("--samples", min=1, help="Random states (robots without certified bounds)."),
     ] = 2000,
-    seed: Annotated[int, typer.Option("--seed", help="Seed of the sampling.")] = 0,
+    sample_seed: Annotated[
+        int,
+        typer.Option(
+            "--sample-seed", help="Seed of the sampling (--seed is the scenario's sensor seed)."
+        ),
+    ] = 0,
     suggest: Annotated[
         bool,
         typer.Option("--suggest", help="Search the smallest gains that PASS the certified check."),
@@ -73,15 +97,15 @@ def check_gains_cmd(
         ),
     ] = False,
     margin: Annotated[
-        float, typer.Option("--margin", help="With --suggest: relative margin on every condition.")
+        float,
+        typer.Option(
+            "--margin",
+            min=0,
+            max=10,
+            callback=not_nan,
+            help="With --suggest: relative margin on every condition.",
+        ),
     ] = 0.1,
-    robot: RobotOpt = None,
-    observer: ObserverOpt = None,
-    trajectory: TrajOpt = None,
-    dt: DtOpt = None,
-    duration: DurOpt = None,
-    q0: Q0Opt = None,
-    sets: SetOpt = None,
     json_out: JsonOpt = False,
 ) -> None:
     """Check gains against Theorem 1's sufficient conditions (48), (51), (52), alpha > 1/(2 kn).
@@ -90,7 +114,6 @@ def check_gains_cmd(
     fails with certified lower bounds), 3 INCONCLUSIVE or NOT APPLICABLE, 2 invalid input.
     """
     with _user_errors():
-        import math
         import warnings
 
         import numpy as np
@@ -100,20 +123,11 @@ def check_gains_cmd(
         from robotfb.report import to_json
         from robotfb.sim.build import build
 
-        if samples < 1:
-            raise RobotfbError(f"--samples must be >= 1 (got {samples})")
-        if radius is not None and not radius > 0:
-            raise RobotfbError(f"--radius must be > 0 (got {radius})")
-        if kn is not None and not (kn > 0 and math.isfinite(kn)):
-            raise RobotfbError(f"--kn must be a finite number > 0 (got {kn})")
-        if not (0 <= margin <= 10):
-            raise RobotfbError(f"--margin must be between 0 and 10 (got {margin})")
-        if sigma_floor is not None and not (0 < sigma_floor < math.inf):
-            raise RobotfbError(f"--sigma-floor must be a finite number > 0 (got {sigma_floor})")
-        if not (0.01 <= effort <= 100):
-            raise RobotfbError(f"--effort must be between 0.01 and 100 (got {effort})")
-        # its --seed seeds the sampling of the bounds, not the sensor
-        cfg, source = _scenario(Scenario.of(locals(), seed=None))
+        if config_file is not None and scenario.config is not None:
+            raise RobotfbError("give the configuration once: as CONFIG or as --config")
+        if config_file is not None:
+            scenario = dataclasses.replace(scenario, config=config_file)
+        cfg, source = scenario.load()
         with warnings.catch_warnings(), np.errstate(all="ignore"):
             warnings.simplefilter("ignore", RuntimeWarning)  # e.g. Ko2 = alpha (Ko1 - alpha)
             setup = build(cfg, source)  # overflowing for alpha = 1e300: refused below
@@ -122,7 +136,7 @@ def check_gains_cmd(
                 result = check_gains(
                     setup,
                     samples=samples,
-                    seed=seed,
+                    seed=sample_seed,
                     radius=radius,
                     kn=kn,
                     sigma_floor=sigma_floor,
@@ -140,7 +154,7 @@ def check_gains_cmd(
                         sigma_floor=sigma_floor,
                         effort=effort,
                         samples=samples,
-                        seed=seed,
+                        seed=sample_seed,
                         progress=progress,
                     )
             except (ValueError, ZeroDivisionError, OverflowError, FloatingPointError) as exc:

@@ -7,17 +7,23 @@ and exit with code 2; ``robotfb --debug ...`` shows the traceback instead.
 
 from __future__ import annotations
 
+import functools
+import inspect
 import traceback
 import warnings
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
+import click
 import typer
 
 from robotfb.errors import RobotfbError, cut
+
+if TYPE_CHECKING:
+    from robotfb.config import Origins
 
 app = typer.Typer(
     name="robotfb",
@@ -30,10 +36,6 @@ app = typer.Typer(
     # plain click help: rich's help formatter costs ~0.25 s of imports on every --help
     rich_markup_mode=None,
 )
-
-_state: dict[str, Any] = {"debug": False, "sets": [], "source": None, "flags": {}}
-#: the plugin of each section when the configuration names none
-_DEFAULT_NAMES = {"robot": "planar2", "observer": "model-free", "trajectory": "paper"}
 
 
 def _console(stderr: bool = False) -> Any:
@@ -70,14 +72,32 @@ def _user_errors() -> Iterator[None]:
             warnings.simplefilter("ignore", RuntimeWarning)
             yield
     except RobotfbError as exc:
-        if _state["sets"] or _state["flags"]:
-            from robotfb.cli.overrides import attribute
-
-            exc = attribute(exc, _state["sets"], _state["source"], _state["flags"])
-        if _state["debug"]:
+        ctx = click.get_current_context(silent=True)
+        if ctx is not None and ctx.find_root().params.get("debug"):
             traceback.print_exc()
         print_errors(str(exc) or type(exc).__name__)
         raise typer.Exit(2) from None
+
+
+def not_nan(value: float | None) -> float | None:
+    """A Typer callback: NaN is not a value of a float option (Typer's ``min``/``max`` let it
+    through)."""
+    if value is not None and value != value:
+        raise typer.BadParameter("must be a number (got nan)")
+    return value
+
+
+def positive(finite: bool = False) -> Callable[[float | None], float | None]:
+    """A Typer callback for a float option that must be > 0 (Typer's ``min`` is inclusive),
+    and finite when ``finite``."""
+
+    def check(value: float | None) -> float | None:
+        if value is not None and (not value > 0 or (finite and value == float("inf"))):
+            what = "a finite number > 0" if finite else "> 0"
+            raise typer.BadParameter(f"must be {what} (got {value:g})")
+        return value
+
+    return check
 
 
 def _version(value: bool) -> None:
@@ -100,166 +120,16 @@ def _root(
         ),
     ] = False,
 ) -> None:
-    _state["debug"] = debug
-
-
-def _overrides(
-    robot: str | None,
-    observer: str | None,
-    trajectory: str | None,
-    dt: float | None,
-    duration: float | None,
-    base: dict[str, Any],
-    sensing: dict[str, Any] | None = None,
-    torque_limit: float | None = None,
-) -> dict[str, Any]:
-    """Command-line options as a config dict; a new plugin name replaces that whole section."""
-    out: dict[str, Any] = {}
-    sens = {k: v for k, v in (sensing or {}).items() if v is not None}
-    if sens:
-        out["sensing"] = sens
-    if torque_limit is not None:
-        out["actuation"] = {"torque_limit": torque_limit}
-    for key, name in (("robot", robot), ("observer", observer), ("trajectory", trajectory)):
-        if name is None:
-            continue
-        plugin, sep, arg = name.partition(":")
-        section = base.get(key)
-        if key == "robot" and sep:  # --robot urdf:PATH
-            _check_robot_path(name, plugin, arg)
-            out[key] = {"name": plugin, "path": arg}
-        elif not isinstance(section, dict) or section.get("name", _DEFAULT_NAMES[key]) != name:
-            out[key] = {"name": name}
-    sim: dict[str, Any] = {}
-    if dt is not None:
-        sim["dt"] = dt
-    if duration is not None:
-        sim["duration"] = duration
-    if sim:
-        out["simulation"] = sim
-    return out
-
-
-def _check_robot_path(name: str, plugin: str, path: str) -> None:
-    """``--robot PLUGIN:PATH`` needs a path and a robot that takes one (URDF robots)."""
-    from robotfb import registry
-    from robotfb.errors import RobotfbError, UnknownNameError
-
-    if not path.strip():
-        raise RobotfbError(f"--robot {cut(plugin)}: needs a file path after the colon "
-                           f"(--robot {cut(plugin)}:PATH)")  # fmt: skip
-    try:
-        cls = registry.robots.load(plugin)
-    except UnknownNameError:
-        return  # named by merge_options
-    fields = getattr(getattr(cls, "Options", None), "model_fields", {})
-    if "path" not in fields:
-        raise RobotfbError(
-            f"--robot {cut(name)}: robot {plugin!r} takes no file (PLUGIN:PATH is for robots "
-            "with a path option, e.g. urdf:arm.urdf)"
-        )
-
-
-#: the configuration place each shared option sets, so that errors name the option typed
-FLAGS: dict[tuple[str, ...], str] = {
-    ("simulation", "dt"): "--dt",
-    ("simulation", "duration"): "--duration",
-    ("sensing", "counts_per_rev"): "--counts",
-    ("sensing", "noise_std"): "--noise",
-    ("sensing", "seed"): "--seed",
-    ("sensing", "delay"): "--delay",
-    ("actuation", "torque_limit"): "--torque-limit",
-}
-_PLUGIN_FLAGS = {"robot": "--robot", "observer": "--observer", "trajectory": "--trajectory"}
-
-
-def merge_options(data: dict[str, Any], over: dict[str, Any], source: str | None) -> dict[str, Any]:
-    """The file's ``data`` with the command-line options ``over`` on top.
-
-    Refuses an option aimed at a section the file gives as a value (``simulation = 5`` with
-    ``--dt``) and an unknown plugin name of ``--robot/--observer/--trajectory`` (naming the
-    flag). A plugin section named differently by a flag is replaced whole (the old plugin's
-    options would not apply); the same plugin keeps the file's other keys (``--robot
-    urdf:OTHER.urdf`` keeps q0, frame, ...).
-
-    Raises
-    ------
-    ConfigError, UnknownNameError
-        One line naming the section or the flag.
-    """
-    from robotfb import registry
-    from robotfb.config import deep_merge
-    from robotfb.errors import ConfigError, UnknownNameError
-
-    for key, value in over.items():
-        if key in data and not isinstance(data[key], dict):
-            typed = [FLAGS[(key, k)] for k in value if (key, k) in FLAGS]
-            flag = _PLUGIN_FLAGS.get(key) or " and ".join(typed) or "an option"
-            raise ConfigError(
-                f"{source}: [{key}] must be a table (got {cut(repr(data[key]))}); "
-                f"{flag} cannot be combined with it"
-            )
-        if key in _PLUGIN_FLAGS:
-            reg = {
-                "robot": registry.robots,
-                "observer": registry.observers,
-                "trajectory": registry.trajectories,
-            }[key]
-            try:
-                reg.load(value["name"])
-            except UnknownNameError as exc:
-                raise UnknownNameError(f"{_PLUGIN_FLAGS[key]}: {exc}") from None
-    merged = deep_merge(data, over)
-    for key in over:
-        if key not in _PLUGIN_FLAGS:
-            continue
-        if data.get(key, {}).get("name", _DEFAULT_NAMES[key]) != over[key]["name"]:
-            merged[key] = over[key]
-    return merged
-
-
-def _load(
-    config: Path | None,
-    overrides_fn: Any,
-    sets: list[str] | None = None,
-    q0: str | None = None,
-) -> tuple[Any, str | None]:
-    """The configuration: the file, the options, ``--q0`` and the ``--set`` values on top."""
-    from robotfb.cli.overrides import as_dict, parse_q0, parse_sets
-    from robotfb.config import deep_merge, parse_config, read_toml
-
-    source = str(config) if config is not None else None
-    _state["sets"], _state["source"], _state["flags"] = [], source, {}
-    parsed = parse_sets(sets)
-    _state["sets"] = parsed
-    data = read_toml(config) if config is not None else {}
-    over = overrides_fn(data)
-    merged = merge_options(data, over, source)
-    q = parse_q0(q0)
-    if q is not None:
-        merged = deep_merge(merged, {"initial": {"q0": q}})
-    if parsed:
-        merged = deep_merge(merged, as_dict(parsed))
-    # an error names the option typed; a value given with --set is named by its --set
-    # (robotfb.cli.overrides.attribute)
-    set_keys = {tuple(k.split(".")) for k, _, _ in parsed}
-    typed = {
-        place: flag
-        for place, flag in FLAGS.items()
-        if isinstance(over.get(place[0]), dict)
-        and place[1] in over[place[0]]
-        and place not in set_keys
-    }
-    robot_over = over.get("robot")
-    if isinstance(robot_over, dict) and "path" in robot_over and ("robot", "path") not in set_keys:
-        typed[("robot", "path")] = "--robot"  # --robot urdf:PATH
-    _state["flags"] = typed  # the errors of building the run name the option too
-    return parse_config(merged, source, flags=typed), source
+    """(--debug is read by the error handler from the root context's parameters.)"""
 
 
 @dataclass(frozen=True)
 class Scenario:
-    """The scenario options a command was given (None: not given), by their parameter names."""
+    """The scenario options a command was given (None: not given), by their parameter names.
+
+    Every option but ``--config`` is sugar for a configuration key
+    (:data:`robotfb.cli.overrides.FLAG_KEYS`); ``sets`` are the ``--set KEY=VALUE`` items.
+    """
 
     config: Path | None = None
     robot: str | None = None
@@ -272,40 +142,65 @@ class Scenario:
     seed: int | None = None
     delay: int | None = None
     torque_limit: float | None = None
-    sets: list[str] | None = None
     q0: str | None = None
+    sets: list[str] | None = None
 
-    @classmethod
-    def of(cls, args: dict[str, Any], **replace: Any) -> Scenario:
-        """The fields found among a command's ``args`` (its ``locals()``), then ``replace``."""
-        names = {f.name for f in fields(cls)}
-        return cls(**{**{k: v for k, v in args.items() if k in names}, **replace})
+    def data(self) -> tuple[dict[str, Any], Origins]:
+        """The configuration dict (the file, the flags on top, the ``--set`` values last) and
+        where its values came from (:func:`robotfb.cli.overrides.layer`)."""
+        from robotfb.cli.overrides import given, layer
+        from robotfb.config import read_toml
+
+        source = str(self.config) if self.config is not None else None
+        items = given({f.name: getattr(self, f.name) for f in fields(self)}, self.sets)
+        data = read_toml(self.config) if self.config is not None else {}
+        return layer(data, source, items)
+
+    def load(self) -> tuple[Any, Origins]:
+        """The validated run configuration and its origins (errors name the origin)."""
+        from robotfb.config import parse_config
+
+        data, origins = self.data()
+        return parse_config(data, origins), origins
 
 
-def _scenario(sc: Scenario) -> tuple[Any, str | None]:
-    """The run configuration of a command: the file (if any) with the options, ``--q0`` and
-    ``--set`` on top."""
-    sensing = {
-        "counts_per_rev": sc.counts,
-        "noise_std": sc.noise,
-        "seed": sc.seed,
-        "delay": sc.delay,
-    }
-    return _load(
-        sc.config,
-        lambda base: _overrides(
-            sc.robot,
-            sc.observer,
-            sc.trajectory,
-            sc.dt,
-            sc.duration,
-            base,
-            sensing,
-            sc.torque_limit,
-        ),
-        sc.sets,
-        sc.q0,
-    )
+def scenario_command(
+    name: str | None = None, omit: tuple[str, ...] = (), **kwargs: Any
+) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
+    """Register a command that runs a scenario: it takes every scenario option (the fields of
+    :class:`Scenario`, declared once in :data:`SCENARIO_OPTIONS`) after its own, but those in
+    ``omit``, and receives them as its parameter ``scenario: Scenario``.
+
+    ``kwargs`` go to ``app.command``. A new command declares only the options it adds.
+    """
+
+    def register(func: Callable[..., Any]) -> Callable[..., Any]:
+        sig = inspect.signature(func, eval_str=True)
+        own = [p for p in sig.parameters.values() if p.name != "scenario"]
+        taken = {p.name for p in own}
+        names = [n for n in SCENARIO_OPTIONS if n not in omit]
+        clash = sorted(taken & set(names))
+        if clash:
+            raise TypeError(f"{func.__name__}: parameters {clash} are scenario options")
+        extra = [
+            inspect.Parameter(n, inspect.Parameter.KEYWORD_ONLY, default=None,
+                              annotation=SCENARIO_OPTIONS[n])
+            for n in names
+        ]  # fmt: skip
+
+        @functools.wraps(func)
+        def command(**values: Any) -> Any:
+            scenario = Scenario(**{n: values.pop(n) for n in names})
+            return func(scenario=scenario, **values)
+
+        params = [p.replace(kind=inspect.Parameter.KEYWORD_ONLY) for p in own] + extra
+        command.__signature__ = sig.replace(parameters=params)  # type: ignore[attr-defined]
+        command.__annotations__ = {p.name: p.annotation for p in params}
+        del command.__wrapped__  # type: ignore[attr-defined]
+        app.command(name, **kwargs)(command)
+        return func
+
+    return register
 
 
 ConfigOpt = Annotated[
@@ -387,3 +282,20 @@ Q0Opt = Annotated[
         show_default="the robot's default",
     ),
 ]
+
+#: the scenario options of every command that runs a scenario, by parameter name
+SCENARIO_OPTIONS: dict[str, Any] = {
+    "config": ConfigOpt,
+    "robot": RobotOpt,
+    "observer": ObserverOpt,
+    "trajectory": TrajOpt,
+    "dt": DtOpt,
+    "duration": DurOpt,
+    "counts": CountsOpt,
+    "noise": NoiseOpt,
+    "seed": SeedOpt,
+    "delay": DelayOpt,
+    "torque_limit": TorqueOpt,
+    "q0": Q0Opt,
+    "sets": SetOpt,
+}

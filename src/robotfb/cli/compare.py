@@ -8,24 +8,11 @@ from typing import Annotated
 import typer
 
 from robotfb.cli.common import (
-    ConfigOpt,
-    CountsOpt,
-    DelayOpt,
-    DtOpt,
-    DurOpt,
     JsonOpt,
-    NoiseOpt,
-    Q0Opt,
-    RobotOpt,
     Scenario,
-    SeedOpt,
-    SetOpt,
-    TorqueOpt,
-    TrajOpt,
-    _scenario,
     _user_errors,
-    app,
     print_errors,
+    scenario_command,
 )
 from robotfb.cli.outputs import Outputs, check_output
 from robotfb.errors import RobotfbError, UnknownNameError
@@ -48,28 +35,24 @@ def preflight(cfg: object, names: list[str], source: str | None) -> None:
         _options(cls, ocfg.observer, where, source)
 
 
-@app.command()
+@scenario_command(omit=("observer",))
 def compare(
+    scenario: Scenario,
     observer: Annotated[
         list[str] | None,
-        typer.Option("--observer", "-o", help="Observer to compare with the baseline (repeat)."),
+        typer.Option(
+            "--observer",
+            "-o",
+            help="Observer to compare with the baseline (repeat); the scenario's observer is "
+            "each row's.",
+        ),
     ] = None,
     all_observers: Annotated[
         bool, typer.Option("--all", help="Compare every registered observer.")
     ] = False,
-    seeds: Annotated[int, typer.Option("--seeds", help="Noisy runs per observer (mean, std).")] = 1,
-    config: ConfigOpt = None,
-    robot: RobotOpt = None,
-    trajectory: TrajOpt = None,
-    dt: DtOpt = None,
-    duration: DurOpt = None,
-    counts: CountsOpt = None,
-    noise: NoiseOpt = None,
-    seed: SeedOpt = None,
-    delay: DelayOpt = None,
-    torque_limit: TorqueOpt = None,
-    q0: Q0Opt = None,
-    sets: SetOpt = None,
+    seeds: Annotated[
+        int, typer.Option("--seeds", min=1, help="Noisy runs per observer (mean, std).")
+    ] = 1,
     fmt: Annotated[
         str,
         typer.Option(
@@ -86,7 +69,7 @@ def compare(
             "--plot", help="|e(t)| and |qh' - q'| of every observer, FILE.png, .svg or .pdf."
         ),
     ] = None,
-    dpi: Annotated[int, typer.Option("--dpi", help="Resolution of .png figures.")] = 110,
+    dpi: Annotated[int, typer.Option("--dpi", min=10, help="Resolution of .png figures.")] = 110,
 ) -> None:
     """Compare velocity observers with the paper's model-free observer on one scenario.
 
@@ -97,12 +80,9 @@ def compare(
         from robotfb import registry
         from robotfb.analysis.compare import compare as run_compare
         from robotfb.analysis.compare import plot_compare
-        from robotfb.report import to_json
-
-        if seeds < 1:
-            raise RobotfbError(f"--seeds must be >= 1 (got {seeds})")
         from robotfb.analysis.compare_format import FORMATS
         from robotfb.cli.simulate import PLOT_SUFFIXES
+        from robotfb.report import to_json
 
         if plot is not None:
             check_output(plot, "--plot", PLOT_SUFFIXES)
@@ -129,7 +109,7 @@ def compare(
             except UnknownNameError as exc:
                 raise UnknownNameError(f"--observer: {exc}") from None
         # --observer names the compared observers, not the scenario's
-        cfg, source = _scenario(Scenario.of(locals(), observer=None))
+        cfg, source = scenario.load()
         preflight(cfg, names, source)
         from robotfb.cli.progress import bar
 

@@ -12,23 +12,9 @@ from typing import Annotated
 import typer
 
 from robotfb.cli.common import (
-    ConfigOpt,
-    CountsOpt,
-    DelayOpt,
-    DtOpt,
-    DurOpt,
-    NoiseOpt,
-    ObserverOpt,
-    Q0Opt,
-    RobotOpt,
     Scenario,
-    SeedOpt,
-    SetOpt,
-    TorqueOpt,
-    TrajOpt,
-    _scenario,
     _user_errors,
-    app,
+    scenario_command,
 )
 
 
@@ -54,26 +40,17 @@ def resolved_toml(setup: object, header: str = "") -> str:
 
 def config_data_of(opts: object) -> dict:
     """A plugin's options model as plain TOML-able data (None values left out)."""
+    from robotfb.config import CARRIED
     from robotfb.config_toml import _plain
 
-    return _plain(opts.model_dump(mode="python"))  # type: ignore[attr-defined]
+    data = opts.model_dump(mode="python")  # type: ignore[attr-defined]
+    data.pop(CARRIED, None)  # the URDF's text: the path names it
+    return _plain(data)
 
 
-@app.command("config")
+@scenario_command("config")
 def config_cmd(
-    config: ConfigOpt = None,
-    robot: RobotOpt = None,
-    observer: ObserverOpt = None,
-    trajectory: TrajOpt = None,
-    dt: DtOpt = None,
-    duration: DurOpt = None,
-    counts: CountsOpt = None,
-    noise: NoiseOpt = None,
-    seed: SeedOpt = None,
-    delay: DelayOpt = None,
-    torque_limit: TorqueOpt = None,
-    q0: Q0Opt = None,
-    sets: SetOpt = None,
+    scenario: Scenario,
     out: Annotated[
         Path | None, typer.Option("--out", help="Write the TOML to FILE instead of stdout.")
     ] = None,
@@ -85,7 +62,7 @@ def config_cmd(
     with _user_errors():
         from robotfb.sim.build import build
 
-        cfg, source = _scenario(Scenario.of(locals()))
+        cfg, source = scenario.load()
         setup = build(cfg, source)
         notes = "\n".join(f"{k}: {v}" for k, v in setup.defaults.items())
         header = "robotfb run configuration (robotfb config)" + (

@@ -1,20 +1,59 @@
-"""``--set KEY=VALUE`` and ``--q0``: command-line values for any configuration key.
+"""The one way command-line values reach a run configuration.
 
-``KEY`` is dotted (``gains.Ko1``, ``robot.frame``, ``observers.high-gain.bandwidth``); ``VALUE`` is
-read as a TOML value (``40``, ``[40, 30]``, ``true``, ``"tool0"``) and, when it is not one, as a
-string (``--set robot.frame=tool0``). The values are validated with the rest of the
-configuration, and an error about a value given with ``--set`` names that ``--set``.
+Every scenario flag is sugar for a dotted configuration key (:data:`FLAG_KEYS`: ``--dt`` is
+``simulation.dt``, ``--robot urdf:PATH`` is ``robot.name`` and ``robot.path``, ...), and
+``--set KEY=VALUE`` names the key itself (``VALUE`` is read as a TOML value, ``40``, ``[40,
+30]``, ``true``, ``"tool0"``, and, when it is not one, as a string). :func:`layer` puts them on
+the file's values, flags first and ``--set`` last, and records once where each value came
+from (an :class:`robotfb.config.Origins`), so that an error about a value names the flag, the
+``--set`` or the file and field that gave it.
 """
 
 from __future__ import annotations
 
+import copy
 import re
 import tomllib
+from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
-from robotfb.errors import ConfigError, RobotfbError
+from robotfb.config import Origins
+from robotfb.errors import ConfigError, RobotfbError, cut
 
 _KEY = re.compile(r"^[A-Za-z_][A-Za-z0-9_-]*(\.[A-Za-z0-9_][A-Za-z0-9_-]*)*$")
+
+#: the configuration key of each scenario flag (by its parameter name), and the flag
+FLAG_KEYS: dict[str, tuple[str, str]] = {
+    "robot": ("--robot", "robot.name"),
+    "observer": ("--observer", "observer.name"),
+    "trajectory": ("--trajectory", "trajectory.name"),
+    "dt": ("--dt", "simulation.dt"),
+    "duration": ("--duration", "simulation.duration"),
+    "counts": ("--counts", "sensing.counts_per_rev"),
+    "noise": ("--noise", "sensing.noise_std"),
+    "seed": ("--seed", "sensing.seed"),
+    "delay": ("--delay", "sensing.delay"),
+    "torque_limit": ("--torque-limit", "actuation.torque_limit"),
+    "q0": ("--q0", "initial.q0"),
+}
+#: the plugin of each plugin section when the configuration names none
+DEFAULT_NAMES = {"robot": "planar2", "observer": "model-free", "trajectory": "paper"}
+
+
+@dataclass(frozen=True)
+class Given:
+    """One value the command line gives: its dotted key, the value and the option that gave
+    it (``--dt``, ``--set gains.Ko1=60``)."""
+
+    key: tuple[str, ...]
+    value: Any
+    origin: str
+
+    @property
+    def is_set(self) -> bool:
+        """Given with ``--set`` (else a flag)."""
+        return self.origin.startswith("--set ")
 
 
 def parse_value(text: str) -> Any:
@@ -25,43 +64,21 @@ def parse_value(text: str) -> Any:
         return text
 
 
-def parse_sets(items: list[str] | None) -> list[tuple[str, str, Any]]:
-    """``(key, text, value)`` per ``--set KEY=VALUE``.
+def parse_set(item: str) -> Given:
+    """One ``--set KEY=VALUE``.
 
     Raises
     ------
     RobotfbError
         For an item without ``=`` or with a malformed key.
     """
-    out = []
-    for item in items or []:
-        key, sep, text = item.partition("=")
-        key = key.strip()
-        if not sep or not _KEY.match(key):
-            raise RobotfbError(
-                f"--set {item}: expected KEY=VALUE with a dotted key, e.g. --set gains.Ko1=40"
-            )
-        out.append((key, text.strip(), parse_value(text.strip())))
-    return out
-
-
-def as_dict(sets: list[tuple[str, str, Any]]) -> dict[str, Any]:
-    """The ``--set`` values as a nested configuration dict (later items win)."""
-    out: dict[str, Any] = {}
-    for key, _, val in sets:
-        parts = key.split(".")
-        node = out
-        for i, p in enumerate(parts[:-1]):
-            nxt = node.get(p)
-            if not isinstance(nxt, dict):
-                if nxt is not None:
-                    raise RobotfbError(
-                        f"--set {key}: {'.'.join(parts[: i + 1])} was set to a value, not a table"
-                    )
-                nxt = node[p] = {}
-            node = nxt
-        node[parts[-1]] = val
-    return out
+    key, sep, text = item.partition("=")
+    key = key.strip()
+    if not sep or not _KEY.match(key):
+        raise RobotfbError(
+            f"--set {item}: expected KEY=VALUE with a dotted key, e.g. --set gains.Ko1=40"
+        )
+    return Given(tuple(key.split(".")), parse_value(text.strip()), f"--set {key}={text.strip()}")
 
 
 def parse_q0(text: str | None) -> list[float] | None:
@@ -78,35 +95,94 @@ def parse_q0(text: str | None) -> list[float] | None:
     return vals
 
 
-def _place(key: str) -> str:
-    return "[" + " -> ".join(key.split(".")) + "]"
+def _robot_path(name: str, plugin: str, path: str) -> None:
+    """``--robot PLUGIN:PATH`` needs a path and a robot that takes one (URDF robots)."""
+    from robotfb import registry
+    from robotfb.errors import UnknownNameError
+
+    if not path.strip():
+        raise RobotfbError(f"--robot {cut(plugin)}: needs a file path after the colon "
+                           f"(--robot {cut(plugin)}:PATH)")  # fmt: skip
+    try:
+        cls = registry.robots.load(plugin)
+    except UnknownNameError as exc:
+        raise UnknownNameError(f"--robot: {exc}") from None
+    if "path" not in getattr(getattr(cls, "Options", None), "model_fields", {}):
+        raise RobotfbError(
+            f"--robot {cut(name)}: robot {plugin!r} takes no file (PLUGIN:PATH is for robots "
+            "with a path option, e.g. urdf:arm.urdf)"
+        )
 
 
-def attribute(
-    exc: RobotfbError,
-    sets: list[tuple[str, str, Any]],
-    source: str | None,
-    flags: dict[tuple[str, ...], str] | None = None,
-) -> RobotfbError:
-    """``exc`` with every line about a ``--set`` key prefixed by that ``--set``, and every line
-    about a place a command-line option set (``flags``: place -> option, e.g. ``("robot",
-    "path")`` -> ``--robot`` for ``--robot urdf:PATH``) naming the option instead of the place
-    (the file name removed from those lines)."""
-    if not sets and not flags:
-        return exc
-    lines = []
-    for line in str(exc).splitlines():
-        body = line[len(source) + 2 :] if source and line.startswith(f"{source}: ") else line
-        for key, text, _ in sorted(sets, key=lambda s: -len(s[0])):
-            if _place(key) in line:
-                line = f"--set {key}={text}: {body}"
-                break
-        else:
-            for place, flag in (flags or {}).items():
-                tag = _place(".".join(place))
-                if body.startswith(f"{tag} "):
-                    line = f"{flag}: {body[len(tag) + 1 :]}"
-                    break
-        lines.append(line)
-    cls = type(exc) if isinstance(exc, ConfigError) else RobotfbError
-    return cls("\n".join(lines))
+def given(values: dict[str, Any], sets: Sequence[str] | None = None) -> list[Given]:
+    """The command line's values in the order they apply: the flags (``values``: parameter
+    name -> value, None when not given; see :data:`FLAG_KEYS`), then every ``--set``."""
+    out: list[Given] = []
+    for param, (flag, dotted) in FLAG_KEYS.items():
+        value = values.get(param)
+        if value is None:
+            continue
+        key = tuple(dotted.split("."))
+        if param == "q0":
+            value = parse_q0(value)
+        if param == "robot" and ":" in value:  # --robot urdf:PATH
+            plugin, _, path = value.partition(":")
+            _robot_path(value, plugin, path)
+            out += [Given(key, plugin, flag), Given(("robot", "path"), path, flag)]
+            continue
+        out.append(Given(key, value, flag))
+    return out + [parse_set(item) for item in sets or []]
+
+
+def _not_a_table(data: dict[str, Any], source: str | None, section: str, items: list[Given]) -> str:
+    flags = list(dict.fromkeys(g.origin for g in items if g.key[0] == section))
+    return (
+        f"{source or 'the configuration'}: [{section}] must be a table (got "
+        f"{cut(repr(data[section]))}); {' and '.join(flags)} cannot be combined with it"
+    )
+
+
+def layer(
+    data: dict[str, Any], source: str | None, items: Sequence[Given]
+) -> tuple[dict[str, Any], Origins]:
+    """The file's ``data`` with the command line's ``items`` on top, and where each value came
+    from.
+
+    A flag naming another plugin than the section's (``--robot ur5`` on a file's URDF robot)
+    replaces that section whole (the old plugin's options would not apply); the same plugin
+    keeps the file's other keys (``--robot urdf:OTHER.urdf`` keeps q0, frame, ...). ``--set``
+    sets only its key. A later item wins, and is the origin of its key.
+
+    Raises
+    ------
+    ConfigError, RobotfbError
+        A value aimed into a section the file gives as a value (``simulation = 5`` with
+        ``--dt``), or into a key a ``--set`` gave a value (``--set gains=1 --set gains.Kc=2``).
+    """
+    out = copy.deepcopy(data)
+    origins: dict[tuple[str, ...], str] = {}
+    for item in items:
+        node, head = out, item.key[0]
+        if len(item.key) > 1 and head in out and not isinstance(out[head], dict):
+            if (head,) not in origins:  # the file's value
+                raise ConfigError(_not_a_table(out, source, head, list(items)))
+        if item.key[1:] == ("name",) and head in DEFAULT_NAMES and not item.is_set:
+            section = out.get(head)
+            name = section.get("name", DEFAULT_NAMES[head]) if isinstance(section, dict) else None
+            if name != item.value:  # another plugin: its section starts afresh
+                out[head] = {}
+                origins = {k: v for k, v in origins.items() if k[0] != head}
+        for i, part in enumerate(item.key[:-1]):
+            nxt = node.get(part)
+            if not isinstance(nxt, dict):
+                if nxt is not None:
+                    raise RobotfbError(
+                        f"{item.origin}: {'.'.join(item.key[: i + 1])} was set to a value, "
+                        "not a table"
+                    )
+                nxt = node[part] = {}
+            node = nxt
+        node[item.key[-1]] = copy.deepcopy(item.value)
+        origins = {k: v for k, v in origins.items() if k[: len(item.key)] != item.key}
+        origins[item.key] = item.origin
+    return out, Origins(source, origins)

@@ -17,7 +17,7 @@ def plot_cmd(
     plot: Annotated[
         Path, typer.Option("--plot", "-p", help="The figure file: .png, .svg or .pdf.")
     ],
-    dpi: Annotated[int, typer.Option("--dpi", help="Resolution of .png figures.")] = 110,
+    dpi: Annotated[int, typer.Option("--dpi", min=10, help="Resolution of .png figures.")] = 110,
 ) -> None:
     """Re-plot a saved run (the figures of simulate --plot) without simulating again."""
     with _user_errors():
@@ -26,8 +26,6 @@ def plot_cmd(
         from robotfb.sim.result import SimResult
 
         check_output(plot, "--plot", PLOT_SUFFIXES)
-        if dpi < 10:
-            raise RobotfbError(f"--dpi must be >= 10 (got {dpi})")
         if not run.is_file():
             raise RobotfbError(f"{run}: no such saved run")
         try:

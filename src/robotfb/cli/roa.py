@@ -7,13 +7,14 @@ from typing import Annotated
 
 import typer
 
-from robotfb.cli.common import ConfigOpt, DurOpt, JsonOpt, RobotOpt, _console, _user_errors, app
+from robotfb.cli.common import JsonOpt, Scenario, _console, _user_errors, scenario_command
 from robotfb.cli.outputs import check_output
-from robotfb.cli.sweep import base_data, progress_bar
+from robotfb.cli.sweep import progress_bar
 
 
-@app.command()
+@scenario_command()
 def roa(
+    scenario: Scenario,
     samples: Annotated[int, typer.Option("--samples", help="Sampled initial errors.")] = 200,
     vary_initial: Annotated[
         list[str] | None,
@@ -23,7 +24,12 @@ def roa(
             "(repeat). Default qh0: the observation error qt(0).",
         ),
     ] = None,
-    seed: Annotated[int, typer.Option("--seed", help="Seed of the samples.")] = 0,
+    sample_seed: Annotated[
+        int,
+        typer.Option(
+            "--sample-seed", help="Seed of the samples (--seed is the sensor noise seed)."
+        ),
+    ] = 0,
     tol: Annotated[
         float, typer.Option("--tol", help="Converged: max |e|, |qt| over the tail <= tol.")
     ] = 1e-3,
@@ -41,9 +47,6 @@ def roa(
         bool,
         typer.Option("--dt-boundary/--no-dt-boundary", help="Bisect the largest converging dt."),
     ] = True,
-    config: ConfigOpt = None,
-    robot: RobotOpt = None,
-    duration: DurOpt = None,
     json_out: JsonOpt = False,
     plot: Annotated[
         Path | None, typer.Option("--plot", help="PNG: the map of outcomes and radii.")
@@ -56,19 +59,19 @@ def roa(
 
         if plot is not None:
             check_output(plot, "--plot", (".png",))
-        data = base_data(config, robot, duration)
+        data, source = scenario.data()
         with progress_bar("roa", json_out, "samples") as prog:
             reg = ra.region(
                 data,
                 list(vary_initial or []),
                 samples=samples,
-                seed=seed,
+                seed=sample_seed,
                 tol=tol,
                 tail=tail,
                 theorem_samples=theorem_samples,
                 theorem_effort=theorem_effort,
                 dt_boundary=dt_boundary,
-                source=str(config) if config else None,
+                source=source,
                 progress=prog,
             )
         written = []
@@ -85,7 +88,8 @@ def roa(
         c = d["counts"]
         keys = ", ".join(f"{k} +- {w:g} {ra.UNITS[k]}" for k, w in reg.keys)
         con.print(
-            f"{d['samples']} initial errors ({keys}; seed {seed}): {c['converged']} converged "
+            f"{d['samples']} initial errors ({keys}; seed {sample_seed}): "
+            f"{c['converged']} converged "
             f"(max |e|, |qt| <= {tol:g} over the last {tail:.0%}), {c['bounded']} bounded "
             f"but not converged, {c['stopped']} stopped, {c['refused']} refused"
         )

@@ -8,33 +8,20 @@ from typing import Annotated
 import typer
 
 from robotfb.cli.common import (
-    ConfigOpt,
-    CountsOpt,
-    DelayOpt,
-    DtOpt,
-    DurOpt,
     JsonOpt,
-    NoiseOpt,
-    ObserverOpt,
-    Q0Opt,
-    RobotOpt,
     Scenario,
-    SeedOpt,
-    SetOpt,
-    TorqueOpt,
-    TrajOpt,
     _console,
-    _scenario,
     _user_errors,
-    app,
     print_errors,
+    scenario_command,
 )
 from robotfb.cli.outputs import Outputs, check_output, quantization_hint
-from robotfb.errors import RobotfbError
 
 PLOT_SUFFIXES = (".png", ".svg", ".pdf")
 
-DpiOpt = Annotated[int, typer.Option("--dpi", help="Resolution of .png figures, dots per inch.")]
+DpiOpt = Annotated[
+    int, typer.Option("--dpi", min=10, help="Resolution of .png figures, dots per inch.")
+]
 
 
 def print_differences(con: object, cfg: object, notes: dict[str, str]) -> None:
@@ -70,27 +57,9 @@ def print_differences(con: object, cfg: object, notes: dict[str, str]) -> None:
             con.print(f"  {key}: {note}", markup=False, highlight=False, soft_wrap=True)
 
 
-def dt_of(settings: dict) -> str:
-    """The sample period of a run's settings, as written."""
-    dt = settings.get("dt [s] (sample period, not in the paper)")
-    return f"{dt:g}" if isinstance(dt, int | float) else "?"
-
-
-@app.command()
+@scenario_command()
 def simulate(
-    config: ConfigOpt = None,
-    robot: RobotOpt = None,
-    observer: ObserverOpt = None,
-    trajectory: TrajOpt = None,
-    dt: DtOpt = None,
-    duration: DurOpt = None,
-    counts: CountsOpt = None,
-    noise: NoiseOpt = None,
-    seed: SeedOpt = None,
-    delay: DelayOpt = None,
-    torque_limit: TorqueOpt = None,
-    q0: Q0Opt = None,
-    sets: SetOpt = None,
+    scenario: Scenario,
     json_out: JsonOpt = False,
     save: Annotated[
         Path | None,
@@ -124,9 +93,7 @@ def simulate(
             check_output(save, "--save", (".csv", ".npz"))
         if plot is not None:
             check_output(plot, "--plot", PLOT_SUFFIXES)
-        if dpi < 10:
-            raise RobotfbError(f"--dpi must be >= 10 (got {dpi})")
-        cfg, source = _scenario(Scenario.of(locals()))
+        cfg, source = scenario.load()
         setup = build(cfg, source)
         err = _console(stderr=True)
         warning = setup.defaults.get("warning")
@@ -158,7 +125,7 @@ def simulate(
             st = res.settings
             out.print(
                 f"robot {st.get('robot')}, observer {st.get('observer')}, trajectory "
-                f"{st.get('trajectory')}, dt = {dt_of(st)} s",
+                f"{st.get('trajectory')}, dt = {res.dt:g} s",
                 markup=False,
                 soft_wrap=True,
             )

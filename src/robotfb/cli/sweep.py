@@ -14,15 +14,12 @@ from typing import Annotated, Any
 import typer
 
 from robotfb.cli.common import (
-    ConfigOpt,
-    DurOpt,
     JsonOpt,
-    RobotOpt,
+    Scenario,
     _console,
-    _overrides,
     _user_errors,
-    app,
-    merge_options,
+    positive,
+    scenario_command,
 )
 from robotfb.cli.outputs import check_output
 from robotfb.errors import RobotfbError
@@ -45,7 +42,16 @@ ClusterOpt = Annotated[
 ]
 JobsOpt = Annotated[
     int | None,
-    typer.Option("--jobs", "-j", help="Local worker processes (1: this process). Default: cores."),
+    typer.Option(
+        "--jobs", "-j", min=1, help="Local worker processes (1: this process). Default: cores."
+    ),
+]
+SampleSeedOpt = Annotated[
+    int,
+    typer.Option(
+        "--sample-seed",
+        help="Seed of the random/sobol points (--seed is the scenario's sensor noise seed).",
+    ),
 ]
 
 
@@ -107,17 +113,9 @@ def progress_bar(
     yield line
 
 
-def base_data(config: Path | None, robot: str | None, duration: float | None) -> dict[str, Any]:
-    """The base configuration dict: the file with --robot and --duration on top."""
-    from robotfb.config import read_toml
-
-    data = read_toml(config) if config is not None else {}
-    over = _overrides(robot, None, None, None, duration, data)
-    return merge_options(data, over, str(config) if config is not None else None)
-
-
-@app.command()
+@scenario_command()
 def sweep(
+    scenario: Scenario,
     vary: VaryOpt = None,
     out: Annotated[
         Path | None, typer.Option("--out", help="Rows file, .csv (appended) or .parquet.")
@@ -128,9 +126,10 @@ def sweep(
     samples: Annotated[
         int | None, typer.Option("--samples", help="Points for --method random|sobol.")
     ] = None,
-    seed: Annotated[int, typer.Option("--seed", help="Seed of the random/sobol points.")] = 0,
+    sample_seed: SampleSeedOpt = 0,
     seeds: Annotated[
-        int, typer.Option("--seeds", help="Noise seeds per point: seed, seed+1, ... of [sensing].")
+        int,
+        typer.Option("--seeds", help="Noise seeds per point: seed, seed+1, ... of [sensing] seed."),
     ] = 1,
     resume: Annotated[
         bool, typer.Option("--resume", help="Continue --out: skip the runs it holds.")
@@ -140,13 +139,15 @@ def sweep(
     metric: Annotated[
         str, typer.Option("--metric", help="Metric ranking the best runs (and --plot).")
     ] = "rms_abs_e_tail",
-    top: Annotated[int, typer.Option("--top", help="Best runs shown.")] = 5,
+    top: Annotated[int, typer.Option("--top", min=1, help="Best runs shown.")] = 5,
     transient: Annotated[
-        float, typer.Option("--transient", help="End of the transient for *_rest metrics, s.")
+        float,
+        typer.Option(
+            "--transient",
+            callback=positive(),
+            help="End of the transient for *_rest metrics, s.",
+        ),
     ] = 10.0,
-    config: ConfigOpt = None,
-    robot: RobotOpt = None,
-    duration: DurOpt = None,
     json_out: JsonOpt = False,
     plot: Annotated[
         Path | None,
@@ -164,27 +165,15 @@ def sweep(
         check_output(out, "--out", (".csv", ".parquet"))
         if plot is not None:
             check_output(plot, "--plot", (".png",))
-        if jobs is not None and jobs < 1:
-            raise RobotfbError(f"--jobs must be >= 1 (got {jobs})")
-        if top < 1:
-            raise RobotfbError(f"--top must be >= 1 (got {top})")
-        if not transient > 0:
-            raise RobotfbError(f"--transient must be > 0 s (got {transient:g})")
         names = runner.metric_names()
         if metric not in names:
             raise RobotfbError(f"--metric {metric!r} is not a metric; one of: {', '.join(names)}")
         vary = list(vary or [])
         if plot is not None and len(vary) not in (1, 2):
             raise RobotfbError("--plot needs one or two --vary keys")
-        data = base_data(config, robot, duration)
+        data, source = scenario.data()
         p = sw.plan(
-            data,
-            vary,
-            method=method,
-            samples=samples,
-            seed=seed,
-            seeds=seeds,
-            source=str(config) if config else None,
+            data, vary, method=method, samples=samples, seed=sample_seed, seeds=seeds, source=source
         )
         with interruptible() as stop, progress_bar("sweep", json_out) as prog:
             res = sw.run(

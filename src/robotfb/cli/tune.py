@@ -7,13 +7,14 @@ from typing import Annotated
 
 import typer
 
-from robotfb.cli.common import ConfigOpt, DurOpt, JsonOpt, RobotOpt, _console, _user_errors, app
+from robotfb.cli.common import JsonOpt, Scenario, _console, _user_errors, scenario_command
 from robotfb.cli.outputs import check_output
-from robotfb.cli.sweep import base_data, interruptible, progress_bar
+from robotfb.cli.sweep import interruptible, progress_bar
 
 
-@app.command()
+@scenario_command()
 def tune(
+    scenario: Scenario,
     vary: Annotated[
         list[str] | None,
         typer.Option(
@@ -34,7 +35,12 @@ def tune(
         str, typer.Option("--storage", help="Optuna storage URL; a second call continues it.")
     ] = "sqlite:///study.db",
     study: Annotated[str, typer.Option("--study", help="Study name in the storage.")] = "robotfb",
-    seed: Annotated[int, typer.Option("--seed", help="Seed of the TPE sampler.")] = 0,
+    sampler_seed: Annotated[
+        int,
+        typer.Option(
+            "--sampler-seed", help="Seed of the TPE sampler (--seed is the sensor noise seed)."
+        ),
+    ] = 0,
     transient: Annotated[
         float, typer.Option("--transient", help="End of the transient for 'tracking', s.")
     ] = 10.0,
@@ -49,9 +55,6 @@ def tune(
         float | None,
         typer.Option("--check-effort", help="Work budget of each check (where it has one)."),
     ] = None,
-    config: ConfigOpt = None,
-    robot: RobotOpt = None,
-    duration: DurOpt = None,
     json_out: JsonOpt = False,
     plot: Annotated[
         Path | None, typer.Option("--plot", help="PNG: history (and the Pareto front).")
@@ -64,7 +67,7 @@ def tune(
 
         if plot is not None:
             check_output(plot, "--plot", (".png",))
-        data = base_data(config, robot, duration)
+        data, source = scenario.data()
         with interruptible() as stop, progress_bar("tune", json_out, "trials") as prog:
             res = tn.tune(
                 data,
@@ -73,12 +76,12 @@ def tune(
                 objectives=list(objective or ["tracking"]),
                 storage=storage,
                 study=study,
-                seed=seed,
+                seed=sampler_seed,
                 transient=transient,
                 require_check_gains=require_check_gains,
                 check_samples=check_samples,
                 check_effort=check_effort,
-                source=str(config) if config else None,
+                source=source,
                 stop=stop,
                 progress=prog,
             )

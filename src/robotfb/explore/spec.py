@@ -213,10 +213,10 @@ class Base:
         ConfigError
             When the base configuration itself is invalid.
         """
-        from robotfb.config import with_robot_defaults
+        from robotfb.config import self_contained, with_robot_defaults
         from robotfb.sim.build import build
 
-        full = with_robot_defaults(copy.deepcopy(data))
+        full = self_contained(with_robot_defaults(copy.deepcopy(data)))  # the URDF's text too
         setup = build(parse_config(full, source), source)
         g = setup.gains
         vec = {
@@ -273,10 +273,12 @@ def apply(base: Base, data: dict[str, Any], vary: Vary, value: Any) -> None:
 
 def configure(base: Base, varies: Sequence[Vary], values: Sequence[Any]) -> dict[str, Any]:
     """The configuration dict of one point: the base with every key set."""
+    from robotfb.config import self_contained
+
     data = copy.deepcopy(base.data)
     for v, x in zip(varies, values, strict=True):
         apply(base, data, v, x)
-    return data
+    return self_contained(data)  # a varied robot.path: that file's text
 
 
 def validate(base: Base, varies: Sequence[Vary]) -> None:

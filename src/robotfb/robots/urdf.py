@@ -43,6 +43,12 @@ class UrdfOptions(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     path: str = Field(..., description="URDF file")
+    urdf_file: tuple[str, str] | None = Field(
+        None,
+        description="(path, text) of the URDF as read when the configuration was loaded "
+        "(robotfb.config.self_contained); the run uses this text, so it needs no file system; "
+        "not written by robotfb config",
+    )
     frame: str | None = Field(
         None,
         description="end-effector frame; default: a tcp/tool/flange/eef frame, else the link "
@@ -96,16 +102,16 @@ class UrdfRobot(RobotBase):
         self._pin = pin
         validate.check_urdf_options(opts)
         path = Path(opts.path).expanduser()
-        if not path.exists():
-            raise ValueError(f"path: no such URDF file: {path}")
-        if not path.is_file():
-            raise ValueError(f"path: {path} is not a regular file")
+        text = self._text(opts, path)
         # the mimic check waits for the locked joints (gripper fingers are locked by default)
-        facts = validate.check_urdf_file(path, None)
+        facts = validate.check_urdf_file(path, None, None if text is None else text.encode())
         chatter: list[str] = []
         try:
             with validate.capture_stderr() as chatter:  # urdfdom prints its errors on fd 2
-                model = pin.buildModelFromUrdf(str(path))
+                if text is None:
+                    model = pin.buildModelFromUrdf(str(path))
+                else:
+                    model = pin.buildModelFromXML(text)
         except Exception as exc:  # Pinocchio raises ValueError/RuntimeError on bad XML
             first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
             said = validate.parser_message("".join(chatter))
@@ -139,18 +145,22 @@ class UrdfRobot(RobotBase):
         if frame is None:
             frame, why = defaults.default_frame(model, list(locked))
             self.defaults["end-effector frame"] = f"{frame}: {why}"
+
+        def xml() -> str:  # the carried text, else the file's (only read when needed)
+            return text if text is not None else path.read_text(encoding="utf-8")
+
         if locked:
-            model = self._reduce(model, locked, path)
+            model = self._reduce(model, locked, xml)
         if model.nq != model.nv:
-            text = defaults.continuous_as_revolute(path.read_text(encoding="utf-8"))
-            if text is not None:
+            revolute = defaults.continuous_as_revolute(xml())
+            if revolute is not None:
                 with validate.capture_stderr():  # the same file: its chatter was read above
-                    model = pin.buildModelFromXML(text)
+                    model = pin.buildModelFromXML(revolute)
                 self.defaults["continuous joints"] = (
                     "made revolute (the angle as coordinate; same dynamics)"
                 )
                 if locked:
-                    model = self._reduce(model, locked, path, text)
+                    model = self._reduce(model, locked, lambda: revolute)
         if model.nq != model.nv:
             raise ValueError(
                 f"path: {path.name} has joints whose configuration is not one angle "
@@ -246,9 +256,20 @@ class UrdfRobot(RobotBase):
         # that they stay far from the log map singularity at pi
         self._Rref = self._placement(self._q0).rotation.copy()
 
-    def _reduce(
-        self, model: Any, locked: tuple[str, ...], path: Path, text: str | None = None
-    ) -> Any:
+    @staticmethod
+    def _text(opts: UrdfOptions, path: Path) -> str | None:
+        """The URDF text carried by the configuration (``urdf_file`` of this ``path``), else
+        None once ``path`` is checked to be a regular file (it is then read by Pinocchio)."""
+        carried = opts.urdf_file
+        if carried is not None and Path(carried[0]).expanduser() == path:
+            return carried[1]
+        if not path.exists():
+            raise ValueError(f"path: no such URDF file: {path}")
+        if not path.is_file():
+            raise ValueError(f"path: {path} is not a regular file")
+        return None
+
+    def _reduce(self, model: Any, locked: tuple[str, ...], xml: Any) -> Any:
         """``model`` with the ``locked`` joints fixed at their neutral position.
 
         Pinocchio cannot lock a joint that has the name of a link (SO-100: joint and link
@@ -262,8 +283,7 @@ class UrdfRobot(RobotBase):
         except ValueError as exc:
             if "Several frames" not in str(exc):
                 raise
-        text = text if text is not None else path.read_text(encoding="utf-8")
-        fixed, renamed = defaults.rename_joints_named_like_links(text, locked)
+        fixed, renamed = defaults.rename_joints_named_like_links(xml(), locked)
         with validate.capture_stderr():  # the same file: its chatter was read above
             model = pin.buildModelFromXML(fixed)
         if renamed:

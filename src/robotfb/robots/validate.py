@@ -257,8 +257,11 @@ def _check_joint(joint: ElementTree.Element, facts: UrdfFacts) -> None:
         facts.mimic[name] = mimic.get("joint", "?")
 
 
-def check_urdf_file(path: Path, locked_joints: Sequence[str] | None = ()) -> UrdfFacts:
-    """Read ``path`` with the XML parser and check the values Pinocchio would take silently.
+def check_urdf_file(
+    path: Path, locked_joints: Sequence[str] | None = (), raw: bytes | None = None
+) -> UrdfFacts:
+    """Read ``path`` (or its contents ``raw``, already read) with the XML parser and check the
+    values Pinocchio would take silently.
 
     Raises
     ------
@@ -269,10 +272,10 @@ def check_urdf_file(path: Path, locked_joints: Sequence[str] | None = ()) -> Urd
     """
     name = path.name
     try:
-        size = path.stat().st_size
+        size = path.stat().st_size if raw is None else len(raw)
         if size > MAX_URDF_BYTES:
             raise ValueError(f"path: {name}: {size} bytes, larger than {MAX_URDF_BYTES} (refused)")
-        raw = path.read_bytes()
+        raw = path.read_bytes() if raw is None else raw
     except OSError as exc:
         raise ValueError(f"path: {path}: cannot read: {exc.strerror or exc}") from None
     if b"<!DOCTYPE" in raw or b"<!ENTITY" in raw:

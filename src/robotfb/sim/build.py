@@ -12,6 +12,7 @@ from pydantic import ValidationError
 
 from robotfb import registry
 from robotfb.config import RobotSection, RunConfig, _PluginSection, format_validation_error
+from robotfb.config import where as at
 from robotfb.control.gains import Gains, broadcast_gain, derived_Ko2
 from robotfb.control.task_space import TaskSpaceController
 from robotfb.errors import ConfigError, UnknownNameError
@@ -32,7 +33,7 @@ def _options(cls: Any, section: _PluginSection, where: str, source: str | None) 
         raise ConfigError(format_validation_error(exc, source, (where,))) from exc
     bad = nonfinite_option(opts)
     if bad is not None:
-        raise ConfigError(f"{_src(source)}[{where} -> {bad[0]}] must be finite (got {bad[1]:g})")
+        raise ConfigError(f"{at(source, f'{where} -> {bad[0]}')} must be finite (got {bad[1]:g})")
     return opts
 
 
@@ -40,9 +41,10 @@ def _load(reg: registry.Registry, name: str, where: str, source: str | None) -> 
     try:
         return reg.load(name)
     except UnknownNameError as exc:
-        if source is None:
+        named = at(source, (where, "name"))
+        if named.startswith("["):  # neither a file nor the command line to name
             raise
-        raise UnknownNameError(f"{source}: [{where} -> name] {exc}") from exc
+        raise UnknownNameError(f"{named} {exc}") from exc
 
 
 def build_robot(section: _PluginSection, source: str | None = None, where: str = "robot") -> Robot:
@@ -54,8 +56,8 @@ def build_robot(section: _PluginSection, source: str | None = None, where: str =
         msg = str(exc)
         head, sep, rest = msg.partition(": ")
         if sep and head.isidentifier():  # "field: message" from the robot: name the field
-            raise ConfigError(f"{_src(source)}[{where} -> {head}] {rest}") from exc
-        raise ConfigError(f"{_src(source)}[{where}] {msg}") from exc
+            raise ConfigError(f"{at(source, f'{where} -> {head}')} {rest}") from exc
+        raise ConfigError(f"{at(source, where)} {msg}") from exc
 
 
 def task_dim(robot: Robot) -> int:
@@ -83,7 +85,7 @@ def build_trajectory(
     try:
         return cls(opts, **extra)
     except ValueError as exc:
-        raise ConfigError(f"{_src(source)}[trajectory] {section.name}: {exc}") from exc
+        raise ConfigError(f"{at(source, 'trajectory')} {section.name}: {exc}") from exc
 
 
 def build_observer(
@@ -108,7 +110,7 @@ def build_observer(
     try:
         return cls(n, dt, gains, opts, **extra)
     except ValueError as exc:
-        raise ConfigError(f"{_src(source)}[observer] {section.name}: {exc}") from exc
+        raise ConfigError(f"{at(source, 'observer')} {section.name}: {exc}") from exc
 
 
 @functools.cache
@@ -117,15 +119,11 @@ def _parameters(cls: type) -> frozenset[str]:
     return frozenset(inspect.signature(cls).parameters)
 
 
-def _src(source: str | None) -> str:
-    return f"{source}: " if source else ""
-
-
 def _vec(value: Any, n: int, where: str, source: str | None, robot: str = "the robot") -> Array:
     try:
         return broadcast_gain(value, n, robot=robot)
     except ValueError as exc:
-        raise ConfigError(f"{_src(source)}[{where}] {exc}") from None
+        raise ConfigError(f"{at(source, where)} {exc}") from None
 
 
 @dataclass(frozen=True)
@@ -194,7 +192,7 @@ def build(cfg: RunConfig, source: str | None = None) -> Setup:
     n = plant.n
     rname = f"robot {plant.name!r}"
     if model.n != n:
-        raise ConfigError(f"{_src(source)}[model] has {model.n} joints, the robot has {n}")
+        raise ConfigError(f"{at(source, 'model')} has {model.n} joints, the robot has {n}")
     from robotfb.robots.defaults import resolve
 
     cfg, notes = resolve(cfg, plant, model)
@@ -205,7 +203,7 @@ def build(cfg: RunConfig, source: str | None = None) -> Setup:
         try:
             check_limits(q0, *limits, plant.joint_names, "q0")  # type: ignore[attr-defined]
         except ValueError as exc:
-            raise ConfigError(f"{_src(source)}[initial -> q0] {str(exc)[4:]}") from None
+            raise ConfigError(f"{at(source, 'initial -> q0')} {str(exc)[4:]}") from None
     try:
         x0, J0 = model.kinematics(q0)
         sv0 = np.linalg.svd(J0, compute_uv=False)
@@ -215,7 +213,7 @@ def build(cfg: RunConfig, source: str | None = None) -> Setup:
         cond = sv0[0] / sv0[-1] if sv0[-1] > 0 else float("inf")
         where = "initial -> q0" if ic.q0 is not None else "robot -> q0"
         raise ConfigError(
-            f"{_src(source)}[{where}] {q0.tolist()} is singular: cond(J) = {cond:.3g} > "
+            f"{at(source, where)} {q0.tolist()} is singular: cond(J) = {cond:.3g} > "
             f"{cfg.stop.max_condition:g} (smallest singular value {sv0[-1]:.3g}); choose "
             "another initial configuration"
         )
@@ -223,7 +221,7 @@ def build(cfg: RunConfig, source: str | None = None) -> Setup:
     m = task_dim(model)
     if traj.n != m:
         raise ConfigError(
-            f"{_src(source)}[trajectory] {traj.name!r} has {traj.n} task coordinates, "
+            f"{at(source, 'trajectory')} {traj.name!r} has {traj.n} task coordinates, "
             f"robot {plant.name!r} has {m}"
         )
     g = cfg.gains
@@ -247,7 +245,7 @@ def build(cfg: RunConfig, source: str | None = None) -> Setup:
         eff = getattr(plant, "effort_limit", None)
         if eff is None:
             raise ConfigError(
-                f'{_src(source)}[actuation -> torque_limit] "urdf" needs a URDF robot '
+                f'{at(source, "actuation -> torque_limit")} "urdf" needs a URDF robot '
                 f"({rname} has no effort limits)"
             )
         torque_limit = None if np.all(np.isinf(eff)) else np.asarray(eff, float)
