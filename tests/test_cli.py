@@ -247,9 +247,13 @@ def test_check_gains_suggest_then_pass_exit_0(tmp_path):
     ("args", "code", "fragment"),
     [
         (["--radius", "inf"], 3, "unbounded"),
-        (["--suggest", "--margin", "1e300"], 2, "--margin must be between 0 and 10"),
-        (["--sigma-floor", "0"], 2, "--sigma-floor must be a finite number > 0"),
-        (["--kn", "inf"], 2, "--kn must be a finite number > 0"),
+        (
+            ["--suggest", "--margin", "1e300"],
+            2,
+            "'--margin': Input should be less than or equal to 10",
+        ),
+        (["--sigma-floor", "0"], 2, "'--sigma-floor': must be a finite number > 0 (got 0)"),
+        (["--kn", "inf"], 2, "'--kn': must be a finite number > 0 (got inf)"),
     ],
 )
 def test_check_gains_hostile_flags(args, code, fragment):
@@ -291,7 +295,7 @@ def test_check_gains_bad_config_exit_2(tmp_path):
 
 def test_check_gains_bad_option():
     r = invoke("check-gains", "--radius", "-1")
-    assert r.exit_code == 2 and "--radius must be > 0" in r.stderr
+    assert r.exit_code == 2 and "'--radius': must be > 0 (got -1)" in r.stderr
 
 
 def test_compare_table_and_json(tmp_path):

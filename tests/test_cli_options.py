@@ -11,7 +11,7 @@ import pytest
 from typer.testing import CliRunner
 
 from robotfb.cli import app
-from robotfb.cli.overrides import as_dict, parse_sets, parse_value
+from robotfb.cli.overrides import given, layer, parse_value
 
 runner = CliRunner()
 IIWA = str(Path(__file__).parent / "data" / "iiwa7_nomesh.urdf")
@@ -25,8 +25,8 @@ def test_set_values_are_toml_or_strings():
     assert parse_value("40") == 40 and parse_value("[1, 2.5]") == [1, 2.5]
     assert parse_value("true") is True and parse_value("tool0") == "tool0"
     assert parse_value('"x y"') == "x y"
-    sets = parse_sets(["gains.Ko1=60", "robot.frame=tool0", "observers.high-gain.eps=0.02"])
-    assert as_dict(sets) == {
+    sets = given({}, ["gains.Ko1=60", "robot.frame=tool0", "observers.high-gain.eps=0.02"])
+    assert layer({}, None, sets)[0] == {
         "gains": {"Ko1": 60},
         "robot": {"frame": "tool0"},
         "observers": {"high-gain": {"eps": 0.02}},

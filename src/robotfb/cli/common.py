@@ -17,7 +17,6 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
-import click
 import typer
 
 from robotfb.errors import RobotfbError, cut
@@ -36,6 +35,10 @@ app = typer.Typer(
     # plain click help: rich's help formatter costs ~0.25 s of imports on every --help
     rich_markup_mode=None,
 )
+
+
+#: ``robotfb --debug``: the one switch of the process the error handler reads
+_debug = {"on": False}
 
 
 def _console(stderr: bool = False) -> Any:
@@ -72,8 +75,7 @@ def _user_errors() -> Iterator[None]:
             warnings.simplefilter("ignore", RuntimeWarning)
             yield
     except RobotfbError as exc:
-        ctx = click.get_current_context(silent=True)
-        if ctx is not None and ctx.find_root().params.get("debug"):
+        if _debug["on"]:
             traceback.print_exc()
         print_errors(str(exc) or type(exc).__name__)
         raise typer.Exit(2) from None
@@ -120,7 +122,7 @@ def _root(
         ),
     ] = False,
 ) -> None:
-    """(--debug is read by the error handler from the root context's parameters.)"""
+    _debug["on"] = debug
 
 
 @dataclass(frozen=True)
