@@ -1,0 +1,138 @@
+"""The one configuration path: flags are dotted keys, file < flags < --set, origins recorded once
+and named by the errors (robotfb.cli.overrides, robotfb.config.where)."""
+
+import pytest
+from typer.testing import CliRunner
+
+from robotfb.cli import app
+from robotfb.cli.common import SCENARIO_OPTIONS, Scenario
+from robotfb.cli.overrides import FLAG_KEYS, Given, given, layer
+from robotfb.config import Origins, parse_config, where
+from robotfb.errors import ConfigError, RobotfbError
+
+
+def test_every_scenario_flag_is_a_dotted_key():
+    items = given({"dt": 0.002, "noise": 1e-4, "q0": "0.1, 0.2", "observer": "kalman"})
+    assert {g.key: (g.value, g.origin) for g in items} == {
+        ("observer", "name"): ("kalman", "--observer"),
+        ("simulation", "dt"): (0.002, "--dt"),
+        ("sensing", "noise_std"): (1e-4, "--noise"),
+        ("initial", "q0"): ([0.1, 0.2], "--q0"),
+    }
+    robot = given({"robot": "urdf:arm.urdf"})
+    assert [(g.key, g.value) for g in robot] == [
+        (("robot", "name"), "urdf"),
+        (("robot", "path"), "arm.urdf"),
+    ]
+    # every option of Scenario but --config and --set is in the table
+    assert set(SCENARIO_OPTIONS) - {"config", "sets"} == set(FLAG_KEYS)
+
+
+def test_precedence_file_then_flags_then_set_and_the_origin_of_each_value():
+    data = {"simulation": {"dt": 0.01, "duration": 2.0}, "gains": {"Kc": 3}}
+    items = given({"dt": 0.005}, ["simulation.dt=0.004", "gains.Ko1=50"])
+    merged, origins = layer(data, "run.toml", items)
+    assert merged["simulation"] == {"dt": 0.004, "duration": 2.0}
+    assert merged["gains"] == {"Kc": 3, "Ko1": 50}
+    assert origins == "run.toml"  # a str: the file's name
+    assert origins.given == {("simulation", "dt"): "--set simulation.dt=0.004",
+                             ("gains", "Ko1"): "--set gains.Ko1=50"}  # fmt: skip
+    assert data == {"simulation": {"dt": 0.01, "duration": 2.0}, "gains": {"Kc": 3}}  # untouched
+
+
+def test_a_flag_naming_another_plugin_replaces_its_section_the_same_keeps_it():
+    data = {"observer": {"name": "high-gain", "eps": 0.02}}
+    other, _ = layer(data, None, given({"observer": "kalman"}))
+    same, _ = layer(data, None, given({"observer": "high-gain"}))
+    by_set, _ = layer(data, None, given({}, ["observer.name=kalman"]))
+    assert other["observer"] == {"name": "kalman"}
+    assert same["observer"] == {"name": "high-gain", "eps": 0.02}
+    assert by_set["observer"] == {"name": "kalman", "eps": 0.02}  # --set sets its key only
+
+
+def test_where_names_the_flag_the_set_or_the_file_and_field():
+    o = Origins("run.toml", {("simulation", "dt"): "--dt", ("gains",): "--set gains={Kc=-1}"})
+    assert where(o, ("simulation", "dt"), flag_colon=False) == "--dt"
+    assert where(o, "simulation -> dt") == "--dt:"
+    assert where(o, ("gains", "Kc")) == "--set gains={Kc=-1}: [gains -> Kc]"  # a section above
+    assert where(o, ("simulation", "duration")) == "run.toml: [simulation -> duration]"
+    assert where(None, ("stop", "state_bound")) == "[stop -> state_bound]"
+    import pickle
+
+    back = pickle.loads(pickle.dumps(o))
+    assert back == "run.toml" and back.given == o.given  # it travels to workers
+
+
+@pytest.mark.parametrize(
+    ("flags", "sets", "text"),
+    [
+        ({"dt": -1.0}, [], "--dt must be > 0 (got -1.0)"),
+        (
+            {"dt": 0.5},
+            ["simulation.dt=-2"],
+            "--set simulation.dt=-2: [simulation -> dt] must be > 0",
+        ),
+        ({"counts": 4096}, ["gains={Ko1=-3}"], "--set gains={Ko1=-3}: [gains -> Ko1] must be > 0"),
+        ({"noise": 1e-3}, [], "run.toml: [gains -> Kc] must be > 0 (got -1)"),
+    ],
+)
+def test_validation_errors_name_the_origin(tmp_path, flags, sets, text):
+    cfg = tmp_path / "run.toml"
+    cfg.write_text("[gains]\nKc = -1\n" if "Kc" in text else "")
+    with pytest.raises(ConfigError) as err:
+        Scenario(config=cfg, sets=sets, **flags).load()
+    assert text.replace("run.toml", str(cfg)) in str(err.value)
+
+
+def test_layer_refuses_a_value_into_a_value():
+    with pytest.raises(
+        ConfigError, match=r"x.toml: \[simulation\] must be a table \(got 5\); --dt and --duration"
+    ):
+        layer({"simulation": 5}, "x.toml", given({"dt": 0.1, "duration": 1.0}))
+    with pytest.raises(RobotfbError, match="--set gains.Kc=2: gains was set to a value"):
+        layer({}, None, given({}, ["gains=1", "gains.Kc=2"]))
+    assert Given(("a",), 1, "--set a=1").is_set
+
+
+def test_build_errors_name_the_origin_without_rewriting():
+    from robotfb.sim.build import build
+
+    cfg, origins = Scenario(q0="0.1,0.2,0.3").load()
+    with pytest.raises(ConfigError, match=r"^--q0: has 3 values"):
+        build(cfg, origins)
+    cfg, origins = Scenario(sets=["initial.q0=[0.1, 0.2, 0.3]"]).load()
+    with pytest.raises(
+        ConfigError, match=r"^--set initial.q0=\[0.1, 0.2, 0.3\]: \[initial -> q0\] has 3"
+    ):
+        build(cfg, origins)
+    with pytest.raises(ConfigError, match=r"^\[initial -> q0\] has 3"):  # no origin to name
+        build(parse_config({"initial": {"q0": [0.1, 0.2, 0.3]}}))
+
+
+@pytest.mark.parametrize(
+    "command", ["simulate", "config", "compare", "check-gains", "sweep", "tune", "roa"]
+)
+def test_every_scenario_command_takes_the_same_scenario_options(command):
+    r = CliRunner().invoke(app, [command, "--help"], terminal_width=200)
+    assert r.exit_code == 0
+    options = ["--config", "--robot", "--trajectory", "--dt", "--duration", "--counts", "--noise",
+               "--seed", "--delay", "--torque-limit", "--q0", "--set"]  # fmt: skip
+    for opt in options:
+        assert opt in r.stdout, (command, opt)
+    assert "--observer" in r.stdout  # compare: the compared observers
+
+
+@pytest.mark.parametrize("command", ["sweep", "tune", "roa"])
+def test_explore_commands_apply_set_and_dt(command, tmp_path):
+    """sweep, tune and roa used to ignore --set, --observer and --dt: the error names them now."""
+    args = {
+        "sweep": ["sweep", "--vary", "gains.Kc=5,10", "--out", str(tmp_path / "a.csv")],
+        "tune": ["tune", "--vary", "gains.Kc=5:10", "--storage", f"sqlite:///{tmp_path}/s.db"],
+        "roa": ["roa", "--samples", "2"],
+    }[command]
+    r = CliRunner().invoke(app, [*args, "--set", "gains.Ko1=-3"])
+    assert r.exit_code == 2 and "--set gains.Ko1=-3: [gains -> Ko1] must be > 0" in r.stderr
+    r = CliRunner().invoke(app, [*args, "--dt", "-1"])
+    assert r.exit_code == 2 and "--dt must be > 0" in r.stderr
+    r = CliRunner().invoke(app, [*args, "--observer", "levnt"])
+    assert r.exit_code == 2 and "--observer: unknown observer 'levnt'" in r.stderr
