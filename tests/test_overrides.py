@@ -89,7 +89,7 @@ def test_layer_refuses_a_value_into_a_value():
         ConfigError, match=r"x.toml: \[simulation\] must be a table \(got 5\); --dt and --duration"
     ):
         layer({"simulation": 5}, "x.toml", given({"dt": 0.1, "duration": 1.0}))
-    with pytest.raises(RobotfbError, match="--set gains.Kc=2: gains was set to a value"):
+    with pytest.raises(RobotfbError, match=r"--set gains\.Kc=2: gains was set to a value"):
         layer({}, None, given({}, ["gains=1", "gains.Kc=2"]))
     assert Given(("a",), 1, "--set a=1").is_set
 
