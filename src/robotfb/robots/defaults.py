@@ -319,29 +319,26 @@ def resolve(cfg: Any, plant: Any, model: Any) -> tuple[Any, dict[str, str]]:
         the plant's own damping at these substeps, ``if the run stops`` a likely reason (a fast
         Kc/M against dt) shown when a run stops.
     """
-    from robotfb.config import RunConfig
-
     notes: dict[str, str] = dict(getattr(plant, "defaults", {}) or {})
     if not getattr(plant, "auto_defaults", False):
         return cfg, notes
-    data = cfg.model_dump(exclude_unset=True)
-    robot = data.setdefault("robot", {})
-    robot.setdefault("name", cfg.robot.name)
-    if "q0" in notes and "q0" not in robot:
+    robot: dict[str, Any] = {}  # the values chosen here, per section (the rest is kept as is)
+    given = cfg.robot.options
+    if "q0" in notes and "q0" not in given:
         robot["q0"] = [float(x) for x in plant.default_q0()]
-    if "end-effector frame" in notes and "frame" not in robot:
+    if "end-effector frame" in notes and "frame" not in given:
         robot["frame"] = plant.frame
-    if "axes" in notes and "axes" not in robot:
+    if "axes" in notes and "axes" not in given:
         robot["axes"] = "".join(plant.task_labels)
-    if "locked_joints" not in robot and getattr(plant, "locked_joints", None) is not None:
+    if "locked_joints" not in given and getattr(plant, "locked_joints", None) is not None:
         robot["locked_joints"] = list(plant.locked_joints)
     q0 = plant.default_q0() if cfg.initial.q0 is None else np.asarray(cfg.initial.q0, float)
     if q0.shape != (plant.n,):
         return cfg, notes  # reported by build
     M = np.asarray(model.mass(q0), float)
-    gains = data.setdefault("gains", {})
+    gains: dict[str, Any] = {}
     if "Kc" not in cfg.gains.model_fields_set:
-        gains["Kc"] = [_sig(k) for k in default_Kc(M)]
+        gains["Kc"] = tuple(_sig(k) for k in default_Kc(M))
         notes["Kc"] = (
             f"{KC_RATE:g} 1/s x diag M(q0) per joint (the paper's scalar Kc = 10 is for planar2)"
         )
@@ -354,7 +351,7 @@ def resolve(cfg: Any, plant: Any, model: Any) -> tuple[Any, dict[str, str]]:
         if hasattr(plant, "model")
         else [f"q{i + 1}" for i in range(plant.n)]
     )
-    sim = data.setdefault("simulation", {})
+    sim: dict[str, Any] = {}
     if "substeps" not in cfg.simulation.model_fields_set:
         sim["substeps"] = st.substeps_needed
         notes["substeps"] = (
@@ -368,7 +365,14 @@ def resolve(cfg: Any, plant: Any, model: Any) -> tuple[Any, dict[str, str]]:
     hint = loop_message(st, dt, names)
     if hint:
         notes["if the run stops"] = hint  # a likely reason, not a verdict
-    return RunConfig.model_validate(data), notes
+    # only the sections with chosen values are copied, with those values (already valid:
+    # computed here), instead of dumping and validating the whole configuration again
+    update = {
+        key: getattr(cfg, key).model_copy(update=vals)
+        for key, vals in (("robot", robot), ("gains", gains), ("simulation", sim))
+        if vals
+    }
+    return (cfg.model_copy(update=update) if update else cfg), notes
 
 
 _CONTINUOUS = re.compile(r"""type\s*=\s*(["'])continuous\1""")
