@@ -136,3 +136,20 @@ def test_explore_commands_apply_set_and_dt(command, tmp_path):
     assert r.exit_code == 2 and "--dt must be > 0" in r.stderr
     r = CliRunner().invoke(app, [*args, "--observer", "levnt"])
     assert r.exit_code == 2 and "--observer: unknown observer 'levnt'" in r.stderr
+
+
+def test_check_gains_takes_its_configuration_once(tmp_path):
+    cfg = tmp_path / "a.toml"
+    cfg.write_text("")
+    r = CliRunner().invoke(app, ["check-gains", str(cfg), "--config", str(cfg)])
+    assert r.exit_code == 2 and "give the configuration once" in r.stderr
+
+
+def test_a_scenario_command_declares_only_what_it_adds():
+    from robotfb.cli.common import scenario_command
+
+    with pytest.raises(TypeError, match=r"\['dt'\] are scenario options"):
+
+        @scenario_command("x-test")
+        def bad(scenario: Scenario, dt: float = 1.0) -> None:  # pragma: no cover
+            pass
