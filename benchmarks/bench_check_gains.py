@@ -10,9 +10,9 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from robotfb.analysis.conditions import check_gains
 from robotfb.config import RunConfig, load_config
 from robotfb.sim.build import build
+from robotfb.theorem.conditions import check_gains
 
 EXAMPLE = Path(__file__).parent.parent / "examples" / "theorem_gains.toml"
 

@@ -6,14 +6,14 @@ import math
 import numpy as np
 import pytest
 
-from robotfb.analysis import certified as C
-from robotfb.analysis import planar2_loop as P
-from robotfb.analysis.bnb import branch_and_bound
-from robotfb.analysis.check_region import plant2
-from robotfb.analysis.interval import Dual, Interval, norm_2xk_upper, sqr, sqrt
-from robotfb.analysis.sampled import loop_terms, state_from
 from robotfb.config import RunConfig
 from robotfb.sim.build import build
+from robotfb.theorem import certified as C
+from robotfb.theorem import planar2_loop as P
+from robotfb.theorem.bnb import branch_and_bound
+from robotfb.theorem.check_region import plant2
+from robotfb.theorem.interval import Dual, Interval, norm_2xk_upper, sqr, sqrt
+from robotfb.theorem.sampled import loop_terms, state_from
 
 
 @pytest.fixture(scope="module")
@@ -90,7 +90,7 @@ def test_closed_forms_match_the_controller_and_plant(setup, p):
 
 
 def test_path_closed_form_matches_ik_and_differential_kinematics(setup, p):
-    from robotfb.analysis.desired import joint_derivatives
+    from robotfb.theorem.desired import joint_derivatives
 
     for t in (0.0, 7.3, 41.0):
         xd = setup.trajectory.derivatives(t, 3)
@@ -248,7 +248,7 @@ def test_trajectories_as_sinusoids(name):
 
 
 def test_circle_on_planar2_is_certified():
-    from robotfb.analysis.conditions import check_gains
+    from robotfb.theorem.conditions import check_gains
 
     s = build(RunConfig.model_validate({"trajectory": {"name": "circle"}}))
     c = check_gains(s, effort=0.05, sensitivity=False)

@@ -5,12 +5,12 @@ import math
 import numpy as np
 import pytest
 
-from robotfb.analysis.conditions import check_gains, decide, kn_interval
-from robotfb.analysis.desired import desired_motion
-from robotfb.analysis.sampled import loop_terms, state_from
-from robotfb.analysis.suggest import initial_z, suggest_gains
 from robotfb.config import RunConfig
 from robotfb.sim.build import build
+from robotfb.theorem.conditions import check_gains, decide, kn_interval
+from robotfb.theorem.desired import desired_motion
+from robotfb.theorem.sampled import loop_terms, state_from
+from robotfb.theorem.suggest import initial_z, suggest_gains
 
 
 @pytest.fixture(scope="module")
@@ -191,7 +191,7 @@ def _ratio_at(setup, state):
     N, om = loop_terms(setup, st)
     xd = setup.trajectory.derivatives(st.t, 3)
     qd = setup.model.inverse_kinematics(xd[0], setup.q0)
-    from robotfb.analysis.desired import joint_derivatives
+    from robotfb.theorem.desired import joint_derivatives
 
     Nd = joint_derivatives(setup.model, qd, *xd[1:])[1]
     nz = np.linalg.norm(st.z)

@@ -52,8 +52,8 @@ def as_setup(config: RunLike = None, source: str | None = None) -> Any:
 
 def check_gains(config: RunLike = None, **kwargs: Any) -> Any:
     """Theorem 1's sufficient conditions for a run
-    (:func:`robotfb.analysis.conditions.check_gains`; keyword arguments are passed on)."""
-    from robotfb.analysis.conditions import check_gains as _check
+    (:func:`robotfb.theorem.conditions.check_gains`; keyword arguments are passed on)."""
+    from robotfb.theorem.conditions import check_gains as _check
 
     return _check(as_setup(config), **kwargs)
 

@@ -85,9 +85,9 @@ def test_tracks_its_default_trajectory(name):
 
 
 def test_check_gains_runs_on_a_urdf_arm():
-    from robotfb.analysis.conditions import check_gains
     from robotfb.config import load_config
     from robotfb.sim.build import build
+    from robotfb.theorem.conditions import check_gains
 
     s = build(load_config(overrides={"robot": {"name": "ur5"}, "simulation": {"duration": 5.0}}))
     c = check_gains(s, samples=50, effort=0.02)

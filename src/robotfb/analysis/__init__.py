@@ -1,1 +1,3 @@
-"""Analysis: run metrics, and the gain conditions (48), (51), (52) of Theorem 1."""
+"""Analysis of runs: metrics (:mod:`~robotfb.analysis.metrics`) and the comparison of observers
+on one scenario (:mod:`~robotfb.analysis.compare`, its tables in
+:mod:`~robotfb.analysis.compare_format`)."""

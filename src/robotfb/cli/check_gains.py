@@ -95,10 +95,10 @@ def check_gains_cmd(
 
         import numpy as np
 
-        from robotfb.analysis.conditions import check_gains
-        from robotfb.analysis.suggest import suggest_gains
         from robotfb.report import to_json
         from robotfb.sim.build import build
+        from robotfb.theorem.conditions import check_gains
+        from robotfb.theorem.suggest import suggest_gains
 
         if samples < 1:
             raise RobotfbError(f"--samples must be >= 1 (got {samples})")
@@ -207,7 +207,7 @@ def verdict_line(c: Any) -> str:
 
 
 def tables(c: Any) -> list[Any]:
-    """Rich tables of a :class:`~robotfb.analysis.conditions.GainCheck`."""
+    """Rich tables of a :class:`~robotfb.theorem.conditions.GainCheck`."""
     from rich.table import Table
     from rich.text import Text
 

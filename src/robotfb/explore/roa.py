@@ -178,12 +178,9 @@ def _plane(
 
 
 def initial_z(setup: Any) -> tuple[np.ndarray, np.ndarray]:
-    """``z(0)`` of (35) and ``qt'(0)``, from the analysis package's one implementation (in
-    ``robotfb.analysis.suggest`` since the certified check-gains, ``conditions`` before)."""
-    try:
-        from robotfb.analysis.suggest import initial_z as iz
-    except ImportError:
-        from robotfb.analysis.conditions import initial_z as iz
+    """``z(0)`` of (35) and ``qt'(0)`` (:func:`robotfb.theorem.sampled.initial_z`)."""
+    from robotfb.theorem.sampled import initial_z as iz
+
     return iz(setup)
 
 

@@ -1,6 +1,6 @@
 """What Theorem 1's check says about a run, read from :func:`check_gains`'s public result only.
 
-The check (``robotfb check-gains``) is owned by :mod:`robotfb.analysis.conditions`; this module
+The check (``robotfb check-gains``) is owned by :mod:`robotfb.theorem.conditions`; this module
 reads its verdict and the region radius R of (53)-(54) generically, so that a check which
 cannot decide (a verdict other than hold / fail) is reported as "unknown", never as a pass.
 """
@@ -78,7 +78,7 @@ def theorem(
     """
     import inspect
 
-    from robotfb.analysis.conditions import check_gains
+    from robotfb.theorem.conditions import check_gains
 
     params = inspect.signature(check_gains).parameters
     kw: dict[str, Any] = {"samples": samples, "seed": seed}

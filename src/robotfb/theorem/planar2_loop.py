@@ -1,9 +1,9 @@
 """Closed-loop terms of Theorem 1 for the planar 2-link arm, in a form fit for certified bounds.
 
-Every function here is written once with ``+ - * /``, :func:`~robotfb.analysis.interval.sin`,
+Every function here is written once with ``+ - * /``, :func:`~robotfb.theorem.interval.sin`,
 ``cos``, ``sqrt`` on 2-vectors (tuples) and 2 x 2 matrices (tuples of rows), so it evaluates on
-float arrays (sample points), on :class:`~robotfb.analysis.interval.Interval` boxes (certified
-enclosures) and on :class:`~robotfb.analysis.interval.Dual` (enclosures of Jacobians).
+float arrays (sample points), on :class:`~robotfb.theorem.interval.Interval` boxes (certified
+enclosures) and on :class:`~robotfb.theorem.interval.Dual` (enclosures of Jacobians).
 
 The structure used (``paper/EQUATIONS.md``; ``w = J^{-1}(xd' + alpha e)``, model = plant):
 
@@ -21,7 +21,7 @@ The structure used (``paper/EQUATIONS.md``; ``w = J^{-1}(xd' + alpha e)``, model
   (``u_1 = (cos q1, sin q1)``, ``u_2`` at ``q1 + q2``, ``w_1(a) = a1``, ``w_2(a) = a1 + a2``).
 
 ``tests/test_certified.py`` checks these forms against the controller and plant code
-(:func:`robotfb.analysis.conditions.loop_terms`) at random states.
+(:func:`robotfb.theorem.conditions.loop_terms`) at random states.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
-from robotfb.analysis.interval import Dual, Interval, Scalar, cos, sin, sqr, sqrt
+from robotfb.theorem.interval import Dual, Interval, Scalar, cos, sin, sqr, sqrt
 
 Vec = tuple[Scalar, Scalar]
 Mat = tuple[Vec, Vec]

@@ -9,7 +9,7 @@ the argument intervals, ``f(x)`` lies in the computed interval of ``f``.
 
 A :class:`Dual` carries an :class:`Interval` value and its gradient (a tuple of intervals) with
 respect to a few seeded variables: evaluated over a box it encloses the Jacobian over that box,
-which is what the mean-value (centred) forms of :mod:`robotfb.analysis.certified` need.
+which is what the mean-value (centred) forms of :mod:`robotfb.theorem.certified` need.
 
 The module-level :func:`sin`, :func:`cos`, :func:`sqrt` dispatch on the argument type, so one
 formula works on floats (numpy arrays), intervals and duals alike.

@@ -9,23 +9,10 @@ from typing import Any
 
 import numpy as np
 
-from robotfb.analysis.conditions import GainCheck, Progress, check_gains
-from robotfb.robots.base import Array
 from robotfb.sim.build import Setup
-
-
-def initial_z(setup: Setup) -> tuple[Array, Array]:
-    """``z(0) = [e; r; qt; s]`` (35) from the initial conditions, and ``qt'(0)``."""
-    g, q0, dq0 = setup.gains, setup.q0, setup.dq0
-    xd, xd1 = setup.trajectory.derivatives(0.0, 1)
-    x, J = setup.model.kinematics(q0)
-    e0 = setup.controller.task_error(xd, x)
-    r0 = setup.controller.task_solve(J, xd1 + g.alpha * e0) - dq0
-    qt0 = q0 - setup.qh0
-    dqh0 = setup.y0 + g.Ko1 * qt0 + g.Kc * q0  # (24)
-    qt_dot0 = dq0 - dqh0
-    s0 = qt_dot0 + g.alpha * qt0  # (36)
-    return np.concatenate([e0, r0, qt0, s0]), qt_dot0
+from robotfb.theorem.conditions import check_gains
+from robotfb.theorem.sampled import initial_z  # re-exported
+from robotfb.theorem.verdict import GainCheck, Progress
 
 
 @dataclass
@@ -190,7 +177,7 @@ def _radius_estimate(setup: Setup, lam_min: float) -> float:
     m = z0.size - 3 * n
     e0, r0, qt0, s0 = z0[:m], z0[m : m + n], z0[m + n : m + 2 * n], z0[m + 2 * n :]
     xd = setup.trajectory.derivatives(0.0, 3)
-    from robotfb.analysis.desired import joint_derivatives
+    from robotfb.theorem.desired import joint_derivatives
 
     nd0 = joint_derivatives(setup.model, setup.q0, xd[1], xd[2], xd[3])[1]
     v0 = 0.5 * (e0 @ e0 + r0 @ setup.model.mass(setup.q0) @ r0 + qt0 @ qt0 + s0 @ s0)

@@ -1,6 +1,6 @@
 """The two ways of bracketing Theorem 1's bounds: certified (planar arm) and sampled (others).
 
-See :mod:`robotfb.analysis.conditions` for the verdict and :mod:`robotfb.analysis.certified`
+See :mod:`robotfb.theorem.conditions` for the verdict and :mod:`robotfb.theorem.certified`
 for the enclosures.
 """
 
@@ -11,11 +11,11 @@ from typing import Any
 
 import numpy as np
 
-from robotfb.analysis import certified as C
-from robotfb.analysis import planar2_loop as P
-from robotfb.analysis.conditions import Bracket, GainCheck, Progress, decide
-from robotfb.analysis.desired import desired_motion
 from robotfb.sim.build import Setup
+from robotfb.theorem import certified as C
+from robotfb.theorem import planar2_loop as P
+from robotfb.theorem.desired import desired_motion
+from robotfb.theorem.verdict import Bracket, GainCheck, Progress, decide
 
 #: box budgets of the branch-and-bound at effort 1 (rho_c, rho_o)
 BOXES = (300_000, 200_000)
@@ -67,7 +67,7 @@ def certified_reason(setup: Setup) -> str | None:
 
 
 def plant2(setup: Setup, branch: float) -> P.Plant2:
-    """The :class:`~robotfb.analysis.planar2_loop.Plant2` of a planar run."""
+    """The :class:`~robotfb.theorem.planar2_loop.Plant2` of a planar run."""
     m, g = setup.plant, setup.gains
     sin_ = sinusoid_of(setup.trajectory)
     assert sin_ is not None
@@ -253,8 +253,7 @@ def sampled_check(
     sigma_floor: float | None,
 ) -> GainCheck:
     """Sampled lower bounds only (no PASS possible): robots or trajectories without enclosures."""
-    from robotfb.analysis.sampled import sample_rho
-    from robotfb.analysis.suggest import initial_z
+    from robotfb.theorem.sampled import initial_z, sample_rho
 
     _finite_gains(setup)
     g, n, model = setup.gains, setup.n, setup.model

@@ -1,11 +1,11 @@
 """Certified brackets of Theorem 1's bounds for the planar arm on a trajectory that is one
 sinusoid per axis (paper, circle, lissajous).
 
-Everything is an enclosure by :mod:`robotfb.analysis.interval` (outward rounding) of the
-closed forms of :mod:`robotfb.analysis.planar2_loop`, refined by
-:func:`robotfb.analysis.bnb.branch_and_bound` over boxes of ``(t, psi, q2)`` with
+Everything is an enclosure by :mod:`robotfb.theorem.interval` (outward rounding) of the
+closed forms of :mod:`robotfb.theorem.planar2_loop`, refined by
+:func:`robotfb.theorem.bnb.branch_and_bound` over boxes of ``(t, psi, q2)`` with
 ``psi = angle(xd(t)) - q1`` (the loop evaluated in the frame of link 1,
-:func:`~robotfb.analysis.planar2_loop.xd_rotated`):
+:func:`~robotfb.theorem.planar2_loop.xd_rotated`):
 
 * the time boxes cover one period of ``xd`` (the common period of its sinusoids), so the
   bounds hold for every ``t >= 0``;
@@ -33,9 +33,10 @@ from fractions import Fraction
 
 import numpy as np
 
-from robotfb.analysis import planar2_loop as P
-from robotfb.analysis.bnb import BBResult, branch_and_bound
-from robotfb.analysis.interval import (
+from robotfb.robots.base import Array
+from robotfb.theorem import planar2_loop as P
+from robotfb.theorem.bnb import BBResult, branch_and_bound
+from robotfb.theorem.interval import (
     Dual,
     Interval,
     norm_2xk,
@@ -43,7 +44,6 @@ from robotfb.analysis.interval import (
     sqr,
     sqrt,
 )
-from robotfb.robots.base import Array
 
 Progress = Callable[[int, int], None]
 

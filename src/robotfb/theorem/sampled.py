@@ -13,9 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from robotfb.analysis.desired import DesiredMotion
 from robotfb.robots.base import Array
 from robotfb.sim.build import Setup
+from robotfb.theorem.desired import DesiredMotion
 
 
 @dataclass(frozen=True)
@@ -55,6 +55,20 @@ def loop_terms(setup: Setup, st: LoopState) -> tuple[Array, Array]:
     wj = -ctrl.task_solve(ctx.J, m.jacobian_dot(st.q, qt_dot) @ ctx.w)
     omega2 = M @ (wj - alpha * qt_dot) + m.coriolis(st.q, qt_dot) @ ctx.w + m.Fd @ qt_dot
     return N, omega2
+
+
+def initial_z(setup: Setup) -> tuple[Array, Array]:
+    """``z(0) = [e; r; qt; s]`` (35) from the initial conditions, and ``qt'(0)``."""
+    g, q0, dq0 = setup.gains, setup.q0, setup.dq0
+    xd, xd1 = setup.trajectory.derivatives(0.0, 1)
+    x, J = setup.model.kinematics(q0)
+    e0 = setup.controller.task_error(xd, x)
+    r0 = setup.controller.task_solve(J, xd1 + g.alpha * e0) - dq0
+    qt0 = q0 - setup.qh0
+    dqh0 = setup.y0 + g.Ko1 * qt0 + g.Kc * q0  # (24)
+    qt_dot0 = dq0 - dqh0
+    s0 = qt_dot0 + g.alpha * qt0  # (36)
+    return np.concatenate([e0, r0, qt0, s0]), qt_dot0
 
 
 @dataclass
