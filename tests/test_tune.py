@@ -109,17 +109,42 @@ def test_check_gains_constraint_follows_the_verdict(tmp_path):
     assert all(t in res.feasible() for t in res.best())
 
 
-def test_verdicts_read_generically():
-    assert theorem._verdict(True) == (True, "holds")
-    assert theorem._verdict("fails")[0] is False
-    assert theorem._verdict("unknown")[0] is None  # cannot say: never a pass
-    assert theorem._verdict("inconclusive")[0] is None
-    assert theorem._verdict("pass")[0] is True and theorem._verdict("fail")[0] is False
-    assert theorem._verdict("not applicable")[0] is None
-    assert theorem._radius({"bounds": {"radius": 8.5}}) == (8.5, 8.5)
-    assert theorem._radius({"bounds": {"R": {"bracket": [4.0, 4.5], "how": ""}}}) == (4.0, 4.5)
-    assert theorem._radius({"bounds": {"R": {"bracket": [4.0, None]}}}) == (4.0, None)
-    assert theorem._radius({}) == (None, None)
+def test_verdicts_of_the_typed_check():
+    """Each of the check's four verdicts maps to True / False / None (never a pass when the
+    check cannot decide); R is read from its bracket, inf as None."""
+    import math
+
+    from robotfb.theorem.verdict import Bracket, GainCheck
+
+    def check(verdict, R=None):
+        bounds = {} if R is None else {"R": Bracket(*R, "test")}
+        return GainCheck(verdict, [], "test", {}, bounds=bounds)
+
+    assert theorem.of_check(check("pass", (4.0, 4.5))) == theorem.Theorem(True, 4.0, "pass", 4.5)
+    assert theorem.of_check(check("fail")).verdict is False
+    assert theorem.of_check(check("fail")).label == "fails"
+    for undecided in ("inconclusive", "not applicable"):
+        th = theorem.of_check(check(undecided, (4.0, math.inf)))
+        assert th.verdict is None and th.label == undecided
+        assert (th.radius, th.radius_hi) == (4.0, None)
+    assert theorem.of_check(check("pass")).radius is None
+    with pytest.raises(ValueError, match="unknown check-gains verdict"):
+        theorem.of_check(check("holds"))
+
+
+def test_every_verdict_the_check_gives_is_mapped():
+    """The verdict words written in the theorem package are exactly the mapped four."""
+    import re
+    from pathlib import Path
+
+    import robotfb.theorem
+
+    words = set()
+    for path in Path(robotfb.theorem.__file__).parent.glob("*.py"):
+        text = path.read_text()
+        words |= set(re.findall(r'GainCheck\(\s*"([a-z ]+)"', text))
+        words |= set(re.findall(r'verdict = "([a-z ]+)"', text))
+    assert words and words <= set(theorem.VERDICTS)
 
 
 def test_bad_flags(tmp_path):
