@@ -270,3 +270,75 @@ def test_inconclusive_reports_the_gap():
     assert c.verdict == "inconclusive" and c.exit_code == 3, c.bounds["rho_c"]
     assert any(g.startswith("(52): 940 vs [") for g in c.gap)
     assert c.as_dict()["gap"] == c.gap
+
+
+# -- verdicts at the edges (issue 26, item 2) -----------------------------------------------
+
+
+def _edge_gains(alpha=1.0):
+    from types import SimpleNamespace
+
+    a = alpha
+    return SimpleNamespace(
+        alpha=a,
+        Ko1=np.array([10.0, 10.0]),
+        Ko2=a * (np.array([10.0, 10.0]) - a),
+        Ko3=np.array([5.0, 5.0]),
+        Kc=np.array([50.0, 50.0]),
+    )
+
+
+def test_fixed_kn_at_equality_fails_exactly():
+    """alpha > 1/(2 kn) is strict: at kn = 1/(2 alpha) it fails (FAIL, not INCONCLUSIVE), one
+    ulp above it holds; (51), (52) are easy with rho = 0."""
+    g = _edge_gains(1.0)
+    z = ([0.0, 0.0], [0.0, 0.0])
+    rows, _, _, _, verdict = decide(g, z, z, (0.0, 0.0), (0.0, 0.0), kn=0.5)
+    half = next(r for r in rows if r.name == "alpha > 1/(2 kn)")
+    assert (half.status, verdict) == ("fails", "fail")
+    rows, _, _, _, verdict = decide(g, z, z, (0.0, 0.0), (0.0, 0.0), kn=math.nextafter(0.5, 1))
+    assert next(r for r in rows if r.name == "alpha > 1/(2 kn)").status == "holds"
+    assert verdict == "pass"
+    # an alpha whose 1/(2 alpha) rounds: decided on the exact rationals, not the rounded rhs
+    a = 0.1
+    kn_eq = 1 / (2 * a)  # 5.000000000000000 (rounded); 2 * 0.1 * 5.0 > 1 in rationals
+    rows, _, _, _, _ = decide(_edge_gains(a), z, z, (0.0, 0.0), (0.0, 0.0), kn=kn_eq)
+    from fractions import Fraction
+
+    want = "holds" if 2 * Fraction(a) * Fraction(kn_eq) > 1 else "fails"
+    assert next(r for r in rows if r.name == "alpha > 1/(2 kn)").status == want
+
+
+def test_fixed_kn_outside_the_certified_interval_is_named():
+    from robotfb.theorem.verdict import fixed_kn_reason
+
+    g = _edge_gains(1.0)
+    z = ([0.0, 0.0], [0.0, 0.0])
+    rows, _, _, cert, verdict = decide(g, z, z, (1.0, 1.0), (5.0, 5.0), kn=100.0)
+    lo, hi = kn_interval(1.0, 9.0, 50.0, 1.0, 5.0)
+    assert cert == (lo, hi) and not lo < 100.0 <= hi and verdict == "fail"
+    why = fixed_kn_reason(100.0, rows, cert, verdict)
+    assert "--kn 100" in why and f"{hi:.6g}" in why
+    inside = math.sqrt(lo * hi)
+    rows, _, _, cert, verdict = decide(g, z, z, (1.0, 1.0), (5.0, 5.0), kn=inside)
+    assert verdict == "pass" and fixed_kn_reason(inside, rows, cert, verdict) is None
+
+
+def test_path_out_of_the_workspace_is_not_applicable():
+    """A path reaching |xd| = 1.226 m > l1 + l2 = 1.2 m: NOT APPLICABLE naming the point (the
+    radius at that time recomputed here), never a FAIL with a witness at a singular q."""
+    s = build(RunConfig.model_validate({"trajectory": {"name": "paper", "amplitude": [0.9, 0.4]}}))
+    c = check_gains(s, sensitivity=False)
+    assert c.verdict == "not applicable" and c.exit_code == 3
+    (why,) = c.reasons
+    assert "leaves the workspace" in why and "l1 + l2 = 1.2 m" in why
+    t = float(why.split("t = ")[1].split(" s")[0])
+    r = float(np.hypot(*s.trajectory.derivatives(np.array([t]), 0)[0][:, 0]))
+    assert r > s.plant.l1 + s.plant.l2
+    assert f"{r:.4g} m" in why
+
+
+def test_zero_sigma_floor_is_not_applicable(setup):
+    c = check_gains(setup, sigma_floor=0.0, sensitivity=False)
+    assert c.verdict == "not applicable"
+    assert "Assumption 1" in c.reasons[0]

@@ -191,7 +191,10 @@ def verdict_line(c: Any) -> str:
     """One line: the verdict and why."""
     text = {
         "pass": "PASS: every condition holds with the certified upper bounds, on the region "
-        "||z|| <= R with sigma_min(J) >= the floor (Assumption 1 along the motion)",
+        "||z|| <= R with sigma_min(J) >= the floor; this covers the idealised loop of "
+        "Theorem 1 (continuous time, exact model, no torque limit) and assumes, without "
+        "certifying it, that the motion stays in that region; the sampled loop at the "
+        "configured dt is not checked (simulate it)",
         "fail": "FAIL: a condition fails already with the "
         + ("certified " if c.method == "certified" else "sampled ")
         + "lower bounds (witness states below); the conditions are sufficient, not "
@@ -212,6 +215,9 @@ def tables(c: Any) -> list[Any]:
     from rich.text import Text
 
     from robotfb.report import fmt
+
+    if not c.bounds and not c.conditions:  # NOT APPLICABLE before any bound: the line says why
+        return []
 
     bt = Table(title=f"Bounds ({c.method})", header_style="bold")
     for col in ("quantity", "lower", "upper", "how"):

@@ -15,7 +15,7 @@ from robotfb.sim.build import Setup
 from robotfb.theorem import certified as C
 from robotfb.theorem import planar2_loop as P
 from robotfb.theorem.desired import desired_motion
-from robotfb.theorem.verdict import Bracket, GainCheck, Progress, decide
+from robotfb.theorem.verdict import Bracket, GainCheck, Progress, decide, fixed_kn_reason
 
 #: box budgets of the branch-and-bound at effort 1 (rho_c, rho_o)
 BOXES = (300_000, 200_000)
@@ -84,6 +84,33 @@ def plant2(setup: Setup, branch: float) -> P.Plant2:
     )
 
 
+#: points per period at which the desired path is checked against the workspace
+REACH_SAMPLES = 20_001
+
+
+def _outside_workspace(setup: Setup, period: float) -> str | None:
+    """Why the planar arm cannot follow ``xd`` (Assumption 2: ``qd = h(xd)`` exists), with the
+    sampled point that proves it, or None when every sampled point is within reach."""
+    m = setup.plant
+    ts = np.linspace(0.0, period, REACH_SAMPLES)
+    xd = np.asarray(setup.trajectory.derivatives(ts, 0)[0], float)
+    r = np.hypot(xd[0], xd[1])
+    outer, inner = m.l1 + m.l2, abs(m.l1 - m.l2)
+    over, under = r - outer, inner - r
+    i = int(np.argmax(np.maximum(over, under)))
+    if over[i] > 0:
+        return (
+            f"the desired path leaves the workspace (Assumption 2: qd = h(xd) must exist): "
+            f"|xd(t = {ts[i]:.4g} s)| = {r[i]:.4g} m > l1 + l2 = {outer:.4g} m"
+        )
+    if under[i] > 0:
+        return (
+            f"the desired path leaves the workspace (Assumption 2: qd = h(xd) must exist): "
+            f"|xd(t = {ts[i]:.4g} s)| = {r[i]:.4g} m < |l1 - l2| = {inner:.4g} m"
+        )
+    return None
+
+
 def _finite_gains(setup: Setup) -> None:
     g = setup.gains
     for k in ("alpha", "Ko1", "Ko2", "Ko3", "Kc"):
@@ -114,6 +141,9 @@ def certified_check(
     sin_ = sinusoid_of(setup.trajectory)
     assert sin_ is not None
     period = float(C.common_period(sin_[2]) or 0.0)
+    why_not = _outside_workspace(setup, period)
+    if why_not is not None:
+        return GainCheck("not applicable", [why_not], "certified", g.as_dict())
     qd0 = setup.plant.inverse_kinematics(setup.trajectory.derivatives(0.0, 0)[0], setup.q0)
     branch = 1.0 if math.sin(qd0[1]) > 0 else -1.0
     p = plant2(setup, branch)
@@ -126,6 +156,17 @@ def certified_check(
         floor, fsrc = min(sig0[0], spath[0]), "default: min(sigma_min(J(q(0))), along the path)"
     else:
         floor, fsrc = float(sigma_floor), "--sigma-floor"
+    if not floor > 0:
+        return GainCheck(
+            "not applicable",
+            [
+                f"Assumption 1 needs sigma_min(J) >= a floor > 0 on the region (floor {floor:.3g}"
+                f", {fsrc}): the enclosure of sigma_min(J) along the desired path reaches "
+                f"{spath[0]:.3g}, so the path comes arbitrarily close to a singularity"
+            ],
+            "certified",
+            g.as_dict(),
+        )
     iv = C.initial_values(p, setup.q0, setup.dq0, setup.qh0, setup.y0, g.Ko1, g.Ko3)
     lam1 = (0.5 * min(1.0, lam[0]), 0.5 * min(1.0, lam[1]))
     if radius is None:
@@ -184,6 +225,9 @@ def certified_check(
     z2 = pb["zeta_N2"]
     bounds["zeta_N2"] = Bracket(max(z2[0]), max(z2[1]), "interval enclosure, one period")
     rows, kn_used, src, cert, verdict = decide(g, z1, z2, ro, rc, kn)
+    kn_why = fixed_kn_reason(kn, rows, cert, verdict)
+    if kn_why is not None:
+        reasons.append(kn_why)
     if reasons and verdict == "pass":
         verdict = "inconclusive"
     out = GainCheck(verdict, reasons, "certified", g.as_dict(), bounds, rows, kn_used, src, cert)
@@ -301,6 +345,9 @@ def sampled_check(
         g, z1, z2, (sr.rho_o * (1 - 1e-9), math.inf), (sr.rho_c * (1 - 1e-9), math.inf), kn
     )
     reasons = [why + ": sampled bounds only (lower bounds), so never PASS"]
+    kn_why = fixed_kn_reason(kn, rows, cert, verdict)
+    if kn_why is not None:
+        reasons.append(kn_why)
     if m != n:
         reasons.append(
             f"task dimension {m} != {n} joints: Theorem 1 assumes a square J, so at best "

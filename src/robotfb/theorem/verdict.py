@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
+from fractions import Fraction
 from typing import Any
 
 import numpy as np
@@ -141,6 +142,18 @@ def _status(lhs: float, lo: float, hi: float, strict: bool = False) -> str:
     return "undecided"
 
 
+def _above_half_over(a: float, kn: float) -> str:
+    """``a > 1/(2 kn)`` decided exactly for floats (rationals; equality is false)."""
+    if math.isnan(a) or math.isnan(kn):
+        return "undecided"
+    if kn == 0:
+        return "fails"  # 1/(2 kn) = inf
+    if math.isinf(a) or math.isinf(kn):
+        return "holds" if a > (0.0 if math.isinf(kn) else -math.inf) else "fails"
+    two_a_kn = 2 * Fraction(a) * Fraction(kn)
+    return "holds" if (two_a_kn > 1 if kn > 0 else two_a_kn < 1) else "fails"
+
+
 def decide(
     gains: Any,
     zeta1: tuple[list[float], list[float]],
@@ -191,7 +204,9 @@ def decide(
     ]
     rows[-3].status = _status(ko2, *r51)
     rows[-2].status = _status(kc, *r52)
-    rows[-1].status = _status(a, half, half, strict=True)
+    # alpha > 1/(2 kn) decided exactly: both are floats, 2 alpha kn > 1 in rationals (equality
+    # is false), no rounding margin needed
+    rows[-1].status = _above_half_over(a, kn_used)
     dev = float(np.abs(gains.Ko2 - a * (gains.Ko1 - a)).max())
     ok = dev <= 1e-9 * max(1.0, float(np.abs(gains.Ko2).max()))
     rows.append(
@@ -229,3 +244,22 @@ def decide(
     else:
         verdict = "inconclusive"
     return rows, kn_used, src, cert, verdict
+
+
+def fixed_kn_reason(
+    kn: float | None,
+    rows: list[Condition],
+    cert: tuple[float, float] | None,
+    verdict: str,
+) -> str | None:
+    """Why a verdict with a fixed ``--kn`` is not PASS when another kn would be: the fixed kn
+    lies outside the certified interval (or None when that is not the reason)."""
+    if kn is None or cert is None or verdict == "pass":
+        return None
+    lo, hi = cert
+    if lo < kn <= hi:
+        return None
+    return (
+        f"the fixed --kn {kn:g} is outside the certified kn interval ({lo:.6g}, {hi:.6g}] "
+        "where (51), (52) and alpha > 1/(2 kn) hold; without --kn the check picks a kn in it"
+    )
