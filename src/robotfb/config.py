@@ -497,10 +497,10 @@ def self_contained(data: dict[str, Any]) -> dict[str, Any]:
 
     A relative ``path`` of ``[robot]`` / ``[model]`` (a configuration file's are already
     relative to its folder: :func:`robotfb.tomlfile.read_toml`) is made absolute against the
-    working directory, and a robot that takes :data:`CARRIED` (URDF robots) gets the file's
-    ``(path, text)``; a carried text of another path is read again. A path the robot's
-    defaults give (the stock robots' example-robot-data files) is not carried: the plugin
-    finds it on the worker where it is installed. Idempotent.
+    working directory (once: at load), and a robot that takes :data:`CARRIED` (URDF robots)
+    gets the file's ``(path, text)``; a carried text of another path is read again. A path the
+    robot's defaults give (the stock robots' example-robot-data files) is not carried: the
+    plugin finds it on the worker where it is installed. Idempotent.
     """
     out = dict(data)
     robot = out.get("robot")
@@ -509,10 +509,11 @@ def self_contained(data: dict[str, Any]) -> dict[str, Any]:
         sec = out.get(key)
         if not isinstance(sec, dict) or not isinstance(sec.get("path"), str):
             continue
-        if not _carries(sec.get("name", robot_name if key == "model" else "planar2")):
-            continue
         path = os.path.abspath(os.path.expanduser(sec["path"])) if sec["path"].strip() else ""
         sec = {k: v for k, v in sec.items() if k != CARRIED} | {"path": path}
+        out[key] = sec
+        if not _carries(sec.get("name", robot_name if key == "model" else "planar2")):
+            continue
         carried = data[key].get(CARRIED)
         if isinstance(carried, list | tuple) and len(carried) == 2 and carried[0] == path:
             sec[CARRIED] = carried
@@ -520,7 +521,6 @@ def self_contained(data: dict[str, Any]) -> dict[str, Any]:
             text = _read_text(path)
             if text is not None:
                 sec[CARRIED] = (path, text)
-        out[key] = sec
     return out
 
 
