@@ -110,29 +110,41 @@ def test_check_gains_constraint_follows_the_verdict(tmp_path):
     assert all(t in res.feasible() for t in res.best())
 
 
-@pytest.mark.parametrize(
-    ("verdict", "R", "want"),
-    [
-        ("pass", (4.0, 4.5), (True, 4.0, 4.5, "holds")),
-        ("fail", (4.0, math.inf), (False, 4.0, None, "fails")),
-        ("inconclusive", (2.0, 3.0), (None, 2.0, 3.0, "inconclusive")),  # never a pass
-        ("not applicable", None, (None, None, None, "not applicable")),
-    ],
-)
-def test_the_verdict_and_radius_are_the_checks(monkeypatch, verdict, R, want):
-    from robotfb.analysis import conditions
+def test_verdicts_of_the_typed_check():
+    """Each of the check's four verdicts maps to True / False / None (never a pass when the
+    check cannot decide); R is read from its bracket, inf as None."""
 
-    bounds = {} if R is None else {"R": conditions.Bracket(*R, "test")}
-    got = {}
+    from robotfb.theorem.verdict import Bracket, GainCheck
 
-    def fake(setup, **kw):
-        got.update(kw)
-        return conditions.GainCheck(verdict, [], "test", {}, bounds)
+    def check(verdict, R=None):
+        bounds = {} if R is None else {"R": Bracket(*R, "test")}
+        return GainCheck(verdict, [], "test", {}, bounds=bounds)
 
-    monkeypatch.setattr(conditions, "check_gains", fake)
-    th = theorem.theorem(None, samples=7, effort=0.5)
-    assert (th.verdict, th.radius, th.radius_hi, th.label) == want
-    assert got == {"samples": 7, "seed": 0, "sensitivity": False, "effort": 0.5}
+    assert theorem.of_check(check("pass", (4.0, 4.5))) == theorem.Theorem(True, 4.0, "pass", 4.5)
+    assert theorem.of_check(check("fail")).verdict is False
+    assert theorem.of_check(check("fail")).label == "fails"
+    for undecided in ("inconclusive", "not applicable"):
+        th = theorem.of_check(check(undecided, (4.0, math.inf)))
+        assert th.verdict is None and th.label == undecided
+        assert (th.radius, th.radius_hi) == (4.0, None)
+    assert theorem.of_check(check("pass")).radius is None
+    with pytest.raises(ValueError, match="unknown check-gains verdict"):
+        theorem.of_check(check("holds"))
+
+
+def test_every_verdict_the_check_gives_is_mapped():
+    """The verdict words written in the theorem package are exactly the mapped four."""
+    import re
+    from pathlib import Path
+
+    import robotfb.theorem
+
+    words = set()
+    for path in Path(robotfb.theorem.__file__).parent.glob("*.py"):
+        text = path.read_text()
+        words |= set(re.findall(r'GainCheck\(\s*"([a-z ]+)"', text))
+        words |= set(re.findall(r'verdict = "([a-z ]+)"', text))
+    assert words and words <= set(theorem.VERDICTS)
 
 
 def test_bad_flags(tmp_path):

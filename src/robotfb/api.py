@@ -17,8 +17,8 @@ __all__ = ["RunLike", "as_config", "as_setup", "check_gains", "compare"]
 
 def check_gains(config: RunLike = None, **kwargs: Any) -> Any:
     """Theorem 1's sufficient conditions for a run
-    (:func:`robotfb.analysis.conditions.check_gains`; keyword arguments are passed on)."""
-    from robotfb.analysis.conditions import check_gains as _check
+    (:func:`robotfb.theorem.conditions.check_gains`; keyword arguments are passed on)."""
+    from robotfb.theorem.conditions import check_gains as _check
 
     return _check(as_setup(config), **kwargs)
 

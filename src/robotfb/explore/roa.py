@@ -37,9 +37,9 @@ from typing import Any
 
 import numpy as np
 
-from robotfb.analysis.suggest import initial_z
 from robotfb.errors import RobotfbError
 from robotfb.explore.spec import Base
+from robotfb.theorem.sampled import initial_z
 
 __all__ = ["Region", "classify", "dt_limit", "initial_z", "region", "start_config"]
 

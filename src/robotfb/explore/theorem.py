@@ -1,8 +1,9 @@
-"""What Theorem 1's check says about a run: its verdict and the region radius R of (53)-(54).
+"""What Theorem 1's check says about a run, for the columns of ``roa`` and ``tune``.
 
-The check (``robotfb check-gains``) is :func:`robotfb.analysis.conditions.check_gains`; its
-verdict is one of ``pass``, ``fail``, ``inconclusive`` and ``not applicable``, and R is its
-``bounds["R"]`` bracket. A check that cannot decide is reported as such, never as a pass.
+The check (``robotfb check-gains``) is owned by :mod:`robotfb.theorem.conditions`; this module
+maps its four-valued verdict to True (PASS) / False (FAIL) / None (INCONCLUSIVE or NOT
+APPLICABLE: the program cannot say, never reported as a pass) and reads the region radius R of
+(53)-(54) from its ``R`` bracket.
 """
 
 from __future__ import annotations
@@ -11,16 +12,23 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-#: the check's verdicts that decide (the others, "inconclusive" and "not applicable", do not)
-DECIDED = {"pass": True, "fail": False}
+from robotfb.theorem.verdict import GainCheck
+
+#: :attr:`GainCheck.verdict` -> :attr:`Theorem.verdict`
+VERDICTS: dict[str, bool | None] = {
+    "pass": True,
+    "fail": False,
+    "inconclusive": None,
+    "not applicable": None,
+}
 
 
 @dataclass(frozen=True)
 class Theorem:
-    """Verdict (True: the conditions hold, False: they fail, None: undecided) and radius R.
+    """Verdict (True: the conditions hold, False: they fail, None: unknown) and radius R.
 
-    ``radius`` is the lower end of R's bracket (the radius the theorem can vouch for);
-    ``radius_hi`` the upper end (None when unbounded). ``text`` is the check's verdict.
+    ``radius`` is the lower end of R's bracket (the radius the theorem can vouch for),
+    ``radius_hi`` the upper end (None when unbounded); both None when the check has no R.
     """
 
     verdict: bool | None
@@ -30,29 +38,35 @@ class Theorem:
 
     @property
     def label(self) -> str:
-        """``holds`` / ``fails`` / the check's verdict when it does not decide."""
+        """``holds`` / ``fails`` / the check's verdict when it cannot decide."""
         if self.verdict is True:
             return "holds"
         if self.verdict is False:
             return "fails"
-        return self.text or "unknown"
+        return self.text
 
 
 def _finite(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
 
 
+def of_check(check: GainCheck) -> Theorem:
+    """The :class:`Theorem` of a finished check."""
+    if check.verdict not in VERDICTS:  # a programming error, not a user's
+        raise ValueError(f"unknown check-gains verdict {check.verdict!r}")
+    r = check.bounds.get("R")
+    lo, hi = (None, None) if r is None else (_finite(r.lo), _finite(r.hi))
+    return Theorem(VERDICTS[check.verdict], lo, check.verdict, hi)
+
+
 def theorem(
     setup: Any, *, samples: int = 500, seed: int = 0, effort: float | None = None
 ) -> Theorem:
-    """Run ``check_gains`` on ``setup`` (no sensitivity study) and read its verdict and R.
+    """Run :func:`~robotfb.theorem.conditions.check_gains` (no sensitivity study; ``effort``
+    when given) and read its verdict and radius."""
+    from robotfb.theorem.conditions import check_gains
 
-    ``effort`` is the check's work budget (None: the check's default).
-    """
-    from robotfb.analysis.conditions import check_gains
-
-    kw: dict[str, Any] = {} if effort is None else {"effort": effort}
-    check = check_gains(setup, samples=samples, seed=seed, sensitivity=False, **kw)
-    R = check.bounds.get("R")
-    lo, hi = (None, None) if R is None else (_finite(R.lo), _finite(R.hi))
-    return Theorem(DECIDED.get(check.verdict), lo, check.verdict, hi)
+    kw: dict[str, Any] = {"samples": samples, "seed": seed, "sensitivity": False}
+    if effort is not None:
+        kw["effort"] = effort
+    return of_check(check_gains(setup, **kw))
