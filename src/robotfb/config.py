@@ -38,7 +38,7 @@ from pydantic import (
 )
 
 from robotfb.errors import ConfigError, cut
-from robotfb.tomlfile import MAX_CONFIG_BYTES, read_toml, resolve_paths  # noqa: F401 (re-exported)
+from robotfb.tomlfile import read_toml
 
 # ----------------------------------------------------------------------------------------------
 # value types
@@ -409,6 +409,19 @@ def format_validation_error(
     return "\n".join(lines)
 
 
+def _robot_class(name: Any) -> Any:
+    """The robot plugin class named ``name``, or None (an unknown robot, or a name that is no
+    string, is reported when the run is built)."""
+    if not isinstance(name, str):
+        return None
+    from robotfb import registry
+
+    try:
+        return registry.robots.load(name)
+    except Exception:
+        return None
+
+
 def with_robot_defaults(data: dict[str, Any]) -> dict[str, Any]:
     """``data`` on top of the robot plugin's ``run_defaults`` (trajectory, initial, ...).
 
@@ -416,16 +429,11 @@ def with_robot_defaults(data: dict[str, Any]) -> dict[str, Any]:
     default replaces the default section whole.
     """
     robot = data.get("robot", {})
-    name = robot.get("name", "planar2") if isinstance(robot, dict) else None
-    if not isinstance(name, str):
-        return data
-    from robotfb import registry
-
-    try:
-        cls = registry.robots.load(name)
-    except Exception:  # an unknown robot is reported when the run is built
-        return data
-    defaults = getattr(cls, "run_defaults", None)
+    defaults = getattr(
+        _robot_class(robot.get("name", "planar2") if isinstance(robot, dict) else None),
+        "run_defaults",
+        None,
+    )
     if not defaults:
         return data
     out = dict(data)
@@ -463,15 +471,7 @@ CARRIED = "urdf_file"
 
 def _carries(name: Any) -> bool:
     """Whether robot plugin ``name`` takes its file's text with the configuration."""
-    if not isinstance(name, str):
-        return False
-    from robotfb import registry
-
-    try:
-        cls = registry.robots.load(name)
-    except Exception:  # an unknown robot is reported when the run is built
-        return False
-    return CARRIED in getattr(getattr(cls, "Options", None), "model_fields", {})
+    return CARRIED in getattr(getattr(_robot_class(name), "Options", None), "model_fields", {})
 
 
 def _read_text(path: str) -> str | None:

@@ -71,12 +71,8 @@ class ObserverRow:
 def observer_config(cfg: RunConfig, name: str) -> RunConfig:
     """``cfg`` with its observer replaced by ``name`` (options from ``[observers.NAME]``)."""
     data = cfg.model_dump(exclude_unset=True)
-    if name == cfg.observer.name:
-        opts = cfg.observer.options
-    else:
-        opts = {}
-    opts = {**opts, **cfg.observers.get(name, {})}
-    data["observer"] = {"name": name, **opts}
+    own = cfg.observer.options if name == cfg.observer.name else {}
+    data["observer"] = {"name": name, **own, **cfg.observers.get(name, {})}
     return RunConfig.model_validate(data)
 
 

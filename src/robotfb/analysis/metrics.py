@@ -25,6 +25,12 @@ def _norms(a: np.ndarray) -> np.ndarray:
     return np.sqrt(np.einsum("ij,ij->i", a, a))
 
 
+def _status(res: SimResult, completed: Any = None) -> dict[str, Any]:
+    """How the run ended (``completed``: the value shown, default ``res.completed``)."""
+    done = res.completed if completed is None else completed
+    return {"completed": done, "stop_time": res.stop_time, "stop_cause": res.stop_cause}
+
+
 _TRANSIENT = 10.0  # robotfb.sim.online.TRANSIENT
 
 
@@ -35,12 +41,7 @@ def _from_online(res: SimResult, tail: float) -> dict[str, Any]:
     assert o is not None
     cnt = int(o["count"])
     if cnt == 0:
-        return {
-            "samples": 0,
-            "completed": res.completed,
-            "stop_time": res.stop_time,
-            "stop_cause": res.stop_cause,
-        }
+        return {"samples": 0, **_status(res)}
     t_end = o["t_last"]
     j0 = int(np.searchsorted(res.t, t_end - tail, side="left"))
     if res.e2_cumulative is not None and j0 < res.t.size:
@@ -72,9 +73,7 @@ def _from_online(res: SimResult, tail: float) -> dict[str, Any]:
         "rms_tau": rms(o["sum_tau2"], cnt),
         "wall_time": float(res.wall_time),
         "real_time_factor": float(t_end / res.wall_time) if res.wall_time > 0 else float("nan"),
-        "completed": bool(res.completed),
-        "stop_time": res.stop_time,
-        "stop_cause": res.stop_cause,
+        **_status(res, bool(res.completed)),
     }
 
 
@@ -105,12 +104,7 @@ def compute_metrics(res: SimResult, tail: float = 10.0, transient: float = 10.0)
     if res.online is not None and tail == 10.0 and transient == _TRANSIENT:
         return _from_online(res, tail)
     if res.t.size == 0:
-        return {
-            "samples": 0,
-            "completed": res.completed,
-            "stop_time": res.stop_time,
-            "stop_cause": res.stop_cause,
-        }
+        return {"samples": 0, **_status(res)}
     e = _norms(res.e)
     qt = _norms(res.q - res.qh)
     ve = _norms(res.dqh - res.dq)
@@ -138,7 +132,5 @@ def compute_metrics(res: SimResult, tail: float = 10.0, transient: float = 10.0)
         "rms_tau": _rms(tau_n),
         "wall_time": float(res.wall_time),
         "real_time_factor": float(sim_time / res.wall_time) if res.wall_time > 0 else float("nan"),
-        "completed": bool(res.completed),
-        "stop_time": res.stop_time,
-        "stop_cause": res.stop_cause,
+        **_status(res, bool(res.completed)),
     }

@@ -151,7 +151,7 @@ class Scenario:
         """The configuration dict (the file, the flags on top, the ``--set`` values last) and
         where its values came from (:func:`robotfb.cli.overrides.layer`)."""
         from robotfb.cli.overrides import given, layer
-        from robotfb.config import read_toml
+        from robotfb.tomlfile import read_toml
 
         source = str(self.config) if self.config is not None else None
         items = given({f.name: getattr(self, f.name) for f in fields(self)}, self.sets)

@@ -44,12 +44,11 @@ def print_differences(con: object, cfg: object, notes: dict[str, str]) -> None:
     table.add_column("key")
     table.add_column("value", overflow="fold")
     for key, val in diff:
-        shown = (
-            ", ".join(f"{x:.4g}" if isinstance(x, float) else str(x) for x in val)
-            if (isinstance(val, list))
-            else (f"{val:.6g}" if isinstance(val, float) else str(val))
-        )
-        text = shown if not isinstance(val, list) else f"[{shown}]"
+        if isinstance(val, list):
+            items = (f"{x:.4g}" if isinstance(x, float) else str(x) for x in val)
+            text = f"[{', '.join(items)}]"
+        else:
+            text = f"{val:.6g}" if isinstance(val, float) else str(val)
         table.add_row(Text(key), Text(text))  # Text: "[]" is not rich markup
     con.print(table)
     for key, note in notes.items():

@@ -324,9 +324,14 @@ def dt_limit(base: Base, tol: float = 1e-3, tail: float = 0.2, rel: float = 0.02
         return {"dt_converges": None, "dt_fails": dt0, "fails_as": list(st), "runs": runs,
                 "note": "the configured dt does not converge"}  # fmt: skip
     lo, hi, fail = dt0, None, st
-    while hi is None:
-        nxt = lo * 2
-        if nxt > duration / 10:
+    while True:  # double dt until a run fails, then bisect (geometric middle)
+        if hi is None:
+            nxt = lo * 2
+            if nxt > duration / 10:
+                break
+        elif hi / lo > 1 + rel:
+            nxt = math.sqrt(lo * hi)
+        else:
             break
         runs += 1
         st = trial(nxt)
@@ -334,14 +339,6 @@ def dt_limit(base: Base, tol: float = 1e-3, tail: float = 0.2, rel: float = 0.02
             lo = nxt
         else:
             hi, fail = nxt, st
-    while hi is not None and hi / lo > 1 + rel:
-        mid = math.sqrt(lo * hi)
-        runs += 1
-        st = trial(mid)
-        if st[0] == "converged":
-            lo = mid
-        else:
-            hi, fail = mid, st
     ko1 = base.vectors["gains.Ko1"]
     return {
         "dt_converges": lo,

@@ -264,9 +264,6 @@ class _Dask(_Backend):
             return []
         return list(done)
 
-    def result(self, fut: Any) -> tuple[list[Row], float]:
-        return fut.result()
-
     def cancel(self, futures: Sequence[Any]) -> None:
         if futures:
             self.client.cancel(list(futures))

@@ -84,13 +84,9 @@ class Tuned:
         ]
         return sorted(front, key=lambda t: t.values[0])
 
-    def values_of(self, trial: Any) -> list[Any]:
-        """The trial's value of every varied key (in ``varies`` order)."""
-        return [trial.params[v.key] for v in self.varies]
-
     def config_of(self, trial: Any) -> dict[str, Any]:
-        """The configuration dict of a trial."""
-        return spec.configure(self.base, self.varies, self.values_of(trial))
+        """The configuration dict of a trial (its value of every varied key)."""
+        return spec.configure(self.base, self.varies, [trial.params[v.key] for v in self.varies])
 
 
 def _suggest(trial: Any, v: spec.Vary) -> Any:
@@ -198,12 +194,9 @@ def tune(
             f"--study {study} in {storage} was made with --objective {old['objectives']} and "
             f"--vary {old['vary']}; give the same ones to continue it, or another --study"
         )
-    sampler = optuna.samplers.TPESampler(
-        seed=seed + len(st.trials),
-        multivariate=True,
-        constant_liar=True,
+    st.sampler = optuna.samplers.TPESampler(
+        seed=seed + len(st.trials), multivariate=True, constant_liar=True
     )
-    st.sampler = sampler
     batch = batch or 2 * (os.cpu_count() or 1)
     done = 0
     if progress is not None:

@@ -17,20 +17,14 @@ from typing import Any
 
 import numpy as np
 
-from robotfb.config import RunConfig, parse_config
+from robotfb.config import RunConfig
 from robotfb.errors import RobotfbError
 from robotfb.sim import engine
-from robotfb.sim.build import Setup, build
+from robotfb.sim.build import Setup, as_setup, build
 from robotfb.sim.result import SimResult
 
 #: share a trajectory grid only up to this many samples (longer runs evaluate it per chunk)
 MAX_SHARED_GRID = 2_000_000
-
-
-def _setup(cfg: RunConfig | dict[str, Any] | Setup) -> Setup:
-    if isinstance(cfg, Setup):
-        return cfg
-    return build(cfg if isinstance(cfg, RunConfig) else parse_config(cfg))
 
 
 def _exact(value: Any) -> Any:
@@ -81,7 +75,7 @@ def simulate_batch(
     robotfb.errors.ConfigError
         For an invalid configuration (before any run starts).
     """
-    setups = [_setup(c) for c in configs]
+    setups = [as_setup(c) for c in configs]
     for s in setups:
         engine.check_size(s, True)
     out = run_many(setups, workers=workers)
@@ -117,7 +111,7 @@ def run_many(
     compiled: dict[int, bool] = {}
     for i, r in enumerate(runs):
         try:
-            s = _setup(r)
+            s = as_setup(r)
             compiled[i] = engine.compiled(s)
             engine.check_size(s, compiled[i])
         except RobotfbError as exc:

@@ -7,6 +7,7 @@ Every block class is constructed the same way, ``cls(options, context)`` with a
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -79,28 +80,29 @@ def _model_section(cfg: RunConfig) -> RobotSection:
     return RobotSection.model_validate({**base, **cfg.model})
 
 
-def build_trajectory(section: _PluginSection, context: BuildContext) -> Trajectory:
-    """The trajectory named in ``section`` (``context.x0``: the initial task position, for
-    trajectories defined relative to it)."""
+def _build_block(
+    reg: registry.Registry, where: str, section: _PluginSection, context: BuildContext
+) -> Any:
+    """The block named in ``section`` from ``reg``; its errors name ``[where]``."""
     source = context.source
-    cls = _load(registry.trajectories, section.name, "trajectory", source)
-    opts = _options(cls, section, "trajectory", source)
+    cls = _load(reg, section.name, where, source)
+    opts = _options(cls, section, where, source)
     try:
         return cls(opts, context)
     except ValueError as exc:
-        raise ConfigError(f"{at(source, 'trajectory')} {section.name}: {exc}") from exc
+        raise ConfigError(f"{at(source, where)} {section.name}: {exc}") from exc
+
+
+def build_trajectory(section: _PluginSection, context: BuildContext) -> Trajectory:
+    """The trajectory named in ``section`` (``context.x0``: the initial task position, for
+    trajectories defined relative to it)."""
+    return _build_block(registry.trajectories, "trajectory", section, context)
 
 
 def build_observer(section: _PluginSection, context: BuildContext) -> Observer:
     """The observer named in ``section``, for ``context.n`` joints at the sample period
     ``context.dt`` (s), with the run's gains, sensor and controller model in ``context``."""
-    source = context.source
-    cls = _load(registry.observers, section.name, "observer", source)
-    opts = _options(cls, section, "observer", source)
-    try:
-        return cls(opts, context)
-    except ValueError as exc:
-        raise ConfigError(f"{at(source, 'observer')} {section.name}: {exc}") from exc
+    return _build_block(registry.observers, "observer", section, context)
 
 
 def _vec(value: Any, n: int, where: str, source: str | None, robot: str = "the robot") -> Array:
@@ -195,12 +197,12 @@ class Setup:
 
 
 def _observer_start(
-    observer: Any, ic: Any, q0: Array, n: int, source: str | None, rname: str
+    observer: Any, ic: Any, q0: Array, vec: Callable[[Any, str], Array]
 ) -> tuple[str, Array, Array]:
     """The observer's initial state: its own options (``start``, ``qh0`` and its auxiliary
     option, e.g. ``y0``) where it has them and they are set, else ``[initial] observer_init,
     qh0, y0`` (the older place, still read). Returns the rule (with where it came from),
-    ``qh(0)`` and the auxiliary state."""
+    ``qh(0)`` and the auxiliary state (``vec(value, place)`` makes a per-joint vector)."""
     o = observer.options
     own = getattr(o, "start", None)
     start = own or ic.observer_init
@@ -211,17 +213,10 @@ def _observer_start(
     aux_name = observer.aux_option
     got_qh0 = getattr(o, "qh0", None)
     got_aux = getattr(o, aux_name, None) if aux_name else None
-    qh0 = (
-        _vec(ic.qh0, n, "initial -> qh0", source, rname)
-        if got_qh0 is None
-        else _vec(got_qh0, n, "observer -> qh0", source, rname)
-    )
-    aux = (
-        _vec(ic.y0, n, "initial -> y0", source, rname)
-        if got_aux is None
-        else _vec(got_aux, n, f"observer -> {aux_name}", source, rname)
-    )
-    return rule, qh0, aux
+    qh0 = vec(ic.qh0, "initial -> qh0") if got_qh0 is None else vec(got_qh0, "observer -> qh0")
+    if got_aux is None:
+        return rule, qh0, vec(ic.y0, "initial -> y0")
+    return rule, qh0, vec(got_aux, f"observer -> {aux_name}")
 
 
 def build(cfg: RunConfig, source: str | None = None) -> Setup:
@@ -230,13 +225,17 @@ def build(cfg: RunConfig, source: str | None = None) -> Setup:
     model = plant if cfg.model is None else build_robot(_model_section(cfg), source, "model")
     n = plant.n
     rname = f"robot {plant.name!r}"
+
+    def vec(value: Any, where: str) -> Array:
+        return _vec(value, n, where, source, rname)
+
     if model.n != n:
         raise ConfigError(f"{at(source, 'model')} has {model.n} joints, the robot has {n}")
     from robotfb.robots.defaults import resolve
 
     cfg, notes = resolve(cfg, plant, model)
     ic = cfg.initial
-    q0 = plant.default_q0() if ic.q0 is None else _vec(ic.q0, n, "initial -> q0", source, rname)
+    q0 = plant.default_q0() if ic.q0 is None else vec(ic.q0, "initial -> q0")
     limits = plant.position_limits  # URDF robots: q0 within the joint limits
     if ic.q0 is not None and limits is not None:
         try:
@@ -264,18 +263,9 @@ def build(cfg: RunConfig, source: str | None = None) -> Setup:
             f"robot {plant.name!r} has {m}"
         )
     g = cfg.gains
-    ko1 = _vec(g.Ko1, n, "gains -> Ko1", source, rname)
-    gains = Gains(
-        alpha=g.alpha,
-        Ko1=ko1,
-        Ko2=(
-            derived_Ko2(g.alpha, ko1)
-            if g.Ko2 is None
-            else _vec(g.Ko2, n, "gains -> Ko2", source, rname)
-        ),
-        Ko3=_vec(g.Ko3, n, "gains -> Ko3", source, rname),
-        Kc=_vec(g.Kc, n, "gains -> Kc", source, rname),
-    )
+    ko1 = vec(g.Ko1, "gains -> Ko1")
+    ko2 = derived_Ko2(g.alpha, ko1) if g.Ko2 is None else vec(g.Ko2, "gains -> Ko2")
+    gains = Gains(g.alpha, ko1, ko2, vec(g.Ko3, "gains -> Ko3"), vec(g.Kc, "gains -> Kc"))
     controller = TaskSpaceController(model, traj, gains)
     sn = cfg.sensing
     sensor = Sensor(n, sn.counts_per_rev, sn.noise_std, sn.delay, sn.seed)
@@ -291,12 +281,12 @@ def build(cfg: RunConfig, source: str | None = None) -> Setup:
     elif limit is None:
         torque_limit = None
     else:
-        torque_limit = _vec(limit, n, "actuation -> torque_limit", source, rname)
+        torque_limit = vec(limit, "actuation -> torque_limit")
     ctx = BuildContext(n, cfg.simulation.dt, gains, sensor, model, x0, source)
     observer = build_observer(cfg.observer, ctx)
-    start, qh0, y0 = _observer_start(observer, ic, q0, n, source, rname)
+    start, qh0, y0 = _observer_start(observer, ic, q0, vec)
     blocks = Blocks(plant, model, traj, gains, controller, observer, sensor, torque_limit)
-    dq0 = _vec(ic.dq0, n, "initial -> dq0", source, rname)
+    dq0 = vec(ic.dq0, "initial -> dq0")
     initial = InitialState(np.asarray(q0, float), dq0, qh0, np.asarray(y0, float), start)
     return Setup(blocks, cfg, initial, notes)
 

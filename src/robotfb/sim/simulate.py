@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from robotfb.config import RunConfig
-from robotfb.sim.build import Setup, as_config, build
+from robotfb.sim.build import Setup, as_setup
 from robotfb.sim.result import SimResult
 
 
@@ -53,9 +53,7 @@ def simulate(
     robotfb.errors.ConfigError
         For an invalid configuration.
     """
-    cfg, source = as_config(config, source)
-    setup = build(cfg, source)
-    return run(setup, progress=progress)
+    return run(as_setup(config, source), progress=progress)
 
 
 def run(setup: Setup, *, progress: Callable[[float], None] | None = None) -> SimResult:

@@ -30,19 +30,9 @@ import numpy as np
 
 from robotfb.sim.build import Setup
 from robotfb.theorem.check_region import certified_check, certified_reason, sampled_check
-from robotfb.theorem.sampled import LoopState, loop_terms, state_from  # re-exported
-from robotfb.theorem.verdict import (  # re-exported
-    SAFETY,
-    Bracket,
-    Condition,
-    GainCheck,
-    Progress,
-    decide,
-    kn_interval,
-)
+from robotfb.theorem.verdict import GainCheck, Progress, decide, kn_interval
 
-__all__ = ["Bracket", "Condition", "GainCheck", "LoopState", "check_gains", "decide", "kn_interval"]
-__all__ += ["SAFETY", "Progress", "loop_terms", "state_from"]
+__all__ = ["GainCheck", "check_gains", "decide", "kn_interval"]
 
 
 def not_applicable(setup: Setup) -> str | None:
@@ -104,43 +94,25 @@ def check_gains(
         # inf and NaN are expected inside the enclosures (boxes touching a singularity) and
         # are handled there; no RuntimeWarning may reach the user
         warnings.simplefilter("ignore", RuntimeWarning)
-        out = _run(
-            setup, why, samples, seed, radius, kn, sigma_floor, effort, sensitivity, progress
-        )
+        if why is None:
+            out = certified_check(
+                setup,
+                radius=radius,
+                kn=kn,
+                sigma_floor=sigma_floor,
+                effort=effort,
+                sensitivity=sensitivity,
+                progress=progress,
+            )
+        else:
+            out = sampled_check(
+                setup,
+                why,
+                samples=samples,
+                seed=seed,
+                radius=radius,
+                kn=kn,
+                sigma_floor=sigma_floor,
+            )
     out.seconds = time.perf_counter() - t0
-    return out
-
-
-def _run(
-    setup: Setup,
-    why: str | None,
-    samples: int,
-    seed: int,
-    radius: float | None,
-    kn: float | None,
-    sigma_floor: float | None,
-    effort: float,
-    sensitivity: bool,
-    progress: Progress | None,
-) -> GainCheck:
-    if why is None:
-        out = certified_check(
-            setup,
-            radius=radius,
-            kn=kn,
-            sigma_floor=sigma_floor,
-            effort=effort,
-            sensitivity=sensitivity,
-            progress=progress,
-        )
-    else:
-        out = sampled_check(
-            setup,
-            why,
-            samples=samples,
-            seed=seed,
-            radius=radius,
-            kn=kn,
-            sigma_floor=sigma_floor,
-        )
     return out

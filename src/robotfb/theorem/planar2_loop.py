@@ -21,7 +21,7 @@ The structure used (``paper/EQUATIONS.md``; ``w = J^{-1}(xd' + alpha e)``, model
   (``u_1 = (cos q1, sin q1)``, ``u_2`` at ``q1 + q2``, ``w_1(a) = a1``, ``w_2(a) = a1 + a2``).
 
 ``tests/test_certified.py`` checks these forms against the controller and plant code
-(:func:`robotfb.theorem.conditions.loop_terms`) at random states.
+(:func:`robotfb.theorem.sampled.loop_terms`) at random states.
 """
 
 from __future__ import annotations
