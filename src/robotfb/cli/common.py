@@ -15,7 +15,7 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any, get_type_hints
 
 import typer
 
@@ -205,68 +205,47 @@ def scenario_command(
     return register
 
 
-ConfigOpt = Annotated[
-    Path | None, typer.Option("--config", "-c", help="TOML run configuration (see examples/).")
+JsonOpt = Annotated[
+    bool, typer.Option("--json", help="Print settings and metrics as JSON (only JSON on stdout).")
 ]
-RobotOpt = Annotated[
-    str | None,
-    typer.Option(
+
+#: the option of each field of :class:`Scenario` (the option's type is the field's)
+_SCENARIO_FLAGS: dict[str, Any] = {
+    "config": typer.Option("--config", "-c", help="TOML run configuration (see examples/)."),
+    "robot": typer.Option(
         "--robot", "-r", help="Robot name (robotfb robots) or urdf:PATH.", show_default="planar2"
     ),
-]
-ObserverOpt = Annotated[
-    str | None,
-    typer.Option(
+    "observer": typer.Option(
         "--observer", "-o", help="Observer name (robotfb observers).", show_default="model-free"
     ),
-]
-TrajOpt = Annotated[
-    str | None,
-    typer.Option(
+    "trajectory": typer.Option(
         "--trajectory",
         "-t",
         help="Trajectory name (robotfb trajectories).",
         show_default="paper; URDF robots: circle",
     ),
-]
-DtOpt = Annotated[
-    float | None, typer.Option("--dt", help="Control sample period, s.", show_default="0.001")
-]
-DurOpt = Annotated[
-    float | None,
-    typer.Option("--duration", help="Simulated time, s.", show_default="60; URDF robots: 20"),
-]
-CountsOpt = Annotated[
-    int | None,
-    typer.Option(
+    "dt": typer.Option("--dt", help="Control sample period, s.", show_default="0.001"),
+    "duration": typer.Option(
+        "--duration", help="Simulated time, s.", show_default="60; URDF robots: 20"
+    ),
+    "counts": typer.Option(
         "--counts", help="Encoder counts per revolution (quantization).", show_default="ideal"
     ),
-]
-NoiseOpt = Annotated[
-    float | None,
-    typer.Option(
+    "noise": typer.Option(
         "--noise", help="Gaussian noise std on the encoder reading, rad.", show_default="0"
     ),
-]
-SeedOpt = Annotated[
-    int | None, typer.Option("--seed", help="Seed of the sensor noise.", show_default="0")
-]
-DelayOpt = Annotated[
-    int | None,
-    typer.Option("--delay", help="Measurement delay, whole samples.", show_default="0"),
-]
-TorqueOpt = Annotated[
-    float | None,
-    typer.Option(
+    "seed": typer.Option("--seed", help="Seed of the sensor noise.", show_default="0"),
+    "delay": typer.Option("--delay", help="Measurement delay, whole samples.", show_default="0"),
+    "torque_limit": typer.Option(
         "--torque-limit", help="Torque saturation, N m (every joint).", show_default="none"
     ),
-]
-JsonOpt = Annotated[
-    bool, typer.Option("--json", help="Print settings and metrics as JSON (only JSON on stdout).")
-]
-SetOpt = Annotated[
-    list[str] | None,
-    typer.Option(
+    "q0": typer.Option(
+        "--q0",
+        metavar="Q1,Q2,...",
+        help="Initial joint positions, rad, comma-separated ([initial] q0).",
+        show_default="the robot's default",
+    ),
+    "sets": typer.Option(
         "--set",
         "-s",
         metavar="KEY=VALUE",
@@ -274,30 +253,10 @@ SetOpt = Annotated[
         "--set gains.Ko1=60 --set robot.frame=tool0; VALUE is a TOML value or a string.",
         show_default=False,
     ),
-]
-Q0Opt = Annotated[
-    str | None,
-    typer.Option(
-        "--q0",
-        metavar="Q1,Q2,...",
-        help="Initial joint positions, rad, comma-separated ([initial] q0).",
-        show_default="the robot's default",
-    ),
-]
+}
 
 #: the scenario options of every command that runs a scenario, by parameter name
 SCENARIO_OPTIONS: dict[str, Any] = {
-    "config": ConfigOpt,
-    "robot": RobotOpt,
-    "observer": ObserverOpt,
-    "trajectory": TrajOpt,
-    "dt": DtOpt,
-    "duration": DurOpt,
-    "counts": CountsOpt,
-    "noise": NoiseOpt,
-    "seed": SeedOpt,
-    "delay": DelayOpt,
-    "torque_limit": TorqueOpt,
-    "q0": Q0Opt,
-    "sets": SetOpt,
+    name: Annotated[kind, _SCENARIO_FLAGS[name]]  # type: ignore[valid-type]
+    for name, kind in get_type_hints(Scenario).items()
 }

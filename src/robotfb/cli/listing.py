@@ -19,36 +19,24 @@ def _list(kind: str, json_out: bool = False) -> None:
 
     from robotfb import registry
 
-    reg = {
-        "robot": registry.robots,
-        "observer": registry.observers,
-        "trajectory": registry.trajectories,
-    }[kind]
+    reg = getattr(registry, PLURAL[kind])  # registry.robots, .observers, .trajectories
     if json_out:
         from robotfb.report import to_json
 
-        items = [
-            {
-                "name": i.name,
-                "package": i.package,
-                "description": i.description,
-                "error": i.error,
-            }
-            for i in reg.info()
-        ]
+        keys = ("name", "package", "description", "error")
+        items = [{k: getattr(i, k) for k in keys} for i in reg.info()]
         typer.echo(to_json({PLURAL[kind]: items, "group": reg.group}))
         return
+    from rich.text import Text
+
     table = Table(title=f"registered {PLURAL[kind]} ({reg.group})", header_style="bold")
     for col in ("name", "package", "description"):
         table.add_column(col, overflow="fold")
     for item in reg.info():
-        from rich.text import Text
-
-        desc = (
-            Text(item.description)
-            if item.error is None
-            else Text.assemble(("BROKEN: ", "red"), item.error)
-        )
+        if item.error is None:
+            desc = Text(item.description)
+        else:
+            desc = Text.assemble(("BROKEN: ", "red"), item.error)
         table.add_row(Text(item.name), Text(item.package), desc)
     _console().print(table)
 

@@ -91,30 +91,20 @@ def run_rows(
     seconds : float
         Wall time of the task, s.
     """
-    from robotfb.config import parse_config
-    from robotfb.errors import ConfigError
     from robotfb.sim.batch import run_many
 
     t0 = time.perf_counter()
     names = metric_names()
-    rows: dict[int, Row] = {}
-    ok: list[tuple[int, Any]] = []
-    for rid, data in items:
-        try:
-            cfg = parse_config(data)
-        except ConfigError as exc:
-            rows[rid] = refused_row(rid, str(exc), names)
-            continue
-        ok.append((rid, cfg))
-    for start in range(0, len(ok), CHUNK):
-        chunk = ok[start : start + CHUNK]
-        results = run_many([c for _, c in chunk], workers=threads)
+    rows: list[Row] = []
+    for start in range(0, len(items), CHUNK):
+        chunk = items[start : start + CHUNK]
+        results = run_many([d for _, d in chunk], workers=threads)
         for (rid, _), res in zip(chunk, results, strict=True):
-            if isinstance(res, Exception):
-                rows[rid] = refused_row(rid, str(res), names)
+            if isinstance(res, Exception):  # refused at build or by the size check
+                rows.append(refused_row(rid, str(res), names))
             else:
-                rows[rid] = _row(rid, res, transient, names)
-    return [rows[rid] for rid, _ in items], time.perf_counter() - t0
+                rows.append(_row(rid, res, transient, names))
+    return rows, time.perf_counter() - t0
 
 
 def client_refusal(data: dict[str, Any]) -> str | None:

@@ -8,11 +8,10 @@ APPLICABLE: the program cannot say, never reported as a pass) and reads the regi
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any
 
-from robotfb.theorem.verdict import GainCheck
+from robotfb.theorem.verdict import GainCheck, finite
 
 #: :attr:`GainCheck.verdict` -> :attr:`Theorem.verdict`
 VERDICTS: dict[str, bool | None] = {
@@ -46,16 +45,12 @@ class Theorem:
         return self.text
 
 
-def _finite(x: float) -> float | None:
-    return float(x) if math.isfinite(x) else None
-
-
 def of_check(check: GainCheck) -> Theorem:
     """The :class:`Theorem` of a finished check."""
     if check.verdict not in VERDICTS:  # a programming error, not a user's
         raise ValueError(f"unknown check-gains verdict {check.verdict!r}")
     r = check.bounds.get("R")
-    lo, hi = (None, None) if r is None else (_finite(r.lo), _finite(r.hi))
+    lo, hi = (None, None) if r is None else (finite(r.lo), finite(r.hi))
     return Theorem(VERDICTS[check.verdict], lo, check.verdict, hi)
 
 

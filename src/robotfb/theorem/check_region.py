@@ -98,17 +98,13 @@ def _outside_workspace(setup: Setup, period: float) -> str | None:
     outer, inner = m.l1 + m.l2, abs(m.l1 - m.l2)
     over, under = r - outer, inner - r
     i = int(np.argmax(np.maximum(over, under)))
-    if over[i] > 0:
-        return (
-            f"the desired path leaves the workspace (Assumption 2: qd = h(xd) must exist): "
-            f"|xd(t = {ts[i]:.4g} s)| = {r[i]:.4g} m > l1 + l2 = {outer:.4g} m"
-        )
-    if under[i] > 0:
-        return (
-            f"the desired path leaves the workspace (Assumption 2: qd = h(xd) must exist): "
-            f"|xd(t = {ts[i]:.4g} s)| = {r[i]:.4g} m < |l1 - l2| = {inner:.4g} m"
-        )
-    return None
+    if not (over[i] > 0 or under[i] > 0):
+        return None
+    bound = f"> l1 + l2 = {outer:.4g}" if over[i] > 0 else f"< |l1 - l2| = {inner:.4g}"
+    return (
+        f"the desired path leaves the workspace (Assumption 2: qd = h(xd) must exist): "
+        f"|xd(t = {ts[i]:.4g} s)| = {r[i]:.4g} m {bound} m"
+    )
 
 
 def _finite_gains(setup: Setup) -> None:

@@ -75,17 +75,11 @@ class Interval:
 
     def mig(self) -> Array:
         """``min |x|`` over the interval (0 when it contains 0)."""
-        return np.where(
-            (self.lo <= 0) & (self.hi >= 0), 0.0, np.minimum(abs(self.lo), abs(self.hi))
-        )
+        return np.where(self.contains_zero(), 0.0, np.minimum(abs(self.lo), abs(self.hi)))
 
     def contains_zero(self) -> Array:
         """True where ``0`` is in the interval."""
         return (self.lo <= 0) & (self.hi >= 0)
-
-    def hull(self, o: Interval) -> Interval:
-        """Smallest interval containing both."""
-        return Interval(np.minimum(self.lo, o.lo), np.maximum(self.hi, o.hi))
 
     def __getitem__(self, key: Any) -> Interval:
         return Interval(self.lo[key], self.hi[key])

@@ -33,10 +33,11 @@ class Bracket:
 
     def as_dict(self) -> dict[str, Any]:
         """``{"bracket": [lo, hi], "how": ...}`` (inf as None in JSON)."""
-        return {"bracket": [_j(self.lo), _j(self.hi)], "how": self.how}
+        return {"bracket": [finite(self.lo), finite(self.hi)], "how": self.how}
 
 
-def _j(x: float) -> float | None:
+def finite(x: float) -> float | None:
+    """``x`` as a float, or None when it is infinite or NaN (JSON has no inf)."""
     return float(x) if math.isfinite(x) else None
 
 
@@ -108,11 +109,11 @@ class GainCheck:
             "method": self.method,
             "gains": self.gains,
             "bounds": {k: b.as_dict() for k, b in self.bounds.items()},
-            "kn": _j(self.kn),
+            "kn": finite(self.kn),
             "kn_source": self.kn_source,
             "kn_interval": list(self.kn_interval) if self.kn_interval else None,
             "conditions": [
-                {**asdict(c), "rhs": [_j(c.rhs_lo), _j(c.rhs_hi)]} for c in self.conditions
+                {**asdict(c), "rhs": [finite(c.rhs_lo), finite(c.rhs_hi)]} for c in self.conditions
             ],
             "region": self.region,
             "witnesses": self.witnesses,
