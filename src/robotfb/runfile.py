@@ -35,12 +35,6 @@ UNITS = {
 }
 
 
-def _json(obj: Any) -> str:
-    from robotfb.report import to_json
-
-    return to_json(obj)
-
-
 def _status(res: SimResult) -> dict[str, Any]:
     return {
         "completed": res.completed,
@@ -51,16 +45,16 @@ def _status(res: SimResult) -> dict[str, Any]:
 
 
 def _config_toml(res: SimResult) -> str:
-    cfg = getattr(res, "config", None)
-    if not cfg:
+    if not res.config:
         return ""
     from robotfb.config_toml import dumps
 
-    return dumps(cfg, "robotfb run configuration (resolved)")
+    return dumps(res.config, "robotfb run configuration (resolved)")
 
 
 def save_run(res: SimResult, path: str | Path) -> Path:
     """Write ``res`` to ``path`` (``.csv`` or ``.npz``, see the module docstring)."""
+    from robotfb.report import to_json
     from robotfb.sim.result import SERIES
 
     p = Path(path)
@@ -70,9 +64,9 @@ def save_run(res: SimResult, path: str | Path) -> Path:
     p.parent.mkdir(parents=True, exist_ok=True)
     meta = {
         "config_toml": _config_toml(res),
-        "settings_json": _json(res.settings),
-        "units_json": _json(UNITS),
-        "status_json": _json(_status(res)),
+        "settings_json": to_json(res.settings),
+        "units_json": to_json(UNITS),
+        "status_json": to_json(_status(res)),
     }
     if suffix == ".csv":
         names, table = res.columns()

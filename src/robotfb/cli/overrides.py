@@ -134,14 +134,6 @@ def given(values: dict[str, Any], sets: Sequence[str] | None = None) -> list[Giv
     return out + [parse_set(item) for item in sets or []]
 
 
-def _not_a_table(data: dict[str, Any], source: str | None, section: str, items: list[Given]) -> str:
-    flags = list(dict.fromkeys(g.origin for g in items if g.key[0] == section))
-    return (
-        f"{source or 'the configuration'}: [{section}] must be a table (got "
-        f"{cut(repr(data[section]))}); {' and '.join(flags)} cannot be combined with it"
-    )
-
-
 def layer(
     data: dict[str, Any], source: str | None, items: Sequence[Given]
 ) -> tuple[dict[str, Any], Origins]:
@@ -165,7 +157,11 @@ def layer(
         node, head = out, item.key[0]
         if len(item.key) > 1 and head in out and not isinstance(out[head], dict):
             if (head,) not in origins:  # the file's value
-                raise ConfigError(_not_a_table(out, source, head, list(items)))
+                flags = dict.fromkeys(g.origin for g in items if g.key[0] == head)
+                raise ConfigError(
+                    f"{source or 'the configuration'}: [{head}] must be a table (got "
+                    f"{cut(repr(out[head]))}); {' and '.join(flags)} cannot be combined with it"
+                )
         if item.key[1:] == ("name",) and head in DEFAULT_NAMES and not item.is_set:
             section = out.get(head)
             name = section.get("name", DEFAULT_NAMES[head]) if isinstance(section, dict) else None

@@ -88,11 +88,6 @@ class Region:
     q2_domain: tuple[float, float]
     kappa: float
 
-    @property
-    def R(self) -> tuple[float, float]:
-        """Bracket of R."""
-        return (math.sqrt(self.R2[0]), math.sqrt(self.R2[1]))
-
 
 def lambda_min_mass(p: P.Plant2, boxes: int = 4096) -> tuple[float, float, float]:
     """Bracket of ``min_q lambda_min(M(q))`` and the ``q2`` that attains the upper end."""
@@ -130,7 +125,6 @@ def path_bounds(p: P.Plant2, period: float, boxes: int = 16384) -> dict[str, obj
     sig = P.sigma_min_J(p, pa.tr.c2)
     sig_pt = P.sigma_min_J(p, pm.tr.c2)
     out["sigma_path"] = (float(sig.lo.min()), float(sig_pt.hi.min()))
-    out["tmax_zeta"] = [float(mids[int(np.argmax(x.mig()))]) for x in pm.qd2]
     return out
 
 

@@ -33,11 +33,6 @@ class DesiredMotion:
     qd2: Array
     qd3: Array
 
-    def at(self, t: float) -> tuple[Array, Array, Array]:
-        """``(qd, qd', qd'')`` at the grid point nearest to ``t``."""
-        i = int(np.argmin(np.abs(self.t - t)))
-        return self.qd[i], self.qd1[i], self.qd2[i]
-
 
 def joint_derivatives(
     robot: Robot, q: Array, xd1: Array, xd2: Array, xd3: Array, h: float = 1e-6

@@ -79,9 +79,7 @@ class SampledRho:
     rho_c: float
     state_o: dict[str, list[float]] | None
     state_c: dict[str, list[float]] | None
-    samples: int
     valid: int
-    evaluations: int
 
 
 def _ratios(setup: Setup, st: LoopState, Nd: Array) -> tuple[float, float]:
@@ -159,7 +157,6 @@ def sample_rho(
                 best[k].append((vals[k], i, p))
                 if vals[k] > top[k][0]:
                     top[k] = (vals[k], made[0])
-        evals = 0
         for k in range(2):
             best[k].sort(key=lambda item: -item[0])
             for _, i, p in best[k][:local_starts]:
@@ -174,11 +171,10 @@ def sample_rho(
                     method="Nelder-Mead",
                     options={"maxfev": local_evals, "xatol": 1e-6, "fatol": 1e-9},
                 )
-                evals += int(res.nfev)
                 made = make(i, res.x)
                 if made is not None:
                     v = _ratios(setup, *made)[k]
                     if v > top[k][0]:
                         top[k] = (v, made[0])
     so, sc = (None if s is None else _as_state(s, n) for _, s in top)
-    return SampledRho(top[0][0], top[1][0], so, sc, samples, valid, evals)
+    return SampledRho(top[0][0], top[1][0], so, sc, valid)
