@@ -25,9 +25,9 @@ def _norms(a: np.ndarray) -> np.ndarray:
     return np.sqrt(np.einsum("ij,ij->i", a, a))
 
 
-def _status(res: SimResult, completed: Any = None) -> dict[str, Any]:
-    """How the run ended (``completed``: the value shown, default ``res.completed``)."""
-    done = res.completed if completed is None else completed
+def _status(res: SimResult) -> dict[str, Any]:
+    """How the run ended."""
+    done = bool(res.completed)
     return {"completed": done, "stop_time": res.stop_time, "stop_cause": res.stop_cause}
 
 
@@ -73,7 +73,7 @@ def _from_online(res: SimResult, tail: float) -> dict[str, Any]:
         "rms_tau": rms(o["sum_tau2"], cnt),
         "wall_time": float(res.wall_time),
         "real_time_factor": float(t_end / res.wall_time) if res.wall_time > 0 else float("nan"),
-        **_status(res, bool(res.completed)),
+        **_status(res),
     }
 
 
@@ -132,5 +132,5 @@ def compute_metrics(res: SimResult, tail: float = 10.0, transient: float = 10.0)
         "rms_tau": _rms(tau_n),
         "wall_time": float(res.wall_time),
         "real_time_factor": float(sim_time / res.wall_time) if res.wall_time > 0 else float("nan"),
-        **_status(res, bool(res.completed)),
+        **_status(res),
     }
