@@ -117,7 +117,6 @@ class Region:
     theorem_radius_hi: float | None = None
     theorem_verdict: str = "not checked"
     dt: dict[str, Any] | None = None
-    n: int = 0
     plane: np.ndarray | None = None  # (samples, 2): the map's coordinates
     plane_labels: tuple[str, str] = ("", "")
 
@@ -285,7 +284,7 @@ def region(
             progress(len(status), samples)
     z = np.array(z0)
     z[np.isnan(z)] = np.inf
-    reg = Region(keys, offsets, z, status, messages, _z0(setup), tol, tail, n=n)
+    reg = Region(keys, offsets, z, status, messages, _z0(setup), tol, tail)
     reg.plane, reg.plane_labels = _plane(base, keys, offsets)
     if theorem_samples > 0:
         from robotfb.explore.theorem import theorem

@@ -257,10 +257,10 @@ def apply(base: Base, data: dict[str, Any], vary: Vary, value: Any) -> None:
             )
         vec[vary.index] = value
         _set(data, vary.path, vec)
-    elif vec is not None and dotted == "initial.q0" and isinstance(value, int | float):
-        _set(data, vary.path, [value] * len(vec))  # q0 takes a vector only: broadcast
-    elif isinstance(current, list | tuple) and isinstance(value, int | float):
-        _set(data, vary.path, [value] * len(current))
+    elif isinstance(value, int | float) and (
+        isinstance(current, list | tuple) or (vec is not None and dotted == "initial.q0")
+    ):  # a scalar for a vector setting sets every element (q0 takes a vector only)
+        _set(data, vary.path, [value] * len(vec))  # type: ignore[arg-type]
     else:
         _set(data, vary.path, value)
     if dotted in ("initial.qh0", "initial.y0") and data.get("initial", {}).get("observer_init") == (
