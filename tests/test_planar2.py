@@ -120,23 +120,6 @@ def test_energy_balance(robot):
     assert E(q, v) - e0 == pytest.approx(work, rel=1e-5, abs=1e-6)
 
 
-def test_small_lapack_helpers_match_numpy():
-    from robotfb.robots.base import singular_values, solve_small
-
-    rng = np.random.default_rng(3)
-    for n in (2, 3, 6, 7):
-        A = rng.normal(size=(n, n))
-        b = rng.normal(size=n)
-        np.testing.assert_allclose(solve_small(A, b), np.linalg.solve(A, b), rtol=1e-12)
-        np.testing.assert_allclose(
-            singular_values(A), np.linalg.svd(A, compute_uv=False), rtol=1e-12
-        )
-    A = rng.normal(size=(6, 7))  # non-square (redundant arms)
-    np.testing.assert_allclose(singular_values(A), np.linalg.svd(A, compute_uv=False), rtol=1e-12)
-    with pytest.raises(np.linalg.LinAlgError):
-        solve_small(np.zeros((3, 3)), np.ones(3))
-
-
 def test_rk4_stage_rotation_equals_libm():
     """The planar2 RK4 stages rotate the sample's sin/cos by their offsets: within 2.5e-16 of
     libm at ``a + d`` for the polynomial range |d| <= 0.01, and libm itself beyond it."""

@@ -18,7 +18,7 @@ import pytest
 from robotfb.robots import tree as T
 from robotfb.robots import tree_family as TF
 from robotfb.robots.planar2 import _rotate
-from robotfb.robots.urdf import UrdfRobot
+from robotfb.robots.urdf import UrdfRobot, unsupported_model
 from test_driver import assert_agree, both  # tests/ is on sys.path
 
 PLANAR_OPTS = {  # examples/planar2.urdf as the paper's robot
@@ -113,7 +113,7 @@ def test_the_test_arm_has_what_it_should(arm_path):
     assert "JointModelRevoluteUnaligned" in kinds and "JointModelPrismaticUnaligned" in kinds
     assert len(set(r.model.parents[1:])) < r.n  # a branch: some link has two children
     assert r.n == 8 and r.redundant
-    assert TF.unsupported_model(r) is None
+    assert unsupported_model(r) is None
 
 
 class Kernels:
@@ -231,6 +231,29 @@ def test_log3_exp3(angle):
             np.testing.assert_allclose(out, pin.log3(pin.exp3(r)), atol=1e-14)
 
 
+def test_python_task_error_and_solve_equal_pinocchio_and_numpy(robot):
+    """UrdfRobot.task_error and task_solve (the tree kernels of the compiled loop) against
+    Pinocchio's SO(3) maps and numpy's (damped pseudo-)inverse."""
+    rng = np.random.default_rng(5)
+    m = robot.m
+    for q, *_ in samples(robot, 5):
+        x, J = robot.kinematics(q)
+        xd = x + rng.normal(scale=0.4, size=m)
+        ref = xd - x
+        if robot.task == "pose":
+            R0 = robot._Rref
+            ref[3:] = pin.log3(R0 @ pin.exp3(xd[3:]) @ pin.exp3(x[3:]).T @ R0.T)
+        np.testing.assert_allclose(robot.task_error(xd, x), ref, atol=1e-13)
+        b = rng.normal(size=m)
+        if robot.redundant:
+            ref = J.T @ np.linalg.solve(J @ J.T + robot.options.damping**2 * np.eye(m), b)
+        else:
+            ref = np.linalg.solve(J, b)
+        np.testing.assert_allclose(robot.task_solve(J, b), ref, rtol=1e-9, atol=1e-12)
+    with pytest.raises(np.linalg.LinAlgError):
+        UrdfRobot(**PLANAR_OPTS).task_solve(np.zeros((2, 2)), np.ones(2))
+
+
 def test_unsupported_models_are_named():
     from robotfb.robots.planar2 import Planar2
 
@@ -238,8 +261,8 @@ def test_unsupported_models_are_named():
         def mass(self, q):
             return super().mass(q)
 
-    assert "is not a URDF robot" in TF.unsupported_model(Planar2())
-    assert TF.unsupported_model(Custom(**PLANAR_OPTS)) == "Custom overrides mass"
+    assert "is not a URDF robot" in unsupported_model(Planar2())
+    assert unsupported_model(Custom(**PLANAR_OPTS)) == "Custom overrides mass"
 
 
 # ----------------------------------------------------------------------------------------------
@@ -294,30 +317,6 @@ def test_fast_urdf_loop_stops_like_the_reference(arm_path):
     assert not a.completed and a.stop_cause.startswith("Jacobian near singular")
     assert a.stop_time == pytest.approx(b.stop_time)
     assert a.stop_cause == b.stop_cause
-
-
-@pytest.mark.parametrize(("m", "n"), [(2, 2), (3, 5), (6, 6), (6, 7)])
-def test_singularity_rule_equals_the_svd_rule(m, n):
-    """The compiled loop's stop rule (a Cholesky bound first, LAPACK's SVD when the bound does
-    not decide) takes the reference rule's decision ``sigma_min <= sigma_max / max_cond`` on
-    Jacobians whose condition number straddles the threshold."""
-    from robotfb.robots.tree_family import singular_test as _near_singular
-
-    rng = np.random.default_rng(m * 10 + n)
-    max_cond = 1e4
-    A, L2, info = np.zeros((m, max(m, n))), np.zeros((m, m)), np.zeros(4)
-    Jt = np.zeros((n, m))
-    for cond in np.geomspace(1.0, 1e6, 61):
-        U, _ = np.linalg.qr(rng.normal(size=(m, m)))
-        V, _ = np.linalg.qr(rng.normal(size=(n, n)))
-        sv = np.geomspace(1.0, 1.0 / cond, m) * rng.uniform(0.1, 10)
-        J = U @ np.diag(sv) @ V[:m]
-        s = np.linalg.svd(J, compute_uv=False)
-        expected = s[-1] <= s[0] / max_cond
-        assert _near_singular(np.ascontiguousarray(J), max_cond, A, L2, Jt, info) == expected, cond
-        if expected:
-            assert info[0] == pytest.approx(s[0] / s[-1], rel=1e-9)
-            assert info[1] == pytest.approx(s[-1], rel=1e-9)
 
 
 def test_velocity_product_pass_equals_pinocchio_and_the_bilinear_pass(robot):

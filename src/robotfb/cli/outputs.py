@@ -98,13 +98,13 @@ def quantization_hint(setup: object, res: object) -> str | None:
         return None  # only a stop at the first samples comes from the reading of q(0)
     q0 = np.asarray(setup.q0, float)  # type: ignore[attr-defined]
     q_read = delta * np.round(q0 / delta)
+    from robotfb.robots.linalg import singularity
+
     try:
         _, J = setup.model.kinematics(q_read)  # type: ignore[attr-defined]
-        sv = np.linalg.svd(J, compute_uv=False)
     except (np.linalg.LinAlgError, ValueError):
         return None
-    max_cond = setup.config.stop.max_condition  # type: ignore[attr-defined]
-    if sv[-1] > sv[0] / max_cond:
+    if singularity(J, setup.config.stop.max_condition) is None:  # type: ignore[attr-defined]
         return None
     counts = setup.config.sensing.counts_per_rev  # type: ignore[attr-defined]
     return (

@@ -12,30 +12,16 @@ from typing import Any
 def compile_pending(setup: Any) -> bool:
     """Whether running ``setup`` will likely compile the compiled loop first: it is not loaded
     in this process yet and numba's on-disk cache has no index for it (a first run on this
-    machine). The cache is looked up by the loop's module and function name."""
+    machine). The cache is looked up by the driver's module and function name."""
     import os
 
     if setup.config.simulation.engine == "reference":
         return False
-    try:  # one compiled driver (robotfb.sim.driver.run_chunk)
-        from robotfb.sim import driver, engine
+    from robotfb.sim import driver, engine
 
-        if engine.unsupported(setup) is not None or getattr(engine, "_WARM", None):
-            return False
-        where, pattern = Path(driver.__file__).parent, "driver.run_chunk-*.nbi"
-    except ImportError:  # the per-family loops of robotfb.sim.fast
-        try:
-            from robotfb.sim import fast
-
-            name, _ = fast._engine(setup)
-        except Exception:  # pragma: no cover - numba missing
-            return False
-        if name is None:
-            return False
-        loop = "_loop" if name == "planar2" else "_loop_tree"
-        if loop in getattr(fast, "_WARM", set()):
-            return False
-        where, pattern = Path(fast.__file__).parent, f"fast.{loop}-*.nbi"
+    if engine.unsupported(setup) is not None or getattr(engine, "_WARM", None):
+        return False
+    where, pattern = Path(driver.__file__).parent, "driver.run_chunk-*.nbi"
     env = os.environ.get("NUMBA_CACHE_DIR")
     cache = Path(env) if env else where / "__pycache__"
     return not any(cache.glob(f"**/{pattern}"))

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from robotfb.control.gains import Array, Gains
-from robotfb.kernels import has_kernels, kernel
+from robotfb.kernels import kernel
 from robotfb.robots.base import Robot
 from robotfb.trajectories.base import Trajectory
 
@@ -141,16 +141,11 @@ class TaskSpaceController:
         self._blocks: tuple | None = None
 
     def blocks(self) -> tuple:
-        """``(family, P, W, compiled)``: the model's kernels, record and scratch (a robot
-        without kernels is adapted by :func:`robotfb.robots.adapter.python_family`)."""
+        """``(family, P, W, compiled)`` of the model (:func:`robotfb.robots.adapter.family_of`)."""
         if self._blocks is None:
-            if has_kernels(self.model):
-                fam, P, W = self.model.kernels, self.model.params, self.model.work()
-                self._blocks = (fam, P, W, True)
-            else:
-                from robotfb.robots.adapter import python_family
+            from robotfb.robots.adapter import family_of
 
-                self._blocks = (*python_family(self.model), False)
+            self._blocks = family_of(self.model)
         return self._blocks
 
     def context(

@@ -1,7 +1,9 @@
-"""A robot family over the Python methods of a robot without kernels (a plugin written in
-Python): the same kernel set (:data:`robotfb.kernels.Family`), interpreted. The generic Python
-loop of :mod:`robotfb.sim.driver` runs such a robot through it (about 100x slower than the
-compiled driver)."""
+"""The one adapter from a robot to the kernel interface (:data:`robotfb.kernels.Family`):
+:func:`family_of` gives a robot's compiled kernels, record and scratch, or, for a robot without
+kernels (a plugin written in Python), :func:`python_family`: the same kernel set over its Python
+methods, interpreted. The generic Python loop of :mod:`robotfb.sim.driver` runs such a robot
+through it (about 100x slower than the compiled driver). The other direction, Python methods
+from kernels, is :class:`robotfb.robots.kernel_methods.KernelMethods`."""
 
 from __future__ import annotations
 
@@ -9,8 +11,9 @@ from typing import Any
 
 import numpy as np
 
-from robotfb.kernels import Family
-from robotfb.robots.base import Array, singular_values
+from robotfb.kernels import Family, has_kernels
+from robotfb.robots.base import Array
+from robotfb.robots.linalg import singularity
 
 
 class PyWork:
@@ -19,6 +22,14 @@ class PyWork:
     q: Array
     x: Array
     J: Array
+
+
+def family_of(robot: Any) -> tuple[Family, Any, Any, bool]:
+    """``(family, P, W, compiled)`` of ``robot``: its kernels, parameter record and a fresh
+    scratch (``compiled`` True), or :func:`python_family` when it has none."""
+    if has_kernels(robot):
+        return robot.kernels, robot.params, robot.work(), True
+    return (*python_family(robot), False)
 
 
 def python_family(robot: Any) -> tuple[Family, Any, PyWork]:
@@ -38,15 +49,10 @@ def python_family(robot: Any) -> tuple[Family, Any, PyWork]:
         J[:] = W.J
 
     def near_singular(P: Any, W: PyWork, J: Array, max_cond: float, info: Array) -> bool:
-        if not np.all(np.isfinite(J)):
-            info[0], info[1] = np.inf, 0.0
-            return True
-        sv = singular_values(np.ascontiguousarray(J))
-        if sv[-1] <= sv[0] / max_cond:
-            info[0] = sv[0] / sv[-1] if sv[-1] > 0 else np.inf
-            info[1] = sv[-1]
-            return True
-        return False
+        hit = singularity(J, max_cond)
+        if hit is not None:
+            info[0], info[1] = hit
+        return hit is not None
 
     def solve(P: Any, W: PyWork, J: Array, b: Array, out: Array) -> bool:
         try:

@@ -14,40 +14,6 @@ from numpy.typing import NDArray
 
 Array = NDArray[np.float64]
 
-_LAPACK: dict[str, Any] = {}
-
-
-def _lapack(name: str) -> Any:
-    if name not in _LAPACK:
-        from scipy.linalg import lapack
-
-        _LAPACK[name] = getattr(lapack, name)
-    return _LAPACK[name]
-
-
-def singular_values(A: Array) -> Array:
-    """Singular values of ``A``, largest first (LAPACK dgesdd without vectors; about 4 us for
-    6x6 against 11 us for ``np.linalg.svd``)."""
-    _, s, _, info = _lapack("dgesdd")(A, compute_uv=0)
-    if info != 0:
-        return np.linalg.svd(A, compute_uv=False)
-    return s
-
-
-def solve_small(A: Array, b: Array) -> Array:
-    """``A^{-1} b`` for a small square ``A`` by LAPACK's dgesv (scipy's direct wrapper: about
-    1 us against 7 us for ``np.linalg.solve``, whose Python layer dominates at this size).
-
-    Raises
-    ------
-    numpy.linalg.LinAlgError
-        When ``A`` is singular.
-    """
-    _, _, x, info = _lapack("dgesv")(A, b)
-    if info != 0:
-        raise np.linalg.LinAlgError("Singular matrix")
-    return x
-
 
 @runtime_checkable
 class Robot(Protocol):

@@ -183,6 +183,8 @@ def default_q0(
     """
     import pinocchio as pin
 
+    from robotfb.robots.linalg import condition
+
     q_n = pin.neutral(model)
     lo_all = np.asarray(model.lowerPositionLimit, float)
     hi_all = np.asarray(model.upperPositionLimit, float)
@@ -208,12 +210,6 @@ def default_q0(
         f"neutral configuration rejected ({why}): the best-conditioned of {samples} Halton "
         f"points inside the joint limits (cond(J) = {best_cond:.3g})"
     )
-
-
-def condition(J: Array) -> float:
-    """``sigma_max / sigma_min`` of ``J`` (inf when singular)."""
-    s = np.linalg.svd(J, compute_uv=False)
-    return float(s[0] / s[-1]) if s[-1] > 0 else math.inf
 
 
 def dead_rows(jac: Any, nq: int, lo: Array, hi: Array, samples: int = 16) -> list[int]:

@@ -1,7 +1,12 @@
-"""Small dense linear algebra for the tree kernels, compiled by numba: Cholesky factorisation
+"""Small dense linear algebra for the robot kernels, compiled by numba: Cholesky factorisation
 and solve (the forward dynamics (12) and the singularity bound of the cond(J) stop rule), LU
-with partial pivoting (the controller's J^{-1} b of (37) and its damped pseudo-inverse), and
-the singular values of a wide matrix by one-sided Jacobi (the cond(J) stop rule).
+with partial pivoting (the controller's J^{-1} b of (37) and its damped pseudo-inverse), the
+singular values of a wide matrix by one-sided Jacobi, and the cond(J) stop rule itself.
+
+The stop rule ``sigma_min <= sigma_max / max_cond`` is :func:`singular_rule` (over the extreme
+singular values; every robot family's ``near_singular`` ends in it) and :func:`near_singular`
+(over J: a Cholesky bound, then :func:`singular_values`), the family kernel of URDF robots and
+of robots without kernels. Python code (the check of q(0), hints) calls :func:`singularity`.
 
 Each returns False (or reports it) when the factorisation fails, so that a mass matrix that is
 not positive definite or an exactly singular J stops a run instead of giving garbage.
@@ -10,6 +15,9 @@ not positive definite or an exactly singular J stops a run instead of giving gar
 from __future__ import annotations
 
 import math
+
+import numpy as np
+from numpy.typing import NDArray
 
 from robotfb.kernels import kernel
 
@@ -136,3 +144,92 @@ def singular_values(J, Jt):
         big = max(big, sv)
         small = min(small, sv)
     return big, small
+
+
+@kernel
+def singular_rule(big, small, max_cond, info):
+    """The cond(J) stop rule on the extreme singular values ``big >= small``: True when
+    ``small <= big / max_cond``, with ``info[0:2] = (cond(J), sigma_min)`` (cond = inf when
+    ``small`` is 0)."""
+    if small <= big / max_cond:
+        info[0] = big / small if small > 0 else math.inf
+        info[1] = small
+        return True
+    return False
+
+
+@kernel
+def near_singular(J, max_cond, A, L2, Jt, info):
+    """:func:`singular_rule` on J (m x n, m <= n); scratch ``A`` (m x >= m), ``L2`` (m x m)
+    and ``Jt`` (n x m).
+
+    The singular values come from :func:`singular_values` (one-sided Jacobi), which runs only
+    when the cheap bound ``cond(J)^2 <= ||J J^T||_F ||(J J^T)^{-1}||_F`` (Cholesky) does not
+    already show the condition number below ``max_cond``.
+    """
+    mt, n = J.shape
+    fro = 0.0
+    for r in range(mt):  # the lower triangle of J J^T (all that the Cholesky reads)
+        for c in range(r + 1):
+            s = 0.0
+            for i in range(n):
+                s += J[r, i] * J[c, i]
+            A[r, c] = s
+            fro += s * s if c == r else 2.0 * s * s
+    fro = math.sqrt(fro)
+    ok = cholesky(A, mt)  # J J^T = L L^T
+    if ok:
+        # L^-1 (lower triangle) into L2
+        for c in range(mt):
+            for r in range(c, mt):
+                s = 1.0 if r == c else 0.0
+                for k in range(c, r):
+                    s -= A[r, k] * L2[k, c]
+                L2[r, c] = s / A[r, r]
+        inv = 0.0  # ||(J J^T)^-1||_F^2 = ||L^-T L^-1||_F^2 (symmetric: c <= r, twice)
+        for r in range(mt):
+            for c in range(r + 1):
+                s = 0.0
+                for k in range(r, mt):
+                    s += L2[k, r] * L2[k, c]
+                inv += s * s if c == r else 2.0 * s * s
+        if fro * math.sqrt(inv) < max_cond * max_cond * (1.0 - 1e-9):
+            return False
+    big, small = singular_values(J, Jt)
+    return singular_rule(big, small, max_cond, info)
+
+
+def singularity(J: NDArray[np.float64], max_cond: float) -> tuple[float, float] | None:
+    """The cond(J) stop rule from Python, by the kernels of the compiled loop.
+
+    Parameters
+    ----------
+    J : ndarray, (m, n), m <= n
+        A task Jacobian.
+    max_cond : float
+        ``[stop] max_condition``.
+
+    Returns
+    -------
+    tuple of float or None
+        ``(cond(J), sigma_min)`` when J is near singular (``sigma_min <= sigma_max /
+        max_cond``; a J with a non-finite entry counts as singular, cond inf), else None.
+    """
+    J = np.ascontiguousarray(J, dtype=float)
+    if not np.all(np.isfinite(J)):
+        return math.inf, 0.0
+    m, n = J.shape
+    info = np.zeros(2)
+    A, L2, Jt = np.zeros((m, max(m, n))), np.zeros((m, m)), np.zeros((n, m))
+    if near_singular(J, float(max_cond), A, L2, Jt, info):
+        return float(info[0]), float(info[1])
+    return None
+
+
+def condition(J: NDArray[np.float64]) -> float:
+    """``cond(J) = sigma_max / sigma_min`` (inf when singular) by :func:`singular_values`."""
+    J = np.ascontiguousarray(J, dtype=float)
+    if J.shape[0] > J.shape[1]:
+        J = np.ascontiguousarray(J.T)
+    big, small = singular_values(J, np.zeros((J.shape[1], J.shape[0])))
+    return big / small if small > 0 else math.inf

@@ -25,6 +25,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from robotfb.kernels import Family, kernel
 from robotfb.robots.base import Array, RobotBase
 from robotfb.robots.kernel_methods import KernelMethods
+from robotfb.robots.linalg import singular_rule
 from robotfb.robots.validate import check_planar2
 
 #: The model's parameters (m, kg m^2, N m, N m s/rad).
@@ -86,18 +87,15 @@ def jacobian(P, W, J):
 
 @kernel
 def near_singular(P, W, J, max_cond, info):
-    """The singular values of the 2x2 J in closed form against ``max_cond``."""
+    """The stop rule :func:`robotfb.robots.linalg.singular_rule` on the singular values of
+    the 2x2 J in closed form."""
     a, b, c, d = J[0, 0], J[0, 1], J[1, 0], J[1, 1]
     s1 = a * a + b * b + c * c + d * d
     det = abs(a * d - b * c)
     disc = math.sqrt(max(s1 * s1 - 4.0 * det * det, 0.0))
     big = math.sqrt(0.5 * (s1 + disc))
     small = det / big if big > 0 else 0.0
-    if small <= big / max_cond:
-        info[0] = big / small if small > 0 else np.inf
-        info[1] = small
-        return True
-    return False
+    return singular_rule(big, small, max_cond, info)
 
 
 @kernel

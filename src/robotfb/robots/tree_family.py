@@ -80,7 +80,8 @@ class TreeWork(namedtuple("TreeWork", "R p B6 IN M VN R3 sm J6 AL Jt Jf iw CS"))
 
 
 def params_of(robot: Any) -> TreeParams:
-    """The family record of a URDF robot (call :func:`unsupported_model` first)."""
+    """The family record of a URDF robot (one that
+    :func:`robotfb.robots.urdf.unsupported_model` accepts)."""
     t = tree.tree_of(robot)
     return TreeParams(t.TI, t.TF, t.TG, t.TK)
 
@@ -98,27 +99,6 @@ def work_of(P: TreeParams) -> TreeWork:
         z(12 + mt), z((6, n)), z((2, mt, max(mt, n))), z((n, mt)), z((mt, n)),
         np.zeros(4 + mt, dtype=np.int64), z((2, n, 2)),
     )  # fmt: skip
-
-
-def unsupported_model(robot: Any) -> str | None:
-    """Why :func:`tree_of` cannot extract ``robot``, or None when it can."""
-    from robotfb.robots.urdf import UrdfRobot
-
-    if not isinstance(robot, UrdfRobot):
-        return f"{robot.name!r} is not a URDF robot"
-    for meth in ("kinematics", "jacobian_dot", "task_error", "task_solve", "mass", "coriolis",
-                 "gravity", "forward_dynamics"):  # fmt: skip
-        if getattr(type(robot), meth) is not getattr(UrdfRobot, meth):
-            return f"{type(robot).__name__} overrides {meth}"
-    model = robot.model
-    for i in range(1, model.njoints):
-        kind = model.joints[i].shortname()
-        if tree._joint(kind, model.joints[i]) is None:
-            return f"joint {model.names[i]!r} is {kind} (fast path: revolute and prismatic)"
-    parent = model.frames[robot.fid].parentJoint
-    if parent == 0:
-        return f"frame {robot.frame!r} is fixed to the base"
-    return None
 
 
 # ----------------------------------------------------------------------------------------------
@@ -188,6 +168,22 @@ def exp3(r, R):
 
 
 @kernel
+def orientation_error(R0, xr, Re, out, R1, R2):
+    """The pose task's orientation error ``log3(Rd Re^T)`` (world frame) into ``out`` (3), with
+    ``Rd = R0 exp3(xr)``: ``R0`` (9, row-major) the orientation at the robot's q0, ``xr`` the
+    desired rotation vector relative to it, ``Re`` the frame's rotation; ``R1``, ``R2`` (3, 3)
+    scratch."""
+    exp3(xr, R1)
+    for r in range(3):  # R2 = R0 exp3(xr)
+        for c in range(3):
+            R2[r, c] = R0[3 * r] * R1[0, c] + R0[1 + 3 * r] * R1[1, c] + (R0[2 + 3 * r] * R1[2, c])
+    for r in range(3):  # R1 = Rd Re^T
+        for c in range(3):
+            R1[r, c] = R2[r, 0] * Re[c, 0] + R2[r, 1] * Re[c, 1] + R2[r, 2] * Re[c, 2]
+    log3(R1, out)
+
+
+@kernel
 def task_x_e(TG, TK, Re, pe, xd, x, e, R1, R2, r3):
     """Task coordinates ``x`` and error ``e = xd - x`` of the frame at ``(Re, pe)``; for the
     pose task ``x = [p; log3(R0^T R)]`` and the orientation error is ``log3(Rd R^T)`` with
@@ -202,18 +198,7 @@ def task_x_e(TG, TK, Re, pe, xd, x, e, R1, R2, r3):
                 R1[r, c] = TG[15 + r] * Re[0, c] + TG[18 + r] * Re[1, c] + TG[21 + r] * Re[2, c]
         log3(R1, r3)
         x[3], x[4], x[5] = r3[0], r3[1], r3[2]
-        exp3(xd[3:6], R1)
-        for r in range(3):  # R2 = R0 exp3(xd_rot)
-            for c in range(3):
-                R2[r, c] = (
-                    TG[15 + 3 * r] * R1[0, c]
-                    + TG[16 + 3 * r] * R1[1, c]
-                    + (TG[17 + 3 * r] * R1[2, c])
-                )
-        for r in range(3):  # R1 = Rd Re^T
-            for c in range(3):
-                R1[r, c] = R2[r, 0] * Re[c, 0] + R2[r, 1] * Re[c, 1] + R2[r, 2] * Re[c, 2]
-        log3(R1, r3)
+        orientation_error(TG[15:24], xd[3:6], Re, r3, R1, R2)
         e[3], e[4], e[5] = r3[0], r3[1], r3[2]
     else:
         for r in range(mt):
@@ -222,9 +207,10 @@ def task_x_e(TG, TK, Re, pe, xd, x, e, R1, R2, r3):
 
 
 @kernel
-def task_solve(TG, TK, J, b, out, A, y, piv, Jf, kc):
-    """``J^{-1} b``, or ``J^T (J J^T + lambda^2 I)^{-1} b`` for a redundant robot (``b`` is
-    overwritten); False when the matrix is exactly singular.
+def task_solve(lam2, redundant, J, b, out, A, y, piv, Jf, kc):
+    """``J^{-1} b``, or ``J^T (J J^T + lam2 I)^{-1} b`` when ``redundant`` (the damped
+    pseudo-inverse, ``lam2 = lambda^2``; ``b`` is overwritten); False when the matrix is exactly
+    singular.
 
     The LU factor stays in ``A`` (``kc[3] = 1``, ``Jf`` the J it belongs to) and is reused
     while J is unchanged: the controller solves twice with one J per sample, and the second
@@ -242,7 +228,7 @@ def task_solve(TG, TK, J, b, out, A, y, piv, Jf, kc):
         for r in range(mt):
             for c in range(n):
                 Jf[r, c] = J[r, c]
-        if TK[3] == 0:
+        if not redundant:
             for r in range(mt):
                 for c in range(n):
                     A[r, c] = J[r, c]
@@ -254,13 +240,13 @@ def task_solve(TG, TK, J, b, out, A, y, piv, Jf, kc):
                         s += J[r, i] * J[c, i]
                     A[r, c] = s
                     A[c, r] = s
-                A[r, r] += TG[24]
+                A[r, r] += lam2
         if not linalg.lu_factor(A, mt, piv):
             return False
         kc[3] = 1
     for r in range(mt):
         y[r] = b[r]
-    if TK[3] == 0:
+    if not redundant:
         linalg.lu_subst(A, mt, piv, y, out)
         return True
     linalg.lu_subst(A, mt, piv, y, b)  # b <- (J J^T + lambda^2 I)^{-1} b
@@ -270,51 +256,6 @@ def task_solve(TG, TK, J, b, out, A, y, piv, Jf, kc):
             s += J[r, i] * b[r]
         out[i] = s
     return True
-
-
-@kernel
-def singular_test(J, max_cond, A, L2, Jt, info):
-    """The stop rule ``sigma_min <= sigma_max / max_cond`` on J.
-
-    The singular values come from :func:`robotfb.robots.linalg.singular_values` (one-sided
-    Jacobi), which runs only
-    when the cheap bound ``cond(J)^2 <= ||J J^T||_F ||(J J^T)^{-1}||_F`` (Cholesky) does not
-    already show the condition number below ``max_cond``.
-    """
-    mt, n = J.shape
-    fro = 0.0
-    for r in range(mt):  # the lower triangle of J J^T (all that the Cholesky reads)
-        for c in range(r + 1):
-            s = 0.0
-            for i in range(n):
-                s += J[r, i] * J[c, i]
-            A[r, c] = s
-            fro += s * s if c == r else 2.0 * s * s
-    fro = math.sqrt(fro)
-    ok = linalg.cholesky(A, mt)  # J J^T = L L^T
-    if ok:
-        # L^-1 (lower triangle) into L2
-        for c in range(mt):
-            for r in range(c, mt):
-                s = 1.0 if r == c else 0.0
-                for k in range(c, r):
-                    s -= A[r, k] * L2[k, c]
-                L2[r, c] = s / A[r, r]
-        inv = 0.0  # ||(J J^T)^-1||_F^2 = ||L^-T L^-1||_F^2 (symmetric: c <= r, twice)
-        for r in range(mt):
-            for c in range(r + 1):
-                s = 0.0
-                for k in range(r, mt):
-                    s += L2[k, r] * L2[k, c]
-                inv += s * s if c == r else 2.0 * s * s
-        if fro * math.sqrt(inv) < max_cond * max_cond * (1.0 - 1e-9):
-            return False
-    big, small = linalg.singular_values(J, Jt)
-    if small <= big / max_cond:
-        info[0] = big / small if small > 0 else np.inf
-        info[1] = small
-        return True
-    return False
 
 
 # ----------------------------------------------------------------------------------------------
@@ -371,15 +312,17 @@ def jacobian(P, W, J):
 
 @kernel
 def near_singular(P, W, J, max_cond, info):
-    """:func:`singular_test` (its scratch is that of :func:`task_solve`'s factor)."""
+    """:func:`robotfb.robots.linalg.near_singular` (its scratch is that of
+    :func:`task_solve`'s factor)."""
     W.iw[3] = 0
-    return singular_test(J, max_cond, W.AL[0], W.AL[1], W.Jt, info)
+    return linalg.near_singular(J, max_cond, W.AL[0], W.AL[1], W.Jt, info)
 
 
 @kernel
 def solve(P, W, J, b, out):
     """:func:`task_solve` (``b`` is overwritten)."""
-    return task_solve(P.TG, P.TK, J, b, out, W.AL[0], W.sm[12:], W.iw[4:], W.Jf, W.iw[0:4])
+    return task_solve(P.TG[24], P.TK[3] != 0, J, b, out, W.AL[0], W.sm[12:], W.iw[4:], W.Jf,
+                      W.iw[0:4])  # fmt: skip
 
 
 @kernel

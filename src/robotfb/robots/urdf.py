@@ -33,7 +33,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from robotfb.robots import defaults, validate
-from robotfb.robots.base import Array, RobotBase, solve_small
+from robotfb.robots.base import Array, RobotBase
 from robotfb.validators import TwoAxes
 
 
@@ -207,7 +207,6 @@ class UrdfRobot(RobotBase):
                 f"{task!r} task"
             )
         self.redundant = n > self.m
-        self._lam2I = opts.damping**2 * np.eye(self.m)
         if opts.friction is None:
             fd = np.asarray(model.damping, float).copy()
             self.friction_source = "URDF joint damping"
@@ -234,7 +233,9 @@ class UrdfRobot(RobotBase):
         )
         if opts.q0 is not None:
             self._q0 = np.asarray(opts.q0, float)
-            if defaults.condition(self._task_jacobian(self._q0)) > 1e12:
+            from robotfb.robots.linalg import condition
+
+            if condition(self._task_jacobian(self._q0)) > 1e12:
                 self._check_rows()
         else:
             self._check_rows()
@@ -348,19 +349,43 @@ class UrdfRobot(RobotBase):
         return dJ[self._rows].copy()
 
     def task_error(self, xd: Array, x: Array) -> Array:
-        """``xd - x``; for the pose task the orientation part is ``log3(Rd R^T)``."""
+        """``xd - x``; for the pose task the orientation part is ``log3(Rd R^T)`` with ``R =
+        R0 exp3(x_rot)`` (:func:`robotfb.robots.tree_family.orientation_error`, the compiled
+        loop's kernel)."""
         if self.task != "pose":
             return xd - x
-        pin = self._pin
-        R_ref = self._Rref
-        rot = pin.log3(R_ref @ pin.exp3(xd[3:]) @ pin.exp3(x[3:]).T @ R_ref.T)
+        from robotfb.robots import tree_family
+
+        f = np.ascontiguousarray
+        R0 = f(self._Rref, dtype=float)
+        R1, R2, rot = np.empty((3, 3)), np.empty((3, 3)), np.empty(3)
+        tree_family.exp3(f(x[3:6], dtype=float), R1)
+        Re = R0 @ R1
+        tree_family.orientation_error(R0.ravel(), f(xd[3:6], dtype=float), Re, rot, R1, R2)
         return np.concatenate([xd[:3] - x[:3], rot])
 
     def task_solve(self, J: Array, b: Array) -> Array:
-        """``J^{-1} b``, or the damped pseudo-inverse for a redundant robot."""
-        if not self.redundant:
-            return solve_small(J, b)
-        return J.T @ solve_small(J @ J.T + self._lam2I, b)
+        """``J^{-1} b``, or the damped pseudo-inverse ``J^T (J J^T + lambda^2 I)^{-1} b`` for a
+        redundant robot (:func:`robotfb.robots.tree_family.task_solve`, the compiled loop's
+        kernel).
+
+        Raises
+        ------
+        numpy.linalg.LinAlgError
+            When the matrix is exactly singular.
+        """
+        from robotfb.robots import tree_family
+
+        J = np.ascontiguousarray(J, dtype=float)
+        m, n = J.shape
+        out, z = np.empty(n), np.zeros
+        ok = tree_family.task_solve(
+            self.options.damping**2, self.redundant, J, np.array(b, dtype=float), out,
+            z((m, max(m, n))), z(m), z(m, dtype=np.int64), z((m, n)), z(4, dtype=np.int64),
+        )  # fmt: skip
+        if not ok:
+            raise np.linalg.LinAlgError("Singular matrix")
+        return out
 
     # -- dynamics ----------------------------------------------------------------------------
     def mass(self, q: Array) -> Array:
@@ -391,7 +416,7 @@ class UrdfRobot(RobotBase):
         joint or the frame is not supported by them (the run then takes the Python loop)."""
         from robotfb.robots import tree_family
 
-        return tree_family.KERNELS if tree_family.unsupported_model(self) is None else None
+        return tree_family.KERNELS if unsupported_model(self) is None else None
 
     @property
     def params(self) -> Any:
@@ -437,3 +462,26 @@ class UrdfRobot(RobotBase):
                 "square J"
             )
         return out
+
+
+def unsupported_model(robot: Any) -> str | None:
+    """Why the compiled kernels of :mod:`robotfb.robots.tree_family` cannot run ``robot``
+    (:func:`robotfb.robots.tree.tree_of` cannot extract it, or a subclass overrides a model
+    method), or None when they can."""
+    from robotfb.robots import tree
+
+    if not isinstance(robot, UrdfRobot):
+        return f"{robot.name!r} is not a URDF robot"
+    for meth in ("kinematics", "jacobian_dot", "task_error", "task_solve", "mass", "coriolis",
+                 "gravity", "forward_dynamics"):  # fmt: skip
+        if getattr(type(robot), meth) is not getattr(UrdfRobot, meth):
+            return f"{type(robot).__name__} overrides {meth}"
+    model = robot.model
+    for i in range(1, model.njoints):
+        kind = model.joints[i].shortname()
+        if tree._joint(kind, model.joints[i]) is None:
+            return f"joint {model.names[i]!r} is {kind} (fast path: revolute and prismatic)"
+    parent = model.frames[robot.fid].parentJoint
+    if parent == 0:
+        return f"frame {robot.frame!r} is fixed to the base"
+    return None

@@ -206,17 +206,18 @@ def build(cfg: RunConfig, source: str | None = None) -> Setup:
             check_limits(q0, *limits, plant.joint_names, "q0")  # type: ignore[attr-defined]
         except ValueError as exc:
             raise ConfigError(f"{_src(source)}[initial -> q0] {str(exc)[4:]}") from None
+    from robotfb.robots.linalg import singularity
+
     try:
         x0, J0 = model.kinematics(q0)
-        sv0 = np.linalg.svd(J0, compute_uv=False)
+        hit = singularity(J0, cfg.stop.max_condition)
     except np.linalg.LinAlgError:
-        sv0 = np.zeros(2)
-    if sv0[-1] <= sv0[0] / cfg.stop.max_condition:
-        cond = sv0[0] / sv0[-1] if sv0[-1] > 0 else float("inf")
+        hit = (float("inf"), 0.0)
+    if hit is not None:
         where = "initial -> q0" if ic.q0 is not None else "robot -> q0"
         raise ConfigError(
-            f"{_src(source)}[{where}] {q0.tolist()} is singular: cond(J) = {cond:.3g} > "
-            f"{cfg.stop.max_condition:g} (smallest singular value {sv0[-1]:.3g}); choose "
+            f"{_src(source)}[{where}] {q0.tolist()} is singular: cond(J) = {hit[0]:.3g} > "
+            f"{cfg.stop.max_condition:g} (smallest singular value {hit[1]:.3g}); choose "
             "another initial configuration"
         )
     traj = build_trajectory(cfg.trajectory, source, x0)

@@ -159,7 +159,7 @@ def run_setup(
         *(np.empty((m, mt)) for _ in range(3)), np.empty((m, n)), np.empty(m),
     )  # fmt: skip
     chunk = driver.run_chunk if compiled else driver.python_chunk()
-    rng = np.random.default_rng(sens.seed)
+    noise = sens.fresh()  # the driver's noise stream: Sensor.draws from the seed
     load = None
     helped = False
     if compiled:
@@ -187,11 +187,11 @@ def run_setup(
         k0 = int(X.cnt[0])
         rows = driver.chunk_rows(rate, n_steps + 1 - k0)
         if grid is not None:
-            T = driver.Chunk(*(g[k0 : k0 + rows] for g in grid), _noise(rng, sens, rows, n))
+            T = driver.Chunk(*(g[k0 : k0 + rows] for g in grid), noise.draws(rows))
         else:
             ts = np.arange(k0, k0 + rows) * dt
             xd = setup.trajectory.derivatives(ts, 2)
-            T = driver.Chunk(*(np.ascontiguousarray(a.T) for a in xd), _noise(rng, sens, rows, n))
+            T = driver.Chunk(*(np.ascontiguousarray(a.T) for a in xd), noise.draws(rows))
         try:
             w0 = time.perf_counter()
             chunk(K, P, S, X, O, R, T, k0 + rows)
@@ -229,9 +229,3 @@ def run_setup(
         online=online.values(O),
         e2_cumulative=E2, k_recorded=R.K[:j].copy(), dt=dt,
     )  # fmt: skip
-
-
-def _noise(rng: np.random.Generator, sens: Any, rows: int, n: int) -> Array:
-    if not sens.noise_std:
-        return np.zeros((rows, n))
-    return rng.normal(0.0, sens.noise_std, (rows, n))
