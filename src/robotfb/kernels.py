@@ -35,7 +35,8 @@ cache_guard.check_package()
 #: - ``task(P, W, xd, x, e)``: task position ``x = f(q)`` (1) and error ``e`` (23) of xd;
 #: - ``jacobian(P, W, J)``: ``J(q)`` (3), (m, n);
 #: - ``near_singular(P, W, J, max_cond, info)``: True when ``sigma_min <= sigma_max /
-#:   max_cond``, writing cond(J) and sigma_min into ``info[0:2]``;
+#:   max_cond``, writing cond(J) and sigma_min into ``info[0:2]`` (the family computes the
+#:   singular values and ends in :func:`robotfb.robots.linalg.singular_rule`);
 #: - ``solve(P, W, J, b, out)``: ``out = J^{-1} b`` (or the robot's damped pseudo-inverse);
 #:   False when the matrix is exactly singular;
 #: - ``jdot_w(P, W, v, w, out)``: ``Jdot(q, v) w``, (m,);

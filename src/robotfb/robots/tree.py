@@ -24,11 +24,12 @@ backward pass and the composite inertias need no coordinate transforms. Agreemen
 is tested to 1e-12 on every stock robot (tests/test_tree.py).
 
 The family kernel set of :data:`robotfb.kernels.Family` over these kernels (and the task-space
-ones: pose error, damped pseudo-inverse, singularity test) is :mod:`robotfb.robots.tree_family`.
+ones: pose error, damped pseudo-inverse) is :mod:`robotfb.robots.tree_family`.
 
 Supported joints: revolute and prismatic about any fixed axis (Pinocchio's RX/RY/RZ,
 RevoluteUnaligned, PX/PY/PZ, PrismaticUnaligned), on any kinematic tree. Anything else returns
-a reason from :func:`unsupported_model` and the run takes the reference path.
+a reason from :func:`robotfb.robots.urdf.unsupported_model` and the run takes the reference
+path.
 """
 
 from __future__ import annotations
@@ -98,7 +99,8 @@ def _joint(kind: str, joint: Any) -> tuple[int, tuple[float, float, float]] | No
 
 
 def tree_of(robot: Any) -> Tree:
-    """Extract a :class:`~robotfb.robots.urdf.UrdfRobot` (call :func:`unsupported_model` first)."""
+    """Extract a :class:`~robotfb.robots.urdf.UrdfRobot` (one that
+    :func:`robotfb.robots.urdf.unsupported_model` accepts)."""
     model = robot.model
     n = model.nv
     TI = np.zeros((n + 1, 2), dtype=np.int64)

@@ -3,8 +3,10 @@ kernels of :mod:`robotfb.robots.tree`.
 
 A URDF robot's family parameters are the flat arrays of :func:`robotfb.robots.tree.tree_of`
 (:data:`TreeParams`); its scratch is a :data:`TreeWork`. The task-space parts live here: the
-pose task's coordinates and orientation error (SO(3) log and exp maps), the damped
-pseudo-inverse of a redundant robot, and the singularity test of the stop rule.
+pose task's coordinates and orientation error (SO(3) log and exp maps) and the damped
+pseudo-inverse of a redundant robot (the Python methods of
+:class:`robotfb.robots.urdf.UrdfRobot` call these kernels too); the singularity test of the
+stop rule is :func:`robotfb.robots.linalg.near_singular`.
 """
 
 from __future__ import annotations

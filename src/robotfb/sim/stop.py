@@ -4,7 +4,9 @@ A run ends early, with its time and cause, when the Jacobian is near singular at
 (``cond(J) > [stop] max_condition``), the torque is not finite, the plant's forward dynamics
 failed (M not positive definite: its factorisation failed), the plant or observer state is not
 finite, or a state exceeds ``[stop] state_bound``. :func:`robotfb.sim.simulate.stop_cause`
-formats the message of each code.
+formats the message of each code. The singularity rule is evaluated where J is, in the robot
+family's ``near_singular`` (:func:`robotfb.robots.linalg.singular_rule`, the one
+implementation; :func:`robotfb.robots.linalg.singularity` from Python).
 """
 
 from __future__ import annotations
