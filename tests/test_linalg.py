@@ -44,7 +44,8 @@ def test_singularity_rule_equals_the_svd_rule(m, n):
     singular values of :func:`linalg.singular_values` when the bound does not decide) takes
     LAPACK's decision ``sigma_min <= sigma_max / max_cond`` on Jacobians whose condition number
     straddles the threshold (away from it by MARGIN), and reports LAPACK's cond(J) and
-    sigma_min; so does :func:`linalg.singularity`, the rule from Python."""
+    sigma_min; so does :func:`linalg.singularity` (the same rule from Python, on LAPACK's
+    singular values)."""
     A, L2, Jt, info = np.zeros((m, max(m, n))), np.zeros((m, m)), np.zeros((n, m)), np.zeros(2)
     for J, s, expected in jacobians(m, n, m * 10 + n):
         info[:] = 0.0
@@ -54,7 +55,7 @@ def test_singularity_rule_equals_the_svd_rule(m, n):
         if expected:
             assert info[0] == pytest.approx(s[0] / s[-1], rel=1e-9)
             assert info[1] == pytest.approx(s[-1], rel=1e-9)
-            assert hit == (info[0], info[1])
+            assert hit == pytest.approx((s[0] / s[-1], s[-1]), rel=1e-12)
 
 
 def test_planar2_closed_form_takes_the_svd_rule():
@@ -89,13 +90,15 @@ def test_singular_rule_at_an_exactly_singular_j():
     assert linalg.singularity(np.array([[1.0, 2.0], [2.0, 4.0]]), MAX_COND) is not None
 
 
-def test_singular_values_and_condition_equal_lapack():
+def test_singular_values_and_condition_equal_numpy():
+    """The one-sided Jacobi kernel and the LAPACK wrapper against numpy's SVD."""
     rng = np.random.default_rng(3)
     for m, n in ((2, 2), (3, 3), (6, 6), (6, 7), (3, 5)):
         J = rng.normal(size=(m, n))
         s = np.linalg.svd(J, compute_uv=False)
         big, small = linalg.singular_values(J, np.zeros((n, m)))
         assert big == pytest.approx(s[0], rel=1e-13) and small == pytest.approx(s[-1], rel=1e-12)
+        np.testing.assert_allclose(linalg.singular_values_of(J), s, rtol=1e-12)
         assert linalg.condition(J) == pytest.approx(s[0] / s[-1], rel=1e-12)
         assert linalg.condition(J.T) == pytest.approx(s[0] / s[-1], rel=1e-12)
     assert linalg.condition(np.zeros((2, 3))) == math.inf

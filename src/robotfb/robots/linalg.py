@@ -5,8 +5,9 @@ singular values of a wide matrix by one-sided Jacobi, and the cond(J) stop rule 
 
 The stop rule ``sigma_min <= sigma_max / max_cond`` is :func:`singular_rule` (over the extreme
 singular values; every robot family's ``near_singular`` ends in it) and :func:`near_singular`
-(over J: a Cholesky bound, then :func:`singular_values`), the family kernel of URDF robots and
-of robots without kernels. Python code (the check of q(0), hints) calls :func:`singularity`.
+(over J: a Cholesky bound, then :func:`singular_values`), the family kernel of URDF robots.
+Python code (the adapter of robots without kernels, the check of q(0), hints) calls
+:func:`singularity`: the same rule on LAPACK's singular values, with nothing to compile.
 
 Each returns False (or reports it) when the factorisation fails, so that a mass matrix that is
 not positive definite or an exactly singular J stops a run instead of giving garbage.
@@ -199,12 +200,24 @@ def near_singular(J, max_cond, A, L2, Jt, info):
     return singular_rule(big, small, max_cond, info)
 
 
+def singular_values_of(J: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Singular values of ``J``, largest first, from Python: LAPACK dgesdd without vectors
+    (scipy's direct wrapper: about 4 us for 6x6 against 11 us for ``np.linalg.svd``; nothing
+    to compile, where a first call of :func:`singular_values` compiles for seconds)."""
+    from scipy.linalg import lapack
+
+    J = np.asarray(J, dtype=float)
+    _, s, _, info = lapack.dgesdd(J, compute_uv=0)
+    return s if info == 0 else np.linalg.svd(J, compute_uv=False)
+
+
 def singularity(J: NDArray[np.float64], max_cond: float) -> tuple[float, float] | None:
-    """The cond(J) stop rule from Python, by the kernels of the compiled loop.
+    """The cond(J) stop rule from Python: :func:`singular_rule` (its Python function, the same
+    source) on :func:`singular_values_of`.
 
     Parameters
     ----------
-    J : ndarray, (m, n), m <= n
+    J : ndarray, (m, n)
         A task Jacobian.
     max_cond : float
         ``[stop] max_condition``.
@@ -215,21 +228,16 @@ def singularity(J: NDArray[np.float64], max_cond: float) -> tuple[float, float] 
         ``(cond(J), sigma_min)`` when J is near singular (``sigma_min <= sigma_max /
         max_cond``; a J with a non-finite entry counts as singular, cond inf), else None.
     """
-    J = np.ascontiguousarray(J, dtype=float)
     if not np.all(np.isfinite(J)):
         return math.inf, 0.0
-    m, n = J.shape
+    s = singular_values_of(J)
     info = np.zeros(2)
-    A, L2, Jt = np.zeros((m, max(m, n))), np.zeros((m, m)), np.zeros((n, m))
-    if near_singular(J, float(max_cond), A, L2, Jt, info):
+    if singular_rule.py_func(float(s[0]), float(s[-1]), float(max_cond), info):
         return float(info[0]), float(info[1])
     return None
 
 
 def condition(J: NDArray[np.float64]) -> float:
-    """``cond(J) = sigma_max / sigma_min`` (inf when singular) by :func:`singular_values`."""
-    J = np.ascontiguousarray(J, dtype=float)
-    if J.shape[0] > J.shape[1]:
-        J = np.ascontiguousarray(J.T)
-    big, small = singular_values(J, np.zeros((J.shape[1], J.shape[0])))
-    return big / small if small > 0 else math.inf
+    """``cond(J) = sigma_max / sigma_min`` (inf when singular) by :func:`singular_values_of`."""
+    s = singular_values_of(J)
+    return float(s[0] / s[-1]) if s[-1] > 0 else math.inf
