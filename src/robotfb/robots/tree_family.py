@@ -169,7 +169,7 @@ def exp3(r, R):
 # task space
 
 
-@kernel
+@kernel(inline="always")  # as when it was written inside task_x_e: no call per sample
 def orientation_error(R0, xr, Re, out, R1, R2):
     """The pose task's orientation error ``log3(Rd Re^T)`` (world frame) into ``out`` (3), with
     ``Rd = R0 exp3(xr)``: ``R0`` (9, row-major) the orientation at the robot's q0, ``xr`` the
