@@ -15,11 +15,13 @@ def compile_pending(setup: Any) -> bool:
     machine). The cache is looked up by the driver's module and function name."""
     import os
 
-    if setup.config.simulation.engine == "reference":
-        return False
+    from robotfb.errors import ConfigError
     from robotfb.sim import driver, engine
 
-    if engine.unsupported(setup) is not None or getattr(engine, "_WARM", None):
+    try:
+        if not engine.compiled(setup) or engine._WARM:
+            return False
+    except ConfigError:  # engine = "fast" without kernels: the run itself says so
         return False
     where, pattern = Path(driver.__file__).parent, "driver.run_chunk-*.nbi"
     env = os.environ.get("NUMBA_CACHE_DIR")

@@ -124,7 +124,7 @@ class TaskSpaceController:
     """
 
     def __init__(self, model: Robot, trajectory: Trajectory, gains: Gains) -> None:
-        m = int(getattr(model, "m", model.n))
+        m = int(model.m or model.n)
         if trajectory.n != m:
             raise ValueError(
                 f"trajectory {trajectory.name!r} has {trajectory.n} task coordinates, "
@@ -136,8 +136,8 @@ class TaskSpaceController:
         self.m = m
         # e = xd - x and J^{-1} b, unless the robot defines an orientation error or a
         # pseudo-inverse (URDF pose tasks, redundant arms)
-        self.task_error = getattr(model, "task_error", _difference)
-        self.task_solve = getattr(model, "task_solve", np.linalg.solve)
+        self.task_error = model.task_error
+        self.task_solve = model.task_solve
         self._blocks: tuple | None = None
 
     def blocks(self) -> tuple:
@@ -182,7 +182,3 @@ class TaskSpaceController:
         kern(fam, P, W, self.gains.alpha, f(self.gains.Kc), ctx.xd1, ctx.xd2, f(q), f(qh),
              f(qh_dot), C, tau)  # fmt: skip
         return tau
-
-
-def _difference(xd: Array, x: Array) -> Array:
-    return xd - x

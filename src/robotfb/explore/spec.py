@@ -203,6 +203,8 @@ class Base:
     data: dict[str, Any]
     n: int
     vectors: dict[str, list[float]]
+    #: the built base run (robotfb.sim.build.Setup)
+    setup: Any = None
 
     @classmethod
     def of(cls, data: dict[str, Any], source: str | None = None) -> Base:
@@ -213,23 +215,23 @@ class Base:
         ConfigError
             When the base configuration itself is invalid.
         """
-        from robotfb.config import with_robot_defaults
+        from robotfb.config import self_contained, with_robot_defaults
         from robotfb.sim.build import build
 
-        full = with_robot_defaults(copy.deepcopy(data))
+        full = self_contained(with_robot_defaults(copy.deepcopy(data)))  # the URDF's text too
         setup = build(parse_config(full, source), source)
-        g = setup.gains
+        g = setup.blocks.gains
         vec = {
-            "initial.q0": setup.q0,
-            "initial.dq0": setup.dq0,
-            "initial.qh0": setup.qh0,
-            "initial.y0": setup.y0,
+            "initial.q0": setup.initial.q0,
+            "initial.dq0": setup.initial.dq0,
+            "initial.qh0": setup.initial.qh0,
+            "initial.y0": setup.initial.y0,
             **{f"gains.{k}": getattr(g, k) for k in ("Ko1", "Ko2", "Ko3", "Kc")},
         }
-        if setup.torque_limit is not None:
-            vec["actuation.torque_limit"] = setup.torque_limit
+        if setup.blocks.torque_limit is not None:
+            vec["actuation.torque_limit"] = setup.blocks.torque_limit
         vectors = {k: [float(x) for x in np.atleast_1d(v)] for k, v in vec.items()}
-        return cls(full, setup.n, vectors)
+        return cls(full, setup.n, vectors, setup)
 
 
 def apply(base: Base, data: dict[str, Any], vary: Vary, value: Any) -> None:
@@ -273,10 +275,12 @@ def apply(base: Base, data: dict[str, Any], vary: Vary, value: Any) -> None:
 
 def configure(base: Base, varies: Sequence[Vary], values: Sequence[Any]) -> dict[str, Any]:
     """The configuration dict of one point: the base with every key set."""
+    from robotfb.config import self_contained
+
     data = copy.deepcopy(base.data)
     for v, x in zip(varies, values, strict=True):
         apply(base, data, v, x)
-    return data
+    return self_contained(data)  # a varied robot.path: that file's text
 
 
 def validate(base: Base, varies: Sequence[Vary]) -> None:

@@ -48,10 +48,11 @@ __all__ += ["SAFETY", "Progress", "loop_terms", "state_from"]
 def not_applicable(setup: Setup) -> str | None:
     """Why Theorem 1 does not apply to the run (or None)."""
     cfg = setup.config
-    if cfg.model is not None and setup.model is not setup.plant:
-        same = type(setup.model) is type(setup.plant) and getattr(
-            setup.model, "options", None
-        ) == getattr(setup.plant, "options", None)
+    if cfg.model is not None and setup.blocks.model is not setup.blocks.plant:
+        same = (
+            type(setup.blocks.model) is type(setup.blocks.plant)
+            and setup.blocks.model.options == setup.blocks.plant.options
+        )
         if not same:
             return (
                 "the controller's [model] differs from the plant: Theorem 1 assumes the "
@@ -94,7 +95,7 @@ def check_gains(
         ``progress(label, done, total)``.
     """
     t0 = time.perf_counter()
-    g = setup.gains
+    g = setup.blocks.gains
     reason = not_applicable(setup)
     if reason is not None:
         return GainCheck("not applicable", [reason], "none", g.as_dict())
