@@ -12,7 +12,7 @@ from typing import Any
 def compile_pending(setup: Any) -> bool:
     """Whether running ``setup`` will likely compile the compiled loop first: it is not loaded
     in this process yet and numba's on-disk cache has no index for it (a first run on this
-    machine). The cache is looked up by the loop's module and function name."""
+    machine). The cache is looked up by the driver's module and function name."""
     import os
 
     from robotfb.errors import ConfigError
