@@ -25,13 +25,7 @@ METRIC_ROWS = [
 
 def fmt(v: Any) -> str:
     """Compact human formatting of numbers, vectors and nested values."""
-    if isinstance(v, bool) or v is None:
-        return str(v)
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if math.isnan(v) or math.isinf(v):
-            return str(v)
+    if isinstance(v, float) and math.isfinite(v):
         return f"{v:.4g}"
     if isinstance(v, list | tuple | np.ndarray):
         items = list(v)
@@ -61,12 +55,11 @@ def flatten(d: dict[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
 def settings_table(settings: dict[str, Any], title: str = "Settings") -> Any:
     """A two-column rich table of every setting."""
     from rich.table import Table
+    from rich.text import Text
 
     table = Table(title=title, show_header=True, header_style="bold")
     table.add_column("setting")
     table.add_column("value", overflow="fold")
-    from rich.text import Text
-
     for k, v in flatten(settings):
         table.add_row(Text(k), Text(fmt(v)))
     return table
@@ -75,13 +68,12 @@ def settings_table(settings: dict[str, Any], title: str = "Settings") -> Any:
 def metrics_table(metrics: dict[str, Any], title: str = "Metrics") -> Any:
     """A rich table of a run's metrics with units."""
     from rich.table import Table
+    from rich.text import Text
 
     table = Table(title=title, show_header=True, header_style="bold")
     table.add_column("metric")
     table.add_column("value", justify="right")
     table.add_column("unit")
-    from rich.text import Text
-
     for key, label, unit in METRIC_ROWS:
         if key in metrics:
             table.add_row(Text(label), Text(fmt(metrics[key])), Text(unit))

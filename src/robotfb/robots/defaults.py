@@ -65,6 +65,17 @@ def _children(model: Any) -> dict[int, list[int]]:
     return out
 
 
+def _with_descendants(kids: dict[int, list[int]], roots: set[int]) -> set[int]:
+    """The joints ``roots`` and every joint below them."""
+    out, stack = set(roots), list(roots)
+    while stack:
+        for c in kids[stack.pop()]:
+            if c not in out:
+                out.add(c)
+                stack.append(c)
+    return out
+
+
 def finger_joints(model: Any) -> list[str]:
     """Names of the gripper joints of a Pinocchio model (see the module docstring).
 
@@ -79,14 +90,7 @@ def finger_joints(model: Any) -> list[str]:
         leaves = [c for c in kids[j] if not kids[c]]
         if len(leaves) >= 2:  # two or more leaf joints on one parent: a gripper's fingers
             fingers.update(leaves)
-    # everything below a finger is a finger
-    stack = list(fingers)
-    while stack:
-        j = stack.pop()
-        for c in kids[j]:
-            if c not in fingers:
-                fingers.add(c)
-                stack.append(c)
+    fingers = _with_descendants(kids, fingers)  # everything below a finger is a finger
     if model.njoints - 1 - len(fingers) < 2:
         return []
     return [names[j] for j in sorted(fingers)]
@@ -107,14 +111,7 @@ def default_frame(model: Any, locked: list[str]) -> tuple[str, str]:
     -------
     name, reason : str, str
     """
-    lock_ids = {model.getJointId(n) for n in locked}
-    finger_ids = set(lock_ids)
-    kids = _children(model)
-    stack = list(lock_ids)
-    while stack:
-        for c in kids[stack.pop()]:
-            finger_ids.add(c)
-            stack.append(c)
+    finger_ids = _with_descendants(_children(model), {model.getJointId(n) for n in locked})
     arm = [j for j in range(1, model.njoints) if j not in finger_ids]
     frames = list(model.frames)
     on_arm = [

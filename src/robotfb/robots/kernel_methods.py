@@ -53,10 +53,8 @@ class KernelMethods:
         W, q = self._at(q)
         v = np.ascontiguousarray(v, dtype=float)
         m = len(self.task_labels)
-        D, out, unit = np.empty((m, self.n)), np.empty(m), np.zeros(self.n)
-        for j in range(self.n):
-            unit[:] = 0.0
-            unit[j] = 1.0
+        D, out = np.empty((m, self.n)), np.empty(m)
+        for j, unit in enumerate(np.eye(self.n)):
             self.kernels.jdot_w(self.params, W, v, unit, out)
             D[:, j] = out
         return D
@@ -94,12 +92,10 @@ class KernelMethods:
         """``Vm(q, v)``, column j from the kernel's ``Vm(q, v) e_j + G(q)`` less ``G(q)``."""
         W, _ = self._at(q)
         v = np.ascontiguousarray(v, dtype=float)
-        z, G, out, unit = np.zeros(self.n), np.empty(self.n), np.empty(self.n), np.zeros(self.n)
+        z, G, out = np.zeros(self.n), np.empty(self.n), np.empty(self.n)
         self.kernels.bias(self.params, W, z, z, G)
         V = np.empty((self.n, self.n))
-        for j in range(self.n):
-            unit[:] = 0.0
-            unit[j] = 1.0
+        for j, unit in enumerate(np.eye(self.n)):
             self.kernels.bias(self.params, W, v, unit, out)
             V[:, j] = out - G
         return V
