@@ -190,11 +190,9 @@ class UrdfRobot(RobotBase):
         self.fid = defaults.frame_id(model, frame)
         if opts.payload > 0:
             f = model.frames[self.fid]
-            placement = f.placement
-            parent = f.parentJoint if hasattr(f, "parentJoint") else f.parent
             model.appendBodyToJoint(
-                parent,
-                pin.Inertia(opts.payload, placement.translation, np.zeros((3, 3))),
+                f.parentJoint,
+                pin.Inertia(opts.payload, f.placement.translation, np.zeros((3, 3))),
                 pin.SE3.Identity(),
             )
         self.model = model
@@ -365,9 +363,7 @@ class UrdfRobot(RobotBase):
         pin = self._pin
         pin.computeJointJacobiansTimeVariation(self.model, self.data, q, v)
         pin.updateFramePlacement(self.model, self.data, self.fid)
-        dJ = pin.getFrameJacobianTimeVariation(
-            self.model, self.data, self.fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-        )
+        dJ = pin.getFrameJacobianTimeVariation(self.model, self.data, self.fid, self._lwa)
         return dJ[self._rows].copy()
 
     def task_error(self, xd: Array, x: Array) -> Array:

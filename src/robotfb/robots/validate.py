@@ -50,16 +50,16 @@ MAX_URDF_BYTES = 64 * 2**20
 _NUMBER = re.compile(r"^[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$")
 
 
-def _finite(name: str, value: Any) -> None:
+def _finite(name: str, value: Any) -> np.ndarray:
     vals = np.atleast_1d(np.asarray(value, dtype=float))
     bad = vals[~np.isfinite(vals)]
     if bad.size:
         raise ValueError(f"{name}: must be finite (got {bad[0]:g})")
+    return vals
 
 
 def _nonnegative(name: str, value: Any) -> None:
-    _finite(name, value)
-    vals = np.atleast_1d(np.asarray(value, dtype=float))
+    vals = _finite(name, value)
     if np.any(vals < 0):
         raise ValueError(f"{name}: must be >= 0 (got {vals[vals < 0][0]:g})")
 

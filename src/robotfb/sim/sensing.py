@@ -79,7 +79,7 @@ class Sensor:
         self.delay = int(delay)
         self.seed = int(seed)
         self._rng = np.random.default_rng(self.seed)
-        self._line = np.zeros((self.delay + 1 if self.delay else 1, n))
+        self._line = np.zeros((self.delay + 1, n))
         self._k = 0
 
     @property
