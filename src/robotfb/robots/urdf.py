@@ -106,7 +106,7 @@ class UrdfRobot(RobotBase):
         path = Path(opts.path).expanduser()
         text = self._text(opts, path)
         # the mimic check waits for the locked joints (gripper fingers are locked by default)
-        facts = validate.check_urdf_file(path, None, None if text is None else text.encode())
+        facts = validate.check_urdf_file(path, None if text is None else text.encode())
         chatter: list[str] = []
         try:
             with validate.capture_stderr() as chatter:  # urdfdom prints its errors on fd 2

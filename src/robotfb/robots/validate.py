@@ -128,7 +128,7 @@ def check_urdf_options(opts: Any) -> None:
 
 @dataclass
 class UrdfFacts:
-    """What :func:`check_urdf_file` read: joint names with mimic tags, the root's name."""
+    """What :func:`check_urdf_file` read: the joints with mimic tags."""
 
     mimic: dict[str, str] = field(default_factory=dict)  # joint -> the joint it mimics
 
@@ -257,18 +257,16 @@ def _check_joint(joint: ElementTree.Element, facts: UrdfFacts) -> None:
         facts.mimic[name] = mimic.get("joint", "?")
 
 
-def check_urdf_file(
-    path: Path, locked_joints: Sequence[str] | None = (), raw: bytes | None = None
-) -> UrdfFacts:
+def check_urdf_file(path: Path, raw: bytes | None = None) -> UrdfFacts:
     """Read ``path`` (or its contents ``raw``, already read) with the XML parser and check the
     values Pinocchio would take silently.
 
     Raises
     ------
     ValueError
-        ``"path: FILE: link/joint 'name': why"`` for the first invalid value, a DTD, a file that
-        is not XML or not a ``<robot>``, or a mimic joint that is not locked (not checked when
-        ``locked_joints`` is None: call :func:`check_mimic` once the locked joints are known).
+        ``"path: FILE: link/joint 'name': why"`` for the first invalid value, a DTD, or a file
+        that is not XML or not a ``<robot>``. Mimic joints are only collected: call
+        :func:`check_mimic` once the locked joints are known.
     """
     name = path.name
     try:
@@ -298,8 +296,6 @@ def check_urdf_file(
             _check_joint(joint, facts)
     except ValueError as exc:
         raise ValueError(f"path: {name}: {exc}") from None
-    if locked_joints is not None:
-        check_mimic(facts, locked_joints, name)
     return facts
 
 
