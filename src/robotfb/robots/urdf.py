@@ -449,10 +449,6 @@ class UrdfRobot(RobotBase):
 
         return tree_family.work_of(self.params)
 
-    def frames(self) -> list[str]:
-        """Names of every frame of the model."""
-        return [f.name for f in self.model.frames]
-
     def describe(self) -> dict[str, Any]:
         """Model parameters for the settings table."""
         out: dict[str, Any] = {
