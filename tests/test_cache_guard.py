@@ -1,67 +1,207 @@
-"""The numba cache guard: cached machine code goes when a kernel module's source changes."""
+"""The content-keyed numba cache (robotfb.cache_guard): an edit of one module recompiles the
+kernels and the drivers made of it, and nothing else."""
 
 from __future__ import annotations
 
+import json
+import os
+import subprocess
+import sys
+import textwrap
+import uuid
+from pathlib import Path
+
+import pytest
+from numba import typeof, types
+
 from robotfb import cache_guard
+from robotfb.sim import driver
+
+SRC = Path(cache_guard.__file__).resolve().parent
+
+# Two observers in a package of their own (as a plugin's), run on planar2 by a new process
+# with its own numba cache; numba's "numba:compile" event names every function compiled (a
+# function loaded from the cache fires none).
+OBSERVER = """
+from collections import namedtuple
+from robotfb.kernels import ObserverKernels, kernel
+from robotfb.observers.base import KernelObserver, init_at_reading
+
+P = namedtuple("P", "dt")
+SCALE = {scale}  # {nonce}
 
 
-def _fake_package(tmp_path):
-    (tmp_path / "sim").mkdir(parents=True)
-    (tmp_path / "sim" / "driver.py").write_text("from numba import njit\n")
-    (tmp_path / "mod.py").write_text("from numba import njit\n# v1\n")
-    (tmp_path / "plain.py").write_text("x = 1\n")  # no compiled code: not watched
-    return tmp_path
+@kernel
+def step(P, st, inp, qh, qhd, work):
+    for i in range(inp.q.size):
+        qh[i] = inp.q[i]
+        qhd[i] = SCALE * inp.dq_true[i]
 
 
-def _cached(tmp_path):
-    c = tmp_path / "__pycache__"
-    c.mkdir(exist_ok=True)
-    f = c / "mod.f-1.py311.nbi"
-    f.write_bytes(b"stale")
-    return f
+class Obs(KernelObserver):
+    description = "a scaled true velocity (test)"
+    inputs = frozenset({{"true_velocity"}})
+    kernels = ObserverKernels(init_at_reading, step)
+
+    def __init__(self, n, dt, gains, options=None, **kw):
+        self._setup(n, dt, options, kw)
+        self.name = "{name}"
+        self.params = P(self.dt)
+        self.state_size = 0
+
+    def describe(self):
+        return {{"scale": SCALE}}
+"""
+
+RUN = r"""
+import json, sys
+from importlib.metadata import EntryPoint
+from numba.core import event
+from robotfb import registry, simulate
+eps = registry.observers._entry_points()
+for name in ("obs_a", "obs_b"):
+    eps[name] = EntryPoint(name, f"testobs.{name}:Obs", "robotfb.observers")
+compiled = []
+class Recorder(event.Listener):
+    def on_start(self, ev):
+        pass
+    def on_end(self, ev):
+        f = ev.data["dispatcher"].py_func
+        if f.__module__.startswith(("robotfb", "testobs")):  # (numba's own: never cached)
+            compiled.append(f"{f.__module__}.{f.__qualname__}")
+event.register("numba:compile", Recorder())
+out = {}
+for name in ("obs_a", "obs_b"):
+    k = len(compiled)
+    res = simulate({"robot": {"name": "planar2"}, "observer": {"name": name},
+                    "simulation": {"duration": 0.2}})
+    out[name] = {"compiled": compiled[k:], "tau": res.tau.tolist()}
+print(json.dumps(out))
+"""
 
 
-def _check(monkeypatch, pkg):
-    monkeypatch.setattr(cache_guard, "PACKAGE", pkg)
-    monkeypatch.setattr(cache_guard, "_checked", set())
-    monkeypatch.setattr(cache_guard, "_seen", set())
-    monkeypatch.delenv("ROBOTFB_NO_CACHE_GUARD", raising=False)
-    cache_guard.check_package()
+def _write_observer(pkg: Path, name: str, scale: float, nonce: str) -> None:
+    text = OBSERVER.format(scale=scale, nonce=nonce, name=name)
+    (pkg / f"{name}.py").write_text(textwrap.dedent(text))
 
 
-def test_purges_on_change_and_only_then(tmp_path, monkeypatch):
-    pkg = _fake_package(tmp_path)
-    first = _cached(pkg)
-    _check(monkeypatch, pkg)  # no stamp yet: what is cached cannot be trusted
-    assert not first.exists()
-    assert (pkg / "sim" / "__pycache__" / cache_guard.STAMP).is_file()
-    kept = _cached(pkg)
-    _check(monkeypatch, pkg)  # same sources: the cache stays
-    assert kept.exists()
-    (pkg / "plain.py").write_text("x = 2\n")  # not a kernel module
-    _check(monkeypatch, pkg)
-    assert kept.exists()
-    (pkg / "mod.py").write_text("from numba import njit\n# v2\n")  # a kernel module changed
-    _check(monkeypatch, pkg)
-    assert not kept.exists()
+def _run(tmp: Path) -> dict:
+    env = dict(
+        os.environ,
+        NUMBA_CACHE_DIR=str(tmp / "cache"),
+        ROBOTFB_PRECOMPILE="0",  # every compilation in this process, where it is counted
+        PYTHONPATH=os.pathsep.join([str(tmp), os.environ.get("PYTHONPATH", "")]),
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", RUN], env=env, capture_output=True, text=True, timeout=900
+    )
+    assert out.returncode == 0, out.stderr[-3000:]
+    return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def test_plugin_files_purge_the_driver(tmp_path, monkeypatch):
-    pkg = _fake_package(tmp_path / "pkg")
-    plugin = tmp_path / "plugin"
-    plugin.mkdir()
-    (plugin / "obs.py").write_text("# v1\n")
-    _check(monkeypatch, pkg)
-    drv = pkg / "sim" / "__pycache__" / "driver.run_chunk-70.py311.nbi"
-    drv.write_bytes(b"compiled with obs v1")
-    cache_guard.check_files([str(plugin / "obs.py")])  # first sight: stamped, and purged
-    drv.write_bytes(b"compiled with obs v1")
-    monkeypatch.setattr(cache_guard, "_checked", {"package"})
-    monkeypatch.setattr(cache_guard, "_seen", set())
-    cache_guard.check_files([str(plugin / "obs.py")])  # unchanged: kept
-    assert drv.exists()
-    (plugin / "obs.py").write_text("# v2\n")
-    monkeypatch.setattr(cache_guard, "_checked", {"package"})
-    monkeypatch.setattr(cache_guard, "_seen", set())
-    cache_guard.check_files([str(plugin / "obs.py")])
-    assert not drv.exists()
+def _driver_files(tmp: Path) -> tuple[list[Path], list[Path]]:
+    cache = tmp / "cache"
+    return sorted(cache.rglob("driver.run_chunk-*.nbi")), sorted(
+        cache.rglob("driver.run_chunk-*.nbc")
+    )
+
+
+def test_an_edited_observer_recompiles_its_own_driver_only(tmp_path):
+    pkg = tmp_path / "testobs"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("")
+    nonce = uuid.uuid4().hex  # sources no cache has seen
+    _write_observer(pkg, "obs_a", 1.0, nonce)
+    _write_observer(pkg, "obs_b", 1.0, nonce)
+    first = _run(tmp_path)
+    for name in ("obs_a", "obs_b"):  # a new cache: each driver is compiled
+        assert "robotfb.sim.driver.run_chunk" in first[name]["compiled"], name
+        assert f"testobs.{name}.step" in first[name]["compiled"], name
+    assert any(f.startswith("robotfb.robots.planar2.") for f in first["obs_a"]["compiled"])
+    assert first["obs_a"]["tau"] == first["obs_b"]["tau"]  # the same observer twice
+
+    _write_observer(pkg, "obs_a", 0.5, nonce)  # one observer's module edited
+    second = _run(tmp_path)
+    assert sorted(set(second["obs_a"]["compiled"])) == [
+        "robotfb.sim.driver.run_chunk",
+        "testobs.obs_a.step",
+    ]
+    assert second["obs_b"]["compiled"] == []  # its driver and kernels: loaded from the cache
+    assert second["obs_b"]["tau"] == first["obs_b"]["tau"]
+    assert second["obs_a"]["tau"] != first["obs_a"]["tau"]  # the edit is in the result
+    index, data = _driver_files(tmp_path)
+    assert len(index) == 1 and len(data) == 2  # the stale obs_a driver's data file is gone
+
+    third = _run(tmp_path)  # nothing edited: nothing compiled
+    assert third["obs_a"]["compiled"] == [] and third["obs_b"]["compiled"] == []
+    assert third["obs_a"]["tau"] == second["obs_a"]["tau"]
+
+
+def test_the_stamp_covers_the_imported_kernel_modules_and_nothing_else():
+    drv = cache_guard.closure(SRC / "sim" / "driver.py")
+    names = {str(p.relative_to(SRC)) for p in drv}
+    assert {"sim/driver.py", "control/task_space.py", "sim/integrators.py"} <= names
+    assert "robots/tree.py" not in names and "observers/high_gain.py" not in names  # arguments
+    assert "config.py" not in names  # no kernels
+    fam = {str(p.relative_to(SRC)) for p in cache_guard.closure(SRC / "robots" / "tree_family.py")}
+    assert {"robots/tree.py", "robots/linalg.py"} <= fam
+
+
+def test_a_relative_import_and_a_plugin_package_are_followed(tmp_path, monkeypatch):
+    pkg = tmp_path / "plug"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("")
+    (pkg / "a.py").write_text("from .b import f\n@kernel\ndef g(): pass\n")
+    (pkg / "b.py").write_text("from plug import c\n@kernel\ndef f(): pass\n")
+    (pkg / "c.py").write_text("# njit\n")
+    (pkg / "plain.py").write_text("x = 1\n")  # no kernels: not followed
+    (pkg / "d.py").write_text("from . import plain\nimport numpy\n@kernel\ndef h(): pass\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    got = [p.name for p in cache_guard.closure((pkg / "a.py").resolve())]
+    assert got == ["a.py", "b.py", "c.py"]
+    assert [p.name for p in cache_guard.closure((pkg / "d.py").resolve())] == ["d.py"]
+    before = cache_guard.stamp(pkg / "a.py")
+    (pkg / "c.py").write_text("# njit, edited\n")
+    cache_guard.SOURCES.pop(str((pkg / "c.py").resolve()))  # a new process reads it afresh
+    assert cache_guard.stamp(pkg / "a.py") != before
+
+
+def test_an_index_key_is_plain_and_names_kernels_by_their_identifier():
+    sig = (types.float64[::1], typeof(driver.run_chunk), types.UniTuple(types.int64, 2))
+    key = cache_guard.plain(sig)
+    assert "robotfb-kernel:robotfb.sim.driver.run_chunk@" in json.dumps(key)
+    assert "0x" not in json.dumps(key)  # nothing drawn in this process (no address)
+    assert key == cache_guard.plain(tuple(sig)) and key != cache_guard.plain(sig[:2])
+    assert not cache_guard.stale(key)
+
+
+def test_a_key_of_a_kernel_since_edited_is_stale():
+    uid = str(driver.run_chunk._uuid)
+    name, _, digest = uid[len(cache_guard.PREFIX) :].rpartition("@")
+    assert cache_guard.LIVE[name] == digest
+    old = ("t", (("kernel", f"{cache_guard.PREFIX}{name}@{'0' * 16}"),))
+    assert cache_guard.stale(old)
+    other = ("t", (("kernel", f"{cache_guard.PREFIX}not.imported.here@{'0' * 16}"),))
+    assert not cache_guard.stale(other)  # a module this process has not imported: kept
+
+
+def test_the_helpers_digest_check_sees_an_edit(tmp_path):
+    f = tmp_path / "m.py"
+    f.write_text("a = 1\n")
+    d = cache_guard.digest(f)
+    assert cache_guard.changed({str(f): d}) == []
+    f.write_text("a = 2\n")
+    assert cache_guard.changed({str(f): d}) == [str(f)]
+    assert cache_guard.changed({str(tmp_path / "gone.py"): d}) == [str(tmp_path / "gone.py")]
+
+
+@pytest.mark.parametrize("mod", ["robotfb.sim.driver", "robotfb.robots.tree"])
+def test_every_kernel_has_a_content_keyed_cache(mod):
+    import importlib
+
+    m = importlib.import_module(mod)
+    ks = [v for v in vars(m).values() if hasattr(v, "py_func") and v.py_func.__module__ == mod]
+    assert ks
+    for k in ks:
+        assert isinstance(k._cache, cache_guard.KernelCache), k
+        assert str(k._uuid).startswith(cache_guard.PREFIX + mod)

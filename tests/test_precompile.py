@@ -76,7 +76,7 @@ def test_helper_compiles_the_drivers_kernels_and_changes_nothing(tmp_path):
 
 
 def _helper(payload: dict, cache: Path) -> subprocess.CompletedProcess:
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache), ROBOTFB_NO_CACHE_GUARD="1")
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))
     return subprocess.run(
         [sys.executable, "-P", "-m", "robotfb.sim.precompile"], input=pickle.dumps(payload),
         env=env, capture_output=True, timeout=120,
@@ -91,7 +91,7 @@ def test_helper_compiles_nothing_from_sources_edited_since(tmp_path):
     from robotfb import cache_guard
 
     tree_py = str(Path(T.__file__).resolve())
-    digest = cache_guard.SOURCES.get(tree_py) or cache_guard._digest([Path(tree_py)])[tree_py]
+    digest = cache_guard.digest(Path(tree_py))
     job = ("robotfb.robots.tree", "trig", (types.float64[::1], types.float64[:, ::1]))
     stale = _helper({"sources": {tree_py: "0" * 40}, "jobs": [job]}, tmp_path / "a")
     assert stale.returncode == 0 and not list((tmp_path / "a").rglob("tree.trig-*.nbi"))

@@ -1,109 +1,62 @@
-"""Keep numba's on-disk cache of the compiled kernels true to their sources.
+"""Key numba's on-disk cache of the kernels by the content of the sources they are made of.
 
-numba validates a cached function by its own source file only. The compiled driver
-(:func:`robotfb.sim.driver.run_chunk`) and the family kernels inline kernels of other modules
-(the tree kernels, the linear algebra, every observer, the controller, a plugin's observer), so
-after an edit or an upgrade of one of those modules numba would load a stale driver without a
-word. This module keeps a stamp, a hash of the source of every module that holds kernels, in the
-driver's cache folder; when it differs, it deletes the cached machine code of those modules
-(``*.nbi``, ``*.nbc``), and numba compiles afresh.
+numba checks a cached function against its own source file only, but the kernels inline
+kernels of other modules, in two ways:
 
-:func:`check_package` runs when :mod:`robotfb.kernels` is imported, before any kernel is
-compiled or loaded in the process; :func:`check_files` is called by the engine with the source
-files of a plugin's kernels before the driver runs them.
+- by name: a kernel calls a kernel it imports (the driver calls the controller's, the
+  sensing's and the integrators' kernels; the tree family calls the tree kernels and the
+  linear algebra). Each kernel's cache is stamped with the digest of its module and of every
+  kernel module that module imports, transitively (:func:`stamp`); numba discards a cache
+  whose stamp differs, so an edit recompiles the kernels of the edited module and of the
+  modules that import it, and nothing else.
+- by argument: :func:`robotfb.sim.driver.run_chunk` receives the robot families' and the
+  observer's kernels as arguments, and numba keys each compiled driver by its argument types.
+  A kernel's type is named by its identifier (:func:`identifier`):
+  ``robotfb-kernel:module.name@digest``, with the digest of its module as above. After an
+  edit of one observer's module (a plugin's included) its kernels have new identifiers: the
+  drivers compiled with that observer no longer match and are compiled afresh, the drivers of
+  every other observer and robot are loaded from the cache.
+
+The index keys are written as plain strings and tuples (a kernel by its identifier, not as a
+pickled function), so reading an index never imports a plugin; an entry of a kernel whose
+module has since changed is dropped from the index, its data file deleted, when the index is
+next written, and so are the data files of an index whose stamp changed.
+
+A module counts as a kernel module when its text holds ``@kernel`` or ``njit``; imports of
+the standard library, numba, numpy, llvmlite and scipy are not followed. A kernel reads only
+kernels and constants of its own module's globals: a constant imported from a module without
+kernels is not tracked (keep such constants in a kernel module).
 """
 
 from __future__ import annotations
 
+import ast
 import hashlib
-import json
-import os
-from collections.abc import Iterable
+import importlib.util
+import sys
+from collections.abc import Callable
+from functools import cache
 from pathlib import Path
+from typing import Any
 
-PACKAGE = Path(__file__).resolve().parent
-STAMP = "robotfb-kernel-sources.json"
-_checked: set[str] = set()
-_seen: set[str] = set()  # file names as the kernels give them
-#: the digest of every kernel source file as this process checked it (at import, and at the
-#: first run of a plugin's kernels): the sources its compiled code comes from
+from numba.core import caching, types
+from numba.core.typing import Signature
+
+#: the digest (sha1) of each source file as this process first read it: the sources its
+#: kernels are compiled from (the compile helper checks them, robotfb.sim.precompile)
 SOURCES: dict[str, str] = {}
+#: ``module.name`` -> digest of every kernel made in this process (see :func:`identifier`)
+LIVE: dict[str, str] = {}
+PREFIX = "robotfb-kernel:"
+_NOT_FOLLOWED = {"numba", "numpy", "llvmlite", "scipy", *sys.stdlib_module_names}
 
 
-def _kernel_files() -> list[Path]:
-    """The package's modules that hold compiled code (they import numba or the kernels)."""
-    out = []
-    for f in sorted(PACKAGE.rglob("*.py")):
-        text = f.read_text(encoding="utf-8", errors="replace")
-        if "njit" in text or "@kernel" in text:
-            out.append(f)
-    return out
-
-
-def _cache_dir(py_file: Path) -> Path | None:
-    """Where numba keeps the cache of functions defined in ``py_file`` (its own rules)."""
-    from numba.core import caching
-
-    impl = getattr(caching, "CacheImpl", None) or getattr(caching, "_CacheImpl", None)
-    if impl is None:  # another numba: no guard (numba's own per-file check remains)
-        return None
-
-    def probe() -> None:  # numba's locators read only the first line number of a function
-        pass
-
-    for cls in impl._locator_classes:
-        loc = cls.from_function(probe, str(py_file))
-        if loc is not None:
-            return Path(loc.get_cache_path())
-    return None
-
-
-def _digest(files: Iterable[Path]) -> dict[str, str]:
-    return {str(f): hashlib.sha1(f.read_bytes()).hexdigest() for f in files}
-
-
-def _purge(files: Iterable[Path]) -> None:
-    for d in {_cache_dir(f) for f in files} - {None}:
-        for pattern in ("*.nbi", "*.nbc"):
-            for c in d.glob(pattern):  # type: ignore[union-attr]
-                try:
-                    c.unlink()
-                except OSError:
-                    pass
-
-
-def _sync(files: list[Path], purge_with: list[Path]) -> None:
-    """Compare ``files`` with the stamp; purge the caches of ``purge_with`` on a change."""
-    stamp_dir = _cache_dir(PACKAGE / "sim" / "driver.py")
-    if stamp_dir is None:
-        return
-    stamp = stamp_dir / STAMP
-    try:
-        old = json.loads(stamp.read_text())
-    except (OSError, ValueError):
-        old = None
-    now = _digest(files)
-    SOURCES.update(now)
-    if old is None or any(old.get(f, h) != h for f, h in now.items()):
-        _purge(purge_with)
-    merged = {**(old or {}), **now}
-    if merged != old:
-        try:
-            stamp_dir.mkdir(parents=True, exist_ok=True)
-            tmp = stamp.with_name(f"{STAMP}.{os.getpid()}")
-            tmp.write_text(json.dumps(merged, indent=0, sort_keys=True))
-            tmp.replace(stamp)
-        except OSError:  # a read-only cache: numba itself falls back to recompiling
-            pass
-
-
-def check_package() -> None:
-    """Purge the package's compiled caches when any kernel module's source changed."""
-    if "package" in _checked or os.environ.get("ROBOTFB_NO_CACHE_GUARD"):
-        return
-    _checked.add("package")
-    files = _kernel_files()
-    _sync(files, files)
+def digest(path: Path) -> str:
+    """The sha1 of ``path``'s content, as this process first read it (:data:`SOURCES`)."""
+    key = str(path)
+    if key not in SOURCES:
+        SOURCES[key] = hashlib.sha1(path.read_bytes()).hexdigest()
+    return SOURCES[key]
 
 
 def changed(sources: dict[str, str]) -> list[str]:
@@ -118,17 +71,202 @@ def changed(sources: dict[str, str]) -> list[str]:
     return out
 
 
-def check_files(paths: Iterable[str]) -> None:
-    """Before the driver runs kernels from ``paths`` (a plugin's modules): purge the driver's
-    cache (and theirs) when one of them changed since the driver was compiled with it."""
-    raw = set(paths) - _seen  # a run's kernels are known after the first: no file system calls
-    if not raw:
-        return
-    _seen.update(raw)
-    new = sorted({str(Path(p).resolve()) for p in raw} - _checked)
-    new = [p for p in new if not p.startswith(str(PACKAGE)) and Path(p).is_file()]
-    if not new or os.environ.get("ROBOTFB_NO_CACHE_GUARD"):
-        return
-    _checked.update(new)
-    files = [Path(p) for p in new]
-    _sync(files, [*files, PACKAGE / "sim" / "driver.py"])
+@cache
+def _roots(top: str) -> tuple[Path, ...]:
+    """The directories of the top-level package ``top`` (or its one file), found without
+    importing it."""
+    mod = sys.modules.get(top)
+    try:
+        if mod is not None:
+            locs = getattr(mod, "__path__", None) or [getattr(mod, "__file__", None)]
+        else:
+            spec = importlib.util.find_spec(top)
+            locs = (spec.submodule_search_locations or [spec.origin]) if spec else []
+    except (ImportError, ValueError, AttributeError):
+        return ()
+    return tuple(Path(p) for p in locs if p)
+
+
+@cache
+def _module_file(name: str) -> Path | None:
+    """The source file of module ``name`` (a package's ``__init__.py``), or None."""
+    top, *rest = name.split(".")
+    if top in _NOT_FOLLOWED:
+        return None
+    for root in _roots(top):
+        if root.suffix == ".py":
+            if not rest and root.is_file():
+                return root.resolve()
+            continue
+        d = root
+        for i, part in enumerate(rest):
+            last = i == len(rest) - 1
+            if (d / part / "__init__.py").is_file():
+                d = d / part
+            elif last and (d / f"{part}.py").is_file():
+                return (d / f"{part}.py").resolve()
+            else:
+                break
+        else:
+            init = d / "__init__.py"
+            if init.is_file():
+                return init.resolve()
+    return None
+
+
+def _package(path: Path) -> str | None:
+    """The dotted package that ``path`` is a module of (for relative imports), from sys.path."""
+    best = None
+    for entry in sys.path:
+        try:
+            rel = path.parent.relative_to(Path(entry or ".").resolve())
+        except (ValueError, OSError):
+            continue
+        if best is None or len(rel.parts) < len(best.parts):
+            best = rel
+    return ".".join(best.parts) if best is not None else None
+
+
+def _is_kernel_module(path: Path) -> bool:
+    text = path.read_text(encoding="utf-8", errors="replace")
+    return "@kernel" in text or "njit" in text
+
+
+@cache
+def imports(path: Path) -> tuple[Path, ...]:
+    """The kernel modules that ``path`` imports (anywhere in it), as resolved files."""
+    try:
+        tree = ast.parse(path.read_bytes())
+    except (OSError, SyntaxError, ValueError):
+        return ()
+    names: list[str] = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names += [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                pkg = (_package(path) or "").split(".")
+                up = pkg[: len(pkg) - node.level + 1] if node.level > 1 else pkg
+                base = ".".join([p for p in up if p] + ([base] if base else []))
+            if base:
+                names.append(base)
+                names += [f"{base}.{a.name}" for a in node.names]
+    out = []
+    for name in dict.fromkeys(names):
+        f = _module_file(name)
+        if f is not None and f != path and f not in out and _is_kernel_module(f):
+            out.append(f)
+    return tuple(out)
+
+
+@cache
+def closure(path: Path) -> tuple[Path, ...]:
+    """``path`` and every kernel module it imports, transitively, sorted."""
+    seen = {path}
+    todo = [path]
+    while todo:
+        for f in imports(todo.pop()):
+            if f not in seen:
+                seen.add(f)
+                todo.append(f)
+    return tuple(sorted(seen))
+
+
+def stamp(path: str | Path) -> str:
+    """The digest of the sources a kernel of module file ``path`` is compiled from: its own
+    and those of :func:`closure` (content only: a copy of the project elsewhere has the same)."""
+    p = Path(path).resolve()
+    if not p.is_file():
+        return "no-source"
+    h = hashlib.sha256()
+    for d in sorted(digest(f) for f in closure(p)):
+        h.update(d.encode())
+    return h.hexdigest()
+
+
+def identifier(fn: Callable[..., Any]) -> str:
+    """A kernel's stable identifier, ``robotfb-kernel:module.name@digest`` (16 hex digits of
+    :func:`stamp` of its module), the same in every process compiled from the same sources."""
+    name = f"{fn.__module__}.{fn.__qualname__}"
+    d = stamp(fn.__code__.co_filename)[:16]
+    LIVE[name] = d
+    return f"{PREFIX}{name}@{d}"
+
+
+def plain(obj: Any) -> Any:
+    """A numba signature (or type) as nested tuples of strings: a kernel by its identifier."""
+    if isinstance(obj, types.Dispatcher):
+        return ("kernel", str(obj.dispatcher._uuid))
+    if isinstance(obj, types.Type):
+        cls = type(obj)
+        return (f"{cls.__module__}.{cls.__qualname__}", plain(obj.key))
+    if isinstance(obj, Signature):
+        return ("signature", plain(obj.args), plain(obj.return_type))
+    if isinstance(obj, (tuple, list)):
+        return tuple(plain(o) for o in obj)
+    if isinstance(obj, type):
+        return f"{obj.__module__}.{obj.__qualname__}"
+    if obj is None or isinstance(obj, (str, int, float, bool, bytes)):
+        return obj
+    return repr(obj)
+
+
+def _kernels_in(key: Any) -> list[str]:
+    if isinstance(key, tuple):
+        if len(key) == 2 and key[0] == "kernel" and isinstance(key[1], str):
+            return [key[1]]
+        return [u for k in key for u in _kernels_in(k)]
+    return []
+
+
+def stale(key: Any) -> bool:
+    """An index key that names a kernel of this process's modules with another digest."""
+    for u in _kernels_in(key):
+        if u.startswith(PREFIX):
+            name, _, d = u[len(PREFIX) :].rpartition("@")
+            if name in LIVE and LIVE[name] != d:
+                return True
+    return False
+
+
+class _Index(caching.IndexDataCacheFile):
+    """numba's index and data files; entries of changed kernels dropped on writing."""
+
+    def _save_index(self, overloads: dict[Any, str]) -> None:
+        kept = {k: v for k, v in overloads.items() if not stale(k)}
+        super()._save_index(kept)
+        keep = set(kept.values())
+        base = self._index_name[: -len(".nbi")]
+        for f in Path(self._cache_path).glob(f"{base}.*.nbc"):
+            if f.name not in keep:
+                try:
+                    f.unlink()
+                except OSError:
+                    pass
+
+
+class KernelCache(caching.FunctionCache):
+    """numba's cache of one kernel, stamped with :func:`stamp` and keyed by :func:`plain`."""
+
+    def __init__(self, py_func: Callable[..., Any]) -> None:
+        super().__init__(py_func)
+        self._cache_file = _Index(
+            cache_path=self._cache_path,
+            filename_base=self._impl.filename_base,
+            source_stamp=("robotfb", stamp(py_func.__code__.co_filename)),
+        )
+
+    def _index_key(self, sig: Any, codegen: Any) -> Any:
+        sig_key, *rest = super()._index_key(sig, codegen)
+        return (plain(sig_key), *rest)
+
+
+def keyed(dispatcher: Any) -> Any:
+    """Give a numba dispatcher its :func:`identifier` and, when it caches, a
+    :class:`KernelCache`; returns it."""
+    py = dispatcher.py_func
+    dispatcher._set_uuid(identifier(py))
+    if isinstance(dispatcher._cache, caching.FunctionCache):
+        dispatcher._cache = KernelCache(py)
+    return dispatcher

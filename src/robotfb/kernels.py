@@ -10,8 +10,10 @@ code.
 Kernel sets are passed to the driver as namedtuples of kernels (numba compiles the driver once
 per combination and keeps it in its on-disk cache). numba keys that cache on the argument
 types, and a kernel's type includes an identifier that numba draws at random in each process;
-:func:`kernel` gives every kernel a stable identifier (its module and name) so that a cached
-driver is found again by a new process. Plugin packages write their kernels with it too.
+:func:`kernel` gives every kernel a stable identifier (its module, name and the digest of the
+sources it is made of) and a cache keyed by those sources (:mod:`robotfb.cache_guard`), so that
+a cached driver is found again by a new process, and only while its kernels' sources are the
+same. Plugin packages write their kernels with it too.
 """
 
 from __future__ import annotations
@@ -23,9 +25,6 @@ from typing import Any
 from numba import njit
 
 from robotfb import cache_guard
-
-# before any kernel is compiled or loaded from numba's cache: drop caches made from other sources
-cache_guard.check_package()
 
 #: The kernel set of a robot family. Every kernel takes the family's parameter record ``P``
 #: and its scratch record ``W`` (made by the family's ``work(P)`` in Python):
@@ -94,9 +93,7 @@ def kernel(fn: Callable[..., Any] | None = None, **options: Any) -> Any:
             "_nrt": False,
             **options,
         }
-        d = njit(**opts)(f)
-        d._set_uuid(f"robotfb-kernel:{f.__module__}.{f.__qualname__}")
-        return d
+        return cache_guard.keyed(njit(**opts)(f))
 
     return wrap(fn) if fn is not None else wrap
 

@@ -163,9 +163,6 @@ def run_setup(
     load = None
     helped = False
     if compiled:
-        from robotfb.cache_guard import check_files
-
-        check_files(k.py_func.__code__.co_filename for kset in K for k in kset)
         key = (*tuple(type(x) for x in (PM, PP, OP)), K)
         if key not in _WARM:  # compile or load from the cache before timing
             t0 = time.perf_counter()

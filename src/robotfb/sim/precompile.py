@@ -18,11 +18,11 @@ more than one CPU, not in a pool's worker process, not in a frozen or embedded a
 off; anything that keeps it from starting (a block's records that pickle cannot send, no
 interpreter) only means this process compiles everything, as without it. The helper compiles
 from the sources this process compiled from: it receives their digests (see
-:data:`robotfb.cache_guard.SOURCES`) and compiles nothing when a file changed since, and it
-does not touch the cache guard's stamp. It is stopped (SIGTERM) when the warm-up returns or is
-interrupted; a parent killed outright leaves it to finish its few kernels and exit. Measured on
-this project's 2-core machine (quiet), the first UR5 run's compilation: see the README
-(issue 15).
+:data:`robotfb.cache_guard.SOURCES`) and compiles nothing when a file changed since (its
+entries, keyed by those sources, would not be this process's). It is stopped (SIGTERM) when
+the warm-up returns or is interrupted; a parent killed outright leaves it to finish its few
+kernels and exit. Measured on this project's 2-core machine, the first UR5 run's compilation:
+see the README.
 
 Run as ``python -m robotfb.sim.precompile``: reads a pickled ``{"sources": {path: digest},
 "jobs": [(module, qualified name, numba signature), ...]}`` from stdin and compiles each kernel
@@ -143,7 +143,6 @@ class Helper:
             try:  # (a thread: nothing may escape it, not even a traceback on stderr)
                 env = dict(os.environ)
                 env["PYTHONPATH"] = os.pathsep.join(str(p) for p in sys.path if p)
-                env["ROBOTFB_NO_CACHE_GUARD"] = "1"  # the stamp is this process's to write
                 proc = subprocess.Popen(
                     # -P: not the working directory first (a robotfb/ there would shadow ours)
                     [sys.executable, "-P", "-m", "robotfb.sim.precompile"],
