@@ -155,9 +155,32 @@ def test_rk4_stage_rotation_equals_libm():
     assert _rotate(a, math.cos(a), math.sin(a), d) == (math.cos(a + d), math.sin(a + d))
 
 
-def test_family_kernels_equal_the_model(robot):
-    """The planar2 family kernels against the Python model (60)-(63) at random states, and
-    the stage acceleration (rotated trigonometry) against libm."""
+def _closed_forms(q, v):
+    """planar2 written out here from (1), (3), (60)-(63) (corrected) and the default
+    parameters, independently of the robot's code: x, J, Jdot, M, Vm, G, Fd."""
+    l1 = l2 = 0.6
+    p1, p2, p3, p4, p5, p6, p7 = 0.36, 0.43, 0.93, 22.344, 5.88, 1.0, 1.0
+    c1, s1, c2, s2 = math.cos(q[0]), math.sin(q[0]), math.cos(q[1]), math.sin(q[1])
+    c12, s12 = math.cos(q[0] + q[1]), math.sin(q[0] + q[1])
+    x = np.array([l1 * c1 + l2 * c12, l1 * s1 + l2 * s12])
+    J = np.array([[-l1 * s1 - l2 * s12, -l2 * s12], [l1 * c1 + l2 * c12, l2 * c12]])
+    w1, w12 = v[0], v[0] + v[1]
+    Jd = np.array(
+        [
+            [-l1 * c1 * w1 - l2 * c12 * w12, -l2 * c12 * w12],
+            [-l1 * s1 * w1 - l2 * s12 * w12, -l2 * s12 * w12],
+        ]
+    )
+    M = np.array([[p2 + p3 + 2 * p1 * c2, p2 + p1 * c2], [p2 + p1 * c2, p2]])
+    Vm = p1 * s2 * np.array([[-v[1], -(v[0] + v[1])], [v[0], 0.0]])
+    G = np.array([p4 * c1 + p5 * c12, p5 * c12])
+    return x, J, Jd, M, Vm, G, np.diag([p6, p7])
+
+
+def test_family_kernels_equal_the_closed_forms(robot):
+    """The planar2 family kernels against the model written out in this test (not the robot's
+    Python methods, which call the same kernels), the forward dynamics against numpy's solve
+    of (12), at random states."""
     from robotfb.robots import planar2 as p2
 
     rng = np.random.default_rng(7)
@@ -165,21 +188,26 @@ def test_family_kernels_equal_the_model(robot):
     for _ in range(20):
         q, v, w, tau = (rng.uniform(-2, 2, 2) for _ in range(4))
         dq = rng.uniform(-0.01, 0.01, 2)
+        xr, Jr, Jdr, Mr, Vm, G, Fd = _closed_forms(q, v)
         fam.prepare(P, W, q)
         x, e, J, M = np.zeros(2), np.zeros(2), np.zeros((2, 2)), np.zeros((2, 2))
         fam.task(P, W, np.zeros(2), x, e)
         fam.jacobian(P, W, J)
         fam.mass(P, W, M)
-        xr, Jr = robot.kinematics(q)
         np.testing.assert_allclose(x, xr, atol=1e-15)
+        np.testing.assert_allclose(e, -xr, atol=1e-15)
         np.testing.assert_allclose(J, Jr, atol=1e-15)
-        np.testing.assert_allclose(M, robot.mass(q), atol=1e-15)
+        np.testing.assert_allclose(M, Mr, atol=1e-15)
         out = np.zeros(2)
         fam.jdot_w(P, W, v, w, out)
-        np.testing.assert_allclose(out, robot.jacobian_dot(q, v) @ w, atol=1e-14)
+        np.testing.assert_allclose(out, Jdr @ w, atol=1e-14)
         fam.bias(P, W, v, w, out)
-        np.testing.assert_allclose(out, robot.coriolis(q, v) @ w + robot.gravity(q), atol=1e-13)
+        np.testing.assert_allclose(out, Vm @ w + G, atol=1e-13)
+        fam.friction(P, v, out)
+        np.testing.assert_allclose(out, Fd @ v, atol=1e-15)
         assert fam.accel(P, W, q, dq, v, tau, out)
-        np.testing.assert_allclose(out, robot.forward_dynamics(q + dq, v, tau), rtol=1e-13)
+        _, _, _, Mq, Vq, Gq, _ = _closed_forms(q + dq, v)
+        ref = np.linalg.solve(Mq, tau - Vq @ v - Gq - Fd @ v)
+        np.testing.assert_allclose(out, ref, rtol=1e-12, atol=1e-12)
         assert p2.solve(P, W, J, tau.copy(), out)
         np.testing.assert_allclose(J @ out, tau, rtol=1e-12)

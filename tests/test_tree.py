@@ -1,5 +1,7 @@
 """The compiled rigid-body kernels (robotfb.robots.tree) against Pinocchio, finite differences
-and the Christoffel form, and the compiled URDF loop against the reference (Pinocchio) loop.
+and the Christoffel form, and the compiled URDF loop against the interpreted loop (the
+``reference`` engine: the same driver run by Python, calling the same tree kernels; it checks
+the compiled composition, the kernels are checked against Pinocchio above).
 
 The test robot is a synthetic URDF written here: a kinematic tree (a branch off link 2 that
 does not carry the end-effector), joints about X, Z and unaligned axes, an unaligned prismatic
@@ -243,7 +245,7 @@ def test_unsupported_models_are_named():
 
 
 # ----------------------------------------------------------------------------------------------
-# the compiled URDF loop against the reference loop
+# the compiled URDF loop against the interpreted loop (engine = "reference")
 
 NOISY = {"counts_per_rev": 8192, "noise_std": 1e-4, "delay": 1, "seed": 2}
 CASES = [
@@ -271,13 +273,13 @@ def arm_config(arm_path, case):
 
 
 @pytest.mark.parametrize("case", CASES, ids=lambda c: json.dumps(c)[:60])
-def test_fast_urdf_loop_equals_reference(arm_path, case):
+def test_fast_urdf_loop_equals_the_interpreted_loop(arm_path, case):
     a, b = both(arm_config(arm_path, case), 0.3)
     assert a.completed and b.completed
     assert_agree(a, b)
 
 
-def test_fast_urdf_loop_stops_like_the_reference(arm_path):
+def test_fast_urdf_loop_stops_like_the_interpreted_loop(arm_path):
     # a gain the 1 kHz loop cannot follow: both stop at the same sample for the same reason
     cfg = arm_config(arm_path, {"observer": {"name": "kalman"}, "gains": {"Kc": 3000.0}})
     a, b = both(cfg, 2.0)

@@ -100,11 +100,12 @@ def test_check_gains_runs_on_a_urdf_arm():
 
 
 @pytest.mark.parametrize("name", STOCK)
-def test_compiled_loop_equals_the_pinocchio_loop(name):
-    """The default engine runs a stock robot on the compiled tree kernels; the reference engine
-    calls Pinocchio. Same algorithm, same inputs: they agree to 1e-9 of each series' scale
-    (kalman observer: the implicit model-free one amplifies rounding inside its boundary layer,
-    see tests/test_driver.py)."""
+def test_compiled_loop_equals_the_interpreted_loop(name):
+    """The default engine runs a stock robot on the compiled driver; the reference engine runs
+    the same driver interpreted, calling the same tree kernels one by one from Python (what it
+    checks is the compiled composition, not the kernels: see the Pinocchio test below). They
+    agree to 1e-9 of each series' scale (kalman observer: the implicit model-free one amplifies
+    rounding inside its boundary layer, see tests/test_driver.py)."""
     cfg = {"robot": {"name": name}, "observer": {"name": "kalman"}, "simulation": {"duration": 1}}
     a = simulate(cfg)
     b = simulate({**cfg, "simulation": {"duration": 1, "engine": "reference"}})
@@ -115,3 +116,45 @@ def test_compiled_loop_equals_the_pinocchio_loop(name):
     for k in ("q", "dq", "qh", "dqh", "x", "e", "tau"):
         x, y = getattr(a, k), getattr(b, k)
         assert np.abs(x - y).max() <= 1e-9 * max(1.0, float(np.abs(y).max())), k
+
+
+@pytest.mark.parametrize("name", STOCK)
+def test_compiled_plant_steps_equal_pinocchio(name):
+    """Independent of the tree kernels: every recorded sample of a compiled run is the one
+    before it advanced by the run's classical RK4 substeps over dt (torque held) of
+    Pinocchio's ABA with the URDF joint damping Fd v, to 1e-10 of the state's scale."""
+    import pinocchio as pin
+
+    robot = registry.robots.load(name)()
+    model = robot.model
+    data = model.createData()
+    Fd = np.asarray(robot.Fd, float)
+    r = simulate({"robot": {"name": name}, "simulation": {"duration": 0.05}})
+    assert r.completed and r.q.shape == (51, robot.n)
+    sim = r.config["simulation"]
+    assert sim["integrator"] == "rk4" and sim["record_every"] == 1
+    sub = int(sim["substeps"])  # (a stiff arm's default is more than one)
+
+    def f(q, v, tau):
+        return pin.aba(model, data, q, v, tau - Fd @ v)
+
+    def rk4(q, v, tau, h):
+        k1 = f(q, v, tau)
+        v2 = v + 0.5 * h * k1
+        k2 = f(q + 0.5 * h * v, v2, tau)
+        v3 = v + 0.5 * h * k2
+        k3 = f(q + 0.5 * h * v2, v3, tau)
+        v4 = v + h * k3
+        k4 = f(q + h * v3, v4, tau)
+        return q + h / 6 * (v + 2 * v2 + 2 * v3 + v4), v + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+    worst_q = worst_v = 0.0
+    for k in range(r.t.size - 1):
+        qn, vn, tau = r.q[k], r.dq[k], r.tau[k]
+        for _ in range(sub):
+            qn, vn = rk4(qn, vn, tau, r.dt / sub)
+        worst_q = max(worst_q, float(np.abs(qn - r.q[k + 1]).max()))
+        worst_v = max(worst_v, float(np.abs(vn - r.dq[k + 1]).max()))
+    assert worst_q <= 1e-10 * max(1.0, float(np.abs(r.q).max())), worst_q
+    assert worst_v <= 1e-10 * max(1.0, float(np.abs(r.dq).max())), worst_v
+    assert np.abs(r.dq).max() > 1e-3  # the arm moved: the check is not vacuous
