@@ -95,10 +95,10 @@ def check_gains_cmd(
 
         import numpy as np
 
-        from robotfb.analysis.conditions import check_gains
-        from robotfb.analysis.suggest import suggest_gains
         from robotfb.report import to_json
         from robotfb.sim.build import build
+        from robotfb.theorem.conditions import check_gains
+        from robotfb.theorem.suggest import suggest_gains
 
         if samples < 1:
             raise RobotfbError(f"--samples must be >= 1 (got {samples})")
@@ -191,7 +191,10 @@ def verdict_line(c: Any) -> str:
     """One line: the verdict and why."""
     text = {
         "pass": "PASS: every condition holds with the certified upper bounds, on the region "
-        "||z|| <= R with sigma_min(J) >= the floor (Assumption 1 along the motion)",
+        "||z|| <= R with sigma_min(J) >= the floor; this covers the idealised loop of "
+        "Theorem 1 (continuous time, exact model, no torque limit) and assumes, without "
+        "certifying it, that the motion stays in that region; the sampled loop at the "
+        "configured dt is not checked (simulate it)",
         "fail": "FAIL: a condition fails already with the "
         + ("certified " if c.method == "certified" else "sampled ")
         + "lower bounds (witness states below); the conditions are sufficient, not "
@@ -207,11 +210,14 @@ def verdict_line(c: Any) -> str:
 
 
 def tables(c: Any) -> list[Any]:
-    """Rich tables of a :class:`~robotfb.analysis.conditions.GainCheck`."""
+    """Rich tables of a :class:`~robotfb.theorem.conditions.GainCheck`."""
     from rich.table import Table
     from rich.text import Text
 
     from robotfb.report import fmt
+
+    if not c.bounds and not c.conditions:  # NOT APPLICABLE before any bound: the line says why
+        return []
 
     bt = Table(title=f"Bounds ({c.method})", header_style="bold")
     for col in ("quantity", "lower", "upper", "how"):
