@@ -10,6 +10,7 @@ from robotfb import registry
 from robotfb.control.gains import Gains
 from robotfb.observers.base import observer_input
 from robotfb.observers.dirty_derivative import DirtyDerivativeObserver
+from robotfb.observers.exact import ExactObserver
 from robotfb.observers.high_gain import HighGainObserver
 from robotfb.observers.kalman import KalmanObserver, discrete_model, steady_state_gain
 from robotfb.observers.levant import LevantObserver
@@ -150,7 +151,8 @@ def test_kalman_measurement_noise_from_encoder():
 
 
 def test_exact_returns_true_velocity():
-    obs = registry.observers.load("exact")(1, DT, G1)
+    assert registry.observers.load("exact") is ExactObserver  # the registered one
+    obs = ExactObserver(1, DT, G1)
     st = obs.init(Z1, Z1, Z1)
     _, qh, v = obs.step(st, observer_input(np.array([0.3]), **ctx(true_dq=np.array([1.25]))))
     assert qh[0] == 0.3 and v[0] == 1.25
