@@ -30,9 +30,9 @@ kernels is not tracked (keep such constants in a kernel module).
 
 from __future__ import annotations
 
-import ast
 import hashlib
 import importlib.util
+import re
 import sys
 from collections.abc import Callable
 from functools import cache
@@ -127,31 +127,51 @@ def _package(path: Path) -> str | None:
     return ".".join(best.parts) if best is not None else None
 
 
+@cache
 def _is_kernel_module(path: Path) -> bool:
     text = path.read_text(encoding="utf-8", errors="replace")
     return "@kernel" in text or "njit" in text
 
 
+#: an import statement at the start of a line (a docstring's line that reads as one only adds
+#: a dependency: the stamp may be stricter, never looser)
+_IMPORT = re.compile(
+    r"^[ \t]*(?:from[ \t]+(\.*[\w.]*)[ \t]+import[ \t]+(\([^)]*\)|[^\n#;]*)"
+    r"|import[ \t]+([^\n#;]+))",
+    re.M,
+)
+
+
+def _names(text: str) -> list[str]:
+    """``a, b as c`` or ``(a,\n b)`` -> ``["a", "b"]``."""
+    text = text.strip().strip("()").replace("\\", " ")
+    return [p.split()[0] for p in text.split(",") if p.split()]
+
+
 @cache
 def imports(path: Path) -> tuple[Path, ...]:
-    """The kernel modules that ``path`` imports (anywhere in it), as resolved files."""
+    """The kernel modules that ``path`` imports (anywhere in it), as resolved files. The
+    statements are found by a regular expression, not by parsing (a parse of the kernel
+    modules cost more than their import)."""
     try:
-        tree = ast.parse(path.read_bytes())
-    except (OSError, SyntaxError, ValueError):
+        text = path.read_text(encoding="utf-8", errors="replace")
+    except OSError:
         return ()
     names: list[str] = []
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            names += [a.name for a in node.names]
-        elif isinstance(node, ast.ImportFrom):
-            base = node.module or ""
-            if node.level:
-                pkg = (_package(path) or "").split(".")
-                up = pkg[: len(pkg) - node.level + 1] if node.level > 1 else pkg
-                base = ".".join([p for p in up if p] + ([base] if base else []))
-            if base:
-                names.append(base)
-                names += [f"{base}.{a.name}" for a in node.names]
+    for m in _IMPORT.finditer(text):
+        base, what, plain = m.groups()
+        if plain is not None:
+            names += _names(plain)
+            continue
+        level = len(base) - len(base.lstrip("."))
+        base = base[level:]
+        if level:
+            pkg = (_package(path) or "").split(".")
+            up = pkg[: len(pkg) - level + 1] if level > 1 else pkg
+            base = ".".join([p for p in up if p] + ([base] if base else []))
+        if base:
+            names.append(base)
+            names += [f"{base}.{n}" for n in _names(what)]
     out = []
     for name in dict.fromkeys(names):
         f = _module_file(name)
@@ -262,11 +282,13 @@ class KernelCache(caching.FunctionCache):
         return (plain(sig_key), *rest)
 
 
-def keyed(dispatcher: Any) -> Any:
-    """Give a numba dispatcher its :func:`identifier` and, when it caches, a
-    :class:`KernelCache`; returns it."""
-    py = dispatcher.py_func
+def keyed(dispatcher: Any, cached: bool = True) -> Any:
+    """Give a numba dispatcher (made with ``cache=False``) its :func:`identifier` and, when
+    ``cached``, a :class:`KernelCache`; returns it."""
+    py = getattr(dispatcher, "py_func", None)
+    if py is None:  # NUMBA_DISABLE_JIT: the Python function itself
+        return dispatcher
     dispatcher._set_uuid(identifier(py))
-    if isinstance(dispatcher._cache, caching.FunctionCache):
+    if cached:
         dispatcher._cache = KernelCache(py)
     return dispatcher

@@ -71,9 +71,10 @@ ObserverInput = namedtuple("ObserverInput", "q w tau_prev dq_true acc")
 
 
 def kernel(fn: Callable[..., Any] | None = None, **options: Any) -> Any:
-    """Compile ``fn`` as a kernel: ``numba.njit(cache=True, error_model="numpy",
-    no_cfunc_wrapper=True, _nrt=False)`` with a stable identity (see the module docstring).
-    Use as ``@kernel`` or ``@kernel(nogil=True)``.
+    """Compile ``fn`` as a kernel: ``numba.njit(error_model="numpy", no_cfunc_wrapper=True,
+    _nrt=False)`` with a stable identity and an on-disk cache keyed by its sources
+    (:func:`robotfb.cache_guard.keyed`; ``cache=False`` turns the cache off). Use as
+    ``@kernel`` or ``@kernel(nogil=True)``.
 
     - Kernels write into arrays they are given and allocate nothing, so they compile without
       numba's reference counting (``_nrt=False``): a view such as ``W.B6[1]`` then costs no
@@ -87,13 +88,13 @@ def kernel(fn: Callable[..., Any] | None = None, **options: Any) -> Any:
 
     def wrap(f: Callable[..., Any]) -> Any:
         opts = {
-            "cache": True,
             "error_model": "numpy",
             "no_cfunc_wrapper": True,
             "_nrt": False,
             **options,
         }
-        return cache_guard.keyed(njit(**opts)(f))
+        cached = bool(opts.pop("cache", True))  # numba's file cache replaced by a keyed one
+        return cache_guard.keyed(njit(cache=False, **opts)(f), cached)
 
     return wrap(fn) if fn is not None else wrap
 
