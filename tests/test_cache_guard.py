@@ -205,3 +205,48 @@ def test_every_kernel_has_a_content_keyed_cache(mod):
     for k in ks:
         assert isinstance(k._cache, cache_guard.KernelCache), k
         assert str(k._uuid).startswith(cache_guard.PREFIX + mod)
+
+
+def _index(tmp_path):
+    return cache_guard._Index(
+        cache_path=str(tmp_path), filename_base="k.f-1.py311", source_stamp=("robotfb", "s1")
+    )
+
+
+def test_writing_an_index_drops_stale_entries_and_their_data_files(tmp_path, monkeypatch):
+    uid = str(driver.run_chunk._uuid)
+    name = uid[len(cache_guard.PREFIX) :].rpartition("@")[0]
+    live = ("sig", (("kernel", uid),))
+    old = ("sig", (("kernel", f"{cache_guard.PREFIX}{name}@{'0' * 16}"),))
+    other = ("sig", (("kernel", f"{cache_guard.PREFIX}not.imported.here@{'0' * 16}"),))
+    ix = _index(tmp_path)
+    with monkeypatch.context() as m:  # a process of the old sources writes its entry
+        m.setitem(cache_guard.LIVE, name, "0" * 16)
+        ix.save(old, b"old")
+    assert ix.load(old) == b"old"
+    assert [p.name for p in tmp_path.glob("*.nbc")] == ["k.f-1.py311.1.nbc"]
+    ix.save(other, b"other")  # the index is written: the stale entry and its data file go
+    assert [p.name for p in tmp_path.glob("*.nbc")] == ["k.f-1.py311.2.nbc"]
+    ix.save(live, b"new")
+    assert ix.load(live) == b"new" and ix.load(other) == b"other" and ix.load(old) is None
+    assert len(list(tmp_path.glob("*.nbc"))) == 2
+    fresh = cache_guard._Index(
+        cache_path=str(tmp_path), filename_base="k.f-1.py311", source_stamp=("robotfb", "s2")
+    )  # the sources changed: nothing of the old index is read, and its files go when written
+    assert fresh.load(live) is None
+    fresh.save(live, b"newer")
+    assert [p.name for p in tmp_path.glob("*.nbc")] == ["k.f-1.py311.1.nbc"]
+
+
+def test_an_unreadable_index_is_an_empty_one(tmp_path):
+    import pickle
+
+    import numba
+
+    ix = _index(tmp_path)
+    with open(tmp_path / "k.f-1.py311.nbi", "wb") as f:
+        pickle.dump(numba.__version__, f)
+        f.write(b"not a pickle")  # (or one naming a function since removed)
+    assert ix.load(("any",)) is None
+    ix.save(("any",), b"x")
+    assert ix.load(("any",)) == b"x"

@@ -253,6 +253,12 @@ def stale(key: Any) -> bool:
 class _Index(caching.IndexDataCacheFile):
     """numba's index and data files; entries of changed kernels dropped on writing."""
 
+    def _load_index(self) -> dict[Any, str]:
+        try:
+            return super()._load_index()
+        except Exception:  # an index of numba's own format naming what no longer exists
+            return {}
+
     def _save_index(self, overloads: dict[Any, str]) -> None:
         kept = {k: v for k, v in overloads.items() if not stale(k)}
         super()._save_index(kept)
