@@ -148,18 +148,25 @@ def test_the_stamp_covers_the_imported_kernel_modules_and_nothing_else():
 
 
 def test_a_relative_import_and_a_plugin_package_are_followed(tmp_path, monkeypatch):
-    pkg = tmp_path / "plug"
+    monkeypatch.setattr(cache_guard, "SOURCES", dict(cache_guard.SOURCES))  # left as it was
+    top = f"plug_{uuid.uuid4().hex[:8]}"  # a name no other test resolved (resolutions are kept)
+    pkg = tmp_path / top
     pkg.mkdir()
     (pkg / "__init__.py").write_text("")
     (pkg / "a.py").write_text("from .b import f\n@kernel\ndef g(): pass\n")
-    (pkg / "b.py").write_text("from plug import c\n@kernel\ndef f(): pass\n")
+    (pkg / "b.py").write_text(f"from {top} import c\n@kernel\ndef f(): pass\n")
     (pkg / "c.py").write_text("# njit\n")
     (pkg / "plain.py").write_text("x = 1\n")  # no kernels: not followed
     (pkg / "d.py").write_text("from . import plain\nimport numpy\n@kernel\ndef h(): pass\n")
+    (pkg / "e.py").write_text(f"def k():\n    from {top}.b import (\n        f,\n    )\n")
     monkeypatch.syspath_prepend(str(tmp_path))
     got = [p.name for p in cache_guard.closure((pkg / "a.py").resolve())]
     assert got == ["a.py", "b.py", "c.py"]
     assert [p.name for p in cache_guard.closure((pkg / "d.py").resolve())] == ["d.py"]
+    # a lazy import in parentheses over lines
+    assert [p.name for p in cache_guard.closure((pkg / "e.py").resolve())] == [
+        "b.py", "c.py", "e.py"
+    ]  # fmt: skip
     before = cache_guard.stamp(pkg / "a.py")
     (pkg / "c.py").write_text("# njit, edited\n")
     cache_guard.SOURCES.pop(str((pkg / "c.py").resolve()))  # a new process reads it afresh
@@ -185,7 +192,8 @@ def test_a_key_of_a_kernel_since_edited_is_stale():
     assert not cache_guard.stale(other)  # a module this process has not imported: kept
 
 
-def test_the_helpers_digest_check_sees_an_edit(tmp_path):
+def test_the_helpers_digest_check_sees_an_edit(tmp_path, monkeypatch):
+    monkeypatch.setattr(cache_guard, "SOURCES", dict(cache_guard.SOURCES))  # left as it was
     f = tmp_path / "m.py"
     f.write_text("a = 1\n")
     d = cache_guard.digest(f)
