@@ -24,6 +24,7 @@ SRC = Path(cache_guard.__file__).resolve().parent
 # function loaded from the cache fires none).
 OBSERVER = """
 from collections import namedtuple
+from pydantic import BaseModel, ConfigDict
 from robotfb.kernels import ObserverKernels, kernel
 from robotfb.observers.base import KernelObserver, init_at_reading
 
@@ -38,13 +39,18 @@ def step(P, st, inp, qh, qhd, work):
         qhd[i] = SCALE * inp.dq_true[i]
 
 
+class Opts(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
 class Obs(KernelObserver):
     description = "a scaled true velocity (test)"
+    Options = Opts
     inputs = frozenset({{"true_velocity"}})
     kernels = ObserverKernels(init_at_reading, step)
 
-    def __init__(self, n, dt, gains, options=None, **kw):
-        self._setup(n, dt, options, kw)
+    def __init__(self, options=None, context=None, **kw):
+        self._setup(context, options, kw)
         self.name = "{name}"
         self.params = P(self.dt)
         self.state_size = 0

@@ -2,6 +2,7 @@
 constraint, the [gains] table."""
 
 import json
+import math
 import tomllib
 
 import pytest
@@ -112,7 +113,6 @@ def test_check_gains_constraint_follows_the_verdict(tmp_path):
 def test_verdicts_of_the_typed_check():
     """Each of the check's four verdicts maps to True / False / None (never a pass when the
     check cannot decide); R is read from its bracket, inf as None."""
-    import math
 
     from robotfb.theorem.verdict import Bracket, GainCheck
 
