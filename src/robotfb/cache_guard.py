@@ -114,17 +114,14 @@ def _module_file(name: str) -> Path | None:
     return None
 
 
-def _package(path: Path) -> str | None:
-    """The dotted package that ``path`` is a module of (for relative imports), from sys.path."""
-    best = None
-    for entry in sys.path:
-        try:
-            rel = path.parent.relative_to(Path(entry or ".").resolve())
-        except (ValueError, OSError):
-            continue
-        if best is None or len(rel.parts) < len(best.parts):
-            best = rel
-    return ".".join(best.parts) if best is not None else None
+def _package(path: Path) -> str:
+    """The dotted package of module file ``path`` (its directories with an ``__init__.py``)."""
+    parts = []
+    d = path.parent
+    while (d / "__init__.py").is_file():
+        parts.append(d.name)
+        d = d.parent
+    return ".".join(reversed(parts))
 
 
 @cache
@@ -166,7 +163,7 @@ def imports(path: Path) -> tuple[Path, ...]:
         level = len(base) - len(base.lstrip("."))
         base = base[level:]
         if level:
-            pkg = (_package(path) or "").split(".")
+            pkg = _package(path).split(".")
             up = pkg[: len(pkg) - level + 1] if level > 1 else pkg
             base = ".".join([p for p in up if p] + ([base] if base else []))
         if base:
