@@ -173,7 +173,7 @@ def run_setup(
         *(np.empty((m, mt)) for _ in range(3)), np.empty((m, n)), np.empty(m),
     )  # fmt: skip
     chunk = driver.run_chunk if compiled else driver.python_chunk()
-    rng = np.random.default_rng(sens.seed)
+    noise = sens.fresh()  # the driver's noise stream: Sensor.draws from the seed
     load = None
     helped = False
     if compiled:
@@ -198,11 +198,11 @@ def run_setup(
         k0 = int(X.cnt[0])
         rows = driver.chunk_rows(rate, n_steps + 1 - k0)
         if grid is not None:
-            T = driver.Chunk(*(g[k0 : k0 + rows] for g in grid), _noise(rng, sens, rows, n))
+            T = driver.Chunk(*(g[k0 : k0 + rows] for g in grid), noise.draws(rows))
         else:
             ts = np.arange(k0, k0 + rows) * dt
             xd = setup.blocks.trajectory.derivatives(ts, 2)
-            T = driver.Chunk(*(np.ascontiguousarray(a.T) for a in xd), _noise(rng, sens, rows, n))
+            T = driver.Chunk(*(np.ascontiguousarray(a.T) for a in xd), noise.draws(rows))
         try:
             w0 = time.perf_counter()
             chunk(K, P, S, X, O, R, T, k0 + rows)
@@ -292,9 +292,3 @@ def reference_grid(setup: Setup, n_steps: int) -> tuple[Array, Array, Array]:
     ts = np.arange(n_steps + 1) * setup.config.simulation.dt
     xd, xd1, xd2 = setup.blocks.trajectory.derivatives(ts, 2)
     return (np.ascontiguousarray(xd.T), np.ascontiguousarray(xd1.T), np.ascontiguousarray(xd2.T))
-
-
-def _noise(rng: np.random.Generator, sens: Any, rows: int, n: int) -> Array:
-    if not sens.noise_std:
-        return np.zeros((rows, n))
-    return rng.normal(0.0, sens.noise_std, (rows, n))
