@@ -10,8 +10,10 @@ code.
 Kernel sets are passed to the driver as namedtuples of kernels (numba compiles the driver once
 per combination and keeps it in its on-disk cache). numba keys that cache on the argument
 types, and a kernel's type includes an identifier that numba draws at random in each process;
-:func:`kernel` gives every kernel a stable identifier (its module and name) so that a cached
-driver is found again by a new process. Plugin packages write their kernels with it too.
+:func:`kernel` gives every kernel a stable identifier (its module, name and the digest of the
+sources it is made of) and a cache keyed by those sources (:mod:`robotfb.cache_guard`), so that
+a cached driver is found again by a new process, and only while its kernels' sources are the
+same. Plugin packages write their kernels with it too.
 """
 
 from __future__ import annotations
@@ -23,9 +25,6 @@ from typing import Any
 from numba import njit
 
 from robotfb import cache_guard
-
-# before any kernel is compiled or loaded from numba's cache: drop caches made from other sources
-cache_guard.check_package()
 
 #: The kernel set of a robot family. Every kernel takes the family's parameter record ``P``
 #: and its scratch record ``W`` (made by the family's ``work(P)`` in Python):
@@ -73,9 +72,10 @@ ObserverInput = namedtuple("ObserverInput", "q w tau_prev dq_true acc")
 
 
 def kernel(fn: Callable[..., Any] | None = None, **options: Any) -> Any:
-    """Compile ``fn`` as a kernel: ``numba.njit(cache=True, error_model="numpy",
-    no_cfunc_wrapper=True, _nrt=False)`` with a stable identity (see the module docstring).
-    Use as ``@kernel`` or ``@kernel(nogil=True)``.
+    """Compile ``fn`` as a kernel: ``numba.njit(error_model="numpy", no_cfunc_wrapper=True,
+    _nrt=False)`` with a stable identity and an on-disk cache keyed by its sources
+    (:func:`robotfb.cache_guard.keyed`; ``cache=False`` turns the cache off). Use as
+    ``@kernel`` or ``@kernel(nogil=True)``.
 
     - Kernels write into arrays they are given and allocate nothing, so they compile without
       numba's reference counting (``_nrt=False``): a view such as ``W.B6[1]`` then costs no
@@ -89,15 +89,13 @@ def kernel(fn: Callable[..., Any] | None = None, **options: Any) -> Any:
 
     def wrap(f: Callable[..., Any]) -> Any:
         opts = {
-            "cache": True,
             "error_model": "numpy",
             "no_cfunc_wrapper": True,
             "_nrt": False,
             **options,
         }
-        d = njit(**opts)(f)
-        d._set_uuid(f"robotfb-kernel:{f.__module__}.{f.__qualname__}")
-        return d
+        cached = bool(opts.pop("cache", True))  # numba's file cache replaced by a keyed one
+        return cache_guard.keyed(njit(cache=False, **opts)(f), cached)
 
     return wrap(fn) if fn is not None else wrap
 
