@@ -309,12 +309,9 @@ class UrdfRobot(RobotBase):
             return
         labels = [self.task_labels[i] for i in dead]
         J_all = self._pin.computeFrameJacobian
-        pts = [lo + (hi - lo) * f for f in (0.13, 0.37, 0.61, 0.83)]
-        peak = np.max(
-            [np.abs(J_all(self.model, self.data, q, self.fid, self._lwa)[:3]).max(1) for q in pts],
-            axis=0,
-        )
-        live = "".join(a for a, p in zip("xyz", peak, strict=True) if p > 1e-9)
+        J_xyz = lambda q: J_all(self.model, self.data, q, self.fid, self._lwa)[:3]
+        fixed = defaults.dead_rows(J_xyz, self.n, lo, hi)
+        live = "".join(a for i, a in enumerate("xyz") if i not in fixed)
         pairs = [a + b for i, a in enumerate(live) for b in live[i + 1 :]]
         hint = (
             f"; axes that would work: {', '.join(repr(p) for p in pairs)}"
