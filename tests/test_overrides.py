@@ -74,6 +74,10 @@ def test_where_names_the_flag_the_set_or_the_file_and_field():
         ),
         ({"counts": 4096}, ["gains={Ko1=-3}"], "--set gains={Ko1=-3}: [gains -> Ko1] must be > 0"),
         ({"noise": 1e-3}, [], "run.toml: [gains -> Kc] must be > 0 (got -1)"),
+        # an unknown section is named by the --set that created it, not by the file
+        ({}, ["foo.bar=1"], "--set foo.bar=1: [foo] is not a known setting"),
+        ({}, ["foo.a=1", "foo.b=2"], "--set foo.a=1 and --set foo.b=2: [foo] is not a known"),
+        ({}, ["gains.nope=1"], "--set gains.nope=1: [gains -> nope] is not a known setting"),
     ],
 )
 def test_validation_errors_name_the_origin(tmp_path, flags, sets, text):

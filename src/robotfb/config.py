@@ -347,12 +347,15 @@ class Origins(str):
         return (Origins, (str(self), self.given))
 
     def origin(self, loc: tuple[str, ...]) -> str | None:
-        """The option that gave the value at ``loc`` (or at a section above it), else None."""
+        """The option that gave the value at ``loc`` (or at a section above it), else the
+        options that gave values inside ``loc`` (``--set foo.bar=1`` for an unknown section
+        ``[foo]``), else None."""
         for i in range(len(loc), 0, -1):
             found = self.given.get(loc[:i])
             if found is not None:
                 return found
-        return None
+        inside = [o for k, o in self.given.items() if len(k) > len(loc) and k[: len(loc)] == loc]
+        return " and ".join(dict.fromkeys(inside)) if inside and loc else None
 
 
 def where(source: str | None, place: str | tuple[Any, ...], flag_colon: bool = True) -> str:
