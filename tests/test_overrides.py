@@ -1,5 +1,5 @@
 """The one configuration path: flags are dotted keys, file < flags < --set, origins recorded once
-and named by the errors (robotfb.cli.overrides, robotfb.config.where)."""
+and named by the errors (robotfb.cli.overrides, robotfb.origins.where)."""
 
 import pytest
 from typer.testing import CliRunner
@@ -7,8 +7,9 @@ from typer.testing import CliRunner
 from robotfb.cli import app
 from robotfb.cli.common import SCENARIO_OPTIONS, Scenario
 from robotfb.cli.overrides import FLAG_KEYS, Given, given, layer
-from robotfb.config import Origins, parse_config, where
+from robotfb.config import parse_config
 from robotfb.errors import ConfigError, RobotfbError
+from robotfb.origins import Origins, where
 
 
 def test_every_scenario_flag_is_a_dotted_key():

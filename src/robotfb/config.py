@@ -37,18 +37,12 @@ from pydantic import (
     model_validator,
 )
 
-from robotfb.errors import ConfigError, cut
+from robotfb.errors import ConfigError
+from robotfb.origins import format_validation_error, show
 from robotfb.tomlfile import read_toml
 
 # ----------------------------------------------------------------------------------------------
 # value types
-
-
-def _show(v: Any) -> str:
-    """Numbers as a person writes them: 39, 0.001, [39, 30]."""
-    arr = np.atleast_1d(np.asarray(v, float))
-    items = ", ".join(f"{x:g}" for x in arr)
-    return items if arr.size == 1 and np.ndim(v) == 0 else f"[{items}]"
 
 
 def _number(v: Any) -> float:
@@ -161,8 +155,8 @@ class GainsSection(_Section):
         if not np.allclose(ko2, expected, rtol=1e-9, atol=1e-12):
             raise ValueError(
                 f"must equal alpha (Ko1 - alpha I) = "
-                f"{_show(expected if expected.size > 1 else expected[0])} (the relation the "
-                f"observer analysis (42) relies on; got {_show(ko2_value)}); omit Ko2 to derive it"
+                f"{show(expected if expected.size > 1 else expected[0])} (the relation the "
+                f"observer analysis (42) relies on; got {show(ko2_value)}); omit Ko2 to derive it"
             )
         return ko2_value
 
@@ -174,15 +168,15 @@ class GainsSection(_Section):
         if np.any(ko1 <= self.alpha):
             ko2 = self.alpha * (ko1 - self.alpha)
             raise ValueError(
-                f"Ko1 = {_show(self.Ko1)} must exceed alpha = {_show(self.alpha)}: the derived "
-                f"Ko2 = alpha (Ko1 - alpha I) = {_show(ko2 if ko2.size > 1 else ko2[0])} must be "
+                f"Ko1 = {show(self.Ko1)} must exceed alpha = {show(self.alpha)}: the derived "
+                f"Ko2 = alpha (Ko1 - alpha I) = {show(ko2 if ko2.size > 1 else ko2[0])} must be "
                 "positive (the relation the observer analysis (42) relies on)"
             )
         ko2 = self.alpha * (ko1 - self.alpha)
         if not np.all(np.isfinite(ko2)):
             raise ValueError(
-                f"the derived Ko2 = alpha (Ko1 - alpha I) overflows (alpha = {_show(self.alpha)}, "
-                f"Ko1 = {_show(self.Ko1)}); choose smaller gains"
+                f"the derived Ko2 = alpha (Ko1 - alpha I) overflows (alpha = {show(self.alpha)}, "
+                f"Ko1 = {show(self.Ko1)}); choose smaller gains"
             )
         return self
 
@@ -313,103 +307,7 @@ class RunConfig(_Section):
 
 
 # ----------------------------------------------------------------------------------------------
-# loading and error messages
-
-
-def _place(loc: tuple[Any, ...]) -> str:
-    return "[" + " -> ".join(cut(str(p), 40) for p in loc) + "]"
-
-
-def _got(value: Any) -> str:
-    return cut(repr(value))
-
-
-class Origins(str):
-    """The name of a configuration's file (``""`` without one) that also records which values
-    the command line gave, so that an error names the origin of the value it is about.
-
-    ``given`` maps a place (``("simulation", "dt")``) to the option that set it: a flag
-    (``"--dt"``) or a ``--set KEY=VALUE``; every other value comes from the file (named by the
-    file and its field) or is a default. It is a ``str`` (the file's name), so every function
-    that takes the ``source`` of a configuration takes it unchanged; :func:`where` reads it.
-    """
-
-    given: dict[tuple[str, ...], str]
-
-    def __new__(
-        cls, source: str | None, given: dict[tuple[str, ...], str] | None = None
-    ) -> Origins:
-        self = super().__new__(cls, source or "")
-        self.given = dict(given or {})
-        return self
-
-    def __reduce__(self) -> tuple[Any, ...]:
-        return (Origins, (str(self), self.given))
-
-    def origin(self, loc: tuple[str, ...]) -> str | None:
-        """The option that gave the value at ``loc`` (or at a section above it), else the
-        options that gave values inside ``loc`` (``--set foo.bar=1`` for an unknown section
-        ``[foo]``), else None."""
-        for i in range(len(loc), 0, -1):
-            found = self.given.get(loc[:i])
-            if found is not None:
-                return found
-        inside = [o for k, o in self.given.items() if len(k) > len(loc) and k[: len(loc)] == loc]
-        return " and ".join(dict.fromkeys(inside)) if inside and loc else None
-
-
-def where(source: str | None, place: str | tuple[Any, ...], flag_colon: bool = True) -> str:
-    """The words that name ``place`` (``"gains -> Ko1"`` or a tuple) in an error message.
-
-    ``--set gains.Ko1=-3: [gains -> Ko1]`` for a value given with ``--set``; ``--dt`` (with a
-    colon unless ``flag_colon`` is False: ``--dt must be > 0``) for a value a flag gave;
-    ``cfg.toml: [gains -> Ko1]`` for a file's value, ``[gains -> Ko1]`` without a file.
-    """
-    loc = tuple(place.split(" -> ")) if isinstance(place, str) else tuple(map(str, place))
-    tag = _place(loc) if loc else "[]"
-    origin = source.origin(loc) if isinstance(source, Origins) else None
-    if origin is None:
-        return f"{source}: {tag}" if source else tag
-    if origin.startswith("--set "):
-        return f"{origin}: {tag}"
-    return f"{origin}:" if flag_colon else origin
-
-
-_BOUNDS = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<",
-           "less_than_equal": "<="}  # fmt: skip
-
-
-def format_validation_error(
-    err: ValidationError, source: str | None = None, prefix: tuple[Any, ...] = ()
-) -> str:
-    """One line per error: the place (see :func:`where`: the file and field, the flag or the
-    ``--set`` that gave the value) and the message."""
-    lines = []
-    for e in err.errors(include_url=False):
-        loc = prefix + tuple(p for p in e["loc"] if not str(p).startswith("function-"))
-        typ, ctx, inp = e["type"], e.get("ctx") or {}, e.get("input")
-        if typ == "value_error":
-            msg = str(ctx.get("error", e["msg"]))
-        elif typ in _BOUNDS:
-            bound = next(iter(ctx.values()))
-            shown = _show(inp) if isinstance(inp, int | float) else _got(inp)
-            msg = f"must be {_BOUNDS[typ]} {_show(bound)} (got {shown})"
-        elif typ == "extra_forbidden":
-            msg = "is not a known setting"
-        elif typ == "missing":
-            msg = "is required"
-        elif typ == "literal_error":
-            msg = f"must be {ctx.get('expected')} (got {_got(inp)})"
-        elif typ in ("int_type", "int_parsing", "int_from_float"):
-            msg = f"must be a whole number (got {_got(inp)})"
-        elif typ in ("string_type",):
-            msg = f"must be a string (got {_got(inp)})"
-        elif typ in ("model_type", "dict_type"):
-            msg = f"must be a table (got {_got(inp)})"
-        else:
-            msg = f"{e['msg']} (got {_got(inp)})"
-        lines.append(f"{where(source, loc, flag_colon=False)} {cut(msg, 300)}")
-    return "\n".join(lines)
+# loading
 
 
 def _robot_class(name: Any) -> Any:

@@ -22,7 +22,7 @@ import typer
 from robotfb.errors import RobotfbError, cut
 
 if TYPE_CHECKING:
-    from robotfb.config import Origins
+    from robotfb.origins import Origins
 
 app = typer.Typer(
     name="robotfb",

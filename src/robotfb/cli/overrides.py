@@ -5,7 +5,7 @@ Every scenario flag is sugar for a dotted configuration key (:data:`FLAG_KEYS`: 
 ``--set KEY=VALUE`` names the key itself (``VALUE`` is read as a TOML value, ``40``, ``[40,
 30]``, ``true``, ``"tool0"``, and, when it is not one, as a string). :func:`layer` puts them on
 the file's values, flags first and ``--set`` last, and records once where each value came
-from (an :class:`robotfb.config.Origins`), so that an error about a value names the flag, the
+from (an :class:`robotfb.origins.Origins`), so that an error about a value names the flag, the
 ``--set`` or the file and field that gave it.
 """
 
@@ -18,8 +18,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from robotfb.config import Origins
 from robotfb.errors import ConfigError, RobotfbError, cut
+from robotfb.origins import Origins
 
 _KEY = re.compile(r"^[A-Za-z_][A-Za-z0-9_-]*(\.[A-Za-z0-9_][A-Za-z0-9_-]*)*$")
 

@@ -16,13 +16,14 @@ import numpy as np
 from pydantic import ValidationError
 
 from robotfb import registry
-from robotfb.config import RobotSection, RunConfig, _PluginSection, format_validation_error
-from robotfb.config import where as at
+from robotfb.config import RobotSection, RunConfig, _PluginSection
 from robotfb.context import BuildContext
 from robotfb.control.gains import Gains, broadcast_gain, derived_Ko2
 from robotfb.control.task_space import TaskSpaceController
 from robotfb.errors import ConfigError, UnknownNameError
 from robotfb.observers.base import Array, Observer
+from robotfb.origins import format_validation_error
+from robotfb.origins import where as at
 from robotfb.robots.base import Robot
 from robotfb.robots.validate import check_limits, nonfinite_option
 from robotfb.sim.sensing import Sensor
