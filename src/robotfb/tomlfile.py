@@ -51,11 +51,12 @@ def read_toml(path: str | Path) -> dict[str, Any]:
 
 
 def resolve_paths(data: dict[str, Any], base: Path) -> dict[str, Any]:
-    """``data`` with a relative ``path`` of ``[robot]`` and ``[model]`` made relative to
-    ``base`` (the configuration file's directory), so a configuration works from any directory.
+    """``data`` with a relative ``path`` of ``[robot]``, ``[model]`` and ``[trajectory]`` (a
+    path file) made relative to ``base`` (the configuration file's directory), so a
+    configuration works from any directory.
     """
     out = dict(data)
-    for key in ("robot", "model"):
+    for key in ("robot", "model", "trajectory"):
         sec = out.get(key)
         if isinstance(sec, dict) and isinstance(sec.get("path"), str):
             target = Path(sec["path"]).expanduser()

@@ -264,6 +264,9 @@ def build(cfg: RunConfig, source: str | None = None) -> Setup:
             f"{at(source, 'trajectory')} {traj.name!r} has {traj.n} task coordinates, "
             f"robot {plant.name!r} has {m}"
         )
+    why = traj.check_workspace(model, q0)  # None unless the trajectory checks it
+    if why is not None:
+        raise ConfigError(f"{at(source, 'trajectory')} {traj.name}: {why}")
     g = cfg.gains
     ko1 = vec(g.Ko1, "gains -> Ko1")
     ko2 = derived_Ko2(g.alpha, ko1) if g.Ko2 is None else vec(g.Ko2, "gains -> Ko2")

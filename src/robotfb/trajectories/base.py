@@ -45,3 +45,44 @@ class TrajectoryBase:
     options: Any = None
     #: the initial task position the trajectory is relative to, or None
     x0: Array | None = None
+
+    def check_workspace(self, model: Any, q0: Array) -> str | None:
+        """Why the desired motion leaves ``model``'s workspace starting from ``q0``, or None
+        (the default: not checked). The build calls it once."""
+        return None
+
+
+def position_axes(n: int) -> int:
+    """Number of position coordinates of an n-dimensional task (2, 3, or 3 of 6)."""
+    if n in (2, 3):
+        return n
+    if n == 6:
+        return 3
+    raise ValueError(f"this trajectory supports 2-, 3- and 6-D tasks (got {n})")
+
+
+#: at most this many points of a path are checked for reachability
+MAX_CHECKED = 400
+
+
+def check_workspace(traj: Any, model: Any, q0: Array, times: Array) -> str | None:
+    """Why ``traj`` leaves ``model``'s workspace, or None: inverse kinematics
+    (``model.inverse_kinematics``) at ``times`` (s; at most :data:`MAX_CHECKED` of them, evenly
+    spread), each from the solution at the previous time, starting from ``q0`` (so the arm
+    stays on one branch, as the tracking controller would)."""
+    times = np.asarray(times, float)
+    if times.size > MAX_CHECKED:
+        times = times[np.linspace(0, times.size - 1, MAX_CHECKED).round().astype(int)]
+    xs = traj.derivatives(times, 0)[0]
+    q = np.asarray(q0, float).copy()
+    for i, t in enumerate(times):
+        x = xs[:, i]
+        try:
+            q = model.inverse_kinematics(x, q)
+        except (ValueError, RuntimeError, np.linalg.LinAlgError) as exc:
+            shown = np.array2string(x, precision=4, separator=", ")
+            return (
+                f"the path leaves the workspace of robot {model.name!r} at t = {t:.4g} s "
+                f"(xd = {shown}): {exc}"
+            )
+    return None

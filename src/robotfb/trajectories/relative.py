@@ -17,16 +17,14 @@ import numpy as np
 from numpy.typing import ArrayLike
 from pydantic import BaseModel, ConfigDict, Field
 
-from robotfb.trajectories.base import Array, TrajectoryBase
+from robotfb.trajectories.base import Array, TrajectoryBase, position_axes
 from robotfb.validators import TwoAxes
 
 
 def _position_axes(n: int) -> int:
     """Number of position coordinates of an n-dimensional task (2, 3, or 3 of 6)."""
-    if n in (2, 3):
-        return n
-    if n == 6:
-        return 3
+    if n in (2, 3, 6):
+        return position_axes(n)
     raise ValueError(f"relative trajectories support 2-, 3- and 6-D tasks (got {n})")
 
 
