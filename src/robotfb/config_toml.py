@@ -22,6 +22,7 @@ ORDER = (
     "simulation",
     "sensing",
     "actuation",
+    "plant",
     "stop",
     "observers",
 )

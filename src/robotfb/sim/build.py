@@ -127,6 +127,8 @@ class Blocks:
     observer: Observer
     sensor: Sensor
     torque_limit: Array | None
+    #: the actuator dynamics (:data:`robotfb.sim.actuator.ActuatorParams`), or None for none
+    actuator: Any = None
 
     @property
     def n(self) -> int:
@@ -190,11 +192,26 @@ class Setup:
             },
             "sensing": b.sensor.describe(),
             "torque limit [N m]": "none" if lim is None else lim.tolist(),
+            **self._actuator(),
             "stop": {"state_bound": cfg.stop.state_bound, "max_condition": cfg.stop.max_condition},
         }
         if self.defaults:
             out["robot defaults"] = dict(self.defaults)
         return out
+
+    def _actuator(self) -> dict[str, Any]:
+        """The actuator dynamics' settings (none when off)."""
+        if self.blocks.actuator is None:
+            return {}
+        p = self.config.plant
+        rate = p.torque_rate_limit
+        return {
+            "actuator dynamics (not in the controller's model)": {
+                "torque time constant [s]": p.torque_time_constant,
+                "torque rate limit [N m/s]": "none" if rate is None else rate,
+                "update": "once per plant step, exact lag step response, rate-limited",
+            }
+        }
 
 
 def _observer_start(
@@ -290,10 +307,33 @@ def build(cfg: RunConfig, source: str | None = None) -> Setup:
     ctx = BuildContext(n, cfg.simulation.dt, gains, sensor, model, x0, source)
     observer = build_observer(cfg.observer, ctx)
     start, qh0, y0 = _observer_start(observer, ic, q0, vec)
-    blocks = Blocks(plant, model, traj, gains, controller, observer, sensor, torque_limit)
+    plant, actuator = _plant_effects(cfg, plant, vec, source)
+    blocks = Blocks(plant, model, traj, gains, controller, observer, sensor, torque_limit, actuator)
     dq0 = vec(ic.dq0, "initial -> dq0")
     initial = InitialState(np.asarray(q0, float), dq0, qh0, np.asarray(y0, float), start)
     return Setup(blocks, cfg, initial, notes)
+
+
+def _plant_effects(
+    cfg: RunConfig, plant: Robot, vec: Callable[[Any, str], Array], source: str | None
+) -> tuple[Robot, Any]:
+    """The simulated plant with ``[plant]``'s effects (the robot itself when none is on) and
+    the actuator dynamics (None when off)."""
+    from robotfb.robots import plant_effects
+    from robotfb.sim.actuator import actuator_params
+
+    sec, sim = cfg.plant, cfg.simulation
+    try:
+        wrapped = plant_effects.from_config(sec, plant, lambda v, f: vec(v, f"plant -> {f}"))
+    except ValueError as exc:
+        field, _, msg = str(exc).partition(": ")
+        raise ConfigError(f"{at(source, f'plant -> {field}')} {msg}") from None
+    actuator = None
+    if sec.torque_time_constant > 0 or sec.torque_rate_limit is not None:
+        rate = sec.torque_rate_limit
+        rate = None if rate is None else vec(rate, "plant -> torque_rate_limit")
+        actuator = actuator_params(sec.torque_time_constant, rate, plant.n, sim.dt / sim.substeps)
+    return (plant if wrapped is None else wrapped), actuator
 
 
 RunLike = Any  # dict | RunConfig | str | Path | None

@@ -28,6 +28,7 @@ import numpy as np
 from robotfb.control.task_space import task_context, torque
 from robotfb.kernels import ObserverInput, kernel
 from robotfb.sim import integrators, online, stop
+from robotfb.sim.actuator import actuate
 from robotfb.sim.integrators import euler, rk4
 from robotfb.sim.online import update
 from robotfb.sim.sensing import saturate, sense
@@ -40,24 +41,28 @@ MAX_RECORDED = 200_000
 #: EULER), ``every`` (record every k-th sample), ``bound``, ``max_cond``, ``alpha``,
 #: ``use_lim``, ``truth`` (the reading is not exact: evaluate x, e at the plant's q),
 #: ``needs_true`` / ``needs_acc`` (the observer reads the true velocity / model acceleration),
-#: ``transient`` (s, for the metrics)
+#: ``transient`` (s, for the metrics), ``act`` (actuator dynamics between command and plant)
 LoopParams = namedtuple(
     "LoopParams",
     "n_steps dt h sub integ every bound max_cond alpha use_lim truth needs_true needs_acc "
-    "transient",
+    "transient act",
 )
 #: kernel sets: the controller's model family, the plant family, the observer
 Kernels = namedtuple("Kernels", "model plant observer")
-#: parameter records: loop, model, plant, observer, sensor, ``Kc`` (n), torque ``limit`` (n)
-Params = namedtuple("Params", "loop model plant observer sensor Kc limit")
+#: parameter records: loop, model, plant, observer, sensor, ``Kc`` (n), torque ``limit`` (n),
+#: actuator (:data:`robotfb.sim.actuator.ActuatorParams`)
+Params = namedtuple("Params", "loop model plant observer sensor Kc limit act")
 #: scratch: model and plant family scratch (the same record when the families are the same),
 #: integrator and controller scratch
 Scratch = namedtuple("Scratch", "model plant integ control")
 #: the loop's state between chunks: plant ``q, v``, torque, estimates, observer state ``st``,
 #: reading ``qm``, delay ring ``line``, observer scratch, ``nan`` (n NaN), model acceleration
 #: ``acc``, ``zero`` (n), ``info`` (stop values), true ``xt, et``, and ``cnt`` (int64: next
-#: sample, next recorded row, stop code, stop sample)
-LoopState = namedtuple("LoopState", "q v tau qh qhd st qm line owork nan acc zero info xt et cnt")
+#: sample, next recorded row, stop code, stop sample), ``ta``: the torque the actuators apply
+#: (with actuator dynamics; NaN before the first command)
+LoopState = namedtuple(
+    "LoopState", "q v tau qh qhd st qm line owork nan acc zero info xt et cnt ta"
+)
 #: recorded rows: time, sample index, series, and the running sum of |e|^2 (online metrics)
 Records = namedtuple("Records", "T K Q DQ QH DQH X XD E TAU E2")
 #: one chunk's inputs: trajectory rows and noise draws of its samples
@@ -124,11 +129,15 @@ def run_chunk(K, P, S, X, O, R, T, k_end):
             k += 1
             break
         ok = True
+        tp = X.tau
         for _ in range(L.sub):
+            if L.act:  # the applied torque lags the command
+                actuate(P.act, X.tau, X.ta)
+                tp = X.ta
             if L.integ == integrators.RK4:
-                ok = rk4(K.plant, P.plant, S.plant, X.q, X.v, X.tau, L.h, S.integ)
+                ok = rk4(K.plant, P.plant, S.plant, X.q, X.v, tp, L.h, S.integ)
             else:
-                ok = euler(K.plant, P.plant, S.plant, X.q, X.v, X.tau, L.h, S.integ)
+                ok = euler(K.plant, P.plant, S.plant, X.q, X.v, tp, L.h, S.integ)
             if not ok:
                 break
         if not ok:
@@ -157,7 +166,9 @@ def python_chunk() -> Any:
     kernel's Python function (so blocks without kernels can take part)."""
     if not _PY_CHUNK:
         g = dict(run_chunk.py_func.__globals__)
-        for f in (task_context, torque, sense, saturate, update, finite, check_state, rk4, euler):
+        fs = (task_context, torque, sense, saturate, update, finite, check_state, rk4, euler,
+              actuate)  # fmt: skip
+        for f in fs:
             g[f.py_func.__name__] = f.py_func
         f = run_chunk.py_func
         _PY_CHUNK.append(types.FunctionType(f.__code__, g, f.__name__, f.__defaults__))

@@ -27,7 +27,7 @@ from robotfb.control.task_space import control_work
 from robotfb.errors import ConfigError
 from robotfb.kernels import ObserverKernels, has_kernels
 from robotfb.robots.base import Array
-from robotfb.sim import driver, integrators, online, precompile, stop
+from robotfb.sim import actuator, driver, integrators, online, precompile, stop
 from robotfb.sim.build import Setup, task_dim
 from robotfb.sim.result import SimResult
 
@@ -111,7 +111,7 @@ def _state(setup: Setup, n_state: int, work: int, mt: int) -> driver.LoopState:
         setup.initial.q0.astype(float).copy(), setup.initial.dq0.astype(float).copy(), np.zeros(n),
         np.zeros(n), np.zeros(n), np.zeros(n_state), np.zeros(n), np.zeros((d + 1, n)),
         np.zeros(max(work, 1)), np.full(n, np.nan), np.zeros(n), np.zeros(n), np.zeros(2),
-        np.zeros(mt), np.zeros(mt), np.zeros(4, dtype=np.int64),
+        np.zeros(mt), np.zeros(mt), np.zeros(4, dtype=np.int64), np.full(n, np.nan),
     )  # fmt: skip
 
 
@@ -157,11 +157,13 @@ def run_setup(
         every, float(st_cfg.state_bound), float(st_cfg.max_condition),
         float(setup.blocks.gains.alpha), lim is not None, not sens.ideal,
         "true_velocity" in inputs, "model_acceleration" in inputs, online.TRANSIENT,
+        setup.blocks.actuator is not None,
     )  # fmt: skip
     K = driver.Kernels(famM, famP, okern)
     P = driver.Params(
         L, PM, PP, OP, sens.params, np.ascontiguousarray(setup.blocks.gains.Kc, dtype=float),
         np.full(n, np.inf) if lim is None else np.asarray(lim, float),
+        setup.blocks.actuator or actuator.actuator_params(0.0, None, n, L.h),
     )  # fmt: skip
     S = driver.Scratch(WM, WP, integrators.integrator_work(n), control_work(n, mt))
     X = _state(setup, st0.size, int(obs.work_size), mt)
@@ -226,6 +228,9 @@ def run_setup(
         stop_time = stop_k * dt
     t, _, Q, DQ, QH, DQH, Xs, XDR, E, TAU, E2 = (a if j == a.shape[0] else a[:j].copy() for a in R)
     settings = setup.settings()
+    report = getattr(setup.blocks.plant, "run_report", None)  # plant effects: stop events
+    if report is not None:
+        settings.update(report(WP))
     settings["engine"] = "fast (compiled)" if compiled else "reference (Python loop)"
     if every != sim.record_every:
         settings["record_every (raised to keep at most "
