@@ -53,7 +53,51 @@ def observers(json_out: ListJsonOpt = False) -> None:
     _list("observer", json_out)
 
 
+def trajectory_options(name: str) -> list[dict[str, str]]:
+    """The options of trajectory ``name`` (key, default, description) from its ``Options``
+    model (imports the plugin; builds nothing); empty for a plugin without one."""
+    from pydantic_core import PydanticUndefined
+
+    from robotfb import registry
+
+    model = getattr(registry.trajectories.load(name), "Options", None)
+    out = []
+    for key, f in getattr(model, "model_fields", {}).items():
+        default = "(required)" if f.default is PydanticUndefined else repr(f.default)
+        out.append({"key": key, "default": default, "description": f.description or ""})
+    return out
+
+
 @app.command()
-def trajectories(json_out: ListJsonOpt = False) -> None:
-    """List registered desired trajectories."""
-    _list("trajectory", json_out)
+def trajectories(
+    json_out: ListJsonOpt = False,
+    options: Annotated[
+        bool, typer.Option("--options", help="Show each trajectory's options (key = default).")
+    ] = False,
+) -> None:
+    """List registered desired trajectories (with --options: their [trajectory] options)."""
+    if not options:
+        _list("trajectory", json_out)
+        return
+    from rich.table import Table
+    from rich.text import Text
+
+    from robotfb import registry
+
+    items = [i for i in registry.trajectories.info() if i.error is None]
+    if json_out:
+        from robotfb.report import to_json
+
+        rows = [{"name": i.name, "description": i.description,
+                 "options": trajectory_options(i.name)} for i in items]  # fmt: skip
+        typer.echo(to_json({"trajectories": rows, "group": registry.trajectories.group}))
+        return
+    table = Table(title="trajectory options (\\[trajectory] name = ..., then these keys)",
+                  header_style="bold")  # fmt: skip
+    for col in ("name", "option = default", "description"):
+        table.add_column(col, overflow="fold")
+    for item in items:
+        table.add_row(Text(item.name, style="bold"), "", Text(item.description))
+        for o in trajectory_options(item.name):
+            table.add_row("", Text(f"{o['key']} = {o['default']}"), Text(o["description"]))
+    _console().print(table)
