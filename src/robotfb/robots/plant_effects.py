@@ -18,8 +18,9 @@ forward dynamics (12) become::
   settings with the deepest penetration;
 - **rotor inertia** (reflected), ``R = diag(rotor_inertia)`` (kg m^2) added to M's diagonal.
   With it the dynamics are evaluated from the family's ``prepare``, ``mass``, ``bias`` and
-  ``friction`` kernels and a Cholesky solve at every stage (one path for every family); without
-  it the family's own ``accel`` runs with the modified torque.
+  ``friction`` kernels and a Cholesky solve at every stage (one path for every family, the
+  kernel set :data:`KERNELS_ROTOR`); without it (:data:`KERNELS`) the family's own ``accel``
+  runs with the modified torque.
 
 The energy ``E = 1/2 q'^T (M + R) q' + U(q) + sum 1/2 k (q_i - l)^2`` (in a stop) then obeys
 ``dE/dt = q'^T tau - q'^T Fd q' - q'^T tau_c - d sum q'_i^2`` (in a stop): the tests check this
@@ -106,24 +107,19 @@ def friction(P, v, out):
     P.fam.friction(P.inner, v, out)
 
 
-@kernel(inline="always")
-def _stop(P, i, q, v):
-    """``tau_s,i`` of a joint at ``q`` with velocity ``v``."""
-    if q > P.hi[i]:
-        return P.ks * (q - P.hi[i]) + P.ds * v
-    if q < P.lo[i]:
-        return P.ks * (q - P.lo[i]) + P.ds * v
-    return 0.0
-
-
 @kernel
-def effect_torque(P, q, dq, v, tau, out):
-    """``out = tau - tau_c(v) - tau_s(q + dq, v)`` (N m)."""
+def effect_torque(fc, vs, lo, hi, ks, ds, q, dq, v, tau, out):
+    """``out = tau - tau_c(v) - tau_s(q + dq, v)`` (N m): Coulomb ``fc tanh(v / vs)`` and the
+    stops ``ks (x - l) + ds v`` beyond a limit ``l`` of ``lo``, ``hi`` at ``x = q + dq``."""
     for i in range(v.size):
         t = tau[i]
-        if P.fc[i] != 0.0:
-            t -= P.fc[i] * math.tanh(v[i] / P.vs)
-        t -= _stop(P, i, q[i] + dq[i], v[i])
+        if fc[i] != 0.0:
+            t -= fc[i] * math.tanh(v[i] / vs)
+        x = q[i] + dq[i]
+        if x > hi[i]:
+            t -= ks * (x - hi[i]) + ds * v[i]
+        elif x < lo[i]:
+            t -= ks * (x - lo[i]) + ds * v[i]
         out[i] = t
 
 
@@ -143,12 +139,9 @@ def base(P, W, q):
 
 
 @kernel
-def accel(P, W, q, dq, v, tau, qdd):
-    """q'' of the dynamics above at ``(q + dq, v, tau)``; False when ``M + R`` is not positive
-    definite."""
-    effect_torque(P, q, dq, v, tau, W.tau)
-    if not P.use_rotor:
-        return P.fam.accel(P.inner, W.inner, q, dq, v, W.tau, qdd)
+def _rotor_accel(P, W, q, dq, v, qdd):
+    """q'' with the rotor inertia: ``(M + R)^{-1}`` (W.tau less the bias and friction) at
+    ``q + dq`` from the family's prepare, mass, bias and friction kernels."""
     n = q.size
     for i in range(n):
         W.qs[i] = q[i] + dq[i]
@@ -162,9 +155,29 @@ def accel(P, W, q, dq, v, tau, qdd):
     return cholesky_solve(W.M, W.tau, qdd)
 
 
+@kernel
+def accel(P, W, q, dq, v, tau, qdd):
+    """q'' of the dynamics above without rotor inertia at ``(q + dq, v, tau)``: the family's
+    own ``accel`` with the torque less the effects; False when M is not positive definite."""
+    effect_torque(P.fc, P.vs, P.lo, P.hi, P.ks, P.ds, q, dq, v, tau, W.tau)
+    return P.fam.accel(P.inner, W.inner, q, dq, v, W.tau, qdd)
+
+
+@kernel
+def accel_rotor(P, W, q, dq, v, tau, qdd):
+    """q'' of the dynamics above with rotor inertia (:func:`_rotor_accel`); False when
+    ``M + R`` is not positive definite."""
+    effect_torque(P.fc, P.vs, P.lo, P.hi, P.ks, P.ds, q, dq, v, tau, W.tau)
+    return _rotor_accel(P, W, q, dq, v, qdd)
+
+
+# two kernel sets, so that the one without rotor inertia carries no branch to the rotor path
+# (its presence alone made the driver's plant step several times slower: measured)
 KERNELS = Family(
     prepare, task, jacobian, near_singular, solve, jdot_w, mass, bias, friction, base, accel
 )
+#: with rotor inertia
+KERNELS_ROTOR = KERNELS._replace(accel=accel_rotor)
 
 
 def urdf_coulomb(robot: Any) -> Array | None:
@@ -209,7 +222,7 @@ class EffectsPlant(KernelMethods):
         n = inner.n
         lo, hi = (np.full(n, -np.inf), np.full(n, np.inf)) if limits is None else limits
         self.inner = inner
-        self.kernels = KERNELS
+        self.kernels = KERNELS_ROTOR if np.any(np.asarray(rotor) != 0) else KERNELS
         self.params = EffectsParams(
             inner.kernels, inner.params, np.ascontiguousarray(coulomb, float),
             float(coulomb_velocity), np.ascontiguousarray(lo, float),
