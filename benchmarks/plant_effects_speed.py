@@ -4,9 +4,11 @@ effect when it is on.
 Run:  uv run python benchmarks/plant_effects_speed.py BASELINE_SRC [--rounds N] [--out F]
 
 ``BASELINE_SRC`` is the ``src`` directory of the baseline (e.g. ``git archive main | tar -x
--C /tmp/base`` then ``/tmp/base/src``). Each figure is the best warm ``wall_time`` of 5 runs
-in a fresh process (:data:`side_by_side.TIMING`), the two trees alternating round by round so
-that both see the same machine state; the JSON holds best and median over the rounds.
+-C /tmp/base`` then ``/tmp/base/src``). Each figure is the CPU time (``time.thread_time``) the
+compiled driver's chunks take in one run, the best of :data:`REPEATS` warm runs in a fresh
+process, the two trees alternating round by round; CPU time rather than wall time, because on a
+loaded machine the wall time mostly measures the wait for a core. The JSON holds the best and
+the median over the rounds.
 """
 
 from __future__ import annotations
@@ -16,7 +18,34 @@ import json
 import statistics
 from pathlib import Path
 
-from side_by_side import TIMING, run
+from side_by_side import run
+
+#: warm runs per process
+REPEATS = 20
+#: the CPU time of the driver's chunks in a run: best of REPEATS warm runs (seconds)
+TIMING = """
+import json, sys, time
+from robotfb import simulate
+from robotfb.sim import driver
+cfg = json.loads(sys.argv[1])
+d = dict(cfg); d["simulation"] = {**cfg.get("simulation", {}), "duration": 0.2}
+simulate(d)
+orig = driver.run_chunk
+spent = [0.0]
+def timed(*a):
+    t = time.thread_time()
+    try:
+        return orig(*a)
+    finally:
+        spent[0] += time.thread_time() - t
+driver.run_chunk = timed
+best = float("inf")
+for _ in range(REPEATS):
+    spent[0] = 0.0
+    simulate(cfg)
+    best = min(best, spent[0])
+print(best)
+""".replace("REPEATS", str(REPEATS))
 
 RUNS = {
     "planar2 paper 60 s": "{}",
@@ -48,7 +77,7 @@ def main() -> None:
                 res.setdefault(name, {}).setdefault(label, []).append(float(run(src, TIMING, cfg)))
         for name, cfg in EFFECTS.items():
             res.setdefault(name, {}).setdefault("after", []).append(float(run(None, TIMING, cfg)))
-    print(f"{'figure (best wall_time, s)':<48} {'before':>10} {'after':>10} {'ratio':>8}")
+    print(f"{'figure (driver CPU time, s)':<48} {'before':>10} {'after':>10} {'ratio':>8}")
     for name, d in res.items():
         b, f = d.get("before"), d["after"]
         ratio = f"{min(f) / min(b):.3f}" if b else "-"
