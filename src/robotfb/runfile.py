@@ -19,6 +19,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from robotfb.errors import cut
+
 if TYPE_CHECKING:  # pragma: no cover
     from robotfb.sim.result import SimResult
 
@@ -85,76 +87,275 @@ def save_run(res: SimResult, path: str | Path) -> Path:
     return p
 
 
-def load_run(path: str | Path) -> SimResult:
+#: the largest metadata entry (configuration, settings, units, status) a reader accepts, bytes
+MAX_META_BYTES = 16 * 2**20
+#: the series of a saved run that have one column per joint / per task coordinate
+#: bytes of a series read at a time when a reader keeps every k-th row
+READ_BLOCK_BYTES = 1 << 22
+JOINT_SERIES = ("q", "dq", "qh", "dqh", "tau")
+TASK_SERIES = ("x", "xd", "e")
+
+
+def load_run(path: str | Path, max_rows: int | None = None) -> SimResult:
     """Read a run written by :func:`save_run` (or an older file without the metadata).
+
+    Parameters
+    ----------
+    path : str or Path
+        A ``.npz`` or ``.csv`` file.
+    max_rows : int or None
+        Keep at most this many samples (every k-th row, the first included, k the smallest
+        stride that fits), read without holding the whole series; None keeps every row.
 
     Raises
     ------
     ValueError
-        For a file that is not a saved run.
+        For a file that is not a saved run: one line naming the file and what is wrong.
     """
+    return read_run(path, max_rows)[0]
+
+
+def read_run(path: str | Path, max_rows: int | None = None) -> tuple[SimResult, int, int]:
+    """:func:`load_run`, and the stride kept and the number of samples in the file."""
+    p = Path(path)
+    suffix = p.suffix.lower()
+    if suffix not in (".npz", ".csv"):
+        raise ValueError(f"{p}: a saved run is a .npz or .csv file")
+    if max_rows is not None and max_rows < 1:
+        raise ValueError(f"max_rows must be >= 1 (got {max_rows})")
+    try:
+        if p.stat().st_size == 0:
+            raise ValueError(f"{p}: not a saved run (the file is empty)")
+        reader = _read_npz if suffix == ".npz" else _read_csv
+        series, meta, stride, total = reader(p, max_rows)
+        return _assemble(p, series, meta), stride, total
+    except ValueError as exc:
+        text = str(exc)
+        raise ValueError(
+            text if text.startswith(str(p)) else f"{p}: not a saved run ({text})"
+        ) from None
+    except MemoryError:
+        raise ValueError(f"{p}: too large to read whole (read it with max_rows)") from None
+    except Exception as exc:  # a damaged file: zip, zlib, numpy header, encoding, EOF errors
+        reason = str(exc).strip() or "damaged or truncated"
+        raise ValueError(f"{p}: not a saved run ({type(exc).__name__}: {reason})") from None
+
+
+def _stride(total: int, max_rows: int | None) -> int:
+    return 1 if max_rows is None or total <= max_rows else -(-total // max_rows)
+
+
+def _read_npz(p: Path, max_rows: int | None) -> tuple[dict, dict, int, int]:
+    import zipfile
+
+    from numpy.lib import format as npf
+
+    from robotfb.sim.result import SERIES
+
+    meta: dict[str, str] = {}
+    series: dict[str, np.ndarray] = {}
+    with zipfile.ZipFile(p) as zf:
+        infos = {i.filename.removesuffix(".npy"): i for i in zf.infolist()}
+        rows = {}
+        for name, info in infos.items():
+            if name not in SERIES and not (name.endswith("_json") or name == "config_toml"):
+                continue  # an entry this version does not read
+            with zf.open(info) as f:
+                shape, _, dtype = _header(f)
+            if dtype.hasobject:
+                raise ValueError(f"entry {name!r} holds Python objects (not read)")
+            if name in SERIES:
+                if dtype.kind not in "fiu":
+                    raise ValueError(f"series {name!r} is not real numbers (dtype {dtype})")
+                if len(shape) != (1 if name == "t" else 2):
+                    want = "(samples,)" if name == "t" else "(samples, columns)"
+                    raise ValueError(f"series {name!r} has shape {shape}, expected {want}")
+                rows[name] = shape[0]
+            elif dtype.kind != "U" or shape != () or info.file_size > MAX_META_BYTES:
+                raise ValueError(f"entry {name!r} is not one text (dtype {dtype}, shape {shape})")
+        lengths = set(rows.values())
+        total = max(lengths) if lengths else 0
+        stride = _stride(total, max_rows)
+        for name in rows:
+            with zf.open(infos[name]) as f:
+                read = npf.read_array(f, allow_pickle=False) if stride == 1 else _strided(f, stride)
+                series[name] = read
+        for name, info in infos.items():
+            if name.endswith("_json") or name == "config_toml":
+                with zf.open(info) as f:
+                    meta[name] = str(npf.read_array(f, allow_pickle=False))
+    return series, meta, stride, total
+
+
+def _header(f: Any) -> tuple[tuple[int, ...], bool, np.dtype]:
+    """The shape, Fortran order and dtype of an ``.npy`` stream, read past its header."""
+    from numpy.lib import format as npf
+
+    version = npf.read_magic(f)
+    if version == (1, 0):
+        return npf.read_array_header_1_0(f)
+    if version == (2, 0):
+        return npf.read_array_header_2_0(f)
+    raise ValueError(f"an .npy entry of format version {version} (not read)")
+
+
+def _strided(f: Any, stride: int) -> np.ndarray:
+    """An ``.npy`` stream's array, every ``stride``-th row, read a block of rows at a time."""
+    from numpy.lib import format as npf
+
+    shape, fortran, dtype = _header(f)
+    if fortran:  # not written by save_run: read whole
+        f.seek(0)
+        return npf.read_array(f, allow_pickle=False)[::stride]
+    per_row = int(np.prod(shape[1:])) * dtype.itemsize
+    block = max(stride, READ_BLOCK_BYTES // max(per_row, 1) // stride * stride)
+    kept, done = [], 0
+    while done < shape[0]:
+        n = min(block, shape[0] - done)
+        buf = f.read(n * per_row)
+        if len(buf) != n * per_row:
+            raise ValueError(f"truncated data (ends in row {done + len(buf) // max(per_row, 1)})")
+        kept.append(np.frombuffer(buf, dtype=dtype).reshape((n, *shape[1:]))[::stride].copy())
+        done += n
+    return np.concatenate(kept) if kept else np.empty((0, *shape[1:]), dtype)
+
+
+def _read_csv(p: Path, max_rows: int | None) -> tuple[dict, dict, int, int]:
+    from robotfb.sim.result import SERIES
+
+    meta: dict[str, str] = {}
+    toml_lines, header, total = [], None, 0
+    with open(p, encoding="utf-8") as f:
+        for line in f:
+            if line.startswith("#"):
+                body = line[2:].rstrip("\n") if line.startswith("# ") else ""
+                for key in ("settings", "units", "status"):
+                    if body.startswith(f"{key}: "):
+                        meta[f"{key}_json"] = body[len(key) + 2 :]
+                        break
+                else:
+                    toml_lines.append(body)
+            elif header is None:
+                header = line.strip().split(",")
+            elif line.strip():
+                total += 1
+    if header is None or header[0] != "t":
+        raise ValueError(f"{p}: not a saved run (no header row starting with t)")
+    cols = _csv_columns(header)
+    stride = _stride(total, max_rows)
+    kept, index = [], 0
+    with open(p, encoding="utf-8") as f:
+        next(line for line in f if not line.startswith("#"))  # the header
+        for line in f:
+            if line.startswith("#") or not line.strip():
+                continue
+            if index % stride == 0:
+                kept.append(line)
+            index += 1
+    meta["config_toml"] = "\n".join(toml_lines)
+    try:
+        table = np.loadtxt(kept, delimiter=",", ndmin=2) if kept else np.empty((0, len(header)))
+    except ValueError as exc:
+        raise ValueError(f"data rows: {exc}") from None
+    if table.shape[1] != len(header):
+        raise ValueError(f"{table.shape[1]} columns in the rows, {len(header)} in the header")
+    series = {key: table[:, idx[0]] if key == "t" else table[:, idx] for key, idx in cols.items()}
+    assert set(series) == set(SERIES)
+    return series, meta, stride, total
+
+
+def _csv_columns(header: list[str]) -> dict[str, list[int]]:
+    """The columns of each series in a CSV header (``t,q1,q2,dq1,...``)."""
+    from robotfb.sim.result import SERIES
+
+    cols: dict[str, list[int]] = {key: [] for key in SERIES}
+    for i, name in enumerate(header):
+        key = name.rstrip("0123456789")
+        if key not in cols or (key == "t") != (name == "t"):
+            raise ValueError(f"unknown column {cut(name)!r} in the header")
+        cols[key].append(i)
+        number = name[len(key) :]
+        if key != "t" and number != str(len(cols[key])):
+            raise ValueError(f"column {cut(name)!r} out of order in the header")
+    missing = [k for k, v in cols.items() if not v]
+    if missing:
+        raise ValueError(f"no {', '.join(missing)} in the header")
+    if len(cols["t"]) != 1:
+        raise ValueError("more than one t column in the header")
+    return cols
+
+
+def _json_dict(meta: dict[str, str], key: str) -> dict[str, Any]:
+    text = meta.get(f"{key}_json", "") or "{}"
+    try:
+        value = json.loads(text)
+    except ValueError as exc:
+        raise ValueError(f"{key}: not JSON ({exc})") from None
+    if not isinstance(value, dict):
+        raise ValueError(f"{key}: expected a JSON object, got {type(value).__name__}")
+    return value
+
+
+def _number(value: Any, what: str, none: bool = True) -> float | None:
+    if value is None and none:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int | float) or value != value:
+        raise ValueError(f"status: {what} must be a number (got {cut(repr(value))})")
+    return float(value)
+
+
+def _assemble(p: Path, series: dict[str, np.ndarray], meta: dict[str, str]) -> SimResult:
+    """The checked series and metadata of a saved run as a :class:`SimResult`."""
     import tomllib
 
     from robotfb.sim.result import SERIES, SimResult
 
-    p = Path(path)
-    suffix = p.suffix.lower()
-    meta: dict[str, str] = {}
-    series: dict[str, np.ndarray] = {}
-    if suffix == ".npz":
-        try:
-            with np.load(p, allow_pickle=False) as z:
-                for k in z.files:
-                    if k.endswith("_json") or k == "config_toml":
-                        meta[k] = str(z[k])
-                    else:
-                        series[k] = z[k]
-        except (OSError, ValueError) as exc:
-            raise ValueError(f"{p}: not a saved run ({exc})") from None
-    elif suffix == ".csv":
-        toml_lines, header, rows = [], None, []
-        with open(p, encoding="utf-8") as f:
-            for line in f:
-                if line.startswith("#"):
-                    body = line[2:].rstrip("\n") if line.startswith("# ") else ""
-                    for key in ("settings", "units", "status"):
-                        if body.startswith(f"{key}: "):
-                            meta[f"{key}_json"] = body[len(key) + 2 :]
-                            break
-                    else:
-                        toml_lines.append(body)
-                elif header is None:
-                    header = line.strip().split(",")
-                else:
-                    rows.append(line)
-        if header is None or header[0] != "t":
-            raise ValueError(f"{p}: not a saved run (no header row starting with t)")
-        meta["config_toml"] = "\n".join(toml_lines)
-        table = np.loadtxt(rows, delimiter=",", ndmin=2) if rows else np.empty((0, len(header)))
-        for key in SERIES:
-            cols = [i for i, h in enumerate(header) if h == key or _is_col(h, key)]
-            series[key] = table[:, cols[0]] if key == "t" else table[:, cols]
-    else:
-        raise ValueError(f"{p}: a saved run is a .npz or .csv file")
     missing = [k for k in SERIES if k not in series]
     if missing:
-        raise ValueError(f"{p}: not a saved run (no {', '.join(missing)})")
-    status = json.loads(meta.get("status_json", "{}") or "{}")
+        raise ValueError(f"no {', '.join(missing)}")
+    n = len(series["t"])
+    if n == 0:
+        raise ValueError("no samples")
+    if not np.isfinite(series["t"]).all():
+        raise ValueError("non-finite sample times t")
+    for group in (JOINT_SERIES[:4], ("tau",), TASK_SERIES):
+        for key in group:
+            shape, columns = series[key].shape, series[group[0]].shape[1]
+            if shape[0] != n:
+                raise ValueError(f"series {key!r} has {shape[0]} samples, t has {n}")
+            if shape[1] < 1 or shape[1] != columns:
+                raise ValueError(
+                    f"series {key!r} has {shape[1]} columns, {group[0]!r} has {columns}"
+                    if key != group[0]
+                    else f"series {key!r} has no columns"
+                )
+    status = _json_dict(meta, "status")
+    completed = status.get("completed", True)
+    if not isinstance(completed, bool):
+        raise ValueError(f"status: completed must be true or false (got {cut(repr(completed))})")
+    cause = status.get("stop_cause")
+    if cause is not None and not isinstance(cause, str):
+        raise ValueError(f"status: stop_cause must be text (got {cut(repr(cause))})")
     res = SimResult(
         **{k: np.asarray(series[k], float) for k in SERIES},
-        settings=json.loads(meta.get("settings_json", "{}") or "{}"),
-        completed=bool(status.get("completed", True)),
-        stop_time=status.get("stop_time"),
-        stop_cause=status.get("stop_cause"),
-        wall_time=float(status.get("wall_time", 0.0) or 0.0),
+        settings=_json_dict(meta, "settings"),
+        completed=completed,
+        stop_time=_number(status.get("stop_time"), "stop_time"),
+        stop_cause=cause,
+        wall_time=_number(status.get("wall_time", 0.0), "wall_time", none=False) or 0.0,
     )
+    if not res.completed and res.stop_time is None:
+        raise ValueError("status: a stopped run needs a stop_time")
     text = meta.get("config_toml", "")
     if text.strip():
-        res.config = tomllib.loads(text)
-        dt = res.config.get("simulation", {}).get("dt")
-        res.dt = float(dt) if isinstance(dt, int | float) else None
+        try:
+            res.config = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise ValueError(f"configuration: not TOML ({exc})") from None
+        section = res.config.get("simulation", {})
+        if not isinstance(section, dict):
+            raise ValueError("configuration: [simulation] must be a table")
+        dt = section.get("dt")
+        ok = isinstance(dt, int | float) and not isinstance(dt, bool) and 0 < dt < float("inf")
+        res.dt = float(dt) if ok else None
     return res
-
-
-def _is_col(name: str, key: str) -> bool:
-    return name.startswith(key) and name[len(key) :].isdigit()

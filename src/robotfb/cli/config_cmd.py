@@ -72,6 +72,19 @@ def config_cmd(
         if out is None:
             typer.echo(text, nl=False)
         else:
-            out.parent.mkdir(parents=True, exist_ok=True)
-            out.write_text(text, encoding="utf-8")
+            _write(out, text)
             typer.echo(f"wrote {out}")
+
+
+def _write(out: Path, text: str) -> None:
+    """``config --out FILE``: write the TOML (a directory, or a file that cannot be written:
+    one line naming --out)."""
+    from robotfb.errors import RobotfbError
+
+    if out.is_dir():
+        raise RobotfbError(f"--out {out}: is a directory; name a file in it")
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(text, encoding="utf-8")
+    except OSError as exc:
+        raise RobotfbError(f"--out {out}: could not be written ({exc.strerror or exc})") from None

@@ -10,6 +10,10 @@ import typer
 from robotfb.cli.common import _user_errors, app
 from robotfb.errors import RobotfbError
 
+#: the most samples ``robotfb plot`` draws of a series (more: every k-th sample, the first
+#: included; the file is read a block at a time, not whole); a figure cannot show more
+PLOT_MAX_ROWS = 200_000
+
 
 @app.command("plot")
 def plot_cmd(
@@ -23,13 +27,25 @@ def plot_cmd(
     with _user_errors():
         from robotfb.cli.outputs import check_output
         from robotfb.cli.simulate import PLOT_SUFFIXES
-        from robotfb.sim.result import SimResult
+        from robotfb.runfile import read_run
 
         check_output(plot, "--plot", PLOT_SUFFIXES)
+        if run.is_dir():
+            raise RobotfbError(f"{run}: is a directory, not a saved run")
         if not run.is_file():
             raise RobotfbError(f"{run}: no such saved run")
         try:
-            res = SimResult.load(run)
+            res, stride, total = read_run(run, PLOT_MAX_ROWS)
+        except OSError as exc:
+            raise RobotfbError(f"{run}: cannot be read ({exc.strerror or exc})") from None
         except ValueError as exc:
             raise RobotfbError(str(exc)) from None
-        typer.echo(f"wrote {res.plot(plot, dpi=dpi)}")
+        if stride > 1:
+            typer.echo(f"{run}: {total} samples, plotting every {stride}th ({len(res.t)})")
+        try:
+            written = res.plot(plot, dpi=dpi)
+        except (OSError, ValueError, RuntimeError) as exc:
+            reason = getattr(exc, "strerror", None) or str(exc).strip().splitlines()[0]
+            typer.echo(f"error: --plot {plot}: could not be written ({reason})", err=True)
+            raise typer.Exit(1) from None
+        typer.echo(f"wrote {written}")
