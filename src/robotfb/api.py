@@ -12,21 +12,76 @@ from typing import Any
 
 from robotfb.sim.build import RunLike, as_config, as_setup
 
-__all__ = ["RunLike", "as_config", "as_setup", "check_gains", "compare"]
+__all__ = ["MAX_CHECK_SAMPLES", "RunLike", "as_config", "as_setup", "check_gains", "compare"]
+
+#: the most random states a gain check samples (about a minute of work on planar2)
+MAX_CHECK_SAMPLES = 10_000_000
+#: the range of a check's ``effort`` (the scale of its branch-and-bound box budgets), as the
+#: command line's ``check-gains --effort``
+EFFORT_RANGE = (0.01, 100.0)
+
+
+def whole(value: Any, name: str, lo: int, hi: int) -> int:
+    """``value`` as an int in ``lo..hi``.
+
+    Raises
+    ------
+    TypeError
+        For a value that is not an int (a bool, a float, a string).
+    ValueError
+        For an int outside the range.
+    """
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise TypeError(f"{name} must be a whole number (got {type(value).__name__} {value!r})")
+    if not lo <= value <= hi:
+        raise ValueError(f"{name} must be in {lo}..{hi} (got {value})")
+    return value
 
 
 def check_gains(config: RunLike = None, **kwargs: Any) -> Any:
     """Theorem 1's sufficient conditions for a run
-    (:func:`robotfb.theorem.conditions.check_gains`; keyword arguments are passed on)."""
+    (:func:`robotfb.theorem.conditions.check_gains`; keyword arguments are passed on).
+
+    Raises
+    ------
+    TypeError, ValueError
+        For ``samples`` (1..:data:`MAX_CHECK_SAMPLES`), ``seed`` (0..2**63 - 1) or ``effort``
+        (:data:`EFFORT_RANGE`) of another type or out of range.
+    """
     from robotfb.theorem.conditions import check_gains as _check
 
+    if "samples" in kwargs:
+        whole(kwargs["samples"], "samples", 1, MAX_CHECK_SAMPLES)
+    if "seed" in kwargs:
+        whole(kwargs["seed"], "seed", 0, 2**63 - 1)
+    if "effort" in kwargs:
+        e = kwargs["effort"]
+        if isinstance(e, bool) or not isinstance(e, int | float):
+            raise TypeError(f"effort must be a number (got {type(e).__name__} {e!r})")
+        if not EFFORT_RANGE[0] <= e <= EFFORT_RANGE[1]:  # NaN fails too
+            lo, hi = EFFORT_RANGE
+            raise ValueError(f"effort must be in {lo:g}..{hi:g} (got {e})")
     return _check(as_setup(config), **kwargs)
 
 
-def compare(config: RunLike = None, observers: list[str] | None = None, **kwargs: Any) -> Any:
+def compare(config: RunLike = None, observers: str | list[str] | None = None, **kwargs: Any) -> Any:
     """The baseline and each observer of ``observers`` on one run
-    (:func:`robotfb.analysis.compare.compare`; keyword arguments are passed on)."""
+    (:func:`robotfb.analysis.compare.compare`; keyword arguments are passed on).
+
+    ``observers`` is a list of observer names, or one name (``"kalman"``).
+
+    Raises
+    ------
+    TypeError
+        For ``observers`` that is not a name or a list or tuple of names.
+    """
     from robotfb.analysis.compare import compare as _compare
 
+    if isinstance(observers, str):
+        observers = [observers]
+    if observers is not None and not (
+        isinstance(observers, list | tuple) and all(isinstance(o, str) for o in observers)
+    ):
+        raise TypeError(f"observers must be a list of observer names (got {observers!r:.80})")
     cfg, src = as_config(config, kwargs.pop("source", None))
     return _compare(cfg, list(observers or []), source=src, **kwargs)

@@ -48,7 +48,10 @@ from robotfb.tomlfile import read_toml
 def _number(v: Any) -> float:
     if isinstance(v, bool) or not isinstance(v, int | float):
         raise ValueError(f"must be a number (got {v!r})")
-    f = float(v)
+    try:
+        f = float(v)
+    except OverflowError:  # an integer beyond the float range
+        raise ValueError(f"must be finite (got an integer of {len(str(abs(v)))} digits)") from None
     if not math.isfinite(f):
         raise ValueError(f"must be finite (got {v!r})")
     return f
@@ -359,11 +362,40 @@ def parse_config(data: dict[str, Any], source: str | None = None) -> RunConfig:
         With one line per problem, each naming its place (:func:`where`: with an
         :class:`Origins` as ``source``, the flag or ``--set`` that gave the value).
     """
+    _check_ints(data, source)
     data = self_contained(with_robot_defaults(data))
     try:
-        return RunConfig.model_validate(data)
+        cfg = RunConfig.model_validate(data)
     except ValidationError as exc:
         raise ConfigError(format_validation_error(exc, source)) from exc
+    n_steps, delay = cfg.simulation.n_steps, cfg.sensing.delay
+    if delay > n_steps:  # before a delay line of that many samples is allocated
+        from robotfb.origins import where
+
+        raise ConfigError(
+            f"{where(source, ('sensing', 'delay'), flag_colon=False)} {delay} samples is longer "
+            f"than the run ({n_steps} sample periods): the controller would never see a "
+            "measurement"
+        )
+    return cfg
+
+
+def _check_ints(data: dict[str, Any], source: str | None) -> None:
+    """Refuse an integer outside TOML's 64-bit range anywhere in ``data`` (a file or a flag
+    can give one: Python's TOML reader does not bound them), naming its place."""
+    from robotfb.cli.overrides import check_ints
+    from robotfb.origins import where
+
+    stack: list[tuple[tuple[str, ...], Any]] = [((), data)]
+    while stack:
+        loc, v = stack.pop()
+        if isinstance(v, dict):
+            stack.extend(((*loc, str(k)), x) for k, x in v.items())
+            continue
+        try:
+            check_ints(v)
+        except ValueError as exc:
+            raise ConfigError(f"{where(source, loc, flag_colon=False)} is {exc}") from None
 
 
 #: the option of a robot's Options that carries its file's (path, text): robots.urdf

@@ -77,12 +77,20 @@ def check_gains_cmd(
     ] = 1.0,
     samples: Annotated[
         int,
-        typer.Option("--samples", min=1, help="Random states (robots without certified bounds)."),
+        typer.Option(
+            "--samples",
+            min=1,
+            max=10_000_000,
+            help="Random states (robots without certified bounds).",
+        ),
     ] = 2000,
     sample_seed: Annotated[
         int,
         typer.Option(
-            "--sample-seed", help="Seed of the sampling (--seed is the scenario's sensor seed)."
+            "--sample-seed",
+            min=0,
+            max=2**63 - 1,
+            help="Seed of the sampling (--seed is the scenario's sensor seed).",
         ),
     ] = 0,
     suggest: Annotated[

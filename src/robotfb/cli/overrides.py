@@ -56,12 +56,81 @@ class Given:
         return self.origin.startswith("--set ")
 
 
+#: the deepest nesting of arrays and inline tables in a ``--set`` value (no key needs more
+#: than 2; deeper values are refused before Python's recursion limit is reached)
+MAX_SET_DEPTH = 16
+#: the range of a TOML integer: 64-bit signed (TOML 1.0: "If an integer cannot be represented
+#: losslessly, an error must be thrown")
+INT64 = (-(2**63), 2**63 - 1)
+
+
 def parse_value(text: str) -> Any:
-    """A TOML value, else the text itself as a string."""
+    """A TOML value, else the text itself as a string.
+
+    Raises
+    ------
+    ValueError
+        For a TOML value beyond the grammar's limits: nested deeper than
+        :data:`MAX_SET_DEPTH`, or an integer outside :data:`INT64`.
+    """
+    depth = nesting(text)
+    if depth > MAX_SET_DEPTH:
+        raise ValueError(f"arrays or tables nested {depth} deep (at most {MAX_SET_DEPTH})")
     try:
-        return tomllib.loads(f"v = {text}")["v"]
+        value = tomllib.loads(f"v = {text}")["v"]
     except tomllib.TOMLDecodeError:
         return text
+    except (ValueError, RecursionError):  # an integer of more than 4300 digits
+        raise ValueError("an integer outside the 64-bit range of TOML integers") from None
+    check_ints(value)
+    return value
+
+
+def nesting(text: str) -> int:
+    """The deepest nesting of ``[`` and ``{`` in ``text`` outside quoted strings (an upper
+    bound of the TOML value's depth)."""
+    depth = deepest = 0
+    quote = None
+    escaped = False
+    for ch in text:
+        if quote:
+            if escaped:
+                escaped = False
+            elif ch == "\\" and quote == '"':
+                escaped = True
+            elif ch == quote:
+                quote = None
+        elif ch in "\"'":
+            quote = ch
+        elif ch in "[{":
+            depth += 1
+            deepest = max(deepest, depth)
+        elif ch in "]}":
+            depth -= 1
+    return deepest
+
+
+def check_ints(value: Any) -> None:
+    """Refuse an integer outside :data:`INT64` anywhere in ``value`` (lists and tables walked
+    without recursion).
+
+    Raises
+    ------
+    ValueError
+        Naming the integer's number of digits.
+    """
+    stack = [value]
+    while stack:
+        v = stack.pop()
+        if isinstance(v, dict):
+            stack.extend(v.values())
+        elif isinstance(v, list):
+            stack.extend(v)
+        elif isinstance(v, int) and not isinstance(v, bool) and not INT64[0] <= v <= INT64[1]:
+            digits = int(abs(v).bit_length() * 0.30103) + 1  # log10(2): about this many
+            raise ValueError(
+                f"an integer of about {digits} digits, outside the 64-bit range of TOML integers"
+            )
 
 
 def parse_set(item: str) -> Given:
@@ -78,7 +147,12 @@ def parse_set(item: str) -> Given:
         raise RobotfbError(
             f"--set {item}: expected KEY=VALUE with a dotted key, e.g. --set gains.Ko1=40"
         )
-    return Given(tuple(key.split(".")), parse_value(text.strip()), f"--set {key}={text.strip()}")
+    origin = f"--set {key}={text.strip()}"
+    try:
+        value = parse_value(text.strip())
+    except ValueError as exc:
+        raise RobotfbError(f"{cut(origin)}: {exc}") from None
+    return Given(tuple(key.split(".")), value, origin)
 
 
 def parse_q0(text: str | None) -> list[float] | None:

@@ -7,7 +7,14 @@ from typing import Annotated
 
 import typer
 
-from robotfb.cli.common import JsonOpt, Scenario, _console, _user_errors, scenario_command
+from robotfb.cli.common import (
+    JsonOpt,
+    Scenario,
+    _console,
+    _user_errors,
+    not_nan,
+    scenario_command,
+)
 from robotfb.cli.outputs import check_output
 from robotfb.cli.sweep import progress_bar
 
@@ -27,7 +34,10 @@ def roa(
     sample_seed: Annotated[
         int,
         typer.Option(
-            "--sample-seed", help="Seed of the samples (--seed is the sensor noise seed)."
+            "--sample-seed",
+            min=0,
+            max=2**63 - 1,
+            help="Seed of the samples (--seed is the sensor noise seed).",
         ),
     ] = 0,
     tol: Annotated[
@@ -37,11 +47,23 @@ def roa(
         float, typer.Option("--tail", help="Fraction of the run at its end for --tol.")
     ] = 0.2,
     theorem_samples: Annotated[
-        int, typer.Option("--theorem-samples", help="check-gains --samples for R (0: skip).")
+        int,
+        typer.Option(
+            "--theorem-samples",
+            min=0,
+            max=10_000_000,
+            help="check-gains --samples for R (0: skip).",
+        ),
     ] = 500,
     theorem_effort: Annotated[
         float | None,
-        typer.Option("--theorem-effort", help="check-gains' work budget (where it has one)."),
+        typer.Option(
+            "--theorem-effort",
+            min=0.01,
+            max=100,
+            callback=not_nan,
+            help="check-gains' work budget (where it has one).",
+        ),
     ] = None,
     dt_boundary: Annotated[
         bool,

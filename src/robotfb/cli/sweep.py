@@ -50,6 +50,8 @@ SampleSeedOpt = Annotated[
     int,
     typer.Option(
         "--sample-seed",
+        min=0,
+        max=2**63 - 1,
         help="Seed of the random/sobol points (--seed is the scenario's sensor noise seed).",
     ),
 ]

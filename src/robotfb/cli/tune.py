@@ -7,7 +7,14 @@ from typing import Annotated
 
 import typer
 
-from robotfb.cli.common import JsonOpt, Scenario, _console, _user_errors, scenario_command
+from robotfb.cli.common import (
+    JsonOpt,
+    Scenario,
+    _console,
+    _user_errors,
+    not_nan,
+    scenario_command,
+)
 from robotfb.cli.outputs import check_output
 from robotfb.cli.sweep import interruptible, progress_bar
 
@@ -38,7 +45,10 @@ def tune(
     sampler_seed: Annotated[
         int,
         typer.Option(
-            "--sampler-seed", help="Seed of the TPE sampler (--seed is the sensor noise seed)."
+            "--sampler-seed",
+            min=0,
+            max=2**32 - 1,
+            help="Seed of the TPE sampler (--seed is the sensor noise seed).",
         ),
     ] = 0,
     transient: Annotated[
@@ -49,11 +59,20 @@ def tune(
         typer.Option("--require-check-gains", help="Trials must pass check-gains (constraint)."),
     ] = False,
     check_samples: Annotated[
-        int, typer.Option("--check-samples", help="--samples of each trial's check-gains.")
+        int,
+        typer.Option(
+            "--check-samples", min=1, max=10_000_000, help="--samples of each trial's check-gains."
+        ),
     ] = 500,
     check_effort: Annotated[
         float | None,
-        typer.Option("--check-effort", help="Work budget of each check (where it has one)."),
+        typer.Option(
+            "--check-effort",
+            min=0.01,
+            max=100,
+            callback=not_nan,
+            help="Work budget of each check (where it has one).",
+        ),
     ] = None,
     json_out: JsonOpt = False,
     plot: Annotated[

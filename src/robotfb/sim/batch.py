@@ -75,6 +75,11 @@ def simulate_batch(
     robotfb.errors.ConfigError
         For an invalid configuration (before any run starts).
     """
+    if isinstance(configs, str | bytes | dict) or not isinstance(configs, Sequence):
+        raise TypeError(
+            "simulate_batch takes a list of runs (RunConfig, dict or Setup), "
+            f"got {type(configs).__name__}"
+        )
     setups = [as_setup(c) for c in configs]
     for s in setups:
         engine.check_size(s, True)
