@@ -7,17 +7,34 @@ plugins. An entry point names a class (or factory) with a ``description`` attrib
 docstring), an ``Options`` pydantic model, and a constructor taking those options.
 
 Listing imports the plugin modules to read their descriptions but builds no model; a plugin
-that fails to import is listed as broken with its error instead of crashing the CLI.
+that fails to import (even by raising SystemExit) is listed as broken with its error instead of
+crashing the CLI. A plugin registering the name of one of robotfb's built-ins does not replace
+it: the built-in is used and the plugin is listed as shadowed, with the way out (another name);
+two plugins of one name are both refused until one is renamed or uninstalled.
+
+A plugin's failure while a run is built or runs (its constructor, its Python step, or its
+compiled kernels: an exception, a wrong signature, numba's typing errors) is attributed to it
+by :func:`blame`: one line naming the plugin, its entry point and package
+(:class:`PluginError`).
 """
 
 from __future__ import annotations
 
 import difflib
+import os
+import re
+import sys
+import traceback
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from importlib.metadata import EntryPoint, entry_points
 from typing import Any
 
-from robotfb.errors import UnknownNameError
+from robotfb.errors import RobotfbError, UnknownNameError, cut
+
+#: the distribution of the built-in plugins
+BUILTIN = "robotfb"
 
 GROUPS = {
     "robot": "robotfb.robots",
@@ -45,15 +62,33 @@ class Registry:
     group: str
     _eps: dict[str, EntryPoint] | None = field(default=None, repr=False)
     _loaded: dict[str, Any] = field(default_factory=dict, repr=False)
+    #: entry points not used: a plugin's entry point of a built-in's name (shadowed), or the
+    #: entry points of a name two plugins register (clashing, none used)
+    _shadowed: list[EntryPoint] = field(default_factory=list, repr=False)
+    _clashes: dict[str, list[EntryPoint]] = field(default_factory=dict, repr=False)
 
     def _entry_points(self) -> dict[str, EntryPoint]:
         if self._eps is None:
-            self._eps = {ep.name: ep for ep in entry_points(group=self.group)}
+            by_name: dict[str, list[EntryPoint]] = {}
+            for ep in entry_points(group=self.group):
+                same = by_name.setdefault(ep.name, [])
+                if all((package(o), o.value) != (package(ep), ep.value) for o in same):
+                    same.append(ep)  # one distribution found twice on the path is one entry
+            self._eps = {}
+            for name, eps in by_name.items():
+                builtin = [ep for ep in eps if package(ep) == BUILTIN]
+                if builtin:
+                    self._eps[name] = builtin[0]
+                    self._shadowed += [ep for ep in eps if package(ep) != BUILTIN]
+                elif len(eps) == 1:
+                    self._eps[name] = eps[0]
+                else:
+                    self._clashes[name] = eps
         return self._eps
 
     def names(self) -> list[str]:
-        """Registered names, sorted."""
-        return sorted(self._entry_points())
+        """Registered names, sorted (a name two plugins register included)."""
+        return sorted({*self._entry_points(), *self._clashes})
 
     def load(self, name: str) -> Any:
         """The class or factory registered under ``name``.
@@ -64,12 +99,18 @@ class Registry:
             When no plugin of that name is registered (with close matches), or it fails to load.
         """
         eps = self._entry_points()
+        if name in self._clashes:
+            who = " and ".join(describe(ep) for ep in self._clashes[name])
+            raise UnknownNameError(
+                f"{self.kind} {name!r} is registered by two plugins ({who}); uninstall one, "
+                "or rename its entry point"
+            )
         if name not in eps:
             raise UnknownNameError(self.unknown_message(name))
         if name not in self._loaded:
             try:
                 self._loaded[name] = eps[name].load()
-            except Exception as exc:  # a broken plugin is a user-facing error, not a crash
+            except (Exception, SystemExit) as exc:  # a broken plugin is an error, not a crash
                 raise UnknownNameError(
                     f"{self.kind} {name!r} is registered but failed to load: "
                     f"{type(exc).__name__}: {exc}"
@@ -92,12 +133,131 @@ class Registry:
             try:
                 obj = self.load(name)
             except UnknownNameError as exc:
-                item.error = str(exc.__cause__ or exc)
+                cause = exc.__cause__
+                item.error = f"{type(cause).__name__}: {cause}" if cause else str(exc)
             else:
                 desc = getattr(obj, "description", None) or (obj.__doc__ or "").strip()
                 item.description = desc.splitlines()[0] if desc else ""
             out.append(item)
+        for ep in self._shadowed:
+            out.append(PluginInfo(
+                name=ep.name, package=package(ep), target=ep.value,
+                error=f"shadowed: {ep.name!r} is a built-in of robotfb, which is used; register "
+                "this plugin under another name",
+            ))  # fmt: skip
+        for name, eps in sorted(self._clashes.items()):
+            for ep in eps:
+                out.append(PluginInfo(
+                    name=name, package=package(ep), target=ep.value,
+                    error=f"{name!r} is registered by {len(eps)} plugins: none is used "
+                    "(uninstall one or rename its entry point)",
+                ))  # fmt: skip
         return out
+
+    def entry_point_of(self, obj: Any) -> EntryPoint | None:
+        """The entry point whose class or factory made ``obj`` (an instance or a class)."""
+        cls = obj if isinstance(obj, type) else type(obj)
+        for name, loaded in self._loaded.items():
+            if loaded is cls:
+                return self._entry_points()[name]
+        top = cls.__module__.split(".")[0]
+        for ep in self._entry_points().values():
+            if ep.module.split(".")[0] == top and package(ep) != BUILTIN:
+                return ep
+        return None
+
+
+def package(ep: EntryPoint) -> str:
+    """The distribution providing ``ep`` ("?" when unknown)."""
+    dist = getattr(ep, "dist", None)
+    return dist.name if dist is not None else "?"
+
+
+def describe(ep: EntryPoint) -> str:
+    """``entry point eso = robotfb_observers.eso:ESO of package robotfb-observers``."""
+    return f"entry point {ep.name} = {ep.value} of package {package(ep)}"
+
+
+class PluginError(RobotfbError):
+    """A plugin failed (its constructor, Python step or kernels); the message names it.
+
+    ``exit_code``: 2 for a failure while a run is built (as bad input), 1 while it runs.
+    """
+
+    def __init__(self, message: str, exit_code: int = 1) -> None:
+        super().__init__(message)
+        self.exit_code = exit_code
+
+
+#: numba's dispatcher refusing the arguments of a kernel call (no Python frame of the kernel)
+_ARITY = re.compile(r"too many arguments|not enough arguments|missing argument")
+_DRIVER = os.path.join(os.path.dirname(os.path.abspath(__file__)), "sim", "driver.py")
+_ANSI = re.compile(r"\x1b\[[0-9;]*m")
+
+
+def _reason(exc: BaseException) -> str:
+    """The first informative line of ``exc`` (numba's pipeline headers and colours skipped)."""
+    lines = [_ANSI.sub("", x).strip() for x in str(exc).splitlines()]
+    useful = [x for x in lines if x and not x.startswith(("Failed in ", "During: "))]
+    return f"{type(exc).__name__}: {cut(useful[0] if useful else '(no message)', 240)}"
+
+
+def _plugins(objs: Iterable[Any]) -> list[tuple[Registry, EntryPoint, str]]:
+    """The third-party plugins among ``objs`` (blocks or classes): registry, entry point and
+    the directory of the plugin's top-level package."""
+    out = []
+    for obj in objs:
+        for reg in (robots, observers, trajectories):
+            ep = reg.entry_point_of(obj)
+            if ep is None or package(ep) == BUILTIN:
+                continue
+            mod = sys.modules.get(ep.module.split(".")[0])
+            path = getattr(mod, "__file__", None) or ""
+            root = os.path.dirname(path) if path.endswith("__init__.py") else path
+            if all(ep is not e for _, e, _ in out):
+                out.append((reg, ep, root))
+    return out
+
+
+def attribute(objs: Iterable[Any], exc: BaseException, when: str) -> PluginError | None:
+    """A :class:`PluginError` naming the plugin among ``objs`` whose code ``exc`` came from
+    (its traceback, or the source file named in a numba error), else None."""
+    found = _plugins(objs)
+    if not found:
+        return None
+    files = [f.filename for f in traceback.extract_tb(exc.__traceback__)]
+    text = f"{' '.join(files)} {exc}"
+    hit = [x for x in found if x[2] and x[2] in text]
+    arity = isinstance(exc, TypeError) and _ARITY.search(str(exc)) is not None
+    numba = (
+        type(exc).__module__.startswith("numba")
+        or any(f"{os.sep}numba{os.sep}" in f for f in files[-1:])
+        or (arity and files[-1:] == [_DRIVER])  # a kernel called with the wrong arguments
+    )
+    if not hit and len(found) == 1 and numba:
+        hit = found  # numba's error compiling or calling the one plugin's kernels
+    if not hit:
+        return None
+    reg, ep, _ = hit[0]
+    code = 2 if when == "while the run was built" else 1
+    return PluginError(
+        f"{reg.kind} plugin {ep.name!r} ({describe(ep)}) failed {when}: {_reason(exc)}", code
+    )
+
+
+@contextmanager
+def blame(objs: Iterable[Any], when: str = "during the run") -> Iterator[None]:
+    """Turn an exception raised by a third-party plugin among ``objs`` into a
+    :class:`PluginError` (others, and robotfb's own errors, pass unchanged)."""
+    try:
+        yield
+    except (RobotfbError, KeyboardInterrupt, MemoryError):
+        raise
+    except Exception as exc:
+        err = attribute(list(objs), exc, when)
+        if err is None:
+            raise
+        raise err from exc
 
 
 robots = Registry("robot", GROUPS["robot"])

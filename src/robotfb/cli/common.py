@@ -78,7 +78,7 @@ def _user_errors() -> Iterator[None]:
         if _debug["on"]:
             traceback.print_exc()
         print_errors(str(exc) or type(exc).__name__)
-        raise typer.Exit(2) from None
+        raise typer.Exit(getattr(exc, "exit_code", 2)) from None
 
 
 def not_nan(value: float | None) -> float | None:

@@ -133,8 +133,8 @@ def run_many(
             grids[key] = engine.reference_grid(s, s.config.simulation.n_steps)
         return grids[key]
 
-    def one(i: int, g: Any) -> SimResult:
-        return engine.run_setup(setups[i], compiled=True, grid=g)
+    def one(i: int, g: Any) -> SimResult | RobotfbError:
+        return _run(setups[i], compiled=True, grid=g)
 
     idx = [i for i in setups if compiled[i]]
     if idx:
@@ -158,10 +158,22 @@ def run_many(
                 results[i] = res
     else:
         for i in slow:
-            results[i] = engine.run_setup(setups[i], compiled=False)
+            results[i] = _run(setups[i], compiled=False)
     return [r for r in results if r is not None]
 
 
-def _run_config(data: dict[str, Any]) -> SimResult:
+def _run(setup: Setup, **kwargs: Any) -> SimResult | RobotfbError:
+    """One run of :func:`run_many`; a plugin's failure is that run's result (an error naming
+    the plugin, :func:`robotfb.registry.blame`), not the end of the batch."""
+    from robotfb.registry import PluginError, blame
+
+    try:
+        with blame(setup.blocks.plugins()):
+            return engine.run_setup(setup, **kwargs)
+    except PluginError as exc:
+        return exc
+
+
+def _run_config(data: dict[str, Any]) -> SimResult | RobotfbError:
     """Worker-process side of :func:`run_many`: build and run one configuration."""
-    return engine.run_setup(build(RunConfig.model_validate(data)), compiled=False)
+    return _run(build(RunConfig.model_validate(data)), compiled=False)

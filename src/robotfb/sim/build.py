@@ -58,7 +58,9 @@ def build_robot(section: _PluginSection, source: str | None = None, where: str =
     """The robot named in ``section`` with its options."""
     cls = _load(registry.robots, section.name, where, source)
     try:
-        return cls(_options(cls, section, where, source), BuildContext(source=source))
+        opts = _options(cls, section, where, source)
+        with registry.blame([cls], "while the run was built"):
+            return cls(opts, BuildContext(source=source))
     except (ValueError, OSError) as exc:
         msg = str(exc)
         head, sep, rest = msg.partition(": ")
@@ -89,7 +91,8 @@ def _build_block(
     cls = _load(reg, section.name, where, source)
     opts = _options(cls, section, where, source)
     try:
-        return cls(opts, context)
+        with registry.blame([cls], "while the run was built"):
+            return cls(opts, context)
     except ValueError as exc:
         raise ConfigError(f"{at(source, where)} {section.name}: {exc}") from exc
 
@@ -132,6 +135,11 @@ class Blocks:
     def n(self) -> int:
         """Number of joints."""
         return self.plant.n
+
+    def plugins(self) -> list[Any]:
+        """The blocks made by plugins (plant, model, trajectory, observer), for
+        :func:`robotfb.registry.blame`."""
+        return [self.plant, self.model, self.trajectory, self.observer]
 
 
 @dataclass(frozen=True)

@@ -70,9 +70,11 @@ def run(setup: Setup, *, progress: Callable[[float], None] | None = None) -> Sim
         For ``engine = "fast"`` on a run with a block without kernels, or a run too large to
         finish (see :func:`robotfb.sim.engine.check_size`).
     """
+    from robotfb import registry
     from robotfb.sim import engine
 
-    res = engine.run_setup(setup, compiled=engine.compiled(setup), progress=progress)
+    with registry.blame(setup.blocks.plugins()):
+        res = engine.run_setup(setup, compiled=engine.compiled(setup), progress=progress)
     if progress is not None:
         progress(1.0)
     return res
