@@ -71,6 +71,7 @@ class UrdfOptions(BaseModel):
     payload: float = Field(0.0, ge=0, description="point mass added at the end-effector, kg")
     damping: float = Field(1e-3, ge=0, description="lambda of the damped pseudo-inverse")
     name: str | None = Field(None, description="display name (default: the file name)")
+    balance_inertia: bool = Field(False, description="MuJoCo's balanceinertia (robots.validate)")
     locked_joints: tuple[str, ...] | None = Field(
         None,
         description="joints locked at their neutral position; default: the gripper fingers "
@@ -106,7 +107,11 @@ class UrdfRobot(RobotBase):
         path = Path(opts.path).expanduser()
         text = self._text(opts, path)
         # the mimic check waits for the locked joints (gripper fingers are locked by default)
-        facts = validate.check_urdf_file(path, None if text is None else text.encode())
+        self.defaults: dict[str, str] = {}
+        raw = None if text is None else text.encode()
+        facts = validate.check_urdf_file(path, raw, opts.balance_inertia)
+        if facts.balanced_text is not None:  # [robot] balance_inertia (robots.validate)
+            text, self.defaults["balance_inertia"] = facts.balanced_text, "; ".join(facts.balanced)
         chatter: list[str] = []
         try:
             with validate.capture_stderr() as chatter:  # urdfdom prints its errors on fd 2
@@ -124,7 +129,6 @@ class UrdfRobot(RobotBase):
             raise ValueError(
                 f"path: {path} is not a valid URDF: the URDF parser could not read it ({said})"
             )
-        self.defaults: dict[str, str] = {}
         locked = opts.locked_joints
         if locked is None:
             locked = tuple(defaults.finger_joints(model))
@@ -176,11 +180,8 @@ class UrdfRobot(RobotBase):
         model.gravity.linear = np.asarray(opts.gravity, float)
         if opts.mass_scale != 1.0:
             for i in range(1, model.njoints):
-                model.inertias[i] = pin.Inertia(
-                    model.inertias[i].mass * opts.mass_scale,
-                    model.inertias[i].lever,
-                    model.inertias[i].inertia * opts.mass_scale,
-                )
+                inr, s = model.inertias[i], opts.mass_scale
+                model.inertias[i] = pin.Inertia(inr.mass * s, inr.lever, inr.inertia * s)
         names = [f.name for f in model.frames]
         if not model.existFrame(frame):
             raise ValueError(

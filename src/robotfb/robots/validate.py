@@ -10,7 +10,11 @@ Rules (each a property the dynamics (12) rely on, Property 1: M(q) symmetric pos
   principal moments satisfying the triangle inequality ``I3 <= I1 + I2`` (the moments of a real
   mass distribution; a point mass, all zero, is allowed), within a tolerance of 1e-9 relative
   plus 1e-12 kg m^2 absolute (links no joint moves do not enter M(q) and are not checked: a
-  floating-base robot's base often carries a placeholder inertia);
+  floating-base robot's base often carries a placeholder inertia). With ``[robot]
+  balance_inertia = true`` a triangle violation is fixed by MuJoCo's rule (``<compiler
+  balanceinertia="true">``, mjCBody::Compile: when ``A + B < C`` for any permutation of the
+  principal moments, all three become their mean ``(A + B + C) / 3``; the tensor is then ``mean *
+  I``, the same in every frame, and its trace is kept); off by default (the link is refused);
 * planar2: ``p2 > 0`` and ``p2 p3 > p1^2``, which is ``det M = p2 p3 - p1^2 cos^2 q2 > 0`` for
   every q (the 2x2 M of (60) is then positive definite everywhere);
 * a URDF robot: ``M(q0)`` positive definite (a joint that moves only massless links makes it
@@ -131,6 +135,10 @@ class UrdfFacts:
     """What :func:`check_urdf_file` read: the joints with mimic tags."""
 
     mimic: dict[str, str] = field(default_factory=dict)  # joint -> the joint it mimics
+    #: balance_inertia: the links whose moments were replaced, "link: old -> mean" each
+    balanced: list[str] = field(default_factory=list)
+    #: balance_inertia: the URDF's text with those links' inertia replaced (None: unchanged)
+    balanced_text: str | None = None
 
 
 def _num(text: str | None, what: str) -> float:
@@ -150,7 +158,9 @@ def _triple(text: str | None, what: str, default: str = "0 0 0") -> np.ndarray:
     return np.array([_num(p, what) for p in parts])
 
 
-def _check_inertia(link: str, tensor: np.ndarray) -> None:
+def _check_inertia(link: str, tensor: np.ndarray, balance: bool = False) -> float | None:
+    """Refuse an invalid inertia tensor; with ``balance``, the mean of the principal moments
+    when they violate the triangle inequality (MuJoCo's balanceinertia), else None."""
     eig = np.linalg.eigvalsh(tensor)
     tol = max(INERTIA_RTOL * float(np.abs(eig).max()), INERTIA_ATOL)
     shown = ", ".join(f"{x:.4g}" for x in eig)
@@ -160,13 +170,18 @@ def _check_inertia(link: str, tensor: np.ndarray) -> None:
             f"{shown} kg m^2)"
         )
     if eig[2] > eig[0] + eig[1] + tol:
+        if balance:
+            return float(eig.sum() / 3.0)
+        by = (eig[2] - eig[0] - eig[1]) / max(eig[0] + eig[1], INERTIA_ATOL)
         raise ValueError(
             f"link {link!r}: the principal moments of inertia {shown} kg m^2 violate the triangle "
-            f"inequality I3 <= I1 + I2 (no mass distribution has them)"
+            f"inequality I3 <= I1 + I2 by {by:.2%} (no mass distribution has them); [robot] "
+            "balance_inertia = true replaces them by their mean, as MuJoCo's balanceinertia does"
         )
+    return None
 
 
-def _check_link(link: ElementTree.Element, moving: bool) -> None:
+def _check_link(link: ElementTree.Element, moving: bool, facts: UrdfFacts, balance: bool) -> None:
     name = link.get("name", "?")
     inertial = link.find("inertial")
     if inertial is None:
@@ -196,7 +211,14 @@ def _check_link(link: ElementTree.Element, moving: bool) -> None:
         ]
     )
     if moving:  # a link no joint moves does not enter M(q)
-        _check_inertia(name, tensor)
+        mean = _check_inertia(name, tensor, balance)
+        if mean is not None:  # balance_inertia: mean * I (rotation-invariant: rpy is moot)
+            old = ", ".join(f"{x:.4g}" for x in np.linalg.eigvalsh(tensor))
+            facts.balanced.append(f"{name}: principal moments {old} -> {mean:.4g} kg m^2")
+            for k in ("ixx", "iyy", "izz"):
+                inertia.set(k, repr(mean))
+            for k in ("ixy", "ixz", "iyz"):
+                inertia.set(k, "0")
 
 
 def _moving_links(root: ElementTree.Element) -> set[str]:
@@ -257,9 +279,10 @@ def _check_joint(joint: ElementTree.Element, facts: UrdfFacts) -> None:
         facts.mimic[name] = mimic.get("joint", "?")
 
 
-def check_urdf_file(path: Path, raw: bytes | None = None) -> UrdfFacts:
+def check_urdf_file(path: Path, raw: bytes | None = None, balance: bool = False) -> UrdfFacts:
     """Read ``path`` (or its contents ``raw``, already read) with the XML parser and check the
-    values Pinocchio would take silently.
+    values Pinocchio would take silently; ``balance``: fix triangle violations by MuJoCo's rule
+    (``facts.balanced_text``, module docstring).
 
     Raises
     ------
@@ -291,11 +314,13 @@ def check_urdf_file(path: Path, raw: bytes | None = None) -> UrdfFacts:
     moving = _moving_links(root)
     try:
         for link in root.iter("link"):
-            _check_link(link, link.get("name", "?") in moving)
+            _check_link(link, link.get("name", "?") in moving, facts, balance)
         for joint in root.iter("joint"):
             _check_joint(joint, facts)
     except ValueError as exc:
         raise ValueError(f"path: {name}: {exc}") from None
+    if facts.balanced:
+        facts.balanced_text = ElementTree.tostring(root, encoding="unicode")
     return facts
 
 

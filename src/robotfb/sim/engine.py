@@ -33,8 +33,14 @@ from robotfb.sim.result import SimResult
 
 #: refuse a run whose lower-bound time estimate exceeds this, s
 MAX_SECONDS = 6 * 3600.0
-#: lower bounds of the cost of one plant step (compiled, interpreted), s
-_STEP_COST = (2e-8, 2e-5)
+#: measured CPU time of one plant step at 2 joints (compiled, interpreted), s: planar2 in
+#: benchmarks/step_cost.json (uv run python benchmarks/step_cost.py); the compiled cost grows
+#: at least as (n / 2)^2 (ur5: 6 joints, 13x; panda: 7 joints, 29x), the interpreted one is
+#: mostly Python overhead (ur5: 2.2x) and is not scaled
+STEP_COST_MEASURED = (5.3e-7, 9.6e-5)
+#: the estimate is a lower bound: the measured costs divided by this (a faster machine)
+STEP_COST_SAFETY = 4.0
+_STEP_COST = tuple(c / STEP_COST_SAFETY for c in STEP_COST_MEASURED)
 
 
 def unsupported(setup: Setup) -> str | None:
@@ -95,7 +101,8 @@ def check_size(setup: Setup, compiled: bool) -> None:
             "periods): the controller would never see a measurement"
         )
     steps = (n_steps + 1) * sim.substeps
-    est = steps * _STEP_COST[0 if compiled else 1] * max(1.0, setup.n / 2)
+    scale = max(1.0, setup.n / 2) ** 2 if compiled else 1.0  # see STEP_COST_MEASURED
+    est = steps * _STEP_COST[0 if compiled else 1] * scale
     if est > MAX_SECONDS:
         raise ConfigError(
             f"[simulation] {n_steps + 1:.3g} samples x {sim.substeps} substeps = {steps:.3g} "
