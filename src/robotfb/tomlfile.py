@@ -47,6 +47,10 @@ def read_toml(path: str | Path) -> dict[str, Any]:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{p}: malformed TOML: {cut(str(exc), 200)}") from None
+    except (ValueError, RecursionError):  # an integer over 4300 digits; nesting too deep
+        raise ConfigError(
+            f"{p}: beyond TOML's limits: an integer outside 64 bits or values nested too deep"
+        ) from None
     return resolve_paths(data, p.parent)
 
 
