@@ -24,9 +24,10 @@ class Outcome:
     stderr: str
 
 
-def run(args: list[str], exit: int, fragment: str | None = None) -> Outcome:
-    """Run ``robotfb ARGS``; assert the exit code, the ``fragment`` in stderr (or stdout for
-    exit 0) and that nothing escapes: no exception, traceback, warning or overlong line."""
+def run(args: list[str], exit: int | None, fragment: str | None = None) -> Outcome:
+    """Run ``robotfb ARGS``; assert the exit code (None: 0, 1 or 2), the ``fragment`` in stderr
+    (or stdout for exit 0) and that nothing escapes: no exception, traceback, warning or
+    overlong line."""
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         r = CliRunner().invoke(app, [str(a) for a in args])
@@ -36,13 +37,13 @@ def run(args: list[str], exit: int, fragment: str | None = None) -> Outcome:
         f"{type(r.exception).__name__}: {r.exception}\n{brief}"
     )
     assert "Traceback" not in out + err, brief
-    assert r.exit_code == exit, brief
-    if exit == 2:
+    assert r.exit_code == exit if exit is not None else r.exit_code in (0, 1, 2), brief
+    if r.exit_code == 2:
         assert err.startswith("error:") or "Usage:" in err, brief
         assert "Aborted" not in err, brief
     assert all(len(line) <= 500 for line in err.splitlines()), brief
     if fragment is not None:
-        assert fragment in (err if exit else out + err), brief
+        assert fragment in (err if r.exit_code else out + err), brief
     shown = [w for w in caught if not issubclass(w.category, IGNORED_WARNINGS)]
     assert not shown, [f"{w.category.__name__}: {w.message}" for w in shown]
     return Outcome(r.exit_code, out, err)

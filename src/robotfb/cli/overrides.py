@@ -127,9 +127,12 @@ def check_ints(value: Any) -> None:
         elif isinstance(v, list):
             stack.extend(v)
         elif isinstance(v, int) and not isinstance(v, bool) and not INT64[0] <= v <= INT64[1]:
-            digits = int(abs(v).bit_length() * 0.30103) + 1  # log10(2): about this many
+            try:
+                digits = str(len(str(abs(v))))
+            except ValueError:  # beyond Python's int-to-text limit
+                digits = "more than 4300"
             raise ValueError(
-                f"an integer of about {digits} digits, outside the 64-bit range of TOML integers"
+                f"an integer of {digits} digits, outside the 64-bit range of TOML integers"
             )
 
 
