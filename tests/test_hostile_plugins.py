@@ -177,3 +177,16 @@ def test_simulate_batch_refuses_a_bad_item():
 
     with pytest.raises(TypeError, match="a run is a dict, a RunConfig, a TOML path or None"):
         simulate_batch([5])
+
+
+def test_a_plugins_failure_is_its_row_in_compare_and_sweep(plugins, tmp_path):
+    out = run(["compare", *SHORT, "-o", "step-raises", "-o", "ctor-raises"], 0)
+    text = out.stdout + out.stderr
+    assert "model-free" in text
+    assert "step-raises: not run: observer plugin 'step-raises'" in text
+    assert "ctor-raises: not run: observer plugin 'ctor-raises'" in text
+    rows = tmp_path / "rows.csv"
+    args = ["sweep", *SHORT, "--vary", "observer.name=step-raises,model-free", "--out", rows]
+    text = "".join(run(args, None).__dict__[k] for k in ("stdout", "stderr"))
+    assert "observer plugin 'step-raises'" in text
+    assert "1 completed" in text and rows.is_file()

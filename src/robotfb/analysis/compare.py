@@ -16,6 +16,7 @@ import numpy as np
 
 from robotfb.config import RunConfig
 from robotfb.errors import ConfigError, RobotfbError
+from robotfb.registry import PluginError
 from robotfb.sim.batch import run_many
 from robotfb.sim.build import build
 from robotfb.sim.result import SimResult
@@ -96,12 +97,16 @@ def compare(
                 data = ocfg.model_dump(exclude_unset=True)
                 data.setdefault("sensing", {})["seed"] = base_seed + i
                 setups.append(build(RunConfig.model_validate(data), source))
-        except ConfigError as exc:  # e.g. an observer that refuses this sample period
+        except (ConfigError, PluginError) as exc:  # e.g. refusing this sample period
             rows.append(ObserverRow(name, {}, error=str(exc)))
             continue
         row = ObserverRow(name, setups[0].blocks.observer.describe())
         results = (r for k in range(0, seeds, 16) for r in run_many(setups[k : k + 16]))
+        failed = None
         for i, res in enumerate(results):  # 16 runs at a time: their series are let go
+            if isinstance(res, PluginError):  # a plugin's failure is its row (registry.blame)
+                failed = str(res)
+                break
             if isinstance(res, RobotfbError):
                 raise res
             m = res.metrics()
@@ -114,7 +119,7 @@ def compare(
             )
             if progress is not None:
                 progress(name, i)
-        rows.append(row)
+        rows.append(row if failed is None else ObserverRow(name, row.settings, error=failed))
     return rows
 
 
