@@ -62,7 +62,3 @@ class Allocates(DirtyDerivativeObserver):
     """Its compiled step allocates (refused by kernels compiled without reference counting)."""
 
     kernels = ObserverKernels(init_at_reading, _allocating)
-
-
-class ImportExits:
-    """Stands for a plugin module that calls sys.exit on import (see _exit_on_import)."""
