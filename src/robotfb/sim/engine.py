@@ -115,23 +115,10 @@ def _state(setup: Setup, n_state: int, work: int, mt: int) -> driver.LoopState:
     )  # fmt: skip
 
 
-_WARM: set[Any] = set()
-
-
-def run_setup(
-    setup: Setup,
-    *,
-    compiled: bool,
-    grid: tuple[Array, Array, Array] | None = None,
-    progress: Any = None,
-) -> SimResult:
-    """Run ``setup`` on the compiled driver or the generic Python loop.
-
-    ``grid`` is the trajectory on the whole sample grid when already computed (batches share
-    it); otherwise it is evaluated chunk by chunk. Ctrl-C stops the run between chunks (about
-    0.2 s) with ``stop_cause = "interrupted at t = ..."``.
-    """
-    check_size(setup, compiled)
+def assemble(setup: Setup) -> tuple[Any, Any, Any, driver.LoopState, Any]:
+    """The driver's arguments for ``setup``: kernels ``K``, parameters ``P``, scratch ``S``,
+    the initial loop state ``X`` and ``obs``, the observer (for :func:`run_setup` and the
+    sampled-loop linearisation of :mod:`robotfb.sim.linearize`)."""
     cfg = setup.config
     sim, st_cfg = cfg.simulation, cfg.stop
     n, dt, n_steps = setup.n, sim.dt, sim.n_steps
@@ -166,6 +153,34 @@ def run_setup(
     S = driver.Scratch(WM, WP, integrators.integrator_work(n), control_work(n, mt))
     X = _state(setup, st0.size, int(obs.work_size), mt)
     X.st[:] = st0
+    return K, P, S, X, obs
+
+
+_WARM: set[Any] = set()
+
+
+def run_setup(
+    setup: Setup,
+    *,
+    compiled: bool,
+    grid: tuple[Array, Array, Array] | None = None,
+    progress: Any = None,
+) -> SimResult:
+    """Run ``setup`` on the compiled driver or the generic Python loop.
+
+    ``grid`` is the trajectory on the whole sample grid when already computed (batches share
+    it); otherwise it is evaluated chunk by chunk. Ctrl-C stops the run between chunks (about
+    0.2 s) with ``stop_cause = "interrupted at t = ..."``.
+    """
+    check_size(setup, compiled)
+    cfg = setup.config
+    sim = cfg.simulation
+    n, dt, n_steps = setup.n, sim.dt, sim.n_steps
+    mt = task_dim(setup.blocks.model)
+    every = driver.record_every(n_steps, sim.record_every)
+    K, P, S, X, obs = assemble(setup)
+    st0 = X.st.copy()
+    sens = setup.blocks.sensor
     O = online.online(n)
     m = n_steps // every + 1
     R = driver.Records(
@@ -177,7 +192,7 @@ def run_setup(
     load = None
     helped = False
     if compiled:
-        key = (*tuple(type(x) for x in (PM, PP, OP)), K)
+        key = (*tuple(type(x) for x in (P.model, P.plant, P.observer)), K)
         if key not in _WARM:  # compile or load from the cache before timing
             t0 = time.perf_counter()
             XW = _state(setup, st0.size, int(obs.work_size), mt)

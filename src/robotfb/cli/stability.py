@@ -1,0 +1,124 @@
+"""``robotfb stability``: local exponential stability of the sampled closed loop at its dt."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from robotfb.cli.common import JsonOpt, Scenario, _console, _user_errors, scenario_command
+from robotfb.errors import RobotfbError
+
+
+def _s(x: float | None) -> str:
+    return "none" if x is None else f"{x:.4g} s"
+
+
+@scenario_command()
+def stability(
+    scenario: Scenario,
+    config_file: Annotated[
+        Path | None,
+        typer.Argument(
+            metavar="CONFIG",
+            help="TOML run configuration (as --config; default: the paper's scenario).",
+        ),
+    ] = None,
+    settle: Annotated[
+        float | None,
+        typer.Option("--settle", min=0, help="Time run before the window, s (default: duration)."),
+    ] = None,
+    horizon: Annotated[
+        float | None,
+        typer.Option("--horizon", min=0, help="Window for an aperiodic xd, s (default: duration)."),
+    ] = None,
+    max_dt: Annotated[
+        bool,
+        typer.Option("--max-dt/--no-max-dt", help="Bisect the largest dt with rho < 1."),
+    ] = True,
+    roa: Annotated[
+        bool,
+        typer.Option("--roa/--no-roa", help="Also roa's empirical dt boundary (simulations)."),
+    ] = True,
+    roa_tol: Annotated[
+        float,
+        typer.Option("--roa-tol", min=0, help="roa's tolerance for a converged run (its --tol)."),
+    ] = 1e-3,
+    json_out: JsonOpt = False,
+) -> None:
+    """Floquet multipliers of the sampled loop (held torque, discretised observer) at its dt.
+
+    Exit code 0 STABLE (spectral radius < 1), 1 UNSTABLE, 2 invalid input. The method and its
+    references: docs/stability.md.
+    """
+    with _user_errors():
+        from robotfb.report import to_json
+        from robotfb.sim.build import build
+        from robotfb.theorem import floquet
+
+        if config_file is not None and scenario.config is not None:
+            raise RobotfbError("give the configuration once: as CONFIG or as --config")
+        if config_file is not None:
+            scenario = dataclasses.replace(scenario, config=config_file)
+        cfg, source = scenario.load()
+        setup = build(cfg, source)
+        res = floquet.check(setup, settle=settle, horizon=horizon)
+        out = {"stability": res.as_dict()}
+        if max_dt:
+            out["max_dt"] = floquet.max_dt(cfg, source, settle=settle, first=res)
+        if roa:
+            from robotfb.explore.roa import dt_limit
+            from robotfb.explore.spec import Base
+
+            data, origins = scenario.data()
+            out["roa_dt_boundary"] = dt_limit(Base.of(data, origins), tol=roa_tol)
+            out["roa_dt_boundary"]["tol"] = roa_tol
+        if json_out:
+            typer.echo(to_json(out))
+            raise typer.Exit(0 if res.stable else 1)
+        con = _console()
+        rho = (
+            f"{res.rho:.6g}" if res.log10_rho < 300 else f"10^{res.log10_rho:.4g}"
+        )  # overflowing multipliers are shown by their exponent
+        con.print(f"sampled loop at dt = {res.dt:g} s: {res.note}", markup=False)
+        con.print(
+            f"window [{res.window[0]:.6g}, {res.window[1]:.6g}] s ({res.samples} samples), "
+            f"state [q; q'; tau; observer state]: {3 * setup.n + setup.blocks.observer.state_size}"
+            " components",
+            markup=False,
+        )
+        con.print(
+            "largest |multipliers| (log10): " + ", ".join(f"{m:.4g}" for m in res.top),
+            markup=False,
+        )
+        if res.stopped:
+            con.print(f"the run {res.stopped}", markup=False)
+        con.print(
+            f"verdict: {res.verdict}: spectral radius {rho} "
+            + ("< 1: locally exponentially stable" if res.stable else ">= 1 or diverged")
+            + " at this dt (held torque, discretised observer, integrator as configured; "
+            "sensor without noise and quantization)",
+            markup=False,
+        )
+        m = out.get("max_dt")
+        if m is not None:
+            con.print(
+                f"largest dt with rho < 1: {_s(m['dt_stable'])} (rho >= 1 or diverged at "
+                f"{_s(m['dt_unstable'])}; bisected to {m['rel']:.0%}, {m['checks']} checks)",
+                markup=False,
+            )
+        b = out.get("roa_dt_boundary")
+        if b is not None:
+            if b["dt_converges"] is None:
+                text = b.get("note", "no converging dt")
+            else:
+                why = "" if b["fails_as"] is None else f" ({b['fails_as'][0]})"
+                text = f"converges at {_s(b['dt_converges'])}, not at {_s(b['dt_fails'])}{why}"
+            con.print(
+                f"roa's empirical dt boundary (max |e|, |qt| <= {roa_tol:g} over the last 20%): "
+                + text,
+                markup=False,
+            )
+        raise typer.Exit(0 if res.stable else 1)
