@@ -207,8 +207,9 @@ def verdict_line(c: Any) -> str:
         "pass": "PASS: every condition holds with the certified upper bounds, on the region "
         "||z|| <= R with sigma_min(J) >= the floor; this covers the idealised loop of "
         "Theorem 1 (continuous time, exact model, no torque limit) and assumes, without "
-        "certifying it, that the motion stays in that region; the sampled loop at the "
-        "configured dt is not checked (simulate it)",
+        "certifying it, that the motion stays in that region; the sampled loop that runs "
+        "(held torque, discretised observer) at the configured dt is checked by `robotfb "
+        "stability` (docs/stability.md)",
         "fail": "FAIL: a condition fails already with the "
         + ("certified " if c.method == "certified" else "sampled ")
         + "lower bounds (witness states below); the conditions are sufficient, not "
