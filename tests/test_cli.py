@@ -227,14 +227,21 @@ def test_check_gains_json(tmp_path):
     assert data["witnesses"]["rho_c"]["certified_value"] == lo
 
 
+#: a start on the desired path (q0 = qd(0)), the observer at rest: a small V(0), so the
+#: region with sigma floor 0.2 is certified forward invariant (issue 26)
+ON_PATH = '[initial]\nq0 = [0.013970666831298884, 1.724174767533789]\nobserver_init = "at-rest"\n'
+
+
 def test_check_gains_suggest_then_pass_exit_0(tmp_path):
-    cfg = _cfg(tmp_path, '[initial]\nobserver_init = "at-rest"\n')
-    r = invoke("check-gains", str(cfg), "--effort", "0.1", "--suggest", "--json")
+    cfg = _cfg(tmp_path, ON_PATH)
+    floor = ("--sigma-floor", "0.2")
+    r = invoke("check-gains", str(cfg), "--effort", "0.1", *floor, "--suggest", "--json")
     data = json.loads(r.stdout)
     sug = data["suggestion"]
     assert sug["found"] is True and sug["check"]["verdict"] == "pass"
-    good = _cfg(tmp_path, '[initial]\nobserver_init = "at-rest"\n' + sug["toml"] + "\n")
-    r2 = invoke("check-gains", str(good), "--effort", "0.1", "--no-sensitivity")
+    assert sug["check"]["region"]["invariance_certified"] is True
+    good = _cfg(tmp_path, ON_PATH + sug["toml"] + "\n")
+    r2 = invoke("check-gains", str(good), "--effort", "0.1", *floor, "--no-sensitivity")
     assert r2.exit_code == 0, r2.stdout
     assert "verdict: PASS" in r2.stdout
     # the printed gains are the ones checked, and (52) holds with the certified upper end

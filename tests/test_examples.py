@@ -19,7 +19,9 @@ def test_example_builds(name):
     assert s.n >= 2
 
 
-def test_theorem_gains_pass_the_certified_check():
+def test_theorem_gains_hold_every_condition_but_invariance_is_not_certified():
+    """Every condition holds with the certified upper bounds, but the start's sublevel set of V
+    is not certified inside the region (issue 26): INCONCLUSIVE, exit 3, the reason named."""
     r = runner.invoke(
         app,
         [
@@ -31,9 +33,12 @@ def test_theorem_gains_pass_the_certified_check():
             "--no-sensitivity",
         ],
     )
-    assert r.exit_code == 0, r.stdout
+    assert r.exit_code == 3, r.stdout
     import json
 
     data = json.loads(r.stdout)
-    assert data["verdict"] == "pass" and data["method"] == "certified"
+    assert data["verdict"] == "inconclusive" and data["method"] == "certified"
+    assert all(c["status"] == "holds" for c in data["conditions"])
     assert data["region"]["contains_q0"] is True
+    assert data["region"]["invariance_certified"] is False
+    assert any("invariance" in x for x in data["reasons"])

@@ -205,16 +205,19 @@ def verdict_line(c: Any) -> str:
     """One line: the verdict and why."""
     text = {
         "pass": "PASS: every condition holds with the certified upper bounds, on the region "
-        "||z|| <= R with sigma_min(J) >= the floor; this covers the idealised loop of "
-        "Theorem 1 (continuous time, exact model, no torque limit) and assumes, without "
-        "certifying it, that the motion stays in that region; the sampled loop that runs "
-        "(held torque, discretised observer) at the configured dt is checked by `robotfb "
+        "||z|| <= R with sigma_min(J) >= the floor, which is certified forward invariant for "
+        "this start (sqrt(2 V(0)) <= R'); this covers the idealised loop of Theorem 1 "
+        "(continuous time, exact model, no torque limit); the sampled loop that runs (held "
+        "torque, discretised observer) at the configured dt is checked by `robotfb "
         "stability` (docs/stability.md)",
         "fail": "FAIL: a condition fails already with the "
         + ("certified " if c.method == "certified" else "sampled ")
         + "lower bounds (witness states below); the conditions are sufficient, not "
         "necessary: simulate to see whether the gains still converge",
-        "inconclusive": "INCONCLUSIVE: the brackets straddle a condition",
+        "inconclusive": "INCONCLUSIVE: the brackets straddle a condition"
+        if c.gap or not all(r.holds for r in c.conditions)
+        else "INCONCLUSIVE: every condition holds with the certified upper bounds, but the "
+        "certificate is not supported",
         "not applicable": "NOT APPLICABLE",
     }[c.verdict]
     if c.gap:

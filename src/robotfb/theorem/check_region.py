@@ -13,6 +13,7 @@ import numpy as np
 
 from robotfb.sim.build import Setup
 from robotfb.theorem import certified as C
+from robotfb.theorem import invariance
 from robotfb.theorem import planar2_loop as P
 from robotfb.theorem.desired import desired_motion
 from robotfb.theorem.verdict import Bracket, GainCheck, Progress, decide, fixed_kn_reason
@@ -23,6 +24,9 @@ BOXES = (300_000, 200_000)
 TOLS = (2e-3, 1e-2)
 #: points of the desired motion (over the horizon) for the sampled zeta and states
 SAMPLED_GRID = 500
+#: the default sigma floor is this fraction below min(sigma_min(J(q0)), along the path), so
+#: that q(0) and the path are strictly inside the region (not on its boundary)
+FLOOR_MARGIN = 0.01
 
 
 def sinusoid_of(traj: Any) -> tuple[tuple[float, ...], ...] | None:
@@ -151,7 +155,8 @@ def certified_check(
     sig0 = (float(sig0.lo[0]), float(sig0.hi[0]))
     spath = pb["sigma_path"]
     if sigma_floor is None:
-        floor, fsrc = min(sig0[0], spath[0]), "default: min(sigma_min(J(q(0))), along the path)"
+        floor = min(sig0[0], spath[0]) * (1 - FLOOR_MARGIN)
+        fsrc = f"default: {1 - FLOOR_MARGIN:g} min(sigma_min(J(q(0))), along the path)"
     else:
         floor, fsrc = float(sigma_floor), "--sigma-floor"
     if not floor > 0:
@@ -186,6 +191,14 @@ def certified_check(
         reasons.append("the region excludes part of the desired path (sigma floor above it)")
     if math.isfinite(R2[0]) and iv["z0"][1] > math.sqrt(R2[0]):
         reasons.append("||z(0)|| > R: the initial state is outside the region")
+    if radius is not None and R2[0] < iv["V0"][1] / lam1[0]:
+        reasons.append(
+            "--radius is below sqrt(V(0) / lambda_1) of (53)-(54): the motion is not shown to "
+            "stay in ||z|| <= R"
+        )
+    inv = invariance.check(p, period, floor, iv["V0"][1])
+    if not inv.certified:
+        reasons.append(inv.reason())  # type: ignore[arg-type]
     dom = C.q2_domain(p, floor)
     bounds = {
         "zeta_N1": Bracket(
@@ -200,6 +213,10 @@ def certified_check(
         "R": Bracket(math.sqrt(R2[0]), math.sqrt(R2[1]), rsrc),
         "sigma_min(J(q0))": Bracket(*sig0, "at q(0)"),
         "sigma_min(J) on path": Bracket(*spath, "interval enclosure, one period"),
+        "sqrt(2 V(0))": Bracket(inv.e_bound, inv.e_bound, "bound on ||e|| while V <= V(0)"),
+        "R' (invariance)": Bracket(
+            *inv.r_prime, "largest ||e|| keeping q in the region; lower: certified"
+        ),
     }
     region: dict[str, Any] = {
         "period_s": period,
@@ -208,6 +225,8 @@ def certified_check(
         "branch": "sin q2 > 0" if branch > 0 else "sin q2 < 0",
         "q2_domain": list(dom) if dom else None,
         "contains_q0": in_branch and sig0[0] >= floor,
+        "invariance_certified": inv.certified,
+        "reach_band_m": None if inv.band is None else list(inv.band),
     }
     wit: dict[str, Any] = {}
     if dom is None or not math.isfinite(R2[1]):

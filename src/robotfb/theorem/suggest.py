@@ -140,6 +140,14 @@ def _for_alpha(
             return Suggestion(
                 cur, check, it, margin, True, f"every condition holds with kn = {kn:.4g}"
             )
+        if check.region.get("invariance_certified") is False and all(
+            r.holds for r in check.conditions
+        ):  # invariance does not improve with the gains: V(0) does not decrease with them
+            why = next((r for r in check.reasons if "invariance" in r), "")
+            return Suggestion(
+                cur, check, it, margin, False,
+                f"every condition holds with kn = {kn:.4g}, but {why.removeprefix('forward ')}",
+            )  # fmt: skip
         ro, rc = b["rho_o"].hi, b["rho_c"].hi
         if not (math.isfinite(ro) and math.isfinite(rc) and ro < 1e12):
             break
