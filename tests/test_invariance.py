@@ -56,7 +56,7 @@ def test_largest_radius_against_dense_sampling(plant):
 def test_issue_witness_start_is_not_certified(plant):
     """The issue's witness (t = 36.65 s, q = (1.850, 0.400), V = 0.638 < V(0)) lies in the
     sublevel set with ||e|| beyond R': the check must not PASS on it."""
-    p, s = plant
+    _, s = plant
     c = check_gains(s, effort=0.05, sensitivity=False)
     assert c.verdict == "inconclusive" and c.region["invariance_certified"] is False
     e_bound, rp = c.bounds["sqrt(2 V(0))"].hi, c.bounds["R' (invariance)"].lo
