@@ -2,6 +2,7 @@
 controller and plant code, branch-and-bound brackets against sampled values."""
 
 import math
+from fractions import Fraction
 
 import numpy as np
 import pytest
@@ -178,8 +179,25 @@ def test_rho_c_bracket_contains_sampled_ratios(p):
 
 def test_common_period():
     assert C.common_period((0.1, 0.2)) == pytest.approx(2 * math.pi / 0.1)
-    assert C.common_period((0.3, 0.2)) == pytest.approx(2 * math.pi / 0.1)
+    assert C.common_period((0.5, 0.75)) == pytest.approx(2 * math.pi / 0.25)
     assert C.common_period((1.0, math.sqrt(2))) is None
+    # exact: the floats 0.1 and 0.3 (or 0.3 and 0.2) are not exactly 1:3 (3:2), so refused
+    assert Fraction(0.3) / Fraction(0.1) != 3 and C.common_period((0.1, 0.3)) is None
+    assert C.common_period((0.3, 0.2)) is None
+
+
+def test_constants_are_enclosed():
+    """Products of float constants in a certified evaluation enclose the exact product of the
+    floats (l1*l2, p1*p1, omega**k are not representable: rounded to nearest they would not)."""
+    iv = Interval(np.array([0.0]))
+    for f, exact in (
+        (P.cmul(iv, 0.6, 0.6), Fraction(0.6) ** 2),
+        (P.cmul(iv, 0.36, 0.36), Fraction(0.36) ** 2),
+        (P.cpow(iv, 0.1, 3), Fraction(0.1) ** 3),
+        (P.cadd(iv, 0.43, 0.93), Fraction(0.43) + Fraction(0.93)),
+    ):
+        assert Fraction(f.lo[()]) <= exact <= Fraction(f.hi[()]) and f.lo[()] < f.hi[()]
+    assert P.cmul(np.array([0.0]), 0.6, 0.6) == 0.6 * 0.6  # float evaluations are unchanged
 
 
 def test_rotated_frame_equals_the_loop(p):

@@ -79,3 +79,9 @@ def test_start_on_the_path_is_certified():
     assert c.region["invariance_certified"] is True
     assert c.bounds["sqrt(2 V(0))"].hi <= c.bounds["R' (invariance)"].lo
     assert not any("invariance" in r for r in c.reasons)
+
+
+def test_tolerance_follows_effort_and_can_be_set():
+    assert check_region.tolerances(1.0) == check_region.TOLS
+    assert check_region.tolerances(4.0) == (check_region.TOLS[0] / 4, check_region.TOLS[1] / 4)
+    assert check_region.tolerances(4.0, 1e-4) == (1e-4, 1e-4)

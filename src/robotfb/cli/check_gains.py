@@ -75,6 +75,15 @@ def check_gains_cmd(
             help="Scale of the branch-and-bound box budgets.",
         ),
     ] = 1.0,
+    tol: Annotated[
+        float | None,
+        typer.Option(
+            "--tol",
+            callback=positive(finite=True),
+            help="Relative tolerance of the brackets (default: 2e-3 / effort for rho_c, "
+            "1e-2 / effort for rho_o).",
+        ),
+    ] = None,
     samples: Annotated[
         int,
         typer.Option("--samples", min=1, help="Random states (robots without certified bounds)."),
@@ -143,6 +152,7 @@ def check_gains_cmd(
                     effort=effort,
                     sensitivity=sensitivity,
                     progress=progress,
+                    tol=tol,
                 )
                 sug = None
                 if suggest:

@@ -52,15 +52,20 @@ SPLIT_Q2 = 30.0
 
 
 def common_period(omega: tuple[float, ...], max_den: int = 64) -> float | None:
-    """Common period ``2 pi / w`` of sinusoids with angular frequencies ``omega`` (or None)."""
+    """Common period ``2 pi / w`` of sinusoids with angular frequencies ``omega`` (or None).
+
+    Commensurability is decided exactly: the ratio of each float frequency to the first, as a
+    rational number (floats are exact dyadic rationals), must have a denominator of at most
+    ``max_den``. So (0.1, 0.2) has a common period (0.2 is exactly twice 0.1 in binary) and
+    (0.1, 0.3) has none (their floats are not exactly 1:3)."""
     ws = [abs(w) for w in omega if w != 0.0]
     if not ws:
         return 0.0
     base = ws[0]
     fr = []
     for w in ws:
-        f = Fraction(w / base).limit_denominator(max_den)
-        if abs(float(f) - w / base) > 1e-12 * (w / base):
+        f = Fraction(w) / Fraction(base)
+        if f.denominator > max_den:
             return None
         fr.append(f)
     den = math.lcm(*(f.denominator for f in fr))

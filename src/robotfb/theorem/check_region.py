@@ -20,8 +20,19 @@ from robotfb.theorem.verdict import Bracket, GainCheck, Progress, decide, fixed_
 
 #: box budgets of the branch-and-bound at effort 1 (rho_c, rho_o)
 BOXES = (300_000, 200_000)
-#: relative tolerances of the branch-and-bound (rho_c, rho_o)
+#: relative tolerances of the branch-and-bound (rho_c, rho_o) at effort 1; they follow the
+#: effort (divided by it) unless a tolerance is given
 TOLS = (2e-3, 1e-2)
+
+
+def tolerances(effort: float, tol: float | None = None) -> tuple[float, float]:
+    """The branch-and-bound's relative tolerances (rho_c, rho_o): ``tol`` for both when given,
+    else :data:`TOLS` divided by ``effort``."""
+    if tol is not None:
+        return (float(tol), float(tol))
+    return (TOLS[0] / effort, TOLS[1] / effort)
+
+
 #: points of the desired motion (over the horizon) for the sampled zeta and states
 SAMPLED_GRID = 500
 #: the default sigma floor is this fraction below min(sigma_min(J(q0)), along the path), so
@@ -133,8 +144,10 @@ def certified_check(
     effort: float,
     sensitivity: bool,
     progress: Progress | None,
+    tol: float | None = None,
 ) -> GainCheck:
-    """Certified brackets for the planar arm on a sinusoid (see :mod:`certified`)."""
+    """Certified brackets for the planar arm on a sinusoid (see :mod:`certified`); ``tol``
+    the branch-and-bound's relative tolerance (default: :func:`tolerances`)."""
     _finite_gains(setup)
     g = setup.blocks.gains
     reasons: list[str] = []
@@ -235,7 +248,8 @@ def certified_check(
         ro = rc = (0.0, math.inf)
     else:
         reg = C.Region(p, period, floor, R2, dom, C.kappa_bound())
-        rc, ro, wit = _rhos(reg, effort, progress)
+        rc, ro, wit = _rhos(reg, effort, progress, tolerances(effort, tol))
+        region["bnb_tolerance"] = list(tolerances(effort, tol))
         if sensitivity:
             region["sensitivity_note"] = "rho_c with the floor doubled and halved"
     bounds["rho_c"] = Bracket(*rc, "branch-and-bound, interval arithmetic; lower: witness")
@@ -259,14 +273,14 @@ def certified_check(
 
 
 def _rhos(
-    reg: C.Region, effort: float, progress: Progress | None
+    reg: C.Region, effort: float, progress: Progress | None, tols: tuple[float, float] = TOLS
 ) -> tuple[tuple[float, float], tuple[float, float], dict[str, Any]]:
     wit: dict[str, Any] = {}
     out = []
     for k, which in enumerate(("c", "o")):
         cb = None if progress is None else (lambda d, t, w=which: progress(f"rho_{w}", d, t))
         res, cert, state = C.bracket_rho(
-            reg, which, tol=TOLS[k], max_boxes=int(BOXES[k] * effort), progress=cb
+            reg, which, tol=tols[k], max_boxes=int(BOXES[k] * effort), progress=cb
         )
         out.append((cert, res.upper))
         wit[f"rho_{which}"] = {

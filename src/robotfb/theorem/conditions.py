@@ -62,6 +62,7 @@ def check_gains(
     effort: float = 1.0,
     sensitivity: bool = True,
     progress: Progress | None = None,
+    tol: float | None = None,
 ) -> GainCheck:
     """Evaluate every condition of Theorem 1 for a built run (see the module docstring).
 
@@ -83,6 +84,9 @@ def check_gains(
         Also bracket rho_c with the floor doubled and halved (certified path).
     progress : callable, optional
         ``progress(label, done, total)``.
+    tol : float, optional
+        Relative tolerance of the branch-and-bound on rho_c and rho_o (default: 2e-3 and 1e-2
+        divided by ``effort``).
     """
     t0 = time.perf_counter()
     g = setup.blocks.gains
@@ -103,6 +107,7 @@ def check_gains(
                 effort=effort,
                 sensitivity=sensitivity,
                 progress=progress,
+                tol=tol,
             )
         else:
             out = sampled_check(

@@ -35,6 +35,32 @@ Vec = tuple[Scalar, Scalar]
 Mat = tuple[Vec, Vec]
 
 
+def cmul(like: Scalar, *f: float) -> Scalar:
+    """The product of float constants ``f``: enclosed with outward rounding when ``like`` is an
+    interval or a dual (a certified evaluation), the float product otherwise."""
+    if isinstance(like, Interval | Dual):
+        out = Interval(f[0])
+        for x in f[1:]:
+            out = out * Interval(x)
+        return out
+    out_f = f[0]
+    for x in f[1:]:
+        out_f = out_f * x
+    return out_f
+
+
+def cadd(like: Scalar, a: float, b: float) -> Scalar:
+    """``a + b`` of float constants, enclosed like :func:`cmul`."""
+    return Interval(a) + Interval(b) if isinstance(like, Interval | Dual) else a + b
+
+
+def cpow(like: Scalar, a: float, k: int) -> Scalar:
+    """``a ** k`` (k >= 0) of a float constant, enclosed like :func:`cmul`."""
+    if not isinstance(like, Interval | Dual):
+        return a**k
+    return cmul(like, 1.0, *([a] * k))
+
+
 @dataclass(frozen=True)
 class Plant2:
     """Planar arm, gains and sinusoidal trajectory ``c + a sin(w t + ph)`` of one check."""
@@ -155,7 +181,7 @@ def trig_path(p: Plant2, x: Vec) -> Trig:
     """Trig values of the inverse kinematics of task point ``x`` on ``p.branch`` (closed form)."""
     l1, l2 = p.l1, p.l2
     rho2 = sqr(x[0]) + sqr(x[1])
-    c2 = (rho2 - (l1 * l1 + l2 * l2)) / (2 * l1 * l2)
+    c2 = (rho2 - cadd(rho2, *(cmul(rho2, l, l) for l in (l1, l2)))) / cmul(rho2, 2.0, l1, l2)
     s2 = p.branch * sqrt(1.0 - sqr(c2))
     rho = sqrt(rho2)
     cb, sb = (l1 + l2 * c2) / rho, l2 * s2 / rho
@@ -179,7 +205,7 @@ def jac(p: Plant2, tr: Trig) -> Mat:
 
 def jinv(p: Plant2, tr: Trig) -> Mat:
     """``J^{-1}`` with ``det J = l1 l2 sin q2``, rad/m."""
-    det = (p.l1 * p.l2) * tr.s2
+    det = cmul(tr.s2, p.l1, p.l2) * tr.s2
     return (
         (p.l2 * tr.c12 / det, p.l2 * tr.s12 / det),
         (-(p.l1 * tr.c1 + p.l2 * tr.c12) / det, -(p.l1 * tr.s1 + p.l2 * tr.s12) / det),
@@ -194,14 +220,14 @@ def jdot_sum(p: Plant2, tr: Trig, a1: Scalar, a2: Scalar) -> Vec:
 def mass(p: Plant2, tr: Trig) -> Mat:
     """Inertia matrix M (60), kg m^2."""
     m12 = p.p2 + p.p1 * tr.c2
-    return ((p.p2 + p.p3 + 2 * p.p1 * tr.c2, m12), (m12, p.p2 + 0.0 * tr.c2))
+    return ((cadd(tr.c2, p.p2, p.p3) + 2 * p.p1 * tr.c2, m12), (m12, p.p2 + 0.0 * tr.c2))
 
 
 def minv(p: Plant2, tr: Trig) -> Mat:
     """``M^{-1}`` with ``det M = p2 p3 - p1^2 cos^2 q2``."""
-    det = p.p2 * p.p3 - (p.p1 * p.p1) * sqr(tr.c2)
+    det = cmul(tr.c2, p.p2, p.p3) - cmul(tr.c2, p.p1, p.p1) * sqr(tr.c2)
     m12 = -(p.p2 + p.p1 * tr.c2) / det
-    return ((p.p2 / det, m12), (m12, (p.p2 + p.p3 + 2 * p.p1 * tr.c2) / det))
+    return ((p.p2 / det, m12), (m12, (cadd(tr.c2, p.p2, p.p3) + 2 * p.p1 * tr.c2) / det))
 
 
 def mass_eig_min(p: Plant2, c2: Scalar) -> Scalar:
@@ -214,9 +240,10 @@ def mass_eig_min(p: Plant2, c2: Scalar) -> Scalar:
 def sigma_min_J(p: Plant2, c2: Scalar) -> Scalar:
     """Smallest singular value of J, a function of ``cos q2`` only (J^T J is), m/rad."""
     l1, l2 = p.l1, p.l2
-    g12 = l2 * l2 + l1 * l2 * c2
-    half_diff = 0.5 * (l1 * l1 + 2 * l1 * l2 * c2)
-    mean = l2 * l2 + half_diff
+    l22, l12 = cmul(c2, l2, l2), cmul(c2, l1, l2)
+    g12 = l22 + l12 * c2
+    half_diff = 0.5 * (cmul(c2, l1, l1) + 2 * l12 * c2)
+    mean = l22 + half_diff
     return sqrt(mean - sqrt(sqr(half_diff) + sqr(g12)))
 
 
@@ -237,7 +264,7 @@ def xd_derivs(p: Plant2, t: Scalar, order: int) -> list[Vec]:
         s, c = sin(arg), cos(arg)
         cycle = (s, c, -s, -c)
         for k in range(order + 1):
-            val = (p.amplitude[i] * p.omega[i] ** k) * cycle[k % 4]
+            val = (p.amplitude[i] * cpow(t, p.omega[i], k)) * cycle[k % 4]
             out[i].append(val + p.center[i] if k == 0 else val)
     return [(out[0][k], out[1][k]) for k in range(order + 1)]
 
