@@ -49,9 +49,9 @@ def cmul(like: Scalar, *f: float) -> Scalar:
     return out_f
 
 
-def cadd(like: Scalar, a: float, b: float) -> Scalar:
+def cadd(like: Scalar, a: Scalar, b: Scalar) -> Scalar:
     """``a + b`` of float constants, enclosed like :func:`cmul`."""
-    return Interval(a) + Interval(b) if isinstance(like, Interval | Dual) else a + b
+    return Interval.of(a) + Interval.of(b) if isinstance(like, Interval | Dual) else a + b
 
 
 def cpow(like: Scalar, a: float, k: int) -> Scalar:
