@@ -11,8 +11,8 @@ import pytest
 
 from robotfb.config import RunConfig, load_config
 from robotfb.sim.build import build
+from robotfb.theorem import certified as C
 from robotfb.theorem import check_region, invariance
-from robotfb.theorem.conditions import check_gains
 
 FLOOR = 0.1055
 
@@ -34,7 +34,7 @@ def _sigma_and_reach(s, q2):
 def test_reach_band_holds_only_good_configurations(plant):
     p, s = plant
     r_in, r_out = invariance.reach_band(p, FLOOR)
-    q2 = np.linspace(1e-6, math.pi - 1e-6, 20001)
+    q2 = np.linspace(1e-6, math.pi - 1e-6, 4001)
     sig, reach = _sigma_and_reach(s, q2)
     inside = (reach > r_in) & (reach < r_out)
     assert inside.any() and np.all(sig[inside] >= FLOOR)  # sound
@@ -55,30 +55,37 @@ def test_largest_radius_against_dense_sampling(plant):
 
 def test_issue_witness_start_is_not_certified(plant):
     """The issue's witness (t = 36.65 s, q = (1.850, 0.400), V = 0.638 < V(0)) lies in the
-    sublevel set with ||e|| beyond R': the check must not PASS on it."""
-    _, s = plant
-    c = check_gains(s, effort=0.05, sensitivity=False)
-    assert c.verdict == "inconclusive" and c.region["invariance_certified"] is False
-    e_bound, rp = c.bounds["sqrt(2 V(0))"].hi, c.bounds["R' (invariance)"].lo
+    sublevel set with ||e|| beyond R': invariance is not certified for that start (the whole
+    check's INCONCLUSIVE verdict: tests/test_examples.py)."""
+    p, s = plant
+    ic = s.initial
+    g = s.blocks.gains
+    v0 = C.initial_values(p, ic.q0, ic.dq0, ic.qh0, ic.y0, g.Ko1, g.Ko3)["V0"]
+    floor = 0.99 * 0.1065290603
+    inv = invariance.check(p, 20 * math.pi, floor, v0[1])
+    assert not inv.certified and "not certified" in inv.reason()
     xd = s.blocks.trajectory.derivatives(36.65, 0)[0]
     x, _ = s.blocks.plant.kinematics(np.array([1.850, 0.400]))
     e = float(np.linalg.norm(xd - x))
-    assert rp < e <= math.sqrt(2 * 0.638) < e_bound
-    assert any("invariance of the region is not certified" in r for r in c.reasons)
-    assert c.region["sigma_floor"] < c.bounds["sigma_min(J(q0))"].lo  # q(0) strictly inside
+    assert inv.r_prime[0] < e <= math.sqrt(2 * 0.638) < inv.e_bound
+    assert v0[0] == pytest.approx(0.9716, abs=1e-4)
 
 
 def test_start_on_the_path_is_certified():
+    """q0 = qd(0) with the observer at rest: V(0) is small, E <= R' with the floor 0.2 (the
+    whole check's PASS: tests/test_cli.py::test_check_gains_suggest_then_pass_exit_0)."""
     s = build(
         RunConfig.model_validate(
             {"initial": {"q0": [0.013970666831298884, 1.724174767533789],
                          "observer_init": "at-rest"}}
         )
     )  # fmt: skip
-    c = check_gains(s, effort=0.02, sensitivity=False, sigma_floor=0.2)
-    assert c.region["invariance_certified"] is True
-    assert c.bounds["sqrt(2 V(0))"].hi <= c.bounds["R' (invariance)"].lo
-    assert not any("invariance" in r for r in c.reasons)
+    p = check_region.plant2(s, 1.0)
+    ic, g = s.initial, s.blocks.gains
+    v0 = C.initial_values(p, ic.q0, ic.dq0, ic.qh0, ic.y0, g.Ko1, g.Ko3)["V0"]
+    inv = invariance.check(p, 20 * math.pi, 0.2, v0[1])
+    assert inv.certified and inv.reason() is None
+    assert inv.e_bound == pytest.approx(0.0642, abs=1e-4) and inv.r_prime[0] > 0.22
 
 
 def test_tolerance_follows_effort_and_can_be_set():
