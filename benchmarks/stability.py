@@ -1,6 +1,7 @@
 """Numbers of docs/stability.md: the sampled-loop check of ``robotfb stability`` for the paper's
-scenario (dt = 1 ms and 40 ms), theorem_gains at 1 ms, the largest stable dt and roa's
-empirical dt boundary at two tolerances.
+scenario (dt = 1 ms and 40 ms), theorem_gains at 1 ms, a circle of period 2 s at 2 ms with the
+implicit and the zoh observer, the largest stable dt and roa's empirical dt boundary at two
+tolerances.
 
     uv run python benchmarks/stability.py [OUT.json]   (default benchmarks/stability.json)
 """
@@ -12,10 +13,11 @@ import sys
 import time
 from pathlib import Path
 
-from robotfb.config import load_config
+from robotfb.config import load_config, parse_config
 from robotfb.explore.roa import dt_limit
 from robotfb.explore.spec import Base
 from robotfb.sim.build import build
+from robotfb.sim.simulate import simulate
 from robotfb.theorem import floquet
 from robotfb.tomlfile import read_toml
 
@@ -31,6 +33,17 @@ def main(out: Path) -> None:
         t0 = time.perf_counter()
         chk = floquet.check(build(floquet.with_dt(load_config(path), dt), path))
         res[name] = {**chk.as_dict(), "wall_s": round(time.perf_counter() - t0, 2)}
+    for disc in ("implicit", "zoh"):  # a whole number of samples per period: Floquet
+        cfg = {"trajectory": {"name": "circle", "period": 2.0},
+               "observer": {"name": "model-free", "discretization": disc},
+               "simulation": {"dt": 0.002, "duration": 16.0}}  # fmt: skip
+        chk = floquet.check(build(parse_config(cfg)))
+        run = simulate(cfg)
+        res[f"circle_2s_2ms_{disc}"] = {
+            **chk.as_dict(),
+            "simulation_completed": run.completed,
+            "simulation_max_abs_e_last_2s": float(abs(run.e[-1000:]).max()),
+        }
     t0 = time.perf_counter()
     res["paper_max_dt"] = {
         **floquet.max_dt(paper, "examples/paper.toml"),

@@ -73,3 +73,25 @@ def test_cli_bad_input_is_one_line():
     res = runner.invoke(app, ["stability", "--delay", "3", "--no-roa", "--no-max-dt"])
     assert res.exit_code == 2
     assert "[sensing -> delay]" in res.output and "Traceback" not in res.output
+
+
+def test_a_whole_number_of_samples_per_period_gives_floquet_multipliers():
+    """A circle of period 2 s at dt = 2 ms: 1000 samples per period, the sampled loop is
+    periodic and the window's transition matrix is the monodromy matrix (the zoh observer:
+    the step map is smooth)."""
+    cfg = {"trajectory": {"name": "circle", "period": 2.0},
+           "observer": {"name": "model-free", "discretization": "zoh"},
+           "simulation": {"dt": 0.002, "duration": 4.0}}  # fmt: skip
+    res = floquet.check(as_setup(cfg), settle=16.0)
+    assert res.periodic and res.samples == 1000 and "Floquet multipliers" in res.note
+    assert res.window == pytest.approx((16.0, 18.0))
+    assert res.stable and res.log10_rho < -0.5
+
+
+def test_closure_tells_a_run_off_a_periodic_orbit():
+    """The implicit Sgn on that circle: qt switches sign every period (no sliding), the run is
+    bounded but not on a periodic orbit, and perturbations grow along it."""
+    cfg = {"trajectory": {"name": "circle", "period": 2.0},
+           "simulation": {"dt": 0.002, "duration": 4.0}}  # fmt: skip
+    res = floquet.check(as_setup(cfg), settle=16.0)
+    assert res.closure > 1e-3 and not res.stable and res.stopped is None

@@ -95,6 +95,14 @@ def stability(
         )
         if res.stopped:
             con.print(f"the run {res.stopped}", markup=False)
+        elif res.periodic:
+            closed = "on a periodic orbit" if res.closure < 1e-6 else "not on a periodic orbit"
+            con.print(
+                f"orbit closure over the window: {res.closure:.3g} (relative max |s(end) - "
+                f"s(start)|): the run is {closed}"
+                + ("" if res.closure < 1e-6 else "; rho is the growth of perturbations along it"),
+                markup=False,
+            )
         con.print(
             f"verdict: {res.verdict}: spectral radius {rho} "
             + ("< 1: locally exponentially stable" if res.stable else ">= 1 or diverged")

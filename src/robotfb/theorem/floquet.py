@@ -23,7 +23,10 @@ What is computed (every choice stated in :meth:`Stability.as_dict`):
   finite-horizon growth factor (the Lyapunov exponent over that window), and the output says
   so; likewise for an aperiodic ``xd`` over the window ``horizon`` (default: the duration);
 - when the run diverges (a stop rule ends it) the loop is UNSTABLE at that dt; ``rho`` is then
-  the growth of the transition matrix from the start to the stop.
+  the growth of the transition matrix from the start to the stop;
+- the window's *closure* ``max |s(end) - s(start)|`` (relative) says whether the run is on a
+  periodic orbit: when it is not (e.g. an observer whose Sgn switches every period), ``rho``
+  is the growth of perturbations along that run, not a Floquet multiplier.
 
 :func:`max_dt` bisects the largest dt with ``rho < 1`` (doubling from the configured dt, then
 geometric bisection), to set next to ``robotfb roa``'s empirical boundary.
@@ -35,6 +38,8 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
+
+import numpy as np
 
 from robotfb.config import RunConfig
 from robotfb.sim import linearize as lz
@@ -82,6 +87,9 @@ class Stability:
     note: str
     top: list[float] = field(default_factory=list)
     stopped: str | None = None
+    #: ``max |s(end) - s(start)| / (1 + max |s(start)|)`` over the window: ~0 on a periodic
+    #: orbit (NaN when the run stopped)
+    closure: float = math.nan
 
     @property
     def rho(self) -> float:
@@ -106,6 +114,7 @@ class Stability:
             "period_s": self.period,
             "largest_multipliers_log10": self.top,
             "stopped": self.stopped,
+            "orbit_closure": None if math.isnan(self.closure) else self.closure,
             "note": self.note,
             "method": (
                 "Jacobian of the compiled one-sample map by central differences (step "
@@ -170,8 +179,13 @@ def check(
     k_settle = round(settle / dt)
     code = lz.run_to(loop, k_settle)
     stopped = None
+    closure = math.nan
     if code == stop.OK:
+        s0 = lz.state(loop)
         tr = lz.transition_over(loop, n_win, progress)
+        if tr.code == stop.OK:
+            s1 = lz.state(loop)
+            closure = float(np.abs(s1 - s0).max() / (1.0 + np.abs(s0).max()))
     else:  # diverged before the window: the growth from the start to the stop
         k_stop = int(loop.X.cnt[3])
         loop = lz.loop_of(setup)
@@ -192,7 +206,7 @@ def check(
     verdict = "STABLE" if stopped is None and lr < 0 else "UNSTABLE"
     return Stability(
         dt, verdict, lr, (tr.k0 * dt, tr.k_end * dt), tr.k_end - tr.k0, exact, period, what,
-        top, stopped,
+        top, stopped, closure,
     )  # fmt: skip
 
 
