@@ -89,8 +89,9 @@ def test_a_whole_number_of_samples_per_period_gives_floquet_multipliers():
 
 
 def test_closure_tells_a_run_off_a_periodic_orbit():
-    """The implicit Sgn on that circle: qt switches sign every period (no sliding), the run is
-    bounded but not on a periodic orbit, and perturbations grow along it."""
+    """The implicit Sgn on that circle: qt switches sign every period (no sliding); the run is
+    bounded, its window does not close (the closure says so) and perturbations grow along it
+    (benchmarks/stability.py: the simulation completes with |e| <= 5.6e-4 m)."""
     cfg = {"trajectory": {"name": "circle", "period": 2.0},
            "simulation": {"dt": 0.002, "duration": 4.0}}  # fmt: skip
     res = floquet.check(as_setup(cfg), settle=16.0)
