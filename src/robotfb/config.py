@@ -11,8 +11,7 @@ Section V scenario with this project's documented reconstructions)::
     [initial]      q0, dq0, qh0, y0
     [simulation]   dt, duration, integrator, substeps, record_every
     [sensing]      counts_per_rev, noise_std, delay, seed
-    [actuation]    torque_limit
-    [plant]        plant effects the controller's model lacks: coulomb, joint_limits, ...
+    [actuation]    torque_limit     [plant]  coulomb, joint_limits, ... (the plant's only)
     [stop]         state_bound, max_condition
     [observers.NAME]  options of observer NAME when `robotfb compare` runs it
 
@@ -275,46 +274,24 @@ class ActuationSection(_Section):
     )
 
 
-def _coulomb(v: Any) -> Any:
-    if v == "urdf":
-        return v
-    if isinstance(v, str):
-        raise ValueError(f'must be a number, a list of numbers or "urdf" (got {v!r})')
-    return _scalar_or_vector(v)
+NonNegative = Annotated[float, BeforeValidator(_number), Field(ge=0)]
+_coulomb = lambda v: v if v == "urdf" else _scalar_or_vector(v)
+Coulomb = Annotated[float | tuple[float, ...] | Literal["urdf"], BeforeValidator(_coulomb)]
 
 
 class PlantSection(_Section):
-    """``[plant]``: effects of the simulated arm that the controller's model does not have
-    (:mod:`robotfb.robots.plant_effects`, :mod:`robotfb.sim.actuator`); all off by default."""
+    """``[plant]``: plant effects the controller's model lacks, off by default (plant_effects)."""
 
-    coulomb: Annotated[float | tuple[float, ...] | Literal["urdf"], BeforeValidator(_coulomb)] = (
-        Field(
-            0.0,
-            description='Coulomb friction Fc per joint, N m (scalar or per joint), or "urdf": '
-            "the URDF joints' <dynamics friction>; smooth model Fc tanh(q' / coulomb_velocity)",
-        )
-    )
-    coulomb_velocity: PositiveNumber = Field(
-        0.01, description="velocity scale v_s of the smooth Coulomb model, rad/s"
-    )
-    joint_limits: bool = Field(
-        False, description="stiff-damped stops at the joint limits (the URDF's, or limit_*)"
-    )
+    coulomb: Coulomb = Field(0.0, description='Fc per joint, N m, or "urdf" (its friction)')
+    coulomb_velocity: PositiveNumber = Field(0.01, description="v_s of Fc tanh(q'/v_s), rad/s")
+    joint_limits: bool = Field(False, description="stops at the URDF's limits or limit_*")
     limit_lower: Vector | None = Field(None, description="lower stops per joint, rad")
     limit_upper: Vector | None = Field(None, description="upper stops per joint, rad")
     limit_stiffness: PositiveNumber = Field(1e4, description="stop stiffness k, N m/rad")
-    limit_damping: Annotated[float, BeforeValidator(_number)] = Field(
-        100.0, ge=0, description="stop damping d, N m s/rad"
-    )
-    rotor_inertia: ScalarOrVector = Field(
-        0.0, description="reflected rotor inertia per joint, kg m^2, added to M's diagonal"
-    )
-    torque_time_constant: Annotated[float, BeforeValidator(_number)] = Field(
-        0.0, ge=0, description="first-order lag of the actuators' torque, s (0: none)"
-    )
-    torque_rate_limit: PositiveGain | None = Field(
-        None, description="bound on |d tau / dt| per joint, N m/s (none: no limit)"
-    )
+    limit_damping: NonNegative = Field(100.0, description="stop damping d, N m s/rad")
+    rotor_inertia: ScalarOrVector = Field(0.0, description="per joint, kg m^2, on M's diagonal")
+    torque_time_constant: NonNegative = Field(0.0, description="torque lag T, s (0: none)")
+    torque_rate_limit: PositiveGain | None = Field(None, description="|tau'| bound, N m/s")
 
 
 class StopSection(_Section):
