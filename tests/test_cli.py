@@ -52,6 +52,8 @@ def test_simulate_save_csv_and_plot(tmp_path):
     csv, png = tmp_path / "run.csv", tmp_path / "figs.png"
     r = invoke("simulate", "--duration", "1", "--save", str(csv), "--plot", str(png))
     assert r.exit_code == 0, r.output
+    assert f"wrote {csv}" in r.stdout and f"wrote {tmp_path / 'run.json'}" in r.stdout
+    assert json.loads((tmp_path / "run.json").read_text())["columns"]["t"] == "s"
     header = csv.read_text().splitlines()[0].split(",")
     assert header == [
         "t",
@@ -85,7 +87,7 @@ def test_simulate_save_npz(tmp_path):
     assert r.exit_code == 0
     with np.load(f) as z:
         series = {"t", "q", "dq", "qh", "dqh", "x", "xd", "e", "tau"}
-        meta = {"config_toml", "settings_json", "units_json", "status_json"}
+        meta = {"config_toml", "settings_json", "units_json", "columns_json", "status_json"}
         assert set(z.files) == series | meta
         assert z["q"].shape == (501, 2)
 

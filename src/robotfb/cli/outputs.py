@@ -81,7 +81,10 @@ class Outputs:
             reason = getattr(exc, "strerror", None) or lines[0]
             self.failed.append(f"{flag} {path}: could not be written ({reason})")
             return
-        self.written.append(str(result if result is not None else path))
+        if isinstance(result, list | tuple):  # a file and its sidecar
+            self.written += [str(x) for x in result]
+        else:
+            self.written.append(str(result if result is not None else path))
 
 
 def quantization_hint(setup: object, res: object) -> str | None:

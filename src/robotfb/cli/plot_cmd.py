@@ -13,7 +13,9 @@ from robotfb.errors import RobotfbError
 
 @app.command("plot")
 def plot_cmd(
-    run: Annotated[Path, typer.Argument(help="A run saved by simulate --save (.npz or .csv).")],
+    run: Annotated[
+        Path, typer.Argument(help="A run saved by simulate --save (.npz, .csv or .parquet).")
+    ],
     plot: Annotated[
         Path, typer.Option("--plot", "-p", help="The figure file: .png, .svg or .pdf.")
     ],

@@ -63,7 +63,8 @@ def simulate(
     save: Annotated[
         Path | None,
         typer.Option(
-            "--save", help="Write the time series to FILE.csv or FILE.npz (with the settings)."
+            "--save",
+            help="Write the time series to FILE.csv (+ FILE.json), .npz or .parquet.",
         ),
     ] = None,
     plot: Annotated[
@@ -85,11 +86,12 @@ def simulate(
     with _user_errors():
         from robotfb.cli.progress import bar, compile_pending
         from robotfb.report import metrics_table, settings_table, to_json
+        from robotfb.runfile import SUFFIXES, written_files
         from robotfb.sim.build import build
         from robotfb.sim.simulate import run
 
         if save is not None:
-            check_output(save, "--save", (".csv", ".npz"))
+            check_output(save, "--save", SUFFIXES)
         if plot is not None:
             check_output(plot, "--plot", PLOT_SUFFIXES)
         cfg, source = scenario.load()
@@ -108,7 +110,7 @@ def simulate(
         metrics = res.metrics()
         files = Outputs()
         if save is not None:
-            files.write("--save", save, lambda: res.save(save))
+            files.write("--save", save, lambda: written_files(res.save(save)))
         if plot is not None:
             from robotfb.plots import plot_run
 

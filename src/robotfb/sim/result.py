@@ -94,9 +94,50 @@ class SimResult:
             cols.append(arr)
         return names, np.hstack(cols)
 
+    def to_pandas(self) -> Any:
+        """The time series as a pandas DataFrame indexed by time.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Index ``t`` (s); one column per flat series (``q1``, ``q2``, ``dq1``, ... as in a
+            saved ``.csv``); ``df.attrs["units"]`` maps every column to its unit (``q1`` ->
+            ``rad (m for prismatic joints)``), ``df.attrs["settings"]`` holds the run's
+            settings and ``df.attrs["status"]`` how it ended.
+
+        Raises
+        ------
+        ImportError
+            Without pandas (``pip install 'robotfb[pandas]'``).
+        """
+        import pandas as pd
+
+        from robotfb.runfile import column_units
+
+        names, table = self.columns()
+        df = pd.DataFrame(table[:, 1:], columns=names[1:], index=pd.Index(table[:, 0], name="t"))
+        df.attrs["units"] = column_units(names)
+        df.attrs["settings"] = self.settings
+        df.attrs["status"] = {
+            "completed": self.completed,
+            "stop_time": self.stop_time,
+            "stop_cause": self.stop_cause,
+        }
+        return df
+
+    def __repr__(self) -> str:
+        n = self.q.shape[1] if self.q.ndim == 2 else 0
+        span = f"t = 0..{self.simulated_time:.4g} s" if self.t.size else "no samples"
+        how = "completed" if self.completed else f"stopped: {self.stop_cause}"
+        st = self.settings
+        who = ", ".join(f"{k} {st[k]}" for k in ("robot", "observer") if k in st)
+        return (
+            f"SimResult({who + ', ' if who else ''}{self.t.size} samples, {span}, n = {n}, {how})"
+        )
+
     def save(self, path: str | Path) -> Path:
-        """Write the run as ``.csv`` or ``.npz``, with its configuration, settings and units
-        (:mod:`robotfb.runfile`).
+        """Write the run as ``.csv`` (+ a ``.json`` sidecar), ``.npz`` or ``.parquet``, with
+        its configuration, settings and units (:mod:`robotfb.runfile`).
 
         Raises
         ------
@@ -109,7 +150,7 @@ class SimResult:
 
     @classmethod
     def load(cls, path: str | Path) -> SimResult:
-        """A run saved by :meth:`save` (``.npz`` or ``.csv``)."""
+        """A run saved by :meth:`save` (``.npz``, ``.csv`` or ``.parquet``)."""
         from robotfb.runfile import load_run
 
         return load_run(path)
