@@ -40,3 +40,17 @@ def test_compare_takes_what_simulate_takes(tmp_path):
     assert [r.name for r in a] == ["model-free", "kalman"]
     assert a[1].runs[0]["final_abs_e"] == b[1].runs[0]["final_abs_e"]
     assert "check_gains" in robotfb.__all__ and "compare" in robotfb.__all__
+
+
+def test_compare_as_a_dataframe_with_short_reprs():
+    pd = pytest.importorskip("pandas")
+    c = compare({"simulation": {"duration": 0.4}}, ["kalman"])
+    df = c.to_pandas()
+    assert isinstance(df, pd.DataFrame) and list(df.index) == ["model-free", "kalman"]
+    for row in c:
+        m = row.runs[0]
+        assert df.loc[row.name, "rms_abs_e_tail"] == m["rms_abs_e_tail"]
+        assert df.loc[row.name, "tail_window"] == m["tail_window"] == 0.2  # half of 0.4 s
+        assert df.loc[row.name, "stopped"] == 0
+    text = repr(c)
+    assert len(text) < 300 and "kalman" in text and "array" not in text

@@ -180,7 +180,8 @@ def test_metrics_from_every_sample_with_record_every():
     assert mb["simulated_time"] == pytest.approx(3.0)
     # the online metrics equal those of the full series
     e = np.linalg.norm(a.e, axis=1)
-    assert ma["rms_abs_e_tail"] == pytest.approx(np.sqrt(np.mean(e[a.t >= 3.0 - 10.0] ** 2)))
+    assert ma["tail_window"] == 1.5  # half of the 3 s run
+    assert ma["rms_abs_e_tail"] == pytest.approx(np.sqrt(np.mean(e[a.t >= 3.0 - 1.5] ** 2)))
     assert ma["final_abs_e"] == pytest.approx(e[-1], rel=1e-14)
 
 

@@ -43,3 +43,33 @@ def test_empty_result():
     )
     m = compute_metrics(empty)
     assert m["samples"] == 0 and m["completed"] is False
+
+
+def test_tail_window_is_half_the_run_at_most_10_s():
+    from robotfb.analysis.metrics import tail_window
+
+    assert tail_window(60.0) == 10.0 and tail_window(20.0) == 10.0
+    assert tail_window(3.0) == 1.5 and tail_window(0.0) == 0.0
+    assert tail_window(3.0, tail=10.0) == 3.0  # never longer than the run
+    assert tail_window(30.0, tail=2.0) == 2.0
+
+
+def test_short_run_tail_is_its_second_half():
+    m = compute_metrics(synthetic(T=4.0))
+    assert m["tail_window"] == 2.0
+    # RMS of exp(-t) over [2, 4]: sqrt((e^-4 - e^-8) / 4) (sampled, so approx)
+    assert m["rms_abs_e_tail"] == pytest.approx(np.sqrt((np.exp(-4) - np.exp(-8)) / 4), rel=0.02)
+    asked = compute_metrics(synthetic(T=4.0), tail=100.0)
+    assert asked["tail_window"] == 4.0  # cut to the run: the RMS over every sample
+    e = np.exp(-synthetic(T=4.0).t)
+    assert asked["rms_abs_e_tail"] == pytest.approx(np.sqrt(np.mean(e**2)), rel=1e-12)
+
+
+def test_metrics_table_names_the_window():
+    from rich.console import Console
+
+    from robotfb.report import metrics_table
+
+    con = Console(width=120, record=True)
+    con.print(metrics_table(compute_metrics(synthetic(T=4.0))))
+    assert "RMS |e|, last 2 s" in con.export_text()

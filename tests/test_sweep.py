@@ -45,8 +45,11 @@ def test_sweep_rows_match_single_runs(tmp_path):
         [{"simulation": {"duration": 1.0}, "gains": {"Kc": 15.0}, "initial": {"q0": [0.4, 0.5]}}]
     )[0]
     m = res.metrics()
-    for k in ("final_abs_e", "max_abs_tau", "rms_velocity_error"):
+    for k in ("final_abs_e", "max_abs_tau", "rms_velocity_error", "rms_abs_e_tail"):
         assert float(rows[3][k]) == m[k]
+    # the ranking names its window: half of each 1 s run
+    assert float(rows[3]["tail_window"]) == 0.5
+    assert "rms_abs_e_tail (RMS |e| over the last 0.5 s of each run)" in " ".join(r.stdout.split())
 
 
 def test_stopped_and_refused_rows(tmp_path):
@@ -249,3 +252,18 @@ def test_resume_refuses_rows_of_another_base(tmp_path):
     assert r.exit_code == 2 and "another base configuration" in r.output
     r = invoke(*args, "--duration", "0.3", "--resume", "--json")
     assert r.exit_code == 0 and json.loads(r.stdout)["skipped"] == 2
+
+
+def test_outcome_as_a_dataframe():
+    pd = pytest.importorskip("pandas")
+    rows = [
+        {"run": 0, "status": "completed", "gains.Kc": 5.0, "rms_abs_e_tail": 0.5},
+        {"run": 1, "status": "stopped", "gains.Kc": 15.0, "rms_abs_e_tail": math.nan},
+    ]
+    out = sweep.Outcome(rows, new=2, skipped=0, finished=True)
+    df = out.to_pandas()
+    assert isinstance(df, pd.DataFrame) and df.index.name == "run"
+    assert list(df.index) == [0, 1] and df.loc[0, "gains.Kc"] == 5.0
+    assert df.loc[1, "status"] == "stopped"
+    text = repr(out)
+    assert len(text) < 120 and "2 rows" in text and "1 completed" in text

@@ -76,6 +76,8 @@ def metrics_table(metrics: dict[str, Any], title: str = "Metrics") -> Any:
     table.add_column("unit")
     for key, label, unit in METRIC_ROWS:
         if key in metrics:
+            if key == "rms_abs_e_tail" and "tail_window" in metrics:  # the window it used
+                label = f"RMS |e|, last {metrics['tail_window']:.4g} s"
             table.add_row(Text(label), Text(fmt(metrics[key])), Text(unit))
     status = (
         "completed"

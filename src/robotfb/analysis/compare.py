@@ -4,6 +4,9 @@ The paper's ``model-free`` observer is the baseline row; each named observer is 
 configuration with only ``[observer]`` replaced (options from ``[observers.NAME]``). With
 ``seeds > 1`` each observer is run with the sensing seeds ``seed, seed + 1, ...`` and every
 metric is reported as mean and standard deviation over the seeds.
+
+:func:`compare` returns a :class:`Comparison`: a list of :class:`ObserverRow` with
+:meth:`Comparison.to_pandas` (one row per observer) and short printed forms.
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ from robotfb.sim.result import SimResult
 
 BASELINE = "model-free"
 KEYS = (
+    "rms_abs_e_tail",
     "rms_abs_e_transient",
     "rms_abs_e_rest",
     "final_abs_e",
@@ -63,9 +67,49 @@ class ObserverRow:
             finite = vals[np.isfinite(vals)]
             out[k] = float(finite.mean()) if finite.size else float("nan")
             out[k + "_std"] = float(finite.std()) if finite.size > 1 else 0.0
+        windows = [r["tail_window"] for r in self.runs if "tail_window" in r]
+        out["tail_window"] = float(np.mean(windows)) if windows else float("nan")
         out["diverged"] = self.diverged
         out["error"] = self.error
         return out
+
+    def __repr__(self) -> str:
+        if self.error:
+            return f"ObserverRow({self.name}: not run: {self.error})"
+        tail = self.summary()["rms_abs_e_tail"] if self.runs else float("nan")
+        stopped = f", {len(self.diverged)} stopped" if self.diverged else ""
+        return (
+            f"ObserverRow({self.name}: {len(self.runs)} runs{stopped}, RMS |e| tail {tail:.3g} m)"
+        )
+
+
+class Comparison(list):
+    """The rows of :func:`compare` (a list of :class:`ObserverRow`, baseline first)."""
+
+    @property
+    def rows(self) -> list[ObserverRow]:
+        """The rows as a plain list."""
+        return list(self)
+
+    def summaries(self) -> list[dict[str, Any]]:
+        """:meth:`ObserverRow.summary` of every row."""
+        return [r.summary() for r in self]
+
+    def to_pandas(self) -> Any:
+        """One row per observer (index ``observer``): ``seeds``, every metric of :data:`KEYS`
+        (mean over the seeds) with its ``*_std``, ``tail_window`` (s), ``stopped`` (runs a stop
+        rule ended) and ``error`` (why an observer was not run, else None)."""
+        import pandas as pd
+
+        recs = []
+        for s in self.summaries():
+            s = dict(s)
+            s["stopped"] = len(s.pop("diverged"))
+            recs.append(s)
+        return pd.DataFrame(recs).set_index("observer")
+
+    def __repr__(self) -> str:
+        return "Comparison([" + ", ".join(repr(r) for r in self) + "])"
 
 
 def observer_config(cfg: RunConfig, name: str) -> RunConfig:
@@ -83,10 +127,10 @@ def compare(
     seeds: int = 1,
     source: str | None = None,
     progress: Callable[[str, int], None] | None = None,
-) -> list[ObserverRow]:
+) -> Comparison:
     """Run the baseline and each observer in ``names`` (deduplicated, baseline first)."""
     order = [BASELINE] + [n for n in dict.fromkeys(names) if n != BASELINE]
-    rows = []
+    rows = Comparison()
     base_seed = cfg.sensing.seed
     for name in order:
         ocfg = observer_config(cfg, name)

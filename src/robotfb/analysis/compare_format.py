@@ -2,7 +2,8 @@
 
 Rows are in a stated order: the paper's ``model-free`` observer (the baseline) first, then the
 others in the order asked for (``--all``: alphabetical). Each column has one number format.
-The table shows the six headline metrics; Markdown, CSV and JSON carry every metric of
+The table shows the six headline metrics (RMS |e| over the transient and over the tail window,
+named under the table); Markdown, CSV and JSON carry every metric of
 :data:`robotfb.analysis.compare.KEYS` with its standard deviation over the seeds.
 """
 
@@ -18,7 +19,7 @@ from robotfb.analysis.compare import KEYS
 #: key, header, unit, number format: the columns of the default table
 TABLE_COLS: tuple[tuple[str, str, str, str], ...] = (
     ("rms_abs_e_transient", "RMS |e|", "0-10 s, m", ".2e"),
-    ("final_abs_e", "final |e|", "m", ".2e"),
+    ("rms_abs_e_tail", "RMS |e|", "tail, m", ".2e"),
     ("rms_velocity_error", "RMS |ve|", "rad/s", ".2e"),
     ("max_abs_tau", "max |tau|", "N m", ".1f"),
     ("tau_tv_per_s", "TV(tau)/s", "N m/s", ".1f"),
@@ -26,6 +27,7 @@ TABLE_COLS: tuple[tuple[str, str, str, str], ...] = (
 )
 #: every metric: key -> (header, unit, format)
 ALL_COLS: dict[str, tuple[str, str, str]] = {
+    "rms_abs_e_tail": ("RMS |e| tail", "m", ".3e"),
     "rms_abs_e_transient": ("RMS |e| 0-10 s", "m", ".3e"),
     "rms_abs_e_rest": ("RMS |e| after 10 s", "m", ".3e"),
     "final_abs_e": ("final |e|", "m", ".3e"),
@@ -53,6 +55,15 @@ def _status(summary: dict[str, Any]) -> str:
         return "not run"
     div = summary["diverged"]
     return "ok" if not div else f"stopped ({len(div)}/{summary['seeds']})"
+
+
+def tail_note(summaries: list[dict[str, Any]]) -> str:
+    """Which window the tail RMS covers: ``tail: the last 2.5 s of each run (...)``."""
+    w = sorted(
+        {s["tail_window"] for s in summaries if s.get("tail_window") == s.get("tail_window")}
+    )
+    span = " or ".join(f"{x:.4g}" for x in w) or "?"
+    return f"tail: the last {span} s of each run (half the run, at most 10 s)."
 
 
 def _notes(summaries: list[dict[str, Any]]) -> list[str]:
@@ -104,7 +115,8 @@ def table(summaries: list[dict[str, Any]], caption: str, seeds: int, title: str 
     out.append("")
     if seeds > 1:
         out.append(f"mean and standard deviation over {seeds} seeds")
-    out += _wrap(ORDER_NOTE + "; * stopped or not run (below). " + caption)
+    out += _wrap(ORDER_NOTE + "; * stopped or not run (below). " + tail_note(summaries) + " "
+                 + caption)  # fmt: skip
     out += _notes(summaries)  # messages kept whole (not wrapped) for grep
     return "\n".join(out)
 
@@ -129,7 +141,7 @@ def markdown(summaries: list[dict[str, Any]], caption: str, seeds: int) -> str:
             cells.append(c)
         out.append("| " + " | ".join([s["observer"], *cells, _status(s)]) + " |")
     out.append("")
-    out.append(f"{ORDER_NOTE}. {caption}")
+    out.append(f"{ORDER_NOTE}. {tail_note(summaries)} {caption}")
     out += [f"- {n}" for n in _notes(summaries)]
     return "\n".join(out)
 

@@ -2,6 +2,11 @@
 
 Norms are Euclidean over the task (``|e|``, m) or joint (``|qt|``, rad) vector at each sample;
 RMS values are over samples (uniform sampling).
+
+The tail window of ``rms_abs_e_tail`` fits the run: by default it is the last
+:data:`TAIL_FRACTION` (half) of the simulated time, at most :data:`TAIL_MAX` (10 s), so a
+60 s run is judged on its last 10 s and a 3 s run on its last 1.5 s; a window asked for is cut
+to the run. Every metrics dict names its window (``tail_window``, s).
 """
 
 from __future__ import annotations
@@ -32,6 +37,19 @@ def _status(res: SimResult) -> dict[str, Any]:
 
 
 _TRANSIENT = 10.0  # robotfb.sim.online.TRANSIENT
+#: the default tail window: this fraction of the simulated time ...
+TAIL_FRACTION = 0.5
+#: ... and at most this long, s (the paper's 60 s run: its last 10 s)
+TAIL_MAX = 10.0
+
+
+def tail_window(simulated_time: float, tail: float | None = None) -> float:
+    """The tail window of a run, s: ``tail`` (default ``min(TAIL_MAX, TAIL_FRACTION * T)``),
+    never longer than the simulated time ``T``."""
+    T = max(float(simulated_time), 0.0)
+    if tail is None:
+        return min(TAIL_MAX, TAIL_FRACTION * T)
+    return min(float(tail), T)
 
 
 def _from_online(res: SimResult, tail: float) -> dict[str, Any]:
@@ -43,6 +61,7 @@ def _from_online(res: SimResult, tail: float) -> dict[str, Any]:
     if cnt == 0:
         return {"samples": 0, **_status(res)}
     t_end = o["t_last"]
+    tail = tail_window(t_end, tail)
     j0 = int(np.searchsorted(res.t, t_end - tail, side="left"))
     if res.e2_cumulative is not None and j0 < res.t.size:
         e2_j0 = float(np.sum(res.e[j0] ** 2))
@@ -77,22 +96,26 @@ def _from_online(res: SimResult, tail: float) -> dict[str, Any]:
     }
 
 
-def compute_metrics(res: SimResult, tail: float = 10.0, transient: float = 10.0) -> dict[str, Any]:
+def compute_metrics(
+    res: SimResult, tail: float | None = None, transient: float = 10.0
+) -> dict[str, Any]:
     """Tracking, observation and effort metrics of a run.
 
     Parameters
     ----------
     res : SimResult
         The run.
-    tail : float
-        Length of the final window for ``rms_abs_e_tail``, s (default: the last 10 s).
+    tail : float or None
+        Length of the final window for ``rms_abs_e_tail``, s (default: half the run, at most
+        10 s: :func:`tail_window`); cut to the run's length.
     transient : float
         End of the transient window for ``rms_abs_e_transient`` / ``rms_abs_e_rest``, s.
 
     Returns
     -------
     dict
-        ``max_abs_e`` / ``final_abs_e`` / ``rms_abs_e_tail`` (m), ``max_abs_qt`` /
+        ``max_abs_e`` / ``final_abs_e`` / ``rms_abs_e_tail`` (m), ``tail_window`` (s, the
+        window of ``rms_abs_e_tail``), ``max_abs_qt`` /
         ``final_abs_qt`` (rad), ``rms_velocity_error`` (rad/s, RMS of |qh' - q'|),
         ``max_velocity_error`` (rad/s), ``rms_abs_e_transient`` and ``rms_abs_e_rest`` (m, RMS
         of |e| before and after ``transient`` s; NaN when the run does not reach it),
@@ -101,7 +124,7 @@ def compute_metrics(res: SimResult, tail: float = 10.0, transient: float = 10.0)
         second, a chattering measure),
         ``wall_time`` (s), ``real_time_factor`` and the run's status.
     """
-    if res.online is not None and tail == 10.0 and transient == _TRANSIENT:
+    if res.online is not None and transient == _TRANSIENT:
         return _from_online(res, tail)
     if res.t.size == 0:
         return {"samples": 0, **_status(res)}
@@ -110,6 +133,7 @@ def compute_metrics(res: SimResult, tail: float = 10.0, transient: float = 10.0)
     ve = _norms(res.dqh - res.dq)
     tau_n = _norms(res.tau)
     t_end = float(res.t[-1])
+    tail = tail_window(t_end, tail)
     window = res.t >= t_end - tail
     sim_time = t_end
     return {

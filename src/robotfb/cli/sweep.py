@@ -208,6 +208,7 @@ def sweep(
                         "finished": res.finished,
                         "counts": counts,
                         "metric": metric,
+                        "metric_window": window_note(best, metric, transient).strip(" ()"),
                         "best": best,
                         "varied": keys,
                         "files": written,
@@ -215,7 +216,7 @@ def sweep(
                 )
             )
         else:
-            _print_summary(p, res, counts, best, metric, out, written)
+            _print_summary(p, res, counts, best, metric, out, written, transient)
         if not res.finished:
             _console(stderr=True).print(
                 f"interrupted: {len(res.rows)} of {p.total} runs in {out}; "
@@ -224,9 +225,22 @@ def sweep(
             raise typer.Exit(130)
 
 
+def window_note(rows: list[dict[str, Any]], metric: str, transient: float) -> str:
+    """Which window a ranking metric covers: `` (RMS |e| over the last 1.5 s of each run)``."""
+    if metric == "rms_abs_e_tail":
+        w = sorted({r["tail_window"] for r in rows if r.get("tail_window") == r.get("tail_window")})
+        span = " or ".join(f"{x:.4g}" for x in w) or "?"
+        return f" (RMS |e| over the last {span} s of each run)"
+    if metric == "rms_abs_e_transient":
+        return f" (RMS |e| over 0-{transient:g} s)"
+    if metric == "rms_abs_e_rest":
+        return f" (RMS |e| after {transient:g} s)"
+    return ""
+
+
 def _print_summary(
     p: Any, res: Any, counts: dict[str, int], best: list[dict[str, Any]], metric: str,
-    out: Path, written: list[str],
+    out: Path, written: list[str], transient: float,
 ) -> None:  # fmt: skip
     from rich.table import Table
 
@@ -239,7 +253,7 @@ def _print_summary(
         f"{counts['refused']} refused"
     )
     keys = [v.key for v in p.varies]
-    tab = Table(title=f"Best runs by {metric}")
+    tab = Table(title=f"Best runs by {metric}{window_note(best, metric, transient)}")
     extra = [c for c in ("final_abs_e", "max_abs_tau") if c != metric]
     cols = ["run", *keys, "sensing.seed", metric, *extra]
     for c in cols:

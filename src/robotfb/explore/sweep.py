@@ -156,6 +156,19 @@ class Outcome:
     skipped: int
     finished: bool
 
+    def to_pandas(self) -> Any:
+        """The rows as a pandas DataFrame indexed by run id (one column per key and metric, as
+        in the ``--out`` file)."""
+        import pandas as pd
+
+        return pd.DataFrame(self.rows).set_index("run")
+
+    def __repr__(self) -> str:
+        c = counts(self.rows)
+        how = "finished" if self.finished else "interrupted"
+        parts = ", ".join(f"{v} {k}" for k, v in c.items())
+        return f"Outcome({len(self.rows)} rows: {parts}; {self.new} new, {how})"
+
 
 def run(
     p: Plan,

@@ -1,9 +1,10 @@
 """Metrics accumulated online from every sample of a run (the recorded series may be
 decimated): one kernel, :func:`update`, called by the driver at each sample.
 
-The tail window of ``rms_abs_e_tail`` needs to know where the run ends; the driver records the
-running sum of ``|e|^2`` with each recorded sample, so the window's sum is exact when every
-sample is recorded and starts at the nearest recorded sample otherwise.
+The tail window of ``rms_abs_e_tail`` (half the run, at most 10 s:
+:func:`robotfb.analysis.metrics.tail_window`) needs to know where the run ends; the driver
+records the running sum of ``|e|^2`` with each recorded sample, so the window's sum is exact
+when every sample is recorded and starts at the nearest recorded sample otherwise.
 """
 
 from __future__ import annotations
