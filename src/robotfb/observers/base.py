@@ -141,14 +141,22 @@ class ObserverBase:
     #: the continuous right-hand side kernel, for the reference integration, or None
     rhs_kernel: Any = None
 
-    def _setup(self, context: Any, options: Any, kw: dict[str, Any]) -> Any:
-        """Store ``n``, ``dt`` (from the build context) and the options (built from ``kw``
-        when not given)."""
+    def setup(self, context: Any, options: Any, kw: dict[str, Any]) -> Any:
+        """Store ``n``, ``dt`` (s, from the build context) and the options (built from ``kw``
+        when not given); return the options. The first line of an observer's ``__init__``.
+
+        Raises
+        ------
+        TypeError
+            Without a context.
+        """
         if context is None:
             raise TypeError(f"{type(self).__name__} needs a BuildContext (n, dt, gains)")
         self.options = options if options is not None else self.Options(**kw)
         self.n, self.dt = context.n, float(context.dt)
         return self.options
+
+    _setup = setup  # the name the built-in observers use
 
     def at_rest_aux(self, q_meas: Array) -> Array:
         """Auxiliary state for ``observer_init = "at-rest"``: zeros (a zero velocity estimate)."""

@@ -1,0 +1,114 @@
+"""Run the example commands the documentation quotes and keep their output.
+
+    uv run python benchmarks/docs_outputs.py [NAME ...]     # all, or the named ones
+
+Each command's output goes to ``docs/outputs/NAME.txt``: its first line is the command
+(``$ robotfb ...``), then what it printed (stdout, then stderr; 100 columns, no colour). The
+documentation pages insert these files at build time (``{{ output NAME }}``, see
+``docs/hooks.py``) and the README quotes some of them; ``tests/test_docs.py`` runs the cheap
+ones again and compares (wall times masked), so a quoted number that changed is a failing test.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+OUT = ROOT / "docs" / "outputs"
+
+#: name -> (arguments of ``robotfb``, run in a scratch directory (writes files), cheap: re-run
+#: by the test suite)
+COMMANDS: dict[str, tuple[list[str], bool, bool]] = {
+    "simulate": (["simulate"], False, True),
+    "simulate-short": (["simulate", "--duration", "3"], False, True),
+    "simulate-ur5": (["simulate", "--robot", "ur5"], False, False),
+    "observers": (["observers"], False, True),
+    "check-gains": (["check-gains"], False, False),
+    "check-gains-theorem": (["check-gains", "examples/theorem_gains.toml"], False, False),
+    "compare": (["compare", "--all", "--counts", "4096", "--noise", "2e-4"], False, False),
+    "sweep": (
+        [
+            "sweep",
+            "--vary",
+            "gains.Ko1=10:1000:8:log",
+            "--vary",
+            "simulation.dt=0.0005:0.05:8:log",
+            "--duration",
+            "20",
+            "--out",
+            "ko1dt.csv",
+        ],
+        True,
+        False,
+    ),  # fmt: skip
+    "tune": (
+        [
+            "tune",
+            "--vary",
+            "gains.Kc=2:100:log",
+            "--vary",
+            "gains.Ko1=5:500:log",
+            "--vary",
+            "gains.Ko3=0.5:20:log",
+            "--trials",
+            "80",
+            "--duration",
+            "20",
+            "--objective",
+            "tracking",
+            "--objective",
+            "torque-variation",
+            "--storage",
+            "sqlite:///study.db",
+        ],
+        True,
+        False,
+    ),  # fmt: skip
+    "roa": (["roa", "--duration", "20", "--samples", "400"], True, False),
+}
+
+
+def env() -> dict[str, str]:
+    """The environment of the captured commands: 100 columns, no colour, no progress."""
+    e = dict(os.environ)
+    e.update({"COLUMNS": "100", "NO_COLOR": "1", "TERM": "dumb", "LINES": "50"})
+    return e
+
+
+def robotfb_exe() -> str:
+    """The ``robotfb`` of this environment."""
+    exe = Path(sys.executable).parent / "robotfb"
+    return str(exe) if exe.exists() else (shutil.which("robotfb") or "robotfb")
+
+
+def capture(args: list[str], scratch: bool) -> str:
+    """``$ robotfb ARGS`` and what it printed."""
+    with tempfile.TemporaryDirectory() as tmp:
+        cwd = tmp if scratch else str(ROOT)
+        p = subprocess.run(
+            [robotfb_exe(), *args], cwd=cwd, env=env(), capture_output=True, text=True
+        )
+    text = p.stdout.rstrip("\n")
+    if p.stderr.strip():
+        text += "\n" + p.stderr.rstrip("\n")
+    if p.returncode:
+        text += f"\n(exit code {p.returncode})"
+    return f"$ robotfb {' '.join(args)}\n{text}\n"
+
+
+def main(names: list[str]) -> None:
+    OUT.mkdir(parents=True, exist_ok=True)
+    for name in names or list(COMMANDS):
+        args, scratch, _ = COMMANDS[name]
+        text = capture(args, scratch)
+        (OUT / f"{name}.txt").write_text(text, encoding="utf-8")
+        print(f"wrote {OUT / name}.txt ({text.count(chr(10))} lines)", flush=True)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
