@@ -45,7 +45,7 @@ COMMANDS: dict[str, tuple[list[str], bool, bool]] = {
         ],
         True,
         False,
-    ),  # fmt: skip
+    ),
     "tune": (
         [
             "tune",
@@ -68,7 +68,7 @@ COMMANDS: dict[str, tuple[list[str], bool, bool]] = {
         ],
         True,
         False,
-    ),  # fmt: skip
+    ),
     "roa": (["roa", "--duration", "20", "--samples", "400"], True, False),
 }
 

@@ -74,5 +74,5 @@ def expand(markdown: str) -> str:
     return DIRECTIVE.sub(sub, markdown)
 
 
-def on_page_markdown(markdown: str, **kwargs: object) -> str:  # noqa: D103 (MkDocs hook)
+def on_page_markdown(markdown: str, **kwargs: object) -> str:  # the MkDocs hook
     return expand(markdown)
