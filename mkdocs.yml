@@ -28,6 +28,7 @@ markdown_extensions:
   - tables
   - toc:
       permalink: true
+  - pymdownx.highlight
   - pymdownx.superfences
   - pymdownx.details
   - pymdownx.snippets:

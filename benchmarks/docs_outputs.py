@@ -12,6 +12,7 @@ ones again and compares (wall times masked), so a quoted number that changed is 
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -86,6 +87,11 @@ def robotfb_exe() -> str:
     return str(exe) if exe.exists() else (shutil.which("robotfb") or "robotfb")
 
 
+#: progress lines a command writes to stderr when it is not on a terminal ("tune: 4/80 trials,
+#: ETA 196 s"): their timing differs from run to run, so they are not kept
+PROGRESS = re.compile(r"^[\w-]+: \d+/\d+ .*ETA .*$\n?", re.M)
+
+
 def capture(args: list[str], scratch: bool) -> str:
     """``$ robotfb ARGS`` and what it printed."""
     with tempfile.TemporaryDirectory() as tmp:
@@ -94,8 +100,9 @@ def capture(args: list[str], scratch: bool) -> str:
             [robotfb_exe(), *args], cwd=cwd, env=env(), capture_output=True, text=True
         )
     text = p.stdout.rstrip("\n")
-    if p.stderr.strip():
-        text += "\n" + p.stderr.rstrip("\n")
+    err = PROGRESS.sub("", p.stderr)
+    if err.strip():
+        text += "\n" + err.rstrip("\n")
     if p.returncode:
         text += f"\n(exit code {p.returncode})"
     return f"$ robotfb {' '.join(args)}\n{text}\n"

@@ -20,7 +20,13 @@ ROOT = Path(__file__).resolve().parents[1]
 DIRECTIVE = re.compile(r"\{\{\s*(output|bench)\s+([^\s}\"]+)(?:\s+\"([^\"]+)\")?\s*\}\}")
 
 
-class DocsNumberError(Exception):
+try:  # a clean one-line "Error: ..." from mkdocs, not a traceback
+    from mkdocs.exceptions import PluginError as _Base
+except ImportError:  # pragma: no cover - mkdocs is a dev dependency
+    _Base = Exception
+
+
+class DocsNumberError(_Base):
     """A directive names an output or a figure that no script wrote."""
 
 

@@ -194,3 +194,33 @@ def test_compare_table_with_seeds_shows_the_std_below_each_row():
     i = next(k for k, x in enumerate(lines) if x.startswith("kalman"))
     assert lines[i + 1].startswith("  +- std")
     assert "mean and standard deviation over 2 seeds" in r.stdout
+
+
+def test_help_lists_whole_command_summaries():
+    r = CliRunner().invoke(app, ["--help"])
+    assert r.exit_code == 0
+    flat = " ".join(r.stdout.split())
+    assert (
+        "simulate Simulate the closed loop (default: the paper's Section V scenario on planar2)."
+        in flat
+    )
+    assert "largest converging dt." in flat and "..." not in r.stdout.split("Commands:")[1]
+
+
+def test_shell_completion_of_names_and_formats():
+    from robotfb.cli.common import complete_observer, complete_robot, complete_trajectory
+    from robotfb.cli.compare import complete_format
+
+    assert complete_robot("ur") == ["ur5", "urdf", "urdf:"]
+    assert "model-free" in complete_observer("") and complete_observer("ka") == ["kalman"]
+    assert complete_trajectory("ci") == ["circle"]
+    assert complete_format("m") == ["markdown"] and complete_format("") == [
+        "table",
+        "markdown",
+        "csv",
+        "json",
+    ]
+    env = {"_ROBOTFB_COMPLETE": "complete_bash", "COMP_WORDS": "robotfb compare --format c",
+           "COMP_CWORD": "3"}  # fmt: skip
+    r = CliRunner().invoke(app, [], env=env, prog_name="robotfb")
+    assert r.stdout.split() == ["csv"]

@@ -18,13 +18,56 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any, get_type_hints
 
 import typer
+from typer.core import TyperGroup
 
 from robotfb.errors import RobotfbError, cut
 
 if TYPE_CHECKING:
     from robotfb.origins import Origins
 
+
+class _Group(TyperGroup):
+    """The app's command group: ``--help`` lists each command with its whole summary (the
+    docstring's first paragraph), wrapped, not cut at 45 characters with "..."."""
+
+    def format_commands(self, ctx: Any, formatter: Any) -> None:
+        rows = []
+        for name in self.list_commands(ctx):
+            cmd = self.get_command(ctx, name)
+            if cmd is None or cmd.hidden:
+                continue
+            text = cmd.short_help or (cmd.help or "").strip().split("\n\n")[0]
+            rows.append((name, " ".join(text.split())))
+        if rows:
+            with formatter.section("Commands"):
+                formatter.write_dl(rows)
+
+
+def _names(kind: str, incomplete: str, extra: tuple[str, ...] = ()) -> list[str]:
+    """Registered names of ``kind`` (and ``extra``) that start with ``incomplete``."""
+    from robotfb import registry
+
+    names = [*getattr(registry, kind).names(), *extra]
+    return [n for n in names if n.startswith(incomplete)]
+
+
+def complete_robot(incomplete: str) -> list[str]:
+    """Shell completion of ``--robot``: the registered robots and ``urdf:``."""
+    return _names("robots", incomplete, ("urdf:",))
+
+
+def complete_observer(incomplete: str) -> list[str]:
+    """Shell completion of ``--observer``: the registered observers."""
+    return _names("observers", incomplete)
+
+
+def complete_trajectory(incomplete: str) -> list[str]:
+    """Shell completion of ``--trajectory``: the registered trajectories."""
+    return _names("trajectories", incomplete)
+
+
 app = typer.Typer(
+    cls=_Group,
     name="robotfb",
     help="Output-feedback task-space tracking of robot manipulators "
     "(model-free velocity observer (24)-(25) + controller (37)).",
@@ -213,16 +256,25 @@ JsonOpt = Annotated[
 _SCENARIO_FLAGS: dict[str, Any] = {
     "config": typer.Option("--config", "-c", help="TOML run configuration (see examples/)."),
     "robot": typer.Option(
-        "--robot", "-r", help="Robot name (robotfb robots) or urdf:PATH.", show_default="planar2"
+        "--robot",
+        "-r",
+        help="Robot name (robotfb robots) or urdf:PATH.",
+        show_default="planar2",
+        autocompletion=complete_robot,
     ),
     "observer": typer.Option(
-        "--observer", "-o", help="Observer name (robotfb observers).", show_default="model-free"
+        "--observer",
+        "-o",
+        help="Observer name (robotfb observers).",
+        show_default="model-free",
+        autocompletion=complete_observer,
     ),
     "trajectory": typer.Option(
         "--trajectory",
         "-t",
         help="Trajectory name (robotfb trajectories).",
         show_default="paper; URDF robots: circle",
+        autocompletion=complete_trajectory,
     ),
     "dt": typer.Option("--dt", help="Control sample period, s.", show_default="0.001"),
     "duration": typer.Option(

@@ -11,11 +11,19 @@ from robotfb.cli.common import (
     JsonOpt,
     Scenario,
     _user_errors,
+    complete_observer,
     print_errors,
     scenario_command,
 )
 from robotfb.cli.outputs import Outputs, check_output
 from robotfb.errors import RobotfbError, UnknownNameError
+
+
+def complete_format(incomplete: str) -> list[str]:
+    """Shell completion of ``--format``."""
+    from robotfb.analysis.compare_format import FORMATS
+
+    return [f for f in FORMATS if f.startswith(incomplete)]
 
 
 def preflight(cfg: object, names: list[str], source: str | None) -> None:
@@ -45,6 +53,7 @@ def compare(
             "-o",
             help="Observer to compare with the baseline (repeat); the scenario's observer is "
             "each row's.",
+            autocompletion=complete_observer,
         ),
     ] = None,
     all_observers: Annotated[
@@ -60,6 +69,7 @@ def compare(
             "-f",
             help="Output: table (80 columns, headline metrics), markdown, csv or json "
             "(every metric with its std over the seeds).",
+            autocompletion=complete_format,
         ),
     ] = "table",
     json_out: JsonOpt = False,
