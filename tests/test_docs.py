@@ -119,8 +119,16 @@ def test_guide_plugins_run_on_the_compiled_driver(guide_pkg):
 def test_quoted_outputs_are_what_the_commands_print():
     import docs_outputs
 
-    def masked(text: str) -> str:  # wall times vary from run to run
-        return re.sub(r"(wall time|real-time factor)(\s*│\s*)[^│]*", r"\1\2*", text)
+    def masked(text: str) -> str:
+        """Without the wall-time rows (they vary from run to run) and the table rules and
+        padding (their widths follow the widest value, a wall time included)."""
+        rule = set("┏┓┗┛┡┩└┘━─┳┻╇┴┬ ")
+        keep = [
+            " ".join(line.replace("│", " ").replace("┃", " ").split())
+            for line in text.splitlines()
+            if not re.search("wall time|real-time factor", line) and not set(line) <= rule
+        ]
+        return "\n".join(keep)
 
     for name, (args, scratch, cheap) in docs_outputs.COMMANDS.items():
         path = DOCS / "outputs" / f"{name}.txt"
