@@ -166,3 +166,10 @@ def test_user_docs_carry_no_issue_numbers_or_commit_hashes():
         text = p.read_text(encoding="utf-8")
         assert not re.search(r"\bissues? \d+\b", text, re.I), p
         assert not re.search(r"\b(?=[0-9a-f]*[a-f])(?=[0-9a-f]*[0-9])[0-9a-f]{7,40}\b", text), p
+
+
+def test_readme_links_point_to_files_that_exist():
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    links = re.findall(r"\]\(([^)#\s]+)(?:#[^)]*)?\)", text)
+    local = [x for x in links if not re.match(r"[a-z]+://", x)]
+    assert local and all((ROOT / x).exists() for x in local), local
