@@ -267,3 +267,13 @@ def test_outcome_as_a_dataframe():
     assert df.loc[1, "status"] == "stopped"
     text = repr(out)
     assert len(text) < 120 and "2 rows" in text and "1 completed" in text
+
+
+def test_ranking_names_its_window():
+    from robotfb.cli.sweep import window_note
+
+    rows = [{"tail_window": 1.5}, {"tail_window": 1.5}, {"tail_window": math.nan}]
+    assert window_note(rows, "rms_abs_e_tail", 10.0) == " (RMS |e| over the last 1.5 s of each run)"
+    assert window_note(rows, "rms_abs_e_rest", 2.0) == " (RMS |e| after 2 s)"
+    assert window_note(rows, "rms_abs_e_transient", 2.0) == " (RMS |e| over 0-2 s)"
+    assert window_note(rows, "max_abs_tau", 2.0) == ""
