@@ -16,6 +16,7 @@ hooks:
 exclude_docs: |
   hooks.py
   outputs/
+  __pycache__/
 validation:
   links:
     not_found: warn
