@@ -1,6 +1,7 @@
 """The documentation: the plugin guide's package is built from the page's text and runs on the
 compiled driver; the quoted command outputs are what the commands print; the README's size."""
 
+import os
 import re
 import sys
 import tomllib
@@ -34,7 +35,9 @@ def guide_pkg(request, tmp_path_factory):
         p = base / name
         p.parent.mkdir(parents=True, exist_ok=True)
         if not p.exists() or p.read_text(encoding="utf-8") != text:
-            p.write_text(text, encoding="utf-8")
+            tmp = p.with_name(f".{p.name}.{os.getpid()}")  # atomic: workers share the place
+            tmp.write_text(text, encoding="utf-8")
+            os.replace(tmp, p)
     src = str(base / "src")
     sys.path.insert(0, src)
     from robotfb import registry
