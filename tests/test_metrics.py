@@ -73,3 +73,12 @@ def test_metrics_table_names_the_window():
     con = Console(width=120, record=True)
     con.print(metrics_table(compute_metrics(synthetic(T=4.0))))
     assert "RMS |e|, last 2 s" in con.export_text()
+
+
+def test_settings_state_the_windows():
+    from robotfb.config import parse_config
+    from robotfb.sim.build import build
+
+    st = build(parse_config({"simulation": {"duration": 3.0}})).settings()["metrics"]
+    assert st["tail window [s]"] == 1.5 and st["transient [s]"] == 10.0
+    assert st["tail window rule"] == "the last 50% of the run, at most 10 s"

@@ -191,10 +191,23 @@ class Setup:
             "sensing": b.sensor.describe(),
             "torque limit [N m]": "none" if lim is None else lim.tolist(),
             "stop": {"state_bound": cfg.stop.state_bound, "max_condition": cfg.stop.max_condition},
+            "metrics": _metric_windows(sim.duration),
         }
         if self.defaults:
             out["robot defaults"] = dict(self.defaults)
         return out
+
+
+def _metric_windows(duration: float) -> dict[str, Any]:
+    """The windows of the run's metrics (not in the paper; robotfb.analysis.metrics)."""
+    from robotfb.analysis.metrics import TAIL_FRACTION, TAIL_MAX, tail_window
+    from robotfb.sim.online import TRANSIENT
+
+    return {
+        "tail window [s]": tail_window(duration),
+        "tail window rule": f"the last {TAIL_FRACTION:.0%} of the run, at most {TAIL_MAX:g} s",
+        "transient [s]": TRANSIENT,
+    }
 
 
 def _observer_start(
