@@ -210,10 +210,12 @@ def test_help_lists_whole_command_summaries():
 def test_shell_completion_of_names_and_formats():
     from robotfb.cli.common import complete_observer, complete_robot, complete_trajectory
     from robotfb.cli.compare import complete_format
+    from robotfb.cli.sweep import complete_method
 
     assert complete_robot("ur") == ["ur5", "urdf", "urdf:"]
     assert "model-free" in complete_observer("") and complete_observer("ka") == ["kalman"]
     assert complete_trajectory("ci") == ["circle"]
+    assert complete_method("") == ["grid", "random", "sobol"]
     assert complete_format("m") == ["markdown"] and complete_format("") == [
         "table",
         "markdown",

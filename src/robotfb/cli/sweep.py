@@ -113,6 +113,13 @@ def progress_bar(
     yield line
 
 
+def complete_method(incomplete: str) -> list[str]:
+    """Shell completion of ``--method``."""
+    from robotfb.explore.spec import METHODS
+
+    return [m for m in METHODS if m.startswith(incomplete)]
+
+
 @scenario_command()
 def sweep(
     scenario: Scenario,
@@ -121,7 +128,12 @@ def sweep(
         Path | None, typer.Option("--out", help="Rows file, .csv (appended) or .parquet.")
     ] = None,
     method: Annotated[
-        str, typer.Option("--method", help="grid (product of a:b:n), random or sobol.")
+        str,
+        typer.Option(
+            "--method",
+            help="grid (product of a:b:n), random or sobol.",
+            autocompletion=complete_method,
+        ),
     ] = "grid",
     samples: Annotated[
         int | None, typer.Option("--samples", help="Points for --method random|sobol.")
