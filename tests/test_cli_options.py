@@ -155,6 +155,8 @@ def test_compare_table_fits_80_columns_and_formats():
     rows = list(csv.DictReader(io.StringIO(c.stdout)))
     assert rows[0]["observer"] == "model-free" and len(rows) >= 6
     assert float(rows[0]["final_abs_e"]) > 0
+    assert float(rows[0]["tail_window"]) == 0.25  # half of the 0.5 s run, named
+    assert "tail: the last 0.25 s of each run" in " ".join(r.stdout.split())
     md = invoke(*args, "--format", "markdown")
     assert md.stdout.splitlines()[2].startswith("| model-free |")
     js = invoke(*args, "--format", "json")

@@ -147,12 +147,14 @@ def markdown(summaries: list[dict[str, Any]], caption: str, seeds: int) -> str:
 
 
 def to_csv(summaries: list[dict[str, Any]]) -> str:
-    """CSV, one row per observer: every metric and its std (full precision), the status."""
+    """CSV, one row per observer: every metric and its std (full precision), the tail window
+    (s), the status."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     cols = [k for k in KEYS if k in ALL_COLS]
-    w.writerow(["observer", "seeds", *(c for k in cols for c in (k, k + "_std")), "status"])
+    head = ["observer", "seeds", *(c for k in cols for c in (k, k + "_std"))]
+    w.writerow([*head, "tail_window", "status"])  # the window of rms_abs_e_tail, s
     for s in summaries:
         vals = [repr(float(x)) for k in cols for x in (s[k], s[k + "_std"])]
-        w.writerow([s["observer"], s["seeds"], *vals, _status(s)])
+        w.writerow([s["observer"], s["seeds"], *vals, repr(float(s["tail_window"])), _status(s)])
     return buf.getvalue()
