@@ -6,7 +6,8 @@ Each command's output goes to ``docs/outputs/NAME.txt``: its first line is the c
 (``$ robotfb ...``), then what it printed (stdout, then stderr; 100 columns, no colour). The
 documentation pages insert these files at build time (``{{ output NAME }}``, see
 ``docs/hooks.py``) and the README quotes some of them; ``tests/test_docs.py`` runs the cheap
-ones again and compares (wall times masked), so a quoted number that changed is a failing test.
+ones again and compares (wall times masked), so a quoted number that changed is a failing test;
+with ``ROBOTFB_DOCS_ALL=1`` it runs every reproducible one.
 """
 
 from __future__ import annotations
@@ -72,6 +73,11 @@ COMMANDS: dict[str, tuple[list[str], bool, bool]] = {
     ),
     "roa": (["roa", "--duration", "20", "--samples", "400"], True, False),
 }
+
+
+#: outputs that differ from run to run (the trials of a batch run in parallel), checked by the
+#: test suite for their command line only
+NOT_REPRODUCIBLE = frozenset({"tune"})
 
 
 def env() -> dict[str, str]:

@@ -137,7 +137,8 @@ def test_quoted_outputs_are_what_the_commands_print():
         path = DOCS / "outputs" / f"{name}.txt"
         assert path.is_file(), f"run: uv run python benchmarks/docs_outputs.py {name}"
         assert path.read_text().startswith(f"$ robotfb {' '.join(args)}\n")
-        if cheap:
+        every = os.environ.get("ROBOTFB_DOCS_ALL") and name not in docs_outputs.NOT_REPRODUCIBLE
+        if cheap or every:
             got = docs_outputs.capture(args, scratch)
             assert masked(got) == masked(path.read_text()), f"docs/outputs/{name}.txt is stale"
 
