@@ -16,6 +16,7 @@ DOCS = ROOT / "docs"
 BLOCK = re.compile(r'^```(\w+) title="([^"]+)"\n(.*?)\n```$', re.S | re.M)
 sys.path.insert(0, str(ROOT / "benchmarks"))
 sys.path.insert(0, str(DOCS))
+import docs_outputs  # noqa: E402 (benchmarks/docs_outputs.py)
 
 
 def guide_files() -> dict[str, str]:
@@ -119,28 +120,28 @@ def test_guide_plugins_run_on_the_compiled_driver(guide_pkg):
     assert np.abs(b.e - ref.e).max() < 1e-4
 
 
-def test_quoted_outputs_are_what_the_commands_print():
-    import docs_outputs
+def _masked(text: str) -> str:
+    """Without what varies from run to run: the wall-time rows and a table's last column of
+    wall times (``0.080``), the table rules and padding (their widths follow the widest value)."""
+    rule = set("┏┓┗┛┡┩└┘━─┳┻╇┴┬ ")
+    keep = [
+        re.sub(r" \d+\.\d{3}$", " *", " ".join(line.replace("│", " ").replace("┃", " ").split()))
+        for line in text.splitlines()
+        if not re.search("wall time|real-time factor", line) and not set(line) <= rule
+    ]
+    return "\n".join(keep)
 
-    def masked(text: str) -> str:
-        """Without the wall-time rows (they vary from run to run) and the table rules and
-        padding (their widths follow the widest value, a wall time included)."""
-        rule = set("┏┓┗┛┡┩└┘━─┳┻╇┴┬ ")
-        keep = [
-            " ".join(line.replace("│", " ").replace("┃", " ").split())
-            for line in text.splitlines()
-            if not re.search("wall time|real-time factor", line) and not set(line) <= rule
-        ]
-        return "\n".join(keep)
 
-    for name, (args, scratch, cheap) in docs_outputs.COMMANDS.items():
-        path = DOCS / "outputs" / f"{name}.txt"
-        assert path.is_file(), f"run: uv run python benchmarks/docs_outputs.py {name}"
-        assert path.read_text().startswith(f"$ robotfb {' '.join(args)}\n")
-        every = os.environ.get("ROBOTFB_DOCS_ALL") and name not in docs_outputs.NOT_REPRODUCIBLE
-        if cheap or every:
-            got = docs_outputs.capture(args, scratch)
-            assert masked(got) == masked(path.read_text()), f"docs/outputs/{name}.txt is stale"
+@pytest.mark.parametrize("name", list(docs_outputs.COMMANDS))
+def test_quoted_outputs_are_what_the_commands_print(name):
+    args, scratch, cheap = docs_outputs.COMMANDS[name]
+    path = DOCS / "outputs" / f"{name}.txt"
+    assert path.is_file(), f"run: uv run python benchmarks/docs_outputs.py {name}"
+    assert path.read_text().startswith(f"$ robotfb {' '.join(args)}\n")
+    every = os.environ.get("ROBOTFB_DOCS_ALL") and name not in docs_outputs.NOT_REPRODUCIBLE
+    if cheap or every:
+        got = docs_outputs.capture(args, scratch)
+        assert _masked(got) == _masked(path.read_text()), f"docs/outputs/{name}.txt is stale"
 
 
 def test_readme_quotes_the_captured_outputs():
