@@ -273,7 +273,8 @@ def _print_summary(
     for r in best:
         tab.add_row(*(fmt(r[c]) for c in cols))
     con.print(tab)
-    stopped = [r for r in res.rows if r["status"] != "completed"][:3]
+    by_run = sorted(res.rows, key=lambda r: r["run"])  # the same listing however they finished
+    stopped = [r for r in by_run if r["status"] != "completed"][:3]
     for r in stopped:
         where = ", ".join(f"{k} = {fmt(r[k])}" for k in keys)
         when = f" at t = {r['stop_time']:.4g} s" if r["status"] == "stopped" else ""
