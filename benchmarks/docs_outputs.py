@@ -30,8 +30,6 @@ COMMANDS: dict[str, tuple[list[str], bool, bool]] = {
     "simulate-short": (["simulate", "--duration", "3"], False, True),
     "simulate-ur5": (["simulate", "--robot", "ur5"], False, False),
     "observers": (["observers"], False, True),
-    "check-gains": (["check-gains"], False, False),
-    "check-gains-theorem": (["check-gains", "examples/theorem_gains.toml"], False, False),
     "compare": (["compare", "--all", "--counts", "4096", "--noise", "2e-4"], False, False),
     "sweep": (
         [
