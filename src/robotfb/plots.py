@@ -1,12 +1,16 @@
-"""Figures of a run: the paper's Figs. 1-4 plus |e| on a log axis and the velocity estimate.
+"""Figures of a run and of a comparison of observers, laid out to be read in print.
 
-Panels (3 x 2): Fig. 1 e(t); |e(t)| on a log axis (convergence to 1e-5 m is invisible on a
-linear one); Fig. 2 xd vs x with start markers; qh' and q' per joint; Fig. 3 qt(t); Fig. 4
-tau(t). When the t = 0 transient dwarfs the rest (the paper's qh'(0) = 20 rad/s makes a 169 N m
-torque spike), the main axes of Figs. 3-4 and of e(t) are scaled to the signal after the
-transient and an inset shows the transient at full scale. The title names the robot, observer
-and dt. Task axes are labelled as the task names them (x, z; pose: x y z and the rotation
-vector rx ry rz). The format follows the file name: ``.png`` (``dpi``), ``.svg`` or ``.pdf``.
+A run (:func:`figure_run`): Fig. 1 e(t); |e(t)| on a log axis; Fig. 2 xd vs x; q' and its
+estimate qh'; the estimation error |qh'_i - q'_i| on a log axis (the estimate lies on q' at any
+readable scale); Fig. 3 qt(t); Fig. 4 tau(t); for pose tasks the orientation error (rad) apart
+from the position error (m). When the transient dwarfs the rest (the paper's qh'(0) = 20 rad/s
+makes a 169 N m torque spike) a signal is drawn on two axes side by side: the first
+:data:`TRANSIENT_MAX` s at full scale (narrow) and the rest scaled to itself (wide), so neither
+is a solid block. Legends sit to the right of their axes, off the data
+(:func:`robotfb.view.layout.overlaps` checks it). Log axes take their limits from the data
+after the transient (an exact e(0) = 0 start would stretch them to 1e-11). Series longer than
+:data:`MAX_POINTS` are thinned to a min/max envelope per bin (every peak kept), so an SVG stays
+small. The format follows the file name: ``.png`` (``dpi``), ``.svg`` or ``.pdf``.
 """
 
 from __future__ import annotations
@@ -17,15 +21,21 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from robotfb.view.layout import legend_outside
+
 if TYPE_CHECKING:  # pragma: no cover
     from robotfb.sim.result import SimResult
 
 FORMATS = (".png", ".svg", ".pdf")
-#: a transient whose peak exceeds this multiple of the later peak gets an inset
+#: a transient whose peak exceeds this multiple of the later peak gets its own axes
 INSET_RATIO = 4.0
-#: the transient window of the inset: this fraction of the run, at most TRANSIENT_MAX s
+#: the transient window: this fraction of the run, at most TRANSIENT_MAX s
 TRANSIENT_FRACTION = 0.05
 TRANSIENT_MAX = 2.0
+#: series longer than this are drawn as a min/max envelope of MAX_POINTS / 2 bins
+MAX_POINTS = 4000
+#: a log axis spans at most this many decades below its top
+LOG_DECADES = 9
 
 
 def task_labels(res: SimResult) -> list[str]:
@@ -62,36 +72,156 @@ def _transient_end(t: np.ndarray) -> float:
     return min(TRANSIENT_MAX, TRANSIENT_FRACTION * float(t[-1]))
 
 
-def _zoomed(ax: Any, t: np.ndarray, y: np.ndarray, labels: list[str], unit: str) -> None:
-    """Plot columns of ``y`` against ``t``; when the transient's peak is far above the rest,
-    scale the axes to the rest and show the transient in an inset."""
+def thin(t: np.ndarray, y: np.ndarray, n: int = MAX_POINTS) -> tuple[np.ndarray, np.ndarray]:
+    """At most about ``n`` samples of ``(t, y)`` (y 1-D): per bin the samples at its minimum and
+    maximum, in time order, so every peak and dip stays drawn."""
+    if t.size <= n:
+        return t, y
+    k = -(-t.size // (n // 2))  # samples per bin
+    m = t.size // k * k
+    seg = np.where(np.isfinite(y[:m]), y[:m], 0.0).reshape(-1, k)
+    base = np.arange(0, m, k)
+    i, j = base + seg.argmin(axis=1), base + seg.argmax(axis=1)
+    idx = np.concatenate([np.minimum(i, j), np.maximum(i, j), np.arange(m, t.size)])
+    idx = np.unique(idx)
+    return t[idx], y[idx]
+
+
+def _lines(ax: Any, t: np.ndarray, y: np.ndarray, labels: list[str], **kw: Any) -> None:
     for i, lab in enumerate(labels):
-        ax.plot(t, y[:, i], lw=1, label=lab)
+        tt, yy = thin(t, y[:, i])
+        ax.plot(tt, yy, lw=kw.get("lw", 1.0), ls=kw.get("ls", "-"), color=f"C{i % 10}", label=lab)
+
+
+def _dwarfed(t: np.ndarray, y: np.ndarray) -> bool:
+    """Whether the transient's peak is far above the rest (the transient gets its own axes)."""
+    late = t > _transient_end(t)
+    if t.size < 10 or late.sum() < 2 or not np.isfinite(y).all():
+        return False
+    peak_all, peak_late = float(np.max(np.abs(y))), float(np.max(np.abs(y[late])))
+    return peak_late > 0 and peak_all > INSET_RATIO * peak_late
+
+
+def _signal(fig: Any, cell: Any, t: np.ndarray, y: np.ndarray, labels: list[str], head: str,
+            ylabel: str, extra: Any = None) -> list[Any]:  # fmt: skip
+    """A signal in a grid cell: one axes, or the transient (narrow, full scale) beside the rest
+    (wide, its own scale) when the transient dwarfs the rest. ``extra(ax, t, mask)`` draws more
+    lines on each axes. Returns the axes."""
+    if not _dwarfed(t, y):
+        ax = fig.add_subplot(cell)
+        _lines(ax, t, y, labels)
+        if extra is not None:
+            extra(ax, np.ones(t.size, bool))
+        ax.set(title=head, xlabel="time [s]", ylabel=ylabel)
+        legend_outside(ax)
+        return [ax]
     t_end = _transient_end(t)
-    late = t > t_end
-    if t.size < 10 or late.sum() < 2:
+    sub = cell.subgridspec(1, 2, width_ratios=(1, 3), wspace=0.05)
+    a0, a1 = fig.add_subplot(sub[0]), fig.add_subplot(sub[1])
+    early, late = t <= t_end, t >= t_end
+    _lines(a0, t[early], y[early], labels)
+    _lines(a1, t[late], y[late], labels)
+    if extra is not None:
+        extra(a0, early)
+        extra(a1, late)
+    a0.set(title=f"0-{t_end:g} s, full scale", xlabel="time [s]", ylabel=ylabel)
+    a0.title.set_fontsize(8)
+    a1.set(title=f"{head}, t > {t_end:g} s", xlabel="time [s]")
+    a1.set_xlim(t_end, float(t[-1]))
+    legend_outside(a1)
+    return [a0, a1]
+
+
+def _log_limits(ax: Any, t: np.ndarray, ys: list[np.ndarray]) -> None:
+    """y limits of a log axis from the samples after the transient (module docstring)."""
+    late = t > _transient_end(t)
+    vals = np.concatenate([y[late] if late.sum() >= 2 else y for y in ys])
+    vals = vals[np.isfinite(vals) & (vals > 0)]
+    if not vals.size:
         return
-    peak_all = float(np.nanmax(np.abs(y))) if y.size else 0.0
-    peak_late = float(np.nanmax(np.abs(y[late])))
-    if not (np.isfinite(peak_all) and peak_late > 0 and peak_all > INSET_RATIO * peak_late):
-        return
-    lo, hi = float(np.nanmin(y[late])), float(np.nanmax(y[late]))
-    pad = 0.08 * (hi - lo or abs(hi) or 1.0)
-    ax.set_ylim(lo - pad, hi + pad)
-    ins = ax.inset_axes((0.58, 0.56, 0.39, 0.4))
-    early = t <= t_end
-    for i in range(y.shape[1]):
-        ins.plot(t[early], y[early, i], lw=1)
-    ins.set_title(f"0-{t_end:g} s, full scale [{unit}]", fontsize=7)
-    ins.tick_params(labelsize=6)
-    ins.grid(True, alpha=0.3)
-    ax.annotate(
-        f"axes scaled to t > {t_end:g} s (peak {peak_all:.3g} {unit} in the inset)",
-        (0.01, 0.01),
-        xycoords="axes fraction",
-        fontsize=7,
-        color="0.35",
-    )
+    top = float(max(np.nanmax(y[np.isfinite(y)]) if np.isfinite(y).any() else 0 for y in ys))
+    # the 0.5th percentile: a few zero crossings of a signed error do not set the axis
+    lo = max(float(np.percentile(vals, 0.5)), top * 10.0**-LOG_DECADES)
+    ax.set_ylim(lo / 2, top * 2)
+
+
+def _semilog(ax: Any, t: np.ndarray, ys: list[np.ndarray], labels: list[str], **kw: Any) -> None:
+    for i, (y, lab) in enumerate(zip(ys, labels, strict=True)):
+        pos = np.where(y > 0, y, np.nan)
+        tt, yy = thin(t, pos)
+        ax.semilogy(tt, yy, lw=kw.get("lw", 1.0), color=f"C{i % 10}", label=lab)
+    _log_limits(ax, t, ys)
+
+
+def figure_run(res: SimResult) -> Any:
+    """The run's figure (module docstring) as a matplotlib Figure."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t = res.t
+    n = res.q.shape[1]
+    labels = task_labels(res)
+    pose = any(lab.startswith("r") for lab in labels)
+    ip = [i for i, lab in enumerate(labels) if not lab.startswith("r")]
+    ir = [i for i, lab in enumerate(labels) if lab.startswith("r")]
+    joints = [str(i + 1) for i in range(n)]
+    rows = 4
+    fig = plt.figure(figsize=(13, 3.0 * rows + 0.6), layout="constrained")
+    gs = fig.add_gridspec(rows, 2)
+    # Fig. 1 (position part) and |e| on a log axis
+    e_head = "Fig. 1  task error e(t)" + (", position" if pose else "")
+    _signal(fig, gs[0, 0], t, res.e[:, ip], [f"e_{labels[i]}" for i in ip], e_head, "e [m]")
+    ax = fig.add_subplot(gs[0, 1])
+    if pose:
+        ys = [np.linalg.norm(res.e[:, ip], axis=1), np.linalg.norm(res.e[:, ir], axis=1)]
+        _semilog(ax, t, ys, ["|e| position [m]", "|e| orientation [rad]"])
+        ax.set(ylabel="|e| [m], orientation [rad]")
+    else:
+        _semilog(ax, t, [np.linalg.norm(res.e, axis=1)], ["|e| [m]"])
+        ax.set(ylabel="|e| [m]")
+    ax.set(title="|e(t)|, log axis", xlabel="time [s]")
+    legend_outside(ax)
+    # Fig. 2: the path, with start markers
+    ax = fig.add_subplot(gs[1, 0])
+    a, b = _path_axes(labels, res.xd)
+    if res.x.shape[1] > max(a, b) and t.size:
+        ax.plot(res.x[:, a], res.x[:, b], color="C0", lw=1.6, label="end-effector x")
+        ax.plot(res.xd[:, a], res.xd[:, b], "--", color="C1", lw=1.0, label="desired xd")
+        ax.plot(res.x[0, a], res.x[0, b], "o", color="C0", ms=6, label="x(0)")
+        ax.plot(res.xd[0, a], res.xd[0, b], "s", mfc="none", color="C1", label="xd(0)")
+    ax.set(title="Fig. 2  xd vs x", xlabel=f"{labels[a]} [m]", ylabel=f"{labels[b]} [m]")
+    ax.set_aspect("equal", adjustable="datalim")
+    legend_outside(ax)
+    # Fig. 3
+    _signal(fig, gs[1, 1], t, res.q - res.qh, [f"qt{j}" for j in joints],
+            "Fig. 3  observation error qt(t)", "qt [rad]")  # fmt: skip
+
+    # velocity: q' (solid) with qh' (thin dashed), and the estimation error on a log axis
+    def estimate(ax_: Any, mask: np.ndarray) -> None:
+        for i in range(n):
+            tt, yy = thin(t[mask], res.dqh[mask, i])
+            ax_.plot(tt, yy, "--", lw=0.7, color=f"C{i % 10}", label=f"qh'{joints[i]}")
+
+    _signal(fig, gs[2, 0], t, res.dq, [f"q'{j}" for j in joints],
+            "velocity q' (solid), estimate qh' (dashed)", "[rad/s]", extra=estimate)  # fmt: skip
+    ax = fig.add_subplot(gs[2, 1])
+    _semilog(ax, t, [np.abs(res.dqh[:, i] - res.dq[:, i]) for i in range(n)],
+             [f"|qh'{j} - q'{j}|" for j in joints], lw=0.8)  # fmt: skip
+    ax.set(title="velocity estimation error, log axis", xlabel="time [s]", ylabel="[rad/s]")
+    legend_outside(ax)
+    # Fig. 4, and the orientation error of a pose task
+    cell = gs[3, 0] if pose else gs[3, :]
+    _signal(fig, cell, t, res.tau, [f"tau{j}" for j in joints], "Fig. 4  control torque tau(t)",
+            "tau [N m]")  # fmt: skip
+    if pose:
+        _signal(fig, gs[3, 1], t, res.e[:, ir], [f"e_{labels[i]}" for i in ir],
+                "task error e(t), orientation", "e [rad]")  # fmt: skip
+    for a_ in fig.axes:
+        a_.grid(True, which="both", alpha=0.3)
+    fig.suptitle(title(res), color="black" if res.completed else "red")
+    return fig
 
 
 def _path_axes(labels: list[str], xd: np.ndarray) -> tuple[int, int]:
@@ -104,87 +234,100 @@ def _path_axes(labels: list[str], xd: np.ndarray) -> tuple[int, int]:
     return pos[a], pos[b]
 
 
-def plot_run(res: SimResult, path: str | Path, dpi: int = 110) -> Path:
-    """Draw the run's figures (module docstring) into ``path`` (.png, .svg or .pdf)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
+def save(fig: Any, path: str | Path, dpi: int = 110) -> Path:
+    """Write ``fig`` to ``path`` (.png, .svg or .pdf) and close it."""
     import matplotlib.pyplot as plt
 
     p = Path(path)
     if p.suffix.lower() not in FORMATS:
+        plt.close(fig)
         raise ValueError(f"{p}: a figure is a .png, .svg or .pdf file")
     p.parent.mkdir(parents=True, exist_ok=True)
-    fig, ax = plt.subplots(3, 2, figsize=(12, 11.5), layout="constrained")
-    t = res.t
-    n = res.q.shape[1]
-    labels = task_labels(res)
-    pose = any(lab.startswith("r") for lab in labels)
-    e_unit = "m; rad for rx ry rz" if pose else "m"
-    joints = [str(i + 1) for i in range(n)]
-    # Fig. 1 and |e| on a log axis
-    _zoomed(ax[0, 0], t, res.e, [f"e_{lab}" for lab in labels], e_unit)
-    ax[0, 0].set(title="Fig. 1  task error e(t)", xlabel="time [s]", ylabel=f"e [{e_unit}]")
-    ne = np.linalg.norm(res.e, axis=1)
-    pos = ne > 0
-    ax[0, 1].semilogy(t[pos], ne[pos], lw=1, color="C0", label="|e|")
-    if pose:
-        np_ = np.linalg.norm(res.e[:, :3], axis=1)
-        ax[0, 1].semilogy(t[np_ > 0], np_[np_ > 0], lw=0.8, color="C1", label="|e| position [m]")
-    ax[0, 1].set(title="|e(t)|, log axis", xlabel="time [s]", ylabel=f"|e| [{e_unit}]")
-    if pos.any():  # an exact e(0) = 0 start would stretch the axis to 1e-16
-        top = float(ne[pos].max())
-        ax[0, 1].set_ylim(max(float(ne[pos].min()), top * 1e-9) / 2, top * 2)
-    # Fig. 2: the path, with start markers
-    a, b = _path_axes(labels, res.xd)
-    if res.x.shape[1] > max(a, b):
-        ax[1, 0].plot(res.xd[:, a], res.xd[:, b], "--", color="C1", lw=1.2, label="desired xd")
-        ax[1, 0].plot(res.x[:, a], res.x[:, b], color="C0", lw=1, label="end-effector x")
-        if t.size:
-            ax[1, 0].plot(res.x[0, a], res.x[0, b], "o", color="C0", ms=6, label="x(0)")
-            ax[1, 0].plot(res.xd[0, a], res.xd[0, b], "s", mfc="none", color="C1", label="xd(0)")
-    ax[1, 0].set(title="Fig. 2  xd vs x", xlabel=f"{labels[a]} [m]", ylabel=f"{labels[b]} [m]")
-    ax[1, 0].set_aspect("equal", adjustable="datalim")
-    # velocity estimate: qh' (dashed) against q' (solid)
-    for i in range(n):
-        (line,) = ax[1, 1].plot(t, res.dq[:, i], lw=1, label=f"q'{joints[i]}")
-        ax[1, 1].plot(t, res.dqh[:, i], "--", lw=0.9, color=line.get_color(), label=f"qh'{i + 1}")
-    _rescale_after_transient(ax[1, 1], t, np.hstack([res.dq, res.dqh]))
-    ax[1, 1].set(
-        title="velocity: q' (solid) and its estimate qh' (dashed)",
-        xlabel="time [s]",
-        ylabel="[rad/s]",
-    )
-    # Figs. 3 and 4
-    _zoomed(ax[2, 0], t, res.q - res.qh, [f"qt{j}" for j in joints], "rad")
-    ax[2, 0].set(title="Fig. 3  observation error qt(t)", xlabel="time [s]", ylabel="qt [rad]")
-    _zoomed(ax[2, 1], t, res.tau, [f"tau{j}" for j in joints], "N m")
-    ax[2, 1].set(title="Fig. 4  control torque tau(t)", xlabel="time [s]", ylabel="tau [N m]")
-    for a_ in ax.flat:
-        a_.grid(True, which="both", alpha=0.3)
-        handles, _ = a_.get_legend_handles_labels()
-        if handles:
-            a_.legend(loc="lower right" if a_ is not ax[1, 0] else "best", fontsize=7, ncol=2)
-    fig.suptitle(title(res), color="black" if res.completed else "red")
     fig.savefig(p, dpi=dpi)
     plt.close(fig)
     return p
 
 
-def _rescale_after_transient(ax: Any, t: np.ndarray, y: np.ndarray) -> None:
-    t_end = _transient_end(t)
-    late = t > t_end
-    if late.sum() < 2 or not np.all(np.isfinite(y[late])):
-        return
-    peak_all, peak_late = float(np.max(np.abs(y))), float(np.max(np.abs(y[late])))
-    if peak_late > 0 and peak_all > INSET_RATIO * peak_late:
-        lo, hi = float(y[late].min()), float(y[late].max())
-        pad = 0.08 * (hi - lo or 1.0)
-        ax.set_ylim(lo - pad, hi + pad)
-        ax.annotate(
-            f"axes scaled to t > {t_end:g} s (peak {peak_all:.3g} rad/s at the start)",
-            (0.01, 0.01),
-            xycoords="axes fraction",
-            fontsize=7,
-            color="0.35",
+def plot_run(res: SimResult, path: str | Path, dpi: int = 110) -> Path:
+    """Draw the run's figures (module docstring) into ``path`` (.png, .svg or .pdf)."""
+    if Path(path).suffix.lower() not in FORMATS:
+        raise ValueError(f"{path}: a figure is a .png, .svg or .pdf file")
+    return save(figure_run(res), path, dpi)
+
+
+#: the moving-RMS window of the comparison curves: this fraction of the run
+SMOOTH_FRACTION = 0.01
+
+
+def moving_rms(t: np.ndarray, y: np.ndarray, frac: float = SMOOTH_FRACTION) -> tuple[Any, Any]:
+    """RMS of ``y`` over windows of ``frac`` of the run (at least one sample), sampled every
+    half window: noisy per-sample errors become readable curves; a noise-free decay keeps its
+    shape. Returns ``(t_mid, rms)``."""
+    k = max(1, round(frac * t.size))
+    if k == 1 or t.size < 2 * k:
+        return t, y
+    c = np.concatenate([[0.0], np.cumsum(np.where(np.isfinite(y), y, 0.0) ** 2)])
+    starts = np.arange(0, t.size - k + 1, max(1, k // 2))
+    return t[starts + k // 2], np.sqrt(np.maximum(c[starts + k] - c[starts], 0.0) / k)
+
+
+def figure_compare(rows: list[Any], head: str | None = None) -> Any:
+    """|e(t)| and |qh' - q'| of every observer on log axes (a Figure).
+
+    Each curve is the moving RMS (:func:`moving_rms`) of the run's error; with several seeds
+    the mean over the seeds with a band from the smallest to the largest seed. An observer
+    whose error is exactly 0 on an axis (``exact``'s velocity error) is not drawn there and that
+    axis' legend says so. ``head`` is the figure title (default: robot, trajectory, dt, noise).
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(2, 1, figsize=(11, 7.5), sharex=True, layout="constrained")
+    seeds = max((len(r.curves) for r in rows), default=1)
+    for k, row in enumerate(rows):
+        if not row.curves:
+            continue
+        color = f"C{k % 10}"
+        r = row.result
+        label = row.name
+        if r is not None and not r.completed:
+            label += f" (stopped at {r.stop_time:.3g} s)"
+        for i, a in enumerate(ax):
+            smooth = [moving_rms(c[0], c[1 + i]) for c in row.curves]
+            t, mean, lo, hi = _band(smooth)
+            if not (mean > 0).any():
+                a.plot([], [], lw=0, label=f"{label}: exactly 0, not drawn on a log axis")
+                continue
+            tt, yy = thin(t, np.where(mean > 0, mean, np.nan))
+            a.plot(tt, yy, lw=1.1, color=color, label=label)
+            if len(row.curves) > 1:
+                a.fill_between(t, np.where(lo > 0, lo, np.nan), hi, color=color, alpha=0.2, lw=0)
+    note = f"mean over {seeds} seeds, band: min to max" if seeds > 1 else "one run each"
+    window = f"moving RMS over {SMOOTH_FRACTION:.0%} of the run"
+    for a in ax:
+        a.set_yscale("log")
+        a.grid(True, which="both", alpha=0.3)
+        legend_outside(a, title=f"{note}\n{window}", title_fontsize=7)
+    ax[0].set(ylabel="|e| [m]", title="task error")
+    ax[1].set(ylabel="|qh' - q'| [rad/s]", xlabel="time [s]", title="velocity-estimation error")
+    first = next((r.result for r in rows if r.result is not None), None)
+    if head is None and first is not None:
+        s = first.settings
+        noise = (s.get("sensing") or {}).get("noise std [rad]", 0)
+        head = (
+            f"Observers on robot {s.get('robot', '?')}, trajectory {s.get('trajectory', '?')}, "
+            f"dt = {first.dt:g} s, encoder noise {noise:g} rad"
         )
+    if head:
+        fig.suptitle(head)
+    return fig
+
+
+def _band(curves: list[tuple[np.ndarray, np.ndarray]]) -> tuple[Any, Any, Any, Any]:
+    """Mean, min and max over the seeds on the common (shortest) time grid."""
+    m = min(len(c[0]) for c in curves)
+    t = curves[0][0][:m]
+    ys = np.array([c[1][:m] for c in curves])
+    return t, ys.mean(axis=0), ys.min(axis=0), ys.max(axis=0)

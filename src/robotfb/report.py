@@ -23,6 +23,25 @@ METRIC_ROWS = [
 ]
 
 
+#: a pose task's |e| rows: position (m) and orientation (rad) apart, never one number in m
+POSE_ROWS = [
+    ("max_abs_e_position", "max |e| position", "m"),
+    ("max_abs_e_orientation", "max |e| orientation", "rad"),
+    ("final_abs_e_position", "|e| position at the end", "m"),
+    ("final_abs_e_orientation", "|e| orientation at the end", "rad"),
+    ("rms_abs_e_tail_position", "RMS |e| position, last 10 s", "m"),
+    ("rms_abs_e_tail_orientation", "RMS |e| orientation, last 10 s", "rad"),
+]
+
+
+def _rows(metrics: dict[str, Any]) -> list[tuple[str, str, str]]:
+    """METRIC_ROWS; for a pose task (split metrics present) POSE_ROWS instead of the |e| rows."""
+    if "max_abs_e_position" not in metrics:
+        return METRIC_ROWS
+    return POSE_ROWS + [r for r in METRIC_ROWS if not r[0].endswith("_abs_e")
+                        and r[0] != "rms_abs_e_tail"]  # fmt: skip
+
+
 def fmt(v: Any) -> str:
     """Compact human formatting of numbers, vectors and nested values."""
     if isinstance(v, float) and math.isfinite(v):
@@ -74,7 +93,7 @@ def metrics_table(metrics: dict[str, Any], title: str = "Metrics") -> Any:
     table.add_column("metric")
     table.add_column("value", justify="right")
     table.add_column("unit")
-    for key, label, unit in METRIC_ROWS:
+    for key, label, unit in _rows(metrics):
         if key in metrics:
             table.add_row(Text(label), Text(fmt(metrics[key])), Text(unit))
     status = (

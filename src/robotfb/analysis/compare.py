@@ -32,6 +32,13 @@ KEYS = (
     "tau_tv_per_s",
     "wall_time",
 )
+#: a pose task's |e| split into position (m) and orientation (rad): summarised when present
+POSE_KEYS = (
+    "final_abs_e_position",
+    "final_abs_e_orientation",
+    "rms_abs_e_tail_position",
+    "rms_abs_e_tail_orientation",
+)
 
 
 @dataclass
@@ -58,7 +65,8 @@ class ObserverRow:
     def summary(self) -> dict[str, Any]:
         """Mean and standard deviation of every metric over the seeds (NaN-aware)."""
         out: dict[str, Any] = {"observer": self.name, "seeds": len(self.runs)}
-        for k in KEYS:
+        pose = any("final_abs_e_position" in r for r in self.runs)
+        for k in KEYS + (POSE_KEYS if pose else ()):
             vals = np.array([r.get(k, np.nan) for r in self.runs], dtype=float)
             finite = vals[np.isfinite(vals)]
             out[k] = float(finite.mean()) if finite.size else float("nan")
@@ -119,53 +127,8 @@ def compare(
 
 
 def plot_compare(rows: list[ObserverRow], path: str, dpi: int = 110) -> str:
-    """|e(t)| and |qh' - q'| of every observer on log axes, into .png, .svg or .pdf.
+    """|e(t)| and |qh' - q'| of every observer on log axes, into .png, .svg or .pdf
+    (:func:`robotfb.plots.figure_compare`)."""
+    from robotfb.plots import figure_compare, save
 
-    With several seeds each observer is drawn as its mean over the seeds with a band from the
-    smallest to the largest seed. Zeros (the exact observer's velocity error) are not drawn and
-    the legend says so (no artificial floor); the legend sits beside the axes, off the data.
-    """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(2, 1, figsize=(11, 7), sharex=True, layout="constrained")
-    seeds = max((len(r.curves) for r in rows), default=1)
-    for k, row in enumerate(rows):
-        if not row.curves:
-            continue
-        color = f"C{k % 10}"
-        r = row.result
-        label = row.name
-        if r is not None and not r.completed:
-            label += f" (stopped at {r.stop_time:.3g} s)"
-        for i, a in enumerate(ax):
-            t, mean, lo, hi = _band([(c[0], c[1 + i]) for c in row.curves])
-            shown = mean > 0
-            lab = label if shown.any() else f"{label} (0 on this axis: not drawn)"
-            a.plot(t, np.where(shown, mean, np.nan), lw=1, color=color, label=lab)
-            if len(row.curves) > 1:
-                a.fill_between(t, np.where(lo > 0, lo, np.nan), hi, color=color, alpha=0.2, lw=0)
-    for a in ax:
-        a.set_yscale("log")
-    ax[0].set(ylabel="|e| [m]", title="task error")
-    ax[1].set(ylabel="|qh' - q'| [rad/s]", xlabel="time [s]", title="velocity-estimation error")
-    for a in ax:
-        a.grid(True, which="both", alpha=0.3)
-    handles, labels = ax[1].get_legend_handles_labels()
-    note = f"mean over {seeds} seeds, band: min to max" if seeds > 1 else "one run each"
-    fig.legend(handles, labels, loc="outside right upper", fontsize=8, title=note)
-    fig.savefig(path, dpi=dpi)
-    plt.close(fig)
-    return path
-
-
-def _band(
-    curves: list[tuple[np.ndarray, np.ndarray]],
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Mean, min and max over the seeds on the common (shortest) time grid."""
-    m = min(len(c[0]) for c in curves)
-    t = curves[0][0][:m]
-    ys = np.array([c[1][:m] for c in curves])
-    return t, ys.mean(axis=0), ys.min(axis=0), ys.max(axis=0)
+    return str(save(figure_compare(rows), path, dpi))

@@ -3,7 +3,9 @@
 Rows are in a stated order: the paper's ``model-free`` observer (the baseline) first, then the
 others in the order asked for (``--all``: alphabetical). Each column has one number format.
 The table shows the six headline metrics; Markdown, CSV and JSON carry every metric of
-:data:`robotfb.analysis.compare.KEYS` with its standard deviation over the seeds.
+:data:`robotfb.analysis.compare.KEYS` with its standard deviation over the seeds. On a pose task
+the task error is shown as position (m) and orientation (rad) apart (``POSE_KEYS``), never as one
+norm labelled m.
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ import io
 import math
 from typing import Any
 
-from robotfb.analysis.compare import KEYS
+from robotfb.analysis.compare import KEYS, POSE_KEYS
 
 #: key, header, unit, number format: the columns of the default table
 TABLE_COLS: tuple[tuple[str, str, str, str], ...] = (
@@ -36,7 +38,39 @@ ALL_COLS: dict[str, tuple[str, str, str]] = {
     "tau_tv_per_s": ("TV(tau)/s", "N m/s", ".2f"),
     "wall_time": ("wall time", "s", ".3f"),
 }
+#: a pose task's task-error columns, position (m) and orientation (rad) apart, in place of the
+#: |e| columns whose norm would mix m and rad
+POSE_TABLE_COLS: tuple[tuple[str, str, str, str], ...] = (
+    ("final_abs_e_position", "final |e|p", "m", ".2e"),
+    ("final_abs_e_orientation", "final |e|R", "rad", ".2e"),
+)
+POSE_COLS: dict[str, tuple[str, str, str]] = {
+    "final_abs_e_position": ("final |e| position", "m", ".3e"),
+    "final_abs_e_orientation": ("final |e| orientation", "rad", ".3e"),
+    "rms_abs_e_tail_position": ("RMS |e| position, tail", "m", ".3e"),
+    "rms_abs_e_tail_orientation": ("RMS |e| orientation, tail", "rad", ".3e"),
+}
 FORMATS = ("table", "markdown", "csv", "json")
+
+
+def _pose(summaries: list[dict[str, Any]]) -> bool:
+    return any("final_abs_e_position" in s for s in summaries)
+
+
+def table_cols(summaries: list[dict[str, Any]]) -> tuple[tuple[str, str, str, str], ...]:
+    """The table's columns: TABLE_COLS, with a pose task's |e| columns split by unit."""
+    if not _pose(summaries):
+        return TABLE_COLS
+    return POSE_TABLE_COLS + tuple(c for c in TABLE_COLS if "abs_e" not in c[0])
+
+
+def all_cols(summaries: list[dict[str, Any]]) -> dict[str, tuple[str, str, str]]:
+    """Every metric's column: ALL_COLS, with a pose task's |e| columns split by unit."""
+    if not _pose(summaries):
+        return ALL_COLS
+    return {**POSE_COLS, **{k: v for k, v in ALL_COLS.items() if "abs_e" not in k}}
+
+
 ORDER_NOTE = "rows: model-free (the paper's observer, the baseline) first, then as asked"
 
 
@@ -71,10 +105,11 @@ def _notes(summaries: list[dict[str, Any]]) -> list[str]:
 def table(summaries: list[dict[str, Any]], caption: str, seeds: int, title: str = "") -> str:
     """The default plain-text table (``title`` on the first line); at most 80 columns for up to
     16-character names."""
+    cols = table_cols(summaries)
     name_w = max([len("observer")] + [len(s["observer"]) + 1 for s in summaries])
-    widths = [max(len(h), len(u), 8) for _, h, u, _ in TABLE_COLS]
+    widths = [max(len(h), len(u), 8) for _, h, u, _ in cols]
     # wall time is short
-    widths[-1] = max(len(TABLE_COLS[-1][1]), 5)
+    widths[-1] = max(len(cols[-1][1]), 5)
 
     def line(first: str, cells: list[str]) -> str:
         return (
@@ -84,21 +119,18 @@ def table(summaries: list[dict[str, Any]], caption: str, seeds: int, title: str 
 
     out = [title] if title else []
     out += [
-        line("observer", [h for _, h, _, _ in TABLE_COLS]),
-        line("", [u for _, _, u, _ in TABLE_COLS]),
+        line("observer", [h for _, h, _, _ in cols]),
+        line("", [u for _, _, u, _ in cols]),
     ]
     out.append("-" * len(out[-1 if not title else 1]))
     for s in summaries:
         mark = "" if _status(s) == "ok" else "*"
-        out.append(line(s["observer"] + mark, [_num(s[k], f) for k, _, _, f in TABLE_COLS]))
+        out.append(line(s["observer"] + mark, [_num(s[k], f) for k, _, _, f in cols]))
         if seeds > 1:
             out.append(
                 line(
                     "  +- std",
-                    [
-                        _num(s[k + "_std"], f) if k != "wall_time" else ""
-                        for k, _, _, f in TABLE_COLS
-                    ],
+                    [_num(s[k + "_std"], f) if k != "wall_time" else "" for k, _, _, f in cols],
                 )
             )
     out.append("")
@@ -117,12 +149,13 @@ def _wrap(text: str, width: int = 80) -> list[str]:
 
 def markdown(summaries: list[dict[str, Any]], caption: str, seeds: int) -> str:
     """A Markdown table of every metric (mean, and +- std with several seeds)."""
-    head = ["observer", *(f"{h} [{u}]" for h, u, _ in ALL_COLS.values()), "status"]
+    every = all_cols(summaries)
+    head = ["observer", *(f"{h} [{u}]" for h, u, _ in every.values()), "status"]
     head = [h.replace("|", "\\|") for h in head]  # a literal | inside a Markdown cell
     out = ["| " + " | ".join(head) + " |", "|---|" + "---:|" * (len(head) - 2) + "---|"]
     for s in summaries:
         cells = []
-        for k, (_, _, f) in ALL_COLS.items():
+        for k, (_, _, f) in every.items():
             c = _num(s[k], f)
             if seeds > 1 and k != "wall_time" and c != "-":
                 c += f" ± {_num(s[k + '_std'], f)}"
@@ -138,7 +171,8 @@ def to_csv(summaries: list[dict[str, Any]]) -> str:
     """CSV, one row per observer: every metric and its std (full precision), the status."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    cols = [k for k in KEYS if k in ALL_COLS]
+    every = all_cols(summaries)
+    cols = [k for k in (*KEYS, *POSE_KEYS) if k in every]
     w.writerow(["observer", "seeds", *(c for k in cols for c in (k, k + "_std")), "status"])
     for s in summaries:
         vals = [repr(float(x)) for k in cols for x in (s[k], s[k + "_std"])]

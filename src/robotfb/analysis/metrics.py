@@ -1,7 +1,8 @@
 """Metrics of a run, shared by the tables and ``--json``.
 
 Norms are Euclidean over the task (``|e|``, m) or joint (``|qt|``, rad) vector at each sample;
-RMS values are over samples (uniform sampling).
+RMS values are over samples (uniform sampling). On a pose task ``|e|`` mixes m (x y z) and rad
+(the rotation vector): :func:`pose_metrics` reports the two parts apart.
 """
 
 from __future__ import annotations
@@ -77,6 +78,28 @@ def _from_online(res: SimResult, tail: float) -> dict[str, Any]:
     }
 
 
+def _pose_task(res: SimResult) -> bool:
+    task = str((res.settings.get("robot parameters") or {}).get("task", ""))
+    return task.startswith("pose") and res.e.ndim == 2 and res.e.shape[1] == 6
+
+
+def pose_metrics(res: SimResult, tail: float = 10.0) -> dict[str, float]:
+    """A pose task's |e| split into position (m, rows x y z) and orientation (rad, rows rx ry
+    rz) parts: ``max_abs_e_position``, ``final_abs_e_position``, ``rms_abs_e_tail_position``
+    and the same ``*_orientation``, from the recorded samples. Empty for other tasks, whose
+    |e| is in m alone."""
+    if not _pose_task(res) or res.t.size == 0:
+        return {}
+    window = res.t >= float(res.t[-1]) - tail
+    out: dict[str, float] = {}
+    for part, rows in (("position", slice(0, 3)), ("orientation", slice(3, 6))):
+        e = _norms(np.ascontiguousarray(res.e[:, rows]))
+        out[f"max_abs_e_{part}"] = float(e.max())
+        out[f"final_abs_e_{part}"] = float(e[-1])
+        out[f"rms_abs_e_tail_{part}"] = _rms(e[window])
+    return out
+
+
 def compute_metrics(res: SimResult, tail: float = 10.0, transient: float = 10.0) -> dict[str, Any]:
     """Tracking, observation and effort metrics of a run.
 
@@ -99,10 +122,12 @@ def compute_metrics(res: SimResult, tail: float = 10.0, transient: float = 10.0)
         ``max_abs_tau`` (N m, largest element), ``rms_tau`` (N m, RMS of |tau|),
         ``tau_tv_per_s`` (N m/s: total variation sum_k |tau_k+1 - tau_k|_1 per simulated
         second, a chattering measure),
-        ``wall_time`` (s), ``real_time_factor`` and the run's status.
+        ``wall_time`` (s), ``real_time_factor`` and the run's status. For a pose task the |e|
+        norms mix m and rad; :func:`pose_metrics` adds the position (m) and orientation (rad)
+        parts apart.
     """
     if res.online is not None and tail == 10.0 and transient == _TRANSIENT:
-        return _from_online(res, tail)
+        return {**_from_online(res, tail), **pose_metrics(res, tail)}
     if res.t.size == 0:
         return {"samples": 0, **_status(res)}
     e = _norms(res.e)
@@ -133,4 +158,5 @@ def compute_metrics(res: SimResult, tail: float = 10.0, transient: float = 10.0)
         "wall_time": float(res.wall_time),
         "real_time_factor": float(sim_time / res.wall_time) if res.wall_time > 0 else float("nan"),
         **_status(res),
+        **pose_metrics(res, tail),
     }

@@ -1,4 +1,10 @@
-"""Figures of sweeps, studies and regions of attraction (matplotlib, PNG)."""
+"""Figures of sweeps, studies and regions of attraction (matplotlib; .png, .svg or .pdf).
+
+Axis and colour-bar labels are the readable names with units of :mod:`robotfb.view.labels`
+(``simulation.dt`` is "sample period dt [s]"); legends sit beside the axes, off the data and
+off the heat map's cells (:func:`robotfb.view.layout.overlaps`). Each ``figure_*`` function
+returns the matplotlib Figure; each ``plot_*`` writes it to a file.
+"""
 
 from __future__ import annotations
 
@@ -6,6 +12,9 @@ import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
+
+from robotfb.view.labels import label
+from robotfb.view.layout import legend_outside
 
 
 def _plt() -> Any:
@@ -33,6 +42,12 @@ def _finite(v: Any) -> bool:
     return isinstance(v, int | float) and math.isfinite(v)
 
 
+def _save(fig: Any, path: str | Path, dpi: int = 100) -> Path:
+    from robotfb.plots import save
+
+    return save(fig, path, dpi)
+
+
 def plot_sweep(
     rows: Sequence[dict[str, Any]],
     keys: Sequence[str],
@@ -41,7 +56,22 @@ def plot_sweep(
     *,
     log_keys: Sequence[str] = (),
     grid: bool = True,
+    pose: bool = False,
 ) -> Path:
+    """Draw :func:`figure_sweep` into ``path``."""
+    fig = figure_sweep(rows, keys, metric, log_keys=log_keys, grid=grid, pose=pose)
+    return _save(fig, path)
+
+
+def figure_sweep(
+    rows: Sequence[dict[str, Any]],
+    keys: Sequence[str],
+    metric: str,
+    *,
+    log_keys: Sequence[str] = (),
+    grid: bool = True,
+    pose: bool = False,
+) -> Any:
     """A curve of ``metric`` over one varied key, or a map over two.
 
     Two keys of a grid give a heatmap (the mean over seeds of completed runs per cell, log
@@ -51,10 +81,9 @@ def plot_sweep(
     plt = _plt()
     from matplotlib.colors import LogNorm
 
-    p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
     if len(keys) not in (1, 2):
         raise ValueError("--plot needs one or two varied keys")
+    pose = pose or any("max_abs_e_position" in r for r in rows)  # a pose task's split metrics
     ok = [r for r in rows if r["status"] == "completed" and _finite(r.get(metric))]
     bad = [r for r in rows if r["status"] == "stopped"]
     refused = [r for r in rows if r["status"] == "refused"]
@@ -81,8 +110,8 @@ def plot_sweep(
             ax.set_xscale("log")
         if cats:
             ax.set_xticks(range(len(cats)), cats)
-        ax.set(xlabel=k, ylabel=metric)
-        ax.legend(loc="best", fontsize=8)
+        ax.set(xlabel=label(k), ylabel=label(metric, pose=pose))
+        legend_outside(ax, fontsize=8)
         ax.grid(True, alpha=0.3)
     else:
         kx, ky = keys
@@ -117,31 +146,35 @@ def plot_sweep(
             if ky in log_keys:
                 ax.set_yscale("log")
             place = lambda r: pos[id(r)]
-        fig.colorbar(img, ax=ax, label=f"{metric} (mean over seeds)")
+        fig.colorbar(img, ax=ax, label=f"{label(metric, pose=pose)}, mean over seeds")
         if bad:
             pts = [place(r) for r in bad]
             ax.plot([a for a, _ in pts], [b for _, b in pts], "rx", ms=10, mew=2, label="stopped")
         if refused:
             pts = [place(r) for r in refused]
             ax.plot([a for a, _ in pts], [b for _, b in pts], "s", color="0.6", label="refused")
-        if bad or refused:
-            ax.legend(loc="upper right", fontsize=8)
-        ax.set(xlabel=kx, ylabel=ky)
+        if bad or refused:  # below the map: a legend inside would cover a cell
+            ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.18), ncol=2, fontsize=8)
+        ax.set(xlabel=label(kx), ylabel=label(ky))
     n_bad = len(bad)
-    ax.set_title(f"{metric}: {len(ok)} completed, {n_bad} stopped, {len(refused)} refused")
-    fig.savefig(p, dpi=100)
-    plt.close(fig)
-    return p
+    ax.set_title(
+        f"{label(metric, pose=pose)}\n{len(ok)} completed, {n_bad} stopped, {len(refused)} refused",
+        fontsize=10,
+    )
+    return fig
 
 
 def plot_tune(tuned: Any, path: str | Path) -> Path:
+    """Draw :func:`figure_tune` into ``path``."""
+    return _save(figure_tune(tuned), path)
+
+
+def figure_tune(tuned: Any) -> Any:
     """The optimisation history (every objective per trial, failed trials marked, the best so
-    far for one objective) and, for two objectives, the Pareto front."""
+    far for one objective) and, for two objectives, the Pareto front (every front point)."""
     plt = _plt()
     from optuna.trial import TrialState
 
-    p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
     trials = tuned.study.get_trials(deepcopy=False)
     done = [t for t in trials if t.state == TrialState.COMPLETE]
     failed = [t for t in trials if t.state == TrialState.FAIL]
@@ -171,36 +204,53 @@ def plot_tune(tuned: Any, path: str | Path) -> Path:
             ax.plot([t.number for t in failed], [y0] * len(failed), "rx", label="stopped")
         if vals and all(v > 0 for v in vals):
             ax.set_yscale("log")
-        ax.set(xlabel="trial", ylabel=name, title=f"history: {name}")
+        ax.set(xlabel="trial", ylabel=label(name), title=f"history: {label(name)}")
+        ax.title.set_fontsize(9)
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8)
+        legend_outside(ax, fontsize=8)
     if len(m) == 2:
         ax = axes[-1]
         ax.plot([t.values[0] for t in done], [t.values[1] for t in done], "o", ms=4,
                 color="0.7", label="trials")  # fmt: skip
         front = sorted(tuned.best(), key=lambda t: t.values[0])
         ax.plot([t.values[0] for t in front], [t.values[1] for t in front], "o-", color="C3",
-                label="Pareto front")  # fmt: skip
-        ax.set(xlabel=m[0], ylabel=m[1], title="Pareto front")
+                label=f"Pareto front ({len(front)} points)")  # fmt: skip
+        ax.set(xlabel=label(m[0]), ylabel=label(m[1]), title="Pareto front")
         if all(t.values[0] > 0 for t in done):
             ax.set_xscale("log")
         if all(t.values[1] > 0 for t in done):
             ax.set_yscale("log")
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8)
-    fig.savefig(p, dpi=100)
-    plt.close(fig)
-    return p
+        legend_outside(ax, fontsize=8)
+    fig.suptitle(f"tuning: {len(trials)} trials, {len(done)} completed, {len(failed)} failed")
+    return fig
 
 
 def plot_roa(reg: Any, path: str | Path) -> Path:
+    """Draw :func:`figure_roa` into ``path``."""
+    return _save(figure_roa(reg), path)
+
+
+def _log_ticks(ax: Any, values: Any) -> None:
+    """A log x axis whose tick labels do not collide: plain numbers on the major ticks only;
+    a linear axis when the values span less than a decade."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    pos = [float(v) for v in values if _finite(v) and v > 0]
+    if not pos or max(pos) < 10 * min(pos):
+        return  # linear: MaxNLocator's few plain ticks
+    ax.set_xscale("log")
+    ax.xaxis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0), numticks=8))
+    ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+    ax.xaxis.set_minor_formatter(NullFormatter())
+
+
+def figure_roa(reg: Any) -> Any:
     """The samples in the plane of the first two sampled coordinates (e.g. qt1(0), qt2(0)),
     coloured by class, and the classes against ||z(0)|| with the empirical and theorem radii."""
     plt = _plt()
     import numpy as np
 
-    p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(11.5, 4.8), layout="constrained")
     xy, names = np.asarray(reg.plane), reg.plane_labels
     style = {
@@ -216,9 +266,9 @@ def plot_roa(reg: Any, path: str | Path) -> Path:
         if m.any():
             ax.scatter(xy[m, 0], xy[m, 1], s=18, linewidths=1.2, **kw)
             bx.scatter(z0[m], np.full(m.sum(), list(style).index(s)), s=18, **kw)
-    ax.set(xlabel=names[0], ylabel=names[1], title="initial errors by outcome")
+    ax.set(xlabel=label(names[0]), ylabel=label(names[1]), title="initial errors by outcome")
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, loc="best")
+    legend_outside(ax, fontsize=8)
     r_ok, _ = reg.radius()
     bx.axvline(r_ok, color="C2", ls="--", label=f"empirical radius {r_ok:.3g}")
     if reg.theorem_radius is not None:
@@ -226,9 +276,8 @@ def plot_roa(reg: Any, path: str | Path) -> Path:
                    label=f"theorem R {reg.theorem_radius:.3g} ({reg.theorem_verdict})")  # fmt: skip
     bx.set_yticks(range(len(style)), list(style))
     bx.set(xlabel="||z(0)||", title="outcome against ||z(0)||")
-    bx.set_xscale("log")
+    marks = [r_ok, reg.theorem_radius] if reg.theorem_radius is not None else [r_ok]
+    _log_ticks(bx, [*list(z0), *marks])
     bx.grid(True, alpha=0.3)
-    bx.legend(fontsize=8, loc="best")
-    fig.savefig(p, dpi=100)
-    plt.close(fig)
-    return p
+    legend_outside(bx, fontsize=8)
+    return fig
