@@ -15,6 +15,7 @@ small. The format follows the file name: ``.png`` (``dpi``), ``.svg`` or ``.pdf`
 
 from __future__ import annotations
 
+import math
 import re
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -331,3 +332,46 @@ def _band(curves: list[tuple[np.ndarray, np.ndarray]]) -> tuple[Any, Any, Any, A
     t = curves[0][0][:m]
     ys = np.array([c[1][:m] for c in curves])
     return t, ys.mean(axis=0), ys.min(axis=0), ys.max(axis=0)
+
+
+def figure_metric_bars(summaries: list[dict[str, Any]], runs: dict[str, list[dict[str, Any]]],
+                       keys: list[str]) -> Any:  # fmt: skip
+    """One panel per metric in ``keys`` (log axes): per observer a dot at the mean over the
+    seeds and a bar from the smallest to the largest seed; an observer whose value is 0 or
+    that was not run is named as such."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from robotfb.view.labels import label
+
+    names = [s["observer"] for s in summaries]
+    fig, axes = plt.subplots(1, len(keys), figsize=(3.3 * len(keys) + 1.5, 0.42 * len(names) + 1.6),
+                             layout="constrained", sharey=True)  # fmt: skip
+    axes = [axes] if len(keys) == 1 else list(axes)
+    pos = np.arange(len(names))
+    for ax, key in zip(axes, keys, strict=True):
+        for i, (n, s) in enumerate(zip(names, summaries, strict=True)):
+            mean = s.get(key)
+            vals = [r.get(key) for r in runs.get(n, []) if isinstance(r.get(key), int | float)]
+            vals = [v for v in vals if v > 0 and math.isfinite(v)]
+            if not (isinstance(mean, int | float) and mean > 0 and math.isfinite(mean)):
+                ax.text(0.02, i, "0 or not run", transform=ax.get_yaxis_transform(), va="center",
+                        fontsize=7, color="0.4")  # fmt: skip
+                continue
+            if len(vals) > 1:
+                ax.plot([min(vals), max(vals)], [i, i], "-", color=f"C{i % 10}", lw=2, alpha=0.5)
+            ax.plot([mean], [i], "o", color=f"C{i % 10}", ms=6)
+        ax.set_xscale("log")
+        from robotfb.explore.plots import _log_ticks
+
+        _log_ticks(ax, [v for v in ax.get_xlim()])
+        ax.set_title(label(key), fontsize=9)
+        ax.grid(True, axis="x", which="both", alpha=0.3)
+        ax.set_ylim(len(names) - 0.5, -0.5)
+    axes[0].set_yticks(pos, names)
+    seeds = max((s.get("seeds") or 1) for s in summaries) if summaries else 1
+    fig.suptitle(f"dot: mean over {seeds} seeds, bar: min to max" if seeds > 1 else "one run each",
+                 fontsize=10)  # fmt: skip
+    return fig

@@ -146,7 +146,12 @@ def figure_sweep(
             if ky in log_keys:
                 ax.set_yscale("log")
             place = lambda r: pos[id(r)]
-        fig.colorbar(img, ax=ax, label=f"{label(metric, pose=pose)}, mean over seeds")
+        cbar = fig.colorbar(img, ax=ax, label=f"{label(metric, pose=pose)}, mean over seeds")
+        from matplotlib.ticker import FuncFormatter
+
+        plain = FuncFormatter(lambda v, _: f"{v:.3g}")  # 0.25, not 2.5x10^-1
+        cbar.ax.yaxis.set_major_formatter(plain)
+        cbar.ax.yaxis.set_minor_formatter(plain)
         if bad:
             pts = [place(r) for r in bad]
             ax.plot([a for a, _ in pts], [b for _, b in pts], "rx", ms=10, mew=2, label="stopped")
@@ -232,16 +237,16 @@ def plot_roa(reg: Any, path: str | Path) -> Path:
 
 
 def _log_ticks(ax: Any, values: Any) -> None:
-    """A log x axis whose tick labels do not collide: plain numbers on the major ticks only;
-    a linear axis when the values span less than a decade."""
+    """A log x axis whose tick labels do not collide: short plain numbers (``30``, not
+    ``3x10^1``) on major ticks only, as many per decade as the span leaves room for."""
     from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
     pos = [float(v) for v in values if _finite(v) and v > 0]
-    if not pos or max(pos) < 10 * min(pos):
-        return  # linear: MaxNLocator's few plain ticks
     ax.set_xscale("log")
-    ax.xaxis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0), numticks=8))
-    ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+    span = max(pos) / min(pos) if pos else 1e3
+    subs = (1.0, 2.0, 3.0, 5.0) if span < 10 else (1.0, 2.0, 5.0) if span < 1e3 else (1.0,)
+    ax.xaxis.set_major_locator(LogLocator(base=10, subs=subs, numticks=12))
+    ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:.3g}"))
     ax.xaxis.set_minor_formatter(NullFormatter())
 
 
