@@ -43,3 +43,25 @@ def test_empty_result():
     )
     m = compute_metrics(empty)
     assert m["samples"] == 0 and m["completed"] is False
+
+
+def test_pose_metrics_split_position_m_and_orientation_rad():
+    from robotfb import simulate
+    from robotfb.analysis.metrics import pose_metrics
+
+    res = simulate(
+        {
+            "robot": {"name": "urdf", "path": "tests/data/iiwa7_nomesh.urdf"},
+            "simulation": {"duration": 0.3},
+        }
+    )
+    m = res.metrics()
+    pos = np.linalg.norm(res.xd[:, :3] - res.x[:, :3], axis=1)  # position error from x, xd
+    assert m["max_abs_e_position"] == pytest.approx(pos.max(), rel=1e-12)
+    assert m["final_abs_e_position"] == pytest.approx(pos[-1], rel=1e-12)
+    rot = np.linalg.norm(res.e[:, 3:], axis=1)
+    assert m["max_abs_e_orientation"] == pytest.approx(rot.max(), rel=1e-12)
+    # the mixed norm is the root of the two parts' squares
+    assert m["final_abs_e"] == pytest.approx(np.hypot(pos[-1], rot[-1]), rel=1e-9)
+    planar = simulate({"simulation": {"duration": 0.2}})
+    assert pose_metrics(planar) == {} and "max_abs_e_position" not in planar.metrics()

@@ -1,5 +1,6 @@
-"""Figures: the formats by suffix, --dpi, titles and task labels, the transient inset, the
-compare figure, and `robotfb plot` of a saved run."""
+"""Figures: the formats by suffix, --dpi, titles and task labels, the transient on its own
+axes, log limits, thinning, every figure type with no legend over data, the compare figure,
+and `robotfb plot` of a saved run."""
 
 import struct
 
@@ -12,7 +13,19 @@ from robotfb import simulate
 from robotfb.analysis.compare import compare, plot_compare
 from robotfb.cli import app
 from robotfb.config import parse_config
-from robotfb.plots import _zoomed, plot_run, task_labels, title
+from robotfb.plots import (
+    _log_limits,
+    _signal,
+    figure_compare,
+    figure_metric_bars,
+    figure_run,
+    moving_rms,
+    plot_run,
+    task_labels,
+    thin,
+    title,
+)
+from robotfb.view.overlap import overlaps
 
 matplotlib.use("Agg")
 runner = CliRunner()
@@ -57,17 +70,87 @@ def test_title_and_task_labels(run):
     assert task_labels(pose) == ["x", "y", "z", "rx", "ry", "rz"]
 
 
-def test_transient_inset_keeps_the_rest_visible():
+@pytest.fixture(scope="module")
+def pose_run():
+    return simulate(
+        {
+            "robot": {"name": "urdf", "path": "tests/data/iiwa7_nomesh.urdf"},
+            "simulation": {"duration": 0.3},
+        }
+    )
+
+
+def test_transient_gets_its_own_axes_and_the_rest_its_scale():
     import matplotlib.pyplot as plt
 
     t = np.linspace(0, 60, 6001)
     y = (np.exp(-20 * t) * 169 + np.sin(t))[:, None]  # a 169 spike at t = 0 on a unit signal
+    fig = plt.figure()
+    early, late = _signal(fig, fig.add_gridspec(1, 1)[0], t, y, ["tau1"], "Fig. 4", "tau [N m]")
+    assert early.get_ylim()[1] > 150  # the spike at full scale
+    lo, hi = late.get_ylim()
+    assert hi < 2 and lo > -2 and late.get_xlim()[0] == pytest.approx(2.0)
+    (one,) = _signal(fig, fig.add_gridspec(1, 1)[0], t, np.sin(t)[:, None], ["s"], "s", "s")
+    assert one.get_xlim()[0] < 0.1  # no spike: one axes over the whole run
+    plt.close(fig)
+
+
+def test_log_limits_ignore_exact_zeros_and_the_first_instants():
+    import matplotlib.pyplot as plt
+
+    t = np.linspace(0, 10, 10001)
+    y = np.where(t > 0, 1e-3 * (1 - np.exp(-50 * t)), 0.0)  # e(0) = 0, then 1e-3
     fig, ax = plt.subplots()
-    _zoomed(ax, t, y, ["tau1"], "N m")
-    lo, hi = ax.get_ylim()
-    assert hi < 2 and lo > -2  # the main axes show the unit signal
-    assert len(ax.child_axes) == 1  # the inset holds the spike
-    assert ax.child_axes[0].get_ylim()[1] > 150
+    ax.semilogy(t, y)
+    _log_limits(ax, t, [y])
+    assert ax.get_ylim()[0] > 1e-5  # not 1e-11 (the first samples) nor 0
+    plt.close(fig)
+
+
+def test_thin_keeps_every_peak():
+    t = np.linspace(0, 1, 100001)
+    y = np.sin(40 * t)
+    y[54321] = 7.0  # one spike
+    tt, yy = thin(t, y, n=2000)
+    assert tt.size <= 2100 and yy.max() == 7.0 and yy.min() == pytest.approx(y.min(), abs=1e-3)
+    assert np.all(np.diff(tt) > 0)
+
+
+def test_moving_rms_of_noise_is_its_std():
+    rng = np.random.default_rng(0)
+    t = np.linspace(0, 10, 100001)
+    tm, r = moving_rms(t, 0.3 * rng.standard_normal(t.size))
+    assert tm.size < 300 and np.allclose(r, 0.3, rtol=0.1)
+
+
+def test_run_figures_keep_legends_off_the_data(run, pose_run):
+    import matplotlib.pyplot as plt
+
+    for res in (run, pose_run):
+        fig = figure_run(res)
+        assert overlaps(fig) == []
+        titles = [a.get_title() for a in fig.axes]
+        assert "velocity estimation error, log axis" in titles
+        plt.close(fig)
+    fig = figure_run(pose_run)
+    labels = [a.get_ylabel() for a in fig.axes]
+    assert "e [rad]" in labels and "e [m]" in labels  # orientation apart from position
+    plt.close(fig)
+
+
+def test_metric_bars_keep_labels_apart():
+    import matplotlib.pyplot as plt
+
+    summaries = [
+        {"observer": "model-free", "seeds": 2, "final_abs_e": 3e-5, "rms_velocity_error": 1.1},
+        {"observer": "exact", "seeds": 2, "final_abs_e": 2e-5, "rms_velocity_error": 0.0},
+    ]
+    runs = {"model-free": [{"final_abs_e": 2e-5}, {"final_abs_e": 4e-5}]}
+    fig = figure_metric_bars(summaries, runs, ["final_abs_e", "rms_velocity_error"])
+    assert overlaps(fig) == []
+    texts = [t.get_text() for a in fig.axes for t in a.texts]
+    assert "0 or not run" in texts  # exact's zero velocity error is named, not drawn
+    assert fig.axes[0].get_title() == "final |e| [m]"
     plt.close(fig)
 
 
@@ -78,9 +161,19 @@ def test_compare_plot_with_exact_and_seeds(tmp_path):
     with matplotlib.rc_context({"svg.fonttype": "none"}):  # text kept as text in the SVG
         out = plot_compare(rows, str(tmp_path / "c.svg"))
     text = open(out).read()
-    # the exact observer's zero velocity error is named, not drawn at a floor
-    assert "exact (0 on this axis: not drawn)" in text
+    # the exact observer's zero velocity error is named, not drawn at a floor, on that axis
+    assert text.count("exact: exactly 0, not drawn on a log axis") == 1
     assert "mean over 2 seeds, band: min to max" in text
+    assert "Observers on robot planar2" in text  # a title
+    import matplotlib.pyplot as plt
+
+    fig = figure_compare(rows)
+    assert overlaps(fig) == []
+    legends = [a.get_legend() for a in fig.axes]
+    assert all(lg is not None for lg in legends)
+    task_labels_ = [t.get_text() for t in legends[0].get_texts()]
+    assert "exact" in task_labels_  # drawn on the task-error axis
+    plt.close(fig)
 
 
 def test_plot_command_replots_a_saved_run(tmp_path):

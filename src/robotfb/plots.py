@@ -7,7 +7,7 @@ from the position error (m). When the transient dwarfs the rest (the paper's qh'
 makes a 169 N m torque spike) a signal is drawn on two axes side by side: the first
 :data:`TRANSIENT_MAX` s at full scale (narrow) and the rest scaled to itself (wide), so neither
 is a solid block. Legends sit to the right of their axes, off the data
-(:func:`robotfb.view.layout.overlaps` checks it). Log axes take their limits from the data
+(:func:`robotfb.view.overlap.overlaps` checks it). Log axes take their limits from the data
 after the transient (an exact e(0) = 0 start would stretch them to 1e-11). Series longer than
 :data:`MAX_POINTS` are thinned to a min/max envelope per bin (every peak kept), so an SVG stays
 small. The format follows the file name: ``.png`` (``dpi``), ``.svg`` or ``.pdf``.
@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from robotfb.view.layout import legend_outside
+from robotfb.view.overlap import legend_outside
 
 if TYPE_CHECKING:  # pragma: no cover
     from robotfb.sim.result import SimResult

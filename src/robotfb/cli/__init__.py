@@ -24,6 +24,7 @@ from robotfb.cli.common import app
 # isort: off
 from robotfb.cli import simulate, check_gains, compare, config_cmd, plot_cmd, listing  # noqa: F401
 from robotfb.cli import sweep, tune, roa  # noqa: F401
+from robotfb.cli import animate, report  # noqa: F401
 # isort: on
 
 __all__ = ["app", "main"]

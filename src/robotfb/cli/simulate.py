@@ -71,6 +71,10 @@ def simulate(
         typer.Option("--plot", help="Draw the paper's Figs. 1-4 into FILE.png, .svg or .pdf."),
     ] = None,
     dpi: DpiOpt = 110,
+    animate: Annotated[
+        Path | None,
+        typer.Option("--animate", help="Write the run's 3-D view to FILE.html (robotfb animate)."),
+    ] = None,
     settings: Annotated[
         bool, typer.Option("--settings", help="Print every setting of the run (a long table).")
     ] = False,
@@ -92,6 +96,8 @@ def simulate(
             check_output(save, "--save", (".csv", ".npz"))
         if plot is not None:
             check_output(plot, "--plot", PLOT_SUFFIXES)
+        if animate is not None:
+            check_output(animate, "--animate", (".html", ".htm"))
         cfg, source = scenario.load()
         setup = build(cfg, source)
         err = _console(stderr=True)
@@ -113,6 +119,10 @@ def simulate(
             from robotfb.plots import plot_run
 
             files.write("--plot", plot, lambda: plot_run(res, plot, dpi=dpi))
+        if animate is not None:
+            from robotfb.view.animation import write as write_view
+
+            files.write("--animate", animate, lambda: write_view(res, animate)[0])
         written = files.written
         if json_out:
             doc = {"settings": res.settings, "metrics": metrics, "files": written}

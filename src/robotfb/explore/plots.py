@@ -2,7 +2,7 @@
 
 Axis and colour-bar labels are the readable names with units of :mod:`robotfb.view.labels`
 (``simulation.dt`` is "sample period dt [s]"); legends sit beside the axes, off the data and
-off the heat map's cells (:func:`robotfb.view.layout.overlaps`). Each ``figure_*`` function
+off the heat map's cells (:func:`robotfb.view.overlap.overlaps`). Each ``figure_*`` function
 returns the matplotlib Figure; each ``plot_*`` writes it to a file.
 """
 
@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from robotfb.view.labels import label
-from robotfb.view.layout import legend_outside
+from robotfb.view.overlap import legend_outside
 
 
 def _plt() -> Any:

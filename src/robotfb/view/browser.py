@@ -3,8 +3,8 @@
 :func:`check_page` loads a page in Chromium (Debian's ``/usr/bin/chromium`` driven by
 Playwright, a development dependency; WebGL by SwiftShader, so no GPU is needed) and reports
 the console errors, every network request the page made (an offline page makes none), the
-fraction of non-background pixels in the 3-D scene area of a screenshot, and whether moving
-the time slider changes the picture (the robot's pose).
+fraction of the 3-D view's pixels that show the robot (those that change when the robot alone
+is hidden), and whether moving the time slider changes the picture (the robot's pose).
 """
 
 from __future__ import annotations
@@ -17,6 +17,13 @@ from typing import Any
 #: where Debian installs Chromium (``apt-get install chromium``)
 CHROMIUM = "/usr/bin/chromium"
 ARGS = ["--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--ignore-gpu-blocklist"]
+
+
+#: shows or hides the robot (not the paths) in the page's viewer
+_VISIBLE = (
+    '() => { viewer.scene_tree.find(["meshcat", "robot"]).set_property("visible", %s); '
+    "viewer.set_dirty(); }"
+)
 
 
 def chromium() -> str | None:
@@ -34,7 +41,7 @@ class PageCheck:
 
     console_errors: list[str] = field(default_factory=list)
     requests: list[str] = field(default_factory=list)
-    scene_fraction: float = 0.0  # non-background pixels in the 3-D view (0 without one)
+    scene_fraction: float = 0.0  # pixels of the 3-D view that are the robot's (0 without one)
     slider_changes_pose: bool | None = None  # None: the page has no 3-D view
     title: str = ""
 
@@ -86,16 +93,22 @@ def check_page(
         page.goto(url + "#paused", wait_until="load")
         page.wait_for_timeout(800)
         out.title = page.title()
-        frame = page
+        frame: Any = page.main_frame
         if page.locator("iframe.robotfb-view").count():  # a report: the view in an iframe
             page.locator("iframe.robotfb-view").first.scroll_into_view_if_needed()
-            frame = page.frame_locator("iframe.robotfb-view").first  # type: ignore[assignment]
+            frame = next(f for f in page.frames if f is not page.main_frame)
         pane = frame.locator("#meshcat-pane")
         if pane.count():
             frame.locator("#slider").wait_for()
             page.wait_for_timeout(500)
-            before = pane.screenshot()
-            out.scene_fraction, img0 = _foreground(before)
+            _, img0 = _foreground(pane.screenshot())
+            # the robot's pixels: those that change when the robot is hidden
+            frame.evaluate(_VISIBLE % "false")
+            page.wait_for_timeout(300)
+            _, bare = _foreground(pane.screenshot())
+            frame.evaluate(_VISIBLE % "true")
+            page.wait_for_timeout(300)
+            out.scene_fraction = float((np.abs(img0 - bare).sum(axis=2) > 30).mean())
             last = frame.locator("#slider").get_attribute("max") or "0"
             frame.locator("#slider").fill(str(int(int(last) * 0.6)))
             frame.locator("#slider").dispatch_event("input")

@@ -1,0 +1,54 @@
+"""``robotfb animate RUN.npz -o run.html``: the 3-D view of a saved run."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from robotfb.cli.common import _user_errors, app
+from robotfb.errors import RobotfbError
+
+HTML_SUFFIXES = (".html", ".htm")
+
+
+def load_run(run: Path) -> object:
+    """A run saved by ``simulate --save``; a missing or unreadable file is an input error."""
+    from robotfb.sim.result import SimResult
+
+    if not run.is_file():
+        raise RobotfbError(f"{run}: no such saved run")
+    try:
+        return SimResult.load(run)
+    except (ValueError, KeyError, OSError) as exc:
+        raise RobotfbError(str(exc) if "not a saved run" in str(exc) else f"{run}: not a saved run ({exc})") from None
+
+
+def describe(path: Path, size: int) -> str:
+    """``wrote PATH (1.9 MB)``."""
+    return f"wrote {path} ({size / 1e6:.1f} MB)"
+
+
+@app.command("animate")
+def animate_cmd(
+    run: Annotated[Path, typer.Argument(help="A run saved by simulate --save (.npz or .csv).")],
+    out: Annotated[Path, typer.Option("--out", "-o", help="The 3-D view: FILE.html.")],
+    fps: Annotated[
+        float,
+        typer.Option("--fps", min=1.0, max=240.0, help="Frames per second of simulated time."),
+    ] = 50.0,
+) -> None:
+    """Write a self-contained 3-D view of a saved run (works offline): the robot from its URDF's
+    visual meshes, the desired path, the end-effector's trace, real-time playback, a slider."""
+    with _user_errors():
+        from robotfb.cli.outputs import check_output
+        from robotfb.view.animation import write
+
+        check_output(out, "--out", HTML_SUFFIXES)
+        res = load_run(run)
+        try:
+            path, size = write(res, out, fps=fps)
+        except ValueError as exc:
+            raise RobotfbError(f"{run}: {exc}") from None
+        typer.echo(describe(path, size))

@@ -1,0 +1,36 @@
+"""``robotfb report RUN.npz|SWEEP.csv|COMPARE.json -o report.html``: one page of results."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from robotfb.cli.common import _user_errors, app
+
+
+@app.command("report")
+def report_cmd(
+    source: Annotated[
+        Path,
+        typer.Argument(
+            help="A run (simulate --save: .npz, .csv), a sweep (sweep --out: .csv, .parquet) "
+            "or a comparison (compare --json > FILE.json)."
+        ),
+    ],
+    out: Annotated[Path, typer.Option("--out", "-o", help="The page: FILE.html.")],
+    view: Annotated[
+        bool, typer.Option("--view/--no-view", help="Include a run's 3-D view (MBs).")
+    ] = True,
+) -> None:
+    """Write one self-contained HTML page: headline metrics, settings that differ from the
+    paper's, figures (inline SVG), the full configuration and, for a run, its 3-D view."""
+    with _user_errors():
+        from robotfb.cli.animate import HTML_SUFFIXES, describe
+        from robotfb.cli.outputs import check_output
+        from robotfb.view.report import report
+
+        check_output(out, "--out", HTML_SUFFIXES)
+        path, size, kind = report(source, out, view=view)
+        typer.echo(f"{describe(path, size)}: the report of a {kind}")
