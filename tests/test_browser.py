@@ -5,7 +5,7 @@ the reason, only when Chromium or Playwright is not installed."""
 import pytest
 
 from robotfb import simulate
-from robotfb.view.browser import chromium, check_page
+from robotfb.view.browser import check_page, chromium
 
 pytestmark = pytest.mark.skipif(
     chromium() is None, reason="no Chromium (apt-get install chromium) or no playwright"

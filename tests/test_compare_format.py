@@ -5,8 +5,7 @@ from robotfb.analysis import compare_format as cf
 
 def _summary(name, pose):
     s = {"observer": name, "seeds": 1, "diverged": [], "error": None}
-    for k in ("rms_abs_e_transient", "rms_abs_e_rest", "final_abs_e", "max_velocity_error",
-              "rms_velocity_error", "max_abs_tau", "rms_tau", "tau_tv_per_s", "wall_time"):  # fmt: skip
+    for k in cf.KEYS:
         s[k], s[k + "_std"] = 1e-3, 0.0
     if pose:
         for k in cf.POSE_KEYS:

@@ -1,6 +1,7 @@
 """The overlap check finds a legend or inset over plotted data and passes one beside it; the
 sweep, tune and region-of-attraction figures keep their legends off the data."""
 
+import itertools
 import math
 from types import SimpleNamespace
 
@@ -12,7 +13,7 @@ from robotfb.explore.plots import figure_roa, figure_sweep, figure_tune
 from robotfb.view.overlap import legend_outside, overlaps
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 
 
 def test_a_legend_over_a_line_is_found_and_one_beside_it_is_not():
@@ -108,6 +109,6 @@ def test_roa_figure_ticks_do_not_collide():
     labels = [t for t in labels if xmin <= t.get_position()[0] <= xmax]
     assert labels and all("10^" not in t.get_text() and "times" not in t.get_text() for t in labels)
     boxes = [t.get_window_extent() for t in labels]
-    for a, b in zip(boxes, boxes[1:]):
+    for a, b in itertools.pairwise(boxes):
         assert a.x1 < b.x0  # no two tick labels touch
     plt.close(fig)

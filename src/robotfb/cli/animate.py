@@ -22,7 +22,10 @@ def load_run(run: Path) -> object:
     try:
         return SimResult.load(run)
     except (ValueError, KeyError, OSError) as exc:
-        raise RobotfbError(str(exc) if "not a saved run" in str(exc) else f"{run}: not a saved run ({exc})") from None
+        said = str(exc)
+        raise RobotfbError(
+            said if "not a saved run" in said else f"{run}: not a saved run ({said})"
+        ) from None
 
 
 def describe(path: Path, size: int) -> str:

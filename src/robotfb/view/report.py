@@ -301,7 +301,9 @@ def report(source: str | Path, out: str | Path, view: bool = True) -> tuple[Path
         try:
             res = SimResult.load(src)
         except (ValueError, KeyError, OSError) as exc:
-            raise RobotfbError(str(exc) if "not a saved run" in str(exc) else f"{src}: not a saved run ({exc})") from None
+            said = str(exc)
+            why = said if "not a saved run" in said else f"{src}: not a saved run ({said})"
+            raise RobotfbError(why) from None
         text = run_page(res, src.name, view=view)
     elif what == "sweep":
         text = sweep_page(_sweep_rows(src), src.name)
