@@ -177,3 +177,11 @@ def test_bad_storage_is_one_line(tmp_path):
                "--trials", "1", "--storage", f"sqlite:///{tmp_path}/no/such/dir/s.db")  # fmt: skip
     assert r.exit_code == 2 and "--storage" in r.output
     assert len(r.output.strip().splitlines()) == 1
+
+
+def test_front_table_rows_span_the_whole_front():
+    from robotfb.cli.tune import _spread
+
+    rows = _spread(list(range(30)), 20)
+    assert len(rows) == 20 and rows[0] == 0 and rows[-1] == 29  # both ends, not the first 10
+    assert _spread([1, 2, 3], 20) == [1, 2, 3]

@@ -128,11 +128,20 @@ def tune(
             f"{n_done} completed, {n_fail} failed (stopped or refused)"
             + (f", {len(res.feasible())} pass check-gains" if require_check_gains else "")
         )
+        from robotfb.view.labels import label
+
         title = "Best trial" if len(res.metrics) == 1 else "Pareto front"
-        tab = Table(title=f"{title} ({', '.join(res.metrics)}, minimised)")
+        shown = _spread(best, FRONT_ROWS)
+        more = (
+            f"; {len(shown)} of {len(best)} points shown, evenly along the front "
+            "(--json lists all)"
+            if len(shown) < len(best)
+            else (f"; all {len(best)} points" if len(best) > 1 else "")
+        )
+        tab = Table(title=f"{title} ({', '.join(res.metrics)}, minimised{more})")
         for c in ["trial", *keys, *res.metrics]:
-            tab.add_column(c, justify="right")
-        for t in best[:10]:
+            tab.add_column(label(c) if c != "trial" else c, justify="right")
+        for t in shown:
             tab.add_row(str(t.number), *(fmt(t.params[k]) for k in keys), *map(fmt, t.values))
         if best:
             con.print(tab)
@@ -149,3 +158,16 @@ def tune(
                 f"interrupted after {res.new} of {trials} trials (kept in {storage})"
             )
             raise typer.Exit(130)
+
+
+#: rows of the Pareto-front table at most (the table's title says how many of how many)
+FRONT_ROWS = 20
+
+
+def _spread(items: list, n: int) -> list:
+    """``items`` when there are at most ``n``, else ``n`` of them evenly spaced from the first
+    to the last (both ends of a front)."""
+    if len(items) <= n:
+        return list(items)
+    idx = sorted({round(i * (len(items) - 1) / (n - 1)) for i in range(n)})
+    return [items[i] for i in idx]
