@@ -133,8 +133,7 @@ def tune(
         title = "Best trial" if len(res.metrics) == 1 else "Pareto front"
         shown = _spread(best, FRONT_ROWS)
         more = (
-            f"; {len(shown)} of {len(best)} points shown, evenly along the front "
-            "(--json lists all)"
+            f"; {len(shown)} of {len(best)} points shown, evenly along the front (--json lists all)"
             if len(shown) < len(best)
             else (f"; all {len(best)} points" if len(best) > 1 else "")
         )

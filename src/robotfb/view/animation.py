@@ -168,7 +168,7 @@ def html(res: Any, fps: float = FPS, embedded: bool = False) -> str:
 <style>
 html, body {{ margin: 0; height: 100%; font: 13px sans-serif; }}
 #meshcat-pane {{ position: absolute; top: 0; left: 0; right: 0; bottom: 64px;
-  background: linear-gradient(#fcfcfc, #d2d8e2); }}
+  background: linear-gradient(#f4f6fa, #a9b3c3); }}
 #bar {{ position: absolute; left: 0; right: 0; bottom: 0; height: 64px; padding: 4px 10px;
   box-sizing: border-box; background: #f4f4f4; border-top: 1px solid #ccc; }}
 #bar input[type=range] {{ width: 55%; vertical-align: middle; }}

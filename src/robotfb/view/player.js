@@ -37,7 +37,7 @@
   const shift = [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, -T[0], -T[1], -T[2], 1];
   for (const p of [["meshcat"], ["Grid"], ["Axes"]]) viewer.set_transform(p, shift);
   viewer.set_property(["Cameras", "default", "rotated", "<object>"], "position",
-                      [0.45 * R, 0.55 * R, 1.5 * R]);
+                      [0.5 * R, 0.9 * R, 1.5 * R]);
   viewer.controls.update();
   // a light background (for print): Meshcat's own hidden, the page's gradient shows through
   viewer.set_property(["Background"], "visible", false);
