@@ -147,19 +147,21 @@ def figure_sweep(
                 ax.set_yscale("log")
             place = lambda r: pos[id(r)]
         cbar = fig.colorbar(img, ax=ax, label=f"{label(metric, pose=pose)}, mean over seeds")
-        from matplotlib.ticker import FuncFormatter
+        from matplotlib.ticker import FuncFormatter, NullFormatter
 
         plain = FuncFormatter(lambda v, _: f"{v:.3g}")  # 0.25, not 2.5x10^-1
         cbar.ax.yaxis.set_major_formatter(plain)
-        cbar.ax.yaxis.set_minor_formatter(plain)
+        narrow = norm is not None and norm.vmax < 10 * norm.vmin  # no decade: label the minors
+        cbar.ax.yaxis.set_minor_formatter(plain if narrow else NullFormatter())
         if bad:
             pts = [place(r) for r in bad]
             ax.plot([a for a, _ in pts], [b for _, b in pts], "rx", ms=10, mew=2, label="stopped")
         if refused:
             pts = [place(r) for r in refused]
             ax.plot([a for a, _ in pts], [b for _, b in pts], "s", color="0.6", label="refused")
-        if bad or refused:  # below the map: a legend inside would cover a cell
-            ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.18), ncol=2, fontsize=8)
+        if bad or refused:  # below the figure: a legend inside would cover a cell
+            handles, names = ax.get_legend_handles_labels()
+            fig.legend(handles, names, loc="outside lower center", ncol=2, fontsize=8)
         ax.set(xlabel=label(kx), ylabel=label(ky))
     n_bad = len(bad)
     ax.set_title(

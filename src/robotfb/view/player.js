@@ -29,18 +29,21 @@
   const label = document.getElementById("time");
   const play = document.getElementById("play");
   const speed = document.getElementById("speed");
-  // camera: OrbitControls turn about the origin, so the scene (robot, paths, grid, axes) is
+  // camera: OrbitControls turn about the origin, so the scene (robot, paths, axes) is
   // shifted to put the middle of the task there; the camera stands in front of the task
   // (world -y), a little above, at a distance from the reach. Its parent node is y-up:
   // world (x, y, z) is (x, z, -y) there.
   const R = D.reach, T = D.target;
   const shift = [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, -T[0], -T[1], -T[2], 1];
-  for (const p of [["meshcat"], ["Grid"], ["Axes"]]) viewer.set_transform(p, shift);
+  for (const p of [["meshcat"], ["Axes"]]) viewer.set_transform(p, shift);
   viewer.set_property(["Cameras", "default", "rotated", "<object>"], "position",
                       [0.5 * R, 0.9 * R, 1.5 * R]);
   viewer.controls.update();
   // a light background (for print): Meshcat's own hidden, the page's gradient shows through
   viewer.set_property(["Background"], "visible", false);
+  // Meshcat's 20 m grid does not sit at the robot's base once the scene is shifted: hidden
+  // (the axes triad at the base stays)
+  viewer.set_property(["Grid"], "visible", false);
   let k = 0;
   function show(i) {
     k = Math.max(0, Math.min(N - 1, i));
