@@ -62,6 +62,10 @@ KEYS: dict[str, tuple[str, str]] = {
     "initial.qh0": ("initial estimate qh(0)", "rad"),
     "robot.mass_scale": ("mass scale", ""),
     "observer.name": ("observer", ""),
+    "trajectory.name": ("trajectory", ""),
+    "trajectory.plane": ("trajectory plane", ""),
+    "robot.locked_joints": ("locked joints", ""),
+    "initial.observer_init": ("observer start", ""),
     "robot.name": ("robot", ""),
 }
 #: the |e| metrics whose norm mixes m and rad on a pose task

@@ -123,7 +123,7 @@ def run_page(res: Any, name: str, view: bool = True) -> str:
         try:
             diff = differences(RunConfig.model_validate(res.config))
             diff_html = (
-                table(["key", "value"], [[label(k) + f" ({k})", v] for k, v in diff])
+                table(["key", "value"], [[_named(k), v] for k, v in diff])
                 if diff
                 else "<p>none: the paper's Section V scenario</p>"
             )
@@ -137,6 +137,12 @@ def run_page(res: Any, name: str, view: bool = True) -> str:
         sections.append(("Full configuration (resolved)", f"<pre>{esc(dumps(res.config))}</pre>"))
     sections.append(("Settings of the run", _settings(res.settings)))
     return page(f"robotfb run: {title(res)}", sections, f"<p class='note'>from {esc(name)}</p>")
+
+
+def _named(key: str) -> str:
+    """``"readable name [unit] (dotted.key)"``, or the key alone when it has no other name."""
+    name = label(key)
+    return key if name == key else f"{name} ({key})"
 
 
 def _settings(settings: dict[str, Any]) -> str:
