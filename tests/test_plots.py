@@ -185,3 +185,22 @@ def test_plot_command_replots_a_saved_run(tmp_path):
     assert png_size(fig)[0] > 100
     bad = runner.invoke(app, ["plot", str(tmp_path / "none.npz"), "--plot", str(fig)])
     assert bad.exit_code == 2 and "no such saved run" in bad.stderr
+
+
+def test_metric_bar_tick_labels_do_not_touch():
+    import itertools
+
+    import matplotlib.pyplot as plt
+
+    summaries = [{"observer": f"o{i}", "seeds": 1, "final_abs_e": v, "tau_tv_per_s": 10 * v / 1e-5}
+                 for i, v in enumerate([2e-5, 7e-5, 1.3e-4, 7e-4])]  # fmt: skip
+    fig = figure_metric_bars(summaries, {}, ["final_abs_e", "tau_tv_per_s"])
+    fig.set_size_inches(6, 3)  # narrow panels, as in a report
+    fig.canvas.draw()
+    for ax in fig.axes:
+        xmin, xmax = ax.get_xlim()
+        labels = [t for t in ax.get_xticklabels() if t.get_text()]
+        labels = [t for t in labels if xmin <= t.get_position()[0] <= xmax]
+        boxes = sorted((t.get_window_extent() for t in labels), key=lambda b: b.x0)
+        assert boxes and all(a.x1 < b.x0 for a, b in itertools.pairwise(boxes))
+    plt.close(fig)

@@ -246,7 +246,7 @@ def _log_ticks(ax: Any, values: Any) -> None:
     pos = [float(v) for v in values if _finite(v) and v > 0]
     ax.set_xscale("log")
     span = max(pos) / min(pos) if pos else 1e3
-    subs = (1.0, 2.0, 3.0, 5.0) if span < 10 else (1.0, 2.0, 5.0) if span < 1e3 else (1.0,)
+    subs = (1.0, 2.0, 3.0, 5.0) if span < 3 else (1.0, 2.0, 5.0) if span < 10 else (1.0,)
     ax.xaxis.set_major_locator(LogLocator(base=10, subs=subs, numticks=12))
     ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:.3g}"))
     ax.xaxis.set_minor_formatter(NullFormatter())
