@@ -82,3 +82,25 @@ def test_settings_state_the_windows():
     st = build(parse_config({"simulation": {"duration": 3.0}})).settings()["metrics"]
     assert st["tail window [s]"] == 1.5 and st["transient [s]"] == 10.0
     assert st["tail window rule"] == "the last 50% of the run, at most 10 s"
+
+
+def test_pose_metrics_split_position_m_and_orientation_rad():
+    from robotfb import simulate
+    from robotfb.analysis.metrics import pose_metrics
+
+    res = simulate(
+        {
+            "robot": {"name": "urdf", "path": "tests/data/iiwa7_nomesh.urdf"},
+            "simulation": {"duration": 0.3},
+        }
+    )
+    m = res.metrics()
+    pos = np.linalg.norm(res.xd[:, :3] - res.x[:, :3], axis=1)  # position error from x, xd
+    assert m["max_abs_e_position"] == pytest.approx(pos.max(), rel=1e-12)
+    assert m["final_abs_e_position"] == pytest.approx(pos[-1], rel=1e-12)
+    rot = np.linalg.norm(res.e[:, 3:], axis=1)
+    assert m["max_abs_e_orientation"] == pytest.approx(rot.max(), rel=1e-12)
+    # the mixed norm is the root of the two parts' squares
+    assert m["final_abs_e"] == pytest.approx(np.hypot(pos[-1], rot[-1]), rel=1e-9)
+    planar = simulate({"simulation": {"duration": 0.2}})
+    assert pose_metrics(planar) == {} and "max_abs_e_position" not in planar.metrics()
