@@ -155,6 +155,8 @@ def test_compare_table_fits_80_columns_and_formats():
     rows = list(csv.DictReader(io.StringIO(c.stdout)))
     assert rows[0]["observer"] == "model-free" and len(rows) >= 6
     assert float(rows[0]["final_abs_e"]) > 0
+    assert float(rows[0]["tail_window"]) == 0.25  # half of the 0.5 s run, named
+    assert "tail: the last 0.25 s of each run" in " ".join(r.stdout.split())
     md = invoke(*args, "--format", "markdown")
     assert md.stdout.splitlines()[2].startswith("| model-free |")
     js = invoke(*args, "--format", "json")
@@ -194,3 +196,35 @@ def test_compare_table_with_seeds_shows_the_std_below_each_row():
     i = next(k for k, x in enumerate(lines) if x.startswith("kalman"))
     assert lines[i + 1].startswith("  +- std")
     assert "mean and standard deviation over 2 seeds" in r.stdout
+
+
+def test_help_lists_whole_command_summaries():
+    r = CliRunner().invoke(app, ["--help"])
+    assert r.exit_code == 0
+    flat = " ".join(r.stdout.split())
+    assert (
+        "simulate Simulate the closed loop (default: the paper's Section V scenario on planar2)."
+        in flat
+    )
+    assert "largest converging dt." in flat and "..." not in r.stdout.split("Commands:")[1]
+
+
+def test_shell_completion_of_names_and_formats():
+    from robotfb.cli.common import complete_observer, complete_robot, complete_trajectory
+    from robotfb.cli.compare import complete_format
+    from robotfb.cli.sweep import complete_method
+
+    assert complete_robot("ur") == ["ur5", "urdf", "urdf:"]
+    assert "model-free" in complete_observer("") and complete_observer("ka") == ["kalman"]
+    assert complete_trajectory("ci") == ["circle"]
+    assert complete_method("") == ["grid", "random", "sobol"]
+    assert complete_format("m") == ["markdown"] and complete_format("") == [
+        "table",
+        "markdown",
+        "csv",
+        "json",
+    ]
+    env = {"_ROBOTFB_COMPLETE": "complete_bash", "COMP_WORDS": "robotfb compare --format c",
+           "COMP_CWORD": "3"}  # fmt: skip
+    r = CliRunner().invoke(app, [], env=env, prog_name="robotfb")
+    assert r.stdout.split() == ["csv"]

@@ -202,6 +202,7 @@ class Setup:
             "torque limit [N m]": "none" if lim is None else lim.tolist(),
             **self._actuator(),
             "stop": {"state_bound": cfg.stop.state_bound, "max_condition": cfg.stop.max_condition},
+            "metrics": _metric_windows(sim.duration),
         }
         if self.defaults:
             out["robot defaults"] = dict(self.defaults)
@@ -220,6 +221,18 @@ class Setup:
                 "update": "once per plant step, exact lag step response, rate-limited",
             }
         }
+
+
+def _metric_windows(duration: float) -> dict[str, Any]:
+    """The windows of the run's metrics (not in the paper; robotfb.analysis.metrics)."""
+    from robotfb.analysis.metrics import TAIL_FRACTION, TAIL_MAX, tail_window
+    from robotfb.sim.online import TRANSIENT
+
+    return {
+        "tail window [s]": tail_window(duration),
+        "tail window rule": f"the last {TAIL_FRACTION:.0%} of the run, at most {TAIL_MAX:g} s",
+        "transient [s]": TRANSIENT,
+    }
 
 
 def _observer_start(
