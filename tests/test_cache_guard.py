@@ -189,13 +189,15 @@ def test_an_index_key_is_plain_and_names_kernels_by_their_identifier():
 
 
 def test_a_key_of_a_kernel_since_edited_is_stale():
-    uid = str(driver.run_chunk._uuid)
+    uid = cache_guard.identifier(driver.run_chunk.py_func)
     name, _, digest = uid[len(cache_guard.PREFIX) :].rpartition("@")
     assert cache_guard.LIVE[name] == digest
     old = ("t", (("kernel", f"{cache_guard.PREFIX}{name}@{'0' * 16}"),))
     assert cache_guard.stale(old)
-    other = ("t", (("kernel", f"{cache_guard.PREFIX}not.imported.here@{'0' * 16}"),))
+    other = ("t", (("kernel", f"{cache_guard.PREFIX}robotfb.not_imported.k@{'0' * 16}"),))
     assert not cache_guard.stale(other)  # a module this process has not imported: kept
+    gone = ("t", (("kernel", f"{cache_guard.PREFIX}uninstalled_plugin_x.obs.step@{'0' * 16}"),))
+    assert cache_guard.stale(gone)  # a plugin no longer installed: dropped
 
 
 def test_the_helpers_digest_check_sees_an_edit(tmp_path, monkeypatch):
@@ -228,11 +230,11 @@ def _index(tmp_path):
 
 
 def test_writing_an_index_drops_stale_entries_and_their_data_files(tmp_path, monkeypatch):
-    uid = str(driver.run_chunk._uuid)
+    uid = cache_guard.identifier(driver.run_chunk.py_func)
     name = uid[len(cache_guard.PREFIX) :].rpartition("@")[0]
     live = ("sig", (("kernel", uid),))
     old = ("sig", (("kernel", f"{cache_guard.PREFIX}{name}@{'0' * 16}"),))
-    other = ("sig", (("kernel", f"{cache_guard.PREFIX}not.imported.here@{'0' * 16}"),))
+    other = ("sig", (("kernel", f"{cache_guard.PREFIX}robotfb.not_imported.k@{'0' * 16}"),))
     ix = _index(tmp_path)
     with monkeypatch.context() as m:  # a process of the old sources writes its entry
         m.setitem(cache_guard.LIVE, name, "0" * 16)
@@ -264,3 +266,115 @@ def test_an_unreadable_index_is_an_empty_one(tmp_path):
     assert ix.load(("any",)) is None
     ix.save(("any",), b"x")
     assert ix.load(("any",)) == b"x"
+
+
+# ----------------------------------------------------------------------------------------------
+# The cache cannot lie: constants computed at import, corrupt and unwritable caches (issue 25).
+# In this process: a module of one kernel imported afresh from a file stands for a new process
+# (numba's cache directory and the module's constants are read when it is imported).
+
+KMOD = """
+import os
+from robotfb.kernels import kernel
+SCALE = float(os.environ.get("RFB_SCALE", "1.0"))  # a constant the source does not show
+
+
+@kernel
+def f(x):
+    return SCALE * x
+"""
+
+
+def _kmod(tmp: Path) -> Path:
+    path = tmp / "kmod.py"
+    path.write_text(KMOD + f"# {uuid.uuid4().hex}\n")  # sources no cache has seen
+    return path
+
+
+def _import(path: Path, monkeypatch, cache: Path):
+    """The kernel of ``path`` as a new process would see it, with numba's cache in ``cache``;
+    returns (f(2.0), compiled: 1 when compiled, 0 when loaded from the cache)."""
+    import importlib.util
+
+    import numba
+
+    monkeypatch.setattr(numba.config, "CACHE_DIR", str(cache))
+    name = f"kmod_{uuid.uuid4().hex[:8]}"
+    for k in [k for k, m in sys.modules.items() if getattr(m, "__file__", None) == str(path)]:
+        del sys.modules[k]  # (one module per file: the stamp reads the module's constants)
+    spec = importlib.util.spec_from_file_location(name, path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[name] = mod
+    spec.loader.exec_module(mod)
+    v = mod.f(2.0)
+    return v, sum(mod.f.stats.cache_misses.values())
+
+
+def test_a_constant_computed_at_import_is_part_of_the_key(tmp_path, monkeypatch):
+    path, cache = _kmod(tmp_path), tmp_path / "cache"
+    monkeypatch.setenv("RFB_SCALE", "1.0")
+    assert _import(path, monkeypatch, cache) == (2.0, 1)
+    assert _import(path, monkeypatch, cache) == (2.0, 0)  # loaded
+    monkeypatch.setenv("RFB_SCALE", "0.5")  # same source, another constant
+    assert _import(path, monkeypatch, cache) == (1.0, 1)
+    monkeypatch.setenv("RFB_SCALE", "1.0")
+    assert _import(path, monkeypatch, cache) == (2.0, 1)  # (one entry per function's stamp)
+
+
+@pytest.mark.parametrize("damage", ["garbage", "truncated", "empty"])
+def test_a_damaged_cache_entry_is_compiled_afresh_with_one_warning(
+    tmp_path, monkeypatch, capsys, damage
+):
+    path, cache = _kmod(tmp_path), tmp_path / "cache"
+    assert _import(path, monkeypatch, cache) == (2.0, 1)
+    data = sorted(cache.rglob("kmod.f-*.nbc"))
+    assert len(data) == 1
+    blob = data[0].read_bytes()
+    data[0].write_bytes(
+        {"garbage": b"\x80\x04not a pickle" * 50, "truncated": blob[: len(blob) // 2],
+         "empty": b""}[damage]
+    )  # fmt: skip
+    capsys.readouterr()
+    assert _import(path, monkeypatch, cache) == (2.0, 1)
+    lines = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("robotfb: warning: ignored an unreadable")
+    assert ".f in " in lines[0] and str(cache) in lines[0]
+    assert _import(path, monkeypatch, cache) == (2.0, 0)  # rewritten: loaded
+    assert capsys.readouterr().err == ""
+
+
+def test_an_unwritable_cache_is_bypassed_with_one_warning(tmp_path, monkeypatch, capsys):
+    path = _kmod(tmp_path)
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    (tmp_path / "__pycache__").write_text("")  # no cache next to the source either
+    monkeypatch.setenv("HOME", str(blocker))  # nor in the user's (root may write anywhere)
+    monkeypatch.delenv("XDG_CACHE_HOME", raising=False)
+    capsys.readouterr()
+    assert _import(path, monkeypatch, blocker / "cache") == (2.0, 1)  # compiled in memory
+    lines = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "in memory only" in lines[0], lines
+    assert "no writable compiled-code cache for kmod_" in lines[0]
+
+
+def test_a_cache_that_fails_on_writing_is_bypassed_with_one_warning(tmp_path, monkeypatch, capsys):
+    import shutil
+
+    from numba.core import caching
+
+    path, cache = _kmod(tmp_path), tmp_path / "cache"
+    real = caching.IndexDataCacheFile._save_data
+
+    def full_disk(self, name, data):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(caching.IndexDataCacheFile, "_save_data", full_disk)
+    capsys.readouterr()
+    assert _import(path, monkeypatch, cache) == (2.0, 1)
+    lines = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "could not write the compiled-code cache" in lines[0], lines
+    assert "No space left" in lines[0]
+    monkeypatch.setattr(caching.IndexDataCacheFile, "_save_data", real)
+    shutil.rmtree(cache)  # (the index names a data file that was never written)
+    assert _import(path, monkeypatch, cache) == (2.0, 1)
+    assert _import(path, monkeypatch, cache) == (2.0, 0)

@@ -23,9 +23,19 @@ module has since changed is dropped from the index, its data file deleted, when 
 next written, and so are the data files of an index whose stamp changed.
 
 A module counts as a kernel module when its text holds ``@kernel`` or ``njit``; imports of
-the standard library, numba, numpy, llvmlite and scipy are not followed. A kernel reads only
-kernels and constants of its own module's globals: a constant imported from a module without
-kernels is not tracked (keep such constants in a kernel module).
+the standard library, numba, numpy, llvmlite and scipy are not followed.
+
+numba freezes a kernel's global constants into its code, so the stamp covers more than the
+text (:func:`stamp`, evaluated when a kernel is first compiled or loaded, not when it is
+defined): the values of every module-level constant (numbers, strings, tuples of them, numpy
+arrays) of each module of the closure as this process holds them (a constant computed at
+import, or imported from a module without kernels, included), and the version of the
+distribution each module belongs to (a plugin's).
+
+The cache never stops a run: an entry that cannot be read (truncated, garbage, written by a
+plugin since uninstalled) is compiled afresh and rewritten, a cache that cannot be written is
+bypassed (the kernel compiled in memory), each with a one-line warning on stderr
+(:func:`warn`).
 """
 
 from __future__ import annotations
@@ -34,6 +44,7 @@ import hashlib
 import importlib.util
 import re
 import sys
+import types as pytypes
 from collections.abc import Callable
 from functools import cache
 from pathlib import Path
@@ -190,9 +201,111 @@ def closure(path: Path) -> tuple[Path, ...]:
     return tuple(sorted(seen))
 
 
+_WARNED: set[str] = set()
+
+
+def warn(message: str) -> None:
+    """One line on stderr, once per message in a process (``robotfb: warning: ...``)."""
+    if message not in _WARNED:
+        _WARNED.add(message)
+        sys.stderr.write(f"robotfb: warning: {message}\n")
+
+
+_SIMPLE = (int, float, complex, bool, str, bytes, type(None))
+
+
+def _value(v: Any) -> Any:
+    """A hashable form of a constant numba could freeze, or None for anything else."""
+    import numpy as np
+
+    if isinstance(v, _SIMPLE):
+        return (type(v).__name__, repr(v))
+    if isinstance(v, np.generic):
+        return (v.dtype.str, repr(v.item()))
+    if isinstance(v, np.ndarray):
+        return (v.dtype.str, v.shape, hashlib.sha1(np.ascontiguousarray(v).tobytes()).hexdigest())
+    if isinstance(v, tuple):
+        parts = [_value(x) for x in v]
+        if all(p is not None for p in parts):
+            return (type(v).__qualname__, tuple(parts))
+    return None
+
+
+_FILES: dict[str, Path] = {}
+
+
+def _module_of(path: Path) -> pytypes.ModuleType | None:
+    """The imported module whose file is ``path``, or None."""
+    for m in list(sys.modules.values()):
+        f = getattr(m, "__file__", None)
+        if not f:
+            continue
+        if f not in _FILES:
+            _FILES[f] = Path(f).resolve()
+        if _FILES[f] == path:
+            return m
+    return None
+
+
+def constants(path: Path) -> str:
+    """The digest of the module-level constants of the module loaded from ``path`` (its
+    values in this process; empty when it is not imported)."""
+    m = _module_of(path)
+    if m is None:
+        return "not-imported"
+    h = hashlib.sha256()
+    for k, v in sorted(vars(m).items(), key=lambda kv: kv[0]):
+        if k.startswith("__"):
+            continue
+        key = _value(v)
+        if key is not None:
+            h.update(repr((k, key)).encode())
+    return h.hexdigest()
+
+
+@cache
+def _versions() -> dict[str, str]:
+    """Top-level package -> the versions of the distributions providing it."""
+    from importlib import metadata
+
+    out: dict[str, str] = {}
+    try:
+        for top, dists in metadata.packages_distributions().items():
+            vs = []
+            for d in sorted(set(dists)):
+                try:
+                    vs.append(f"{d}=={metadata.version(d)}")
+                except Exception:  # a broken distribution's metadata
+                    vs.append(d)
+            out[top] = ",".join(vs)
+    except Exception:
+        pass
+    return out
+
+
+def version_of(path: Path) -> str:
+    """The distribution version(s) of the top-level package of module file ``path``."""
+    pkg = _package(path) or path.stem
+    return _versions().get(pkg.split(".")[0], "")
+
+
 def stamp(path: str | Path) -> str:
-    """The digest of the sources a kernel of module file ``path`` is compiled from: its own
-    and those of :func:`closure` (content only: a copy of the project elsewhere has the same)."""
+    """The digest of what a kernel of module file ``path`` is compiled from: the sources of
+    :func:`closure` (content only: a copy of the project elsewhere has the same), their
+    module-level constants (:func:`constants`) and their distributions' versions. A kernel's
+    cache evaluates it at the kernel's first compilation or cache look-up."""
+    p = Path(path).resolve()
+    if not p.is_file():
+        return "no-source"
+    h = hashlib.sha256()
+    for f in closure(p):
+        h.update(f"{digest(f)} {constants(f)} {version_of(f)}\n".encode())
+    return h.hexdigest()
+
+
+def source_stamp(path: str | Path) -> str:
+    """The digest of the sources of :func:`closure` only (what a kernel is made of when it is
+    defined, before its module has finished importing)."""
     p = Path(path).resolve()
     if not p.is_file():
         return "no-source"
@@ -202,10 +315,14 @@ def stamp(path: str | Path) -> str:
     return h.hexdigest()
 
 
-def identifier(fn: Callable[..., Any]) -> str:
+def identifier(fn: Callable[..., Any], full: bool = True) -> str:
     """A kernel's stable identifier, ``robotfb-kernel:module.name@digest`` (16 hex digits of
-    :func:`stamp` of its module), the same in every process compiled from the same sources."""
+    :func:`stamp` of its module, or with ``full=False`` of :func:`source_stamp`, for numba's
+    in-process identity at definition), the same in every process compiled from the same
+    sources and constants."""
     name = f"{fn.__module__}.{fn.__qualname__}"
+    if not full:
+        return f"{PREFIX}{name}@{source_stamp(fn.__code__.co_filename)[:16]}"
     d = stamp(fn.__code__.co_filename)[:16]
     LIVE[name] = d
     return f"{PREFIX}{name}@{d}"
@@ -214,7 +331,8 @@ def identifier(fn: Callable[..., Any]) -> str:
 def plain(obj: Any) -> Any:
     """A numba signature (or type) as nested tuples of strings: a kernel by its identifier."""
     if isinstance(obj, types.Dispatcher):
-        return ("kernel", str(obj.dispatcher._uuid))
+        py = getattr(obj.dispatcher, "py_func", None)
+        return ("kernel", identifier(py) if py is not None else str(obj.dispatcher._uuid))
     if isinstance(obj, types.Type):
         cls = type(obj)
         return (f"{cls.__module__}.{cls.__qualname__}", plain(obj.key))
@@ -238,17 +356,31 @@ def _kernels_in(key: Any) -> list[str]:
 
 
 def stale(key: Any) -> bool:
-    """An index key that names a kernel of this process's modules with another digest."""
+    """An index key that names a kernel of this process's modules with another digest, or a
+    kernel of a package that is no longer installed."""
     for u in _kernels_in(key):
         if u.startswith(PREFIX):
             name, _, d = u[len(PREFIX) :].rpartition("@")
             if name in LIVE and LIVE[name] != d:
                 return True
+            if name not in LIVE and not _roots(name.split(".")[0]):
+                return True
     return False
 
 
 class _Index(caching.IndexDataCacheFile):
-    """numba's index and data files; entries of changed kernels dropped on writing."""
+    """numba's index and data files; entries of changed kernels dropped on writing. The
+    ``source_stamp`` may be a callable, evaluated at the first read or write."""
+
+    @property
+    def _source_stamp(self) -> Any:
+        if callable(self._stamp):
+            self._stamp = self._stamp()
+        return self._stamp
+
+    @_source_stamp.setter
+    def _source_stamp(self, value: Any) -> None:
+        self._stamp = value
 
     def _load_index(self) -> dict[Any, str]:
         try:
@@ -274,15 +406,45 @@ class KernelCache(caching.FunctionCache):
 
     def __init__(self, py_func: Callable[..., Any]) -> None:
         super().__init__(py_func)
+        path = py_func.__code__.co_filename
+        self._kname = f"{py_func.__module__}.{py_func.__qualname__}"
         self._cache_file = _Index(
             cache_path=self._cache_path,
             filename_base=self._impl.filename_base,
-            source_stamp=("robotfb", stamp(py_func.__code__.co_filename)),
+            source_stamp=lambda: ("robotfb", stamp(path)),
         )
 
     def _index_key(self, sig: Any, codegen: Any) -> Any:
         sig_key, *rest = super()._index_key(sig, codegen)
         return (plain(sig_key), *rest)
+
+    def load_overload(self, sig: Any, target_context: Any) -> Any:
+        """numba's load; an entry that cannot be read is compiled afresh (and rewritten)."""
+        try:
+            return super().load_overload(sig, target_context)
+        except Exception as exc:  # truncated, garbage, or naming what is not installed
+            warn(
+                f"ignored an unreadable compiled-code cache entry of {self._kname} in "
+                f"{self._cache_path} ({type(exc).__name__}: {_first_line(exc)}); compiling it "
+                "afresh"
+            )
+            return None
+
+    def save_overload(self, sig: Any, data: Any) -> None:
+        """numba's save; a cache that cannot be written is bypassed."""
+        try:
+            super().save_overload(sig, data)
+        except Exception as exc:  # read-only, full disk, ...
+            warn(
+                f"could not write the compiled-code cache in {self._cache_path} "
+                f"({type(exc).__name__}: {_first_line(exc)}); compiled code is kept in memory "
+                "only (set NUMBA_CACHE_DIR to a writable directory)"
+            )
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip()
+    return text.splitlines()[0][:200] if text else "no message"
 
 
 def keyed(dispatcher: Any, cached: bool = True) -> Any:
@@ -291,7 +453,13 @@ def keyed(dispatcher: Any, cached: bool = True) -> Any:
     py = getattr(dispatcher, "py_func", None)
     if py is None:  # NUMBA_DISABLE_JIT: the Python function itself
         return dispatcher
-    dispatcher._set_uuid(identifier(py))
+    dispatcher._set_uuid(identifier(py, full=False))
     if cached:
-        dispatcher._cache = KernelCache(py)
+        try:
+            dispatcher._cache = KernelCache(py)
+        except Exception as exc:  # no writable location (numba: "no locator available")
+            warn(
+                f"no writable compiled-code cache for {py.__module__} ({_first_line(exc)}); "
+                "compiling in memory only (set NUMBA_CACHE_DIR to a writable directory)"
+            )
     return dispatcher

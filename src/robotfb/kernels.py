@@ -106,3 +106,159 @@ def has_kernels(obj: Any) -> bool:
     is set. The compiled engine's gate, :func:`robotfb.sim.engine.unsupported`, asks this of
     every block."""
     return obj.kernels is not None
+
+
+# ----------------------------------------------------------------------------------------------
+# Bound kernels: called by the driver through their address (compiled once, never inlined)
+
+
+class Bound:
+    """A kernel compiled for one signature, that the compiled driver calls through its
+    address (an indirect call) instead of inlining its code.
+
+    The driver compiled over bound kernels holds none of their code: its type (and its cache
+    key) is the kernels' signatures only, so every kernel compiles once per signature (once
+    per robot family, once per observer) and is reused by every combination, and a driver is
+    one small specialisation per combination of record types. Called from Python, a bound
+    kernel calls the kernel.
+
+    Parameters
+    ----------
+    fn : numba dispatcher
+        The kernel (made with :func:`kernel`).
+    argtypes : tuple of numba types
+        The types of the arguments the driver passes (see :func:`robotfb.sim.driver.bind`).
+    """
+
+    __slots__ = ("address", "argtypes", "kernel", "numba_type")
+
+    def __init__(self, fn: Any, argtypes: tuple[Any, ...]) -> None:
+        argtypes = tuple(argtypes)
+        fn.compile(argtypes)  # loaded from the cache, or compiled once per signature
+        cres = fn.overloads[argtypes]
+        self.kernel = fn
+        self.argtypes = argtypes
+        self.address = int(cres.library.get_pointer_to_function(cres.fndesc.llvm_func_name))
+        self.numba_type = BoundType(argtypes, cres.signature.return_type)
+
+    def __call__(self, *args: Any) -> Any:
+        return self.kernel(*args)
+
+    def __repr__(self) -> str:
+        return f"Bound({self.kernel.py_func.__qualname__}, {self.numba_type})"
+
+
+class Unbound:
+    """A slot of a kernel set that the driver never calls (e.g. the controller model's
+    ``base``): it takes no part in the driver's type. Called from Python, it calls the
+    kernel."""
+
+    __slots__ = ("kernel",)
+
+    def __init__(self, fn: Any) -> None:
+        _ensure()
+        self.kernel = fn
+
+    def __call__(self, *args: Any) -> Any:
+        return self.kernel(*args)
+
+
+def _bound_types() -> tuple[Any, Any]:
+    """The numba types of :class:`Bound` and :class:`Unbound` (registered on first use)."""
+    from llvmlite import ir
+    from numba.core import callconv, cgutils, types
+    from numba.core.extending import (
+        NativeValue,
+        lower_builtin,
+        models,
+        register_model,
+        typeof_impl,
+        unbox,
+    )
+    from numba.core.typing import Signature
+
+    class _BoundType(types.Callable):
+        def __init__(self, argtypes: tuple[Any, ...], restype: Any) -> None:
+            self.argtypes = tuple(argtypes)
+            self.restype = restype
+            super().__init__(f"bound({', '.join(map(str, argtypes))}) -> {restype}")
+
+        @property
+        def key(self) -> Any:
+            return (self.argtypes, self.restype)
+
+        def get_call_type(self, context: Any, args: Any, kws: Any) -> Any:
+            if kws or tuple(args) != self.argtypes:
+                return None
+            return Signature(self.restype, self.argtypes, recvr=self)
+
+        def get_call_signatures(self) -> Any:
+            return [Signature(self.restype, self.argtypes, None)], False
+
+        def get_impl_key(self, sig: Any) -> Any:
+            return type(self)
+
+    class _UnboundType(types.Opaque):
+        def __init__(self) -> None:
+            super().__init__("unbound_kernel")
+
+    @register_model(_BoundType)
+    class _BoundModel(models.PrimitiveModel):
+        def __init__(self, dmm: Any, fe_type: Any) -> None:
+            super().__init__(dmm, fe_type, ir.IntType(64))
+
+    register_model(_UnboundType)(models.OpaqueModel)
+
+    @typeof_impl.register(Bound)
+    def _typeof_bound(val: Bound, c: Any) -> Any:
+        return val.numba_type
+
+    @typeof_impl.register(Unbound)
+    def _typeof_unbound(val: Unbound, c: Any) -> Any:
+        return _UnboundType()
+
+    @unbox(_BoundType)
+    def _unbox_bound(typ: Any, obj: Any, c: Any) -> Any:
+        a = c.pyapi.object_getattr_string(obj, "address")
+        v = c.pyapi.long_as_longlong(a)
+        c.pyapi.decref(a)
+        return NativeValue(v, is_error=c.pyapi.c_api_error())
+
+    @unbox(_UnboundType)
+    def _unbox_unbound(typ: Any, obj: Any, c: Any) -> Any:
+        return NativeValue(c.context.get_constant_null(typ))
+
+    @lower_builtin(_BoundType, _BoundType, types.VarArg(types.Any))
+    def _call_bound(context: Any, builder: Any, sig: Any, args: Any) -> Any:
+        # the internal calling convention of numba (what a direct call of the kernel emits),
+        # through the address the value holds
+        cc = context.call_conv
+        resty, argtys = sig.return_type, sig.args[1:]
+        fnty = cc.get_function_type(resty, argtys)
+        fn = builder.inttoptr(args[0], fnty.as_pointer())
+        retty = cc.get_return_type(resty).pointee
+        ret = cgutils.alloca_once(builder, retty)
+        builder.store(cgutils.get_null_value(retty), ret)
+        exc = cgutils.alloca_once(builder, ir.PointerType(callconv.excinfo_t), name="excinfo")
+        packed = list(cc._get_arg_packer(argtys).as_arguments(builder, args[1:]))
+        code = builder.call(fn, [ret, exc, *packed])
+        status = cc._get_return_status(builder, code, builder.load(exc))
+        with cgutils.if_unlikely(builder, status.is_error):
+            cc.return_status_propagate(builder, status)
+        return context.get_returned_value(builder, resty, builder.load(ret))
+
+    return _BoundType, _UnboundType
+
+
+_TYPES: list[Any] = []
+
+
+def _ensure() -> None:
+    if not _TYPES:
+        _TYPES.extend(_bound_types())
+
+
+def BoundType(argtypes: tuple[Any, ...], restype: Any) -> Any:
+    """The numba type of a :class:`Bound` kernel: its signature only."""
+    _ensure()
+    return _TYPES[0](argtypes, restype)

@@ -23,7 +23,7 @@ from robotfb.cli.common import app
 # importing a command module registers its command on the app, in this order in --help
 # isort: off
 from robotfb.cli import simulate, check_gains, compare, config_cmd, plot_cmd, listing  # noqa: F401
-from robotfb.cli import sweep, tune, roa  # noqa: F401
+from robotfb.cli import sweep, tune, roa, warmup  # noqa: F401
 # isort: on
 
 __all__ = ["app", "main"]

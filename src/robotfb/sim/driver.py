@@ -149,6 +149,64 @@ def run_chunk(K, P, S, X, O, R, T, k_end):
     return code
 
 
+def bind(K: Kernels, P: Params, S: Scratch, X: LoopState) -> Kernels:
+    """``K`` with every kernel :func:`run_chunk` calls bound (:class:`robotfb.kernels.Bound`)
+    to the argument types it passes, and the slots it never calls
+    (:class:`robotfb.kernels.Unbound`) out of its type.
+
+    The compiled driver then calls each kernel through its address: the kernels compile
+    once per signature (per robot family, per observer), and each combination of records
+    costs one small driver. The argument lists here are the calls of :func:`run_chunk`,
+    :func:`robotfb.control.task_space.task_context`, :func:`~robotfb.control.task_space.torque`
+    and the integrators (a mismatch is a typing error of the driver naming the call). A kernel
+    set without numba kernels, or a field of ``K`` not listed here, is passed unchanged (its
+    kernels are then compiled into the driver, as a direct call)."""
+    from numba import typeof
+
+    from robotfb.kernels import Bound, Unbound
+
+    C, n = S.control, X.q.size
+    row = np.zeros((1, C.x.size))[0]  # a row of a chunk's trajectory (T.XD[r])
+
+    def bound(fn: Any, *args: Any) -> Any:
+        if not hasattr(fn, "overloads"):  # not a numba kernel
+            return fn
+        return Bound(fn, tuple(typeof(a) for a in args))
+
+    def unbound(fn: Any) -> Any:
+        return Unbound(fn) if hasattr(fn, "overloads") else fn
+
+    M, PM, WM = K.model, P.model, S.model
+    model = M._replace(
+        prepare=bound(M.prepare, PM, WM, X.qm),
+        task=bound(M.task, PM, WM, row, C.x, C.e),
+        jacobian=bound(M.jacobian, PM, WM, C.J),
+        near_singular=bound(M.near_singular, PM, WM, C.J, P.loop.max_cond, X.info),
+        solve=bound(M.solve, PM, WM, C.J, C.b, C.w),
+        jdot_w=bound(M.jdot_w, PM, WM, X.qhd, C.w, C.jd),
+        mass=bound(M.mass, PM, WM, C.M),
+        bias=bound(M.bias, PM, WM, X.qhd, C.w, C.cw),
+        friction=bound(M.friction, PM, X.qhd, C.fq),
+        base=unbound(M.base),
+        accel=bound(M.accel, PM, WM, X.qm, X.zero, X.st[n : 2 * n], X.tau, X.acc),
+    )
+    G, PP, WP, SI = K.plant, P.plant, S.plant, S.integ
+    plant = G._replace(
+        prepare=bound(G.prepare, PP, WP, X.q),
+        task=bound(G.task, PP, WP, row, X.xt, X.et),
+        base=bound(G.base, PP, WP, X.q),
+        accel=bound(G.accel, PP, WP, X.q, SI[0], X.v, X.tau, SI[1]),
+        **{f: unbound(getattr(G, f)) for f in
+           ("jacobian", "near_singular", "solve", "jdot_w", "mass", "bias", "friction")},
+    )  # fmt: skip
+    O = K.observer
+    inp = ObserverInput(X.qm, C.w, X.tau, X.nan, X.nan)
+    observer = O._replace(
+        init=unbound(O.init), step=bound(O.step, P.observer, X.st, inp, X.qh, X.qhd, X.owork)
+    )
+    return K._replace(model=model, plant=plant, observer=observer)
+
+
 _PY_CHUNK: list[Any] = []
 
 

@@ -17,6 +17,7 @@ delay longer than the run, or an estimated run time over :data:`MAX_SECONDS`.
 
 from __future__ import annotations
 
+import os
 import time
 from typing import Any
 
@@ -31,6 +32,11 @@ from robotfb.sim import driver, integrators, online, precompile, stop
 from robotfb.sim.build import Setup, task_dim
 from robotfb.sim.result import SimResult
 
+#: call the blocks' kernels through their addresses (:func:`robotfb.sim.driver.bind`; each
+#: kernel compiles once per signature and the driver holds none of their code), or, with
+#: ``ROBOTFB_BIND_KERNELS=0`` (for benchmarks), compile them into each driver (direct calls,
+#: which LLVM may inline)
+BIND_KERNELS = os.environ.get("ROBOTFB_BIND_KERNELS", "1").strip() != "0"
 #: refuse a run whose lower-bound time estimate exceeds this, s
 MAX_SECONDS = 6 * 3600.0
 #: lower bounds of the cost of one plant step (compiled, interpreted), s
@@ -177,7 +183,12 @@ def run_setup(
     load = None
     helped = False
     if compiled:
-        key = (*tuple(type(x) for x in (PM, PP, OP)), K)
+        if BIND_KERNELS:
+            K = driver.bind(K, P, S, X)
+        key = (
+            *(type(x) for x in (PM, PP, OP)),
+            *(getattr(k, "numba_type", k) for f in K for k in f),
+        )
         if key not in _WARM:  # compile or load from the cache before timing
             t0 = time.perf_counter()
             XW = _state(setup, st0.size, int(obs.work_size), mt)

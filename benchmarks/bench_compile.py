@@ -1,0 +1,214 @@
+"""Compile time per block and per combination from an empty numba cache, and the per-step cost
+of calling the kernels through their addresses, side by side in one run (issue 20).
+
+Run:  uv run python benchmarks/bench_compile.py [--robots planar2,ur5] [--observers ...]
+      [--repeat N] [--out benchmarks/results_compile.json] [--skip-step] [--skip-compile]
+
+Three measurements, each with the machine's load average stated next to it:
+
+- ``first``: the whole process of ``robotfb simulate --robot R --duration 0.2`` from an empty
+  cache (``NUMBA_CACHE_DIR`` a new temporary directory, imports included), for the kernels bound
+  (``ROBOTFB_BIND_KERNELS=1``, the default: each kernel compiled once, called through its
+  address) and inlined (``=0``: every kernel compiled into each driver, as before issue 20);
+  the two alternate run by run.
+- ``combinations``: one process per robot and mode, from an empty cache, running the observers
+  one after another (0.2 s each): the wall time of each run (the first pays for the robot
+  family's kernels, each further one for its combination: its observer's kernels and a driver),
+  and, from numba's ``numba:compile`` events, the compile time of each kernel (exclusive of the
+  kernels it compiles on the way), summed per block (robot family, observer, driver), with the
+  time spent in LLVM (function passes, module passes of the linked module, machine code).
+- ``step``: us per sample of a 5 s run, bound and inlined interleaved in one process (thread
+  CPU time; best and median of ``--repeat``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+OBSERVERS = ("model-free", "high-gain", "kalman", "levant", "dirty-derivative", "exact")
+
+PROBE = r"""
+import collections, json, sys, time
+import numba.core.codegen as cg
+from numba.core import event
+llvm = collections.defaultdict(float)
+def timed(name, f):
+    def w(self, *a, **k):
+        t0 = time.perf_counter()
+        try:
+            return f(self, *a, **k)
+        finally:
+            llvm[name] += time.perf_counter() - t0
+    return w
+L = cg.CPUCodeLibrary
+L._optimize_functions = timed("function passes", L._optimize_functions)
+L._optimize_final_module = timed("module passes (linked)", L._optimize_final_module)
+L._finalize_final_module = timed("machine code", L._finalize_final_module)
+stack, child, per = [], collections.defaultdict(float), []
+class R(event.Listener):
+    def on_start(self, ev):
+        stack.append(time.perf_counter())
+    def on_end(self, ev):
+        dt = time.perf_counter() - stack.pop()
+        d = len(stack)
+        f = ev.data["dispatcher"].py_func
+        per.append((f"{f.__module__}.{f.__qualname__}", dt - child[d + 1]))
+        child[d + 1] = 0.0
+        child[d] += dt
+event.register("numba:compile", R())
+t0 = time.perf_counter()
+from robotfb import simulate
+out = {"import": time.perf_counter() - t0, "runs": []}
+robot, observers = sys.argv[1], sys.argv[2].split(",")
+for obs in observers:
+    per.clear(); llvm.clear()
+    t0 = time.perf_counter()
+    simulate({"robot": {"name": robot}, "observer": {"name": obs},
+              "simulation": {"duration": 0.2}})
+    wall = time.perf_counter() - t0
+    blocks = collections.defaultdict(float)
+    for name, dt in per:
+        if name.startswith("robotfb.sim.driver."):
+            blocks["driver"] += dt
+        elif name.startswith("robotfb.observers."):
+            blocks["observer"] += dt
+        elif name.startswith("robotfb.robots."):
+            blocks["robot family"] += dt
+        else:
+            blocks["numba library"] += dt
+    out["runs"].append({"observer": obs, "wall": wall, "blocks": dict(blocks),
+                        "llvm": dict(llvm), "kernels compiled": len(per)})
+print(json.dumps(out))
+"""
+
+STEP = r"""
+import json, sys, time
+from robotfb.config import parse_config
+from robotfb.sim import build, engine
+robots, repeat = sys.argv[1].split(","), int(sys.argv[2])
+out = {}
+for robot in robots:
+    s = build.build(parse_config({"robot": {"name": robot}, "simulation": {"duration": 5.0}}))
+    n = s.config.simulation.n_steps + 1
+    times = {"bound": [], "inlined": []}
+    for mode in times:  # compile (or load) both drivers first
+        engine.BIND_KERNELS = mode == "bound"
+        engine.run_setup(s, compiled=True)
+    for _ in range(repeat):
+        for mode in times:  # interleaved
+            engine.BIND_KERNELS = mode == "bound"
+            t0 = time.thread_time()
+            r = engine.run_setup(s, compiled=True)
+            times[mode].append((time.thread_time() - t0) / n * 1e6)
+            assert r.completed
+    out[robot] = {m: {"best": min(v), "median": statistics.median(v)} for m, v in times.items()}
+    b, i = out[robot]["bound"]["best"], out[robot]["inlined"]["best"]
+    out[robot]["bound / inlined (best)"] = b / i
+print(json.dumps(out))
+""".replace("statistics.median", "__import__('statistics').median")
+
+
+def _load() -> list[float]:
+    return [round(x, 2) for x in os.getloadavg()]
+
+
+def _env(cache: str, bind: bool) -> dict[str, str]:
+    return dict(
+        os.environ,
+        NUMBA_CACHE_DIR=cache,
+        ROBOTFB_BIND_KERNELS="1" if bind else "0",
+        ROBOTFB_PRECOMPILE="0",
+    )
+
+
+def first_contact(robots: list[str], rounds: int) -> dict:
+    """Whole-process wall time of ``robotfb simulate`` from an empty cache, per mode."""
+    out: dict = {}
+    for robot in robots:
+        times: dict[str, list[float]] = {"bound": [], "inlined": []}
+        for _ in range(rounds):
+            for mode in times:
+                with tempfile.TemporaryDirectory() as cache, tempfile.TemporaryDirectory() as wd:
+                    cmd = [sys.executable, "-c", "from robotfb.cli import main; main()",
+                           "simulate", "--robot", robot, "--duration", "0.2"]  # fmt: skip
+                    t0 = time.perf_counter()
+                    p = subprocess.run(cmd, env=_env(cache, mode == "bound"), cwd=wd,
+                                       capture_output=True, text=True)  # fmt: skip
+                    dt = time.perf_counter() - t0
+                    if p.returncode not in (0, 1):
+                        raise SystemExit(p.stderr[-2000:])
+                    times[mode].append(dt)
+        out[robot] = {m: {"best": min(v), "median": statistics.median(v)} for m, v in times.items()}
+        print(robot, json.dumps(out[robot]), "load", _load(), flush=True)
+    return out
+
+
+def combinations(robots: list[str], observers: list[str]) -> dict:
+    """Per-run wall time and per-block compile time of the observers run one after another."""
+    out: dict = {}
+    for robot in robots:
+        out[robot] = {}
+        for mode in ("bound", "inlined"):
+            with tempfile.TemporaryDirectory() as cache:
+                load0 = _load()
+                p = subprocess.run(
+                    [sys.executable, "-c", PROBE, robot, ",".join(observers)],
+                    env=_env(cache, mode == "bound"), capture_output=True, text=True,
+                )  # fmt: skip
+                if p.returncode:
+                    raise SystemExit(p.stderr[-3000:])
+                res = json.loads(p.stdout.strip().splitlines()[-1])
+                res["load before, after"] = [load0, _load()]
+                out[robot][mode] = res
+                walls = ", ".join(f"{r['observer']} {r['wall']:.1f}" for r in res["runs"])
+                print(f"{robot} {mode}: {walls} (s; load {load0} -> {_load()})", flush=True)
+    return out
+
+
+def step(robots: list[str], repeat: int) -> dict:
+    """us per sample, bound and inlined, interleaved in one process (warm cache)."""
+    with tempfile.TemporaryDirectory() as cache:
+        load0 = _load()
+        p = subprocess.run([sys.executable, "-c", STEP, ",".join(robots), str(repeat)],
+                           env=_env(cache, True), capture_output=True, text=True)  # fmt: skip
+        if p.returncode:
+            raise SystemExit(p.stderr[-3000:])
+        out = json.loads(p.stdout.strip().splitlines()[-1])
+        out["load before, after"] = [load0, _load()]
+    print("step", json.dumps(out), flush=True)
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--robots", default="planar2,ur5")
+    ap.add_argument("--observers", default=",".join(OBSERVERS))
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--rounds", type=int, default=1, help="first-contact rounds per mode")
+    ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results_compile.json"))
+    ap.add_argument("--skip-step", action="store_true")
+    ap.add_argument("--skip-compile", action="store_true")
+    args = ap.parse_args()
+    robots = args.robots.split(",")
+    res: dict = {"cpus": len(os.sched_getaffinity(0)), "load at start": _load()}
+    if not args.skip_compile:
+        res["first"] = first_contact(robots, args.rounds)
+        res["combinations"] = combinations(robots, args.observers.split(","))
+    if not args.skip_step:
+        res["step"] = step(robots, args.repeat)
+    res["load at end"] = _load()
+    Path(args.out).write_text(json.dumps(res, indent=1) + "\n")
+    print("wrote", args.out)
+
+
+if __name__ == "__main__":
+    main()

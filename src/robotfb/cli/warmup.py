@@ -1,0 +1,136 @@
+"""``robotfb warmup``: compile what a set of robots and observers needs into numba's cache.
+
+Each combination of a robot and an observer runs one sample on the compiled engine in a
+worker process (``--jobs`` at a time), which compiles (or finds in the cache) the robot
+family's kernels, the observer's kernels and the driver of their combination. The family of
+each robot is compiled first (one job per robot), then the other combinations, so that no two
+workers compile the same kernels. A later run of any of these combinations loads its code from
+the cache (``NUMBA_CACHE_DIR``, or ``__pycache__`` next to the sources): a lab can prepare a
+machine, and CI can cache the directory.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import replace
+from typing import Annotated, Any
+
+import typer
+
+from robotfb.cli.common import Scenario, _user_errors, scenario_command
+
+
+def _warm(data: dict[str, Any]) -> tuple[str, int, float]:
+    """Worker: build the run of ``data`` and run its first sample compiled; returns
+    (outcome, kernels compiled in this process, seconds)."""
+    from numba.core import event
+
+    compiled = [0]
+
+    class _Count(event.Listener):
+        def on_start(self, ev: Any) -> None:
+            pass
+
+        def on_end(self, ev: Any) -> None:
+            compiled[0] += 1
+
+    event.register("numba:compile", _Count())
+    t0 = time.perf_counter()
+    try:
+        from robotfb.config import RunConfig
+        from robotfb.sim import engine
+        from robotfb.sim.build import build
+
+        setup = build(RunConfig.model_validate(data))
+        why = engine.unsupported(setup)
+        if why is not None:
+            return f"nothing to compile ({why})", 0, time.perf_counter() - t0
+        engine.run_setup(setup, compiled=True)
+    except Exception as exc:  # a plugin's failure: this combination's row, not the end
+        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        return f"failed: {type(exc).__name__}: {msg}", compiled[0], time.perf_counter() - t0
+    return "ok", compiled[0], time.perf_counter() - t0
+
+
+def plan(robots: list[str], observers: list[str]) -> list[list[tuple[str, str]]]:
+    """The combinations in two waves: each robot with the first observer (its family's
+    kernels), then every other combination, robot by robot (concurrent jobs then compile
+    different observers)."""
+    first = [(r, observers[0]) for r in robots]
+    rest = [(r, o) for r in robots for o in observers[1:]]
+    return [w for w in (first, rest) if w]
+
+
+@scenario_command(name="warmup", omit=("robot", "observer", "duration"))
+def warmup(
+    scenario: Scenario,
+    robot: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--robot",
+            "-r",
+            help="Robot to prepare (repeat; robotfb robots or urdf:PATH).",
+            show_default="planar2",
+        ),
+    ] = None,
+    observer: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--observer",
+            "-o",
+            help="Observer to prepare (repeat).",
+            show_default="every registered observer",
+        ),
+    ] = None,
+    jobs: Annotated[
+        int | None,
+        typer.Option(
+            "--jobs", "-j", min=1, help="Worker processes.", show_default="the number of CPUs"
+        ),
+    ] = None,
+) -> None:
+    """Compile the kernels and drivers of robots x observers into the cache, in parallel."""
+    import multiprocessing as mp
+
+    from robotfb import registry
+    from robotfb.config import RunConfig
+
+    robots = list(dict.fromkeys(robot or ["planar2"]))
+    with _user_errors():
+        observers = list(dict.fromkeys(observer or registry.observers.names()))
+        data: dict[tuple[str, str], dict[str, Any]] = {}
+        for r in robots:
+            for o in observers:
+                cfg, _ = replace(scenario, robot=r, observer=o).load()
+                dumped = cfg.model_dump(exclude_unset=True)
+                dumped.setdefault("simulation", {})["duration"] = cfg.simulation.dt  # 1 sample
+                RunConfig.model_validate(dumped)
+                data[(r, o)] = dumped
+    n_jobs = jobs or len(os.sched_getaffinity(0))
+    waves = plan(robots, observers)
+    total = sum(len(w) for w in waves)
+    cache = os.environ.get("NUMBA_CACHE_DIR") or "__pycache__ next to the sources"
+    typer.echo(f"warming {total} combinations ({len(robots)} robots x {len(observers)} "
+               f"observers) on {n_jobs} processes into {cache}")  # fmt: skip
+    t0 = time.perf_counter()
+    done = failed = 0
+    # spawned workers: each reads NUMBA_CACHE_DIR afresh and compiles in its own process
+    with ProcessPoolExecutor(max_workers=n_jobs, mp_context=mp.get_context("spawn")) as pool:
+        for wave in waves:
+            futs = {pool.submit(_warm, data[c]): c for c in wave}
+            for fut in as_completed(futs):
+                r, o = futs[fut]
+                outcome, n, dt = fut.result()
+                done += 1
+                failed += outcome.startswith("failed")
+                what = f"compiled {n} functions" if n else "loaded from the cache"
+                if outcome != "ok":
+                    what = outcome
+                typer.echo(f"[{done}/{total}] {r} + {o}: {what} ({dt:.1f} s)")
+    typer.echo(
+        f"done in {time.perf_counter() - t0:.1f} s" + (f", {failed} failed" if failed else "")
+    )
+    if failed:
+        raise typer.Exit(1)
