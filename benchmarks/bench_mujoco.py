@@ -5,8 +5,13 @@ Run:  uv run --group bench python benchmarks/bench_mujoco.py [--repeat N] [--dur
 For each arm (the 7-joint KUKA-class test arm of tests/data, UR5 and Panda of example-robot-data,
 all with visual and collision geometry stripped), 20 s at dt = 1 ms:
 
-- ``mujoco rk4``: ``mujoco.rollout`` (C, open loop, no control, contacts disabled), RK4, per step;
-- ``mujoco euler``: the same with MuJoCo's semi-implicit Euler;
+- ``mujoco rk4``: ``mujoco.rollout`` (C, open loop, no control, contacts disabled), RK4, per step,
+  with the URDF's joint limits off (``mjDSBL_LIMIT``: robotfb's plant has none, so this is the
+  same plant; checked: both integrate 100 RK4 steps from q = 0.1 to the same state within
+  :data:`AGREE`, printed as ``plant |diff|``);
+- ``mujoco rk4 limits``: the same with the joint limits MuJoCo imports from the URDF active (not
+  the same plant: shown for the comparison with earlier figures only);
+- ``mujoco euler``: MuJoCo's semi-implicit Euler, limits off;
 - ``robotfb rk4``: the compiled closed loop (sensor, model-free observer (24)-(25), controller
   (37), RK4 plant with the substeps the run chose, printed), per control step, ``run(setup)``
   only (no build);
@@ -14,8 +19,9 @@ all with visual and collision geometry stripped), 20 s at dt = 1 ms:
   dynamics per step (``[simulation] integrator = "euler"``, one substep), against MuJoCo's
   Euler.
 
-The ratios are robotfb's best per-step time over MuJoCo's best step with the same integrator
-(issue 15's goal for RK4: <= 0.75).
+The ratios are robotfb's best per-step time over MuJoCo's best step with the same integrator and
+the joint limits off (issue 15's goal for RK4: <= 0.75; issue 20's: <= 0.5). ``--out`` writes
+the figures and the load average to JSON.
 
 Each figure is the best of ``--repeat`` runs, with the median, of the calling thread's CPU time
 (``--clock wall`` for wall time); runs of the two engines are interleaved so that the
@@ -26,6 +32,8 @@ machine's drift hits both alike. MuJoCo is a benchmark-only dependency
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import re
 import statistics
 import tempfile
@@ -38,6 +46,8 @@ ROOT = Path(__file__).resolve().parent.parent
 #: the clock of every figure (``--clock``): the calling thread's CPU time by default (both
 #: engines run on the calling thread; on a shared machine wall time mostly measures the others)
 CLOCK = [time.thread_time]
+#: the largest |q - q_mujoco|, |v - v_mujoco| accepted after 100 open-loop RK4 steps
+AGREE = 1e-9
 
 
 def arms() -> dict[str, Path]:
@@ -66,13 +76,16 @@ def stripped(path: Path, out_dir: Path, fixed: tuple[str, ...] = ()) -> Path:
     return out
 
 
-def mujoco_model(urdf: Path, integrator: str):
-    """The MuJoCo model of ``urdf`` at dt = 1 ms, contacts off, with the given integrator."""
+def mujoco_model(urdf: Path, integrator: str, limits: bool = False):
+    """The MuJoCo model of ``urdf`` at dt = 1 ms, contacts off, with the given integrator and
+    the URDF's joint limits off (robotfb's plant has none) unless ``limits``."""
     import mujoco
 
     m = mujoco.MjModel.from_xml_path(str(urdf))
     m.opt.timestep = 1e-3
     m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+    if not limits:
+        m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_LIMIT)
     m.opt.integrator = {
         "rk4": mujoco.mjtIntegrator.mjINT_RK4,
         "euler": mujoco.mjtIntegrator.mjINT_EULER,
@@ -110,6 +123,28 @@ def robotfb_setup(urdf: Path, duration: float, integrator: str = "rk4"):
     return build(cfg)
 
 
+def plant_difference(setup, m, steps: int = 100) -> float:
+    """The largest difference of q and q' between MuJoCo (``m``, RK4) and robotfb's plant
+    (:func:`robotfb.sim.integrators.rk4` over the plant's kernels) after ``steps`` open-loop
+    steps of 1 ms with zero torque from q = 0.1, q' = 0."""
+    import mujoco
+
+    from robotfb.sim import integrators
+
+    d = mujoco.MjData(m)
+    d.qpos[:] = 0.1
+    d.qvel[:] = 0.0
+    for _ in range(steps):
+        mujoco.mj_step(m, d)
+    robot = setup.blocks.plant
+    n = setup.n
+    q, v, tau = np.full(n, 0.1), np.zeros(n), np.zeros(n)
+    fam, P, W, S = robot.kernels, robot.params, robot.work(), integrators.integrator_work(n)
+    for _ in range(steps):
+        integrators.rk4(fam, P, W, q, v, tau, 1e-3, S)
+    return float(max(np.abs(q - d.qpos).max(), np.abs(v - d.qvel).max()))
+
+
 def robotfb_time(setup) -> tuple[float, bool]:
     """Seconds of one ``run(setup)`` and whether it completed."""
     from robotfb.sim.simulate import run
@@ -125,26 +160,37 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=20.0)
     ap.add_argument("--clock", choices=("thread", "wall"), default="thread",
                     help="thread CPU time (default) or wall time")  # fmt: skip
+    ap.add_argument("--out", default=None, help="write the figures to this JSON file")
     args = ap.parse_args()
     CLOCK[0] = time.thread_time if args.clock == "thread" else time.perf_counter
     nstep = round(args.duration / 1e-3)
+    load0 = [round(x, 2) for x in os.getloadavg()]
     print(f"{args.duration:g} s at dt = 1 ms ({nstep} steps); us per step ({args.clock} "
-          f"clock), best of {args.repeat} (median)")  # fmt: skip
-    head = ("arm", "mujoco rk4", "robotfb rk4", "substeps", "ratio rk4", "mujoco euler",
-            "robotfb euler", "ratio euler")  # fmt: skip
-    print("{:18s} {:>18s} {:>18s} {:>8s} {:>10s} {:>18s} {:>18s} {:>11s}".format(*head))
+          f"clock), best of {args.repeat} (median); load {load0}")  # fmt: skip
+    head = ("arm", "plant |diff|", "mujoco rk4", "mujoco rk4 limits", "robotfb rk4", "substeps",
+            "ratio rk4", "mujoco euler", "robotfb euler", "ratio euler")  # fmt: skip
+    print("{:18s} {:>12s} {:>18s} {:>18s} {:>18s} {:>8s} {:>10s} {:>18s} {:>18s} {:>11s}"
+          .format(*head))  # fmt: skip
+    rows = {}
     with tempfile.TemporaryDirectory() as tmp:
         for name, path in arms().items():
             setup = robotfb_setup(stripped(path, Path(tmp)), args.duration)
             setup_e = robotfb_setup(stripped(path, Path(tmp)), args.duration, "euler")
             locked = tuple(getattr(setup.blocks.plant, "locked_joints", None) or ())
             urdf = stripped(path, Path(tmp), locked)
-            models = {k: mujoco_model(urdf, k) for k in ("rk4", "euler")}
+            models = {
+                "rk4": mujoco_model(urdf, "rk4"),
+                "rk4_limits": mujoco_model(urdf, "rk4", limits=True),
+                "euler": mujoco_model(urdf, "euler"),
+            }
             if models["rk4"].nv != setup.n:
                 raise SystemExit(f"{name}: MuJoCo has {models['rk4'].nv} joints, robotfb {setup.n}")
+            diff = plant_difference(setup, models["rk4"])
+            if not diff <= AGREE:
+                raise SystemExit(f"{name}: MuJoCo's and robotfb's plants differ by {diff:.3g}")
             robotfb_time(setup)  # compile or load the cached driver
             robotfb_time(setup_e)
-            times: dict[str, list[float]] = {"rk4": [], "euler": [], "robotfb": [], "robotfb_e": []}
+            times: dict[str, list[float]] = {k: [] for k in (*models, "robotfb", "robotfb_e")}
             completed = True
             for _ in range(args.repeat):  # interleaved
                 for k, m in models.items():
@@ -160,9 +206,23 @@ def main() -> None:
             ratio_e = us["robotfb_e"][0] / us["euler"][0]
             flag = "" if completed else "  (a robotfb run stopped)"
             sub = setup.config.simulation.substeps
-            print(f"{name:18s} {cells['rk4']:>18s} {cells['robotfb']:>18s} {sub:8d} "
-                  f"{ratio:9.2f}x {cells['euler']:>18s} {cells['robotfb_e']:>18s} "
-                  f"{ratio_e:10.2f}x{flag}")  # fmt: skip
+            print(f"{name:18s} {diff:12.2e} {cells['rk4']:>18s} {cells['rk4_limits']:>18s} "
+                  f"{cells['robotfb']:>18s} {sub:8d} {ratio:9.2f}x {cells['euler']:>18s} "
+                  f"{cells['robotfb_e']:>18s} {ratio_e:10.2f}x{flag}")  # fmt: skip
+            rows[name] = {
+                "plant |diff| after 100 steps": diff,
+                "us per step (best, median)": us,
+                "substeps": sub,
+                "ratio rk4 (limits off)": ratio,
+                "ratio euler": ratio_e,
+                "completed": completed,
+            }
+    load1 = [round(x, 2) for x in os.getloadavg()]
+    print(f"load at the end {load1}")
+    if args.out:
+        out = {"duration": args.duration, "repeat": args.repeat, "clock": args.clock,
+               "load before, after": [load0, load1], "arms": rows}  # fmt: skip
+        Path(args.out).write_text(json.dumps(out, indent=1) + "\n")
 
 
 if __name__ == "__main__":

@@ -95,7 +95,6 @@ def _run(tmp: Path) -> dict:
     env = dict(
         os.environ,
         NUMBA_CACHE_DIR=str(tmp / "cache"),
-        ROBOTFB_PRECOMPILE="0",  # every compilation in this process, where it is counted
         PYTHONPATH=os.pathsep.join([str(tmp), os.environ.get("PYTHONPATH", "")]),
     )
     out = subprocess.run(
@@ -112,7 +111,7 @@ def _driver_files(tmp: Path) -> tuple[list[Path], list[Path]]:
     )
 
 
-def test_an_edited_observer_recompiles_its_own_driver_only(tmp_path):
+def test_an_edited_observer_recompiles_its_own_kernel_only(tmp_path):
     pkg = tmp_path / "testobs"
     pkg.mkdir()
     (pkg / "__init__.py").write_text("")
@@ -128,15 +127,15 @@ def test_an_edited_observer_recompiles_its_own_driver_only(tmp_path):
 
     _write_observer(pkg, "obs_a", 0.5, nonce)  # one observer's module edited
     second = _run(tmp_path)
-    assert sorted(set(second["obs_a"]["compiled"])) == [
-        "robotfb.sim.driver.run_chunk",
-        "testobs.obs_a.step",
-    ]
+    # its kernel only: the driver calls it through its address and holds none of its code
+    assert sorted(set(second["obs_a"]["compiled"])) == ["testobs.obs_a.step"]
     assert second["obs_b"]["compiled"] == []  # its driver and kernels: loaded from the cache
     assert second["obs_b"]["tau"] == first["obs_b"]["tau"]
     assert second["obs_a"]["tau"] != first["obs_a"]["tau"]  # the edit is in the result
     index, data = _driver_files(tmp_path)
-    assert len(index) == 1 and len(data) == 2  # the stale obs_a driver's data file is gone
+    assert len(index) == 1 and len(data) == 2  # one driver per observer record
+    steps = sorted((tmp_path / "cache").rglob("obs_a.step-*.nbc"))
+    assert len(steps) == 1  # the stale obs_a kernel's data file is gone
 
     third = _run(tmp_path)  # nothing edited: nothing compiled
     assert third["obs_a"]["compiled"] == [] and third["obs_b"]["compiled"] == []
@@ -198,17 +197,6 @@ def test_a_key_of_a_kernel_since_edited_is_stale():
     assert not cache_guard.stale(other)  # a module this process has not imported: kept
     gone = ("t", (("kernel", f"{cache_guard.PREFIX}uninstalled_plugin_x.obs.step@{'0' * 16}"),))
     assert cache_guard.stale(gone)  # a plugin no longer installed: dropped
-
-
-def test_the_helpers_digest_check_sees_an_edit(tmp_path, monkeypatch):
-    monkeypatch.setattr(cache_guard, "SOURCES", dict(cache_guard.SOURCES))  # left as it was
-    f = tmp_path / "m.py"
-    f.write_text("a = 1\n")
-    d = cache_guard.digest(f)
-    assert cache_guard.changed({str(f): d}) == []
-    f.write_text("a = 2\n")
-    assert cache_guard.changed({str(f): d}) == [str(f)]
-    assert cache_guard.changed({str(tmp_path / "gone.py"): d}) == [str(tmp_path / "gone.py")]
 
 
 @pytest.mark.parametrize("mod", ["robotfb.sim.driver", "robotfb.robots.tree"])

@@ -54,7 +54,7 @@ from numba.core import caching, types
 from numba.core.typing import Signature
 
 #: the digest (sha1) of each source file as this process first read it: the sources its
-#: kernels are compiled from (the compile helper checks them, robotfb.sim.precompile)
+#: kernels are compiled from
 SOURCES: dict[str, str] = {}
 #: ``module.name`` -> digest of every kernel made in this process (see :func:`identifier`)
 LIVE: dict[str, str] = {}
@@ -68,18 +68,6 @@ def digest(path: Path) -> str:
     if key not in SOURCES:
         SOURCES[key] = hashlib.sha1(path.read_bytes()).hexdigest()
     return SOURCES[key]
-
-
-def changed(sources: dict[str, str]) -> list[str]:
-    """The files of ``sources`` (path -> digest, as :data:`SOURCES`) whose content differs now."""
-    out = []
-    for f, h in sources.items():
-        try:
-            if hashlib.sha1(Path(f).read_bytes()).hexdigest() != h:
-                out.append(f)
-        except OSError:
-            out.append(f)
-    return out
 
 
 @cache

@@ -28,7 +28,7 @@ from robotfb.control.task_space import control_work
 from robotfb.errors import ConfigError
 from robotfb.kernels import ObserverKernels, has_kernels
 from robotfb.robots.base import Array
-from robotfb.sim import driver, integrators, online, precompile, stop
+from robotfb.sim import driver, integrators, online, stop
 from robotfb.sim.build import Setup, task_dim
 from robotfb.sim.result import SimResult
 
@@ -181,23 +181,19 @@ def run_setup(
     chunk = driver.run_chunk if compiled else driver.python_chunk()
     noise = sens.fresh()  # the driver's noise stream: Sensor.draws from the seed
     load = None
-    helped = False
     if compiled:
-        if BIND_KERNELS:
+        t0 = time.perf_counter()
+        if BIND_KERNELS:  # each kernel compiled (or loaded) once per signature
             K = driver.bind(K, P, S, X)
         key = (
             *(type(x) for x in (PM, PP, OP)),
             *(getattr(k, "numba_type", k) for f in K for k in f),
         )
-        if key not in _WARM:  # compile or load from the cache before timing
-            t0 = time.perf_counter()
+        if key not in _WARM:  # compile or load the driver from the cache before timing
             XW = _state(setup, st0.size, int(obs.work_size), mt)
             XW.cnt[0] = 0
             TW = driver.Chunk(*(np.zeros((1, mt)) for _ in range(3)), np.zeros((1, n)))
-            # a new driver: a helper process may compile some kernels alongside
-            with precompile.Helper(lambda: precompile.jobs(K, P, S, XW)) as helper:
-                chunk(K, P, S, XW, online.online(n), R, TW, 0)
-            helped = helper.started
+            chunk(K, P, S, XW, online.online(n), R, TW, 0)
             _WARM.add(key)
             load = time.perf_counter() - t0
     wall = 0.0
@@ -243,8 +239,6 @@ def run_setup(
                  f"{driver.MAX_RECORDED} rows)"] = every  # fmt: skip
     if load is not None:
         settings["fast path compile/load in this process [s]"] = round(load, 3)
-        if helped:
-            settings["fast path compile"] = "with a helper process (robotfb.sim.precompile)"
     return SimResult(
         t=t, q=Q, dq=DQ, qh=QH, dqh=DQH, x=Xs, xd=XDR, e=E, tau=TAU, settings=settings,
         completed=cause is None, stop_time=stop_time, stop_cause=cause, wall_time=wall,
