@@ -149,7 +149,7 @@ def run_chunk(K, P, S, X, O, R, T, k_end):
     return code
 
 
-def bind(K: Kernels, P: Params, S: Scratch, X: LoopState) -> Kernels:
+def bind(K: Kernels, P: Params, S: Scratch, X: LoopState) -> tuple[Kernels, Params]:
     """``K`` with every kernel :func:`run_chunk` calls bound (:class:`robotfb.kernels.Bound`)
     to the argument types it passes, and the slots it never calls
     (:class:`robotfb.kernels.Unbound`) out of its type.
@@ -163,7 +163,7 @@ def bind(K: Kernels, P: Params, S: Scratch, X: LoopState) -> Kernels:
     kernels are then compiled into the driver, as a direct call)."""
     from numba import typeof
 
-    from robotfb.kernels import Bound, Unbound
+    from robotfb.kernels import Bound, Unbound, packed
 
     C, n = S.control, X.q.size
     row = np.zeros((1, C.x.size))[0]  # a row of a chunk's trajectory (T.XD[r])
@@ -171,41 +171,58 @@ def bind(K: Kernels, P: Params, S: Scratch, X: LoopState) -> Kernels:
     def bound(fn: Any, *args: Any) -> Any:
         if not hasattr(fn, "overloads"):  # not a numba kernel
             return fn
-        return Bound(fn, tuple(typeof(a) for a in args))
+        key = (fn, tuple(typeof(a) for a in args))
+        if key not in _BOUND:
+            _BOUND[key] = Bound(*key)
+        return _BOUND[key]
 
     def unbound(fn: Any) -> Any:
         return Unbound(fn) if hasattr(fn, "overloads") else fn
 
-    M, PM, WM = K.model, P.model, S.model
-    model = M._replace(
-        prepare=bound(M.prepare, PM, WM, X.qm),
-        task=bound(M.task, PM, WM, row, C.x, C.e),
-        jacobian=bound(M.jacobian, PM, WM, C.J),
-        near_singular=bound(M.near_singular, PM, WM, C.J, P.loop.max_cond, X.info),
-        solve=bound(M.solve, PM, WM, C.J, C.b, C.w),
-        jdot_w=bound(M.jdot_w, PM, WM, X.qhd, C.w, C.jd),
-        mass=bound(M.mass, PM, WM, C.M),
-        bias=bound(M.bias, PM, WM, X.qhd, C.w, C.cw),
-        friction=bound(M.friction, PM, X.qhd, C.fq),
-        base=unbound(M.base),
-        accel=bound(M.accel, PM, WM, X.qm, X.zero, X.st[n : 2 * n], X.tau, X.acc),
-    )
-    G, PP, WP, SI = K.plant, P.plant, S.plant, S.integ
-    plant = G._replace(
-        prepare=bound(G.prepare, PP, WP, X.q),
-        task=bound(G.task, PP, WP, row, X.xt, X.et),
-        base=bound(G.base, PP, WP, X.q),
-        accel=bound(G.accel, PP, WP, X.q, SI[0], X.v, X.tau, SI[1]),
-        **{f: unbound(getattr(G, f)) for f in
-           ("jacobian", "near_singular", "solve", "jdot_w", "mass", "bias", "friction")},
-    )  # fmt: skip
+    model, plant = K.model, K.plant
+    if BIND_FAMILIES:
+        M, PM, WM = K.model, P.model, S.model
+        model = M._replace(
+            prepare=bound(M.prepare, PM, WM, X.qm),
+            task=bound(M.task, PM, WM, row, C.x, C.e),
+            jacobian=bound(M.jacobian, PM, WM, C.J),
+            near_singular=bound(M.near_singular, PM, WM, C.J, P.loop.max_cond, X.info),
+            solve=bound(M.solve, PM, WM, C.J, C.b, C.w),
+            jdot_w=bound(M.jdot_w, PM, WM, X.qhd, C.w, C.jd),
+            mass=bound(M.mass, PM, WM, C.M),
+            bias=bound(M.bias, PM, WM, X.qhd, C.w, C.cw),
+            friction=bound(M.friction, PM, X.qhd, C.fq),
+            base=unbound(M.base),
+            accel=bound(M.accel, PM, WM, X.qm, X.zero, X.st[n : 2 * n], X.tau, X.acc),
+        )
+        G, PP, WP, SI = K.plant, P.plant, S.plant, S.integ
+        plant = G._replace(
+            prepare=bound(G.prepare, PP, WP, X.q),
+            task=bound(G.task, PP, WP, row, X.xt, X.et),
+            base=bound(G.base, PP, WP, X.q),
+            accel=bound(G.accel, PP, WP, X.q, SI[0], X.v, X.tau, SI[1]),
+            **{f: unbound(getattr(G, f)) for f in
+               ("jacobian", "near_singular", "solve", "jdot_w", "mass", "bias", "friction")},
+        )  # fmt: skip
     O = K.observer
     inp = ObserverInput(X.qm, C.w, X.tau, X.nan, X.nan)
-    observer = O._replace(
-        init=unbound(O.init), step=bound(O.step, P.observer, X.st, inp, X.qh, X.qhd, X.owork)
-    )
-    return K._replace(model=model, plant=plant, observer=observer)
+    step = bound(O.step, P.observer, X.st, inp, X.qh, X.qhd, X.owork)
+    if isinstance(step, Bound) and PACK_OBSERVER:  # one driver for every observer
+        step, rec = packed(step, P.observer)
+        P = P._replace(observer=rec)
+    observer = O._replace(init=unbound(O.init), step=step)
+    return K._replace(model=model, plant=plant, observer=observer), P
 
+
+#: call the robot families' kernels through their addresses too (off: they are compiled into
+#: the driver of each family, where LLVM inlines them; bound, every kernel call passes its
+#: records' arrays one by one, measured 2-2.6x the time per step: benchmarks/bench_compile.py)
+BIND_FAMILIES = False
+#: the kernels bound in this process, by kernel and argument types
+_BOUND: dict[Any, Any] = {}
+#: pass the observer's record behind a pointer (:func:`robotfb.kernels.packed`): the driver's
+#: type is then the same for every observer (one driver per robot family)
+PACK_OBSERVER = True
 
 _PY_CHUNK: list[Any] = []
 

@@ -184,7 +184,7 @@ def run_setup(
     if compiled:
         t0 = time.perf_counter()
         if BIND_KERNELS:  # each kernel compiled (or loaded) once per signature
-            K = driver.bind(K, P, S, X)
+            K, P = driver.bind(K, P, S, X)
         key = (
             *(type(x) for x in (PM, PP, OP)),
             *(getattr(k, "numba_type", k) for f in K for k in f),
