@@ -119,21 +119,25 @@ def test_an_edited_observer_recompiles_its_own_kernel_only(tmp_path):
     _write_observer(pkg, "obs_a", 1.0, nonce)
     _write_observer(pkg, "obs_b", 1.0, nonce)
     first = _run(tmp_path)
-    for name in ("obs_a", "obs_b"):  # a new cache: each driver is compiled
-        assert "robotfb.sim.driver.run_chunk" in first[name]["compiled"], name
-        assert f"testobs.{name}.step" in first[name]["compiled"], name
+    assert "robotfb.sim.driver.run_chunk" in first["obs_a"]["compiled"]  # a new cache
     assert any(f.startswith("robotfb.robots.planar2.") for f in first["obs_a"]["compiled"])
+    # the second observer: its own kernels only (its record is packed: the same driver)
+    got = set(first["obs_b"]["compiled"])
+    assert "testobs.obs_b.step" in got, got
+    assert got <= {"robotfb.kernels._pack", "robotfb.kernels._trampoline5", "testobs.obs_b.step"}
     assert first["obs_a"]["tau"] == first["obs_b"]["tau"]  # the same observer twice
 
     _write_observer(pkg, "obs_a", 0.5, nonce)  # one observer's module edited
     second = _run(tmp_path)
-    # its kernel only: the driver calls it through its address and holds none of its code
-    assert sorted(set(second["obs_a"]["compiled"])) == ["testobs.obs_a.step"]
+    # its kernel and trampoline only: the driver holds none of its code
+    got = set(second["obs_a"]["compiled"])
+    assert "testobs.obs_a.step" in got, got
+    assert got <= {"robotfb.kernels._pack", "robotfb.kernels._trampoline5", "testobs.obs_a.step"}
     assert second["obs_b"]["compiled"] == []  # its driver and kernels: loaded from the cache
     assert second["obs_b"]["tau"] == first["obs_b"]["tau"]
     assert second["obs_a"]["tau"] != first["obs_a"]["tau"]  # the edit is in the result
     index, data = _driver_files(tmp_path)
-    assert len(index) == 1 and len(data) == 2  # one driver per observer record
+    assert len(index) == 1 and len(data) == 1  # one driver for both observers
     steps = sorted((tmp_path / "cache").rglob("obs_a.step-*.nbc"))
     assert len(steps) == 1  # the stale obs_a kernel's data file is gone
 
