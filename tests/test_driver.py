@@ -217,7 +217,8 @@ def test_interrupt_stops_between_chunks_and_keeps_the_series(monkeypatch):
     calls = []
 
     def chunk(*args):
-        calls.append(1)
+        if args[-1] > 0:  # (not the warm-up call, which runs no sample)
+            calls.append(1)
         if len(calls) == 3:
             raise KeyboardInterrupt
         return real(*args)

@@ -42,9 +42,11 @@ from __future__ import annotations
 
 import hashlib
 import importlib.util
+import itertools
 import re
 import sys
 import types as pytypes
+import weakref
 from collections.abc import Callable
 from functools import cache
 from pathlib import Path
@@ -220,25 +222,50 @@ def _value(v: Any) -> Any:
 
 
 _FILES: dict[str, Path] = {}
+_NAMES: dict[Path, str] = {}
+
+
+def _file_of(m: Any) -> Path | None:
+    f = getattr(m, "__file__", None)
+    if not isinstance(f, str) or not f:
+        return None
+    if f not in _FILES:
+        _FILES[f] = Path(f).resolve()
+    return _FILES[f]
 
 
 def _module_of(path: Path) -> pytypes.ModuleType | None:
     """The imported module whose file is ``path``, or None."""
-    for m in list(sys.modules.values()):
-        f = getattr(m, "__file__", None)
-        if not f:
-            continue
-        if f not in _FILES:
-            _FILES[f] = Path(f).resolve()
-        if _FILES[f] == path:
+    m = sys.modules.get(_NAMES.get(path, ""))
+    if m is not None and _file_of(m) == path:
+        return m
+    for name, m in list(sys.modules.items()):
+        if _file_of(m) == path:
+            _NAMES[path] = name
             return m
     return None
 
 
+def _imported(path: Path) -> pytypes.ModuleType | None:
+    """The module of file ``path``, imported now if it was not (so that a stamp does not
+    depend on the order in which a process imports its modules), or None."""
+    m = _module_of(path)
+    if m is not None:
+        return m
+    pkg = _package(path)
+    name = pkg if path.stem == "__init__" else ".".join(p for p in (pkg, path.stem) if p)
+    try:
+        m = importlib.import_module(name)
+    except Exception:  # not importable by that name: its text only
+        return None
+    f = getattr(m, "__file__", None)
+    return m if f and Path(f).resolve() == path else None
+
+
 def constants(path: Path) -> str:
     """The digest of the module-level constants of the module loaded from ``path`` (its
-    values in this process; empty when it is not imported)."""
-    m = _module_of(path)
+    values in this process; imported for this when it was not)."""
+    m = _imported(path)
     if m is None:
         return "not-imported"
     h = hashlib.sha256()
@@ -285,10 +312,29 @@ def stamp(path: str | Path) -> str:
     p = Path(path).resolve()
     if not p.is_file():
         return "no-source"
-    h = hashlib.sha256()
-    for f in closure(p):
-        h.update(f"{digest(f)} {constants(f)} {version_of(f)}\n".encode())
-    return h.hexdigest()
+    files = closure(p)
+    # (a module imported afresh, a file read afresh: computed anew)
+    key = (p, tuple((digest(f), _token(_imported(f))) for f in files))
+    if key not in _STAMPS:
+        h = hashlib.sha256()
+        for f in files:
+            h.update(f"{digest(f)} {constants(f)} {version_of(f)}\n".encode())
+        _STAMPS[key] = h.hexdigest()
+    return _STAMPS[key]
+
+
+_STAMPS: dict[Any, str] = {}
+_TOKENS: weakref.WeakKeyDictionary[Any, int] = weakref.WeakKeyDictionary()
+_COUNT = itertools.count(1)
+
+
+def _token(m: pytypes.ModuleType | None) -> int:
+    """A number of its own for each module object of this process (0 for None)."""
+    if m is None:
+        return 0
+    if m not in _TOKENS:
+        _TOKENS[m] = next(_COUNT)
+    return _TOKENS[m]
 
 
 def source_stamp(path: str | Path) -> str:

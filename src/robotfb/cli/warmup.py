@@ -101,9 +101,13 @@ def warmup(
     with _user_errors():
         observers = list(dict.fromkeys(observer or registry.observers.names()))
         data: dict[tuple[str, str], dict[str, Any]] = {}
+        from robotfb.sim.build import build
+
         for r in robots:
             for o in observers:
-                cfg, _ = replace(scenario, robot=r, observer=o).load()
+                cfg, source = replace(scenario, robot=r, observer=o).load()
+                if r == robots[0] or o == observers[0]:  # every name and option, checked here
+                    build(cfg, source)
                 dumped = cfg.model_dump(exclude_unset=True)
                 dumped.setdefault("simulation", {})["duration"] = cfg.simulation.dt  # 1 sample
                 RunConfig.model_validate(dumped)
