@@ -39,8 +39,14 @@ from robotfb.sim.result import SimResult
 BIND_KERNELS = os.environ.get("ROBOTFB_BIND_KERNELS", "1").strip() != "0"
 #: refuse a run whose lower-bound time estimate exceeds this, s
 MAX_SECONDS = 6 * 3600.0
-#: lower bounds of the cost of one plant step (compiled, interpreted), s
-_STEP_COST = (2e-8, 2e-5)
+#: measured CPU time of one plant step at 2 joints (compiled, interpreted), s: planar2 in
+#: benchmarks/step_cost.json (uv run python benchmarks/step_cost.py); the compiled cost grows
+#: at least as (n / 2)^2 (ur5: 6 joints, 13x; panda: 7 joints, 29x), the interpreted one is
+#: mostly Python overhead (ur5: 2.2x) and is not scaled
+STEP_COST_MEASURED = (5.3e-7, 9.6e-5)
+#: the estimate is a lower bound: the measured costs divided by this (a faster machine)
+STEP_COST_SAFETY = 4.0
+_STEP_COST = tuple(c / STEP_COST_SAFETY for c in STEP_COST_MEASURED)
 
 
 def unsupported(setup: Setup) -> str | None:
@@ -101,7 +107,8 @@ def check_size(setup: Setup, compiled: bool) -> None:
             "periods): the controller would never see a measurement"
         )
     steps = (n_steps + 1) * sim.substeps
-    est = steps * _STEP_COST[0 if compiled else 1] * max(1.0, setup.n / 2)
+    scale = max(1.0, setup.n / 2) ** 2 if compiled else 1.0  # see STEP_COST_MEASURED
+    est = steps * _STEP_COST[0 if compiled else 1] * scale
     if est > MAX_SECONDS:
         raise ConfigError(
             f"[simulation] {n_steps + 1:.3g} samples x {sim.substeps} substeps = {steps:.3g} "
@@ -121,23 +128,10 @@ def _state(setup: Setup, n_state: int, work: int, mt: int) -> driver.LoopState:
     )  # fmt: skip
 
 
-_WARM: set[Any] = set()
-
-
-def run_setup(
-    setup: Setup,
-    *,
-    compiled: bool,
-    grid: tuple[Array, Array, Array] | None = None,
-    progress: Any = None,
-) -> SimResult:
-    """Run ``setup`` on the compiled driver or the generic Python loop.
-
-    ``grid`` is the trajectory on the whole sample grid when already computed (batches share
-    it); otherwise it is evaluated chunk by chunk. Ctrl-C stops the run between chunks (about
-    0.2 s) with ``stop_cause = "interrupted at t = ..."``.
-    """
-    check_size(setup, compiled)
+def assemble(setup: Setup) -> tuple[Any, Any, Any, driver.LoopState, Any]:
+    """The driver's arguments for ``setup``: kernels ``K``, parameters ``P``, scratch ``S``,
+    the initial loop state ``X`` and ``obs``, the observer (for :func:`run_setup` and the
+    sampled-loop linearisation of :mod:`robotfb.sim.linearize`)."""
     cfg = setup.config
     sim, st_cfg = cfg.simulation, cfg.stop
     n, dt, n_steps = setup.n, sim.dt, sim.n_steps
@@ -172,6 +166,34 @@ def run_setup(
     S = driver.Scratch(WM, WP, integrators.integrator_work(n), control_work(n, mt))
     X = _state(setup, st0.size, int(obs.work_size), mt)
     X.st[:] = st0
+    return K, P, S, X, obs
+
+
+_WARM: set[Any] = set()
+
+
+def run_setup(
+    setup: Setup,
+    *,
+    compiled: bool,
+    grid: tuple[Array, Array, Array] | None = None,
+    progress: Any = None,
+) -> SimResult:
+    """Run ``setup`` on the compiled driver or the generic Python loop.
+
+    ``grid`` is the trajectory on the whole sample grid when already computed (batches share
+    it); otherwise it is evaluated chunk by chunk. Ctrl-C stops the run between chunks (about
+    0.2 s) with ``stop_cause = "interrupted at t = ..."``.
+    """
+    check_size(setup, compiled)
+    cfg = setup.config
+    sim = cfg.simulation
+    n, dt, n_steps = setup.n, sim.dt, sim.n_steps
+    mt = task_dim(setup.blocks.model)
+    every = driver.record_every(n_steps, sim.record_every)
+    K, P, S, X, obs = assemble(setup)
+    st0 = X.st.copy()
+    sens = setup.blocks.sensor
     O = online.online(n)
     m = n_steps // every + 1
     R = driver.Records(
@@ -183,12 +205,10 @@ def run_setup(
     load = None
     if compiled:
         t0 = time.perf_counter()
+        recs = tuple(type(x) for x in (P.model, P.plant, P.observer))
         if BIND_KERNELS:  # each kernel compiled (or loaded) once per signature
             K, P = driver.bind(K, P, S, X)
-        key = (
-            *(type(x) for x in (PM, PP, OP)),
-            *(getattr(k, "numba_type", k) for f in K for k in f),
-        )
+        key = (*recs, *(getattr(k, "numba_type", k) for f in K for k in f))
         if key not in _WARM:  # compile or load the driver from the cache before timing
             XW = _state(setup, st0.size, int(obs.work_size), mt)
             XW.cnt[0] = 0
