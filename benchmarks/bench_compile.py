@@ -8,8 +8,8 @@ Three measurements, each with the machine's load average stated next to it:
 
 - ``first``: the whole process of ``robotfb simulate --robot R --duration 0.2`` from an empty
   cache (``NUMBA_CACHE_DIR`` a new temporary directory, imports included), for the kernels bound
-  (``ROBOTFB_BIND_KERNELS=1``, the default: each kernel compiled once, called through its
-  address) and inlined (``=0``: every kernel compiled into each driver, as before issue 20);
+  (``ROBOTFB_BIND_KERNELS=1``: the observer behind a trampoline, one driver per robot family)
+  and inlined (``=0``, the default: the observer compiled into each driver);
   the two alternate run by run.
 - ``combinations``: one process per robot and mode, from an empty cache, running the observers
   one after another (0.2 s each): the wall time of each run (the first pays for the robot

@@ -95,6 +95,7 @@ def _run(tmp: Path) -> dict:
     env = dict(
         os.environ,
         NUMBA_CACHE_DIR=str(tmp / "cache"),
+        ROBOTFB_BIND_KERNELS="1",  # the bound driver (robotfb.sim.driver.bind)
         PYTHONPATH=os.pathsep.join([str(tmp), os.environ.get("PYTHONPATH", "")]),
     )
     out = subprocess.run(

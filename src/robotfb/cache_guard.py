@@ -72,6 +72,19 @@ def digest(path: Path) -> str:
     return SOURCES[key]
 
 
+def changed(sources: dict[str, str]) -> list[str]:
+    """The files of ``sources`` (path -> digest, as :data:`SOURCES`) whose content differs now
+    (the compile helper's check, :mod:`robotfb.sim.precompile`)."""
+    out = []
+    for f, h in sources.items():
+        try:
+            if hashlib.sha1(Path(f).read_bytes()).hexdigest() != h:
+                out.append(f)
+        except OSError:
+            out.append(f)
+    return out
+
+
 @cache
 def _roots(top: str) -> tuple[Path, ...]:
     """The directories of the top-level package ``top`` (or its one file), found without

@@ -28,15 +28,16 @@ from robotfb.control.task_space import control_work
 from robotfb.errors import ConfigError
 from robotfb.kernels import ObserverKernels, has_kernels
 from robotfb.robots.base import Array
-from robotfb.sim import driver, integrators, online, stop
+from robotfb.sim import driver, integrators, online, precompile, stop
 from robotfb.sim.build import Setup, task_dim
 from robotfb.sim.result import SimResult
 
-#: call the blocks' kernels through their addresses (:func:`robotfb.sim.driver.bind`; each
-#: kernel compiles once per signature and the driver holds none of their code), or, with
-#: ``ROBOTFB_BIND_KERNELS=0`` (for benchmarks), compile them into each driver (direct calls,
-#: which LLVM may inline)
-BIND_KERNELS = os.environ.get("ROBOTFB_BIND_KERNELS", "1").strip() != "0"
+#: ``ROBOTFB_BIND_KERNELS=1``: bind the kernels (:func:`robotfb.sim.driver.bind`): the observer's
+#: record behind a pointer and its step behind a trampoline, so that a new observer compiles no
+#: driver (a further observer's first run about 7x cheaper, docs/performance.md). Off by
+#: default: measured, a planar2 sample then costs 1.3-1.5x (UR5 1.1x) the inlined driver's, over
+#: issue 20's 10% bound (benchmarks/bench_compile.py); results are bit for bit the same
+BIND_KERNELS = os.environ.get("ROBOTFB_BIND_KERNELS", "0").strip() == "1"
 #: refuse a run whose lower-bound time estimate exceeds this, s
 MAX_SECONDS = 6 * 3600.0
 #: measured CPU time of one plant step at 2 joints (compiled, interpreted), s: planar2 in
@@ -203,6 +204,7 @@ def run_setup(
     chunk = driver.run_chunk if compiled else driver.python_chunk()
     noise = sens.fresh()  # the driver's noise stream: Sensor.draws from the seed
     load = None
+    helped = False
     if compiled:
         t0 = time.perf_counter()
         recs = tuple(type(x) for x in (P.model, P.plant, P.observer))
@@ -213,7 +215,12 @@ def run_setup(
             XW = _state(setup, st0.size, int(obs.work_size), mt)
             XW.cnt[0] = 0
             TW = driver.Chunk(*(np.zeros((1, mt)) for _ in range(3)), np.zeros((1, n)))
-            chunk(K, P, S, XW, online.online(n), R, TW, 0)
+            # a new inlined driver: a helper process may compile some kernels alongside (bound,
+            # the kernels were compiled by bind, before)
+            js = None if BIND_KERNELS else (lambda: precompile.jobs(K, P, S, XW))
+            with precompile.Helper(js) as helper:
+                chunk(K, P, S, XW, online.online(n), R, TW, 0)
+            helped = helper.started
             _WARM.add(key)
             load = time.perf_counter() - t0
     wall = 0.0
@@ -259,6 +266,8 @@ def run_setup(
                  f"{driver.MAX_RECORDED} rows)"] = every  # fmt: skip
     if load is not None:
         settings["fast path compile/load in this process [s]"] = round(load, 3)
+        if helped:
+            settings["fast path compile"] = "with a helper process (robotfb.sim.precompile)"
     return SimResult(
         t=t, q=Q, dq=DQ, qh=QH, dqh=DQH, x=Xs, xd=XDR, e=E, tau=TAU, settings=settings,
         completed=cause is None, stop_time=stop_time, stop_cause=cause, wall_time=wall,
