@@ -1,14 +1,22 @@
 """Saved runs that say how they were made: time series, units, the resolved configuration and
-the settings in one file, and their reading back (:meth:`robotfb.sim.result.SimResult.load`).
+the settings, and their reading back (:meth:`robotfb.sim.result.SimResult.load`).
 
+Every format carries the same metadata: ``config_toml`` (the resolved configuration, as
+``robotfb config`` prints it), ``settings`` (every setting of the run), ``units`` (per series),
+``columns`` (per column: its unit) and ``status`` (completed, stop time and cause, wall time).
+
+- ``.csv``: plain CSV, a header row ``t,q1,q2,dq1,...`` and one row per sample (10 significant
+  digits), which ``pandas.read_csv(f)`` and ``polars.read_csv(f)`` read with their default
+  arguments; the metadata go in a sidecar JSON file of the same name (``run.csv`` ->
+  ``run.json``, see :func:`sidecar`);
 - ``.npz``: one array per series (``t``, ``q``, ... of :data:`robotfb.sim.result.SERIES`), plus
-  the text entries ``config_toml`` (the resolved configuration, as ``robotfb config`` prints
-  it), ``settings_json``, ``units_json`` and ``status_json`` (completed, stop time and cause,
-  wall time);
-- ``.csv``: a header row ``t,q1,q2,dq1,...``, then comment lines (``# `` + the
-  configuration's TOML, ``# settings: {json}``, ``# units: {json}``, ``# status: {json}``;
-  ``numpy.loadtxt(f, delimiter=",", skiprows=1)`` and ``pandas.read_csv(f, comment="#")`` skip
-  them), then one row per sample (10 significant digits).
+  the text entries ``config_toml``, ``settings_json``, ``units_json``, ``columns_json`` and
+  ``status_json``; exact (the float64 values as computed);
+- ``.parquet``: one float64 column per CSV column, exact, with the metadata (JSON) in the
+  schema's metadata under the key ``robotfb`` (needs pyarrow: ``pip install robotfb[parquet]``);
+  ``pyarrow.parquet.read_schema(f).metadata[b"robotfb"]``.
+
+CSV files of older versions, with the metadata as ``#`` lines after the header, still load.
 """
 
 from __future__ import annotations
@@ -35,6 +43,22 @@ UNITS = {
     "e": "as x",
     "tau": "N m (N for prismatic joints)",
 }
+#: the suffixes :func:`save_run` writes
+SUFFIXES = (".csv", ".npz", ".parquet")
+#: the key of the metadata in a Parquet file's schema metadata
+PARQUET_KEY = b"robotfb"
+_META = ("settings", "units", "columns", "status")
+
+
+def sidecar(path: str | Path) -> Path:
+    """The metadata file of a saved ``.csv`` run: the same name with ``.json``."""
+    return Path(path).with_suffix(".json")
+
+
+def written_files(path: str | Path) -> list[Path]:
+    """The files :func:`save_run` wrote for ``path`` (a ``.csv`` has its sidecar)."""
+    p = Path(path)
+    return [p, sidecar(p)] if p.suffix.lower() == ".csv" else [p]
 
 
 def _status(res: SimResult) -> dict[str, Any]:
@@ -54,36 +78,81 @@ def _config_toml(res: SimResult) -> str:
     return dumps(res.config, "robotfb run configuration (resolved)")
 
 
-def save_run(res: SimResult, path: str | Path) -> Path:
-    """Write ``res`` to ``path`` (``.csv`` or ``.npz``, see the module docstring)."""
+def column_units(names: list[str]) -> dict[str, str]:
+    """The unit of each flat column (``q1`` -> the unit of ``q``)."""
+    out = {}
+    for name in names:
+        key = name.rstrip("0123456789")
+        out[name] = UNITS.get(key, "")
+    return out
+
+
+def metadata(res: SimResult) -> dict[str, Any]:
+    """The metadata every saved run carries (plain JSON values; see the module docstring)."""
     from robotfb.report import to_json
+
+    names, _ = res.columns()
+    meta = {
+        "format": "robotfb run",
+        "config_toml": _config_toml(res),
+        "settings": res.settings,
+        "units": UNITS,
+        "columns": column_units(names),
+        "status": _status(res),
+    }
+    return json.loads(to_json(meta))
+
+
+def _require_pyarrow(p: Path) -> Any:
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+    except ImportError:  # pragma: no cover - pyarrow is a dev dependency
+        raise ValueError(f"{p}: Parquet needs pyarrow (pip install 'robotfb[parquet]')") from None
+    return pa, pq
+
+
+def save_run(res: SimResult, path: str | Path) -> Path:
+    """Write ``res`` to ``path`` (``.csv`` + sidecar ``.json``, ``.npz`` or ``.parquet``).
+
+    Returns
+    -------
+    Path
+        The data file (for ``.csv``, :func:`sidecar` names the metadata file beside it).
+
+    Raises
+    ------
+    ValueError
+        For another extension.
+    """
     from robotfb.sim.result import SERIES
 
     p = Path(path)
     suffix = p.suffix.lower()
-    if suffix not in (".csv", ".npz"):
-        raise ValueError(f"{p}: --save takes a .csv or .npz file (got {suffix or 'none'!r})")
+    if suffix not in SUFFIXES:
+        raise ValueError(
+            f"{p}: --save takes a .csv, .npz or .parquet file (got {suffix or 'none'!r})"
+        )
     p.parent.mkdir(parents=True, exist_ok=True)
-    meta = {
-        "config_toml": _config_toml(res),
-        "settings_json": to_json(res.settings),
-        "units_json": to_json(UNITS),
-        "status_json": to_json(_status(res)),
-    }
+    meta = metadata(res)
     if suffix == ".csv":
         names, table = res.columns()
-        lines = [f"# {line}" if line else "#" for line in meta["config_toml"].splitlines()]
-        for key in ("settings", "units", "status"):
-            lines.append(f"# {key}: " + json.dumps(json.loads(meta[f"{key}_json"])))
         with open(p, "w", encoding="utf-8") as f:
-            # the header row first, so that readers skipping one row keep working; numpy and
-            # pandas (comment="#") skip the metadata lines
-            f.write(",".join(names) + "\n" + "\n".join(lines) + "\n")
+            f.write(",".join(names) + "\n")
             np.savetxt(f, table, delimiter=",", fmt="%.10g")
+        sidecar(p).write_text(json.dumps(meta, indent=2) + "\n", encoding="utf-8")
+    elif suffix == ".parquet":
+        pa, pq = _require_pyarrow(p)
+        names, table = res.columns()
+        tab = pa.table({n: table[:, i] for i, n in enumerate(names)})
+        tab = tab.replace_schema_metadata({PARQUET_KEY: json.dumps(meta).encode()})
+        pq.write_table(tab, p)
     else:  # through a file object: numpy would append ".npz" to a name like run.NPZ
         arrays = {k: getattr(res, k) for k in SERIES}
+        text = {"config_toml": meta["config_toml"]}
+        text.update({f"{k}_json": json.dumps(meta[k], indent=2) for k in _META})
         with open(p, "wb") as f:
-            np.savez_compressed(f, **arrays, **{k: np.array(v) for k, v in meta.items()})
+            np.savez_compressed(f, **arrays, **{k: np.array(v) for k, v in text.items()})
     return p
 
 
@@ -102,7 +171,8 @@ def load_run(path: str | Path, max_rows: int | None = None) -> SimResult:
     Parameters
     ----------
     path : str or Path
-        A ``.npz`` or ``.csv`` file.
+        A ``.npz``, ``.csv`` (with its sidecar ``.json``, if there is one) or ``.parquet``
+        file.
     max_rows : int or None
         Keep at most this many samples (every k-th row, the first included, k the smallest
         stride that fits), read without holding the whole series; None keeps every row.
@@ -119,14 +189,14 @@ def read_run(path: str | Path, max_rows: int | None = None) -> tuple[SimResult, 
     """:func:`load_run`, and the stride kept and the number of samples in the file."""
     p = Path(path)
     suffix = p.suffix.lower()
-    if suffix not in (".npz", ".csv"):
-        raise ValueError(f"{p}: a saved run is a .npz or .csv file")
+    if suffix not in SUFFIXES:
+        raise ValueError(f"{p}: a saved run is a .npz, .csv or .parquet file")
     if max_rows is not None and max_rows < 1:
         raise ValueError(f"max_rows must be >= 1 (got {max_rows})")
     try:
         if p.stat().st_size == 0:
             raise ValueError(f"{p}: not a saved run (the file is empty)")
-        reader = _read_npz if suffix == ".npz" else _read_csv
+        reader = {".npz": _read_npz, ".csv": _read_csv, ".parquet": _read_parquet}[suffix]
         series, meta, stride, total = reader(p, max_rows)
         return _assemble(p, series, meta), stride, total
     except ValueError as exc:
@@ -259,6 +329,56 @@ def _read_csv(p: Path, max_rows: int | None) -> tuple[dict, dict, int, int]:
         raise ValueError(f"data rows: {exc}") from None
     if table.shape[1] != len(header):
         raise ValueError(f"{table.shape[1]} columns in the rows, {len(header)} in the header")
+    series = {key: table[:, idx[0]] if key == "t" else table[:, idx] for key, idx in cols.items()}
+    assert set(series) == set(SERIES)
+    side = sidecar(p)
+    if side.is_file():
+        if side.stat().st_size > MAX_META_BYTES:
+            raise ValueError(f"{side}: the metadata file is larger than {MAX_META_BYTES} bytes")
+        try:
+            doc = json.loads(side.read_text(encoding="utf-8"))
+        except (OSError, ValueError) as exc:
+            raise ValueError(f"{side}: not the metadata of a saved run ({exc})") from None
+        meta.update(_meta_strings(side, doc))
+    return series, meta, stride, total
+
+
+def _meta_strings(where: Path, doc: Any) -> dict[str, str]:
+    """The metadata of a sidecar or Parquet schema (one JSON object) as the reader's texts."""
+    if not isinstance(doc, dict):
+        raise ValueError(f"{where}: the metadata must be a JSON object")
+    out = {}
+    text = doc.get("config_toml", "")
+    if not isinstance(text, str):
+        raise ValueError(f"{where}: config_toml must be text")
+    out["config_toml"] = text
+    for key in _META:
+        if key in doc:
+            out[f"{key}_json"] = json.dumps(doc[key])
+    return out
+
+
+def _read_parquet(p: Path, max_rows: int | None) -> tuple[dict, dict, int, int]:
+    _, pq = _require_pyarrow(p)
+    from robotfb.sim.result import SERIES
+
+    pf = pq.ParquetFile(p)
+    raw = (pf.schema_arrow.metadata or {}).get(PARQUET_KEY)
+    if raw is not None and len(raw) > MAX_META_BYTES:
+        raise ValueError(f"metadata larger than {MAX_META_BYTES} bytes")
+    meta = _meta_strings(p, json.loads(raw)) if raw else {}
+    header = pf.schema_arrow.names
+    if not header or header[0] != "t":
+        raise ValueError(f"{p}: not a saved run (no column t first)")
+    cols = _csv_columns(header)
+    total = pf.metadata.num_rows
+    stride = _stride(total, max_rows)
+    parts = []
+    for i in range(pf.num_row_groups):  # a row group at a time
+        g = pf.read_row_group(i)
+        parts.append(np.column_stack([g.column(n).to_numpy() for n in header]).astype(float))
+    table = np.concatenate(parts) if parts else np.empty((0, len(header)))
+    table = table[::stride]
     series = {key: table[:, idx[0]] if key == "t" else table[:, idx] for key, idx in cols.items()}
     assert set(series) == set(SERIES)
     return series, meta, stride, total
