@@ -23,12 +23,8 @@ from robotfb.cli.common import app
 # importing a command module registers its command on the app, in this order in --help
 # isort: off
 from robotfb.cli import simulate, check_gains, compare, config_cmd, plot_cmd, listing  # noqa: F401
-<<<<<<< HEAD
 from robotfb.cli import sweep, tune, roa, stability, warmup  # noqa: F401
-=======
-from robotfb.cli import sweep, tune, roa, stability  # noqa: F401
 from robotfb.cli import animate, report  # noqa: F401
->>>>>>> main
 # isort: on
 
 __all__ = ["app", "main"]
