@@ -17,6 +17,7 @@ delay longer than the run, or an estimated run time over :data:`MAX_SECONDS`.
 
 from __future__ import annotations
 
+import os
 import time
 from typing import Any
 
@@ -31,6 +32,12 @@ from robotfb.sim import actuator, driver, integrators, online, precompile, stop
 from robotfb.sim.build import Setup, task_dim
 from robotfb.sim.result import SimResult
 
+#: ``ROBOTFB_BIND_KERNELS=1``: bind the kernels (:func:`robotfb.sim.driver.bind`): the observer's
+#: record behind a pointer and its step behind a trampoline, so that a new observer compiles no
+#: driver (a further observer's first run about 7x cheaper, docs/performance.md). Off by
+#: default: measured, a planar2 sample then costs 1.3-1.5x (UR5 1.1x) the inlined driver's, over
+#: issue 20's 10% bound (benchmarks/bench_compile.py); results are bit for bit the same
+BIND_KERNELS = os.environ.get("ROBOTFB_BIND_KERNELS", "0").strip() == "1"
 #: refuse a run whose lower-bound time estimate exceeds this, s
 MAX_SECONDS = 6 * 3600.0
 #: measured CPU time of one plant step at 2 joints (compiled, interpreted), s: planar2 in
@@ -201,14 +208,19 @@ def run_setup(
     load = None
     helped = False
     if compiled:
-        key = (*tuple(type(x) for x in (P.model, P.plant, P.observer)), K)
-        if key not in _WARM:  # compile or load from the cache before timing
-            t0 = time.perf_counter()
+        t0 = time.perf_counter()
+        recs = tuple(type(x) for x in (P.model, P.plant, P.observer))
+        if BIND_KERNELS:  # each kernel compiled (or loaded) once per signature
+            K, P = driver.bind(K, P, S, X)
+        key = (*recs, *(getattr(k, "numba_type", k) for f in K for k in f))
+        if key not in _WARM:  # compile or load the driver from the cache before timing
             XW = _state(setup, st0.size, int(obs.work_size), mt)
             XW.cnt[0] = 0
             TW = driver.Chunk(*(np.zeros((1, mt)) for _ in range(3)), np.zeros((1, n)))
-            # a new driver: a helper process may compile some kernels alongside
-            with precompile.Helper(lambda: precompile.jobs(K, P, S, XW)) as helper:
+            # a new inlined driver: a helper process may compile some kernels alongside (bound,
+            # the kernels were compiled by bind, before)
+            js = None if BIND_KERNELS else (lambda: precompile.jobs(K, P, S, XW))
+            with precompile.Helper(js) as helper:
                 chunk(K, P, S, XW, online.online(n), R, TW, 0)
             helped = helper.started
             _WARM.add(key)

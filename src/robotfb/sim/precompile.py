@@ -119,7 +119,7 @@ class Helper:
         from robotfb import cache_guard
 
         try:
-            if not enabled():
+            if js is None or not enabled():
                 raise LookupError("the helper is off")
             if callable(js):
                 js = js()
