@@ -7,6 +7,7 @@ Section V scenario with this project's documented reconstructions)::
     [model]        the controller's model, if not the plant: options overriding [robot]'s
     [trajectory]   name = "paper"    (+ options)
     [observer]     name = "model-free" (+ options)
+    [controller]   name = "paper" (+ options): the control law
     [gains]        alpha, Ko1, Ko2 (optional: alpha (Ko1 - alpha)), Ko3, Kc
     [initial]      q0, dq0, qh0, y0
     [simulation]   dt, duration, integrator, substeps, record_every
@@ -125,6 +126,12 @@ class ObserverSection(_PluginSection):
     """``[observer]``: the velocity observer and its options."""
 
     name: str = Field("model-free", description="registered observer name")
+
+
+class ControllerSection(_PluginSection):
+    """``[controller]``: the control law (``robotfb controllers`` lists them) and its options."""
+
+    name: str = Field("paper", description="registered controller name")
 
 
 class GainsSection(_Section):
@@ -294,6 +301,7 @@ class RunConfig(_Section):
     )
     trajectory: TrajectorySection = Field(default_factory=TrajectorySection)
     observer: ObserverSection = Field(default_factory=ObserverSection)
+    controller: ControllerSection = Field(default_factory=ControllerSection)
     gains: GainsSection = Field(default_factory=GainsSection)
     initial: InitialSection = Field(default_factory=InitialSection)
     simulation: SimulationSection = Field(default_factory=SimulationSection)

@@ -38,6 +38,8 @@ class BuildContext:
         The initial task position (for trajectories relative to it), m.
     source : str or None
         Name of the configuration file, for messages.
+    q0 : ndarray or None
+        The initial joint configuration, rad (a controller's default gains and posture).
     """
 
     n: int = 0
@@ -47,3 +49,4 @@ class BuildContext:
     model: Robot | None = None
     x0: Any = None
     source: str | None = None
+    q0: Any = None

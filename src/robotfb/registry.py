@@ -1,7 +1,7 @@
-"""Entry-point registries of robots, observers and trajectories.
+"""Entry-point registries of robots, observers, trajectories and controllers.
 
 Each registry reads one entry-point group (``robotfb.robots``, ``robotfb.observers``,
-``robotfb.trajectories``) through :mod:`importlib.metadata`, lazily on first query and never at
+``robotfb.trajectories``, ``robotfb.controllers``) through :mod:`importlib.metadata`, lazily on first query and never at
 import. The built-ins register through robotfb's own entry points, exactly like third-party
 plugins. An entry point names a class (or factory) with a ``description`` attribute (or a
 docstring), an ``Options`` pydantic model, and a constructor taking those options.
@@ -23,6 +23,7 @@ GROUPS = {
     "robot": "robotfb.robots",
     "observer": "robotfb.observers",
     "trajectory": "robotfb.trajectories",
+    "controller": "robotfb.controllers",
 }
 
 
@@ -103,3 +104,4 @@ class Registry:
 robots = Registry("robot", GROUPS["robot"])
 observers = Registry("observer", GROUPS["observer"])
 trajectories = Registry("trajectory", GROUPS["trajectory"])
+controllers = Registry("controller", GROUPS["controller"])

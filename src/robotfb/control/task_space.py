@@ -31,15 +31,19 @@ from robotfb.kernels import kernel
 from robotfb.robots.base import Robot
 from robotfb.trajectories.base import Trajectory
 
-#: The controller's scratch: ``J`` (m, n), ``x, e, b`` (m), ``w`` (n), ``jd, rhs`` (m), ``a``
-#: (n), ``M`` (n, n), ``cw, fq`` (n).
-ControlWork = namedtuple("ControlWork", "J x e b w jd rhs a M cw fq")
+#: The controllers' scratch: ``J`` (m, n), ``x, e, b`` (m), ``w`` (n), ``jd, rhs`` (m), ``a``
+#: (n), ``M`` (n, n), ``cw, fq`` (n); the null-space term's ``z`` (n), ``jz`` (m), ``pz`` (n)
+#: (:func:`robotfb.control.base.null_space`) and a further ``v`` (n) for the baselines.
+ControlWork = namedtuple("ControlWork", "J x e b w jd rhs a M cw fq z jz pz v")
 
 
 def control_work(n: int, m: int) -> ControlWork:
     """Scratch of the controller kernels for n joints and m task coordinates."""
     z = np.zeros
-    return ControlWork(z((m, n)), z(m), z(m), z(m), z(n), z(m), z(m), z(n), z((n, n)), z(n), z(n))
+    return ControlWork(
+        z((m, n)), z(m), z(m), z(m), z(n), z(m), z(m), z(n), z((n, n)), z(n), z(n), z(n), z(m),
+        z(n), z(n),
+    )  # fmt: skip
 
 
 @kernel(inline="always")

@@ -18,8 +18,8 @@ from pydantic import ValidationError
 from robotfb import registry
 from robotfb.config import RobotSection, RunConfig, _PluginSection
 from robotfb.context import BuildContext
+from robotfb.control.base import ControllerBase
 from robotfb.control.gains import Gains, broadcast_gain, derived_Ko2
-from robotfb.control.task_space import TaskSpaceController
 from robotfb.errors import ConfigError, UnknownNameError
 from robotfb.observers.base import Array, Observer
 from robotfb.origins import format_validation_error
@@ -106,6 +106,12 @@ def build_observer(section: _PluginSection, context: BuildContext) -> Observer:
     return _build_block(registry.observers, "observer", section, context)
 
 
+def build_controller(section: _PluginSection, context: BuildContext) -> ControllerBase:
+    """The controller named in ``section`` (``robotfb controllers``), over the controller's
+    ``context.model`` with the run's gains and ``context.q0``."""
+    return _build_block(registry.controllers, "controller", section, context)
+
+
 def _vec(value: Any, n: int, where: str, source: str | None, robot: str = "the robot") -> Array:
     try:
         return broadcast_gain(value, n, robot=robot)
@@ -123,7 +129,7 @@ class Blocks:
     model: Robot
     trajectory: Trajectory
     gains: Gains
-    controller: TaskSpaceController
+    controller: ControllerBase
     observer: Observer
     sensor: Sensor
     torque_limit: Array | None
@@ -177,6 +183,8 @@ class Setup:
             "trajectory parameters": b.trajectory.describe(),
             "observer": b.observer.name,
             "observer parameters": b.observer.describe(),
+            "controller": b.controller.name,
+            "controller parameters": b.controller.describe(),
             "gains": gains,
             "dt [s] (sample period, not in the paper)": sim.dt,
             "duration [s]": sim.duration,
@@ -268,7 +276,6 @@ def build(cfg: RunConfig, source: str | None = None) -> Setup:
     ko1 = vec(g.Ko1, "gains -> Ko1")
     ko2 = derived_Ko2(g.alpha, ko1) if g.Ko2 is None else vec(g.Ko2, "gains -> Ko2")
     gains = Gains(g.alpha, ko1, ko2, vec(g.Ko3, "gains -> Ko3"), vec(g.Kc, "gains -> Kc"))
-    controller = TaskSpaceController(model, traj, gains)
     sn = cfg.sensing
     sensor = Sensor(n, sn.counts_per_rev, sn.noise_std, sn.delay, sn.seed)
     limit = cfg.actuation.torque_limit
@@ -284,7 +291,8 @@ def build(cfg: RunConfig, source: str | None = None) -> Setup:
         torque_limit = None
     else:
         torque_limit = vec(limit, "actuation -> torque_limit")
-    ctx = BuildContext(n, cfg.simulation.dt, gains, sensor, model, x0, source)
+    ctx = BuildContext(n, cfg.simulation.dt, gains, sensor, model, x0, source, q0)
+    controller = build_controller(cfg.controller, ctx)
     observer = build_observer(cfg.observer, ctx)
     start, qh0, y0 = _observer_start(observer, ic, q0, vec)
     blocks = Blocks(plant, model, traj, gains, controller, observer, sensor, torque_limit)

@@ -1,8 +1,9 @@
 """The one driver of the sampled closed loop, composing the blocks' kernels.
 
 At each sample ``t_k = k dt`` (see :mod:`robotfb.sim.simulate` for the block diagram): the
-reading (:func:`robotfb.sim.sensing.sense`), the task context and the torque (37)
-(:mod:`robotfb.control.task_space`), the observer's step, saturation, the online metrics and the
+reading (:func:`robotfb.sim.sensing.sense`), the controller's task context and torque (its
+kernels, :data:`robotfb.control.base.ControllerKernels`; the paper's (37) by default), the
+observer's step, saturation, the online metrics and the
 recorded row, then ``substeps`` plant steps (:mod:`robotfb.sim.integrators`) and the stop rules
 (:mod:`robotfb.sim.stop`). The robot families (controller model and plant) and the observer
 are arguments: namedtuples of their kernels (:data:`robotfb.kernels.Family`,
@@ -25,7 +26,6 @@ from typing import Any
 
 import numpy as np
 
-from robotfb.control.task_space import task_context, torque
 from robotfb.kernels import ObserverInput, kernel
 from robotfb.sim import integrators, online, stop
 from robotfb.sim.integrators import euler, rk4
@@ -46,10 +46,12 @@ LoopParams = namedtuple(
     "n_steps dt h sub integ every bound max_cond alpha use_lim truth needs_true needs_acc "
     "transient",
 )
-#: kernel sets: the controller's model family, the plant family, the observer
-Kernels = namedtuple("Kernels", "model plant observer")
-#: parameter records: loop, model, plant, observer, sensor, ``Kc`` (n), torque ``limit`` (n)
-Params = namedtuple("Params", "loop model plant observer sensor Kc limit")
+#: kernel sets: the controller's model family, the plant family, the observer, the controller
+#: (:data:`robotfb.control.base.ControllerKernels`)
+Kernels = namedtuple("Kernels", "model plant observer controller")
+#: parameter records: loop, model, plant, observer, sensor, ``Kc`` (n), torque ``limit`` (n),
+#: the controller's record
+Params = namedtuple("Params", "loop model plant observer sensor Kc limit controller")
 #: scratch: model and plant family scratch (the same record when the families are the same),
 #: integrator and controller scratch
 Scratch = namedtuple("Scratch", "model plant integ control")
@@ -86,8 +88,9 @@ def run_chunk(K, P, S, X, O, R, T, k_end):
         r = k - k0
         t = k * L.dt
         sense(P.sensor, k, X.q, T.noise[r], X.line, X.qm)
-        if not task_context(
-            K.model, P.model, S.model, X.qm, T.XD[r], T.XD1[r], L.alpha, L.max_cond, C, X.info
+        if not K.controller.context(
+            K.model, P.model, S.model, P.controller, X.qm, T.XD[r], T.XD1[r], L.max_cond, C,
+            X.info,
         ):
             code, stop_k = stop.SINGULAR, k
             break
@@ -95,8 +98,8 @@ def run_chunk(K, P, S, X, O, R, T, k_end):
             if not K.model.accel(P.model, S.model, X.qm, X.zero, X.st[n : 2 * n], X.tau, X.acc):
                 X.acc[:] = np.nan
         K.observer.step(P.observer, X.st, inp, X.qh, X.qhd, X.owork)
-        if not torque(K.model, P.model, S.model, L.alpha, P.Kc, T.XD1[r], T.XD2[r], X.qm, X.qh,
-                      X.qhd, C, X.tau):  # fmt: skip
+        if not K.controller.torque(K.model, P.model, S.model, P.controller, T.XD1[r], T.XD2[r],
+                                   X.qm, X.qh, X.qhd, C, X.tau):  # fmt: skip
             code, stop_k = stop.SINGULAR, k
             break
         if L.use_lim:
@@ -157,7 +160,7 @@ def python_chunk() -> Any:
     kernel's Python function (so blocks without kernels can take part)."""
     if not _PY_CHUNK:
         g = dict(run_chunk.py_func.__globals__)
-        for f in (task_context, torque, sense, saturate, update, finite, check_state, rk4, euler):
+        for f in (sense, saturate, update, finite, check_state, rk4, euler):
             g[f.py_func.__name__] = f.py_func
         f = run_chunk.py_func
         _PY_CHUNK.append(types.FunctionType(f.__code__, g, f.__name__, f.__defaults__))

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from robotfb.config_toml import config_data
-from robotfb.control.task_space import control_work
+from robotfb.control.base import python_kernels
 from robotfb.errors import ConfigError
 from robotfb.kernels import ObserverKernels, has_kernels
 from robotfb.robots.base import Array
@@ -158,12 +158,13 @@ def run_setup(
         float(setup.blocks.gains.alpha), lim is not None, not sens.ideal,
         "true_velocity" in inputs, "model_acceleration" in inputs, online.TRANSIENT,
     )  # fmt: skip
-    K = driver.Kernels(famM, famP, okern)
+    ctrl = setup.blocks.controller
+    K = driver.Kernels(famM, famP, okern, ctrl.kernels if compiled else python_kernels(ctrl.kernels))
     P = driver.Params(
         L, PM, PP, OP, sens.params, np.ascontiguousarray(setup.blocks.gains.Kc, dtype=float),
-        np.full(n, np.inf) if lim is None else np.asarray(lim, float),
+        np.full(n, np.inf) if lim is None else np.asarray(lim, float), ctrl.params,
     )  # fmt: skip
-    S = driver.Scratch(WM, WP, integrators.integrator_work(n), control_work(n, mt))
+    S = driver.Scratch(WM, WP, integrators.integrator_work(n), ctrl.work())
     X = _state(setup, st0.size, int(obs.work_size), mt)
     X.st[:] = st0
     O = online.online(n)
@@ -177,7 +178,7 @@ def run_setup(
     load = None
     helped = False
     if compiled:
-        key = (*tuple(type(x) for x in (PM, PP, OP)), K)
+        key = (*tuple(type(x) for x in (PM, PP, OP, ctrl.params)), K)
         if key not in _WARM:  # compile or load from the cache before timing
             t0 = time.perf_counter()
             XW = _state(setup, st0.size, int(obs.work_size), mt)

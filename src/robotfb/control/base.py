@@ -1,0 +1,252 @@
+"""The controller block: its kernel set, its parameter record, the null-space term, and the
+Python class users see.
+
+A controller is an immutable description built as ``cls(options, context)`` (a
+:class:`~robotfb.context.BuildContext` with the controller's ``model``, the run's ``gains`` and
+the initial configuration ``q0``). Like an observer it owns its arithmetic as two kernels over
+a parameter record ``CP`` (:data:`ControllerKernels`), which the compiled driver
+(:mod:`robotfb.sim.driver`) calls at every sample and the Python methods :meth:`~ControllerBase.
+step` call too:
+
+- ``context(fam, P, W, CP, q, xd, xd1, max_cond, C, info)``: the task quantities at the reading
+  ``q`` into the scratch ``C`` (:data:`robotfb.control.task_space.ControlWork`): x, e (23), J and
+  ``w = J^{-1}(xd' + alpha e)`` (28), the input the paper's observer (25) reads; False when J is
+  near singular;
+- ``torque(fam, P, W, CP, xd1, xd2, q, qh, qhd, C, tau)``: the torque into ``tau`` from the
+  context, the reading ``q`` and the observer's estimates ``qh``, ``qh'``; False when J is
+  exactly singular.
+
+``fam, P, W`` are the controller model's robot family kernels, record and scratch
+(:data:`robotfb.kernels.Family`). Every controller's record starts with ``alpha`` (the
+``w`` it provides to the observer uses it) and ends with ``ns``, its :data:`NullParams`.
+
+The null-space term (:func:`null_space`), for a redundant arm (n joints > m task
+coordinates) only::
+
+    tau_ns = (I - J^+ J) D0 (kp (q_c - q) - kd qh')
+
+with ``J^+`` the model's damped pseudo-inverse (its ``solve``), ``D0 = diag M(q0)`` (the same
+scaling rule as the default ``Kc = 10 diag M(q0)``), a posture ``q_c`` (default ``q0``) and
+rates ``kp`` (1/s^2) and ``kd`` (1/s): joint damping plus joint centring, without effect on the
+task (``J (I - J^+ J) = lambda^2 (J J^T + lambda^2 I)^{-1} J``, zero for lambda = 0). It is a
+standard secondary task (Siciliano et al., *Robotics*, Springer 2009, Sec. 3.5.1 and 8.6;
+Nakanishi et al., IJRR 27(6), 2008, Sec. 4); for square J it is off.
+"""
+
+from __future__ import annotations
+
+import types
+from collections import namedtuple
+from typing import Any
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from robotfb.control.task_space import ControlWork, control_work, task_context
+from robotfb.kernels import kernel
+
+Array = np.ndarray
+
+#: The kernel set of a controller (see the module docstring).
+ControllerKernels = namedtuple("ControllerKernels", "context torque")
+
+#: The null-space term's record: ``on`` (bool), rates ``kp`` (1/s^2) and ``kd`` (1/s), ``D0 =
+#: diag M(q0)`` (n, kg m^2) and the posture ``qc`` (n, rad).
+NullParams = namedtuple("NullParams", "on kp kd D0 qc")
+
+#: default null-space rates: ``kd`` the joint damping rate of the default Kc (10 1/s), ``kp``
+#: its critically damped companion (kd / 2)^2
+NS_KD = 10.0
+NS_KP = 25.0
+
+
+class ControllerOptions(BaseModel):
+    """Options every built-in controller has: the null-space term (see
+    :mod:`robotfb.control.base`)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    null_space: bool | None = Field(
+        None,
+        description="the null-space term for a redundant arm (default: on, off for paper)",
+    )
+    ns_kp: float = Field(NS_KP, ge=0, description="null-space posture rate kp, 1/s^2")
+    ns_kd: float = Field(NS_KD, ge=0, description="null-space joint damping rate kd, 1/s")
+    posture: tuple[float, ...] | None = Field(
+        None, description="null-space posture q_c, rad, per joint (default q0)"
+    )
+
+
+@kernel(inline="always")
+def shared_context(fam, P, W, CP, q, xd, xd1, max_cond, C, info):
+    """:func:`robotfb.control.task_space.task_context` with the record's ``alpha``: the task
+    context every built-in controller uses."""
+    return task_context(fam, P, W, q, xd, xd1, CP.alpha, max_cond, C, info)
+
+
+@kernel(inline="always")
+def null_space(fam, P, W, NS, q, qhd, C, tau):
+    """Adds ``(I - J^+ J) D0 (kp (q_c - q) - kd qh')`` to ``tau`` when ``NS.on`` and J has
+    fewer rows than columns; False when the solve failed."""
+    n = q.size
+    m = C.e.size
+    if not NS.on or n <= m:
+        return True
+    for i in range(n):
+        C.z[i] = NS.D0[i] * (NS.kp * (NS.qc[i] - q[i]) - NS.kd * qhd[i])
+    for r in range(m):
+        s = 0.0
+        for i in range(n):
+            s += C.J[r, i] * C.z[i]
+        C.jz[r] = s
+    ok = fam.solve(P, W, C.J, C.jz, C.pz)  # J^+ J z
+    for i in range(n):
+        tau[i] += C.z[i] - C.pz[i]
+    return ok
+
+
+def python_kernel(fn: Any, _memo: dict[Any, Any] | None = None) -> Any:
+    """The Python function of kernel ``fn`` with every kernel it calls (through its module's
+    globals) replaced by its Python function too, so that it runs on robot families without
+    compiled kernels (the generic Python loop)."""
+    memo = {} if _memo is None else _memo
+    if fn in memo:
+        return memo[fn]
+    py = getattr(fn, "py_func", None)
+    if py is None:
+        return fn
+    g = dict(py.__globals__)
+    out = types.FunctionType(py.__code__, g, py.__name__, py.__defaults__, py.__closure__)
+    memo[fn] = out
+    for k, v in list(g.items()):
+        if hasattr(v, "py_func") and not isinstance(v, type):
+            g[k] = python_kernel(v, memo)
+    return out
+
+
+def python_kernels(kernels: ControllerKernels) -> ControllerKernels:
+    """:func:`python_kernel` of each kernel of a controller."""
+    return ControllerKernels(*(python_kernel(k) for k in kernels))
+
+
+def task_inertia(model: Any, q: Array) -> Array:
+    """``Lambda(q) = (J M^{-1} J^T)^{-1}`` (m, m), the task-space inertia (Khatib 1987) of the
+    model at ``q``: kg for position rows, kg m^2 for orientation rows."""
+    _, J = model.kinematics(q)
+    M = model.mass(q)
+    return np.linalg.inv(J @ np.linalg.solve(M, J.T))
+
+
+def per_row(value: Any, m: int, name: str) -> Array:
+    """A scalar or per-task-coordinate vector as an (m,) array (ValueError naming ``name``)."""
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        return np.full(m, float(arr))
+    if arr.shape != (m,):
+        raise ValueError(f"{name} has {arr.size} values but the task has {m} coordinates")
+    return arr.copy()
+
+
+class ControllerBase:
+    """Shared plumbing of the controllers: options, the model, the null-space record, the
+    Python ``step`` calling the kernels.
+
+    Subclasses set ``name``, ``description``, ``Options``, ``kernels`` and build ``params``
+    (a record starting with ``alpha``, ending with ``ns``) in ``__init__`` after
+    :meth:`_setup`.
+    """
+
+    name: str = "controller"
+    description: str = ""
+    Options: Any = None
+    options: Any = None
+    kernels: Any = None
+    params: Any = None
+    #: what the controller provides to the observer (``w`` of (28) in ObserverInput)
+    provides: frozenset[str] = frozenset({"w"})
+    #: what it needs from the observer: the velocity estimate qh' (every built-in), qh
+    needs: frozenset[str] = frozenset({"qh", "qh_dot"})
+    #: whether Theorem 1 covers the loop with this controller (check-gains)
+    theorem: bool = False
+    #: the null-space term's default (on for every task-space controller but the paper's)
+    null_space_default: bool = True
+
+    def _setup(self, options: Any, context: Any) -> Any:
+        if context is None or context.model is None or context.gains is None:
+            raise TypeError(f"{type(self).__name__} needs a BuildContext (model, gains, q0)")
+        self.options = options if options is not None else self.Options()
+        model = context.model
+        self.model, self.gains = model, context.gains
+        self.n = int(model.n)
+        self.m = int(model.m or model.n)
+        q0 = context.q0 if context.q0 is not None else model.default_q0()
+        self.q0 = np.asarray(q0, dtype=float)
+        self.M0 = np.asarray(model.mass(self.q0), dtype=float)
+        # e = xd - x and J^{-1} b as the model defines them (orientation error, pseudo-inverse)
+        self.task_error = model.task_error
+        self.task_solve = model.task_solve
+        return self.options
+
+    def _null(self) -> NullParams:
+        """The null-space record from the options ``null_space``, ``ns_kp``, ``ns_kd``,
+        ``posture``."""
+        o = self.options
+        on = self.null_space_default if o.null_space is None else bool(o.null_space)
+        qc = self.q0 if o.posture is None else per_row(o.posture, self.n, "posture")
+        D0 = np.ascontiguousarray(np.diag(self.M0))
+        return NullParams(on and self.n > self.m, float(o.ns_kp), float(o.ns_kd), D0, qc.copy())
+
+    def describe_null(self) -> str:
+        """The null-space term as shown in the settings."""
+        ns = self.params.ns
+        if self.n <= self.m:
+            return "off (J is square)"
+        if not ns.on:
+            return (
+                f"off: the arm is redundant ({self.n} joints, {self.m} task coordinates) and "
+                "its self-motion is not controlled (controller.null_space = true turns it on)"
+            )
+        qc = "q0" if self.options.posture is None else "given"
+        return (
+            f"on: (I - J^+ J) diag M(q0) (kp (q_c - q) - kd qh'), kp = {ns.kp:g} 1/s^2, "
+            f"kd = {ns.kd:g} 1/s, q_c = {qc}"
+        )
+
+    def work(self) -> ControlWork:
+        """The kernels' scratch for this controller's model."""
+        return control_work(self.n, self.m)
+
+    def blocks(self) -> tuple[Any, Any, Any, bool]:
+        """``(family, P, W, compiled)`` of the model (:func:`robotfb.robots.adapter.family_of`)."""
+        if getattr(self, "_blocks", None) is None:
+            from robotfb.robots.adapter import family_of
+
+            self._blocks = family_of(self.model)
+        return self._blocks
+
+    def step(
+        self, q: Array, qh: Array, qh_dot: Array, xd: Array, xd1: Array, xd2: Array
+    ) -> Array:
+        """The torque, N m, at the reading ``q`` (rad), estimates ``qh`` (rad), ``qh'``
+        (rad/s) and the desired ``xd, xd', xd''``: the kernels' arithmetic (compiled, or
+        interpreted on a model without kernels).
+
+        Raises
+        ------
+        numpy.linalg.LinAlgError
+            When J is singular at q.
+        """
+        fam, P, W, compiled = self.blocks()
+        ks = self.kernels if compiled else python_kernels(self.kernels)
+        f = lambda a: np.ascontiguousarray(a, dtype=float)
+        C = self.work()
+        tau = np.empty(self.n)
+        if not ks.context(fam, P, W, self.params, f(q), f(xd), f(xd1), np.inf, C, np.zeros(2)):
+            raise np.linalg.LinAlgError("Singular matrix")
+        if not ks.torque(fam, P, W, self.params, f(xd1), f(xd2), f(q), f(qh), f(qh_dot), C, tau):
+            raise np.linalg.LinAlgError("Singular matrix")
+        return tau
+
+    def describe(self) -> dict[str, Any]:
+        """Parameters for the settings table (subclasses add theirs)."""
+        return {"null space": self.describe_null()}
