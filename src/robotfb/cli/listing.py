@@ -1,4 +1,4 @@
-"""``robotfb robots | observers | trajectories``: what the registry holds (builds no model)."""
+"""``robotfb robots | observers | trajectories | controllers``: what the registry holds (builds no model)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,12 @@ import typer
 
 from robotfb.cli.common import _console, app
 
-PLURAL = {"robot": "robots", "observer": "observers", "trajectory": "trajectories"}
+PLURAL = {
+    "robot": "robots",
+    "observer": "observers",
+    "trajectory": "trajectories",
+    "controller": "controllers",
+}
 ListJsonOpt = Annotated[
     bool, typer.Option("--json", help="Print the list as JSON (name, package, description).")
 ]
@@ -57,3 +62,9 @@ def observers(json_out: ListJsonOpt = False) -> None:
 def trajectories(json_out: ListJsonOpt = False) -> None:
     """List registered desired trajectories."""
     _list("trajectory", json_out)
+
+
+@app.command()
+def controllers(json_out: ListJsonOpt = False) -> None:
+    """List registered controllers (the control law: paper, baselines, plugins)."""
+    _list("controller", json_out)

@@ -23,14 +23,14 @@ step` call too:
 The null-space term (:func:`null_space`), for a redundant arm (n joints > m task
 coordinates) only::
 
-    tau_ns = (I - J^+ J) D0 (kp (q_c - q) - kd qh')
+    tau_ns = M(q) (I - J^+ J) (kp (q_c - q) - kd qh')
 
-with ``J^+`` the model's damped pseudo-inverse (its ``solve``), ``D0 = diag M(q0)`` (the same
-scaling rule as the default ``Kc = 10 diag M(q0)``), a posture ``q_c`` (default ``q0``) and
-rates ``kp`` (1/s^2) and ``kd`` (1/s): joint damping plus joint centring, without effect on the
-task (``J (I - J^+ J) = lambda^2 (J J^T + lambda^2 I)^{-1} J``, zero for lambda = 0). It is a
-standard secondary task (Siciliano et al., *Robotics*, Springer 2009, Sec. 3.5.1 and 8.6;
-Nakanishi et al., IJRR 27(6), 2008, Sec. 4); for square J it is off.
+with ``J^+`` the model's damped pseudo-inverse (its ``solve``), a posture ``q_c`` (default
+``q0``) and rates ``kp`` (1/s^2) and ``kd`` (1/s): joint damping plus joint centring as a
+joint acceleration projected into the null space of J, so that it asks for no task acceleration
+(``J (I - J^+ J) = lambda^2 (J J^T + lambda^2 I)^{-1} J``, zero for lambda = 0); through
+M(q) it is a torque (Siciliano et al., *Robotics*, Springer 2009, Sec. 3.5.1 and eq. (8.118);
+Nakanishi et al., IJRR 27(6), 2008, Sec. 4). For square J it is off.
 """
 
 from __future__ import annotations
@@ -50,12 +50,12 @@ Array = np.ndarray
 #: The kernel set of a controller (see the module docstring).
 ControllerKernels = namedtuple("ControllerKernels", "context torque")
 
-#: The null-space term's record: ``on`` (bool), rates ``kp`` (1/s^2) and ``kd`` (1/s), ``D0 =
-#: diag M(q0)`` (n, kg m^2) and the posture ``qc`` (n, rad).
-NullParams = namedtuple("NullParams", "on kp kd D0 qc")
+#: The null-space term's record: ``on`` (bool), rates ``kp`` (1/s^2) and ``kd`` (1/s) and the
+#: posture ``qc`` (n, rad).
+NullParams = namedtuple("NullParams", "on kp kd qc")
 
-#: default null-space rates: ``kd`` the joint damping rate of the default Kc (10 1/s), ``kp``
-#: its critically damped companion (kd / 2)^2
+#: default null-space rates: ``kd`` the rate of the default Kc = 10 diag M(q0) (10 1/s), ``kp``
+#: its critically damped companion (kd / 2)^2 (1/s^2)
 NS_KD = 10.0
 NS_KP = 25.0
 
@@ -86,14 +86,14 @@ def shared_context(fam, P, W, CP, q, xd, xd1, max_cond, C, info):
 
 @kernel(inline="always")
 def null_space(fam, P, W, NS, q, qhd, C, tau):
-    """Adds ``(I - J^+ J) D0 (kp (q_c - q) - kd qh')`` to ``tau`` when ``NS.on`` and J has
-    fewer rows than columns; False when the solve failed."""
+    """Adds ``M(q) (I - J^+ J) (kp (q_c - q) - kd qh')`` to ``tau`` when ``NS.on`` and J has
+    fewer rows than columns (``C.M`` holds M(q), ``C.J`` J(q)); False when the solve failed."""
     n = q.size
     m = C.e.size
     if not NS.on or n <= m:
         return True
     for i in range(n):
-        C.z[i] = NS.D0[i] * (NS.kp * (NS.qc[i] - q[i]) - NS.kd * qhd[i])
+        C.z[i] = NS.kp * (NS.qc[i] - q[i]) - NS.kd * qhd[i]
     for r in range(m):
         s = 0.0
         for i in range(n):
@@ -101,7 +101,12 @@ def null_space(fam, P, W, NS, q, qhd, C, tau):
         C.jz[r] = s
     ok = fam.solve(P, W, C.J, C.jz, C.pz)  # J^+ J z
     for i in range(n):
-        tau[i] += C.z[i] - C.pz[i]
+        C.z[i] -= C.pz[i]
+    for i in range(n):
+        s = 0.0
+        for c in range(n):
+            s += C.M[i, c] * C.z[c]
+        tau[i] += s
     return ok
 
 
@@ -193,8 +198,7 @@ class ControllerBase:
         o = self.options
         on = self.null_space_default if o.null_space is None else bool(o.null_space)
         qc = self.q0 if o.posture is None else per_row(o.posture, self.n, "posture")
-        D0 = np.ascontiguousarray(np.diag(self.M0))
-        return NullParams(on and self.n > self.m, float(o.ns_kp), float(o.ns_kd), D0, qc.copy())
+        return NullParams(on and self.n > self.m, float(o.ns_kp), float(o.ns_kd), qc.copy())
 
     def describe_null(self) -> str:
         """The null-space term as shown in the settings."""
@@ -208,7 +212,7 @@ class ControllerBase:
             )
         qc = "q0" if self.options.posture is None else "given"
         return (
-            f"on: (I - J^+ J) diag M(q0) (kp (q_c - q) - kd qh'), kp = {ns.kp:g} 1/s^2, "
+            f"on: M (I - J^+ J) (kp (q_c - q) - kd qh'), kp = {ns.kp:g} 1/s^2, "
             f"kd = {ns.kd:g} 1/s, q_c = {qc}"
         )
 

@@ -68,6 +68,8 @@ def pd_torque(fam, P, W, CP, xd1, xd2, q, qh, qhd, C, tau):
         for r in range(m):
             s += C.J[r, i] * C.rhs[r]
         tau[i] = s + C.cw[i]
+    if CP.ns.on:
+        fam.mass(P, W, C.M)
     return null_space(fam, P, W, CP.ns, q, qhd, C, tau)
 
 

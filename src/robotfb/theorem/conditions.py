@@ -38,6 +38,13 @@ __all__ = ["GainCheck", "check_gains", "decide", "kn_interval"]
 def not_applicable(setup: Setup) -> str | None:
     """Why Theorem 1 does not apply to the run (or None)."""
     cfg = setup.config
+    ctrl = setup.blocks.controller
+    if not getattr(ctrl, "theorem", False):
+        extra = " with its null-space term" if ctrl.name == "paper" else ""
+        return (
+            f"controller {ctrl.name!r}{extra}: Theorem 1 covers the paper's controller (37) "
+            "only"
+        )
     if cfg.model is not None and setup.blocks.model is not setup.blocks.plant:
         same = (
             type(setup.blocks.model) is type(setup.blocks.plant)

@@ -1,0 +1,87 @@
+"""Each built-in controller's torque evaluated independently of its kernels: plain numpy over
+the model's Python methods (``kinematics``, ``jacobian_dot``, ``mass``, ``coriolis``,
+``gravity``, ``Fd``, ``task_error``, ``task_solve``), written from the equations in the
+controllers' modules. :func:`robotfb.control.conformance.check_controller` compares a
+controller's compiled step with it at fixed states.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+Array = np.ndarray
+
+
+def _common(ctrl: Any, q: Array, xd: Array) -> tuple[Any, Array, Array, Callable[..., Array]]:
+    model = ctrl.model
+    x, J = model.kinematics(q)
+    e = model.task_error(xd, x)  # (23)
+    return model, J, e, lambda b: model.task_solve(J, b)
+
+
+def null_space_torque(ctrl: Any, q: Array, qhd: Array) -> Array:
+    """``M (I - J^+ J) (kp (q_c - q) - kd qh')`` for a redundant arm with the term on, else 0."""
+    ns = ctrl.params.ns
+    n = q.size
+    model = ctrl.model
+    _, J = model.kinematics(q)
+    if not ns.on or n <= J.shape[0]:
+        return np.zeros(n)
+    z = ns.kp * (ns.qc - q) - ns.kd * qhd
+    Jp = np.column_stack([model.task_solve(J, J[:, i].copy()) for i in range(n)])  # J^+ J
+    return model.mass(q) @ ((np.eye(n) - Jp) @ z)
+
+
+def paper(ctrl: Any, q: Array, qh: Array, qhd: Array, xd: Array, xd1: Array, xd2: Array) -> Array:
+    """(37) with Omega1 of (32), ``W_J a = -J^{-1} Jdot J^{-1} a``."""
+    model, J, e, inv = _common(ctrl, q, xd)
+    a, Kc = ctrl.params.alpha, ctrl.params.Kc
+    w = inv(xd1 + a * e)  # (28)
+    M = model.mass(q)
+    Jd = model.jacobian_dot(q, qhd)
+    WJ = -inv(Jd @ w)  # W_J(q, qh') (xd' + alpha e)
+    om = (M @ WJ + M @ inv(xd2 + a * xd1 - a * J @ qhd) + model.coriolis(q, qhd) @ w
+          + model.Fd @ qhd + model.gravity(q))  # (32)  # fmt: skip
+    tau = om + Kc * (w - qhd + a * (q - qh)) + J.T @ e  # (37)
+    return tau + null_space_torque(ctrl, q, qhd)
+
+
+def pd_gravity(ctrl: Any, q: Array, qh: Array, qhd: Array, xd: Array, xd1: Array, xd2: Array) -> Array:
+    """``J^T (Kp e + Kd (xd' - J qh')) + G``."""
+    model, J, e, _ = _common(ctrl, q, xd)
+    f = ctrl.Kp * e + ctrl.Kd * (xd1 - J @ qhd)
+    return J.T @ f + model.gravity(q) + null_space_torque(ctrl, q, qhd)
+
+
+def computed_torque(
+    ctrl: Any, q: Array, qh: Array, qhd: Array, xd: Array, xd1: Array, xd2: Array
+) -> Array:
+    """``M J^+ (xd'' + Kd (xd' - J qh') + Kp e - Jdot qh') + Vm qh' + Fd qh' + G``."""
+    model, J, e, inv = _common(ctrl, q, xd)
+    acc = inv(xd2 + ctrl.Kd * (xd1 - J @ qhd) + ctrl.Kp * e - model.jacobian_dot(q, qhd) @ qhd)
+    tau = (model.mass(q) @ acc + model.coriolis(q, qhd) @ qhd + model.Fd @ qhd
+           + model.gravity(q))  # fmt: skip
+    return tau + null_space_torque(ctrl, q, qhd)
+
+
+def slotine_li(ctrl: Any, q: Array, qh: Array, qhd: Array, xd: Array, xd1: Array, xd2: Array) -> Array:
+    """``M qr'' + Vm(q, qh') qr' + Fd qr' + G + Kd (qr' - qh')``."""
+    model, J, e, inv = _common(ctrl, q, xd)
+    lam = ctrl.lam
+    qr1 = inv(xd1 + lam * e)
+    qr2 = inv(xd2 + lam * (xd1 - J @ qhd) - model.jacobian_dot(q, qhd) @ qr1)
+    tau = (model.mass(q) @ qr2 + model.coriolis(q, qhd) @ qr1 + model.Fd @ qr1
+           + model.gravity(q) + ctrl.Kd * (qr1 - qhd))  # fmt: skip
+    return tau + null_space_torque(ctrl, q, qhd)
+
+
+#: the independent torque of each built-in controller, by name
+REFERENCES: dict[str, Callable[..., Array]] = {
+    "paper": paper,
+    "pd-gravity": pd_gravity,
+    "computed-torque": computed_torque,
+    "slotine-li": slotine_li,
+}

@@ -1,0 +1,157 @@
+"""Controllers as blocks (robotfb.control.base, paper, pd_gravity, computed_torque, slotine_li,
+reference, conformance): every registered controller passes check_controller against its
+equation evaluated independently; the null-space term; the registry and the listing."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+import robotfb
+from robotfb import registry
+from robotfb.cli import app
+from robotfb.context import BuildContext
+from robotfb.control.base import ControllerBase
+from robotfb.control.conformance import check_controller
+from robotfb.control.gains import Gains
+from robotfb.control.reference import REFERENCES, null_space_torque
+from robotfb.robots.planar2 import Planar2
+from robotfb.sim.build import build
+from robotfb.config import parse_config
+
+BUILTIN = ("paper", "pd-gravity", "computed-torque", "slotine-li")
+
+
+def _ctrl(name: str, robot=None, **opts):
+    robot = robot or Planar2()
+    n = robot.n
+    gains = Gains.create(n, 1.0, 40.0, 5.0, 10.0)
+    ctx = BuildContext(n=n, dt=1e-3, gains=gains, model=robot, q0=robot.default_q0())
+    cls = registry.controllers.load(name)
+    return cls(cls.Options(**opts), ctx)
+
+
+def test_registry_lists_the_builtins():
+    assert set(BUILTIN) <= set(registry.controllers.names())
+    for name in BUILTIN:
+        assert issubclass(registry.controllers.load(name), ControllerBase)
+
+
+@pytest.mark.parametrize("name", registry.controllers.names())
+def test_every_registered_controller_conforms(name):
+    ctrl = _ctrl(name)
+    out = check_controller(ctrl, REFERENCES.get(name))
+    assert out["states"] == 5
+    if name in BUILTIN:
+        assert out["reference"]
+
+
+def test_reference_catches_a_wrong_gain():
+    """The independent check can fail: a controller whose record disagrees with its
+    attributes (Kp doubled in the kernels' record) is caught."""
+    ctrl = _ctrl("pd-gravity")
+    ctrl.params = ctrl.params._replace(Kp=2 * ctrl.params.Kp)
+    with pytest.raises(AssertionError, match="evaluated independently"):
+        check_controller(ctrl, REFERENCES["pd-gravity"])
+
+
+def test_pd_gravity_at_rest_on_target_is_gravity():
+    ctrl = _ctrl("pd-gravity")
+    q = ctrl.q0 + 0.1
+    x, _ = ctrl.model.kinematics(q)
+    z = np.zeros(2)
+    np.testing.assert_allclose(ctrl.step(q, q, z, x, z, z), ctrl.model.gravity(q), rtol=1e-12)
+
+
+def test_paper_controller_is_the_task_space_controller():
+    """The block's step and the Python TaskSpaceController (37) agree at one state."""
+    from robotfb.control.task_space import TaskSpaceController
+    from robotfb.trajectories.paper import PaperTrajectory
+
+    ctrl = _ctrl("paper")
+    old = TaskSpaceController(ctrl.model, PaperTrajectory(), ctrl.gains)
+    q, qh, qhd = np.array([0.3, 0.9]), np.array([0.31, 0.88]), np.array([0.2, -0.1])
+    ref = old.trajectory.derivatives(0.7, 2)
+    tau_old = old.torque(old.context(0.7, q, ref), q, qh, qhd)
+    np.testing.assert_allclose(ctrl.step(q, qh, qhd, *ref), tau_old, rtol=1e-13)
+
+
+def test_computed_torque_error_dynamics_closed_form():
+    """Computed torque with the exact observer and the exact model: e'' + Kd e' + Kp e = 0,
+    critically damped at omega: e(t) = (e0 + (e0' + omega e0) t) exp(-omega t) per coordinate
+    (Siciliano et al. (8.118)); the sampled loop (torque held over dt = 1 ms, about omega dt / 2 =
+    0.4 % of a delay) follows it to 3e-3 of |e0|, and not the curve of another omega."""
+    cfg = {"controller": {"name": "computed-torque", "omega": 8.0}, "observer": {"name": "exact"},
+           "simulation": {"duration": 0.6}}  # fmt: skip
+    r = robotfb.simulate(cfg)
+    s = build(parse_config(cfg))
+    q0, dq0 = s.initial.q0, s.initial.dq0
+    x0, J0 = s.blocks.model.kinematics(q0)
+    xd, xd1, _ = s.blocks.trajectory.derivatives(0.0, 2)
+    e0, de0 = xd - x0, xd1 - J0 @ dq0
+    w = 8.0
+    t = r.t[:, None]
+    closed = (e0 + (de0 + w * e0) * t) * np.exp(-w * t)
+    assert np.abs(e0).max() > 1e-3  # an initial error to follow
+    np.testing.assert_allclose(r.e, closed, atol=3e-3 * np.abs(e0).max())
+    other = (e0 + (de0 + 7.5 * e0) * t) * np.exp(-7.5 * t)
+    assert np.abs(r.e - other).max() > 3e-3 * np.abs(e0).max()
+
+
+def test_null_space_term_is_off_for_square_J_and_does_not_move_the_task():
+    ctrl = _ctrl("computed-torque")  # planar2: square J
+    assert not ctrl.params.ns.on
+    assert "square" in ctrl.describe()["null space"]
+    paper = _ctrl("paper")
+    assert "off" in paper.describe()["null space"]
+
+
+@pytest.fixture(scope="module")
+def panda():
+    from robotfb_stock.robots import Panda
+
+    return Panda(Panda.Options(), BuildContext())
+
+
+def test_null_space_on_a_redundant_arm(panda):
+    """Panda (7 joints, 6 task rows): the term is on for a baseline and off for the paper's
+    controller by default; it asks for no task acceleration: J M^-1 tau_ns ~ 0 (the damped
+    pseudo-inverse leaves lambda^2 of it), while tau_ns itself is not small."""
+    ctrl = _ctrl("slotine-li", panda)
+    assert ctrl.params.ns.on and "on:" in ctrl.describe()["null space"]
+    assert not _ctrl("paper", panda).params.ns.on
+    q = ctrl.q0 + 0.2
+    qhd = np.full(7, 0.3)
+    tau = null_space_torque(ctrl, q, qhd)
+    _, J = panda.kinematics(q)
+    acc = J @ np.linalg.solve(panda.mass(q), tau)
+    assert np.abs(tau).max() > 1e-2
+    assert np.abs(acc).max() < 1e-4 * np.abs(np.linalg.solve(panda.mass(q), tau)).max()
+    check_controller(ctrl, REFERENCES["slotine-li"])
+    check_controller(_ctrl("paper", panda, null_space=True), REFERENCES["paper"])
+
+
+def test_settings_name_the_controller():
+    r = robotfb.simulate({"controller": {"name": "pd-gravity"}, "simulation": {"duration": 0.05}})
+    assert r.settings["controller"] == "pd-gravity"
+    p = r.settings["controller parameters"]
+    assert "omega^2" in p["gains source"] and len(p["Kp [N/m]"]) == 2
+
+
+def test_unknown_controller_and_bad_option_name_their_place():
+    from robotfb.errors import ConfigError, UnknownNameError
+
+    with pytest.raises(UnknownNameError, match="did you mean 'paper'"):
+        robotfb.simulate({"controller": {"name": "papr"}})
+    with pytest.raises(ConfigError, match=r"controller -> omega"):
+        robotfb.simulate({"controller": {"name": "pd-gravity", "omega": -1}})
+
+
+def test_controllers_command_lists_them():
+    res = CliRunner().invoke(app, ["controllers"])
+    assert res.exit_code == 0, res.output
+    for name in BUILTIN:
+        assert name in res.output
+    res = CliRunner().invoke(app, ["controllers", "--json"])
+    assert '"robotfb.controllers"' in res.output
