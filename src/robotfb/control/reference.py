@@ -36,14 +36,16 @@ def null_space_torque(ctrl: Any, q: Array, qhd: Array) -> Array:
 
 
 def paper(ctrl: Any, q: Array, qh: Array, qhd: Array, xd: Array, xd1: Array, xd2: Array) -> Array:
-    """(37) with Omega1 of (32), ``W_J a = -J^{-1} Jdot J^{-1} a``."""
+    """(37) with Omega1 of (32), ``W_J a = -J^{-1} Jdot J^{-1} a``; the term ``M J^{-1} alpha J
+    qh'`` of (32) as ``alpha M qh'`` (the same for square J; for a redundant arm the form
+    :mod:`robotfb.control.task_space` documents)."""
     model, J, e, inv = _common(ctrl, q, xd)
     a, Kc = ctrl.params.alpha, ctrl.params.Kc
     w = inv(xd1 + a * e)  # (28)
     M = model.mass(q)
     Jd = model.jacobian_dot(q, qhd)
     WJ = -inv(Jd @ w)  # W_J(q, qh') (xd' + alpha e)
-    om = (M @ WJ + M @ inv(xd2 + a * xd1 - a * J @ qhd) + model.coriolis(q, qhd) @ w
+    om = (M @ WJ + M @ inv(xd2 + a * xd1) - a * M @ qhd + model.coriolis(q, qhd) @ w
           + model.Fd @ qhd + model.gravity(q))  # (32)  # fmt: skip
     tau = om + Kc * (w - qhd + a * (q - qh)) + J.T @ e  # (37)
     return tau + null_space_torque(ctrl, q, qhd)
