@@ -11,6 +11,7 @@ from typer.testing import CliRunner
 import robotfb
 from robotfb import registry
 from robotfb.cli import app
+from robotfb.config import parse_config
 from robotfb.context import BuildContext
 from robotfb.control.base import ControllerBase
 from robotfb.control.conformance import check_controller
@@ -18,7 +19,6 @@ from robotfb.control.gains import Gains
 from robotfb.control.reference import REFERENCES, null_space_torque
 from robotfb.robots.planar2 import Planar2
 from robotfb.sim.build import build
-from robotfb.config import parse_config
 
 BUILTIN = ("paper", "pd-gravity", "computed-torque", "slotine-li")
 

@@ -1,4 +1,5 @@
-"""``robotfb robots | observers | trajectories | controllers``: what the registry holds (builds no model)."""
+"""``robotfb robots | observers | trajectories | controllers``: what the registry holds (builds
+no model)."""
 
 from __future__ import annotations
 

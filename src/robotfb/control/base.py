@@ -228,9 +228,7 @@ class ControllerBase:
             self._blocks = family_of(self.model)
         return self._blocks
 
-    def step(
-        self, q: Array, qh: Array, qh_dot: Array, xd: Array, xd1: Array, xd2: Array
-    ) -> Array:
+    def step(self, q: Array, qh: Array, qh_dot: Array, xd: Array, xd1: Array, xd2: Array) -> Array:
         """The torque, N m, at the reading ``q`` (rad), estimates ``qh`` (rad), ``qh'``
         (rad/s) and the desired ``xd, xd', xd''``: the kernels' arithmetic (compiled, or
         interpreted on a model without kernels).

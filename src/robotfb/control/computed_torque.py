@@ -95,8 +95,8 @@ class ComputedTorqueController(ControllerBase):
             "law": "M J^+ (xd'' + Kd (xd' - J qh') + Kp e - Jdot qh') + Vm qh' + Fd qh' + G",
             "Kp [1/s^2]": [float(f"{v:.4g}") for v in self.Kp],
             "Kd [1/s]": [float(f"{v:.4g}") for v in self.Kd],
-            "gains source": "given" if o.Kp is not None and o.Kd is not None else (
-                f"omega^2, 2 zeta omega, omega = {o.omega:g} rad/s, zeta = {o.zeta:g}"
-            ),
+            "gains source": "given"
+            if o.Kp is not None and o.Kd is not None
+            else (f"omega^2, 2 zeta omega, omega = {o.omega:g} rad/s, zeta = {o.zeta:g}"),
             **super().describe(),
         }

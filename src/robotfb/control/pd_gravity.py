@@ -101,7 +101,9 @@ class PDGravityController(ControllerBase):
             "law": "J^T (Kp e + Kd (xd' - J qh')) + G(q)",
             "Kp [N/m]": [float(f"{v:.4g}") for v in self.Kp],
             "Kd [N s/m]": [float(f"{v:.4g}") for v in self.Kd],
-            "gains source": "given" if o.Kp is not None and o.Kd is not None else (
+            "gains source": "given"
+            if o.Kp is not None and o.Kd is not None
+            else (
                 f"omega^2, 2 zeta omega x diag Lambda(q0), omega = {o.omega:g} rad/s, "
                 f"zeta = {o.zeta:g}"
             ),

@@ -51,7 +51,9 @@ def paper(ctrl: Any, q: Array, qh: Array, qhd: Array, xd: Array, xd1: Array, xd2
     return tau + null_space_torque(ctrl, q, qhd)
 
 
-def pd_gravity(ctrl: Any, q: Array, qh: Array, qhd: Array, xd: Array, xd1: Array, xd2: Array) -> Array:
+def pd_gravity(
+    ctrl: Any, q: Array, qh: Array, qhd: Array, xd: Array, xd1: Array, xd2: Array
+) -> Array:
     """``J^T (Kp e + Kd (xd' - J qh')) + G``."""
     model, J, e, _ = _common(ctrl, q, xd)
     f = ctrl.Kp * e + ctrl.Kd * (xd1 - J @ qhd)
@@ -69,7 +71,9 @@ def computed_torque(
     return tau + null_space_torque(ctrl, q, qhd)
 
 
-def slotine_li(ctrl: Any, q: Array, qh: Array, qhd: Array, xd: Array, xd1: Array, xd2: Array) -> Array:
+def slotine_li(
+    ctrl: Any, q: Array, qh: Array, qhd: Array, xd: Array, xd1: Array, xd2: Array
+) -> Array:
     """``M qr'' + Vm(q, qh') qr' + Fd qr' + G + Kd (qr' - qh')``."""
     model, J, e, inv = _common(ctrl, q, xd)
     lam = ctrl.lam

@@ -89,7 +89,15 @@ def run_chunk(K, P, S, X, O, R, T, k_end):
         t = k * L.dt
         sense(P.sensor, k, X.q, T.noise[r], X.line, X.qm)
         if not K.controller.context(
-            K.model, P.model, S.model, P.controller, X.qm, T.XD[r], T.XD1[r], L.max_cond, C,
+            K.model,
+            P.model,
+            S.model,
+            P.controller,
+            X.qm,
+            T.XD[r],
+            T.XD1[r],
+            L.max_cond,
+            C,
             X.info,
         ):
             code, stop_k = stop.SINGULAR, k

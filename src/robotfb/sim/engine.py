@@ -159,7 +159,8 @@ def run_setup(
         "true_velocity" in inputs, "model_acceleration" in inputs, online.TRANSIENT,
     )  # fmt: skip
     ctrl = setup.blocks.controller
-    K = driver.Kernels(famM, famP, okern, ctrl.kernels if compiled else python_kernels(ctrl.kernels))
+    ckern = ctrl.kernels if compiled else python_kernels(ctrl.kernels)
+    K = driver.Kernels(famM, famP, okern, ckern)
     P = driver.Params(
         L, PM, PP, OP, sens.params, np.ascontiguousarray(setup.blocks.gains.Kc, dtype=float),
         np.full(n, np.inf) if lim is None else np.asarray(lim, float), ctrl.params,

@@ -41,10 +41,7 @@ def not_applicable(setup: Setup) -> str | None:
     ctrl = setup.blocks.controller
     if not getattr(ctrl, "theorem", False):
         extra = " with its null-space term" if ctrl.name == "paper" else ""
-        return (
-            f"controller {ctrl.name!r}{extra}: Theorem 1 covers the paper's controller (37) "
-            "only"
-        )
+        return f"controller {ctrl.name!r}{extra}: Theorem 1 covers the paper's controller (37) only"
     if cfg.model is not None and setup.blocks.model is not setup.blocks.plant:
         same = (
             type(setup.blocks.model) is type(setup.blocks.plant)
