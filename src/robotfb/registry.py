@@ -4,7 +4,8 @@ Each registry reads one entry-point group (``robotfb.robots``, ``robotfb.observe
 ``robotfb.trajectories``, ``robotfb.controllers``) through :mod:`importlib.metadata`, lazily on
 first query and never at import. The built-ins register through robotfb's own entry points,
 exactly like third-party plugins. An entry point names a class (or factory) with a
-``description`` attribute (or a docstring), an ``Options`` pydantic model, and a constructor taking those options.
+``description`` attribute (or a docstring), an ``Options`` pydantic model, and a constructor
+taking those options.
 
 Listing imports the plugin modules to read their descriptions but builds no model; a plugin
 that fails to import is listed as broken with its error instead of crashing the CLI.
