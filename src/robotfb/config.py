@@ -312,6 +312,11 @@ class RunConfig(_Section):
         default_factory=dict,
         description="options per observer name for `robotfb compare`, e.g. [observers.high-gain]",
     )
+    controllers: dict[str, dict[str, Any]] = Field(
+        default_factory=dict,
+        description="options per controller name for `robotfb compare --controller`, e.g. "
+        "[controllers.pd-gravity]",
+    )
 
 
 # ----------------------------------------------------------------------------------------------

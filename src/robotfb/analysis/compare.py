@@ -21,6 +21,8 @@ from robotfb.sim.build import build
 from robotfb.sim.result import SimResult
 
 BASELINE = "model-free"
+#: the first controller of a comparison across controllers
+PAPER = "paper"
 KEYS = (
     "rms_abs_e_transient",
     "rms_abs_e_rest",
@@ -45,6 +47,8 @@ class ObserverRow:
     #: per seed: t, |e(t)| and |qh'(t) - q'(t)|, for the mean +- band of the plot
     curves: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=list)
     error: str | None = None  # the observer could not be built for this scenario
+    #: the controller of the row when compare runs several (None: the scenario's, one axis)
+    controller: str | None = None
 
     @property
     def diverged(self) -> list[dict[str, Any]]:
@@ -58,6 +62,8 @@ class ObserverRow:
     def summary(self) -> dict[str, Any]:
         """Mean and standard deviation of every metric over the seeds (NaN-aware)."""
         out: dict[str, Any] = {"observer": self.name, "seeds": len(self.runs)}
+        if self.controller is not None:
+            out["controller"] = self.controller
         for k in KEYS:
             vals = np.array([r.get(k, np.nan) for r in self.runs], dtype=float)
             finite = vals[np.isfinite(vals)]
@@ -76,6 +82,33 @@ def observer_config(cfg: RunConfig, name: str) -> RunConfig:
     return RunConfig.model_validate(data)
 
 
+def controller_config(cfg: RunConfig, name: str) -> RunConfig:
+    """``cfg`` with its controller replaced by ``name`` (options from ``[controllers.NAME]``)."""
+    data = cfg.model_dump(exclude_unset=True)
+    own = cfg.controller.options if name == cfg.controller.name else {}
+    data["controller"] = {"name": name, **own, **cfg.controllers.get(name, {})}
+    return RunConfig.model_validate(data)
+
+
+def pairs(
+    cfg: RunConfig, names: list[str], controllers: list[str] | None
+) -> list[tuple[str | None, str]]:
+    """The rows' (controller, observer) pairs: without ``controllers`` the baseline observer
+    and each of ``names`` (deduplicated, baseline first) under the scenario's controller; with
+    them, every controller (the paper's first) times those observers (the scenario's observer
+    alone when ``names`` is empty)."""
+    if controllers is None:
+        obs = [BASELINE] + [n for n in dict.fromkeys(names) if n != BASELINE]
+        return [(None, o) for o in obs]
+    obs = (
+        [BASELINE] + [n for n in dict.fromkeys(names) if n != BASELINE]
+        if names
+        else [cfg.observer.name]
+    )
+    ctl = [PAPER] + [c for c in dict.fromkeys(controllers) if c != PAPER]
+    return [(c, o) for c in ctl for o in obs]
+
+
 def compare(
     cfg: RunConfig,
     names: list[str],
@@ -83,13 +116,14 @@ def compare(
     seeds: int = 1,
     source: str | None = None,
     progress: Callable[[str, int], None] | None = None,
+    controllers: list[str] | None = None,
 ) -> list[ObserverRow]:
-    """Run the baseline and each observer in ``names`` (deduplicated, baseline first)."""
-    order = [BASELINE] + [n for n in dict.fromkeys(names) if n != BASELINE]
+    """Run the baseline and each observer in ``names`` (deduplicated, baseline first); with
+    ``controllers``, every controller (the paper's first) with each (:func:`pairs`)."""
     rows = []
     base_seed = cfg.sensing.seed
-    for name in order:
-        ocfg = observer_config(cfg, name)
+    for ctl, name in pairs(cfg, names, controllers):
+        ocfg = observer_config(cfg if ctl is None else controller_config(cfg, ctl), name)
         setups = []
         try:
             for i in range(seeds):
@@ -97,9 +131,9 @@ def compare(
                 data.setdefault("sensing", {})["seed"] = base_seed + i
                 setups.append(build(RunConfig.model_validate(data), source))
         except ConfigError as exc:  # e.g. an observer that refuses this sample period
-            rows.append(ObserverRow(name, {}, error=str(exc)))
+            rows.append(ObserverRow(name, {}, error=str(exc), controller=ctl))
             continue
-        row = ObserverRow(name, setups[0].blocks.observer.describe())
+        row = ObserverRow(name, setups[0].blocks.observer.describe(), controller=ctl)
         results = (r for k in range(0, seeds, 16) for r in run_many(setups[k : k + 16]))
         for i, res in enumerate(results):  # 16 runs at a time: their series are let go
             if isinstance(res, RobotfbError):
@@ -137,7 +171,7 @@ def plot_compare(rows: list[ObserverRow], path: str, dpi: int = 110) -> str:
             continue
         color = f"C{k % 10}"
         r = row.result
-        label = row.name
+        label = row.name if row.controller is None else f"{row.controller} / {row.name}"
         if r is not None and not r.completed:
             label += f" (stopped at {r.stop_time:.3g} s)"
         for i, a in enumerate(ax):

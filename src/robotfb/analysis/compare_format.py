@@ -48,6 +48,43 @@ def _num(v: float, spec: str) -> str:
     return format(v, spec)
 
 
+def label(summary: dict[str, Any]) -> str:
+    """A row's name: its observer, or ``controller / observer`` across controllers."""
+    c = summary.get("controller")
+    return summary["observer"] if c is None else f"{c} / {summary['observer']}"
+
+
+def two_way(summaries: list[dict[str, Any]], key: str | None = None) -> str:
+    """A controllers x observers matrix of one metric (default: RMS |e| after 10 s, or 0-10 s
+    for shorter runs; rows in the order of ``summaries``, the paper's controller first), or ""
+    when fewer than two controllers and two observers."""
+    if key is None:
+        rest = [s.get("rms_abs_e_rest") for s in summaries]
+        has_rest = any(isinstance(v, float) and math.isfinite(v) for v in rest)
+        key = "rms_abs_e_rest" if has_rest else "rms_abs_e_transient"
+    ctl = list(dict.fromkeys(s.get("controller") for s in summaries))
+    obs = list(dict.fromkeys(s["observer"] for s in summaries))
+    if None in ctl or len(ctl) < 2 or len(obs) < 2:
+        return ""
+    head, unit, fmt = ALL_COLS[key]
+    cell = {(s["controller"], s["observer"]): s for s in summaries}
+    w0 = max(len("controller"), *(len(c) for c in ctl))
+    ws = [max(len(o), 9) for o in obs]
+    out = [f"{head} [{unit}], controllers x observers"]
+    out.append(
+        "controller".ljust(w0) + "".join("  " + o.rjust(w) for o, w in zip(obs, ws, strict=True))
+    )
+    out.append("-" * len(out[-1]))
+    for c in ctl:
+        vals = []
+        for o, w in zip(obs, ws, strict=True):
+            s = cell.get((c, o))
+            v = "-" if s is None else _num(s[key], fmt) + ("" if _status(s) == "ok" else "*")
+            vals.append("  " + v.rjust(w))
+        out.append(c.ljust(w0) + "".join(vals))
+    return "\n".join(out)
+
+
 def _status(summary: dict[str, Any]) -> str:
     if summary["error"]:
         return "not run"
@@ -59,10 +96,10 @@ def _notes(summaries: list[dict[str, Any]]) -> list[str]:
     out = []
     for s in summaries:
         if s["error"]:
-            out.append(f"{s['observer']}: not run: {s['error']}")
+            out.append(f"{label(s)}: not run: {s['error']}")
         for d in s["diverged"]:
             out.append(
-                f"{s['observer']}: seed {d['seed']} stopped at t = {d['stop_time']:.4g} s: "
+                f"{label(s)}: seed {d['seed']} stopped at t = {d['stop_time']:.4g} s: "
                 f"{d['stop_cause']}"
             )
     return out
@@ -71,7 +108,7 @@ def _notes(summaries: list[dict[str, Any]]) -> list[str]:
 def table(summaries: list[dict[str, Any]], caption: str, seeds: int, title: str = "") -> str:
     """The default plain-text table (``title`` on the first line); at most 80 columns for up to
     16-character names."""
-    name_w = max([len("observer")] + [len(s["observer"]) + 1 for s in summaries])
+    name_w = max([len("observer")] + [len(label(s)) + 1 for s in summaries])
     widths = [max(len(h), len(u), 8) for _, h, u, _ in TABLE_COLS]
     # wall time is short
     widths[-1] = max(len(TABLE_COLS[-1][1]), 5)
@@ -90,7 +127,7 @@ def table(summaries: list[dict[str, Any]], caption: str, seeds: int, title: str 
     out.append("-" * len(out[-1 if not title else 1]))
     for s in summaries:
         mark = "" if _status(s) == "ok" else "*"
-        out.append(line(s["observer"] + mark, [_num(s[k], f) for k, _, _, f in TABLE_COLS]))
+        out.append(line(label(s) + mark, [_num(s[k], f) for k, _, _, f in TABLE_COLS]))
         if seeds > 1:
             out.append(
                 line(
@@ -106,6 +143,9 @@ def table(summaries: list[dict[str, Any]], caption: str, seeds: int, title: str 
         out.append(f"mean and standard deviation over {seeds} seeds")
     out += _wrap(ORDER_NOTE + "; * stopped or not run (below). " + caption)
     out += _notes(summaries)  # messages kept whole (not wrapped) for grep
+    grid = two_way(summaries)
+    if grid:
+        out += ["", grid]
     return "\n".join(out)
 
 
@@ -127,10 +167,13 @@ def markdown(summaries: list[dict[str, Any]], caption: str, seeds: int) -> str:
             if seeds > 1 and k != "wall_time" and c != "-":
                 c += f" ± {_num(s[k + '_std'], f)}"
             cells.append(c)
-        out.append("| " + " | ".join([s["observer"], *cells, _status(s)]) + " |")
+        out.append("| " + " | ".join([label(s), *cells, _status(s)]) + " |")
     out.append("")
     out.append(f"{ORDER_NOTE}. {caption}")
     out += [f"- {n}" for n in _notes(summaries)]
+    grid = two_way(summaries)
+    if grid:
+        out += ["", "```", grid, "```"]
     return "\n".join(out)
 
 
@@ -139,8 +182,11 @@ def to_csv(summaries: list[dict[str, Any]]) -> str:
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     cols = [k for k in KEYS if k in ALL_COLS]
-    w.writerow(["observer", "seeds", *(c for k in cols for c in (k, k + "_std")), "status"])
+    ctl = any("controller" in s for s in summaries)  # a column only across controllers
+    first = ["controller", "observer"] if ctl else ["observer"]
+    w.writerow([*first, "seeds", *(c for k in cols for c in (k, k + "_std")), "status"])
     for s in summaries:
         vals = [repr(float(x)) for k in cols for x in (s[k], s[k + "_std"])]
-        w.writerow([s["observer"], s["seeds"], *vals, _status(s)])
+        names = [s.get("controller"), s["observer"]] if ctl else [s["observer"]]
+        w.writerow([*names, s["seeds"], *vals, _status(s)])
     return buf.getvalue()

@@ -47,6 +47,15 @@ def compare(
             "each row's.",
         ),
     ] = None,
+    controller: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--controller",
+            "-c",
+            help="Controller to compare (repeat; robotfb controllers); the paper's comes first. "
+            "With --observer too: every controller x observer, and a two-way table.",
+        ),
+    ] = None,
     all_observers: Annotated[
         bool, typer.Option("--all", help="Compare every registered observer.")
     ] = False,
@@ -96,10 +105,11 @@ def compare(
                 "--all and --observer cannot be combined (--all compares every registered "
                 "observer; name the ones to compare with --observer instead)"
             )
-        if not all_observers and not names:
+        ctls = list(controller) if controller else None
+        if not all_observers and not names and not ctls:
             raise RobotfbError(
                 "compare needs --observer NAME (repeatable) or --all: the observers to compare "
-                "with the model-free baseline"
+                "with the model-free baseline (or --controller NAME: controllers to compare)"
             )
         if all_observers:
             names = registry.observers.names()
@@ -108,12 +118,20 @@ def compare(
                 registry.observers.load(name)  # unknown names fail before any run
             except UnknownNameError as exc:
                 raise UnknownNameError(f"--observer: {exc}") from None
+        for name in ctls or []:
+            try:
+                registry.controllers.load(name)
+            except UnknownNameError as exc:
+                raise UnknownNameError(f"--controller: {exc}") from None
         # --observer names the compared observers, not the scenario's
         cfg, source = scenario.load()
         preflight(cfg, names, source)
+        if ctls:
+            preflight_controllers(cfg, ctls, source)
+        from robotfb.analysis.compare import pairs
         from robotfb.cli.progress import bar
 
-        total = (len(set(names) - {"model-free"}) + 1) * seeds
+        total = len(pairs(cfg, names, ctls)) * seeds
         done = [0]
 
         def advance(name: str, i: int) -> None:
@@ -121,7 +139,9 @@ def compare(
             update(done[0], f"comparing: {name} done ({done[0]}/{total} runs)")
 
         with bar("comparing (a first run compiles the fast path)", total, fmt == "table") as update:
-            rows = run_compare(cfg, names, seeds=seeds, source=source, progress=advance)
+            rows = run_compare(
+                cfg, names, seeds=seeds, source=source, progress=advance, controllers=ctls
+            )
         files = Outputs()
         if plot is not None:
             files.write("--plot", plot, lambda: plot_compare(rows, str(plot), dpi=dpi))
@@ -131,8 +151,8 @@ def compare(
                 to_json(
                     {
                         "observers": [r.summary() for r in rows],
-                        "settings": {r.name: r.settings for r in rows},
-                        "runs": {r.name: r.runs for r in rows},
+                        "settings": {_key(r): r.settings for r in rows},
+                        "runs": {_key(r): r.runs for r in rows},
                         "sensing": cfg.sensing.model_dump(),
                         "files": written,
                     }
@@ -151,7 +171,8 @@ def compare(
                 f"{cfg.actuation.torque_limit or 'none'}"
             )
             if fmt == "table":
-                title = f"Observers on {cfg.robot.name} / {cfg.trajectory.name}"
+                what = "Observers" if ctls is None else "Controllers x observers"
+                title = f"{what} on {cfg.robot.name} / {cfg.trajectory.name}"
                 text = cf.table(summaries, caption, seeds, title)
             elif fmt == "markdown":
                 text = cf.markdown(summaries, caption, seeds)
@@ -163,6 +184,25 @@ def compare(
         if files.failed:
             print_errors("\n".join(files.failed))
             raise typer.Exit(1)
+
+
+def preflight_controllers(cfg: object, names: list[str], source: str | None) -> None:
+    """Every compared controller's options (``[controllers.NAME]``) validate before any run."""
+    from robotfb import registry
+    from robotfb.analysis.compare import controller_config
+    from robotfb.sim.build import _options
+
+    for name in dict.fromkeys(names):
+        ccfg = controller_config(cfg, name)  # type: ignore[arg-type]
+        cls = registry.controllers.load(name)
+        own = name == cfg.controller.name  # type: ignore[attr-defined]
+        _options(cls, ccfg.controller, "controller" if own else f"controllers -> {name}", source)
+
+
+def _key(row: object) -> str:
+    """A row's key in the JSON: its observer, or ``controller / observer``."""
+    c = getattr(row, "controller", None)
+    return row.name if c is None else f"{c} / {row.name}"  # type: ignore[attr-defined]
 
 
 def _err_echo(text: str) -> None:

@@ -110,6 +110,30 @@ def null_space(fam, P, W, NS, q, qhd, C, tau):
     return ok
 
 
+@kernel(inline="always")
+def null_space_velocity(fam, P, W, NS, Kc, q, C, tau):
+    """Adds ``Kc (I - J^+ J) kv (q_c - q)``, ``kv = kp / kd``, to ``tau`` when ``NS.on`` and J
+    has fewer rows than columns: a self-motion velocity towards the posture added to the desired
+    joint velocity of a law with joint damping ``Kc (w - qh')`` (the paper's (37), which damps
+    self-motion itself); False when the solve failed."""
+    n = q.size
+    m = C.e.size
+    if not NS.on or n <= m:
+        return True
+    kv = NS.kp / NS.kd if NS.kd > 0.0 else 0.0
+    for i in range(n):
+        C.z[i] = kv * (NS.qc[i] - q[i])
+    for r in range(m):
+        s = 0.0
+        for i in range(n):
+            s += C.J[r, i] * C.z[i]
+        C.jz[r] = s
+    ok = fam.solve(P, W, C.J, C.jz, C.pz)  # J^+ J z
+    for i in range(n):
+        tau[i] += Kc[i] * (C.z[i] - C.pz[i])
+    return ok
+
+
 def python_kernel(fn: Any, _memo: dict[Any, Any] | None = None) -> Any:
     """The Python function of kernel ``fn`` with every kernel it calls (through its module's
     globals) replaced by its Python function too, so that it runs on robot families without
@@ -175,6 +199,8 @@ class ControllerBase:
     theorem: bool = False
     #: the null-space term's default (on for every task-space controller but the paper's)
     null_space_default: bool = True
+    #: the null-space term's law, for the settings
+    null_law: str = "M (I - J^+ J) (kp (q_c - q) - kd qh')"
 
     def _setup(self, options: Any, context: Any) -> Any:
         if context is None or context.model is None or context.gains is None:
@@ -211,10 +237,7 @@ class ControllerBase:
                 "its self-motion is not controlled (controller.null_space = true turns it on)"
             )
         qc = "q0" if self.options.posture is None else "given"
-        return (
-            f"on: M (I - J^+ J) (kp (q_c - q) - kd qh'), kp = {ns.kp:g} 1/s^2, "
-            f"kd = {ns.kd:g} 1/s, q_c = {qc}"
-        )
+        return f"on: {self.null_law}, kp = {ns.kp:g} 1/s^2, kd = {ns.kd:g} 1/s, q_c = {qc}"
 
     def work(self) -> ControlWork:
         """The kernels' scratch for this controller's model."""

@@ -48,7 +48,11 @@ def paper(ctrl: Any, q: Array, qh: Array, qhd: Array, xd: Array, xd1: Array, xd2
     om = (M @ WJ + M @ inv(xd2 + a * xd1) - a * M @ qhd + model.coriolis(q, qhd) @ w
           + model.Fd @ qhd + model.gravity(q))  # (32)  # fmt: skip
     tau = om + Kc * (w - qhd + a * (q - qh)) + J.T @ e  # (37)
-    return tau + null_space_torque(ctrl, q, qhd)
+    ns = ctrl.params.ns
+    if ns.on and q.size > J.shape[0]:  # Kc (I - J^+ J) kv (q_c - q), kv = kp / kd
+        Jp = np.column_stack([model.task_solve(J, J[:, i].copy()) for i in range(q.size)])
+        tau = tau + Kc * ((np.eye(q.size) - Jp) @ (ns.kp / ns.kd * (ns.qc - q)))
+    return tau
 
 
 def pd_gravity(
