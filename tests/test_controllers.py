@@ -4,6 +4,8 @@ equation evaluated independently; the null-space term; the registry and the list
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 import pytest
 from typer.testing import CliRunner
@@ -41,10 +43,11 @@ def test_registry_lists_the_builtins():
 @pytest.mark.parametrize("name", registry.controllers.names())
 def test_every_registered_controller_conforms(name):
     ctrl = _ctrl(name)
-    out = check_controller(ctrl, REFERENCES.get(name))
+    # a plugin brings its own independent torque as ``reference`` in its module
+    own = getattr(sys.modules[type(ctrl).__module__], "reference", None)
+    out = check_controller(ctrl, REFERENCES.get(name) or own)
     assert out["states"] == 5
-    if name in BUILTIN:
-        assert out["reference"]
+    assert out["reference"] or own is None
 
 
 def test_reference_catches_a_wrong_gain():

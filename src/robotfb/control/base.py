@@ -272,6 +272,36 @@ class ControllerBase:
             raise np.linalg.LinAlgError("Singular matrix")
         return tau
 
+    #: the desired trajectory, for :meth:`context` at a time (set by the build)
+    trajectory: Any = None
+
+    def context(
+        self, t: float, q: Array, reference: tuple[Array, Array, Array] | None = None
+    ) -> Any:
+        """The task quantities (a :class:`~robotfb.control.task_space.TaskContext`) at time
+        ``t`` (s) and reading ``q`` (rad) from the ``context`` kernel; ``reference`` is ``(xd,
+        xd', xd'')`` at t when already evaluated (else the ``trajectory``'s).
+
+        Raises
+        ------
+        numpy.linalg.LinAlgError
+            When J is singular at q.
+        """
+        from robotfb.control.task_space import TaskContext
+
+        xd, xd1, xd2 = self.trajectory.derivatives(t, 2) if reference is None else reference
+        fam, P, W, compiled = self.blocks()
+        ks = self.kernels if compiled else python_kernels(self.kernels)
+        f = lambda a: np.ascontiguousarray(a, dtype=float)
+        C = self.work()
+        if not ks.context(fam, P, W, self.params, f(q), f(xd), f(xd1), np.inf, C, np.zeros(2)):
+            raise np.linalg.LinAlgError("Singular matrix")
+        return TaskContext(t, C.x, C.J, f(xd), f(xd1), f(xd2), C.e, C.w)
+
+    def torque(self, ctx: Any, q: Array, qh: Array, qh_dot: Array) -> Array:
+        """The torque, N m, at the context ``ctx`` of :meth:`context` (:meth:`step`)."""
+        return self.step(q, qh, qh_dot, ctx.xd, ctx.xd1, ctx.xd2)
+
     def describe(self) -> dict[str, Any]:
         """Parameters for the settings table (subclasses add theirs)."""
         return {"null space": self.describe_null()}

@@ -293,6 +293,7 @@ def build(cfg: RunConfig, source: str | None = None) -> Setup:
         torque_limit = vec(limit, "actuation -> torque_limit")
     ctx = BuildContext(n, cfg.simulation.dt, gains, sensor, model, x0, source, q0)
     controller = build_controller(cfg.controller, ctx)
+    controller.trajectory = traj
     observer = build_observer(cfg.observer, ctx)
     start, qh0, y0 = _observer_start(observer, ic, q0, vec)
     blocks = Blocks(plant, model, traj, gains, controller, observer, sensor, torque_limit)
