@@ -35,6 +35,18 @@ def null_space_torque(ctrl: Any, q: Array, qhd: Array) -> Array:
     return model.mass(q) @ ((np.eye(n) - Jp) @ z)
 
 
+def null_space_velocity_torque(ctrl: Any, D: Array, q: Array) -> Array:
+    """``D (I - J^+ J) (kp / kd) (q_c - q)`` for a redundant arm with the term on, else 0."""
+    ns = ctrl.params.ns
+    n = q.size
+    model = ctrl.model
+    _, J = model.kinematics(q)
+    if not ns.on or n <= J.shape[0]:
+        return np.zeros(n)
+    Jp = np.column_stack([model.task_solve(J, J[:, i].copy()) for i in range(n)])
+    return D * ((np.eye(n) - Jp) @ (ns.kp / ns.kd * (ns.qc - q)))
+
+
 def paper(ctrl: Any, q: Array, qh: Array, qhd: Array, xd: Array, xd1: Array, xd2: Array) -> Array:
     """(37) with Omega1 of (32), ``W_J a = -J^{-1} Jdot J^{-1} a``; the term ``M J^{-1} alpha J
     qh'`` of (32) as ``alpha M qh'`` (the same for square J; for a redundant arm the form
@@ -48,11 +60,7 @@ def paper(ctrl: Any, q: Array, qh: Array, qhd: Array, xd: Array, xd1: Array, xd2
     om = (M @ WJ + M @ inv(xd2 + a * xd1) - a * M @ qhd + model.coriolis(q, qhd) @ w
           + model.Fd @ qhd + model.gravity(q))  # (32)  # fmt: skip
     tau = om + Kc * (w - qhd + a * (q - qh)) + J.T @ e  # (37)
-    ns = ctrl.params.ns
-    if ns.on and q.size > J.shape[0]:  # Kc (I - J^+ J) kv (q_c - q), kv = kp / kd
-        Jp = np.column_stack([model.task_solve(J, J[:, i].copy()) for i in range(q.size)])
-        tau = tau + Kc * ((np.eye(q.size) - Jp) @ (ns.kp / ns.kd * (ns.qc - q)))
-    return tau
+    return tau + null_space_velocity_torque(ctrl, Kc, q)
 
 
 def pd_gravity(
@@ -85,7 +93,7 @@ def slotine_li(
     qr2 = inv(xd2 + lam * (xd1 - J @ qhd) - model.jacobian_dot(q, qhd) @ qr1)
     tau = (model.mass(q) @ qr2 + model.coriolis(q, qhd) @ qr1 + model.Fd @ qr1
            + model.gravity(q) + ctrl.Kd * (qr1 - qhd))  # fmt: skip
-    return tau + null_space_torque(ctrl, q, qhd)
+    return tau + null_space_velocity_torque(ctrl, ctrl.Kd, q)
 
 
 #: the independent torque of each built-in controller, by name
