@@ -24,8 +24,7 @@ def test_two_controllers_two_observers_give_a_two_way_table():
     r = invoke("compare", "--controller", "pd-gravity", "--observer", "exact", *RUN)
     assert r.exit_code == 0, r.output
     lines = r.output.splitlines()
-    rows = [ln.split()[0:3] for ln in lines if " / " in ln and ln[0] != " "]
-    names = [" ".join(x) for x in rows][:4]
+    names = [" ".join(ln.split()[0:3]) for ln in lines if ln.split()[1:2] == ["/"]]
     # the paper's pair first, then controllers x observers in order
     assert names == ["paper / model-free", "paper / exact", "pd-gravity / model-free",
                      "pd-gravity / exact"]  # fmt: skip
@@ -47,7 +46,7 @@ def test_controllers_alone_use_the_scenario_observer_and_csv_has_a_controller_co
 
 
 def test_compare_json_keys_rows_by_controller_and_observer():
-    r = invoke("compare", "-c", "slotine-li", "--json", *RUN)
+    r = invoke("compare", "--controller", "slotine-li", "--json", *RUN)
     assert r.exit_code == 0, r.output
     out = json.loads(r.output)
     assert set(out["runs"]) == {"paper / model-free", "slotine-li / model-free"}
@@ -65,7 +64,7 @@ def test_unknown_controller_and_bad_controller_option_exit_2():
     r = invoke("compare", "--controller", "pd-gravty", *RUN)
     assert r.exit_code == 2 and "did you mean 'pd-gravity'" in r.output
     assert "Traceback" not in r.output
-    r = invoke("compare", "-c", "pd-gravity", "--set", "controllers.pd-gravity.omega=-1", *RUN)
+    r = invoke("compare", "--controller", "pd-gravity", "--set", "controllers.pd-gravity.omega=-1", *RUN)
     assert r.exit_code == 2 and "controllers -> pd-gravity" in r.output
 
 

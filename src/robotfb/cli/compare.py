@@ -51,7 +51,6 @@ def compare(
         list[str] | None,
         typer.Option(
             "--controller",
-            "-c",
             help="Controller to compare (repeat; robotfb controllers); the paper's comes first. "
             "With --observer too: every controller x observer, and a two-way table.",
         ),
