@@ -64,7 +64,9 @@ def test_unknown_controller_and_bad_controller_option_exit_2():
     r = invoke("compare", "--controller", "pd-gravty", *RUN)
     assert r.exit_code == 2 and "did you mean 'pd-gravity'" in r.output
     assert "Traceback" not in r.output
-    r = invoke("compare", "--controller", "pd-gravity", "--set", "controllers.pd-gravity.omega=-1", *RUN)
+    r = invoke(
+        "compare", "--controller", "pd-gravity", "--set", "controllers.pd-gravity.omega=-1", *RUN
+    )
     assert r.exit_code == 2 and "controllers -> pd-gravity" in r.output
 
 
