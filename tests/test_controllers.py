@@ -16,9 +16,13 @@ from robotfb.cli import app
 from robotfb.config import parse_config
 from robotfb.context import BuildContext
 from robotfb.control.base import ControllerBase
+from robotfb.control.computed_torque import ComputedTorqueController
 from robotfb.control.conformance import check_controller
 from robotfb.control.gains import Gains
+from robotfb.control.paper import PaperController
+from robotfb.control.pd_gravity import PDGravityController
 from robotfb.control.reference import REFERENCES, null_space_torque
+from robotfb.control.slotine_li import SlotineLiController
 from robotfb.robots.planar2 import Planar2
 from robotfb.sim.build import build
 
@@ -36,8 +40,11 @@ def _ctrl(name: str, robot=None, **opts):
 
 def test_registry_lists_the_builtins():
     assert set(BUILTIN) <= set(registry.controllers.names())
-    for name in BUILTIN:
-        assert issubclass(registry.controllers.load(name), ControllerBase)
+    classes = (PaperController, PDGravityController, ComputedTorqueController,
+               SlotineLiController)  # fmt: skip
+    for name, cls in zip(BUILTIN, classes, strict=True):
+        assert registry.controllers.load(name) is cls
+        assert issubclass(cls, ControllerBase) and cls.name == name
 
 
 @pytest.mark.parametrize("name", registry.controllers.names())
