@@ -10,8 +10,10 @@ damping term, as for tracking). Model-based only through G.
 
 Default gains (not in any paper; shown in the settings): per task coordinate, ``Kp = omega^2
 Lambda_rr(q0)``, ``Kd = 2 zeta omega Lambda_rr(q0)`` with the task-space inertia ``Lambda =
-(J M^{-1} J^T)^{-1}`` of the model at q0, omega = 10 rad/s and zeta = 1: about the same
-closed-loop rate on every robot, the rule of the default ``Kc = 10 diag M(q0)``.
+(J M^{-1} J^T)^{-1}`` of the model at q0, omega = 5 rad/s and zeta = 1: about the same
+closed-loop rate on every robot, the rule of the default ``Kc = 10 diag M(q0)`` (omega = 10
+made the Kalman observer diverge on planar2 with a 12-bit encoder and noise 1e-4 rad:
+benchmarks/controllers_table.py).
 """
 
 from __future__ import annotations
@@ -40,7 +42,7 @@ PDParams = namedtuple("PDParams", "alpha Kp Kd ns")
 class PDGravityOptions(ControllerOptions):
     """Options of the task-space PD plus gravity compensation."""
 
-    omega: float = Field(10.0, gt=0, description="default-gain rate omega, rad/s")
+    omega: float = Field(5.0, gt=0, description="default-gain rate omega, rad/s")
     zeta: float = Field(1.0, gt=0, description="default-gain damping ratio zeta")
     Kp: float | tuple[float, ...] | None = Field(
         None, description="task stiffness per coordinate, N/m (default omega^2 Lambda(q0))"
