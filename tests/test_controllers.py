@@ -169,17 +169,17 @@ def test_controllers_command_lists_them():
 
 def test_null_space_stops_the_panda_self_motion_drift():
     """A short run of the issue's case (the full 120 s: benchmarks/null_space_drift.py): the
-    Panda on its 10 s circle under PD + gravity drifts in its self-motion without the term and
+    Panda on its 10 s circle under computed torque drifts in its self-motion without the term and
     not with it, the task error no worse (within 5 %). Drift: q(10 s) - q(0), one period of the
     circle (the same task pose)."""
     out = {}
     for ns in (False, True):
         r = robotfb.simulate({"robot": {"name": "panda"}, "observer": {"name": "exact"},
-                              "controller": {"name": "pd-gravity", "null_space": ns},
+                              "controller": {"name": "computed-torque", "null_space": ns},
                               "simulation": {"duration": 10.0}})  # fmt: skip
         assert r.completed
         e = np.linalg.norm(r.e, axis=1)[r.t >= 2.0]
         out[ns] = (np.abs(r.q[-1] - r.q[0]).max(), np.sqrt(np.mean(e**2)))
-    assert out[False][0] > 0.03  # rad over one period: the drift the term removes
-    assert out[True][0] < 0.1 * out[False][0]
+    assert out[False][0] > 0.02  # rad over one period (measured 0.037): what the term removes
+    assert out[True][0] < 0.05 * out[False][0]
     assert out[True][1] < 1.05 * out[False][1]
