@@ -212,11 +212,18 @@ class ControllerBase:
         self.m = int(model.m or model.n)
         q0 = context.q0 if context.q0 is not None else model.default_q0()
         self.q0 = np.asarray(q0, dtype=float)
-        self.M0 = np.asarray(model.mass(self.q0), dtype=float)
         # e = xd - x and J^{-1} b as the model defines them (orientation error, pseudo-inverse)
         self.task_error = model.task_error
         self.task_solve = model.task_solve
         return self.options
+
+    @property
+    def M0(self) -> Array:
+        """``M(q0)`` of the model (n, n), for default gains: computed when asked (the paper's
+        controller never asks, so building it compiles no kernel)."""
+        if getattr(self, "_M0", None) is None:
+            self._M0 = np.asarray(self.model.mass(self.q0), dtype=float)
+        return self._M0
 
     def _null(self) -> NullParams:
         """The null-space record from the options ``null_space``, ``ns_kp``, ``ns_kd``,
