@@ -29,9 +29,11 @@ def good(tmp_path_factory):
     d = tmp_path_factory.mktemp("runs")
     res = simulate({"simulation": {"duration": 0.05}})
     npz, csv = res.save(d / "good.npz"), res.save(d / "good.csv")
+    res.save(d / "good.parquet")
     with np.load(npz) as z:
         arrays = {k: z[k] for k in z.files}
-    return {"npz": npz, "csv": csv, "arrays": arrays, "lines": csv.read_text().splitlines()}
+    lines = csv.read_text().splitlines()
+    return {"npz": npz, "csv": csv, "parquet": d / "good.parquet", "arrays": arrays, "lines": lines}
 
 
 def _npz(good, path: Path, drop=(), **replace) -> Path:
@@ -46,8 +48,14 @@ def _csv(path: Path, lines: list[str]) -> Path:
     return path
 
 
-def _meta(lines, key, text):
-    return [f"# {key}: {text}" if x.startswith(f"# {key}: ") else x for x in lines]
+def _legacy(lines, key, text):
+    """A CSV of older versions: the metadata as ``#`` lines after the header."""
+    return [lines[0], f"# {key}: {text}", *lines[1:]]
+
+
+def _sidecar(good, d: Path, text: str) -> Path:
+    (d / "r.json").write_text(text)
+    return _csv(d / "r.csv", good["lines"])
 
 
 def _rows(lines):
@@ -115,8 +123,14 @@ CSV_CASES = {
     "csv-rows-short-of-header": lambda g, d: _csv(
         d / "r.csv", [g["lines"][0], *(",".join(r.split(",")[:-1]) for r in _rows(g["lines"]))]
     ),
-    "csv-settings-not-json": lambda g, d: _csv(d / "r.csv", _meta(g["lines"], "settings", "{x")),
-    "csv-status-a-number": lambda g, d: _csv(d / "r.csv", _meta(g["lines"], "status", "3")),
+    # the metadata as comment lines (files of older versions), damaged
+    "csv-settings-not-json": lambda g, d: _csv(d / "r.csv", _legacy(g["lines"], "settings", "{x")),
+    "csv-status-a-number": lambda g, d: _csv(d / "r.csv", _legacy(g["lines"], "status", "3")),
+    # the sidecar beside the CSV, damaged
+    "csv-sidecar-not-json": lambda g, d: _sidecar(g, d, "{x"),
+    "csv-sidecar-a-list": lambda g, d: _sidecar(g, d, "[1]"),
+    "csv-sidecar-status-a-number": lambda g, d: _sidecar(g, d, '{"status": 3}'),
+    "csv-sidecar-config-not-text": lambda g, d: _sidecar(g, d, '{"config_toml": 3}'),
     "csv-config-not-toml": lambda g, d: _csv(
         d / "r.csv", [g["lines"][0], "# [[[[x", *g["lines"][1:]]
     ),
@@ -177,9 +191,12 @@ def test_messages_say_what_is_wrong(good, tmp_path):
     assert "holds Python objects" in msg("npz-pickled-object")
     assert "unknown column 'w1'" in msg("csv-unknown-column")
     assert "column 'q2' out of order" in msg("csv-columns-out-of-order")
+    assert "r.json: not the metadata of a saved run" in msg("csv-sidecar-not-json")
+    assert "the metadata must be a JSON object" in msg("csv-sidecar-a-list")
+    assert "status: expected a JSON object, got int" in msg("csv-sidecar-status-a-number")
 
 
-@pytest.mark.parametrize("kind", ["npz", "csv"])
+@pytest.mark.parametrize("kind", ["npz", "csv", "parquet"])
 def test_good_files_plot(kind, good, tmp_path):
     run(["plot", good[kind], "--plot", tmp_path / "f.png"], 0, "wrote")
     assert (tmp_path / "f.png").stat().st_size > 0
@@ -191,7 +208,7 @@ def test_nan_values_are_a_run_not_an_error(good, tmp_path):
     run(["plot", path, "--plot", tmp_path / "f.png"], 0, "wrote")
 
 
-@pytest.mark.parametrize("kind", ["npz", "csv"])
+@pytest.mark.parametrize("kind", ["npz", "csv", "parquet"])
 def test_reading_every_kth_row_equals_striding_the_whole(kind, good, monkeypatch):
     import robotfb.runfile as rf
 
@@ -219,7 +236,7 @@ def test_plot_decimates_a_long_run(good, tmp_path, monkeypatch):
     [
         ("dir", 2, "is a directory, not a saved run"),
         ("missing", 2, "no such saved run"),
-        ("suffix", 2, "a saved run is a .npz or .csv file"),
+        ("suffix", 2, "a saved run is a .npz, .csv or .parquet file"),
         ("plot-is-dir", 2, "is a directory"),
         ("plot-suffix", 2, "--plot"),
         ("plot-no-parent", 2, "does not exist"),

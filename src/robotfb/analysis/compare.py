@@ -4,6 +4,9 @@ The paper's ``model-free`` observer is the baseline row; each named observer is 
 configuration with only ``[observer]`` replaced (options from ``[observers.NAME]``). With
 ``seeds > 1`` each observer is run with the sensing seeds ``seed, seed + 1, ...`` and every
 metric is reported as mean and standard deviation over the seeds.
+
+:func:`compare` returns a :class:`Comparison`: a list of :class:`ObserverRow` with
+:meth:`Comparison.to_pandas` (one row per observer) and short printed forms.
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ BASELINE = "model-free"
 #: the first controller of a comparison across controllers
 PAPER = "paper"
 KEYS = (
+    "rms_abs_e_tail",
     "rms_abs_e_transient",
     "rms_abs_e_rest",
     "final_abs_e",
@@ -34,6 +38,13 @@ KEYS = (
     "rms_tau",
     "tau_tv_per_s",
     "wall_time",
+)
+#: a pose task's |e| split into position (m) and orientation (rad): summarised when present
+POSE_KEYS = (
+    "final_abs_e_position",
+    "final_abs_e_orientation",
+    "rms_abs_e_tail_position",
+    "rms_abs_e_tail_orientation",
 )
 
 
@@ -65,14 +76,55 @@ class ObserverRow:
         out: dict[str, Any] = {"observer": self.name, "seeds": len(self.runs)}
         if self.controller is not None:
             out["controller"] = self.controller
-        for k in KEYS:
+        pose = any("final_abs_e_position" in r for r in self.runs)
+        for k in KEYS + (POSE_KEYS if pose else ()):
             vals = np.array([r.get(k, np.nan) for r in self.runs], dtype=float)
             finite = vals[np.isfinite(vals)]
             out[k] = float(finite.mean()) if finite.size else float("nan")
             out[k + "_std"] = float(finite.std()) if finite.size > 1 else 0.0
+        windows = [r["tail_window"] for r in self.runs if "tail_window" in r]
+        out["tail_window"] = float(np.mean(windows)) if windows else float("nan")
         out["diverged"] = self.diverged
         out["error"] = self.error
         return out
+
+    def __repr__(self) -> str:
+        if self.error:
+            return f"ObserverRow({self.name}: not run: {self.error})"
+        tail = self.summary()["rms_abs_e_tail"] if self.runs else float("nan")
+        stopped = f", {len(self.diverged)} stopped" if self.diverged else ""
+        return (
+            f"ObserverRow({self.name}: {len(self.runs)} runs{stopped}, RMS |e| tail {tail:.3g} m)"
+        )
+
+
+class Comparison(list):
+    """The rows of :func:`compare` (a list of :class:`ObserverRow`, baseline first)."""
+
+    @property
+    def rows(self) -> list[ObserverRow]:
+        """The rows as a plain list."""
+        return list(self)
+
+    def summaries(self) -> list[dict[str, Any]]:
+        """:meth:`ObserverRow.summary` of every row."""
+        return [r.summary() for r in self]
+
+    def to_pandas(self) -> Any:
+        """One row per observer (index ``observer``): ``seeds``, every metric of :data:`KEYS`
+        (mean over the seeds) with its ``*_std``, ``tail_window`` (s), ``stopped`` (runs a stop
+        rule ended) and ``error`` (why an observer was not run, else None)."""
+        import pandas as pd
+
+        recs = []
+        for s in self.summaries():
+            s = dict(s)
+            s["stopped"] = len(s.pop("diverged"))
+            recs.append(s)
+        return pd.DataFrame(recs).set_index("observer")
+
+    def __repr__(self) -> str:
+        return "Comparison([" + ", ".join(repr(r) for r in self) + "])"
 
 
 def observer_config(cfg: RunConfig, name: str) -> RunConfig:
@@ -118,10 +170,10 @@ def compare(
     source: str | None = None,
     progress: Callable[[str, int], None] | None = None,
     controllers: list[str] | None = None,
-) -> list[ObserverRow]:
+) -> Comparison:
     """Run the baseline and each observer in ``names`` (deduplicated, baseline first); with
     ``controllers``, every controller (the paper's first) with each (:func:`pairs`)."""
-    rows = []
+    rows = Comparison()
     base_seed = cfg.sensing.seed
     for ctl, name in pairs(cfg, names, controllers):
         ocfg = observer_config(cfg if ctl is None else controller_config(cfg, ctl), name)
@@ -160,53 +212,8 @@ def compare(
 
 
 def plot_compare(rows: list[ObserverRow], path: str, dpi: int = 110) -> str:
-    """|e(t)| and |qh' - q'| of every observer on log axes, into .png, .svg or .pdf.
+    """|e(t)| and |qh' - q'| of every observer on log axes, into .png, .svg or .pdf
+    (:func:`robotfb.plots.figure_compare`)."""
+    from robotfb.plots import figure_compare, save
 
-    With several seeds each observer is drawn as its mean over the seeds with a band from the
-    smallest to the largest seed. Zeros (the exact observer's velocity error) are not drawn and
-    the legend says so (no artificial floor); the legend sits beside the axes, off the data.
-    """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(2, 1, figsize=(11, 7), sharex=True, layout="constrained")
-    seeds = max((len(r.curves) for r in rows), default=1)
-    for k, row in enumerate(rows):
-        if not row.curves:
-            continue
-        color = f"C{k % 10}"
-        r = row.result
-        label = row.name if row.controller is None else f"{row.controller} / {row.name}"
-        if r is not None and not r.completed:
-            label += f" (stopped at {r.stop_time:.3g} s)"
-        for i, a in enumerate(ax):
-            t, mean, lo, hi = _band([(c[0], c[1 + i]) for c in row.curves])
-            shown = mean > 0
-            lab = label if shown.any() else f"{label} (0 on this axis: not drawn)"
-            a.plot(t, np.where(shown, mean, np.nan), lw=1, color=color, label=lab)
-            if len(row.curves) > 1:
-                a.fill_between(t, np.where(lo > 0, lo, np.nan), hi, color=color, alpha=0.2, lw=0)
-    for a in ax:
-        a.set_yscale("log")
-    ax[0].set(ylabel="|e| [m]", title="task error")
-    ax[1].set(ylabel="|qh' - q'| [rad/s]", xlabel="time [s]", title="velocity-estimation error")
-    for a in ax:
-        a.grid(True, which="both", alpha=0.3)
-    handles, labels = ax[1].get_legend_handles_labels()
-    note = f"mean over {seeds} seeds, band: min to max" if seeds > 1 else "one run each"
-    fig.legend(handles, labels, loc="outside right upper", fontsize=8, title=note)
-    fig.savefig(path, dpi=dpi)
-    plt.close(fig)
-    return path
-
-
-def _band(
-    curves: list[tuple[np.ndarray, np.ndarray]],
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Mean, min and max over the seeds on the common (shortest) time grid."""
-    m = min(len(c[0]) for c in curves)
-    t = curves[0][0][:m]
-    ys = np.array([c[1][:m] for c in curves])
-    return t, ys.mean(axis=0), ys.min(axis=0), ys.max(axis=0)
+    return str(save(figure_compare(rows), path, dpi))

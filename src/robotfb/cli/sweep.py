@@ -115,6 +115,13 @@ def progress_bar(
     yield line
 
 
+def complete_method(incomplete: str) -> list[str]:
+    """Shell completion of ``--method``."""
+    from robotfb.explore.spec import METHODS
+
+    return [m for m in METHODS if m.startswith(incomplete)]
+
+
 @scenario_command()
 def sweep(
     scenario: Scenario,
@@ -123,7 +130,12 @@ def sweep(
         Path | None, typer.Option("--out", help="Rows file, .csv (appended) or .parquet.")
     ] = None,
     method: Annotated[
-        str, typer.Option("--method", help="grid (product of a:b:n), random or sobol.")
+        str,
+        typer.Option(
+            "--method",
+            help="grid (product of a:b:n), random or sobol.",
+            autocompletion=complete_method,
+        ),
     ] = "grid",
     samples: Annotated[
         int | None, typer.Option("--samples", help="Points for --method random|sobol.")
@@ -210,6 +222,7 @@ def sweep(
                         "finished": res.finished,
                         "counts": counts,
                         "metric": metric,
+                        "metric_window": window_note(best, metric, transient).strip(" ()"),
                         "best": best,
                         "varied": keys,
                         "files": written,
@@ -217,7 +230,7 @@ def sweep(
                 )
             )
         else:
-            _print_summary(p, res, counts, best, metric, out, written)
+            _print_summary(p, res, counts, best, metric, out, written, transient)
         if not res.finished:
             _console(stderr=True).print(
                 f"interrupted: {len(res.rows)} of {p.total} runs in {out}; "
@@ -226,9 +239,22 @@ def sweep(
             raise typer.Exit(130)
 
 
+def window_note(rows: list[dict[str, Any]], metric: str, transient: float) -> str:
+    """Which window a ranking metric covers: `` (RMS |e| over the last 1.5 s of each run)``."""
+    if metric == "rms_abs_e_tail":
+        w = sorted({r["tail_window"] for r in rows if r.get("tail_window") == r.get("tail_window")})
+        span = " or ".join(f"{x:.4g}" for x in w) or "?"
+        return f" (RMS |e| over the last {span} s of each run)"
+    if metric == "rms_abs_e_transient":
+        return f" (RMS |e| over 0-{transient:g} s)"
+    if metric == "rms_abs_e_rest":
+        return f" (RMS |e| after {transient:g} s)"
+    return ""
+
+
 def _print_summary(
     p: Any, res: Any, counts: dict[str, int], best: list[dict[str, Any]], metric: str,
-    out: Path, written: list[str],
+    out: Path, written: list[str], transient: float,
 ) -> None:  # fmt: skip
     from rich.table import Table
 
@@ -241,7 +267,7 @@ def _print_summary(
         f"{counts['refused']} refused"
     )
     keys = [v.key for v in p.varies]
-    tab = Table(title=f"Best runs by {metric}")
+    tab = Table(title=f"Best runs by {metric}{window_note(best, metric, transient)}")
     extra = [c for c in ("final_abs_e", "max_abs_tau") if c != metric]
     cols = ["run", *keys, "sensing.seed", metric, *extra]
     for c in cols:
@@ -249,7 +275,8 @@ def _print_summary(
     for r in best:
         tab.add_row(*(fmt(r[c]) for c in cols))
     con.print(tab)
-    stopped = [r for r in res.rows if r["status"] != "completed"][:3]
+    by_run = sorted(res.rows, key=lambda r: r["run"])  # the same listing however they finished
+    stopped = [r for r in by_run if r["status"] != "completed"][:3]
     for r in stopped:
         where = ", ".join(f"{k} = {fmt(r[k])}" for k in keys)
         when = f" at t = {r['stop_time']:.4g} s" if r["status"] == "stopped" else ""
