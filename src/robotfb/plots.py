@@ -292,7 +292,11 @@ def figure_compare(rows: list[Any], head: str | None = None) -> Any:
             continue
         color = f"C{k % 10}"
         r = row.result
-        label = row.name
+        label = (
+            row.name
+            if getattr(row, "controller", None) is None
+            else f"{row.controller} / {row.name}"
+        )
         if r is not None and not r.completed:
             label += f" (stopped at {r.stop_time:.3g} s)"
         for i, a in enumerate(ax):

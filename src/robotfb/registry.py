@@ -1,10 +1,11 @@
-"""Entry-point registries of robots, observers and trajectories.
+"""Entry-point registries of robots, observers, trajectories and controllers.
 
 Each registry reads one entry-point group (``robotfb.robots``, ``robotfb.observers``,
-``robotfb.trajectories``) through :mod:`importlib.metadata`, lazily on first query and never at
-import. The built-ins register through robotfb's own entry points, exactly like third-party
-plugins. An entry point names a class (or factory) with a ``description`` attribute (or a
-docstring), an ``Options`` pydantic model, and a constructor taking those options.
+``robotfb.trajectories``, ``robotfb.controllers``) through :mod:`importlib.metadata`, lazily on
+first query and never at import. The built-ins register through robotfb's own entry points,
+exactly like third-party plugins. An entry point names a class (or factory) with a
+``description`` attribute (or a docstring), an ``Options`` pydantic model, and a constructor
+taking those options.
 
 Listing imports the plugin modules to read their descriptions but builds no model; a plugin
 that fails to import (even by raising SystemExit) is listed as broken with its error instead of
@@ -40,6 +41,7 @@ GROUPS = {
     "robot": "robotfb.robots",
     "observer": "robotfb.observers",
     "trajectory": "robotfb.trajectories",
+    "controller": "robotfb.controllers",
 }
 
 
@@ -207,7 +209,7 @@ def _plugins(objs: Iterable[Any]) -> list[tuple[Registry, EntryPoint, str]]:
     the directory of the plugin's top-level package."""
     out = []
     for obj in objs:
-        for reg in (robots, observers, trajectories):
+        for reg in (robots, observers, trajectories, controllers):
             ep = reg.entry_point_of(obj)
             if ep is None or package(ep) == BUILTIN:
                 continue
@@ -263,3 +265,4 @@ def blame(objs: Iterable[Any], when: str = "during the run") -> Iterator[None]:
 robots = Registry("robot", GROUPS["robot"])
 observers = Registry("observer", GROUPS["observer"])
 trajectories = Registry("trajectory", GROUPS["trajectory"])
+controllers = Registry("controller", GROUPS["controller"])

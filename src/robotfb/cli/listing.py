@@ -1,4 +1,5 @@
-"""``robotfb robots | observers | trajectories``: what the registry holds (builds no model)."""
+"""``robotfb robots | observers | trajectories | controllers``: what the registry holds (builds
+no model)."""
 
 from __future__ import annotations
 
@@ -8,7 +9,12 @@ import typer
 
 from robotfb.cli.common import _console, app
 
-PLURAL = {"robot": "robots", "observer": "observers", "trajectory": "trajectories"}
+PLURAL = {
+    "robot": "robots",
+    "observer": "observers",
+    "trajectory": "trajectories",
+    "controller": "controllers",
+}
 ListJsonOpt = Annotated[
     bool, typer.Option("--json", help="Print the list as JSON (name, package, description).")
 ]
@@ -101,3 +107,9 @@ def trajectories(
         for o in trajectory_options(item.name):
             table.add_row("", Text(f"{o['key']} = {o['default']}"), Text(o["description"]))
     _console().print(table)
+
+
+@app.command()
+def controllers(json_out: ListJsonOpt = False) -> None:
+    """List registered controllers (the control law: paper, baselines, plugins)."""
+    _list("controller", json_out)

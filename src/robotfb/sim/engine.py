@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from robotfb.config_toml import config_data
-from robotfb.control.task_space import control_work
+from robotfb.control.base import python_kernels
 from robotfb.errors import ConfigError
 from robotfb.kernels import ObserverKernels, has_kernels
 from robotfb.robots.base import Array
@@ -129,10 +129,11 @@ def _state(setup: Setup, n_state: int, work: int, mt: int) -> driver.LoopState:
     )  # fmt: skip
 
 
-def assemble(setup: Setup) -> tuple[Any, Any, Any, driver.LoopState, Any]:
+def assemble(setup: Setup, compiled: bool = True) -> tuple[Any, Any, Any, driver.LoopState, Any]:
     """The driver's arguments for ``setup``: kernels ``K``, parameters ``P``, scratch ``S``,
     the initial loop state ``X`` and ``obs``, the observer (for :func:`run_setup` and the
-    sampled-loop linearisation of :mod:`robotfb.sim.linearize`)."""
+    sampled-loop linearisation of :mod:`robotfb.sim.linearize`); ``compiled`` False: the
+    controller's kernels interpreted (the generic Python loop)."""
     cfg = setup.config
     sim, st_cfg = cfg.simulation, cfg.stop
     n, dt, n_steps = setup.n, sim.dt, sim.n_steps
@@ -160,13 +161,15 @@ def assemble(setup: Setup) -> tuple[Any, Any, Any, driver.LoopState, Any]:
         "true_velocity" in inputs, "model_acceleration" in inputs, online.TRANSIENT,
         setup.blocks.actuator is not None,
     )  # fmt: skip
-    K = driver.Kernels(famM, famP, okern)
+    ctrl = setup.blocks.controller
+    ckern = ctrl.kernels if compiled else python_kernels(ctrl.kernels)
+    K = driver.Kernels(famM, famP, okern, ckern)
     P = driver.Params(
         L, PM, PP, OP, sens.params, np.ascontiguousarray(setup.blocks.gains.Kc, dtype=float),
         np.full(n, np.inf) if lim is None else np.asarray(lim, float),
-        setup.blocks.actuator or actuator.actuator_params(0.0, None, n, L.h),
+        setup.blocks.actuator or actuator.actuator_params(0.0, None, n, L.h), ctrl.params,
     )  # fmt: skip
-    S = driver.Scratch(WM, WP, integrators.integrator_work(n), control_work(n, mt))
+    S = driver.Scratch(WM, WP, integrators.integrator_work(n), ctrl.work())
     X = _state(setup, st0.size, int(obs.work_size), mt)
     X.st[:] = st0
     return K, P, S, X, obs
@@ -194,7 +197,7 @@ def run_setup(
     n, dt, n_steps = setup.n, sim.dt, sim.n_steps
     mt = task_dim(setup.blocks.model)
     every = driver.record_every(n_steps, sim.record_every)
-    K, P, S, X, obs = assemble(setup)
+    K, P, S, X, obs = assemble(setup, compiled)
     st0 = X.st.copy()
     sens = setup.blocks.sensor
     O = online.online(n)
@@ -209,7 +212,7 @@ def run_setup(
     helped = False
     if compiled:
         t0 = time.perf_counter()
-        recs = tuple(type(x) for x in (P.model, P.plant, P.observer))
+        recs = tuple(type(x) for x in (P.model, P.plant, P.observer, P.controller))
         if BIND_KERNELS:  # each kernel compiled (or loaded) once per signature
             K, P = driver.bind(K, P, S, X)
         key = (*recs, *(getattr(k, "numba_type", k) for f in K for k in f))
