@@ -71,8 +71,9 @@ def test_cli_cluster_address(tmp_path):
     distributed = pytest.importorskip("distributed")
     out = tmp_path / "d.csv"
     with distributed.LocalCluster(
-        n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None
-    ) as lc:
+        n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None,
+        protocol="tcp://",
+    ) as lc:  # fmt: skip
         r = CliRunner().invoke(
             app,
             ["sweep", "--vary", "gains.Kc=5,10,15", "--duration", "0.5", "--cluster",

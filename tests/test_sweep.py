@@ -67,7 +67,7 @@ def test_stopped_and_refused_rows(tmp_path):
     refused = rows[("0.05", "high-gain")]
     assert refused["status"] == "refused" and "eps" in refused["message"]
     assert refused["final_abs_e"] == "nan"
-    assert data["counts"] == {"completed": 2, "stopped": 1, "refused": 1}
+    assert data["counts"] == {"completed": 2, "stopped": 1, "refused": 1, "failed": 0}
     assert data["best"][0]["simulation.dt"] == 0.001
 
 

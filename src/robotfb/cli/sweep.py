@@ -185,6 +185,8 @@ def sweep(
                 transient=transient,
                 stop=stop,
                 progress=prog,
+                metric=metric,
+                top=top,
             )
         keys = [v.key for v in p.varies]
         written = []
@@ -194,15 +196,15 @@ def sweep(
             logs = [v.key for v in p.varies if v.log]
             written.append(str(plot_sweep(res.rows, keys, metric, plot, log_keys=logs,
                                           grid=p.method == "grid")))  # fmt: skip
-        counts = sw.counts(res.rows)
-        best = sw.best(res.rows, metric, top)
+        counts = res.tally.counts
+        best = res.tally.best
         if json_out:
             typer.echo(
                 to_json(
                     {
                         "out": str(out),
                         "runs": p.total,
-                        "rows": len(res.rows),
+                        "rows": res.tally.n,
                         "new": res.new,
                         "skipped": res.skipped,
                         "finished": res.finished,
@@ -218,7 +220,7 @@ def sweep(
             _print_summary(p, res, counts, best, metric, out, written)
         if not res.finished:
             _console(stderr=True).print(
-                f"interrupted: {len(res.rows)} of {p.total} runs in {out}; "
+                f"interrupted: {res.tally.n} of {p.total} runs in {out}; "
                 "run again with --resume to finish"
             )
             raise typer.Exit(130)
@@ -234,9 +236,9 @@ def _print_summary(
 
     con = _console()
     con.print(
-        f"{len(res.rows)} of {p.total} runs in {out} ({res.new} new, {res.skipped} already "
+        f"{res.tally.n} of {p.total} runs in {out} ({res.new} new, {res.skipped} already "
         f"there): {counts['completed']} completed, {counts['stopped']} stopped, "
-        f"{counts['refused']} refused"
+        f"{counts['refused']} refused" + (f", {counts['failed']} failed" if counts["failed"] else "")
     )
     keys = [v.key for v in p.varies]
     tab = Table(title=f"Best runs by {metric}")
@@ -247,7 +249,7 @@ def _print_summary(
     for r in best:
         tab.add_row(*(fmt(r[c]) for c in cols))
     con.print(tab)
-    stopped = [r for r in res.rows if r["status"] != "completed"][:3]
+    stopped = res.tally.not_completed
     for r in stopped:
         where = ", ".join(f"{k} = {fmt(r[k])}" for k in keys)
         when = f" at t = {r['stop_time']:.4g} s" if r["status"] == "stopped" else ""

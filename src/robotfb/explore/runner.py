@@ -3,7 +3,16 @@ Dask distributed cluster, with one task function (:func:`run_rows`) everywhere.
 
 A task is a list of ``(run id, configuration dict)``; its result is one flat row per run: the
 status (``completed``, ``stopped`` with the time and cause, ``refused`` with the message of the
-configuration error) and every metric of :func:`robotfb.analysis.metrics.compute_metrics`.
+configuration error, ``failed`` with the error a run raised, e.g. a plugin's step) and every
+metric of :func:`robotfb.analysis.metrics.compute_metrics`. A run that fails is that run's row,
+not the end of its task or of the sweep.
+
+Local worker processes die with this process, however it ends (SIGKILL included): each asks the
+kernel for SIGKILL when its parent dies and watches its parent's pid. On Ctrl-C the running
+tasks get :data:`GRACE` seconds to finish (their rows are kept); then the workers are ended.
+A ``--cluster`` address is checked before any connection (``tcp://`` or ``tls://``, a host and a
+port, IPv6 in brackets); the connection waits at most :data:`CONNECT_TIMEOUT` s for a scheduler
+to answer and :data:`WORKER_TIMEOUT` s for a first worker.
 The runs of a task go through :func:`robotfb.sim.batch.run_many` in chunks of at most
 :data:`CHUNK` runs (their time series are dropped once the metrics are taken). Because every
 backend runs the same function on the same configurations, a run's metrics do not depend on
@@ -30,6 +39,13 @@ from robotfb.errors import RobotfbError
 
 CHUNK = 32
 """Runs per :func:`run_many` call inside a task (bounds the memory of time series)."""
+GRACE = 0.5
+"""Seconds the running local tasks get after Ctrl-C before their workers are ended."""
+CONNECT_TIMEOUT = 10.0
+"""Seconds ``--cluster ADDRESS`` waits for the scheduler to answer."""
+WORKER_TIMEOUT = 10.0
+"""Seconds ``--cluster ADDRESS`` waits for the scheduler to have a worker."""
+SCHEMES = ("tcp", "tls")
 
 Item = tuple[int, dict[str, Any]]
 Row = dict[str, Any]
@@ -62,12 +78,25 @@ def _row(run_id: int, res: Any, transient: float, names: Sequence[str]) -> Row:
     return row
 
 
-def refused_row(run_id: int, message: str, names: Sequence[str]) -> Row:
-    """The row of a run whose configuration was refused."""
+def refused_row(run_id: int, message: str, names: Sequence[str], status: str = "refused") -> Row:
+    """The row of a run whose configuration was refused (or, ``status="failed"``, whose run
+    raised)."""
     one_line = "; ".join(x.strip() for x in message.splitlines() if x.strip())
-    row: Row = {"run": run_id, "status": "refused", "stop_time": None, "message": one_line}
+    row: Row = {"run": run_id, "status": status, "stop_time": None, "message": one_line}
     row.update({k: math.nan for k in names})
     return row
+
+
+def failure_text(exc: BaseException) -> str:
+    """One line for an error a run raised: its type and message."""
+    text = str(exc).strip()
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+
+
+def _error_row(rid: int, exc: BaseException, names: Sequence[str]) -> Row:
+    if isinstance(exc, RobotfbError) and not getattr(exc, "run_failed", False):
+        return refused_row(rid, str(exc), names)
+    return refused_row(rid, failure_text(exc), names, "failed")
 
 
 def run_rows(
@@ -98,10 +127,18 @@ def run_rows(
     rows: list[Row] = []
     for start in range(0, len(items), CHUNK):
         chunk = items[start : start + CHUNK]
-        results = run_many([d for _, d in chunk], workers=threads)
+        try:
+            results: list[Any] = run_many([d for _, d in chunk], workers=threads)
+        except Exception:  # a run raised: run them one by one, the failing one is its row
+            results = []
+            for _, d in chunk:
+                try:
+                    results.append(run_many([d], workers=threads)[0])
+                except Exception as exc:
+                    results.append(exc)
         for (rid, _), res in zip(chunk, results, strict=True):
-            if isinstance(res, Exception):  # refused at build or by the size check
-                rows.append(refused_row(rid, str(res), names))
+            if isinstance(res, Exception):  # refused at build or by the size check, or failed
+                rows.append(_error_row(rid, res, names))
             else:
                 rows.append(_row(rid, res, transient, names))
     return rows, time.perf_counter() - t0
@@ -144,8 +181,11 @@ def check_refusals(rows: Sequence[Row], items: Sequence[Item]) -> None:
 # backends
 
 
-def _ignore_sigint() -> None:  # pragma: no cover - runs in worker processes
+def _ignore_sigint(parent: int | None = None) -> None:  # pragma: no cover - in workers
+    from robotfb.sim.batch import die_with_parent
+
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    die_with_parent(parent)
 
 
 class _Backend:
@@ -169,8 +209,8 @@ class _Backend:
         for f in futures:
             f.cancel()
 
-    def close(self) -> None:
-        pass
+    def close(self, abort: bool = False) -> None:
+        """Release the backend; ``abort``: end running tasks rather than wait for them."""
 
 
 class _Inline(_Backend):
@@ -198,7 +238,9 @@ class _Processes(_Backend):
         from concurrent.futures import ProcessPoolExecutor
 
         ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
-        self.pool = ProcessPoolExecutor(jobs, mp_context=ctx, initializer=_ignore_sigint)
+        self.pool = ProcessPoolExecutor(
+            jobs, mp_context=ctx, initializer=_ignore_sigint, initargs=(os.getpid(),)
+        )
         self.parallel = jobs
 
     def submit(self, items: list[Item], transient: float) -> Any:
@@ -211,7 +253,11 @@ class _Processes(_Backend):
         done, _ = cf_wait(futures, timeout=timeout, return_when=FIRST_COMPLETED)
         return list(done)
 
-    def close(self) -> None:
+    def close(self, abort: bool = False) -> None:
+        if abort:  # Ctrl-C or an error: the running tasks' rows are not waited for
+            for proc in list(getattr(self.pool, "_processes", {}).values()):
+                if proc.is_alive():
+                    proc.kill()
         self.pool.shutdown(wait=True, cancel_futures=True)
 
 
@@ -225,6 +271,8 @@ class _Dask(_Backend):
         from distributed import Client, LocalCluster
 
         self.cluster = None
+        if isinstance(address, str) and address != "local":
+            check_address(address)
         if isinstance(address, str) and address == "local":
             self.cluster = LocalCluster(
                 n_workers=jobs or os.cpu_count() or 1,
@@ -233,10 +281,7 @@ class _Dask(_Backend):
             )
             self.client = Client(self.cluster)
         elif isinstance(address, str):
-            try:
-                self.client = Client(address, timeout="10s")
-            except OSError as exc:
-                raise RobotfbError(f"--cluster {address}: cannot connect: {exc}") from None
+            self.client = _connect(address)
         else:  # an existing Client or cluster object (tests, scripts)
             self.client = address if isinstance(address, Client) else Client(address)
         self.owns_client = isinstance(address, str)
@@ -258,11 +303,99 @@ class _Dask(_Backend):
         if futures:
             self.client.cancel(list(futures))
 
-    def close(self) -> None:
+    def close(self, abort: bool = False) -> None:
         if self.owns_client:
             self.client.close()
             if self.cluster is not None:
                 self.cluster.close()
+
+
+def check_address(address: str) -> tuple[str, str, int]:
+    """``(scheme, host, port)`` of a ``--cluster`` scheduler address.
+
+    Raises
+    ------
+    RobotfbError
+        For an empty address, another protocol than tcp / tls, no host or port, a port out of
+        1..65535 or a bad IPv6 address.
+    """
+    import ipaddress
+
+    where = f"--cluster {address!r}"
+    text = address.strip()
+    if not text:
+        raise RobotfbError(
+            "--cluster: the address is empty; give 'local' or a scheduler address such as "
+            "tcp://host:8786"
+        )
+    scheme, sep, rest = text.partition("://")
+    if not sep:
+        scheme, rest = "tcp", text
+    scheme = scheme.lower()
+    if scheme not in SCHEMES:
+        raise RobotfbError(
+            f"{where}: the protocol {scheme}:// is not supported here; give "
+            f"{' or '.join(s + '://' for s in SCHEMES)}host:port (or 'local')"
+        )
+    rest = rest.rstrip("/")
+    if rest.startswith("["):
+        host, close, tail = rest[1:].partition("]")
+        if not close:
+            raise RobotfbError(f"{where}: an IPv6 address needs its closing ']'")
+        try:
+            ipaddress.IPv6Address(host)
+        except ValueError:
+            raise RobotfbError(f"{where}: {host!r} is not an IPv6 address") from None
+        if not tail.startswith(":"):
+            raise RobotfbError(f"{where}: no port (e.g. tcp://[{host}]:8786)")
+        port_text = tail[1:]
+    else:
+        if rest.count(":") > 1:
+            raise RobotfbError(
+                f"{where}: an IPv6 address goes in brackets, e.g. tcp://[::1]:8786"
+            )
+        host, colon, port_text = rest.partition(":")
+        if not colon:
+            raise RobotfbError(f"{where}: no port (e.g. {scheme}://{host or 'host'}:8786)")
+    if not host or any(c.isspace() or c in "/@?#" for c in host):
+        raise RobotfbError(f"{where}: no valid host name")
+    if not port_text.isdigit() or not 1 <= int(port_text) <= 65535:
+        raise RobotfbError(f"{where}: the port must be a number in 1..65535 (got {port_text!r})")
+    return scheme, host, int(port_text)
+
+
+def _connect(address: str) -> Any:
+    """A Client of the scheduler at ``address`` with a worker, within the time limits."""
+    import socket
+
+    import dask
+    from distributed import Client
+
+    scheme, host, port = check_address(address)
+    try:  # nothing listens: say so at once
+        socket.create_connection((host, port), timeout=CONNECT_TIMEOUT).close()
+    except OSError as exc:
+        raise RobotfbError(f"--cluster {address}: cannot connect: {exc}") from None
+    url = address.strip() if "://" in address else f"tcp://{address.strip()}"
+    limit = f"{CONNECT_TIMEOUT:g}s"
+    try:
+        with dask.config.set({"distributed.comm.timeouts.connect": limit}):
+            client = Client(url, timeout=limit)
+    except Exception as exc:  # a port that is not a Dask scheduler, a handshake that fails
+        first = (str(exc).splitlines() or [""])[0]
+        raise RobotfbError(
+            f"--cluster {address}: no Dask scheduler answered within {CONNECT_TIMEOUT:g} s "
+            f"(is it a scheduler's port?): {type(exc).__name__}: {first}"
+        ) from None
+    try:
+        client.wait_for_workers(1, timeout=WORKER_TIMEOUT)
+    except Exception:
+        client.close()
+        raise RobotfbError(
+            f"--cluster {address}: the scheduler has no workers (none joined within "
+            f"{WORKER_TIMEOUT:g} s); start some with: dask worker {url}"
+        ) from None
+    return client
 
 
 def backend(cluster: str | Any | None, jobs: int | None) -> _Backend:
@@ -307,6 +440,7 @@ def execute(
     per_run: float | None = None
     inflight: dict[Any, list[Item]] = {}
     finished = True
+    clean = False
     try:
         while True:
             if stop():
@@ -340,13 +474,17 @@ def execute(
                     break
         if not finished and inflight:
             be.cancel(list(inflight))
-            if not be.cancel_running:  # local tasks are short: keep the running ones' rows
-                for fut in list(inflight):
-                    if not fut.cancelled():
+            if not be.cancel_running:  # keep the rows of tasks that end within GRACE s
+                pending = [f for f in inflight if not f.cancelled()]
+                deadline = time.monotonic() + GRACE
+                while pending and time.monotonic() < deadline:
+                    for fut in be.wait(pending, timeout=max(deadline - time.monotonic(), 0.0)):
+                        pending.remove(fut)
                         try:
                             on_rows(be.result(fut)[0])
                         except Exception:  # a cancelled or broken task: its runs are not kept
                             pass
+        clean = finished
     finally:
-        be.close()
+        be.close(abort=not clean)
     return finished

@@ -22,7 +22,6 @@ observer refusing the sample period) make that run "refused", not the sweep.
 from __future__ import annotations
 
 import copy
-import itertools
 import math
 import re
 import warnings
@@ -37,8 +36,13 @@ from robotfb.errors import ConfigError, RobotfbError
 
 _KEY = re.compile(r"^([A-Za-z_][\w-]*(?:\.[A-Za-z_][\w-]*)*)(?:\[(\d+)\])?$")
 METHODS = ("grid", "random", "sobol")
-MAX_POINTS = 10_000_000
-"""Largest number of points a sweep may have (a guard against a typo such as a:b:1e9)."""
+MAX_POINTS = 1_000_000
+"""Largest number of points (and of runs: points x seeds) a sweep may have: a guard against a
+typo such as a:b:1e9. The points are generated from their index when a run needs them (a grid
+is never expanded in memory), and rows go to the file as runs finish, so memory does not grow
+with the sweep; a million runs is still days of work for a 60 s scenario."""
+MAX_SEED = 2**32 - 1
+"""Largest ``--sample-seed`` / ``--sampler-seed`` (numpy's and Optuna's seeds are 32-bit)."""
 
 
 @dataclass(frozen=True)
@@ -136,6 +140,8 @@ def parse_vary(text: str, *, flag: str = "--vary") -> Vary:
     if len(path) < 2:
         raise RobotfbError(f"{where}: KEY must name a setting inside a section, e.g. gains.Kc")
     index = int(m.group(2)) if m.group(2) is not None else None
+    if index is not None:  # one spelling per element: initial.q0[01] is initial.q0[1]
+        key = f"{m.group(1)}[{index}]"
     if ":" in spec:
         parts = spec.split(":")
         log = parts[-1].strip().lower() == "log"
@@ -291,11 +297,19 @@ def validate(base: Base, varies: Sequence[Vary]) -> None:
     RobotfbError
         ``--vary KEY=SPEC: [section -> field] message`` for the first invalid one.
     """
-    keys = [v.key for v in varies]
-    dup = sorted({k for k in keys if keys.count(k) > 1})
-    if dup:
-        raise RobotfbError(f"--vary {dup[0]} is given twice")
+    seen: dict[tuple[str, ...], list[Vary]] = {}
     for v in varies:
+        for w in seen.get(v.path, []):
+            if v.index == w.index:
+                raise RobotfbError(f"--vary {v.key} is given twice ({w.text!r} and {v.text!r})")
+            if v.index is None or w.index is None:
+                raise RobotfbError(
+                    f"--vary {w.text} and --vary {v.text} both set {'.'.join(v.path)} "
+                    "(a whole setting and one of its elements): give one of them"
+                )
+        seen.setdefault(v.path, []).append(v)
+    for v in varies:
+        _check_names(v)
         for x in v.checked_values():
             data = copy.deepcopy(base.data)
             apply(base, data, v, x)
@@ -305,31 +319,116 @@ def validate(base: Base, varies: Sequence[Vary]) -> None:
                 raise RobotfbError(f"--vary {v.text}: {exc}") from None
 
 
-def points(
-    varies: Sequence[Vary], method: str, samples: int | None, seed: int
-) -> list[tuple[Any, ...]]:
-    """The points of a sweep: one tuple of values (in ``varies`` order) per point.
+_KINDS = {"robot": "robots", "observer": "observers", "trajectory": "trajectories"}
+
+
+def _check_names(v: Vary) -> None:
+    """A listed value of ``robot.name``, ``observer.name`` or ``trajectory.name`` must be a
+    registered name (else every run of it would be refused, one row at a time)."""
+    if len(v.path) != 2 or v.path[1] != "name" or v.path[0] not in _KINDS or v.values is None:
+        return
+    from robotfb import registry
+
+    reg = getattr(registry, _KINDS[v.path[0]], None)
+    if reg is None:
+        return
+    for x in v.values:
+        try:
+            reg.load(str(x))
+        except RobotfbError as exc:
+            first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            raise RobotfbError(f"--vary {v.text}: {first}") from None
+
+
+def check_seed(seed: int, flag: str) -> int:
+    """``seed`` when it is in 0..:data:`MAX_SEED`.
 
     Raises
     ------
     RobotfbError
-        For an unknown method, or random / sobol without ``--samples``.
+        Naming ``flag`` otherwise.
+    """
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:
+        raise RobotfbError(f"{flag} must be a whole number in 0..{MAX_SEED} (got {seed!r})")
+    return seed
+
+
+class Points(Sequence[tuple[Any, ...]]):
+    """The points of a sweep, made from their index (a grid is never expanded in memory).
+
+    A grid's point ``i`` is the ``i``-th tuple of ``itertools.product`` of the keys' values
+    (the last key varies fastest); a sample's is made from row ``i`` of the unit-cube draws.
+    """
+
+    def __init__(self, varies: Sequence[Vary], grids: list[list[Any]] | None, u: Any) -> None:
+        self.varies = list(varies)
+        self.grids = grids
+        self.u = u
+        self._n = (
+            math.prod(len(g) for g in grids) if grids is not None else (len(u) if varies else 1)
+        )
+
+    def __len__(self) -> int:
+        return self._n
+
+    def _one(self, i: int) -> tuple[Any, ...]:
+        if not self.varies:
+            return ()
+        if self.grids is not None:
+            out = []
+            for g in reversed(self.grids):
+                i, j = divmod(i, len(g))
+                out.append(g[j])
+            return tuple(reversed(out))
+        row = self.u[i]
+        return tuple(v.at(float(x)) for v, x in zip(self.varies, row, strict=True))
+
+    def __getitem__(self, i: Any) -> Any:  # type: ignore[override]
+        if isinstance(i, slice):
+            return [self._one(k) for k in range(*i.indices(self._n))]
+        if i < 0:
+            i += self._n
+        if not 0 <= i < self._n:
+            raise IndexError(i)
+        return self._one(i)
+
+
+def points(
+    varies: Sequence[Vary], method: str, samples: int | None, seed: int
+) -> list[tuple[Any, ...]]:
+    """The points of a sweep: one tuple of values (in ``varies`` order) per point (a list;
+    :func:`lazy_points` makes them from their index instead)."""
+    return list(lazy_points(varies, method, samples, seed))
+
+
+def lazy_points(varies: Sequence[Vary], method: str, samples: int | None, seed: int) -> Points:
+    """The points of a sweep as a :class:`Points` sequence.
+
+    Raises
+    ------
+    RobotfbError
+        For an unknown method, random / sobol without ``--samples``, a bad seed, or more than
+        :data:`MAX_POINTS` points.
     """
     if method not in METHODS:
         raise RobotfbError(f"--method must be one of {', '.join(METHODS)} (got {method!r})")
     if not varies:
-        return [()]
+        return Points([], [], None)
     if method == "grid":
         if samples is not None:
             raise RobotfbError("--samples is for --method random|sobol (the grid is a:b:n)")
         size = math.prod(len(v.values) if v.values is not None else (v.n or 0) for v in varies)
         if size > MAX_POINTS:
-            raise RobotfbError(f"--vary: the grid has {size:.3g} points (more than {MAX_POINTS:g})")
-        return list(itertools.product(*(v.grid() for v in varies)))
+            raise RobotfbError(
+                f"--vary: the grid has {size:.3g} points, more than the limit of {MAX_POINTS:g} "
+                "(fewer values per key, or --method random|sobol --samples N)"
+            )
+        return Points(varies, [v.grid() for v in varies], None)
     if samples is None or samples < 1:
         raise RobotfbError(f"--method {method} needs --samples N >= 1")
     if samples > MAX_POINTS:
-        raise RobotfbError(f"--samples {samples} is more than {MAX_POINTS:g}")
+        raise RobotfbError(f"--samples {samples} is more than the limit of {MAX_POINTS:g}")
+    check_seed(seed, "--sample-seed")
     d = len(varies)
     if method == "sobol":
         from scipy.stats import qmc
@@ -339,4 +438,4 @@ def points(
             u = qmc.Sobol(d, scramble=True, seed=seed).random(samples)
     else:
         u = np.random.default_rng(seed).random((samples, d))
-    return [tuple(v.at(float(x)) for v, x in zip(varies, row, strict=True)) for row in u]
+    return Points(varies, None, u)

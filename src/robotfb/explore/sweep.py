@@ -4,13 +4,24 @@ one row per run in a CSV or Parquet file, resumable, locally or on a Dask cluste
 Run ``i`` of a sweep is point ``i // seeds`` with ``[sensing] seed = base seed + i % seeds``;
 the point list is a pure function of the flags (and ``--seed`` for random / sobol), so
 ``--resume`` regenerates it, checks that the file's rows belong to it, and runs only the ids the
-file does not hold yet.
+file does not hold yet. What else makes the rows (the resolved base configuration with the
+contents of the files it reads, the metric window ``--transient``, the robotfb version) is the
+sweep's identity (:func:`identity`), recorded next to the rows (``FILE.sweep.json``) and compared
+by ``--resume``: a file made by anything else is refused, naming what differs.
+
+Memory does not grow with the sweep: the points are made from their index, rows go to the file
+as their task finishes and only a summary (counts per status, the best rows by one metric, the
+first rows that did not complete) is kept.
 """
 
 from __future__ import annotations
 
+import hashlib
+import heapq
+import json
 import math
-from collections.abc import Callable, Iterator, Sequence
+import os
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -20,7 +31,7 @@ from robotfb.errors import RobotfbError
 from robotfb.explore import runner, spec
 from robotfb.explore.store import Store
 
-STATUS = ("completed", "stopped", "refused")
+STATUS = ("completed", "stopped", "refused", "failed")
 
 
 @dataclass
@@ -29,7 +40,7 @@ class Plan:
 
     base: spec.Base
     varies: list[spec.Vary]
-    points: list[tuple[Any, ...]]
+    points: Sequence[tuple[Any, ...]]
     seeds: int
     base_seed: int
     method: str
@@ -111,13 +122,14 @@ def plan(
     varies = [spec.parse_vary(v) for v in vary]
     if seeds > 1 and any(v.path == ("sensing", "seed") for v in varies):
         raise RobotfbError("--seeds cannot be used with --vary sensing.seed")
-    base = spec.Base.of(data, source)
-    spec.validate(base, varies)
-    pts = spec.points(varies, method, samples, seed)
+    pts = spec.lazy_points(varies, method, samples, seed)
     if len(pts) * seeds > spec.MAX_POINTS:
         raise RobotfbError(
-            f"{len(pts)} points x --seeds {seeds} is more than {spec.MAX_POINTS:g} runs"
+            f"{len(pts)} points x --seeds {seeds} is {len(pts) * seeds:.3g} runs, more than the "
+            f"limit of {spec.MAX_POINTS:g}"
         )
+    base = spec.Base.of(data, source)
+    spec.validate(base, varies)
     base_seed = int(base.data.get("sensing", {}).get("seed", 0))
     return Plan(base, varies, pts, seeds, base_seed, method)
 
@@ -128,33 +140,201 @@ def _same(a: Any, b: Any) -> bool:
     return str(a) == str(b)
 
 
-def _check_rows(p: Plan, rows: list[dict[str, Any]], out: Path) -> None:
-    for r in rows:
-        rid = r.get("run")
-        if not isinstance(rid, int) or not 0 <= rid < p.total:
-            raise RobotfbError(f"--out {out}: run {rid!r} is not a run of this sweep")
-        if r.get("sweep") != p.fingerprint:
+def _check_row(p: Plan, r: dict[str, Any], out: Path) -> None:
+    rid = r.get("run")
+    if not isinstance(rid, int) or not 0 <= rid < p.total:
+        raise RobotfbError(f"--out {out}: run {rid!r} is not a run of this sweep")
+    if r.get("sweep") != p.fingerprint:
+        raise RobotfbError(
+            f"--out {out}: its rows come from a sweep with another base configuration or "
+            "other flags (--config, --robot, --duration, --method, --samples, --seed, "
+            "--seeds, --vary); use another --out file"
+        )
+    for k, v in p.values(rid).items():
+        if not _same(r.get(k), v):
             raise RobotfbError(
-                f"--out {out}: its rows come from a sweep with another base configuration or "
-                "other flags (--config, --robot, --duration, --method, --samples, --seed, "
-                "--seeds, --vary); use another --out file"
+                f"--out {out}: run {rid} has {k} = {r.get(k)!r}, this sweep's is {v!r} "
+                "(written by another sweep?); use another --out file"
             )
-        for k, v in p.values(rid).items():
-            if not _same(r.get(k), v):
-                raise RobotfbError(
-                    f"--out {out}: run {rid} has {k} = {r.get(k)!r}, this sweep's is {v!r} "
-                    "(written by another sweep?); use another --out file"
-                )
+
+
+def _check_rows(p: Plan, rows: Iterable[dict[str, Any]], out: Path) -> None:
+    for r in rows:
+        _check_row(p, r, out)
+
+
+def _digest(obj: Any) -> str:
+    text = json.dumps(obj, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _files(obj: Any, found: dict[str, str]) -> None:
+    """SHA-256 of every file a ``path`` setting of the resolved configuration names."""
+    if isinstance(obj, dict):
+        for k, v in obj.items():
+            if k == "path" and isinstance(v, str) and v and os.path.isfile(v):
+                h = hashlib.sha256()
+                try:
+                    with open(v, "rb") as fh:
+                        for block in iter(lambda: fh.read(1 << 20), b""):
+                            h.update(block)
+                    found[v] = h.hexdigest()[:16]
+                except OSError:
+                    found[v] = "unreadable"
+            else:
+                _files(v, found)
+    elif isinstance(obj, list | tuple):
+        for v in obj:
+            _files(v, found)
+
+
+def identity(p: Plan, transient: float) -> dict[str, Any]:
+    """Everything besides the flags that makes a sweep's rows (module docstring): digests of
+    the resolved base configuration (every default filled in, a URDF's text included) and of
+    the files it names, the metric window and the versions of robotfb and its plugins."""
+    from robotfb import __version__
+
+    resolved = p.base.setup.config.model_dump(mode="json")
+    files: dict[str, str] = {}
+    _files(resolved, files)
+    return {
+        "sweep": p.fingerprint,
+        "config": _digest([resolved, p.base.data]),
+        "files": files,
+        "transient": float(transient),
+        "robotfb": __version__,
+        "plugins": _plugin_versions(p.base.setup.config),
+    }
+
+
+def _plugin_versions(cfg: Any) -> dict[str, str]:
+    """``kind/name -> distribution version`` of the blocks of the base configuration."""
+    from importlib import metadata
+
+    out: dict[str, str] = {}
+    for kind, sec in (("robots", cfg.robot), ("observers", cfg.observer),
+                      ("trajectories", cfg.trajectory)):  # fmt: skip
+        for ep in metadata.entry_points(group=f"robotfb.{kind}"):
+            if ep.name == sec.name and ep.dist is not None:
+                out[f"{kind}/{sec.name}"] = f"{ep.dist.metadata['Name']} {ep.dist.version}"
+    return out
+
+
+_WHAT = {
+    "sweep": "other flags or another base configuration (--config, --set, --robot, --duration, "
+    "--method, --samples, --sample-seed, --seeds, --vary)",
+    "config": "another base configuration (the configuration file, --set, or an option changed)",
+    "transient": "another --transient",
+    "robotfb": "another robotfb version",
+    "plugins": "other plugin versions",
+}
+
+
+def check_identity(old: dict[str, Any] | None, new: dict[str, Any], out: Path, rows: bool) -> None:
+    """Refuse to resume rows made by anything other than this sweep (module docstring).
+
+    Raises
+    ------
+    RobotfbError
+        Naming what differs.
+    """
+    if old is None:
+        if rows:
+            raise RobotfbError(
+                f"--out {out} has rows but no identity record ({out.name}.sweep.json next to "
+                "it: made by an older robotfb, or moved without it), so its rows cannot be "
+                "checked against this sweep; use another --out file"
+            )
+        return
+    ident = old["identity"]
+    for key, what in _WHAT.items():
+        if ident.get(key) != new[key]:
+            detail = ""
+            if key in ("transient", "robotfb"):
+                detail = f" ({ident.get(key)!r}; this sweep's is {new[key]!r})"
+            raise RobotfbError(f"--out {out}: its rows were made with {what}{detail}; "
+                               "use another --out file")  # fmt: skip
+    old_files = ident.get("files", {})
+    for path, digest in new["files"].items():
+        if old_files.get(path) not in (None, digest):
+            raise RobotfbError(
+                f"--out {out}: {path} changed since its rows were made; use another --out file"
+            )
+    if old_files.keys() != new["files"].keys():
+        raise RobotfbError(
+            f"--out {out}: its rows were made from other files ({', '.join(old_files) or 'none'})"
+            "; use another --out file"
+        )
+
+
+class Tally:
+    """What a sweep's summary needs, kept as rows stream by: the number of distinct runs,
+    counts per status, the ``top`` best completed rows by ``metric`` and the first rows that
+    did not complete."""
+
+    def __init__(self, metric: str = "rms_abs_e_tail", top: int = 5, others: int = 3) -> None:
+        self.metric, self.top, self.others = metric, top, others
+        self.n = 0
+        self.counts = dict.fromkeys(STATUS, 0)
+        self._best: list[tuple[float, int, int, dict[str, Any]]] = []
+        self.not_completed: list[dict[str, Any]] = []
+        self._k = 0
+
+    def add(self, r: dict[str, Any]) -> None:
+        """Count one row."""
+        self.n += 1
+        st = r.get("status")
+        if st in self.counts:
+            self.counts[st] += 1
+        if st != "completed":
+            if len(self.not_completed) < self.others:
+                self.not_completed.append(r)
+            return
+        v = r.get(self.metric)
+        if not (isinstance(v, int | float) and math.isfinite(v)):
+            return
+        self._k += 1
+        item = (-float(v), -int(r["run"]), self._k, r)  # a max-heap of the k smallest
+        if len(self._best) < self.top:
+            heapq.heappush(self._best, item)
+        elif item > self._best[0]:
+            heapq.heapreplace(self._best, item)
+
+    @property
+    def best(self) -> list[dict[str, Any]]:
+        """The best rows, best first (ties: the smaller run id)."""
+        return [t[3] for t in sorted(self._best, key=lambda t: (-t[0], -t[1]))]
 
 
 @dataclass
 class Outcome:
-    """The rows of a sweep's file after a call, and how the call ended."""
+    """How a sweep call ended: the summary of the file's rows (:class:`Tally`) and counts."""
 
-    rows: list[dict[str, Any]]
+    tally: Tally
     new: int
     skipped: int
     finished: bool
+    out: Path | None = None
+    columns: list[str] = field(default_factory=list)
+
+    @property
+    def rows(self) -> list[dict[str, Any]]:
+        """Every row of the file, read again from it (for plots and tests)."""
+        if self.out is None:
+            return []
+        return list(_distinct(Store(self.out, self.columns).rows()))
+
+
+def _distinct(rows: Iterable[dict[str, Any]]) -> Iterator[dict[str, Any]]:
+    """Each run's first row (a file written by two old writers at once may repeat runs)."""
+    seen: set[int] = set()
+    for r in rows:
+        rid = r.get("run")
+        if isinstance(rid, int):
+            if rid in seen:
+                continue
+            seen.add(rid)
+        yield r
 
 
 def run(
@@ -167,6 +347,8 @@ def run(
     transient: float = 10.0,
     stop: Callable[[], bool] = lambda: False,
     progress: Callable[[int, int], None] | None = None,
+    metric: str = "rms_abs_e_tail",
+    top: int = 5,
 ) -> Outcome:
     """Run the plan's runs that ``out`` does not hold yet, appending their rows.
 
@@ -188,44 +370,85 @@ def run(
         Polled while running; True stops (Ctrl-C): finished rows are kept.
     progress : callable, optional
         ``progress(done, total)`` after every finished task (counts of this call's runs).
+    metric, top : str, int
+        The summary's ranking (:class:`Tally`).
+
+    Raises
+    ------
+    RobotfbError
+        For a file of another sweep, a file another process writes, or a file that cannot be
+        written.
     """
+    import numpy as np
+
+    out = Path(out)
     store = Store(out, p.columns)
+    store.lock()
+    try:
+        return _run_locked(p, store, resume, cluster, jobs, transient, stop, progress,
+                           Tally(metric, top), np.zeros(p.total, dtype=bool))  # fmt: skip
+    finally:
+        store.unlock()
+
+
+def _run_locked(
+    p: Plan, store: Store, resume: bool, cluster: Any, jobs: int | None, transient: float,
+    stop: Callable[[], bool], progress: Callable[[int, int], None] | None, tally: Tally,
+    have: Any,
+) -> Outcome:  # fmt: skip
+    out = store.path
     if out.exists() and not resume:
         raise RobotfbError(f"--out {out} exists: --resume continues it, or choose another file")
-    existing = store.read() if resume else []
-    _check_rows(p, existing, out)
-    have = {r["run"] for r in existing}
-    todo = [i for i in range(p.total) if i not in have]
-    rows = list(existing)
+    ident = identity(p, transient)
+    old = store.read_identity() if resume and out.exists() else None
+    skipped = 0
+    if resume and out.exists():
+        any_rows = False
+        for r in _distinct(store.rows()):
+            any_rows = True
+            _check_row(p, r, out)
+            if skipped == 0:  # the first row: the record must say who made them
+                check_identity(old, ident, out, True)
+            have[r["run"]] = True
+            skipped += 1
+            tally.add(r)
+        if not any_rows:
+            check_identity(old, ident, out, False)
+    store.digest = store.file_digest()
+    n_todo = p.total - skipped
     done = 0
 
     def items() -> Iterator[runner.Item]:
-        for i in todo:
-            yield i, p.config(i)
+        for i in range(p.total):
+            if not have[i]:
+                yield i, p.config(i)
 
     def on_rows(new: list[dict[str, Any]]) -> None:
         nonlocal done
-        full = [{**p.values(r["run"]), **r} for r in new]
+        full = [{**p.values(r["run"]), **r} for r in new if not have[r["run"]]]
         store.write(full)
-        rows.extend(full)
-        done += len(new)
+        for r in full:
+            have[r["run"]] = True
+            tally.add(r)
+        done += len(full)
         if progress is not None:
-            progress(done, len(todo))
+            progress(done, n_todo)
 
     if progress is not None:
-        progress(0, len(todo))
-    store.open(existing)
+        progress(0, n_todo)
+    store.open(skipped > 0)
+    store.write_identity(ident)
     finished = True
     try:
-        if todo:
+        if n_todo:
             be = runner.backend(cluster, jobs)
-            fixed = runner.task_size(len(todo), be.parallel) if cluster is not None else None
+            fixed = runner.task_size(n_todo, be.parallel) if cluster is not None else None
             finished = runner.execute(
                 items(), be, on_rows, transient=transient, stop=stop, fixed_size=fixed
             )
     finally:
         store.close()
-    return Outcome(rows, done, len(existing), finished)
+    return Outcome(tally, done, skipped, finished, out, p.columns)
 
 
 # ----------------------------------------------------------------------------------------------

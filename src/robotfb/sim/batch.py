@@ -148,13 +148,44 @@ def run_many(
 
         ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
         data = [setups[i].config.model_dump(exclude_unset=True) for i in slow]
-        with ProcessPoolExecutor(max_workers=n_proc, mp_context=ctx) as pool:
+        with ProcessPoolExecutor(
+            max_workers=n_proc, mp_context=ctx, initializer=die_with_parent,
+            initargs=(os.getpid(),),
+        ) as pool:  # fmt: skip
             for i, res in zip(slow, pool.map(_run_config, data), strict=True):
                 results[i] = res
     else:
         for i in slow:
             results[i] = engine.run_setup(setups[i], compiled=False)
     return [r for r in results if r is not None]
+
+
+def die_with_parent(parent: int | None = None) -> None:  # pragma: no cover - in workers
+    """Make this worker process end when its parent does, however the parent ends (SIGKILL
+    included): Linux's parent-death signal, and a daemon thread that polls the parent's pid
+    every 0.5 s (other systems, or a parent thread that ended). ``parent``: the parent's pid
+    as the parent saw it (default: the current parent)."""
+    import signal
+    import threading
+    import time
+
+    parent = os.getppid() if parent is None else parent
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, int(signal.SIGKILL), 0, 0, 0)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+    if os.getppid() != parent:  # it died before the request
+        os._exit(1)
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(0.5)
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True, name="robotfb-parent-watch").start()
 
 
 def _run_config(data: dict[str, Any]) -> SimResult:
