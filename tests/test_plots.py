@@ -74,7 +74,7 @@ def test_transient_inset_keeps_the_rest_visible():
 def test_compare_plot_with_exact_and_seeds(tmp_path):
     cfg = parse_config({"simulation": {"duration": 0.5}, "sensing": {"noise_std": 1e-5}})
     rows = compare(cfg, ["exact"], seeds=2)
-    assert len(rows[0].curves) == 2
+    assert rows[0].band.count == 2
     with matplotlib.rc_context({"svg.fonttype": "none"}):  # text kept as text in the SVG
         out = plot_compare(rows, str(tmp_path / "c.svg"))
     text = open(out).read()

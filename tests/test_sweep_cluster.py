@@ -87,7 +87,7 @@ def test_sweep_with_a_relative_urdf_on_a_worker_elsewhere(tmp_path, monkeypatch,
     remote = CliRunner().invoke(app, [*args, "--cluster", worker_elsewhere, "--out", "remote.csv"])
     assert remote.exit_code == 0, remote.output
     counts = json.loads(remote.stdout)["counts"]
-    assert counts == {"completed": 2, "stopped": 0, "refused": 0}
+    assert counts == {"completed": 2, "stopped": 0, "refused": 0, "failed": 0}
     a, b = rows(client / "local.csv"), rows(client / "remote.csv")
     assert sorted(a) == sorted(b) == ["0", "1"]
     assert a == b  # every column but the timings, the sweep's hash included

@@ -42,8 +42,9 @@ class ObserverRow:
     settings: dict[str, Any]
     runs: list[dict[str, Any]] = field(default_factory=list)
     result: SimResult | None = None  # the first seed's run, for plots
-    #: per seed: t, |e(t)| and |qh'(t) - q'(t)|, for the mean +- band of the plot
-    curves: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=list)
+    #: over the seeds: |e(t)| and |qh'(t) - q'(t)|'s sum, min and max, for the plot's band
+    #: (memory flat in the number of seeds)
+    band: Band = field(default_factory=lambda: Band())
     error: str | None = None  # the observer could not be built for this scenario
 
     @property
@@ -68,6 +69,39 @@ class ObserverRow:
         return out
 
 
+class Band:
+    """Running sum, min and max of two curves over the seeds, on the shortest time grid."""
+
+    def __init__(self) -> None:
+        self.count = 0
+        self.t: np.ndarray | None = None
+        self.sum: list[np.ndarray] = []
+        self.lo: list[np.ndarray] = []
+        self.hi: list[np.ndarray] = []
+
+    def add(self, t: np.ndarray, *ys: np.ndarray) -> None:
+        """Add one seed's curves ``ys`` sampled at ``t``."""
+        if self.t is None:
+            self.t = np.array(t, dtype=float)
+            self.sum = [np.array(y, dtype=float) for y in ys]
+            self.lo = [np.array(y, dtype=float) for y in ys]
+            self.hi = [np.array(y, dtype=float) for y in ys]
+            self.count = 1
+            return
+        m = min(len(self.t), len(t))
+        self.t = self.t[:m]
+        for i, y in enumerate(ys):
+            self.sum[i] = self.sum[i][:m] + y[:m]
+            self.lo[i] = np.minimum(self.lo[i][:m], y[:m])
+            self.hi[i] = np.maximum(self.hi[i][:m], y[:m])
+        self.count += 1
+
+    def of(self, i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """t, mean, min and max of curve ``i``."""
+        assert self.t is not None
+        return self.t, self.sum[i] / self.count, self.lo[i], self.hi[i]
+
+
 def observer_config(cfg: RunConfig, name: str) -> RunConfig:
     """``cfg`` with its observer replaced by ``name`` (options from ``[observers.NAME]``)."""
     data = cfg.model_dump(exclude_unset=True)
@@ -83,39 +117,66 @@ def compare(
     seeds: int = 1,
     source: str | None = None,
     progress: Callable[[str, int], None] | None = None,
+    stop: Callable[[], bool] = lambda: False,
 ) -> list[ObserverRow]:
-    """Run the baseline and each observer in ``names`` (deduplicated, baseline first)."""
+    """Run the baseline and each observer in ``names`` (deduplicated, baseline first).
+
+    The seeds of an observer are built and run :data:`GROUP` at a time (memory flat in the
+    number of seeds: only the metrics, the first seed's result and the plot's band are kept).
+    A run that raises ends its observer's row with the error (``error``: ``failed: ...``).
+    ``stop`` is polled between groups: True (Ctrl-C) returns the rows so far, the last one with
+    the seeds it ran.
+    """
     order = [BASELINE] + [n for n in dict.fromkeys(names) if n != BASELINE]
-    rows = []
+    rows: list[ObserverRow] = []
     base_seed = cfg.sensing.seed
     for name in order:
+        if stop():
+            break
         ocfg = observer_config(cfg, name)
-        setups = []
-        try:
-            for i in range(seeds):
-                data = ocfg.model_dump(exclude_unset=True)
-                data.setdefault("sensing", {})["seed"] = base_seed + i
-                setups.append(build(RunConfig.model_validate(data), source))
-        except ConfigError as exc:  # e.g. an observer that refuses this sample period
-            rows.append(ObserverRow(name, {}, error=str(exc)))
-            continue
-        row = ObserverRow(name, setups[0].blocks.observer.describe())
-        results = (r for k in range(0, seeds, 16) for r in run_many(setups[k : k + 16]))
-        for i, res in enumerate(results):  # 16 runs at a time: their series are let go
-            if isinstance(res, RobotfbError):
-                raise res
-            m = res.metrics()
-            m["seed"] = base_seed + i
-            row.runs.append(m)
-            if row.result is None:
-                row.result = res
-            row.curves.append(
-                (res.t, np.linalg.norm(res.e, axis=1), np.linalg.norm(res.dqh - res.dq, axis=1))
-            )
-            if progress is not None:
-                progress(name, i)
-        rows.append(row)
+        row: ObserverRow | None = None
+        for k in range(0, seeds, GROUP):
+            if stop():
+                break
+            try:
+                setups = []
+                for i in range(k, min(k + GROUP, seeds)):
+                    data = ocfg.model_dump(exclude_unset=True)
+                    data.setdefault("sensing", {})["seed"] = base_seed + i
+                    setups.append(build(RunConfig.model_validate(data), source))
+            except ConfigError as exc:  # e.g. an observer that refuses this sample period
+                row = row or ObserverRow(name, {})
+                row.error = str(exc)
+                break
+            if row is None:
+                row = ObserverRow(name, setups[0].blocks.observer.describe())
+            try:
+                results = run_many(setups)
+            except Exception as exc:  # a run raised (a plugin's step): this row's error
+                row.error = f"failed: {type(exc).__name__}: {exc}"
+                break
+            del setups
+            for i, res in enumerate(results, start=k):
+                if isinstance(res, RobotfbError):
+                    raise res
+                m = res.metrics()
+                m["seed"] = base_seed + i
+                row.runs.append(m)
+                if row.result is None:
+                    row.result = res
+                row.band.add(
+                    res.t, np.linalg.norm(res.e, axis=1), np.linalg.norm(res.dqh - res.dq, axis=1)
+                )
+                if progress is not None:
+                    progress(name, i)
+            del results
+        if row is not None:
+            rows.append(row)
     return rows
+
+
+GROUP = 8
+"""Seeds of one observer built and run together by :func:`compare`."""
 
 
 def plot_compare(rows: list[ObserverRow], path: str, dpi: int = 110) -> str:
@@ -131,9 +192,9 @@ def plot_compare(rows: list[ObserverRow], path: str, dpi: int = 110) -> str:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(2, 1, figsize=(11, 7), sharex=True, layout="constrained")
-    seeds = max((len(r.curves) for r in rows), default=1)
+    seeds = max((r.band.count for r in rows), default=1)
     for k, row in enumerate(rows):
-        if not row.curves:
+        if not row.band.count:
             continue
         color = f"C{k % 10}"
         r = row.result
@@ -141,11 +202,11 @@ def plot_compare(rows: list[ObserverRow], path: str, dpi: int = 110) -> str:
         if r is not None and not r.completed:
             label += f" (stopped at {r.stop_time:.3g} s)"
         for i, a in enumerate(ax):
-            t, mean, lo, hi = _band([(c[0], c[1 + i]) for c in row.curves])
+            t, mean, lo, hi = row.band.of(i)
             shown = mean > 0
             lab = label if shown.any() else f"{label} (0 on this axis: not drawn)"
             a.plot(t, np.where(shown, mean, np.nan), lw=1, color=color, label=lab)
-            if len(row.curves) > 1:
+            if row.band.count > 1:
                 a.fill_between(t, np.where(lo > 0, lo, np.nan), hi, color=color, alpha=0.2, lw=0)
     for a in ax:
         a.set_yscale("log")
@@ -159,13 +220,3 @@ def plot_compare(rows: list[ObserverRow], path: str, dpi: int = 110) -> str:
     fig.savefig(path, dpi=dpi)
     plt.close(fig)
     return path
-
-
-def _band(
-    curves: list[tuple[np.ndarray, np.ndarray]],
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Mean, min and max over the seeds on the common (shortest) time grid."""
-    m = min(len(c[0]) for c in curves)
-    t = curves[0][0][:m]
-    ys = np.array([c[1][:m] for c in curves])
-    return t, ys.mean(axis=0), ys.min(axis=0), ys.max(axis=0)

@@ -120,8 +120,16 @@ def compare(
             done[0] += 1
             update(done[0], f"comparing: {name} done ({done[0]}/{total} runs)")
 
-        with bar("comparing (a first run compiles the fast path)", total, fmt == "table") as update:
-            rows = run_compare(cfg, names, seeds=seeds, source=source, progress=advance)
+        from robotfb.cli.sweep import interruptible
+
+        with (
+            interruptible() as stop,
+            bar("comparing (a first run compiles the fast path)", total, fmt == "table") as update,
+        ):
+            rows = run_compare(
+                cfg, names, seeds=seeds, source=source, progress=advance, stop=stop
+            )
+        interrupted = stop()
         files = Outputs()
         if plot is not None:
             files.write("--plot", plot, lambda: plot_compare(rows, str(plot), dpi=dpi))
@@ -163,6 +171,13 @@ def compare(
         if files.failed:
             print_errors("\n".join(files.failed))
             raise typer.Exit(1)
+        if interrupted:
+            typer.echo(
+                f"interrupted: {done[0]} of {total} runs done (their rows are above; observers "
+                "not reached are not shown)",
+                err=True,
+            )
+            raise typer.Exit(130)
 
 
 def _err_echo(text: str) -> None:

@@ -9,7 +9,7 @@ import typer
 
 from robotfb.cli.common import JsonOpt, Scenario, _console, _user_errors, scenario_command
 from robotfb.cli.outputs import check_output
-from robotfb.cli.sweep import progress_bar
+from robotfb.cli.sweep import interruptible, progress_bar
 
 
 @scenario_command()
@@ -60,7 +60,7 @@ def roa(
         if plot is not None:
             check_output(plot, "--plot", (".png",))
         data, source = scenario.data()
-        with progress_bar("roa", json_out, "samples") as prog:
+        with interruptible() as stop, progress_bar("roa", json_out, "samples") as prog:
             reg = ra.region(
                 data,
                 list(vary_initial or []),
@@ -73,6 +73,7 @@ def roa(
                 dt_boundary=dt_boundary,
                 source=source,
                 progress=prog,
+                stop=stop,
             )
         written = []
         if plot is not None:
@@ -83,6 +84,7 @@ def roa(
         if json_out:
             d["files"] = written
             typer.echo(to_json(d))
+            _interrupted(reg, samples)
             return
         con = _console()
         c = d["counts"]
@@ -132,3 +134,14 @@ def roa(
                 )
         for f in written:
             con.print(f"wrote {f}")
+        _interrupted(reg, samples)
+
+
+def _interrupted(reg: object, samples: int) -> None:
+    """Exit 130 after Ctrl-C, saying what was kept."""
+    if getattr(reg, "interrupted", False):
+        _console(stderr=True).print(
+            f"interrupted: {len(reg.status)} of {samples} samples classified (shown above); "  # type: ignore[attr-defined]
+            "the theorem check and the dt boundary are skipped"
+        )
+        raise typer.Exit(130)

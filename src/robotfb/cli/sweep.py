@@ -55,22 +55,46 @@ SampleSeedOpt = Annotated[
 ]
 
 
-@contextmanager
-def interruptible() -> Iterator[Callable[[], bool]]:
-    """Ctrl-C sets a flag (polled by the runners) instead of raising; a second one raises."""
-    flag = {"stop": False}
-    if threading.current_thread() is not threading.main_thread():
-        yield lambda: flag["stop"]
-        return
+class Stop:
+    """The Ctrl-C flag the runners poll (call it); inside :meth:`hard` a Ctrl-C raises
+    KeyboardInterrupt at once instead (code that cannot poll: a theorem check)."""
 
-    def handler(signum: int, frame: Any) -> None:
-        if flag["stop"]:
+    def __init__(self) -> None:
+        self.flag = False
+        self._hard = 0
+
+    def __call__(self) -> bool:
+        return self.flag
+
+    @contextmanager
+    def hard(self) -> Iterator[None]:
+        """Ctrl-C raises KeyboardInterrupt inside (after setting the flag)."""
+        if self.flag:
             raise KeyboardInterrupt
-        flag["stop"] = True
+        self._hard += 1
+        try:
+            yield
+        finally:
+            self._hard -= 1
 
-    old = signal.signal(signal.SIGINT, handler)
+    def handler(self, signum: int, frame: Any) -> None:
+        """The SIGINT handler: set the flag; raise on a second Ctrl-C or inside :meth:`hard`."""
+        first = not self.flag
+        self.flag = True
+        if not first or self._hard:
+            raise KeyboardInterrupt
+
+
+@contextmanager
+def interruptible() -> Iterator[Stop]:
+    """Ctrl-C sets a flag (polled by the runners) instead of raising; a second one raises."""
+    stop = Stop()
+    if threading.current_thread() is not threading.main_thread():
+        yield stop
+        return
+    old = signal.signal(signal.SIGINT, stop.handler)
     try:
-        yield lambda: flag["stop"]
+        yield stop
     finally:
         signal.signal(signal.SIGINT, old)
 

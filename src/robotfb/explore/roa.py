@@ -25,12 +25,18 @@ The sample-period boundary: from the configured dt (which must converge), dt is 
 a run does not converge, then bisected (geometric middle) until the two ends are within
 ``rel`` of each other. It assumes one boundary between them; a large dt can also fail the
 tolerance through the tracking floor that grows with dt, and the reported cause says which.
+
+Ctrl-C (``stop``) ends the sampling between groups of runs sized to take about a quarter of a
+second; the samples classified so far are the region (``interrupted`` is set), and the theorem
+check and the dt boundary are skipped.
 """
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import math
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -119,6 +125,7 @@ class Region:
     dt: dict[str, Any] | None = None
     plane: np.ndarray | None = None  # (samples, 2): the map's coordinates
     plane_labels: tuple[str, str] = ("", "")
+    interrupted: bool = False
 
     def counts(self) -> dict[str, int]:
         """Samples per class."""
@@ -151,6 +158,7 @@ class Region:
             "theorem_radius_hi": self.theorem_radius_hi,
             "theorem_verdict": self.theorem_verdict,
             "dt_boundary": self.dt,
+            "interrupted": self.interrupted,
             "points": [
                 {"offset": o.tolist(), "z0_norm": float(z), "status": s}
                 for o, z, s in zip(self.offsets, self.z0, self.status, strict=True)
@@ -212,6 +220,7 @@ def region(
     rel: float = 0.02,
     source: str | None = None,
     progress: Callable[[int, int], None] | None = None,
+    stop: Callable[[], bool] = lambda: False,
 ) -> Region:
     """Sample initial errors, classify the runs, and compare with the theorem's radius.
 
@@ -235,6 +244,9 @@ def region(
         Also bisect the largest converging sample period.
     rel : float
         Relative width at which the bisection stops.
+    stop : callable
+        Polled between groups of runs; True ends the sampling (module docstring). A ``hard()``
+        context manager of it, when it has one, guards the theorem check.
 
     Raises
     ------
@@ -251,6 +263,12 @@ def region(
         raise RobotfbError(f"--tol must be > 0 (got {tol})")
     if not 0 < tail <= 1:
         raise RobotfbError(f"--tail must be in (0, 1] (got {tail})")
+    from robotfb.explore.spec import check_seed
+    from robotfb.explore.theorem import check_effort, check_samples
+
+    check_seed(seed, "--sample-seed")
+    check_samples(theorem_samples, "--theorem-samples", zero=True)
+    check_effort(theorem_effort, "--theorem-effort")
     keys = parse_initial(initial)
     base = Base.of(data, source)
     setup = base.setup
@@ -264,9 +282,14 @@ def region(
     offsets = rng.uniform(-1.0, 1.0, (samples, widths.size)) * widths
     z0: list[float] = []
     status, messages = [], []
-    for start in range(0, samples, 64):
+    start, size, interrupted = 0, 2, False
+    while start < samples:
+        if stop():
+            interrupted = True
+            break
+        t0 = time.perf_counter()
         runs: list[Any] = []  # each sample built once: its z(0), then its run
-        for row in offsets[start : start + 64]:
+        for row in offsets[start : start + size]:
             off = {k: row[j * n : (j + 1) * n] for j, (k, _) in enumerate(keys)}
             cfg = start_config(base, off)
             try:
@@ -280,24 +303,38 @@ def region(
         part = _run(runs, tol, tail)
         status += [s for s, _ in part]
         messages += [m for _, m in part]
+        start += len(runs)
+        per_run = (time.perf_counter() - t0) / max(len(runs), 1)  # groups of about 0.25 s
+        size = int(min(max(0.25 / max(per_run, 1e-6), 1), 64))
         if progress is not None:
             progress(len(status), samples)
-    z = np.array(z0)
+    offsets = offsets[: len(status)]
+    z = np.array(z0[: len(status)], dtype=float)
     z[np.isnan(z)] = np.inf
     reg = Region(keys, offsets, z, status, messages, _z0(setup), tol, tail)
     reg.plane, reg.plane_labels = _plane(base, keys, offsets)
-    if theorem_samples > 0:
-        from robotfb.explore.theorem import theorem
+    reg.interrupted = interrupted
+    hard = getattr(stop, "hard", contextlib.nullcontext)
+    try:
+        if theorem_samples > 0 and not stop():
+            from robotfb.explore.theorem import theorem
 
-        th = theorem(setup, samples=theorem_samples, effort=theorem_effort)
-        reg.theorem_radius, reg.theorem_verdict = th.radius, th.label
-        reg.theorem_radius_hi = th.radius_hi
-    if dt_boundary:
-        reg.dt = dt_limit(base, tol, tail, rel)
+            with hard():
+                th = theorem(setup, samples=theorem_samples, effort=theorem_effort)
+            reg.theorem_radius, reg.theorem_verdict = th.radius, th.label
+            reg.theorem_radius_hi = th.radius_hi
+        if dt_boundary and not stop():
+            reg.dt = dt_limit(base, tol, tail, rel, stop)
+    except KeyboardInterrupt:
+        pass
+    reg.interrupted = reg.interrupted or bool(stop())
     return reg
 
 
-def dt_limit(base: Base, tol: float = 1e-3, tail: float = 0.2, rel: float = 0.02) -> dict[str, Any]:
+def dt_limit(
+    base: Base, tol: float = 1e-3, tail: float = 0.2, rel: float = 0.02,
+    stop: Callable[[], bool] = lambda: False,
+) -> dict[str, Any] | None:  # fmt: skip
     """The largest sample period that converges, by doubling then bisection (module docstring).
 
     Returns
@@ -305,7 +342,7 @@ def dt_limit(base: Base, tol: float = 1e-3, tail: float = 0.2, rel: float = 0.02
     dict
         ``dt_converges`` (s), ``dt_fails`` (s, None if no failure up to a tenth of the run),
         ``fails_as`` (status and cause of the failing run), ``Ko1_dt`` (max Ko1 x dt_converges),
-        ``runs`` (number of runs).
+        ``runs`` (number of runs); None when ``stop`` ended it.
     """
     data = base.data
     sim = data.get("simulation", {})
@@ -332,6 +369,8 @@ def dt_limit(base: Base, tol: float = 1e-3, tail: float = 0.2, rel: float = 0.02
             nxt = math.sqrt(lo * hi)
         else:
             break
+        if stop():
+            return None
         runs += 1
         st = trial(nxt)
         if st[0] == "converged":

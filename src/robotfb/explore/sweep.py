@@ -168,7 +168,7 @@ def _digest(obj: Any) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-def _files(obj: Any, found: dict[str, str]) -> None:
+def file_digests(obj: Any, found: dict[str, str]) -> None:
     """SHA-256 of every file a ``path`` setting of the resolved configuration names."""
     if isinstance(obj, dict):
         for k, v in obj.items():
@@ -182,10 +182,10 @@ def _files(obj: Any, found: dict[str, str]) -> None:
                 except OSError:
                     found[v] = "unreadable"
             else:
-                _files(v, found)
+                file_digests(v, found)
     elif isinstance(obj, list | tuple):
         for v in obj:
-            _files(v, found)
+            file_digests(v, found)
 
 
 def identity(p: Plan, transient: float) -> dict[str, Any]:
@@ -196,7 +196,7 @@ def identity(p: Plan, transient: float) -> dict[str, Any]:
 
     resolved = p.base.setup.config.model_dump(mode="json")
     files: dict[str, str] = {}
-    _files(resolved, files)
+    file_digests(resolved, files)
     return {
         "sweep": p.fingerprint,
         "config": _digest([resolved, p.base.data]),

@@ -11,7 +11,46 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+from robotfb.errors import RobotfbError
 from robotfb.theorem.verdict import GainCheck, finite
+
+EFFORT = (0.01, 100.0)
+"""Range of a check's work budget (``check-gains --effort``'s: 1 is about 10 s, 100 about
+1000 s of branch and bound on a quiet machine)."""
+MAX_SAMPLES = 1_000_000
+"""Most random states of a sampled check (``--check-samples``, ``--theorem-samples``)."""
+
+
+def check_effort(value: float | None, flag: str) -> float | None:
+    """``value`` when it is None or in :data:`EFFORT`.
+
+    Raises
+    ------
+    RobotfbError
+        Naming ``flag`` otherwise.
+    """
+    if value is None:
+        return None
+    lo, hi = EFFORT
+    if not (isinstance(value, int | float) and lo <= value <= hi):
+        raise RobotfbError(f"{flag} must be in {lo:g}..{hi:g} (got {value!r}); 1 is about 10 s")
+    return float(value)
+
+
+def check_samples(value: int, flag: str, *, zero: bool = False) -> int:
+    """``value`` when it is a whole number in 1..:data:`MAX_SAMPLES` (0 too when ``zero``).
+
+    Raises
+    ------
+    RobotfbError
+        Naming ``flag`` otherwise.
+    """
+    lo = 0 if zero else 1
+    if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= MAX_SAMPLES:
+        what = " (0: skip the check)" if zero else ""
+        raise RobotfbError(f"{flag} must be a whole number in {lo}..{MAX_SAMPLES}{what} "
+                           f"(got {value!r})")  # fmt: skip
+    return value
 
 #: :attr:`GainCheck.verdict` -> :attr:`Theorem.verdict`
 VERDICTS: dict[str, bool | None] = {

@@ -11,11 +11,18 @@ two objectives, the study kept in a storage (SQLite by default) so that later ca
   "holds" (fails or unknown) is infeasible (Optuna's constraint ``check-gains`` = 1, else 0)
   and is never reported as the best.
 * Trials are asked in batches (TPE with the constant liar for the pending ones) and run through
-  the batch path on every core.
+  the batch path on every core. Ctrl-C stops between runs and checks: the trials told so far
+  are kept, the asked ones not yet told are failed trials marked ``interrupted``.
+* A study records what made its values (:func:`study_identity`: objectives, keys, the resolved
+  base configuration with the files it reads, ``--transient``, the check-gains constraint and
+  the robotfb version) and a later call continues it only when all of them are the same; a
+  study not made by ``robotfb tune`` is refused. Creating a SQLite study takes a lock on
+  ``FILE.lock`` (two calls creating one study at once both succeed, one after the other).
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -150,8 +157,15 @@ def tune(
     import optuna
     from optuna.trial import TrialState
 
-    if trials < 1:
-        raise RobotfbError(f"--trials must be >= 1 (got {trials})")
+    from robotfb.explore.theorem import check_effort as _effort
+    from robotfb.explore.theorem import check_samples as _samples
+
+    if not 1 <= trials <= MAX_TRIALS:
+        raise RobotfbError(f"--trials must be in 1..{MAX_TRIALS} (got {trials})")
+    spec.check_seed(seed, "--sampler-seed")
+    if require_check_gains:
+        _samples(check_samples, "--check-samples")
+    _effort(check_effort, "--check-effort")
     if not transient > 0:
         raise RobotfbError(f"--transient must be > 0 s (got {transient:g})")
     if not 1 <= len(objectives) <= 2:
@@ -172,32 +186,16 @@ def tune(
             "tracking error after the transient"
         )
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    try:
-        st = optuna.create_study(
-            storage=storage,
-            study_name=study,
-            directions=["minimize"] * len(metrics),
-            load_if_exists=True,
-        )
-    except (ValueError, ImportError, optuna.exceptions.OptunaError) as exc:
-        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise RobotfbError(f"--storage {storage} / --study {study}: {first}") from None
-    except Exception as exc:  # e.g. sqlalchemy's errors for a bad URL or an unwritable file
-        first = str(exc).splitlines()[0] if str(exc) else ""
-        raise RobotfbError(f"--storage {storage}: {type(exc).__name__}: {first}") from None
-    meta = {"objectives": metrics, "vary": [v.text for v in varies]}
-    old = st.user_attrs.get(ATTR)
-    if old is None:
-        st.set_user_attr(ATTR, meta)
-    elif old != meta:
-        raise RobotfbError(
-            f"--study {study} in {storage} was made with --objective {old['objectives']} and "
-            f"--vary {old['vary']}; give the same ones to continue it, or another --study"
-        )
+    meta = study_identity(base, metrics, varies, transient, require_check_gains,
+                          check_samples, check_effort)  # fmt: skip
+    with _storage_lock(storage):
+        st = _open_study(storage, study, len(metrics))
+        _check_study(st, meta, storage, study)
     st.sampler = optuna.samplers.TPESampler(
-        seed=seed + len(st.trials), multivariate=True, constant_liar=True
+        seed=(seed + len(st.trials)) % (spec.MAX_SEED + 1), multivariate=True, constant_liar=True
     )
     batch = batch or 2 * (os.cpu_count() or 1)
+    hard = getattr(stop, "hard", contextlib.nullcontext)
     done = 0
     if progress is not None:
         progress(0, trials)
@@ -207,9 +205,19 @@ def tune(
         values = [[_suggest(t, v) for v in varies] for t in asked]
         configs = [spec.configure(base, varies, vals) for vals in values]
         rows, _ = runner.run_rows(list(enumerate(configs)), transient)
+        told = 0
         for t, cfg, row in zip(asked, configs, rows, strict=True):
             if require_check_gains:
-                c = _check(cfg, check_samples, check_effort)
+                try:
+                    if stop():
+                        raise KeyboardInterrupt
+                    with hard():
+                        c = _check(cfg, check_samples, check_effort)
+                except KeyboardInterrupt:  # the trials told are kept, the rest interrupted
+                    for u in asked[told:]:
+                        u.set_user_attr("status", "interrupted")
+                        st.tell(u, state=TrialState.FAIL)
+                    break
                 t.set_constraint("check-gains", c)  # the sampler's feasibility
                 t.set_user_attr("constraint", (c,))  # ours, read back by Tuned.feasible
             t.set_user_attr("status", row["status"])
@@ -222,10 +230,153 @@ def tune(
                 st.tell(t, state=TrialState.FAIL)
             else:
                 st.tell(t, [float(x) for x in vals])
-        done += k
+            told += 1
+        done += told
         if progress is not None:
             progress(done, trials)
     return Tuned(st, metrics, base, varies, done)
+
+
+MAX_TRIALS = 1_000_000
+"""Most ``--trials`` of one call."""
+
+
+def study_identity(
+    base: spec.Base, metrics: Sequence[str], varies: Sequence[spec.Vary], transient: float,
+    require_check_gains: bool, check_samples: int, check_effort: float | None,
+) -> dict[str, Any]:  # fmt: skip
+    """What makes a study's values: a later call continues the study only with the same."""
+    import hashlib
+    import json
+
+    from robotfb import __version__
+    from robotfb.explore.sweep import file_digests
+
+    resolved = base.setup.config.model_dump(mode="json")
+    files: dict[str, str] = {}
+    file_digests(resolved, files)
+    text = json.dumps([resolved, base.data, files], sort_keys=True, default=str)
+    return {
+        "objectives": list(metrics),
+        "vary": [v.text for v in varies],
+        "config": hashlib.sha256(text.encode()).hexdigest()[:16],
+        "duration": float(base.setup.config.simulation.duration),
+        "transient": float(transient),
+        "check_gains": [bool(require_check_gains), int(check_samples) if require_check_gains
+                        else None, check_effort if require_check_gains else None],  # fmt: skip
+        "robotfb": __version__,
+    }
+
+
+_FLAGS = {
+    "objectives": "--objective",
+    "vary": "--vary",
+    "duration": "--duration",
+    "transient": "--transient",
+    "check_gains": "--require-check-gains / --check-samples / --check-effort",
+    "robotfb": "robotfb version",
+    "config": "base configuration (the configuration file, --set, an option, or a file it "
+    "reads such as a URDF)",
+}
+
+
+def _check_study(st: Any, meta: dict[str, Any], storage: str, study: str) -> None:
+    """Record ``meta`` in a new study; refuse a foreign study or one made otherwise."""
+    from optuna.study import StudyDirection
+
+    where = f"--study {study} in {storage}"
+    old = st.user_attrs.get(ATTR)
+    if old is None:
+        if st.trials:
+            raise RobotfbError(
+                f"{where} was not made by robotfb tune ({len(st.trials)} trials and no robotfb "
+                "record); give another --study"
+            )
+        if any(d != StudyDirection.MINIMIZE for d in st.directions):
+            raise RobotfbError(f"{where} maximises; robotfb tune minimises: give another --study")
+        st.set_user_attr(ATTR, meta)
+        return
+    if not isinstance(old, dict):
+        raise RobotfbError(f"{where} has a robotfb record that is not tune's; give another --study")
+    for key, flag in _FLAGS.items():
+        if old.get(key) != meta[key]:
+            shown = "" if key == "config" else f": {old.get(key)!r}, this call's {meta[key]!r}"
+            raise RobotfbError(
+                f"{where} was made with another {flag}{shown}; give the same ones to continue it, or "
+                "another --study"
+            )
+
+
+def _open_study(storage: str, study: str, n: int) -> Any:
+    import optuna
+
+    last: Exception | None = None
+    for _ in range(3):  # another call may be creating the same storage or study right now
+        try:
+            return optuna.create_study(
+                storage=storage, study_name=study, directions=["minimize"] * n,
+                load_if_exists=True,
+            )  # fmt: skip
+        except (ValueError, ImportError, optuna.exceptions.OptunaError) as exc:
+            if "already exists" in str(exc) and not isinstance(exc, ValueError):
+                last = exc
+                continue
+            first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            raise RobotfbError(f"--storage {storage} / --study {study}: {first}") from None
+        except Exception as exc:  # e.g. sqlalchemy's errors for a bad URL or an unwritable file
+            if "already exists" in str(exc):
+                last = exc
+                continue
+            first = str(exc).splitlines()[0] if str(exc) else ""
+            raise RobotfbError(f"--storage {storage}: {type(exc).__name__}: {first}") from None
+    first = str(last).splitlines()[0] if last is not None and str(last) else ""
+    raise RobotfbError(f"--storage {storage}: {first}")
+
+
+class _storage_lock:  # noqa: N801 - used as a context manager
+    """An exclusive lock on ``FILE.lock`` next to a SQLite storage while a study is opened or
+    created (waits up to 60 s for another call; other storages: no lock)."""
+
+    def __init__(self, storage: str) -> None:
+        self.path = None
+        if storage.startswith("sqlite:///") and storage[len("sqlite:///"):] not in ("", ":memory:"):
+            self.path = storage[len("sqlite:///") :] + ".lock"
+        self.fd: int | None = None
+
+    def __enter__(self) -> None:
+        import os
+        import time
+
+        try:
+            import fcntl
+        except ImportError:  # pragma: no cover
+            return
+        if self.path is None:
+            return
+        try:
+            self.fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError:
+            return  # an unwritable place: optuna says so with the storage's own error
+        deadline = time.monotonic() + 60.0
+        while True:
+            try:
+                fcntl.flock(self.fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                return
+            except OSError:
+                if time.monotonic() > deadline:
+                    os.close(self.fd)
+                    self.fd = None
+                    raise RobotfbError(
+                        f"--storage: {self.path} is held by another robotfb tune for over 60 s"
+                    ) from None
+                time.sleep(0.05)
+
+    def __exit__(self, *exc: Any) -> None:
+        import os
+
+        if self.fd is not None:
+            os.close(self.fd)
+            self.fd = None
 
 
 def _check(cfg: dict[str, Any], samples: int, effort: float | None = None) -> float:
