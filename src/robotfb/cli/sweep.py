@@ -262,7 +262,8 @@ def _print_summary(
     con.print(
         f"{res.tally.n} of {p.total} runs in {out} ({res.new} new, {res.skipped} already "
         f"there): {counts['completed']} completed, {counts['stopped']} stopped, "
-        f"{counts['refused']} refused" + (f", {counts['failed']} failed" if counts["failed"] else "")
+        f"{counts['refused']} refused"
+        + (f", {counts['failed']} failed" if counts["failed"] else "")
     )
     keys = [v.key for v in p.varies]
     tab = Table(title=f"Best runs by {metric}")

@@ -371,7 +371,7 @@ def _connect(address: str) -> Any:
     import dask
     from distributed import Client
 
-    scheme, host, port = check_address(address)
+    _, host, port = check_address(address)
     try:  # nothing listens: say so at once
         socket.create_connection((host, port), timeout=CONNECT_TIMEOUT).close()
     except OSError as exc:

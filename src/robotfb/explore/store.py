@@ -114,7 +114,8 @@ class Store:
                 lp.parent.mkdir(parents=True, exist_ok=True)
                 fd = os.open(lp, os.O_RDWR | os.O_CREAT, 0o644)
             except OSError as exc:
-                raise RobotfbError(f"--out {self.path}: cannot create its lock {lp}: {exc}") from None
+                msg = f"--out {self.path}: cannot create its lock {lp}: {exc}"
+                raise RobotfbError(msg) from None
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except OSError:
@@ -229,7 +230,7 @@ class Store:
                 for r in reader:
                     if len(r) == len(names):
                         yield self._clean(
-                            {k: (v if k in TEXT_COLUMNS else _parse(v)) for k, v in zip(names, r)}
+                            {k: (v if k in TEXT_COLUMNS else _parse(v)) for k, v in zip(names, r, strict=True)}
                         )
         except (OSError, UnicodeDecodeError, csv.Error) as exc:
             raise RobotfbError(f"--out {self.path}: cannot read it: {exc}") from None

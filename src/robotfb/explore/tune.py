@@ -262,8 +262,11 @@ def study_identity(
         "config": hashlib.sha256(text.encode()).hexdigest()[:16],
         "duration": float(base.setup.config.simulation.duration),
         "transient": float(transient),
-        "check_gains": [bool(require_check_gains), int(check_samples) if require_check_gains
-                        else None, check_effort if require_check_gains else None],  # fmt: skip
+        "check_gains": [
+            bool(require_check_gains),
+            int(check_samples) if require_check_gains else None,
+            check_effort if require_check_gains else None,
+        ],
         "robotfb": __version__,
     }
 
@@ -302,8 +305,8 @@ def _check_study(st: Any, meta: dict[str, Any], storage: str, study: str) -> Non
         if old.get(key) != meta[key]:
             shown = "" if key == "config" else f": {old.get(key)!r}, this call's {meta[key]!r}"
             raise RobotfbError(
-                f"{where} was made with another {flag}{shown}; give the same ones to continue it, or "
-                "another --study"
+                f"{where} was made with another {flag}{shown}; give the same ones to continue "
+                "it, or another --study"
             )
 
 
@@ -333,7 +336,7 @@ def _open_study(storage: str, study: str, n: int) -> Any:
     raise RobotfbError(f"--storage {storage}: {first}")
 
 
-class _storage_lock:  # noqa: N801 - used as a context manager
+class _storage_lock:
     """An exclusive lock on ``FILE.lock`` next to a SQLite storage while a study is opened or
     created (waits up to 60 s for another call; other storages: no lock)."""
 
