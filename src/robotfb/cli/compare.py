@@ -126,9 +126,7 @@ def compare(
             interruptible() as stop,
             bar("comparing (a first run compiles the fast path)", total, fmt == "table") as update,
         ):
-            rows = run_compare(
-                cfg, names, seeds=seeds, source=source, progress=advance, stop=stop
-            )
+            rows = run_compare(cfg, names, seeds=seeds, source=source, progress=advance, stop=stop)
         interrupted = stop()
         files = Outputs()
         if plot is not None:

@@ -351,9 +351,7 @@ def check_address(address: str) -> tuple[str, str, int]:
         port_text = tail[1:]
     else:
         if rest.count(":") > 1:
-            raise RobotfbError(
-                f"{where}: an IPv6 address goes in brackets, e.g. tcp://[::1]:8786"
-            )
+            raise RobotfbError(f"{where}: an IPv6 address goes in brackets, e.g. tcp://[::1]:8786")
         host, colon, port_text = rest.partition(":")
         if not colon:
             raise RobotfbError(f"{where}: no port (e.g. {scheme}://{host or 'host'}:8786)")

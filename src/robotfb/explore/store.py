@@ -229,8 +229,9 @@ class Store:
                 self._check_names(names)
                 for r in reader:
                     if len(r) == len(names):
+                        cells = zip(names, r, strict=True)
                         yield self._clean(
-                            {k: (v if k in TEXT_COLUMNS else _parse(v)) for k, v in zip(names, r, strict=True)}
+                            {k: (v if k in TEXT_COLUMNS else _parse(v)) for k, v in cells}
                         )
         except (OSError, UnicodeDecodeError, csv.Error) as exc:
             raise RobotfbError(f"--out {self.path}: cannot read it: {exc}") from None

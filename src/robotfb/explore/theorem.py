@@ -52,6 +52,7 @@ def check_samples(value: int, flag: str, *, zero: bool = False) -> int:
                            f"(got {value!r})")  # fmt: skip
     return value
 
+
 #: :attr:`GainCheck.verdict` -> :attr:`Theorem.verdict`
 VERDICTS: dict[str, bool | None] = {
     "pass": True,

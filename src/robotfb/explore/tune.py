@@ -342,7 +342,10 @@ class _storage_lock:
 
     def __init__(self, storage: str) -> None:
         self.path = None
-        if storage.startswith("sqlite:///") and storage[len("sqlite:///"):] not in ("", ":memory:"):
+        if storage.startswith("sqlite:///") and storage[len("sqlite:///") :] not in (
+            "",
+            ":memory:",
+        ):
             self.path = storage[len("sqlite:///") :] + ".lock"
         self.fd: int | None = None
 
