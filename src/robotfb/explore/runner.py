@@ -365,26 +365,48 @@ def check_address(address: str) -> tuple[str, str, int]:
 def _connect(address: str) -> Any:
     """A Client of the scheduler at ``address`` with a worker, within the time limits."""
     import socket
+    import threading
 
     import dask
     from distributed import Client
 
-    _, host, port = check_address(address)
-    try:  # nothing listens: say so at once
-        socket.create_connection((host, port), timeout=CONNECT_TIMEOUT).close()
+    scheme, host, port = check_address(address)
+    silent = RobotfbError(
+        f"--cluster {address}: no Dask scheduler answered within {CONNECT_TIMEOUT:g} s (is it a "
+        "scheduler's port?)"
+    )
+    try:  # nothing listens: say so at once; a Dask scheduler greets first (its handshake)
+        with socket.create_connection((host, port), timeout=CONNECT_TIMEOUT) as sock:
+            if scheme == "tcp":
+                sock.settimeout(CONNECT_TIMEOUT)
+                try:
+                    if not sock.recv(1):
+                        raise silent
+                except TimeoutError:
+                    raise silent from None
     except OSError as exc:
         raise RobotfbError(f"--cluster {address}: cannot connect: {exc}") from None
     url = address.strip() if "://" in address else f"tcp://{address.strip()}"
     limit = f"{CONNECT_TIMEOUT:g}s"
-    try:
-        with dask.config.set({"distributed.comm.timeouts.connect": limit}):
-            client = Client(url, timeout=limit)
-    except Exception as exc:  # a port that is not a Dask scheduler, a handshake that fails
+    got: dict[str, Any] = {}
+
+    def connect() -> None:
+        try:
+            with dask.config.set({"distributed.comm.timeouts.connect": limit}):
+                got["client"] = Client(url, timeout=limit)
+        except Exception as exc:  # a port that is not a Dask scheduler, a failed handshake
+            got["error"] = exc
+
+    th = threading.Thread(target=connect, daemon=True)  # a hard bound on the whole handshake
+    th.start()
+    th.join(2 * CONNECT_TIMEOUT + 1)
+    if "client" not in got:
+        exc = got.get("error")
+        if exc is None:
+            raise silent
         first = (str(exc).splitlines() or [""])[0]
-        raise RobotfbError(
-            f"--cluster {address}: no Dask scheduler answered within {CONNECT_TIMEOUT:g} s "
-            f"(is it a scheduler's port?): {type(exc).__name__}: {first}"
-        ) from None
+        raise RobotfbError(f"{silent}: {type(exc).__name__}: {first}") from None
+    client = got["client"]
     try:
         client.wait_for_workers(1, timeout=WORKER_TIMEOUT)
     except Exception:

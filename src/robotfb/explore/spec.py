@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 
 from robotfb.config import parse_config
-from robotfb.errors import ConfigError, RobotfbError
+from robotfb.errors import ConfigError, RobotfbError, cut
 
 _KEY = re.compile(r"^([A-Za-z_][\w-]*(?:\.[A-Za-z_][\w-]*)*)(?:\[(\d+)\])?$")
 METHODS = ("grid", "random", "sobol")
@@ -128,6 +128,8 @@ def parse_vary(text: str, *, flag: str = "--vary") -> Vary:
     RobotfbError
         For a malformed flag, naming it.
     """
+    if not text.isprintable():
+        raise RobotfbError(f"{flag} {cut(repr(text))}: only printable characters (no newlines)")
     key, sep, spec = text.partition("=")
     key, spec = key.strip(), spec.strip()
     where = f"{flag} {text}"
