@@ -225,7 +225,8 @@ def test_cluster_addresses_are_checked_before_connecting(address, msg):
 @pytest.mark.parametrize(
     ("address", "want"),
     [("tcp://h:8786", ("tcp", "h", 8786)), ("h:1", ("tcp", "h", 1)),
-     ("tls://[::1]:8786", ("tls", "::1", 8786)), ("TCP://10.0.0.1:8786/", ("tcp", "10.0.0.1", 8786))],
+     ("tls://[::1]:8786", ("tls", "::1", 8786)),
+     ("TCP://10.0.0.1:8786/", ("tcp", "10.0.0.1", 8786))],
 )  # fmt: skip
 def test_good_cluster_addresses(address, want):
     assert runner.check_address(address) == want
@@ -298,7 +299,7 @@ def made(tmp_path):
 
 
 def test_resume_of_the_same_sweep_runs_nothing(made):
-    out, args = made
+    _, args = made
     r = invoke(*args, "--resume", "--json")
     assert r.exit_code == 0, r.output
     d = json.loads(r.stdout)
@@ -323,7 +324,7 @@ def test_resume_refuses_another_base(made, extra):
 def test_resume_refuses_another_version(made, monkeypatch):
     import robotfb
 
-    out, args = made
+    _, args = made
     monkeypatch.setattr(robotfb, "__version__", "99.0")
     refused(invoke(*args, "--resume"), "robotfb version", "99.0")
 
@@ -400,7 +401,7 @@ def test_two_stores_on_one_file_exclude_each_other(tmp_path):
 
 
 def test_existing_out_without_resume(made):
-    out, args = made
+    _, args = made
     refused(invoke(*args), "exists", "--resume")
 
 
@@ -467,9 +468,9 @@ def test_compare_a_failing_run_is_its_row(monkeypatch):
 
 def test_tally_keeps_the_best_and_counts():
     t = sweep.Tally("m", top=2)
-    rows = [{"run": i, "status": s, "m": v} for i, (s, v) in
-            enumerate([("completed", 3.0), ("stopped", 0.1), ("completed", 1.0),
-                       ("completed", float("nan")), ("completed", 1.0), ("failed", None)])]  # fmt: skip
+    cases = [("completed", 3.0), ("stopped", 0.1), ("completed", 1.0),
+             ("completed", float("nan")), ("completed", 1.0), ("failed", None)]  # fmt: skip
+    rows = [{"run": i, "status": s, "m": v} for i, (s, v) in enumerate(cases)]
     for r in rows:
         t.add(r)
     assert t.n == 6 and t.counts == {"completed": 4, "stopped": 1, "refused": 0, "failed": 1}
