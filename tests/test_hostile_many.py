@@ -648,3 +648,53 @@ def test_compare_band_is_the_stacked_mean_min_max():
 def test_compare_seeds_zero_is_refused():
     r = invoke("compare", "--observer", "kalman", "--seeds", "0", *TINY)
     assert r.exit_code == 2 and "Traceback" not in r.output and "--seeds" in r.output
+
+
+# ----------------------------------------------------------------------------------------------
+# worker processes die with their parent
+
+ORPHAN = """
+import os, sys, time, multiprocessing as mp
+from robotfb.sim.batch import die_with_parent
+
+def work(parent):
+    die_with_parent(parent)
+    time.sleep(120)
+
+if __name__ == "__main__":
+    p = mp.get_context("fork").Process(target=work, args=(os.getpid(),))
+    p.start()
+    print(p.pid, flush=True)
+    time.sleep(120)
+"""
+
+
+def _gone(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().split(") ", 1)[1][0] == "Z"
+    except OSError:
+        return True
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc"), reason="needs /proc")
+def test_a_worker_dies_with_its_parent_even_on_sigkill():
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    proc = subprocess.Popen([sys.executable, "-c", ORPHAN], stdout=subprocess.PIPE, text=True)
+    kid = int(proc.stdout.readline())
+    try:
+        time.sleep(0.2)  # the worker has asked for its parent-death signal
+        assert not _gone(kid)
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+        deadline = time.monotonic() + 10  # a bound on the wait, not a timing assertion
+        while not _gone(kid) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert _gone(kid)
+    finally:
+        if not _gone(kid):
+            os.kill(kid, signal.SIGKILL)
