@@ -2,7 +2,7 @@
 worker processes after the parent is killed. Writes benchmarks/results_many_bounds.json.
 
 usage: uv run python benchmarks/bench_many_bounds.py [memory] [ctrlc] [orphans] [--runs N,...]
-       [--src PATH]   (--src: another tree's src/ on PYTHONPATH, e.g. a checkout of main)
+       [--src PATH] [--json OUT.json]   (--src: another tree's src/ on PYTHONPATH, e.g. a checkout of main)
 
 * memory: ``robotfb sweep --jobs 1`` over ``gains.Kc=1:100:N`` of a 0.01 s scenario; the
   command's peak RSS (``ru_maxrss`` of the child), MB.
@@ -152,8 +152,9 @@ def main() -> None:
         runs = [int(x) for x in args[args.index("--runs") + 1].split(",")]
     what = [a for a in args if a in ("memory", "ctrlc", "orphans")] or ["memory", "ctrlc",
                                                                        "orphans"]
+    out = Path(args[args.index("--json") + 1]) if "--json" in args else OUT
     label = "src=" + src if src else "this tree"
-    results = json.loads(OUT.read_text()) if OUT.exists() else {}
+    results = json.loads(out.read_text()) if out.exists() else {}
     mine = results.setdefault(label, {})
     if "memory" in what:
         mine["peak_rss_mb_by_runs"] = memory(runs, src)
@@ -161,7 +162,7 @@ def main() -> None:
         mine["sigint_to_exit_s_and_code"] = ctrlc(src)
     if "orphans" in what:
         mine["workers_after_sigkill"] = orphans(src)
-    OUT.write_text(json.dumps(results, indent=1, sort_keys=True) + "\n")
+    out.write_text(json.dumps(results, indent=1, sort_keys=True) + "\n")
 
 
 if __name__ == "__main__":

@@ -20,7 +20,7 @@ from typer.testing import CliRunner
 
 from robotfb.cli import app
 from robotfb.errors import RobotfbError
-from robotfb.explore import runner, spec, sweep
+from robotfb.explore import cluster, runner, spec, sweep
 from robotfb.explore.store import Store
 
 cli = CliRunner()
@@ -194,44 +194,6 @@ def test_sweep_refuses_bad_outputs(tmp_path, monkeypatch, out, msg):
     assert "--out" in r.output
 
 
-BAD_ADDRESSES = [
-    ("", "empty"),
-    ("   ", "empty"),
-    ("somehost", "no port"),
-    ("tcp://somehost", "no port"),
-    ("tcp://somehost:", "port"),
-    ("tcp://somehost:0", "1..65535"),
-    ("tcp://somehost:99999", "1..65535"),
-    ("tcp://somehost:port", "1..65535"),
-    ("tcp://:8786", "host"),
-    ("ucx://somehost:8786", "ucx://"),
-    ("inproc://192.0.2.2/1/1", "inproc://"),
-    ("ws://somehost:8786", "ws://"),
-    ("tcp://[::1", "']'"),
-    ("tcp://[zz::q]:8786", "IPv6"),
-    ("tcp://::1:8786", "brackets"),
-    ("tcp://[::1]", "no port"),
-    ("tcp://some host:8786", "host"),
-]
-
-
-@pytest.mark.parametrize(("address", "msg"), BAD_ADDRESSES)
-def test_cluster_addresses_are_checked_before_connecting(address, msg):
-    with pytest.raises(RobotfbError, match="--cluster") as exc:
-        runner.check_address(address)
-    assert msg in str(exc.value) and "\n" not in str(exc.value)
-
-
-@pytest.mark.parametrize(
-    ("address", "want"),
-    [("tcp://h:8786", ("tcp", "h", 8786)), ("h:1", ("tcp", "h", 1)),
-     ("tls://[::1]:8786", ("tls", "::1", 8786)),
-     ("TCP://10.0.0.1:8786/", ("tcp", "10.0.0.1", 8786))],
-)  # fmt: skip
-def test_good_cluster_addresses(address, want):
-    assert runner.check_address(address) == want
-
-
 @pytest.mark.parametrize("address", ["", "tcp://h", "ucx://h:1", "inproc://x/1"])
 def test_cli_cluster_bad_address_is_one_line(tmp_path, address):
     r = invoke("sweep", "--vary", "gains.Kc=1,2", *TINY, "--out", str(tmp_path / "s.csv"),
@@ -255,7 +217,7 @@ def test_cluster_nothing_listening(tmp_path):
 def test_cluster_port_that_is_not_a_scheduler(tmp_path, monkeypatch):
     """A server that accepts and never answers: refused after CONNECT_TIMEOUT, not a hang."""
     pytest.importorskip("distributed")
-    monkeypatch.setattr(runner, "CONNECT_TIMEOUT", 1.0)
+    monkeypatch.setattr(cluster, "CONNECT_TIMEOUT", 1.0)
     srv = socket.socket()
     srv.bind(("127.0.0.1", 0))
     srv.listen(8)

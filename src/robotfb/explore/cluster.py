@@ -1,0 +1,130 @@
+"""``--cluster ADDRESS``: the address checked before any connection, and a connection whose
+every wait is bounded.
+
+An address is ``tcp://host:port`` or ``tls://host:port`` (a bare ``host:port`` is tcp; an IPv6
+host goes in brackets, ``tcp://[::1]:8786``). Anything else (empty, another protocol such as
+``ucx://`` or ``inproc://``, no host, no port, a port outside 1..65535, a bad IPv6 address) is
+refused with one line naming the flag. Then: nothing listening is said at once; a port where no
+Dask scheduler greets within :data:`CONNECT_TIMEOUT` s (a scheduler sends its handshake first)
+is refused, as is a scheduler without a worker after :data:`WORKER_TIMEOUT` s.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from robotfb.errors import RobotfbError
+
+CONNECT_TIMEOUT = 10.0
+"""Seconds ``--cluster ADDRESS`` waits for the scheduler to answer."""
+WORKER_TIMEOUT = 10.0
+"""Seconds ``--cluster ADDRESS`` waits for the scheduler to have a worker."""
+SCHEMES = ("tcp", "tls")
+
+
+def check_address(address: str) -> tuple[str, str, int]:
+    """``(scheme, host, port)`` of a ``--cluster`` scheduler address.
+
+    Raises
+    ------
+    RobotfbError
+        For an empty address, another protocol than tcp / tls, no host or port, a port out of
+        1..65535 or a bad IPv6 address.
+    """
+    import ipaddress
+
+    where = f"--cluster {address!r}"
+    text = address.strip()
+    if not text:
+        raise RobotfbError(
+            "--cluster: the address is empty; give 'local' or a scheduler address such as "
+            "tcp://host:8786"
+        )
+    scheme, sep, rest = text.partition("://")
+    if not sep:
+        scheme, rest = "tcp", text
+    scheme = scheme.lower()
+    if scheme not in SCHEMES:
+        raise RobotfbError(
+            f"{where}: the protocol {scheme}:// is not supported here; give "
+            f"{' or '.join(s + '://' for s in SCHEMES)}host:port (or 'local')"
+        )
+    rest = rest.rstrip("/")
+    if rest.startswith("["):
+        host, close, tail = rest[1:].partition("]")
+        if not close:
+            raise RobotfbError(f"{where}: an IPv6 address needs its closing ']'")
+        try:
+            ipaddress.IPv6Address(host)
+        except ValueError:
+            raise RobotfbError(f"{where}: {host!r} is not an IPv6 address") from None
+        if not tail.startswith(":"):
+            raise RobotfbError(f"{where}: no port (e.g. tcp://[{host}]:8786)")
+        port_text = tail[1:]
+    else:
+        if rest.count(":") > 1:
+            raise RobotfbError(f"{where}: an IPv6 address goes in brackets, e.g. tcp://[::1]:8786")
+        host, colon, port_text = rest.partition(":")
+        if not colon:
+            raise RobotfbError(f"{where}: no port (e.g. {scheme}://{host or 'host'}:8786)")
+    if not host or any(c.isspace() or c in "/@?#" for c in host):
+        raise RobotfbError(f"{where}: no valid host name")
+    if not port_text.isdigit() or not 1 <= int(port_text) <= 65535:
+        raise RobotfbError(f"{where}: the port must be a number in 1..65535 (got {port_text!r})")
+    return scheme, host, int(port_text)
+
+
+def connect(address: str) -> Any:
+    """A Client of the scheduler at ``address`` with a worker, within the time limits."""
+    import socket
+    import threading
+
+    import dask
+    from distributed import Client
+
+    scheme, host, port = check_address(address)
+    silent = RobotfbError(
+        f"--cluster {address}: no Dask scheduler answered within {CONNECT_TIMEOUT:g} s (is it a "
+        "scheduler's port?)"
+    )
+    try:  # nothing listens: say so at once; a Dask scheduler greets first (its handshake)
+        with socket.create_connection((host, port), timeout=CONNECT_TIMEOUT) as sock:
+            if scheme == "tcp":
+                sock.settimeout(CONNECT_TIMEOUT)
+                try:
+                    if not sock.recv(1):
+                        raise silent
+                except TimeoutError:
+                    raise silent from None
+    except OSError as exc:
+        raise RobotfbError(f"--cluster {address}: cannot connect: {exc}") from None
+    url = address.strip() if "://" in address else f"tcp://{address.strip()}"
+    limit = f"{CONNECT_TIMEOUT:g}s"
+    got: dict[str, Any] = {}
+
+    def connect() -> None:
+        try:
+            with dask.config.set({"distributed.comm.timeouts.connect": limit}):
+                got["client"] = Client(url, timeout=limit)
+        except Exception as exc:  # a port that is not a Dask scheduler, a failed handshake
+            got["error"] = exc
+
+    th = threading.Thread(target=connect, daemon=True)  # a hard bound on the whole handshake
+    th.start()
+    th.join(2 * CONNECT_TIMEOUT + 1)
+    if "client" not in got:
+        exc = got.get("error")
+        if exc is None:
+            raise silent
+        first = (str(exc).splitlines() or [""])[0]
+        raise RobotfbError(f"{silent}: {type(exc).__name__}: {first}") from None
+    client = got["client"]
+    try:
+        client.wait_for_workers(1, timeout=WORKER_TIMEOUT)
+    except Exception:
+        client.close()
+        raise RobotfbError(
+            f"--cluster {address}: the scheduler has no workers (none joined within "
+            f"{WORKER_TIMEOUT:g} s); start some with: dask worker {url}"
+        ) from None
+    return client
