@@ -2,7 +2,8 @@
 worker processes after the parent is killed. Writes benchmarks/results_many_bounds.json.
 
 usage: uv run python benchmarks/bench_many_bounds.py [memory] [ctrlc] [orphans] [--runs N,...]
-       [--src PATH] [--json OUT.json]   (--src: another tree's src/ on PYTHONPATH, e.g. a checkout of main)
+       [--src PATH] [--json OUT.json]
+(--src: another tree's src/ on PYTHONPATH, e.g. a checkout of main)
 
 * memory: ``robotfb sweep --jobs 1`` over ``gains.Kc=1:100:N`` of a 0.01 s scenario; the
   command's peak RSS (``ru_maxrss`` of the child), MB.
@@ -85,7 +86,7 @@ def ctrlc(src: str | None) -> dict[str, list]:
             p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                  env=_env(src), text=True)  # fmt: skip
             if path:
-                _until(lambda: os.path.exists(path) and os.path.getsize(path) > 2000, 300)
+                _until(lambda p=path: os.path.exists(p) and os.path.getsize(p) > 2000, 300)
             else:
                 time.sleep(25)  # past the imports and the first compiled run
             p.send_signal(signal.SIGINT)
@@ -150,8 +151,11 @@ def main() -> None:
     runs = [1000, 100_000]
     if "--runs" in args:
         runs = [int(x) for x in args[args.index("--runs") + 1].split(",")]
-    what = [a for a in args if a in ("memory", "ctrlc", "orphans")] or ["memory", "ctrlc",
-                                                                       "orphans"]
+    what = [a for a in args if a in ("memory", "ctrlc", "orphans")] or [
+        "memory",
+        "ctrlc",
+        "orphans",
+    ]
     out = Path(args[args.index("--json") + 1]) if "--json" in args else OUT
     label = "src=" + src if src else "this tree"
     results = json.loads(out.read_text()) if out.exists() else {}
