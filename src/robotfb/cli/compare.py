@@ -120,7 +120,7 @@ def compare(
             done[0] += 1
             update(done[0], f"comparing: {name} done ({done[0]}/{total} runs)")
 
-        from robotfb.cli.sweep import interruptible
+        from robotfb.cli.sweep import exit_interrupted, interruptible
 
         with (
             interruptible() as stop,
@@ -175,7 +175,7 @@ def compare(
                 "not reached are not shown)",
                 err=True,
             )
-            raise typer.Exit(130)
+            exit_interrupted()
 
 
 def _err_echo(text: str) -> None:

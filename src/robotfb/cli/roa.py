@@ -9,7 +9,7 @@ import typer
 
 from robotfb.cli.common import JsonOpt, Scenario, _console, _user_errors, scenario_command
 from robotfb.cli.outputs import check_output
-from robotfb.cli.sweep import interruptible, progress_bar
+from robotfb.cli.sweep import exit_interrupted, interruptible, progress_bar
 
 
 @scenario_command()
@@ -144,4 +144,4 @@ def _interrupted(reg: object, samples: int) -> None:
             f"interrupted: {len(reg.status)} of {samples} samples classified (shown above); "  # type: ignore[attr-defined]
             "the theorem check and the dt boundary are skipped"
         )
-        raise typer.Exit(130)
+        exit_interrupted()

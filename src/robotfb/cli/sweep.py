@@ -85,6 +85,16 @@ class Stop:
             raise KeyboardInterrupt
 
 
+def exit_interrupted() -> None:
+    """Exit with 130 at once: the objects left are frozen out of the collector first, so that
+    the interpreter's last garbage collection (seconds, with the compiled code loaded) does not
+    delay the exit after Ctrl-C."""
+    import gc
+
+    gc.freeze()
+    raise typer.Exit(130)
+
+
 @contextmanager
 def interruptible() -> Iterator[Stop]:
     """Ctrl-C sets a flag (polled by the runners) instead of raising; a second one raises."""
@@ -196,6 +206,8 @@ def sweep(
         if plot is not None and len(vary) not in (1, 2):
             raise RobotfbError("--plot needs one or two --vary keys")
         data, source = scenario.data()
+        import rich.table  # noqa: F401 - now, not after a Ctrl-C (the summary needs it)
+
         p = sw.plan(
             data, vary, method=method, samples=samples, seed=sample_seed, seeds=seeds, source=source
         )
@@ -247,7 +259,7 @@ def sweep(
                 f"interrupted: {res.tally.n} of {p.total} runs in {out}; "
                 "run again with --resume to finish"
             )
-            raise typer.Exit(130)
+            exit_interrupted()
 
 
 def _print_summary(

@@ -9,7 +9,7 @@ import typer
 
 from robotfb.cli.common import JsonOpt, Scenario, _console, _user_errors, scenario_command
 from robotfb.cli.outputs import check_output
-from robotfb.cli.sweep import interruptible, progress_bar
+from robotfb.cli.sweep import exit_interrupted, interruptible, progress_bar
 
 
 @scenario_command()
@@ -148,4 +148,4 @@ def tune(
             _console(stderr=True).print(
                 f"interrupted after {res.new} of {trials} trials (kept in {storage})"
             )
-            raise typer.Exit(130)
+            exit_interrupted()
