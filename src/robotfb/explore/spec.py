@@ -422,14 +422,14 @@ def lazy_points(varies: Sequence[Vary], method: str, samples: int | None, seed: 
         size = math.prod(len(v.values) if v.values is not None else (v.n or 0) for v in varies)
         if size > MAX_POINTS:
             raise RobotfbError(
-                f"--vary: the grid has {size:.3g} points, more than the limit of {MAX_POINTS:g} "
+                f"--vary: the grid has {size:,} points, more than the limit of {MAX_POINTS:,} "
                 "(fewer values per key, or --method random|sobol --samples N)"
             )
         return Points(varies, [v.grid() for v in varies], None)
     if samples is None or samples < 1:
         raise RobotfbError(f"--method {method} needs --samples N >= 1")
     if samples > MAX_POINTS:
-        raise RobotfbError(f"--samples {samples} is more than the limit of {MAX_POINTS:g}")
+        raise RobotfbError(f"--samples {samples} is more than the limit of {MAX_POINTS:,}")
     check_seed(seed, "--sample-seed")
     d = len(varies)
     if method == "sobol":

@@ -125,8 +125,8 @@ def plan(
     pts = spec.lazy_points(varies, method, samples, seed)
     if len(pts) * seeds > spec.MAX_POINTS:
         raise RobotfbError(
-            f"{len(pts)} points x --seeds {seeds} is {len(pts) * seeds:.3g} runs, more than the "
-            f"limit of {spec.MAX_POINTS:g}"
+            f"{len(pts):,} points x --seeds {seeds} is {len(pts) * seeds:,} runs, more than the "
+            f"limit of {spec.MAX_POINTS:,}"
         )
     base = spec.Base.of(data, source)
     spec.validate(base, varies)
