@@ -588,23 +588,7 @@ def test_compare_stop_returns_the_rows_so_far():
     rows = cmp.compare(cfg, ["kalman", "high-gain"], seeds=20, stop=lambda: bool(seen),
                        progress=lambda name, i: seen.append(name))  # fmt: skip
     assert [r.name for r in rows] == ["model-free"]
-    assert len(rows[0].runs) == cmp.GROUP and rows[0].band.count == cmp.GROUP
-
-
-def test_compare_band_is_the_stacked_mean_min_max():
-    import numpy as np
-
-    from robotfb.analysis.compare import Band
-
-    rng = np.random.default_rng(0)
-    ys = [rng.random(n) for n in (7, 5, 6)]
-    b = Band()
-    for y in ys:
-        b.add(np.arange(len(y)), y, 2 * y)
-    stack = np.array([y[:5] for y in ys])
-    t, mean, lo, hi = b.of(1)
-    assert len(t) == 5 and np.allclose(mean, 2 * stack.mean(0), rtol=1e-15)
-    assert np.array_equal(lo, 2 * stack.min(0)) and np.array_equal(hi, 2 * stack.max(0))
+    assert len(rows[0].runs) == cmp.GROUP and len(rows[0].curves) == cmp.GROUP
 
 
 def test_compare_seeds_zero_is_refused():

@@ -4,6 +4,9 @@ The paper's ``model-free`` observer is the baseline row; each named observer is 
 configuration with only ``[observer]`` replaced (options from ``[observers.NAME]``). With
 ``seeds > 1`` each observer is run with the sensing seeds ``seed, seed + 1, ...`` and every
 metric is reported as mean and standard deviation over the seeds.
+
+:func:`compare` returns a :class:`Comparison`: a list of :class:`ObserverRow` with
+:meth:`Comparison.to_pandas` (one row per observer) and short printed forms.
 """
 
 from __future__ import annotations
@@ -16,12 +19,14 @@ import numpy as np
 
 from robotfb.config import RunConfig
 from robotfb.errors import ConfigError, RobotfbError
+from robotfb.registry import PluginError
 from robotfb.sim.batch import run_many
 from robotfb.sim.build import build
 from robotfb.sim.result import SimResult
 
 BASELINE = "model-free"
 KEYS = (
+    "rms_abs_e_tail",
     "rms_abs_e_transient",
     "rms_abs_e_rest",
     "final_abs_e",
@@ -31,6 +36,13 @@ KEYS = (
     "rms_tau",
     "tau_tv_per_s",
     "wall_time",
+)
+#: a pose task's |e| split into position (m) and orientation (rad): summarised when present
+POSE_KEYS = (
+    "final_abs_e_position",
+    "final_abs_e_orientation",
+    "rms_abs_e_tail_position",
+    "rms_abs_e_tail_orientation",
 )
 
 
@@ -42,9 +54,8 @@ class ObserverRow:
     settings: dict[str, Any]
     runs: list[dict[str, Any]] = field(default_factory=list)
     result: SimResult | None = None  # the first seed's run, for plots
-    #: over the seeds: |e(t)| and |qh'(t) - q'(t)|'s sum, min and max, for the plot's band
-    #: (memory flat in the number of seeds)
-    band: Band = field(default_factory=lambda: Band())
+    #: per seed: t, |e(t)| and |qh'(t) - q'(t)|, for the mean +- band of the plot
+    curves: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=list)
     error: str | None = None  # the observer could not be built for this scenario
 
     @property
@@ -59,47 +70,55 @@ class ObserverRow:
     def summary(self) -> dict[str, Any]:
         """Mean and standard deviation of every metric over the seeds (NaN-aware)."""
         out: dict[str, Any] = {"observer": self.name, "seeds": len(self.runs)}
-        for k in KEYS:
+        pose = any("final_abs_e_position" in r for r in self.runs)
+        for k in KEYS + (POSE_KEYS if pose else ()):
             vals = np.array([r.get(k, np.nan) for r in self.runs], dtype=float)
             finite = vals[np.isfinite(vals)]
             out[k] = float(finite.mean()) if finite.size else float("nan")
             out[k + "_std"] = float(finite.std()) if finite.size > 1 else 0.0
+        windows = [r["tail_window"] for r in self.runs if "tail_window" in r]
+        out["tail_window"] = float(np.mean(windows)) if windows else float("nan")
         out["diverged"] = self.diverged
         out["error"] = self.error
         return out
 
+    def __repr__(self) -> str:
+        if self.error:
+            return f"ObserverRow({self.name}: not run: {self.error})"
+        tail = self.summary()["rms_abs_e_tail"] if self.runs else float("nan")
+        stopped = f", {len(self.diverged)} stopped" if self.diverged else ""
+        return (
+            f"ObserverRow({self.name}: {len(self.runs)} runs{stopped}, RMS |e| tail {tail:.3g} m)"
+        )
 
-class Band:
-    """Running sum, min and max of two curves over the seeds, on the shortest time grid."""
 
-    def __init__(self) -> None:
-        self.count = 0
-        self.t: np.ndarray | None = None
-        self.sum: list[np.ndarray] = []
-        self.lo: list[np.ndarray] = []
-        self.hi: list[np.ndarray] = []
+class Comparison(list):
+    """The rows of :func:`compare` (a list of :class:`ObserverRow`, baseline first)."""
 
-    def add(self, t: np.ndarray, *ys: np.ndarray) -> None:
-        """Add one seed's curves ``ys`` sampled at ``t``."""
-        if self.t is None:
-            self.t = np.array(t, dtype=float)
-            self.sum = [np.array(y, dtype=float) for y in ys]
-            self.lo = [np.array(y, dtype=float) for y in ys]
-            self.hi = [np.array(y, dtype=float) for y in ys]
-            self.count = 1
-            return
-        m = min(len(self.t), len(t))
-        self.t = self.t[:m]
-        for i, y in enumerate(ys):
-            self.sum[i] = self.sum[i][:m] + y[:m]
-            self.lo[i] = np.minimum(self.lo[i][:m], y[:m])
-            self.hi[i] = np.maximum(self.hi[i][:m], y[:m])
-        self.count += 1
+    @property
+    def rows(self) -> list[ObserverRow]:
+        """The rows as a plain list."""
+        return list(self)
 
-    def of(self, i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """t, mean, min and max of curve ``i``."""
-        assert self.t is not None
-        return self.t, self.sum[i] / self.count, self.lo[i], self.hi[i]
+    def summaries(self) -> list[dict[str, Any]]:
+        """:meth:`ObserverRow.summary` of every row."""
+        return [r.summary() for r in self]
+
+    def to_pandas(self) -> Any:
+        """One row per observer (index ``observer``): ``seeds``, every metric of :data:`KEYS`
+        (mean over the seeds) with its ``*_std``, ``tail_window`` (s), ``stopped`` (runs a stop
+        rule ended) and ``error`` (why an observer was not run, else None)."""
+        import pandas as pd
+
+        recs = []
+        for s in self.summaries():
+            s = dict(s)
+            s["stopped"] = len(s.pop("diverged"))
+            recs.append(s)
+        return pd.DataFrame(recs).set_index("observer")
+
+    def __repr__(self) -> str:
+        return "Comparison([" + ", ".join(repr(r) for r in self) + "])"
 
 
 def observer_config(cfg: RunConfig, name: str) -> RunConfig:
@@ -118,23 +137,23 @@ def compare(
     source: str | None = None,
     progress: Callable[[str, int], None] | None = None,
     stop: Callable[[], bool] = lambda: False,
-) -> list[ObserverRow]:
+) -> Comparison:
     """Run the baseline and each observer in ``names`` (deduplicated, baseline first).
 
-    The seeds of an observer are built and run :data:`GROUP` at a time (memory flat in the
-    number of seeds: only the metrics, the first seed's result and the plot's band are kept).
-    A run that raises ends its observer's row with the error (``error``: ``failed: ...``).
-    ``stop`` is polled between groups: True (Ctrl-C) returns the rows so far, the last one with
-    the seeds it ran.
+    The seeds of an observer are built and run :data:`GROUP` at a time. A plugin's failure
+    (:func:`robotfb.registry.blame`) or any error a run raises ends its observer's row with
+    the error, not the comparison. ``stop`` is polled between groups: True (Ctrl-C) returns
+    the rows so far, the last one with the seeds it ran.
     """
     order = [BASELINE] + [n for n in dict.fromkeys(names) if n != BASELINE]
-    rows: list[ObserverRow] = []
+    rows = Comparison()
     base_seed = cfg.sensing.seed
     for name in order:
         if stop():
             break
         ocfg = observer_config(cfg, name)
         row: ObserverRow | None = None
+        failed = None
         for k in range(0, seeds, GROUP):
             if stop():
                 break
@@ -144,19 +163,21 @@ def compare(
                     data = ocfg.model_dump(exclude_unset=True)
                     data.setdefault("sensing", {})["seed"] = base_seed + i
                     setups.append(build(RunConfig.model_validate(data), source))
-            except ConfigError as exc:  # e.g. an observer that refuses this sample period
-                row = row or ObserverRow(name, {})
-                row.error = str(exc)
+            except (ConfigError, PluginError) as exc:  # e.g. refusing this sample period
+                failed = str(exc)
                 break
             if row is None:
                 row = ObserverRow(name, setups[0].blocks.observer.describe())
             try:
                 results = run_many(setups)
-            except Exception as exc:  # a run raised (a plugin's step): this row's error
-                row.error = f"failed: {type(exc).__name__}: {exc}"
+            except Exception as exc:  # a run raised: this row's error
+                failed = f"failed: {type(exc).__name__}: {exc}"
                 break
             del setups
             for i, res in enumerate(results, start=k):
+                if isinstance(res, PluginError):  # a plugin's failure is its row
+                    failed = str(res)
+                    break
                 if isinstance(res, RobotfbError):
                     raise res
                 m = res.metrics()
@@ -164,13 +185,17 @@ def compare(
                 row.runs.append(m)
                 if row.result is None:
                     row.result = res
-                row.band.add(
-                    res.t, np.linalg.norm(res.e, axis=1), np.linalg.norm(res.dqh - res.dq, axis=1)
+                row.curves.append(
+                    (res.t, np.linalg.norm(res.e, axis=1), np.linalg.norm(res.dqh - res.dq, axis=1))
                 )
                 if progress is not None:
                     progress(name, i)
             del results
-        if row is not None:
+            if failed is not None:
+                break
+        if failed is not None:
+            rows.append(ObserverRow(name, row.settings if row else {}, error=failed))
+        elif row is not None:
             rows.append(row)
     return rows
 
@@ -180,43 +205,8 @@ GROUP = 8
 
 
 def plot_compare(rows: list[ObserverRow], path: str, dpi: int = 110) -> str:
-    """|e(t)| and |qh' - q'| of every observer on log axes, into .png, .svg or .pdf.
+    """|e(t)| and |qh' - q'| of every observer on log axes, into .png, .svg or .pdf
+    (:func:`robotfb.plots.figure_compare`)."""
+    from robotfb.plots import figure_compare, save
 
-    With several seeds each observer is drawn as its mean over the seeds with a band from the
-    smallest to the largest seed. Zeros (the exact observer's velocity error) are not drawn and
-    the legend says so (no artificial floor); the legend sits beside the axes, off the data.
-    """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(2, 1, figsize=(11, 7), sharex=True, layout="constrained")
-    seeds = max((r.band.count for r in rows), default=1)
-    for k, row in enumerate(rows):
-        if not row.band.count:
-            continue
-        color = f"C{k % 10}"
-        r = row.result
-        label = row.name
-        if r is not None and not r.completed:
-            label += f" (stopped at {r.stop_time:.3g} s)"
-        for i, a in enumerate(ax):
-            t, mean, lo, hi = row.band.of(i)
-            shown = mean > 0
-            lab = label if shown.any() else f"{label} (0 on this axis: not drawn)"
-            a.plot(t, np.where(shown, mean, np.nan), lw=1, color=color, label=lab)
-            if row.band.count > 1:
-                a.fill_between(t, np.where(lo > 0, lo, np.nan), hi, color=color, alpha=0.2, lw=0)
-    for a in ax:
-        a.set_yscale("log")
-    ax[0].set(ylabel="|e| [m]", title="task error")
-    ax[1].set(ylabel="|qh' - q'| [rad/s]", xlabel="time [s]", title="velocity-estimation error")
-    for a in ax:
-        a.grid(True, which="both", alpha=0.3)
-    handles, labels = ax[1].get_legend_handles_labels()
-    note = f"mean over {seeds} seeds, band: min to max" if seeds > 1 else "one run each"
-    fig.legend(handles, labels, loc="outside right upper", fontsize=8, title=note)
-    fig.savefig(path, dpi=dpi)
-    plt.close(fig)
-    return path
+    return str(save(figure_compare(rows), path, dpi))

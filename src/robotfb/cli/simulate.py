@@ -63,7 +63,8 @@ def simulate(
     save: Annotated[
         Path | None,
         typer.Option(
-            "--save", help="Write the time series to FILE.csv or FILE.npz (with the settings)."
+            "--save",
+            help="Write the time series to FILE.csv (+ FILE.json), .npz or .parquet.",
         ),
     ] = None,
     plot: Annotated[
@@ -71,6 +72,10 @@ def simulate(
         typer.Option("--plot", help="Draw the paper's Figs. 1-4 into FILE.png, .svg or .pdf."),
     ] = None,
     dpi: DpiOpt = 110,
+    animate: Annotated[
+        Path | None,
+        typer.Option("--animate", help="Write the run's 3-D view to FILE.html (robotfb animate)."),
+    ] = None,
     settings: Annotated[
         bool, typer.Option("--settings", help="Print every setting of the run (a long table).")
     ] = False,
@@ -85,13 +90,16 @@ def simulate(
     with _user_errors():
         from robotfb.cli.progress import bar, compile_pending
         from robotfb.report import metrics_table, settings_table, to_json
+        from robotfb.runfile import SUFFIXES, written_files
         from robotfb.sim.build import build
         from robotfb.sim.simulate import run
 
         if save is not None:
-            check_output(save, "--save", (".csv", ".npz"))
+            check_output(save, "--save", SUFFIXES)
         if plot is not None:
             check_output(plot, "--plot", PLOT_SUFFIXES)
+        if animate is not None:
+            check_output(animate, "--animate", (".html", ".htm"))
         cfg, source = scenario.load()
         setup = build(cfg, source)
         err = _console(stderr=True)
@@ -108,11 +116,15 @@ def simulate(
         metrics = res.metrics()
         files = Outputs()
         if save is not None:
-            files.write("--save", save, lambda: res.save(save))
+            files.write("--save", save, lambda: written_files(res.save(save)))
         if plot is not None:
             from robotfb.plots import plot_run
 
             files.write("--plot", plot, lambda: plot_run(res, plot, dpi=dpi))
+        if animate is not None:
+            from robotfb.view.animation import write as write_view
+
+            files.write("--animate", animate, lambda: write_view(res, animate)[0])
         written = files.written
         if json_out:
             doc = {"settings": res.settings, "metrics": metrics, "files": written}

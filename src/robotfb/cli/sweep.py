@@ -50,6 +50,8 @@ SampleSeedOpt = Annotated[
     int,
     typer.Option(
         "--sample-seed",
+        min=0,
+        max=2**63 - 1,
         help="Seed of the random/sobol points (--seed is the scenario's sensor noise seed).",
     ),
 ]
@@ -147,6 +149,13 @@ def progress_bar(
     yield line
 
 
+def complete_method(incomplete: str) -> list[str]:
+    """Shell completion of ``--method``."""
+    from robotfb.explore.spec import METHODS
+
+    return [m for m in METHODS if m.startswith(incomplete)]
+
+
 @scenario_command()
 def sweep(
     scenario: Scenario,
@@ -155,7 +164,12 @@ def sweep(
         Path | None, typer.Option("--out", help="Rows file, .csv (appended) or .parquet.")
     ] = None,
     method: Annotated[
-        str, typer.Option("--method", help="grid (product of a:b:n), random or sobol.")
+        str,
+        typer.Option(
+            "--method",
+            help="grid (product of a:b:n), random or sobol.",
+            autocompletion=complete_method,
+        ),
     ] = "grid",
     samples: Annotated[
         int | None, typer.Option("--samples", help="Points for --method random|sobol.")
@@ -246,6 +260,7 @@ def sweep(
                         "finished": res.finished,
                         "counts": counts,
                         "metric": metric,
+                        "metric_window": window_note(best, metric, transient).strip(" ()"),
                         "best": best,
                         "varied": keys,
                         "files": written,
@@ -253,7 +268,7 @@ def sweep(
                 )
             )
         else:
-            _print_summary(p, res, counts, best, metric, out, written)
+            _print_summary(p, res, counts, best, metric, out, written, transient)
         if not res.finished:
             _console(stderr=True).print(
                 f"interrupted: {res.tally.n} of {p.total} runs in {out}; "
@@ -262,9 +277,22 @@ def sweep(
             exit_interrupted()
 
 
+def window_note(rows: list[dict[str, Any]], metric: str, transient: float) -> str:
+    """Which window a ranking metric covers: `` (RMS |e| over the last 1.5 s of each run)``."""
+    if metric == "rms_abs_e_tail":
+        w = sorted({r["tail_window"] for r in rows if r.get("tail_window") == r.get("tail_window")})
+        span = " or ".join(f"{x:.4g}" for x in w) or "?"
+        return f" (RMS |e| over the last {span} s of each run)"
+    if metric == "rms_abs_e_transient":
+        return f" (RMS |e| over 0-{transient:g} s)"
+    if metric == "rms_abs_e_rest":
+        return f" (RMS |e| after {transient:g} s)"
+    return ""
+
+
 def _print_summary(
     p: Any, res: Any, counts: dict[str, int], best: list[dict[str, Any]], metric: str,
-    out: Path, written: list[str],
+    out: Path, written: list[str], transient: float,
 ) -> None:  # fmt: skip
     from rich.table import Table
 
@@ -278,7 +306,7 @@ def _print_summary(
         + (f", {counts['failed']} failed" if counts["failed"] else "")
     )
     keys = [v.key for v in p.varies]
-    tab = Table(title=f"Best runs by {metric}")
+    tab = Table(title=f"Best runs by {metric}{window_note(best, metric, transient)}")
     extra = [c for c in ("final_abs_e", "max_abs_tau") if c != metric]
     cols = ["run", *keys, "sensing.seed", metric, *extra]
     for c in cols:
@@ -286,7 +314,7 @@ def _print_summary(
     for r in best:
         tab.add_row(*(fmt(r[c]) for c in cols))
     con.print(tab)
-    stopped = res.tally.not_completed
+    stopped = res.tally.not_completed  # the smallest run ids: the same however they finished
     for r in stopped:
         where = ", ".join(f"{k} = {fmt(r[k])}" for k in keys)
         when = f" at t = {r['stop_time']:.4g} s" if r["status"] == "stopped" else ""

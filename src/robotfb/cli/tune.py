@@ -7,7 +7,14 @@ from typing import Annotated
 
 import typer
 
-from robotfb.cli.common import JsonOpt, Scenario, _console, _user_errors, scenario_command
+from robotfb.cli.common import (
+    JsonOpt,
+    Scenario,
+    _console,
+    _user_errors,
+    not_nan,
+    scenario_command,
+)
 from robotfb.cli.outputs import check_output
 from robotfb.cli.sweep import exit_interrupted, interruptible, progress_bar
 
@@ -38,7 +45,10 @@ def tune(
     sampler_seed: Annotated[
         int,
         typer.Option(
-            "--sampler-seed", help="Seed of the TPE sampler (--seed is the sensor noise seed)."
+            "--sampler-seed",
+            min=0,
+            max=2**32 - 1,
+            help="Seed of the TPE sampler (--seed is the sensor noise seed).",
         ),
     ] = 0,
     transient: Annotated[
@@ -49,11 +59,20 @@ def tune(
         typer.Option("--require-check-gains", help="Trials must pass check-gains (constraint)."),
     ] = False,
     check_samples: Annotated[
-        int, typer.Option("--check-samples", help="--samples of each trial's check-gains.")
+        int,
+        typer.Option(
+            "--check-samples", min=1, max=10_000_000, help="--samples of each trial's check-gains."
+        ),
     ] = 500,
     check_effort: Annotated[
         float | None,
-        typer.Option("--check-effort", help="Work budget of each check (where it has one)."),
+        typer.Option(
+            "--check-effort",
+            min=0.01,
+            max=100,
+            callback=not_nan,
+            help="Work budget of each check (where it has one).",
+        ),
     ] = None,
     json_out: JsonOpt = False,
     plot: Annotated[
@@ -128,11 +147,19 @@ def tune(
             f"{n_done} completed, {n_fail} failed (stopped or refused)"
             + (f", {len(res.feasible())} pass check-gains" if require_check_gains else "")
         )
+        from robotfb.view.labels import label
+
         title = "Best trial" if len(res.metrics) == 1 else "Pareto front"
-        tab = Table(title=f"{title} ({', '.join(res.metrics)}, minimised)")
+        shown = _spread(best, FRONT_ROWS)
+        more = (
+            f"; {len(shown)} of {len(best)} points shown, evenly along the front (--json lists all)"
+            if len(shown) < len(best)
+            else (f"; all {len(best)} points" if len(best) > 1 else "")
+        )
+        tab = Table(title=f"{title} ({', '.join(res.metrics)}, minimised{more})")
         for c in ["trial", *keys, *res.metrics]:
-            tab.add_column(c, justify="right")
-        for t in best[:10]:
+            tab.add_column(label(c) if c != "trial" else c, justify="right")
+        for t in shown:
             tab.add_row(str(t.number), *(fmt(t.params[k]) for k in keys), *map(fmt, t.values))
         if best:
             con.print(tab)
@@ -149,3 +176,16 @@ def tune(
                 f"interrupted after {res.new} of {trials} trials (kept in {storage})"
             )
             exit_interrupted()
+
+
+#: rows of the Pareto-front table at most (the table's title says how many of how many)
+FRONT_ROWS = 20
+
+
+def _spread(items: list, n: int) -> list:
+    """``items`` when there are at most ``n``, else ``n`` of them evenly spaced from the first
+    to the last (both ends of a front)."""
+    if len(items) <= n:
+        return list(items)
+    idx = sorted({round(i * (len(items) - 1) / (n - 1)) for i in range(n)})
+    return [items[i] for i in idx]

@@ -88,7 +88,9 @@ def failure_text(exc: BaseException) -> str:
 
 
 def _error_row(rid: int, exc: BaseException, names: Sequence[str]) -> Row:
-    if isinstance(exc, RobotfbError) and not getattr(exc, "run_failed", False):
+    from robotfb.registry import PluginError
+
+    if isinstance(exc, RobotfbError) and not isinstance(exc, PluginError):
         return refused_row(rid, str(exc), names)
     return refused_row(rid, failure_text(exc), names, "failed")
 

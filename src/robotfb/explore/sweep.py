@@ -269,8 +269,8 @@ def check_identity(old: dict[str, Any] | None, new: dict[str, Any], out: Path, r
 
 class Tally:
     """What a sweep's summary needs, kept as rows stream by: the number of distinct runs,
-    counts per status, the ``top`` best completed rows by ``metric`` and the first rows that
-    did not complete."""
+    counts per status, the ``top`` best completed rows by ``metric`` and the ``others`` rows
+    of smallest run id that did not complete."""
 
     def __init__(self, metric: str = "rms_abs_e_tail", top: int = 5, others: int = 3) -> None:
         self.metric, self.top, self.others = metric, top, others
@@ -286,9 +286,10 @@ class Tally:
         st = r.get("status")
         if st in self.counts:
             self.counts[st] += 1
-        if st != "completed":
-            if len(self.not_completed) < self.others:
-                self.not_completed.append(r)
+        if st != "completed":  # keep the smallest run ids (the same however runs finished)
+            self.not_completed.append(r)
+            self.not_completed.sort(key=lambda x: x["run"])
+            del self.not_completed[self.others :]
             return
         v = r.get(self.metric)
         if not (isinstance(v, int | float) and math.isfinite(v)):
@@ -335,6 +336,19 @@ def _distinct(rows: Iterable[dict[str, Any]]) -> Iterator[dict[str, Any]]:
                 continue
             seen.add(rid)
         yield r
+
+    def to_pandas(self) -> Any:
+        """The rows as a pandas DataFrame indexed by run id (one column per key and metric, as
+        in the ``--out`` file)."""
+        import pandas as pd
+
+        return pd.DataFrame(self.rows).set_index("run")
+
+    def __repr__(self) -> str:
+        c = counts(self.rows)
+        how = "finished" if self.finished else "interrupted"
+        parts = ", ".join(f"{v} {k}" for k, v in c.items())
+        return f"Outcome({len(self.rows)} rows: {parts}; {self.new} new, {how})"
 
 
 def run(

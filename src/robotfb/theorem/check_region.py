@@ -13,16 +13,31 @@ import numpy as np
 
 from robotfb.sim.build import Setup
 from robotfb.theorem import certified as C
+from robotfb.theorem import invariance
 from robotfb.theorem import planar2_loop as P
 from robotfb.theorem.desired import desired_motion
 from robotfb.theorem.verdict import Bracket, GainCheck, Progress, decide, fixed_kn_reason
 
 #: box budgets of the branch-and-bound at effort 1 (rho_c, rho_o)
 BOXES = (300_000, 200_000)
-#: relative tolerances of the branch-and-bound (rho_c, rho_o)
+#: relative tolerances of the branch-and-bound (rho_c, rho_o) at effort 1; they follow the
+#: effort (divided by it) unless a tolerance is given
 TOLS = (2e-3, 1e-2)
+
+
+def tolerances(effort: float, tol: float | None = None) -> tuple[float, float]:
+    """The branch-and-bound's relative tolerances (rho_c, rho_o): ``tol`` for both when given,
+    else :data:`TOLS` divided by ``effort``."""
+    if tol is not None:
+        return (float(tol), float(tol))
+    return (TOLS[0] / effort, TOLS[1] / effort)
+
+
 #: points of the desired motion (over the horizon) for the sampled zeta and states
 SAMPLED_GRID = 500
+#: the default sigma floor is this fraction below min(sigma_min(J(q0)), along the path), so
+#: that q(0) and the path are strictly inside the region (not on its boundary)
+FLOOR_MARGIN = 0.01
 
 
 def sinusoid_of(traj: Any) -> tuple[tuple[float, ...], ...] | None:
@@ -129,8 +144,10 @@ def certified_check(
     effort: float,
     sensitivity: bool,
     progress: Progress | None,
+    tol: float | None = None,
 ) -> GainCheck:
-    """Certified brackets for the planar arm on a sinusoid (see :mod:`certified`)."""
+    """Certified brackets for the planar arm on a sinusoid (see :mod:`certified`); ``tol``
+    the branch-and-bound's relative tolerance (default: :func:`tolerances`)."""
     _finite_gains(setup)
     g = setup.blocks.gains
     reasons: list[str] = []
@@ -151,7 +168,8 @@ def certified_check(
     sig0 = (float(sig0.lo[0]), float(sig0.hi[0]))
     spath = pb["sigma_path"]
     if sigma_floor is None:
-        floor, fsrc = min(sig0[0], spath[0]), "default: min(sigma_min(J(q(0))), along the path)"
+        floor = min(sig0[0], spath[0]) * (1 - FLOOR_MARGIN)
+        fsrc = f"default: {1 - FLOOR_MARGIN:g} min(sigma_min(J(q(0))), along the path)"
     else:
         floor, fsrc = float(sigma_floor), "--sigma-floor"
     if not floor > 0:
@@ -186,6 +204,14 @@ def certified_check(
         reasons.append("the region excludes part of the desired path (sigma floor above it)")
     if math.isfinite(R2[0]) and iv["z0"][1] > math.sqrt(R2[0]):
         reasons.append("||z(0)|| > R: the initial state is outside the region")
+    if radius is not None and R2[0] < iv["V0"][1] / lam1[0]:
+        reasons.append(
+            "--radius is below sqrt(V(0) / lambda_1) of (53)-(54): the motion is not shown to "
+            "stay in ||z|| <= R"
+        )
+    inv = invariance.check(p, period, floor, iv["V0"][1])
+    if not inv.certified:
+        reasons.append(inv.reason())  # type: ignore[arg-type]
     dom = C.q2_domain(p, floor)
     bounds = {
         "zeta_N1": Bracket(
@@ -200,6 +226,10 @@ def certified_check(
         "R": Bracket(math.sqrt(R2[0]), math.sqrt(R2[1]), rsrc),
         "sigma_min(J(q0))": Bracket(*sig0, "at q(0)"),
         "sigma_min(J) on path": Bracket(*spath, "interval enclosure, one period"),
+        "sqrt(2 V(0))": Bracket(inv.e_bound, inv.e_bound, "bound on ||e|| while V <= V(0)"),
+        "R' (invariance)": Bracket(
+            *inv.r_prime, "largest ||e|| keeping q in the region; lower: certified"
+        ),
     }
     region: dict[str, Any] = {
         "period_s": period,
@@ -208,6 +238,8 @@ def certified_check(
         "branch": "sin q2 > 0" if branch > 0 else "sin q2 < 0",
         "q2_domain": list(dom) if dom else None,
         "contains_q0": in_branch and sig0[0] >= floor,
+        "invariance_certified": inv.certified,
+        "reach_band_m": None if inv.band is None else list(inv.band),
     }
     wit: dict[str, Any] = {}
     if dom is None or not math.isfinite(R2[1]):
@@ -216,7 +248,8 @@ def certified_check(
         ro = rc = (0.0, math.inf)
     else:
         reg = C.Region(p, period, floor, R2, dom, C.kappa_bound())
-        rc, ro, wit = _rhos(reg, effort, progress)
+        rc, ro, wit = _rhos(reg, effort, progress, tolerances(effort, tol))
+        region["bnb_tolerance"] = list(tolerances(effort, tol))
         if sensitivity:
             region["sensitivity_note"] = "rho_c with the floor doubled and halved"
     bounds["rho_c"] = Bracket(*rc, "branch-and-bound, interval arithmetic; lower: witness")
@@ -240,14 +273,14 @@ def certified_check(
 
 
 def _rhos(
-    reg: C.Region, effort: float, progress: Progress | None
+    reg: C.Region, effort: float, progress: Progress | None, tols: tuple[float, float] = TOLS
 ) -> tuple[tuple[float, float], tuple[float, float], dict[str, Any]]:
     wit: dict[str, Any] = {}
     out = []
     for k, which in enumerate(("c", "o")):
         cb = None if progress is None else (lambda d, t, w=which: progress(f"rho_{w}", d, t))
         res, cert, state = C.bracket_rho(
-            reg, which, tol=TOLS[k], max_boxes=int(BOXES[k] * effort), progress=cb
+            reg, which, tol=tols[k], max_boxes=int(BOXES[k] * effort), progress=cb
         )
         out.append((cert, res.upper))
         wit[f"rho_{which}"] = {
