@@ -38,6 +38,8 @@ def refused(r, *fragments: str, code: int = 2) -> None:
     assert "Traceback" not in out, out
     assert not isinstance(r.exception, Exception) or isinstance(r.exception, SystemExit), out
     lines = [x for x in out.splitlines() if x.startswith("error:")]
+    if not lines:  # Typer's own check of an option's range, naming the option
+        lines = [x.strip(" │") for x in out.splitlines() if "Invalid value for" in x]
     assert len(lines) == 1, out
     for f in fragments:
         assert f in lines[0], out

@@ -307,23 +307,46 @@ class Tally:
         return [t[3] for t in sorted(self._best, key=lambda t: (-t[0], -t[1]))]
 
 
-@dataclass
 class Outcome:
-    """How a sweep call ended: the summary of the file's rows (:class:`Tally`) and counts."""
+    """How a sweep call ended: the summary of the file's rows (:class:`Tally`) and counts.
 
-    tally: Tally
-    new: int
-    skipped: int
-    finished: bool
-    out: Path | None = None
-    columns: list[str] = field(default_factory=list)
+    ``rows`` (read again from the file when the outcome was made from a tally) is for plots,
+    tests and :meth:`to_pandas`; the summary itself never holds every row.
+    """
+
+    def __init__(
+        self, rows: Tally | Sequence[dict[str, Any]], new: int, skipped: int, finished: bool,
+        out: Path | None = None, columns: Sequence[str] = (),
+    ) -> None:  # fmt: skip
+        if isinstance(rows, Tally):
+            self.tally, self._rows = rows, None
+        else:
+            self.tally, self._rows = Tally(), list(rows)
+            for r in self._rows:
+                self.tally.add(r)
+        self.new, self.skipped, self.finished = new, skipped, finished
+        self.out, self.columns = out, list(columns)
 
     @property
     def rows(self) -> list[dict[str, Any]]:
-        """Every row of the file, read again from it (for plots and tests)."""
+        """Every row of the file (read again from it)."""
+        if self._rows is not None:
+            return self._rows
         if self.out is None:
             return []
         return list(_distinct(Store(self.out, self.columns).rows()))
+
+    def to_pandas(self) -> Any:
+        """The rows as a pandas DataFrame indexed by run id (one column per key and metric, as
+        in the ``--out`` file)."""
+        import pandas as pd
+
+        return pd.DataFrame(self.rows).set_index("run")
+
+    def __repr__(self) -> str:
+        how = "finished" if self.finished else "interrupted"
+        parts = ", ".join(f"{v} {k}" for k, v in self.tally.counts.items())
+        return f"Outcome({self.tally.n} rows: {parts}; {self.new} new, {how})"
 
 
 def _distinct(rows: Iterable[dict[str, Any]]) -> Iterator[dict[str, Any]]:
