@@ -170,45 +170,74 @@ def compare(
     source: str | None = None,
     progress: Callable[[str, int], None] | None = None,
     controllers: list[str] | None = None,
+    stop: Callable[[], bool] = lambda: False,
 ) -> Comparison:
     """Run the baseline and each observer in ``names`` (deduplicated, baseline first); with
-    ``controllers``, every controller (the paper's first) with each (:func:`pairs`)."""
+    ``controllers``, every controller (the paper's first) with each (:func:`pairs`).
+
+    The seeds of a row are built and run :data:`GROUP` at a time. A plugin's failure
+    (:func:`robotfb.registry.blame`) or any error a run raises ends its row with the error,
+    not the comparison. ``stop`` is polled between groups: True (Ctrl-C) returns the rows so
+    far, the last one with the seeds it ran.
+    """
     rows = Comparison()
     base_seed = cfg.sensing.seed
     for ctl, name in pairs(cfg, names, controllers):
+        if stop():
+            break
         ocfg = observer_config(cfg if ctl is None else controller_config(cfg, ctl), name)
-        setups = []
-        try:
-            for i in range(seeds):
-                data = ocfg.model_dump(exclude_unset=True)
-                data.setdefault("sensing", {})["seed"] = base_seed + i
-                setups.append(build(RunConfig.model_validate(data), source))
-        except (ConfigError, PluginError) as exc:  # e.g. refusing this sample period
-            rows.append(ObserverRow(name, {}, error=str(exc), controller=ctl))
-            continue
-        row = ObserverRow(name, setups[0].blocks.observer.describe(), controller=ctl)
-        results = (r for k in range(0, seeds, 16) for r in run_many(setups[k : k + 16]))
+        row: ObserverRow | None = None
         failed = None
-        for i, res in enumerate(results):  # 16 runs at a time: their series are let go
-            if isinstance(res, PluginError):  # a plugin's failure is its row (registry.blame)
-                failed = str(res)
+        for k in range(0, seeds, GROUP):
+            if stop():
                 break
-            if isinstance(res, RobotfbError):
-                raise res
-            m = res.metrics()
-            m["seed"] = base_seed + i
-            row.runs.append(m)
-            if row.result is None:
-                row.result = res
-            row.curves.append(
-                (res.t, np.linalg.norm(res.e, axis=1), np.linalg.norm(res.dqh - res.dq, axis=1))
+            try:
+                setups = []
+                for i in range(k, min(k + GROUP, seeds)):
+                    data = ocfg.model_dump(exclude_unset=True)
+                    data.setdefault("sensing", {})["seed"] = base_seed + i
+                    setups.append(build(RunConfig.model_validate(data), source))
+            except (ConfigError, PluginError) as exc:  # e.g. refusing this sample period
+                failed = str(exc)
+                break
+            if row is None:
+                row = ObserverRow(name, setups[0].blocks.observer.describe(), controller=ctl)
+            try:
+                results = run_many(setups)
+            except Exception as exc:  # a run raised: this row's error
+                failed = f"failed: {type(exc).__name__}: {exc}"
+                break
+            del setups
+            for i, res in enumerate(results, start=k):
+                if isinstance(res, PluginError):  # a plugin's failure is its row
+                    failed = str(res)
+                    break
+                if isinstance(res, RobotfbError):
+                    raise res
+                m = res.metrics()
+                m["seed"] = base_seed + i
+                row.runs.append(m)
+                if row.result is None:
+                    row.result = res
+                row.curves.append(
+                    (res.t, np.linalg.norm(res.e, axis=1), np.linalg.norm(res.dqh - res.dq, axis=1))
+                )
+                if progress is not None:
+                    progress(name, i)
+            del results
+            if failed is not None:
+                break
+        if failed is not None:
+            rows.append(
+                ObserverRow(name, row.settings if row else {}, error=failed, controller=ctl)
             )
-            if progress is not None:
-                progress(name, i)
-        rows.append(
-            row if failed is None else ObserverRow(name, row.settings, error=failed, controller=ctl)
-        )
+        elif row is not None:
+            rows.append(row)
     return rows
+
+
+GROUP = 8
+"""Seeds of one observer built and run together by :func:`compare`."""
 
 
 def plot_compare(rows: list[ObserverRow], path: str, dpi: int = 110) -> str:

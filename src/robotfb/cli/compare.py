@@ -147,10 +147,17 @@ def compare(
             done[0] += 1
             update(done[0], f"comparing: {name} done ({done[0]}/{total} runs)")
 
-        with bar("comparing (a first run compiles the fast path)", total, fmt == "table") as update:
+        from robotfb.cli.sweep import exit_interrupted, interruptible
+
+        with (
+            interruptible() as stop,
+            bar("comparing (a first run compiles the fast path)", total, fmt == "table") as update,
+        ):
             rows = run_compare(
-                cfg, names, seeds=seeds, source=source, progress=advance, controllers=ctls
-            )
+                cfg, names, seeds=seeds, source=source, progress=advance, controllers=ctls,
+                stop=stop,
+            )  # fmt: skip
+        interrupted = stop()
         files = Outputs()
         if plot is not None:
             files.write("--plot", plot, lambda: plot_compare(rows, str(plot), dpi=dpi))
@@ -193,6 +200,13 @@ def compare(
         if files.failed:
             print_errors("\n".join(files.failed))
             raise typer.Exit(1)
+        if interrupted:
+            typer.echo(
+                f"interrupted: {done[0]} of {total} runs done (their rows are above; observers "
+                "not reached are not shown)",
+                err=True,
+            )
+            exit_interrupted()
 
 
 def preflight_controllers(cfg: object, names: list[str], source: str | None) -> None:

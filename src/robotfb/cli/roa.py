@@ -16,7 +16,7 @@ from robotfb.cli.common import (
     scenario_command,
 )
 from robotfb.cli.outputs import check_output
-from robotfb.cli.sweep import progress_bar
+from robotfb.cli.sweep import exit_interrupted, interruptible, progress_bar
 
 
 @scenario_command()
@@ -82,7 +82,7 @@ def roa(
         if plot is not None:
             check_output(plot, "--plot", (".png",))
         data, source = scenario.data()
-        with progress_bar("roa", json_out, "samples") as prog:
+        with interruptible() as stop, progress_bar("roa", json_out, "samples") as prog:
             reg = ra.region(
                 data,
                 list(vary_initial or []),
@@ -95,6 +95,7 @@ def roa(
                 dt_boundary=dt_boundary,
                 source=source,
                 progress=prog,
+                stop=stop,
             )
         written = []
         if plot is not None:
@@ -105,6 +106,7 @@ def roa(
         if json_out:
             d["files"] = written
             typer.echo(to_json(d))
+            _interrupted(reg, samples)
             return
         con = _console()
         c = d["counts"]
@@ -154,3 +156,14 @@ def roa(
                 )
         for f in written:
             con.print(f"wrote {f}")
+        _interrupted(reg, samples)
+
+
+def _interrupted(reg: object, samples: int) -> None:
+    """Exit 130 after Ctrl-C, saying what was kept."""
+    if getattr(reg, "interrupted", False):
+        _console(stderr=True).print(
+            f"interrupted: {len(reg.status)} of {samples} samples classified (shown above); "  # type: ignore[attr-defined]
+            "the theorem check and the dt boundary are skipped"
+        )
+        exit_interrupted()

@@ -57,22 +57,56 @@ SampleSeedOpt = Annotated[
 ]
 
 
-@contextmanager
-def interruptible() -> Iterator[Callable[[], bool]]:
-    """Ctrl-C sets a flag (polled by the runners) instead of raising; a second one raises."""
-    flag = {"stop": False}
-    if threading.current_thread() is not threading.main_thread():
-        yield lambda: flag["stop"]
-        return
+class Stop:
+    """The Ctrl-C flag the runners poll (call it); inside :meth:`hard` a Ctrl-C raises
+    KeyboardInterrupt at once instead (code that cannot poll: a theorem check)."""
 
-    def handler(signum: int, frame: Any) -> None:
-        if flag["stop"]:
+    def __init__(self) -> None:
+        self.flag = False
+        self._hard = 0
+
+    def __call__(self) -> bool:
+        return self.flag
+
+    @contextmanager
+    def hard(self) -> Iterator[None]:
+        """Ctrl-C raises KeyboardInterrupt inside (after setting the flag)."""
+        if self.flag:
             raise KeyboardInterrupt
-        flag["stop"] = True
+        self._hard += 1
+        try:
+            yield
+        finally:
+            self._hard -= 1
 
-    old = signal.signal(signal.SIGINT, handler)
+    def handler(self, signum: int, frame: Any) -> None:
+        """The SIGINT handler: set the flag; raise on a second Ctrl-C or inside :meth:`hard`."""
+        first = not self.flag
+        self.flag = True
+        if not first or self._hard:
+            raise KeyboardInterrupt
+
+
+def exit_interrupted() -> None:
+    """Exit with 130 at once: the objects left are frozen out of the collector first, so that
+    the interpreter's last garbage collection (seconds, with the compiled code loaded) does not
+    delay the exit after Ctrl-C."""
+    import gc
+
+    gc.freeze()
+    raise typer.Exit(130)
+
+
+@contextmanager
+def interruptible() -> Iterator[Stop]:
+    """Ctrl-C sets a flag (polled by the runners) instead of raising; a second one raises."""
+    stop = Stop()
+    if threading.current_thread() is not threading.main_thread():
+        yield stop
+        return
+    old = signal.signal(signal.SIGINT, stop.handler)
     try:
-        yield lambda: flag["stop"]
+        yield stop
     finally:
         signal.signal(signal.SIGINT, old)
 
@@ -186,6 +220,8 @@ def sweep(
         if plot is not None and len(vary) not in (1, 2):
             raise RobotfbError("--plot needs one or two --vary keys")
         data, source = scenario.data()
+        import rich.table  # noqa: F401 - now, not after a Ctrl-C (the summary needs it)
+
         p = sw.plan(
             data, vary, method=method, samples=samples, seed=sample_seed, seeds=seeds, source=source
         )
@@ -199,6 +235,8 @@ def sweep(
                 transient=transient,
                 stop=stop,
                 progress=prog,
+                metric=metric,
+                top=top,
             )
         keys = [v.key for v in p.varies]
         written = []
@@ -208,15 +246,15 @@ def sweep(
             logs = [v.key for v in p.varies if v.log]
             written.append(str(plot_sweep(res.rows, keys, metric, plot, log_keys=logs,
                                           grid=p.method == "grid")))  # fmt: skip
-        counts = sw.counts(res.rows)
-        best = sw.best(res.rows, metric, top)
+        counts = res.tally.counts
+        best = res.tally.best
         if json_out:
             typer.echo(
                 to_json(
                     {
                         "out": str(out),
                         "runs": p.total,
-                        "rows": len(res.rows),
+                        "rows": res.tally.n,
                         "new": res.new,
                         "skipped": res.skipped,
                         "finished": res.finished,
@@ -233,10 +271,10 @@ def sweep(
             _print_summary(p, res, counts, best, metric, out, written, transient)
         if not res.finished:
             _console(stderr=True).print(
-                f"interrupted: {len(res.rows)} of {p.total} runs in {out}; "
+                f"interrupted: {res.tally.n} of {p.total} runs in {out}; "
                 "run again with --resume to finish"
             )
-            raise typer.Exit(130)
+            exit_interrupted()
 
 
 def window_note(rows: list[dict[str, Any]], metric: str, transient: float) -> str:
@@ -262,9 +300,10 @@ def _print_summary(
 
     con = _console()
     con.print(
-        f"{len(res.rows)} of {p.total} runs in {out} ({res.new} new, {res.skipped} already "
+        f"{res.tally.n} of {p.total} runs in {out} ({res.new} new, {res.skipped} already "
         f"there): {counts['completed']} completed, {counts['stopped']} stopped, "
         f"{counts['refused']} refused"
+        + (f", {counts['failed']} failed" if counts["failed"] else "")
     )
     keys = [v.key for v in p.varies]
     tab = Table(title=f"Best runs by {metric}{window_note(best, metric, transient)}")
@@ -275,8 +314,7 @@ def _print_summary(
     for r in best:
         tab.add_row(*(fmt(r[c]) for c in cols))
     con.print(tab)
-    by_run = sorted(res.rows, key=lambda r: r["run"])  # the same listing however they finished
-    stopped = [r for r in by_run if r["status"] != "completed"][:3]
+    stopped = res.tally.not_completed  # the smallest run ids: the same however they finished
     for r in stopped:
         where = ", ".join(f"{k} = {fmt(r[k])}" for k in keys)
         when = f" at t = {r['stop_time']:.4g} s" if r["status"] == "stopped" else ""

@@ -16,7 +16,7 @@ from robotfb.cli.common import (
     scenario_command,
 )
 from robotfb.cli.outputs import check_output
-from robotfb.cli.sweep import interruptible, progress_bar
+from robotfb.cli.sweep import exit_interrupted, interruptible, progress_bar
 
 
 @scenario_command()
@@ -175,7 +175,7 @@ def tune(
             _console(stderr=True).print(
                 f"interrupted after {res.new} of {trials} trials (kept in {storage})"
             )
-            raise typer.Exit(130)
+            exit_interrupted()
 
 
 #: rows of the Pareto-front table at most (the table's title says how many of how many)
