@@ -150,8 +150,9 @@ def test_an_edited_observer_recompiles_its_own_kernel_only(tmp_path):
 def test_the_stamp_covers_the_imported_kernel_modules_and_nothing_else():
     drv = cache_guard.closure(SRC / "sim" / "driver.py")
     names = {str(p.relative_to(SRC)) for p in drv}
-    assert {"sim/driver.py", "control/task_space.py", "sim/integrators.py"} <= names
+    assert {"sim/driver.py", "sim/actuator.py", "sim/integrators.py"} <= names
     assert "robots/tree.py" not in names and "observers/high_gain.py" not in names  # arguments
+    assert "control/task_space.py" not in names  # the controller's kernels are an argument too
     assert "config.py" not in names  # no kernels
     fam = {str(p.relative_to(SRC)) for p in cache_guard.closure(SRC / "robots" / "tree_family.py")}
     assert {"robots/tree.py", "robots/linalg.py"} <= fam
