@@ -22,29 +22,35 @@ def _common(ctrl: Any, q: Array, xd: Array) -> tuple[Any, Array, Array, Callable
     return model, J, e, lambda b: model.task_solve(J, b)
 
 
-def null_space_torque(ctrl: Any, q: Array, qhd: Array) -> Array:
-    """``M (I - J^+ J) (kp (q_c - q) - kd qh')`` for a redundant arm with the term on, else 0."""
-    ns = ctrl.params.ns
+def _projector(ctrl: Any, q: Array) -> Array | None:
+    """The null-space projector ``I - J^+ J`` at q for a redundant arm with the term on, else
+    None."""
     n = q.size
     model = ctrl.model
     _, J = model.kinematics(q)
-    if not ns.on or n <= J.shape[0]:
-        return np.zeros(n)
-    z = ns.kp * (ns.qc - q) - ns.kd * qhd
+    if not ctrl.params.ns.on or n <= J.shape[0]:
+        return None
     Jp = np.column_stack([model.task_solve(J, J[:, i].copy()) for i in range(n)])  # J^+ J
-    return model.mass(q) @ ((np.eye(n) - Jp) @ z)
+    return np.eye(n) - Jp
+
+
+def null_space_torque(ctrl: Any, q: Array, qhd: Array) -> Array:
+    """``M (I - J^+ J) (kp (q_c - q) - kd qh')`` for a redundant arm with the term on, else 0."""
+    ns = ctrl.params.ns
+    N = _projector(ctrl, q)
+    if N is None:
+        return np.zeros(q.size)
+    z = ns.kp * (ns.qc - q) - ns.kd * qhd
+    return ctrl.model.mass(q) @ (N @ z)
 
 
 def null_space_velocity_torque(ctrl: Any, D: Array, q: Array) -> Array:
     """``D (I - J^+ J) (kp / kd) (q_c - q)`` for a redundant arm with the term on, else 0."""
     ns = ctrl.params.ns
-    n = q.size
-    model = ctrl.model
-    _, J = model.kinematics(q)
-    if not ns.on or n <= J.shape[0]:
-        return np.zeros(n)
-    Jp = np.column_stack([model.task_solve(J, J[:, i].copy()) for i in range(n)])
-    return D * ((np.eye(n) - Jp) @ (ns.kp / ns.kd * (ns.qc - q)))
+    N = _projector(ctrl, q)
+    if N is None:
+        return np.zeros(q.size)
+    return D * (N @ (ns.kp / ns.kd * (ns.qc - q)))
 
 
 def paper(ctrl: Any, q: Array, qh: Array, qhd: Array, xd: Array, xd1: Array, xd2: Array) -> Array:
