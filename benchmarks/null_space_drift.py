@@ -1,7 +1,7 @@
 """Joint drift of a redundant arm (Panda, 7 joints, 6 task coordinates) on its default 10 s
 periodic circle, with and without the null-space term (robotfb.control.base), per controller.
 
-usage: uv run python benchmarks/null_space_drift.py [--duration 120] [--out FILE.json]
+usage: uv run python benchmarks/null_space_drift.py [--duration 120] [--out FILE.json] [--ns-kp K]
            [--controller NAME ...]
 
 Drift: per joint ``q_i(t_end) - q_i(0)`` (the arm is back at its initial task pose after whole
@@ -21,11 +21,16 @@ import numpy as np
 import robotfb
 
 
-def measure(controller: str, null_space: bool, duration: float) -> dict[str, object]:
+def measure(
+    controller: str, null_space: bool, duration: float, ns_kp: float | None = None
+) -> dict[str, object]:
     """One Panda run: drift per joint (rad) over whole periods and the RMS task error (m)."""
+    ctl: dict[str, object] = {"name": controller, "null_space": null_space}
+    if ns_kp is not None and null_space:
+        ctl["ns_kp"] = ns_kp
     cfg = {
         "robot": {"name": "panda"},
-        "controller": {"name": controller, "null_space": null_space},
+        "controller": ctl,
         "simulation": {"duration": duration},
     }
     r = robotfb.simulate(cfg)
@@ -50,17 +55,49 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=120.0)
     ap.add_argument("--out", default="benchmarks/results/null_space_drift.json")
     ap.add_argument("--controller", action="append")
+    ap.add_argument("--ns-kp", type=float, default=None, help="controller.ns_kp of the runs on")
     a = ap.parse_args()
-    names = a.controller or ["paper", "pd-gravity", "computed-torque", "slotine-li"]
+    names = a.controller or ["paper", "pd-gravity", "computed-torque", "slotine-li", "sliding-mode"]
     rows = []
     for name in names:
         for ns in (False, True):
-            row = measure(name, ns, a.duration)
+            row = measure(name, ns, a.duration, a.ns_kp)
             print(json.dumps(row), flush=True)
             rows.append(row)
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)
     Path(a.out).write_text(json.dumps({"duration_s": a.duration, "rows": rows}, indent=1))
     print(f"wrote {a.out}")
+    figures = Path(a.out).with_name(Path(a.out).stem + "_figures.json")
+    figures.write_text(json.dumps(as_figures(rows, a.duration), indent=1) + "\n")
+    print(f"wrote {figures} (the docs' table: docs/controllers.md)")
+
+
+def as_figures(rows: list[dict], duration: float) -> list[dict]:
+    """The rows as the docs hook's figures (docs/hooks.py): per controller and setting, the
+    drift (target < 0.05 rad with the term on) and the tracking next to the term off."""
+    out = []
+    off = {r["controller"]: r["rms_abs_e_after_10s_m"] for r in rows if not r["null_space"]}
+    for r in rows:
+        on = "on" if r["null_space"] else "off"
+        out.append(
+            {
+                "figure": f"{r['controller']}, null space {on}: max drift over {duration:g} s",
+                "value": f"{r['max_abs_drift_rad']:.3g} rad",
+                "target": "< 0.05 rad" if r["null_space"] else "",
+                "note": "",
+            }
+        )
+        rms = r["rms_abs_e_after_10s_m"]
+        ratio = rms / off[r["controller"]] if r["null_space"] and r["controller"] in off else None
+        out.append(
+            {
+                "figure": f"{r['controller']}, null space {on}: RMS |e| after 10 s",
+                "value": f"{rms:.3g} m",
+                "target": "no worse than off" if r["null_space"] else "",
+                "note": f"{ratio:.3f} x off" if ratio is not None else "",
+            }
+        )
+    return out
 
 
 if __name__ == "__main__":

@@ -125,21 +125,46 @@ def panda():
 
 
 def test_null_space_on_a_redundant_arm(panda):
-    """Panda (7 joints, 6 task rows): the term is on for a baseline and off for the paper's
-    controller by default; it asks for no task acceleration: J M^-1 tau_ns ~ 0 (the damped
-    pseudo-inverse leaves lambda^2 of it), while tau_ns itself is not small."""
-    ctrl = _ctrl("slotine-li", panda)
+    """Panda (7 joints, 6 task rows): the term is on by default for every controller. The
+    acceleration form is dynamically consistent: J M^-1 tau_ns = 0 to rounding (Khatib's N^T),
+    while tau_ns itself is not small and an unweighted projection of the same torque would
+    accelerate the task; the velocity form's nu is a self-motion: J nu = 0, nu not small."""
+    from robotfb.control.reference import null_velocity
+
+    ctrl = _ctrl("computed-torque", panda)
     assert ctrl.params.ns.on and "on:" in ctrl.describe()["null space"]
-    assert not _ctrl("paper", panda).params.ns.on
+    for name in ("paper", "slotine-li", "pd-gravity"):
+        assert _ctrl(name, panda).params.ns.on, name
     q = ctrl.q0 + 0.2
     qhd = np.full(7, 0.3)
     tau = null_space_torque(ctrl, q, qhd)
     _, J = panda.kinematics(q)
-    acc = J @ np.linalg.solve(panda.mass(q), tau)
+    M = panda.mass(q)
+    acc = J @ np.linalg.solve(M, tau)
     assert np.abs(tau).max() > 1e-2
-    assert np.abs(acc).max() < 1e-4 * np.abs(np.linalg.solve(panda.mass(q), tau)).max()
-    check_controller(ctrl, REFERENCES["slotine-li"])
-    check_controller(_ctrl("paper", panda, null_space=True), REFERENCES["paper"])
+    assert np.abs(acc).max() < 1e-10 * np.abs(np.linalg.solve(M, tau)).max()
+    ns = ctrl.params.ns
+    z = M @ (ns.kp * (ns.qc - q) - ns.kd * qhd)
+    plain = (np.eye(7) - np.linalg.pinv(J) @ J) @ z  # not inertia weighted: leaks
+    assert np.abs(J @ np.linalg.solve(M, plain)).max() > 1e-3 * np.abs(np.linalg.solve(M, z)).max()
+    paper = _ctrl("paper", panda)
+    nu = null_velocity(paper, q)
+    assert np.abs(nu).max() > 1e-3 and np.abs(J @ nu).max() < 1e-12 * np.abs(nu).max() + 1e-15
+    for name in ("slotine-li", "paper", "pd-gravity", "computed-torque"):
+        check_controller(_ctrl(name, panda), REFERENCES[name])
+    off = _ctrl("paper", panda, null_space=False)
+    assert not off.params.ns.on and "off: the arm is redundant" in off.describe()["null space"]
+    check_controller(off, REFERENCES["paper"])
+
+
+def test_paper_null_space_changes_nothing_for_square_J():
+    """planar2: the term cannot be on (J square), so the paper's controller is (37) as
+    written whatever null_space says: the same torque bit for bit."""
+    q, qh, qhd = np.array([0.9, 1.1]), np.array([0.91, 1.08]), np.array([0.2, -0.3])
+    a, b = _ctrl("paper"), _ctrl("paper", null_space=True)
+    assert not a.params.ns.on and not b.params.ns.on
+    ref = (np.array([0.5, 0.6]), np.array([0.1, 0.0]), np.array([0.0, 0.2]))
+    assert np.array_equal(a.step(q, qh, qhd, *ref), b.step(q, qh, qhd, *ref))
 
 
 def test_settings_name_the_controller():

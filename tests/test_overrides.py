@@ -158,3 +158,20 @@ def test_a_scenario_command_declares_only_what_it_adds():
         @scenario_command("x-test")
         def bad(scenario: Scenario, dt: float = 1.0) -> None:  # pragma: no cover
             pass
+
+
+def test_controller_flag_is_controller_name_and_its_errors_name_it(tmp_path):
+    """--controller is sugar for controller.name like --observer is for observer.name; another
+    controller starts its section afresh; an unknown one is refused naming the flag."""
+    items = given({"controller": "slotine-li"})
+    assert [(g.key, g.value, g.origin) for g in items] == [
+        (("controller", "name"), "slotine-li", "--controller")
+    ]
+    data = {"controller": {"name": "pd-gravity", "omega": 3.0}}
+    merged, _ = layer(data, None, given({"controller": "computed-torque"}))
+    assert merged["controller"] == {"name": "computed-torque"}
+    r = CliRunner().invoke(app, ["simulate", "--controller", "pd-gravty", "--duration", "0.01"])
+    assert r.exit_code == 2 and "--controller" in r.stderr and "pd-gravty" in r.stderr
+    assert "Traceback" not in r.stderr
+    r = CliRunner().invoke(app, ["compare", "--help"], terminal_width=200)
+    assert r.stdout.count("--controller") == 1  # compare's own, repeatable

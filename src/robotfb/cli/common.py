@@ -61,6 +61,11 @@ def complete_observer(incomplete: str) -> list[str]:
     return _names("observers", incomplete)
 
 
+def complete_controller(incomplete: str) -> list[str]:
+    """Shell completion of ``--controller``: the registered controllers."""
+    return _names("controllers", incomplete)
+
+
 def complete_trajectory(incomplete: str) -> list[str]:
     """Shell completion of ``--trajectory``: the registered trajectories."""
     return _names("trajectories", incomplete)
@@ -179,6 +184,7 @@ class Scenario:
     config: Path | None = None
     robot: str | None = None
     observer: str | None = None
+    controller: str | None = None
     trajectory: str | None = None
     dt: float | None = None
     duration: float | None = None
@@ -268,6 +274,12 @@ _SCENARIO_FLAGS: dict[str, Any] = {
         help="Observer name (robotfb observers).",
         show_default="model-free",
         autocompletion=complete_observer,
+    ),
+    "controller": typer.Option(
+        "--controller",
+        help="Controller name (robotfb controllers).",
+        show_default="paper",
+        autocompletion=complete_controller,
     ),
     "trajectory": typer.Option(
         "--trajectory",

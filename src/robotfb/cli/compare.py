@@ -43,7 +43,7 @@ def preflight(cfg: object, names: list[str], source: str | None) -> None:
         _options(cls, ocfg.observer, where, source)
 
 
-@scenario_command(omit=("observer",))
+@scenario_command(omit=("observer", "controller"))
 def compare(
     scenario: Scenario,
     observer: Annotated[

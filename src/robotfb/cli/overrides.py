@@ -27,6 +27,7 @@ _KEY = re.compile(r"^[A-Za-z_][A-Za-z0-9_-]*(\.[A-Za-z0-9_][A-Za-z0-9_-]*)*$")
 FLAG_KEYS: dict[str, tuple[str, str]] = {
     "robot": ("--robot", "robot.name"),
     "observer": ("--observer", "observer.name"),
+    "controller": ("--controller", "controller.name"),
     "trajectory": ("--trajectory", "trajectory.name"),
     "dt": ("--dt", "simulation.dt"),
     "duration": ("--duration", "simulation.duration"),
@@ -38,7 +39,12 @@ FLAG_KEYS: dict[str, tuple[str, str]] = {
     "q0": ("--q0", "initial.q0"),
 }
 #: the plugin of each plugin section when the configuration names none
-DEFAULT_NAMES = {"robot": "planar2", "observer": "model-free", "trajectory": "paper"}
+DEFAULT_NAMES = {
+    "robot": "planar2",
+    "observer": "model-free",
+    "controller": "paper",
+    "trajectory": "paper",
+}
 
 
 @dataclass(frozen=True)

@@ -20,17 +20,32 @@ step` call too:
 (:data:`robotfb.kernels.Family`). Every controller's record starts with ``alpha`` (the
 ``w`` it provides to the observer uses it) and ends with ``ns``, its :data:`NullParams`.
 
-The null-space term (:func:`null_space`), for a redundant arm (n joints > m task
-coordinates) only::
+The null-space term, for a redundant arm (n joints > m task coordinates) only, has two forms,
+with a posture ``q_c`` (default ``q0``) and rates ``kp`` (1/s^2), ``kd`` (1/s):
 
-    tau_ns = M(q) (I - J^+ J) (kp (q_c - q) - kd qh')
+- acceleration form, for laws that do not damp self-motion (:func:`null_space`): joint
+  centring plus joint damping ``tau_0 = M(q) (kp (q_c - q) - kd qh')`` (Nakanishi et al.,
+  IJRR 27(6), 2008, Sec. 4) projected into the dynamically consistent null space of J
+  (Khatib, IEEE J. Robot. Autom. 3(1), 1987; Siciliano et al., *Robotics*, Springer 2009,
+  eq. (8.118))::
 
-with ``J^+`` the model's damped pseudo-inverse (its ``solve``), a posture ``q_c`` (default
-``q0``) and rates ``kp`` (1/s^2) and ``kd`` (1/s): joint damping plus joint centring as a
-joint acceleration projected into the null space of J, so that it asks for no task acceleration
-(``J (I - J^+ J) = lambda^2 (J J^T + lambda^2 I)^{-1} J``, zero for lambda = 0); through
-M(q) it is a torque (Siciliano et al., *Robotics*, Springer 2009, Sec. 3.5.1 and eq. (8.118);
-Nakanishi et al., IJRR 27(6), 2008, Sec. 4). For square J it is off.
+      tau_ns = N^T tau_0,   N^T = I - J^T Lambda J M^{-1},   Lambda = (J M^{-1} J^T)^{-1}
+
+  so that ``J M^{-1} tau_ns = 0``: no task acceleration at all with the model's M (the
+  projector ``I - J^+ J`` of the damped pseudo-inverse leaks ``lambda^2 (J J^T + lambda^2
+  I)^{-1} J`` into the task, and an unweighted projection leaks through M^{-1});
+- velocity form, for laws with joint damping ``D (w - qh')`` (the paper's (37), Slotine-Li)
+  (:func:`velocity_context`): not a torque but a self-motion velocity ``nu = N kv (q_c -
+  q)``, ``kv = kp / kd``, with the exact kinematic projector ``N = I - J^T (J J^T)^{-1} J``
+  (``J nu = 0``), added to the desired joint velocity: ``w = J^+ (xd' + alpha e) + nu``
+  (gradient projection, Liegeois, IEEE Trans. SMC 7(12), 1977), in the task context, so that
+  the law (its damping, its Vm w and Jdot w terms) and the observer's input (``w`` of (25))
+  see the same w. ``w + nu`` has the task velocity of ``w``. A torque ``N^T tau_0`` would set
+  up a self-motion that the damping ``-D q'`` turns into a task force, and ``D nu`` added to
+  the torque alone leaves the observer's w without nu (measured on the Panda by
+  benchmarks/null_space_drift.py: 75 and 1.9 times the tracking error without the term).
+
+For square J it is off.
 """
 
 from __future__ import annotations
@@ -44,6 +59,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from robotfb.control.task_space import ControlWork, control_work, task_context
 from robotfb.kernels import kernel
+from robotfb.robots.linalg import cholesky, cholesky_subst
 
 Array = np.ndarray
 
@@ -68,7 +84,7 @@ class ControllerOptions(BaseModel):
 
     null_space: bool | None = Field(
         None,
-        description="the null-space term for a redundant arm (default: on, off for paper)",
+        description="the null-space term for a redundant arm (default: on)",
     )
     ns_kp: float = Field(NS_KP, ge=0, description="null-space posture rate kp, 1/s^2")
     ns_kd: float = Field(NS_KD, ge=0, description="null-space joint damping rate kd, 1/s")
@@ -85,53 +101,115 @@ def shared_context(fam, P, W, CP, q, xd, xd1, max_cond, C, info):
 
 
 @kernel(inline="always")
+def consistent(C, tau):
+    """Adds ``N^T tau_0 = tau_0 - J^T Lambda J M^{-1} tau_0`` to ``tau``, ``tau_0`` in ``C.z``
+    (see the module docstring; ``C.M`` holds M(q), ``C.J`` J(q); ``C.L, C.Yt, C.A, C.y, C.s``
+    scratch); False (tau unchanged) when M or ``J M^{-1} J^T`` is not positive definite."""
+    n = C.z.size
+    m = C.e.size
+    for i in range(n):
+        for c in range(n):
+            C.L[i, c] = C.M[i, c]
+    if not cholesky(C.L, n):
+        return False
+    for r in range(m):
+        cholesky_subst(C.L, n, C.J[r], C.Yt[r])  # row r of (M^{-1} J^T)^T
+    for r in range(m):
+        for c in range(m):
+            s = 0.0
+            for i in range(n):
+                s += C.J[r, i] * C.Yt[c, i]
+            C.A[r, c] = s  # J M^{-1} J^T
+    if not cholesky(C.A, m):
+        return False
+    cholesky_subst(C.L, n, C.z, C.y)  # M^{-1} tau_0
+    for r in range(m):
+        s = 0.0
+        for i in range(n):
+            s += C.J[r, i] * C.y[i]
+        C.jz[r] = s
+    cholesky_subst(C.A, m, C.jz, C.s)  # Lambda J M^{-1} tau_0
+    for i in range(n):
+        s = C.z[i]
+        for r in range(m):
+            s -= C.J[r, i] * C.s[r]
+        tau[i] += s
+    return True
+
+
+@kernel(inline="always")
 def null_space(fam, P, W, NS, q, qhd, C, tau):
-    """Adds ``M(q) (I - J^+ J) (kp (q_c - q) - kd qh')`` to ``tau`` when ``NS.on`` and J has
-    fewer rows than columns (``C.M`` holds M(q), ``C.J`` J(q)); False when the solve failed."""
+    """Adds ``N^T M(q) (kp (q_c - q) - kd qh')`` to ``tau`` when ``NS.on`` and J has fewer rows
+    than columns (``C.M`` holds M(q), ``C.J`` J(q)); False when a factorisation failed."""
     n = q.size
     m = C.e.size
     if not NS.on or n <= m:
         return True
     for i in range(n):
-        C.z[i] = NS.kp * (NS.qc[i] - q[i]) - NS.kd * qhd[i]
-    for r in range(m):
-        s = 0.0
-        for i in range(n):
-            s += C.J[r, i] * C.z[i]
-        C.jz[r] = s
-    ok = fam.solve(P, W, C.J, C.jz, C.pz)  # J^+ J z
-    for i in range(n):
-        C.z[i] -= C.pz[i]
+        C.pz[i] = NS.kp * (NS.qc[i] - q[i]) - NS.kd * qhd[i]
     for i in range(n):
         s = 0.0
         for c in range(n):
-            s += C.M[i, c] * C.z[c]
-        tau[i] += s
-    return ok
+            s += C.M[i, c] * C.pz[c]
+        C.z[i] = s
+    return consistent(C, tau)
 
 
 @kernel(inline="always")
-def null_space_velocity(fam, P, W, NS, Kc, q, C, tau):
-    """Adds ``Kc (I - J^+ J) kv (q_c - q)``, ``kv = kp / kd``, to ``tau`` when ``NS.on`` and J
-    has fewer rows than columns: a self-motion velocity towards the posture added to the desired
-    joint velocity of a law with joint damping ``Kc (w - qh')`` (the paper's (37), which damps
-    self-motion itself); False when the solve failed."""
+def kinematic(J, z, A, jz, s):
+    """``z := (I - J^T (J J^T)^{-1} J) z``, the projection onto the null space of ``J`` (m, n)
+    (exact: no damping, so ``J z = 0`` to rounding; ``A`` (m, m), ``jz``, ``s`` (m) scratch);
+    False (z unchanged) when ``J J^T`` is not positive definite."""
+    n = z.size
+    m = jz.size
+    for r in range(m):
+        for c in range(m):
+            t = 0.0
+            for i in range(n):
+                t += J[r, i] * J[c, i]
+            A[r, c] = t
+    if not cholesky(A, m):
+        return False
+    for r in range(m):
+        t = 0.0
+        for i in range(n):
+            t += J[r, i] * z[i]
+        jz[r] = t
+    cholesky_subst(A, m, jz, s)
+    for i in range(n):
+        t = 0.0
+        for r in range(m):
+            t += J[r, i] * s[r]
+        z[i] -= t
+    return True
+
+
+@kernel(inline="always")
+def null_velocity(NS, q, C):
+    """``C.nu = N kv (q_c - q)``, ``kv = kp / kd``, ``N = I - J^T (J J^T)^{-1} J`` (``C.J``
+    holds J(q)), added to the desired joint velocity ``C.w``, when ``NS.on`` and J has fewer
+    rows than columns (else nothing is written); False when ``J J^T`` is singular."""
     n = q.size
     m = C.e.size
     if not NS.on or n <= m:
         return True
     kv = NS.kp / NS.kd if NS.kd > 0.0 else 0.0
     for i in range(n):
-        C.z[i] = kv * (NS.qc[i] - q[i])
-    for r in range(m):
-        s = 0.0
-        for i in range(n):
-            s += C.J[r, i] * C.z[i]
-        C.jz[r] = s
-    ok = fam.solve(P, W, C.J, C.jz, C.pz)  # J^+ J z
+        C.nu[i] = kv * (NS.qc[i] - q[i])
+    if not kinematic(C.J, C.nu, C.A, C.jz, C.s):
+        return False
     for i in range(n):
-        tau[i] += Kc[i] * (C.z[i] - C.pz[i])
-    return ok
+        C.w[i] += C.nu[i]
+    return True
+
+
+@kernel(inline="always")
+def velocity_context(fam, P, W, CP, q, xd, xd1, max_cond, C, info):
+    """:func:`shared_context` with the velocity form's self-motion velocity ``nu`` added to
+    ``w`` (:func:`null_velocity`): the task context of the laws with joint damping."""
+    if not task_context(fam, P, W, q, xd, xd1, CP.alpha, max_cond, C, info):
+        return False
+    return null_velocity(CP.ns, q, C)
 
 
 def python_kernel(fn: Any, _memo: dict[Any, Any] | None = None) -> Any:
@@ -197,10 +275,10 @@ class ControllerBase:
     needs: frozenset[str] = frozenset({"qh", "qh_dot"})
     #: whether Theorem 1 covers the loop with this controller (check-gains)
     theorem: bool = False
-    #: the null-space term's default (on for every task-space controller but the paper's)
+    #: the null-space term's default (on for every built-in task-space controller)
     null_space_default: bool = True
     #: the null-space term's law, for the settings
-    null_law: str = "M (I - J^+ J) (kp (q_c - q) - kd qh')"
+    null_law: str = "N^T M (kp (q_c - q) - kd qh'), N^T = I - J^T Lambda J M^{-1}"
 
     def _setup(self, options: Any, context: Any) -> Any:
         if context is None or context.model is None or context.gains is None:

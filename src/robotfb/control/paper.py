@@ -5,15 +5,18 @@ Its kernels are :func:`robotfb.control.task_space.task_context` and
 :data:`PaperParams`, with ``alpha`` and ``Kc`` from ``[gains]`` (the default ``Kc = 10 diag
 M(q0)`` of :mod:`robotfb.robots.defaults` for robots other than planar2).
 
-Null space: (37) damps self-motion already (``Kc (w - qh')``, with ``w`` in the row space of
-J), so its null-space term is a velocity: ``nu = (I - J^+ J) kv (q_c - q)``, ``kv = kp / kd``,
-added to the desired joint velocity w inside the Kc term: ``Kc nu``
-(:func:`robotfb.control.base.null_space_velocity`). Its default ``kp = 4`` 1/s^2 (kv = 0.4
-1/s, slower than the other controllers' 25: a faster posture pull costs (37) tracking, measured
-by benchmarks/null_space_drift.py) (gradient projection, Liegeois, IEEE Trans. SMC
-7(12), 1977). It is off by default here: (37) has none, and every result of the paper's
-controller stays what it was; ``controller.null_space = true`` adds it on a redundant arm
-(Theorem 1 then does not cover the loop).
+Null space (a redundant arm only; J square: off): (37) damps self-motion already (``Kc (w -
+qh')``), so its null-space term is the velocity form of :mod:`robotfb.control.base`: a
+self-motion velocity ``nu = N kv (q_c - q)``, ``kv = kp / kd``, ``N = I - J^T (J J^T)^{-1} J``,
+added to the desired joint velocity ``w`` of (28) in the task context
+(:func:`robotfb.control.base.velocity_context`), so that the law and the observer's input see
+the same w; with it, the term ``-alpha M J^+ J qh'`` that differentiating ``w = J^+ (xd' +
+alpha e)`` gives (for square J the ``-alpha M qh'`` of (32)) replaces ``-alpha M qh'``, which
+would damp the self-motion ``nu`` asks for. On by default, ``kp = 2`` 1/s^2 (kv = 0.2 1/s:
+a slower pull than the other controllers' 25; the drift and tracking of each rate are measured
+by benchmarks/null_space_drift.py); ``controller.null_space = false`` gives (37) as written, whose
+self-motion drifts. Theorem 1 covers square J only (check-gains answers NOT APPLICABLE
+otherwise).
 """
 
 from __future__ import annotations
@@ -28,8 +31,8 @@ from robotfb.control.base import (
     ControllerBase,
     ControllerKernels,
     ControllerOptions,
-    null_space_velocity,
-    shared_context,
+    kinematic,
+    velocity_context,
 )
 from robotfb.control.task_space import torque
 from robotfb.kernels import kernel
@@ -42,15 +45,24 @@ class PaperOptions(ControllerOptions):
     """The paper's controller takes its gains from ``[gains]`` (alpha, Kc); only the
     null-space options are its own."""
 
-    ns_kp: float = Field(4.0, ge=0, description="null-space posture rate kp, 1/s^2 (kv = kp/kd)")
+    ns_kp: float = Field(2.0, ge=0, description="null-space posture rate kp, 1/s^2 (kv = kp/kd)")
 
 
 @kernel(inline="always")
 def paper_torque(fam, P, W, CP, xd1, xd2, q, qh, qhd, C, tau):
-    """The torque (37) (plus the null-space term when it is on)."""
+    """The torque (37) (with the null-space term, w holds w + nu: :func:`velocity_context`)."""
     ok = torque(fam, P, W, CP.alpha, CP.Kc, xd1, xd2, q, qh, qhd, C, tau)
-    if not null_space_velocity(fam, P, W, CP.ns, CP.Kc, q, C, tau):
-        ok = False
+    n = q.size
+    if CP.ns.on and n > C.e.size:  # -alpha M J^+ J qh' = -alpha M qh' + alpha M N qh'
+        for i in range(n):
+            C.z[i] = qhd[i]
+        if not kinematic(C.J, C.z, C.A, C.jz, C.s):
+            return False
+        for i in range(n):
+            t = 0.0
+            for c in range(n):
+                t += C.M[i, c] * C.z[c]
+            tau[i] += CP.alpha * t
     return ok
 
 
@@ -60,9 +72,11 @@ class PaperController(ControllerBase):
     name = "paper"
     description = "the paper's task-space law (37) with Omega1 (32); alpha, Kc from [gains]"
     Options = PaperOptions
-    kernels = ControllerKernels(shared_context, paper_torque)
-    null_space_default = False
-    null_law = "Kc (I - J^+ J) kv (q_c - q), kv = kp / kd"
+    kernels = ControllerKernels(velocity_context, paper_torque)
+    null_law = (
+        "w + N kv (q_c - q) in (28), N = I - J^T (J J^T)^{-1} J, kv = kp / kd; "
+        "-alpha M J^+ J qh' in (32)"
+    )
 
     def __init__(self, options: PaperOptions | None = None, context: Any = None) -> None:
         self._setup(options, context)

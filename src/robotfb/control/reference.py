@@ -23,34 +23,38 @@ def _common(ctrl: Any, q: Array, xd: Array) -> tuple[Any, Array, Array, Callable
 
 
 def _projector(ctrl: Any, q: Array) -> Array | None:
-    """The null-space projector ``I - J^+ J`` at q for a redundant arm with the term on, else
-    None."""
+    """The dynamically consistent null-space projector ``N^T = I - J^T Lambda J M^{-1}``,
+    ``Lambda = (J M^{-1} J^T)^{-1}`` (Khatib 1987), at q for a redundant arm with the term on,
+    else None (dense inverses, independent of the kernels' Cholesky factorisations)."""
     n = q.size
     model = ctrl.model
     _, J = model.kinematics(q)
     if not ctrl.params.ns.on or n <= J.shape[0]:
         return None
-    Jp = np.column_stack([model.task_solve(J, J[:, i].copy()) for i in range(n)])  # J^+ J
-    return np.eye(n) - Jp
+    Minv = np.linalg.inv(model.mass(q))
+    Lam = np.linalg.inv(J @ Minv @ J.T)
+    return np.eye(n) - J.T @ Lam @ J @ Minv
 
 
 def null_space_torque(ctrl: Any, q: Array, qhd: Array) -> Array:
-    """``M (I - J^+ J) (kp (q_c - q) - kd qh')`` for a redundant arm with the term on, else 0."""
+    """``N^T M (kp (q_c - q) - kd qh')`` for a redundant arm with the term on, else 0."""
     ns = ctrl.params.ns
     N = _projector(ctrl, q)
     if N is None:
         return np.zeros(q.size)
     z = ns.kp * (ns.qc - q) - ns.kd * qhd
-    return ctrl.model.mass(q) @ (N @ z)
+    return N @ (ctrl.model.mass(q) @ z)
 
 
-def null_space_velocity_torque(ctrl: Any, D: Array, q: Array) -> Array:
-    """``D (I - J^+ J) (kp / kd) (q_c - q)`` for a redundant arm with the term on, else 0."""
+def null_velocity(ctrl: Any, q: Array) -> Array:
+    """``nu = N (kp / kd) (q_c - q)``, ``N = I - J^+ J`` with numpy's exact pseudo-inverse
+    (SVD), for a redundant arm with the term on, else 0: the self-motion velocity the laws with
+    joint damping add to their desired joint velocity."""
     ns = ctrl.params.ns
-    N = _projector(ctrl, q)
-    if N is None:
+    _, J = ctrl.model.kinematics(q)
+    if not ns.on or q.size <= J.shape[0]:
         return np.zeros(q.size)
-    return D * (N @ (ns.kp / ns.kd * (ns.qc - q)))
+    return (np.eye(q.size) - np.linalg.pinv(J) @ J) @ (ns.kp / ns.kd * (ns.qc - q))
 
 
 def paper(ctrl: Any, q: Array, qh: Array, qhd: Array, xd: Array, xd1: Array, xd2: Array) -> Array:
@@ -59,14 +63,16 @@ def paper(ctrl: Any, q: Array, qh: Array, qhd: Array, xd: Array, xd1: Array, xd2
     :mod:`robotfb.control.task_space` documents)."""
     model, J, e, inv = _common(ctrl, q, xd)
     a, Kc = ctrl.params.alpha, ctrl.params.Kc
-    w = inv(xd1 + a * e)  # (28)
+    w = inv(xd1 + a * e) + null_velocity(ctrl, q)  # (28), plus the null-space term's nu
     M = model.mass(q)
     Jd = model.jacobian_dot(q, qhd)
     WJ = -inv(Jd @ w)  # W_J(q, qh') (xd' + alpha e)
     om = (M @ WJ + M @ inv(xd2 + a * xd1) - a * M @ qhd + model.coriolis(q, qhd) @ w
           + model.Fd @ qhd + model.gravity(q))  # (32)  # fmt: skip
     tau = om + Kc * (w - qhd + a * (q - qh)) + J.T @ e  # (37)
-    return tau + null_space_velocity_torque(ctrl, Kc, q)
+    if null_velocity(ctrl, q).any():  # the term on: -alpha M J^+ J qh' in place of -alpha M qh'
+        tau = tau + a * M @ ((np.eye(q.size) - np.linalg.pinv(J) @ J) @ qhd)
+    return tau
 
 
 def pd_gravity(
@@ -95,11 +101,11 @@ def slotine_li(
     """``M qr'' + Vm(q, qh') qr' + Fd qr' + G + Kd (qr' - qh')``."""
     model, J, e, inv = _common(ctrl, q, xd)
     lam = ctrl.lam
-    qr1 = inv(xd1 + lam * e)
+    qr1 = inv(xd1 + lam * e) + null_velocity(ctrl, q)
     qr2 = inv(xd2 + lam * (xd1 - J @ qhd) - model.jacobian_dot(q, qhd) @ qr1)
     tau = (model.mass(q) @ qr2 + model.coriolis(q, qhd) @ qr1 + model.Fd @ qr1
            + model.gravity(q) + ctrl.Kd * (qr1 - qhd))  # fmt: skip
-    return tau + null_space_velocity_torque(ctrl, ctrl.Kd, q)
+    return tau
 
 
 #: the independent torque of each built-in controller, by name

@@ -9,10 +9,11 @@ The known-parameter form of Slotine and Li, "On the adaptive control of robot ma
 IJRR 6(3), 1987, eq. (8) with the task-space reference velocity of Slotine and Li, *Applied
 Nonlinear Control*, Prentice Hall 1991, Sec. 9.3; with an observer's estimate in place of q'
 as in Berghuis and Nijmeijer, "A passivity approach to controller-observer design for robots",
-IEEE Trans. Robot. Autom. 9(6), 1993. tau_ns = Kd (I - J^+ J) kv (q_c - q), kv = kp / kd: the
-law damps self-motion itself (Kd s), so, as for the paper's (37), the posture enters as a
-self-motion velocity added to qr' in the Kd term (:func:`robotfb.control.base.null_space_velocity`;
-default kp = 4 1/s^2: kv = 0.4 1/s).
+IEEE Trans. Robot. Autom. 9(6), 1993. Null space (a redundant arm): the law damps self-motion
+itself (Kd s), so, as for the paper's (37), the posture enters as a self-motion velocity ``nu =
+N kv (q_c - q)``, ``kv = kp / kd``, ``N = I - J^T (J J^T)^{-1} J``, added to qr' (and to the
+observer's w: :func:`robotfb.control.base.velocity_context`; default kp = 2 1/s^2: kv = 0.2
+1/s).
 
 Default gains (not in any paper; shown in the settings): ``lambda = 5`` 1/s on every task
 coordinate, ``Kd = 10 diag M(q0)`` N m s/rad (the rule of the default Kc).
@@ -30,9 +31,8 @@ from robotfb.control.base import (
     ControllerBase,
     ControllerKernels,
     ControllerOptions,
-    null_space_velocity,
     per_row,
-    shared_context,
+    velocity_context,
 )
 from robotfb.kernels import kernel
 
@@ -43,7 +43,7 @@ SLParams = namedtuple("SLParams", "alpha lam Kd ns")
 class SlotineLiOptions(ControllerOptions):
     """Options of the task-space Slotine-Li controller."""
 
-    ns_kp: float = Field(4.0, ge=0, description="null-space posture rate kp, 1/s^2 (kv = kp/kd)")
+    ns_kp: float = Field(2.0, ge=0, description="null-space posture rate kp, 1/s^2 (kv = kp/kd)")
     lam: float | tuple[float, ...] = Field(
         5.0, description="sliding-surface rate lambda per task coordinate, 1/s"
     )
@@ -61,6 +61,9 @@ def sl_torque(fam, P, W, CP, xd1, xd2, q, qh, qhd, C, tau):
     for r in range(m):
         C.b[r] = xd1[r] + CP.lam[r] * C.e[r]
     ok = fam.solve(P, W, C.J, C.b, C.v)  # qr'
+    if CP.ns.on and n > m:  # the self-motion velocity nu of the context
+        for i in range(n):
+            C.v[i] += C.nu[i]
     fam.jdot_w(P, W, qhd, C.v, C.jd)  # Jdot(q, qh') qr'
     for r in range(m):
         jv = 0.0
@@ -77,8 +80,6 @@ def sl_torque(fam, P, W, CP, xd1, xd2, q, qh, qhd, C, tau):
         for c in range(n):
             u += C.M[i, c] * C.a[c]
         tau[i] = u + C.cw[i] + C.fq[i] + CP.Kd[i] * (C.v[i] - qhd[i])
-    if not null_space_velocity(fam, P, W, CP.ns, CP.Kd, q, C, tau):
-        ok = False
     return ok
 
 
@@ -88,8 +89,8 @@ class SlotineLiController(ControllerBase):
     name = "slotine-li"
     description = "task-space Slotine-Li passivity-based tracking with qh' (Slotine & Li 1987)"
     Options = SlotineLiOptions
-    kernels = ControllerKernels(shared_context, sl_torque)
-    null_law = "Kd (I - J^+ J) kv (q_c - q), kv = kp / kd"
+    kernels = ControllerKernels(velocity_context, sl_torque)
+    null_law = "qr' + N kv (q_c - q), N = I - J^T (J J^T)^{-1} J, kv = kp / kd"
 
     def __init__(self, options: SlotineLiOptions | None = None, context: Any = None) -> None:
         o = self._setup(options, context)

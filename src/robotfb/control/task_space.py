@@ -32,9 +32,10 @@ from robotfb.robots.base import Robot
 from robotfb.trajectories.base import Trajectory
 
 #: The controllers' scratch: ``J`` (m, n), ``x, e, b`` (m), ``w`` (n), ``jd, rhs`` (m), ``a``
-#: (n), ``M`` (n, n), ``cw, fq`` (n); the null-space term's ``z`` (n), ``jz`` (m), ``pz`` (n)
-#: (:func:`robotfb.control.base.null_space`) and a further ``v`` (n) for the baselines.
-ControlWork = namedtuple("ControlWork", "J x e b w jd rhs a M cw fq z jz pz v")
+#: (n), ``M`` (n, n), ``cw, fq`` (n); the null-space term's ``z`` (n), ``jz`` (m), ``pz`` (n),
+#: ``L`` (n, n), ``Yt`` (m, n), ``A`` (m, m), ``y`` (n), ``s`` (m) and the self-motion
+#: velocity ``nu`` (n) (:mod:`robotfb.control.base`) and a further ``v`` (n) for the baselines.
+ControlWork = namedtuple("ControlWork", "J x e b w jd rhs a M cw fq z jz pz v L Yt A y s nu")
 
 
 def control_work(n: int, m: int) -> ControlWork:
@@ -42,7 +43,7 @@ def control_work(n: int, m: int) -> ControlWork:
     z = np.zeros
     return ControlWork(
         z((m, n)), z(m), z(m), z(m), z(n), z(m), z(m), z(n), z((n, n)), z(n), z(n), z(n), z(m),
-        z(n), z(n),
+        z(n), z(n), z((n, n)), z((m, n)), z((m, m)), z(n), z(m), z(n),
     )  # fmt: skip
 
 

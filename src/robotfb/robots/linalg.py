@@ -44,22 +44,29 @@ def cholesky(A, n):
 
 
 @kernel
+def cholesky_subst(L, n, b, x):
+    """``x = (L L^T)^{-1} b`` for the factor ``L`` of :func:`cholesky` (its lower triangle),
+    ``b`` and ``x`` of size ``n`` (may not be the same array)."""
+    for i in range(n):
+        s = b[i]
+        for k in range(i):
+            s -= L[i, k] * x[k]
+        x[i] = s / L[i, i]
+    for i in range(n - 1, -1, -1):
+        s = x[i]
+        for k in range(i + 1, n):
+            s -= L[k, i] * x[k]
+        x[i] = s / L[i, i]
+
+
+@kernel
 def cholesky_solve(M, b, x):
     """``x = M^{-1} b`` for symmetric positive definite ``M`` (overwritten by its factor);
     False (x not written) when ``M`` is not positive definite."""
     n = b.size
     if not cholesky(M, n):
         return False
-    for i in range(n):
-        s = b[i]
-        for k in range(i):
-            s -= M[i, k] * x[k]
-        x[i] = s / M[i, i]
-    for i in range(n - 1, -1, -1):
-        s = x[i]
-        for k in range(i + 1, n):
-            s -= M[k, i] * x[k]
-        x[i] = s / M[i, i]
+    cholesky_subst(M, n, b, x)
     return True
 
 
