@@ -28,7 +28,7 @@ build):
   ``row``, the row; ``key``, its key in a dict or index in a list; ``root``).
 
 Expressions may use arithmetic, comparisons, subscripts, conditionals, comprehensions and
-``abs min max sum len round sorted any all format log10 sqrt`` and a dict's ``values items keys get``;
+``abs min max sum len round sorted any all format log log10 sqrt`` and a dict's ``values items keys get``;
 no other attributes or names.
 """
 
@@ -113,12 +113,12 @@ def _cell(v: object) -> str:
 
 
 FUNCTIONS = {f.__name__: f for f in (abs, min, max, sum, len, round, sorted, any, all, format)}
-FUNCTIONS.update(log10=math.log10, sqrt=math.sqrt)
+FUNCTIONS.update(log=math.log, log10=math.log10, sqrt=math.sqrt)
 #: the only attributes an expression may use (a dict's)
 METHODS = frozenset({"values", "items", "keys", "get"})
 _NODES = (
     ast.Expression, ast.Constant, ast.Name, ast.Load, ast.Subscript, ast.Slice, ast.Tuple,
-    ast.List, ast.BinOp, ast.UnaryOp, ast.BoolOp, ast.Compare, ast.IfExp, ast.Call,
+    ast.List, ast.Dict, ast.BinOp, ast.UnaryOp, ast.BoolOp, ast.Compare, ast.IfExp, ast.Call,
     ast.GeneratorExp, ast.ListComp, ast.comprehension, ast.Store, ast.operator, ast.unaryop,
     ast.boolop, ast.cmpop,
 )  # fmt: skip
