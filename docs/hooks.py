@@ -28,7 +28,7 @@ build):
   ``row``, the row; ``key``, its key in a dict or index in a list; ``root``).
 
 Expressions may use arithmetic, comparisons, subscripts, conditionals, comprehensions and
-``abs min max sum len round sorted any all format log log10 sqrt`` and a dict's ``values items keys get``;
+``abs min max sum len round sorted any all format int float str log log10 sqrt`` and a dict's ``values items keys get``;
 no other attributes or names.
 """
 
@@ -112,7 +112,7 @@ def _cell(v: object) -> str:
     return str(v).replace("|", "\\|").replace("\n", " ")
 
 
-FUNCTIONS = {f.__name__: f for f in (abs, min, max, sum, len, round, sorted, any, all, format)}
+FUNCTIONS = {f.__name__: f for f in (abs, min, max, sum, len, round, sorted, any, all, format, int, float, str)}
 FUNCTIONS.update(log=math.log, log10=math.log10, sqrt=math.sqrt)
 #: the only attributes an expression may use (a dict's)
 METHODS = frozenset({"values", "items", "keys", "get"})
