@@ -250,7 +250,10 @@ def expand(markdown: str) -> str:
 
     def sub(m: re.Match) -> str:
         kind, arg, extra = m.group(1), m.group(2), m.group(3)
-        return output(arg, extra) if kind == "output" else bench(arg, extra)
+        text = output(arg, extra) if kind == "output" else bench(arg, extra)
+        start = markdown.rfind("\n", 0, m.start()) + 1
+        indent = markdown[start : m.start()]  # a block inside a list item keeps its indent
+        return text.replace("\n", "\n" + indent) if indent.isspace() else text
 
     markdown = TABLE.sub(lambda m: table(m.group(1), m.group(2), m.group(3)), markdown)
     markdown = VALUE.sub(lambda m: value(m.group(1), m.group(2)), markdown)
