@@ -72,24 +72,38 @@ COMMANDS: dict[str, tuple[list[str], bool, bool]] = {
     "roa": (["roa", "--duration", "20", "--samples", "400"], True, False),
     "stability": (["stability", "examples/paper.toml"], False, False),
     "check-gains-pass": (
-        ["check-gains", "examples/theorem_certified.toml", "--sigma-floor", "0.2",
-         "--no-sensitivity"],
+        [
+            "check-gains",
+            "examples/theorem_certified.toml",
+            "--sigma-floor",
+            "0.2",
+            "--no-sensitivity",
+        ],
         False,
         False,
-    ),  # fmt: skip
+    ),
     "check-gains-inconclusive": (
         ["check-gains", "examples/theorem_gains.toml", "--effort", "0.3", "--no-sensitivity"],
         False,
         False,
     ),
     "check-gains-kn": (
-        ["check-gains", "examples/theorem_gains.toml", "--kn", "0.5", "--effort", "0.3",
-         "--no-sensitivity"],
+        [
+            "check-gains",
+            "examples/theorem_gains.toml",
+            "--kn",
+            "0.5",
+            "--effort",
+            "0.3",
+            "--no-sensitivity",
+        ],
         False,
         False,
-    ),  # fmt: skip
+    ),
     "check-gains-workspace": (
-        ["check-gains", "--set", "trajectory.amplitude=[0.9,0.4]"], False, False
+        ["check-gains", "--set", "trajectory.amplitude=[0.9,0.4]"],
+        False,
+        False,
     ),
     "too-long": (["simulate", "--duration", "1e9"], False, False),
 }

@@ -27,9 +27,9 @@ build):
   header's rule are the row template, filled once per row with the row's keys as names (and
   ``row``, the row; ``key``, its key in a dict or index in a list; ``root``).
 
-Expressions may use arithmetic, comparisons, subscripts, conditionals, comprehensions and
-``abs min max sum len round sorted any all format int float str log log10 sqrt`` and a dict's ``values items keys get``;
-no other attributes or names.
+Expressions may use arithmetic, comparisons, subscripts, conditionals, comprehensions, the
+functions ``abs min max sum len round sorted any all format int float str log log10 sqrt`` and
+a dict's ``values items keys get``; no other attributes or names.
 """
 
 from __future__ import annotations
@@ -112,7 +112,10 @@ def _cell(v: object) -> str:
     return str(v).replace("|", "\\|").replace("\n", " ")
 
 
-FUNCTIONS = {f.__name__: f for f in (abs, min, max, sum, len, round, sorted, any, all, format, int, float, str)}
+FUNCTIONS = {
+    f.__name__: f
+    for f in (abs, min, max, sum, len, round, sorted, any, all, format, int, float, str)
+}
 FUNCTIONS.update(log=math.log, log10=math.log10, sqrt=math.sqrt)
 #: the only attributes an expression may use (a dict's)
 METHODS = frozenset({"values", "items", "keys", "get"})
@@ -133,13 +136,11 @@ def evaluate(expr: str, names: dict[str, object], where: str) -> object:
     for node in ast.walk(tree):
         if isinstance(node, ast.Attribute) and node.attr in METHODS:
             continue
-        if not isinstance(node, _NODES) or (
-            isinstance(node, ast.Name) and node.id.startswith("_")
-        ):
+        if not isinstance(node, _NODES) or (isinstance(node, ast.Name) and node.id.startswith("_")):
             raise DocsNumberError(f"{where}: {{{expr}}}: {type(node).__name__} not allowed")
     try:
         scope = {**FUNCTIONS, **names, "__builtins__": {}}  # one scope: comprehensions see it
-        return eval(compile(tree, where, "eval"), scope)  # noqa: S307
+        return eval(compile(tree, where, "eval"), scope)
     except Exception as exc:  # a missing key, a wrong type: the page names what no script wrote
         raise DocsNumberError(f"{where}: {{{expr}}}: {type(exc).__name__}: {exc}") from None
 

@@ -198,9 +198,9 @@ def test_readme_links_point_to_files_that_exist():
 # spaces; not source code: ``python``, ``toml``, ...) every decimal number counts
 # and ``=`` makes no setting: its lines are a command's output, pasted; only a command line
 # itself (``$ robotfb ...``, ``uv run ...``: its numbers are the command's arguments) is not
-# checked, but a ``# comment`` after it is. Parameters and defaults that match these patterns are allowed per page,
-# each with the reason (ALLOWED), and so are the sections another part of the project keeps
-# (SECTIONS).
+# checked, but a ``# comment`` after it is. Parameters and defaults that match these patterns
+# are allowed per page, each with the reason (ALLOWED), and so are the sections another part of
+# the project keeps (SECTIONS).
 
 NUM = r"(?<![\w.^/-])-?\d+(?:[.,]\d+)*(?:e[-+]?\d+)?"
 UNIT = r"(?:s|ms|us|µs|ns|h|min|MB|kB|GB|bytes|%|x|mm|cm|m|rad(?:/s(?:\^[23])?)?|N m(?:/s)?|1/s)"
@@ -227,8 +227,11 @@ ALLOWED: dict[str, dict[str, str]] = {
         "5 cm": "the URDF default circle",
     },
     "paper.md": {"0.6 m": "the link lengths (parameters)"},
-    "urdf.md": {"10 1/s": "the rate Kc's default sets", "20 s": "default duration",
-                "5 cm": "default circle"},  # fmt: skip
+    "urdf.md": {
+        "10 1/s": "the rate Kc's default sets",
+        "20 s": "default duration",
+        "5 cm": "default circle",
+    },
     "observers.md": {"200 rad/s^3": "the Kalman filter's default jerk"},
     "configuration.md": {"16 MB": "the largest configuration file read (a limit)"},
     "commands/compare.md": {"10 s": "the transient split and the tail window's cap"},
