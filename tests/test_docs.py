@@ -188,7 +188,8 @@ def test_readme_links_point_to_files_that_exist():
 # ``{{ table }}``'s header stay: they are typed) must not look like a measurement:
 #
 # - a number with a unit of time, size, length, angle, torque, a percentage or a ratio
-#   (``0.68 rad``, ``12 s``, ``3.7 MB``, ``4%``, ``1.9x``, ``x1.24``), unless it is a setting
+#   (``0.68 rad``, ``12 s``, ``3.7 MB``, ``4%``, ``1.9x``, ``x1.24``, ``100 times``), unless it
+#   is a setting
 #   (``dt = 1 ms``, ``<= 2 s``);
 # - a load figure (``load 16.7``, ``load average about 5``);
 # - a decimal number or one with an exponent in a table's row (not its header), unless the
@@ -208,6 +209,7 @@ MEASURED = re.compile(
     NUM + r"\s?" + UNIT + r"(?![\w/^])"
     r"|(?<![\w.])x\d+\.\d+"
     r"|\bload(?: average)?(?: of| at| about| is)?\s+\d"
+    r"|\d\s*(?:times|fold)\b(?! per)"
 )
 DECIMAL = re.compile(r"(?<![\w.^])\d*\.\d+(?:e[-+]?\d+)?|(?<![\w.])\d+e[-+]?\d+")
 SETTING = re.compile(r"(?:=|<=|>=|<|>)\s*$")
@@ -288,6 +290,7 @@ ALLOWED: dict[str, dict[str, str]] = {
     },
     "scenarios.md": {
         "0.1 m": "the default waypoint square",
+        "at most 400 times": "the workspace check's number of points (a constant)",
         "30 s": "the Coulomb study's durations",
         "20 s": "the Coulomb study's durations",
         "10 s": "the transient split",
@@ -399,6 +402,20 @@ def test_docs_type_no_measured_number(page):
     )
 
 
+def test_readme_types_no_measured_number():
+    """The README cannot use the hook (it is read as it is): its figures are the captured
+    outputs it quotes (compared with docs/outputs by the test above), nothing else."""
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    text = re.sub(
+        r"(<!-- output: [\w-]+ -->\n```text\n)(.*?)```",
+        lambda m: m.group(1) + "\n" * m.group(2).count("\n") + "```",
+        text,
+        flags=re.S,
+    )
+    hits = hand_typed(text, {"60 s": "the paper's duration"})
+    assert not hits, hits
+
+
 def test_the_check_catches_a_hand_typed_figure():
     # each of these is a measured figure typed by hand: the check names it
     assert [n for _, n, _ in hand_typed("The Panda drifts by 0.68 rad over the run.")] == [
@@ -407,6 +424,7 @@ def test_the_check_catches_a_hand_typed_figure():
     assert hand_typed("the loop takes 16.3 ms (best of 20)")
     assert hand_typed("robotfb's loop takes 0.75x the time of MuJoCo's, x1.24 at most")
     assert hand_typed("measured at load 16.7 on 2 cores")
+    assert hand_typed("the interpreted loop is about 100 times slower")
     assert hand_typed("| controller | RMS |\n|---|---|\n| paper | 3.09e-05 |")
     assert hand_typed("```text\nplanar2  n=2 fast   530 ns per plant step\n```")
     assert hand_typed("    robotfb animate a.npz -o a.html   # prints: wrote a.html (3.7 MB)")
