@@ -188,9 +188,8 @@ def test_readme_links_point_to_files_that_exist():
 # ``{{ table }}``'s header stay: they are typed) must not look like a measurement:
 #
 # - a number with a unit of time, size, length, angle, torque, a percentage or a ratio
-#   (``0.68 rad``, ``12 s``, ``3.7 MB``, ``4%``, ``1.9x``, ``x1.24``, ``100 times``), unless it
-#   is a setting
-#   (``dt = 1 ms``, ``<= 2 s``);
+#   (``0.68 rad``, ``12 s``, ``3.7 MB``, ``4%``, ``1.9x``, ``x1.24``, ``100 times``) and a
+#   number with an exponent (``7.5e-29``), unless it is a setting (``dt = 1 ms``, ``<= 2 s``);
 # - a load figure (``load 16.7``, ``load average about 5``);
 # - a decimal number or one with an exponent in a table's row (not its header), unless the
 #   table's header names parameters (a ``default``, ``option``, ``value``, ``limit`` ... column);
@@ -210,6 +209,7 @@ MEASURED = re.compile(
     r"|(?<![\w.])x\d+\.\d+"
     r"|\bload(?: average)?(?: of| at| about| is)?\s+\d"
     r"|\d\s*(?:times|fold)\b(?! per)"
+    r"|(?<![\w.])\d+(?:\.\d+)?e[-+]?\d+\b"
 )
 DECIMAL = re.compile(r"(?<![\w.^])\d*\.\d+(?:e[-+]?\d+)?|(?<![\w.])\d+e[-+]?\d+")
 SETTING = re.compile(r"(?:=|<=|>=|<|>)\s*$")
@@ -219,6 +219,8 @@ PARAMETERS = re.compile(r"\b(?:default|option|key|meaning|item|value|limit|code)
 #: page -> {typed quantity, or the part of a line it is in: why it is not a measurement}
 ALLOWED: dict[str, dict[str, str]] = {
     "EQUATIONS.md": {
+        "default 1e-3": "the pseudo-inverse's damping (a default)",
+        "1e-4": "a bound named in the default's rationale",
         "p1..p7 = 0.36, 0.43, 0.93, 22.344, 5.88, 1, 1": "the paper's parameters",
         "0.6 m": "the link length l2 (a parameter)",
         "0.4 rad": "q(0) (a parameter)",
@@ -230,6 +232,8 @@ ALLOWED: dict[str, dict[str, str]] = {
     },
     "paper.md": {"0.6 m": "the link lengths (parameters)"},
     "urdf.md": {
+        "to 1e-12": "the tests' tolerance",
+        "to 1e-10": "the tests' tolerance",
         "10 1/s": "the rate Kc's default sets",
         "20 s": "default duration",
         "5 cm": "default circle",
@@ -256,6 +260,7 @@ ALLOWED: dict[str, dict[str, str]] = {
         "1e-4 rad": "the noise of a scenario (in its title)",
     },
     "check-gains.md": {
+        "(2e-3 for rho_c, 1e-2 for rho_o": "the default tolerances",
         "1%": "the default floor margin (FLOOR_MARGIN)",
         "0.4 m": "how far the example starts off the path (its configuration)",
         "5%": "a target, not a result",
@@ -270,6 +275,7 @@ ALLOWED: dict[str, dict[str, str]] = {
         "10 s": "the cluster time-outs (constants)",
     },
     "report.md": {
+        "to 1e-11": "what a log axis used to reach (an example)",
         "0.25x": "the playback speeds",
         "5x": "the playback speeds",
         "20 s": "a run's duration (the example and the UR5 default)",
@@ -281,6 +287,8 @@ ALLOWED: dict[str, dict[str, str]] = {
         "1e-4 rad": "the comparison's encoder noise",
     },
     "stability.md": {
+        "to 1e-5 relative": "the test's tolerance",
+        "exceeds 1e-3": "roa's default tolerance",
         "1%": "the bisection's tolerance",
         "20%": "roa's window (the last 20% of the run)",
         "1 ms": "the sample period of a check (a parameter)",
@@ -303,6 +311,7 @@ ALLOWED: dict[str, dict[str, str]] = {
         "5 %": "the overhead allowed (a target)",
     },
     "performance.md": {
+        "within 1e-9": "the anchor's agreement threshold (the script stops otherwise)",
         "0.2 s": "the driver's chunk (a constant)",
         "1 ms": "the anchor's step",
         "0.5x": "the goal (a target)",
@@ -425,6 +434,7 @@ def test_the_check_catches_a_hand_typed_figure():
     assert hand_typed("robotfb's loop takes 0.75x the time of MuJoCo's, x1.24 at most")
     assert hand_typed("measured at load 16.7 on 2 cores")
     assert hand_typed("the interpreted loop is about 100 times slower")
+    assert hand_typed("its spectral radius is 7.5e-29, well inside")
     assert hand_typed("| controller | RMS |\n|---|---|\n| paper | 3.09e-05 |")
     assert hand_typed("```text\nplanar2  n=2 fast   530 ns per plant step\n```")
     assert hand_typed("    robotfb animate a.npz -o a.html   # prints: wrote a.html (3.7 MB)")
