@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -51,6 +52,7 @@ def main(out: Path) -> None:
                     "tolerance": c.region.get("bnb_tolerance"),
                     "wall_s": round(time.perf_counter() - w0, 1),
                     "cpu_s": round(time.process_time() - c0, 1),
+                    "load_after": os.getloadavg(),
                     "reasons": c.reasons,
                 }
             )

@@ -6,13 +6,15 @@ usage: uv run python benchmarks/controller_speed.py [--duration 10] [--repeat 3]
 
 Each (robot, controller) run is repeated ``--repeat`` times interleaved (round-robin) after a
 warm-up run that compiles or loads the driver, and the fastest wall time is kept (a loaded
-machine only slows runs down). Writes JSON (default benchmarks/results/controller_speed.json).
+machine only slows runs down). Writes JSON (default benchmarks/results/controller_speed.json),
+with the machine's load averages before and after.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 from pathlib import Path
 
 import robotfb
@@ -29,6 +31,7 @@ def main() -> None:
     a = ap.parse_args()
     ctls = registry.controllers.names()
     res: dict[str, dict[str, float]] = {}
+    load0 = os.getloadavg()
     for robot, base in ROBOTS.items():
         cfgs = {c: {**base, "controller": {"name": c}, "simulation": {"duration": a.duration}}
                 for c in ctls}  # fmt: skip
@@ -44,7 +47,9 @@ def main() -> None:
         for c in ctls:
             print(f"{robot:8s} {c:16s} {res[robot][c]:8.0f} ns/sample  x{res[robot][c] / p:.2f}")
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(a.out).write_text(json.dumps({"ns_per_sample": res, "duration_s": a.duration}, indent=1))
+    doc = {"ns_per_sample": res, "duration_s": a.duration,
+           "load before, after": [load0, os.getloadavg()]}  # fmt: skip
+    Path(a.out).write_text(json.dumps(doc, indent=1))
     print(f"wrote {a.out}")
 
 
