@@ -50,6 +50,15 @@ def measure(
     }
 
 
+def add_ratios(rows: list[dict]) -> None:
+    """``rms_vs_off`` of each row with the term on: its RMS |e| over the same controller's
+    with the term off (None when that row was not run)."""
+    off = {r["controller"]: r["rms_abs_e_after_10s_m"] for r in rows if not r["null_space"]}
+    for r in rows:
+        base = off.get(r["controller"]) if r["null_space"] else None
+        r["rms_vs_off"] = r["rms_abs_e_after_10s_m"] / base if base else None
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--duration", type=float, default=120.0)
@@ -64,40 +73,10 @@ def main() -> None:
             row = measure(name, ns, a.duration, a.ns_kp)
             print(json.dumps(row), flush=True)
             rows.append(row)
+    add_ratios(rows)
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)
     Path(a.out).write_text(json.dumps({"duration_s": a.duration, "rows": rows}, indent=1))
     print(f"wrote {a.out}")
-    figures = Path(a.out).with_name(Path(a.out).stem + "_figures.json")
-    figures.write_text(json.dumps(as_figures(rows, a.duration), indent=1) + "\n")
-    print(f"wrote {figures} (the docs' table: docs/controllers.md)")
-
-
-def as_figures(rows: list[dict], duration: float) -> list[dict]:
-    """The rows as the docs hook's figures (docs/hooks.py): per controller and setting, the
-    drift (target < 0.05 rad with the term on) and the tracking next to the term off."""
-    out = []
-    off = {r["controller"]: r["rms_abs_e_after_10s_m"] for r in rows if not r["null_space"]}
-    for r in rows:
-        on = "on" if r["null_space"] else "off"
-        out.append(
-            {
-                "figure": f"{r['controller']}, null space {on}: max drift over {duration:g} s",
-                "value": f"{r['max_abs_drift_rad']:.3g} rad",
-                "target": "< 0.05 rad" if r["null_space"] else "",
-                "note": "",
-            }
-        )
-        rms = r["rms_abs_e_after_10s_m"]
-        ratio = rms / off[r["controller"]] if r["null_space"] and r["controller"] in off else None
-        out.append(
-            {
-                "figure": f"{r['controller']}, null space {on}: RMS |e| after 10 s",
-                "value": f"{rms:.3g} m",
-                "target": "no worse than off" if r["null_space"] else "",
-                "note": f"{ratio:.3f} x off" if ratio is not None else "",
-            }
-        )
-    return out
 
 
 if __name__ == "__main__":
