@@ -203,6 +203,44 @@ def null_velocity(NS, q, C):
     return True
 
 
+#: the time step ``h`` (s) of the forward difference of the desired joint velocity along the
+#: motion (:func:`null_feedforward`)
+FF_H = 1e-3
+
+
+@kernel(inline="always")
+def null_feedforward(fam, P, W, NS, q, qhd, C, w, tau):
+    """Adds ``M N w'`` to ``tau``: the null-space part of the desired joint acceleration, which
+    the velocity form's laws do not feed forward (their ``J^+ (...)`` term is in the row space
+    of J). ``w`` is the desired joint velocity ``J^+ b + nu`` at (t, q); ``w' = (w(t + h, q + h
+    qh') - w(t, q)) / h``, ``h = FF_H``, with ``b`` at t + h given in ``C.rhs`` (overwritten)
+    by the caller; ``C.M`` holds M(q), ``C.J`` J(q); W is prepared at q again on return. False
+    when a solve failed."""
+    n = q.size
+    h = FF_H
+    for i in range(n):
+        C.y[i] = q[i] + h * qhd[i]
+    fam.prepare(P, W, C.y)
+    fam.jacobian(P, W, C.Yt)
+    ok = fam.solve(P, W, C.Yt, C.rhs, C.pz)
+    kv = NS.kp / NS.kd if NS.kd > 0.0 else 0.0
+    for i in range(n):
+        C.cw[i] = kv * (NS.qc[i] - C.y[i])
+    if not kinematic(C.Yt, C.cw, C.A, C.jz, C.s):
+        ok = False
+    fam.prepare(P, W, q)
+    for i in range(n):
+        C.z[i] = (C.pz[i] + C.cw[i] - w[i]) / h
+    if not kinematic(C.J, C.z, C.A, C.jz, C.s):
+        ok = False
+    for i in range(n):
+        t = 0.0
+        for c in range(n):
+            t += C.M[i, c] * C.z[c]
+        tau[i] += t
+    return ok
+
+
 @kernel(inline="always")
 def velocity_context(fam, P, W, CP, q, xd, xd1, max_cond, C, info):
     """:func:`shared_context` with the velocity form's self-motion velocity ``nu`` added to

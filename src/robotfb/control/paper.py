@@ -12,11 +12,12 @@ added to the desired joint velocity ``w`` of (28) in the task context
 (:func:`robotfb.control.base.velocity_context`), so that the law and the observer's input see
 the same w; with it, the term ``-alpha M J^+ J qh'`` that differentiating ``w = J^+ (xd' +
 alpha e)`` gives (for square J the ``-alpha M qh'`` of (32)) replaces ``-alpha M qh'``, which
-would damp the self-motion ``nu`` asks for. On by default, ``kp = 2`` 1/s^2 (kv = 0.2 1/s:
-a slower pull than the other controllers' 25; the drift and tracking of each rate are measured
-by benchmarks/null_space_drift.py); ``controller.null_space = false`` gives (37) as written, whose
-self-motion drifts. Theorem 1 covers square J only (check-gains answers NOT APPLICABLE
-otherwise).
+would damp the self-motion ``nu`` asks for, and the null-space part of the desired joint
+acceleration ``M N w'``, which (32) does not feed forward, is added
+(:func:`robotfb.control.base.null_feedforward`). On by default, ``kp = 4`` 1/s^2 (kv = 0.4
+1/s; drift and tracking measured by benchmarks/null_space_drift.py);
+``controller.null_space = false`` gives (37) as written, whose self-motion drifts. Theorem 1
+covers square J only (check-gains answers NOT APPLICABLE otherwise).
 """
 
 from __future__ import annotations
@@ -28,10 +29,12 @@ import numpy as np
 from pydantic import Field
 
 from robotfb.control.base import (
+    FF_H,
     ControllerBase,
     ControllerKernels,
     ControllerOptions,
     kinematic,
+    null_feedforward,
     velocity_context,
 )
 from robotfb.control.task_space import torque
@@ -45,7 +48,7 @@ class PaperOptions(ControllerOptions):
     """The paper's controller takes its gains from ``[gains]`` (alpha, Kc); only the
     null-space options are its own."""
 
-    ns_kp: float = Field(2.0, ge=0, description="null-space posture rate kp, 1/s^2 (kv = kp/kd)")
+    ns_kp: float = Field(4.0, ge=0, description="null-space posture rate kp, 1/s^2 (kv = kp/kd)")
 
 
 @kernel(inline="always")
@@ -53,6 +56,15 @@ def paper_torque(fam, P, W, CP, xd1, xd2, q, qh, qhd, C, tau):
     """The torque (37) (with the null-space term, w holds w + nu: :func:`velocity_context`)."""
     ok = torque(fam, P, W, CP.alpha, CP.Kc, xd1, xd2, q, qh, qhd, C, tau)
     n = q.size
+    m = C.e.size
+    if CP.ns.on and n > m:  # w at t + h: xd' + alpha e to first order in h
+        for r in range(m):
+            jv = 0.0
+            for c in range(n):
+                jv += C.J[r, c] * qhd[c]
+            C.rhs[r] = xd1[r] + FF_H * xd2[r] + CP.alpha * (C.e[r] + FF_H * (xd1[r] - jv))
+        if not null_feedforward(fam, P, W, CP.ns, q, qhd, C, C.w, tau):
+            return False
     if CP.ns.on and n > C.e.size:  # -alpha M J^+ J qh' = -alpha M qh' + alpha M N qh'
         for i in range(n):
             C.z[i] = qhd[i]
@@ -75,7 +87,7 @@ class PaperController(ControllerBase):
     kernels = ControllerKernels(velocity_context, paper_torque)
     null_law = (
         "w + N kv (q_c - q) in (28), N = I - J^T (J J^T)^{-1} J, kv = kp / kd; "
-        "-alpha M J^+ J qh' in (32)"
+        "-alpha M J^+ J qh' in (32), + M N w'"
     )
 
     def __init__(self, options: PaperOptions | None = None, context: Any = None) -> None:

@@ -57,6 +57,26 @@ def null_velocity(ctrl: Any, q: Array) -> Array:
     return (np.eye(q.size) - np.linalg.pinv(J) @ J) @ (ns.kp / ns.kd * (ns.qc - q))
 
 
+def null_feedforward(
+    ctrl: Any, q: Array, qhd: Array, e: Array, xd1: Array, xd2: Array, rate: Any, w: Array
+) -> Array:
+    """``M N w'``, ``N = I - J^+ J`` (numpy's pseudo-inverse), ``w' = (w(t + h, q + h qh') -
+    w) / h`` with ``w(t + h, p) = J(p)^+ (xd' + h xd'' + rate (e + h (xd' - J qh'))) + nu(p)``
+    (the model's ``task_solve``), h = FF_H, for a redundant arm with the term on, else 0."""
+    from robotfb.control.base import FF_H
+
+    if not null_velocity(ctrl, q).any():
+        return np.zeros(q.size)
+    model = ctrl.model
+    J = model.kinematics(q)[1]
+    h = FF_H
+    b = xd1 + h * xd2 + rate * (e + h * (xd1 - J @ qhd))
+    p = q + h * qhd
+    wp = model.task_solve(model.kinematics(p)[1], b) + null_velocity(ctrl, p)
+    N = np.eye(q.size) - np.linalg.pinv(J) @ J
+    return model.mass(q) @ (N @ ((wp - w) / h))
+
+
 def paper(ctrl: Any, q: Array, qh: Array, qhd: Array, xd: Array, xd1: Array, xd2: Array) -> Array:
     """(37) with Omega1 of (32), ``W_J a = -J^{-1} Jdot J^{-1} a``; the term ``M J^{-1} alpha J
     qh'`` of (32) as ``alpha M qh'`` (the same for square J; for a redundant arm the form
@@ -72,7 +92,7 @@ def paper(ctrl: Any, q: Array, qh: Array, qhd: Array, xd: Array, xd1: Array, xd2
     tau = om + Kc * (w - qhd + a * (q - qh)) + J.T @ e  # (37)
     if null_velocity(ctrl, q).any():  # the term on: -alpha M J^+ J qh' in place of -alpha M qh'
         tau = tau + a * M @ ((np.eye(q.size) - np.linalg.pinv(J) @ J) @ qhd)
-    return tau
+    return tau + null_feedforward(ctrl, q, qhd, e, xd1, xd2, a, w)
 
 
 def pd_gravity(
@@ -105,7 +125,7 @@ def slotine_li(
     qr2 = inv(xd2 + lam * (xd1 - J @ qhd) - model.jacobian_dot(q, qhd) @ qr1)
     tau = (model.mass(q) @ qr2 + model.coriolis(q, qhd) @ qr1 + model.Fd @ qr1
            + model.gravity(q) + ctrl.Kd * (qr1 - qhd))  # fmt: skip
-    return tau
+    return tau + null_feedforward(ctrl, q, qhd, e, xd1, xd2, lam, qr1)
 
 
 #: the independent torque of each built-in controller, by name

@@ -12,8 +12,9 @@ as in Berghuis and Nijmeijer, "A passivity approach to controller-observer desig
 IEEE Trans. Robot. Autom. 9(6), 1993. Null space (a redundant arm): the law damps self-motion
 itself (Kd s), so, as for the paper's (37), the posture enters as a self-motion velocity ``nu =
 N kv (q_c - q)``, ``kv = kp / kd``, ``N = I - J^T (J J^T)^{-1} J``, added to qr' (and to the
-observer's w: :func:`robotfb.control.base.velocity_context`; default kp = 2 1/s^2: kv = 0.2
-1/s).
+observer's w: :func:`robotfb.control.base.velocity_context`), with the null-space part of
+qr'' fed forward, ``M N qr''`` (:func:`robotfb.control.base.null_feedforward`); default kp = 4
+1/s^2: kv = 0.4 1/s.
 
 Default gains (not in any paper; shown in the settings): ``lambda = 5`` 1/s on every task
 coordinate, ``Kd = 10 diag M(q0)`` N m s/rad (the rule of the default Kc).
@@ -28,9 +29,11 @@ import numpy as np
 from pydantic import Field
 
 from robotfb.control.base import (
+    FF_H,
     ControllerBase,
     ControllerKernels,
     ControllerOptions,
+    null_feedforward,
     per_row,
     velocity_context,
 )
@@ -43,7 +46,7 @@ SLParams = namedtuple("SLParams", "alpha lam Kd ns")
 class SlotineLiOptions(ControllerOptions):
     """Options of the task-space Slotine-Li controller."""
 
-    ns_kp: float = Field(2.0, ge=0, description="null-space posture rate kp, 1/s^2 (kv = kp/kd)")
+    ns_kp: float = Field(4.0, ge=0, description="null-space posture rate kp, 1/s^2 (kv = kp/kd)")
     lam: float | tuple[float, ...] = Field(
         5.0, description="sliding-surface rate lambda per task coordinate, 1/s"
     )
@@ -80,6 +83,14 @@ def sl_torque(fam, P, W, CP, xd1, xd2, q, qh, qhd, C, tau):
         for c in range(n):
             u += C.M[i, c] * C.a[c]
         tau[i] = u + C.cw[i] + C.fq[i] + CP.Kd[i] * (C.v[i] - qhd[i])
+    if CP.ns.on and n > m:  # qr' at t + h: xd' + lambda e to first order in h
+        for r in range(m):
+            jv = 0.0
+            for c in range(n):
+                jv += C.J[r, c] * qhd[c]
+            C.rhs[r] = xd1[r] + FF_H * xd2[r] + CP.lam[r] * (C.e[r] + FF_H * (xd1[r] - jv))
+        if not null_feedforward(fam, P, W, CP.ns, q, qhd, C, C.v, tau):
+            ok = False
     return ok
 
 
@@ -90,7 +101,7 @@ class SlotineLiController(ControllerBase):
     description = "task-space Slotine-Li passivity-based tracking with qh' (Slotine & Li 1987)"
     Options = SlotineLiOptions
     kernels = ControllerKernels(velocity_context, sl_torque)
-    null_law = "qr' + N kv (q_c - q), N = I - J^T (J J^T)^{-1} J, kv = kp / kd"
+    null_law = "qr' + N kv (q_c - q), N = I - J^T (J J^T)^{-1} J, kv = kp / kd; + M N qr''"
 
     def __init__(self, options: SlotineLiOptions | None = None, context: Any = None) -> None:
         o = self._setup(options, context)
