@@ -311,10 +311,25 @@ def _versions() -> dict[str, str]:
     return out
 
 
+@cache
+def _package_version(top: str) -> str:
+    """``name==version`` of the distribution named like the top-level package ``top`` (found
+    in a few milliseconds), else the versions of the distributions that provide it
+    (:func:`_versions`: reads every installed distribution's file list, about 1 s of CPU,
+    paid only for a package whose distribution has another name)."""
+    from importlib import metadata
+
+    try:
+        d = metadata.distribution(top)
+        return f"{d.metadata['Name']}=={d.version}"
+    except Exception:  # no distribution of that name (or broken metadata)
+        return _versions().get(top, "")
+
+
 def version_of(path: Path) -> str:
     """The distribution version(s) of the top-level package of module file ``path``."""
     pkg = _package(path) or path.stem
-    return _versions().get(pkg.split(".")[0], "")
+    return _package_version(pkg.split(".")[0])
 
 
 def stamp(path: str | Path) -> str:
