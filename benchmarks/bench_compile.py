@@ -19,6 +19,15 @@ Three measurements, each with the machine's load average stated next to it:
   time spent in LLVM (function passes, module passes of the linked module, machine code).
 - ``step``: us per sample of a 5 s run, bound and inlined interleaved in one process (thread
   CPU time; best and median of ``--repeat``).
+- ``--attribution``: where a first run's compile time goes, in CPU time of the main thread (so
+  that a loaded machine inflates it less than wall time): one process per robot and variant
+  from an empty cache, ``simulate`` of the model-free observer for 0.2 s, numba's
+  ``numba:compile`` events summed per block (driver, controller, observer, robot family, the
+  loop's own kernels, numba's library) and LLVM's passes. Variants: this tree without the
+  compile helper, this tree with it (the main process's CPU: what the helper took off it), and
+  with ``--old-src DIR`` (the ``src`` directory of an older checkout, run on this environment)
+  that tree without the helper. Writes ``benchmarks/results/compile_attribution.json`` (a
+  table of figures for the docs) and ``compile_attribution_detail.json`` (every kernel).
 """
 
 from __future__ import annotations
@@ -89,6 +98,104 @@ for obs in observers:
                         "llvm": dict(llvm), "kernels compiled": len(per)})
 print(json.dumps(out))
 """
+
+ATTRIB = r"""
+import collections, json, sys, time
+import numba.core.codegen as cg
+from numba.core import event
+clk = time.thread_time
+llvm = collections.defaultdict(float)
+def timed(name, f):
+    def w(self, *a, **k):
+        t0 = clk()
+        try:
+            return f(self, *a, **k)
+        finally:
+            llvm[name] += clk() - t0
+    return w
+L = cg.CPUCodeLibrary
+L._optimize_functions = timed("function passes", L._optimize_functions)
+L._optimize_final_module = timed("module passes", L._optimize_final_module)
+L._finalize_final_module = timed("machine code", L._finalize_final_module)
+stack, child, per = [], collections.defaultdict(float), []
+class R(event.Listener):
+    def on_start(self, ev):
+        stack.append(clk())
+    def on_end(self, ev):
+        dt = clk() - stack.pop()
+        d = len(stack)
+        f = ev.data["dispatcher"].py_func
+        per.append((f"{f.__module__}.{f.__qualname__}", dt - child[d + 1]))
+        child[d + 1] = 0.0
+        child[d] += dt
+event.register("numba:compile", R())
+t0 = clk()
+from robotfb import simulate
+imp = clk() - t0
+t0 = clk()
+simulate({"robot": {"name": sys.argv[1]}, "observer": {"name": "model-free"},
+          "simulation": {"duration": 0.2}})
+total = clk() - t0
+PREFIXES = (("robotfb.sim.driver.", "driver"), ("robotfb.control.", "controller"),
+            ("robotfb.observers.", "observer"), ("robotfb.robots.", "robot family"),
+            ("robotfb.sim.", "loop kernels"))
+blocks = collections.defaultdict(float)
+kernels = collections.defaultdict(float)
+for name, dt in per:
+    kernels[name] += dt
+    blocks[next((b for p, b in PREFIXES if name.startswith(p)), "numba library")] += dt
+print(json.dumps({"import": imp, "run": total, "compiled": sum(blocks.values()),
+                  "blocks": blocks, "llvm": llvm, "kernels": kernels}))
+"""
+
+
+def attribution(robots: list[str], old_src: str | None) -> dict:
+    """Main-thread CPU of a first run's compilation per block, per robot and variant."""
+    variants = [("this tree", None, False), ("this tree, with the compile helper", None, True)]
+    if old_src:
+        variants.insert(0, (f"old tree ({old_src})", old_src, False))
+    out: dict = {}
+    for robot in robots:
+        out[robot] = {}
+        for label, src, helper in variants:
+            with tempfile.TemporaryDirectory() as cache:
+                env = _env(cache, False)
+                env["ROBOTFB_PRECOMPILE"] = "1" if helper else "0"
+                if src:
+                    env["PYTHONPATH"] = str(Path(src).resolve())
+                load0 = _load()
+                p = subprocess.run([sys.executable, "-c", ATTRIB, robot], env=env,
+                                   capture_output=True, text=True, cwd=cache)  # fmt: skip
+                if p.returncode:
+                    raise SystemExit(p.stderr[-3000:])
+                res = json.loads(p.stdout.strip().splitlines()[-1])
+                res["load before, after"] = [load0, _load()]
+                out[robot][label] = res
+                print(
+                    f"{robot} / {label}: run {res['run']:.1f} s CPU, compiled "
+                    f"{res['compiled']:.1f} s (load {load0} -> {_load()})",
+                    flush=True,
+                )
+    return out
+
+
+def attribution_rows(res: dict) -> list[dict]:
+    """The docs' table (``{{ bench results/compile_attribution.json }}``)."""
+    rows = []
+    for robot, variants in res.items():
+        for label, r in variants.items():
+            blocks = ", ".join(f"{b} {t:.1f}" for b, t in sorted(r["blocks"].items(),
+                                                                  key=lambda x: -x[1]))  # fmt: skip
+            llvm = sum(r["llvm"].values())
+            rows.append({
+                "figure": f"{robot}, first run, main-thread CPU: {label}",
+                "value": f"{r['run']:.1f} s",
+                "target": "",
+                "note": f"per block (s, exclusive): {blocks}; of which LLVM {llvm:.1f}; "
+                        f"load {r['load before, after'][0][0]} -> {r['load before, after'][1][0]}",
+            })  # fmt: skip
+    return rows
+
 
 STEP = r"""
 import json, sys, time
@@ -197,8 +304,19 @@ def main() -> None:
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results_compile.json"))
     ap.add_argument("--skip-step", action="store_true")
     ap.add_argument("--skip-compile", action="store_true")
+    ap.add_argument("--attribution", action="store_true", help="per-block compile CPU only")
+    ap.add_argument("--old-src", default=None, help="an older checkout's src/ to compare")
     args = ap.parse_args()
     robots = args.robots.split(",")
+    if args.attribution:
+        att = attribution(robots, args.old_src)
+        d = ROOT / "benchmarks" / "results"
+        d.mkdir(parents=True, exist_ok=True)
+        (d / "compile_attribution_detail.json").write_text(json.dumps(att, indent=1) + "\n")
+        rows = attribution_rows(att)
+        (d / "compile_attribution.json").write_text(json.dumps(rows, indent=1) + "\n")
+        print("wrote", d / "compile_attribution.json")
+        return
     res: dict = {"cpus": len(os.sched_getaffinity(0)), "load at start": _load()}
     if not args.skip_compile:
         res["first"] = first_contact(robots, args.rounds)

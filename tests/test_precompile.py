@@ -69,7 +69,12 @@ def test_helper_compiles_the_drivers_kernels_and_changes_nothing(tmp_path):
     assert got["helped"] and "helper process" in got["helped"]
     assert len(got["jobs"]) >= 6
     for name, compiled, hits, misses in got["jobs"]:
-        assert compiled and hits >= 1 and misses == 0, name
+        # never compiled here; loaded, or not needed (inside a kernel loaded from the cache)
+        assert misses == 0 and (not compiled or hits >= 1), name
+    # what the driver calls itself, loaded from the helper's entries (the controller's torque
+    # with the model's kernels it calls inside its own entry)
+    loaded = {name for name, compiled, hits, misses in got["jobs"] if compiled}
+    assert {"base", "paper_torque", "step", "accel"} <= loaded, loaded
     ref = simulate(CFG)  # this process: cached driver, no helper
     np.testing.assert_array_equal(np.array(got["e"]), ref.e)
     np.testing.assert_array_equal(np.array(got["tau"]), ref.tau)

@@ -45,24 +45,31 @@ AFTER = 0.25
 
 def jobs(K: Any, P: Any, S: Any, X: Any) -> list[tuple[Any, tuple[Any, ...]]]:
     """The driver's kernels the helper compiles, each with arguments of the types the driver
-    passes (:func:`robotfb.sim.driver.run_chunk`: ``rk4``'s accel, the observer's step, the
-    torque's ``bias``, ``jdot_w``, ``mass``, ``friction``, the integrator's ``base``). The
-    plant's forward dynamics first: the driver reaches it early."""
+    passes (:func:`robotfb.sim.driver.run_chunk`), in the reverse of the order in which the
+    driver's compilation reaches them, so that the two processes meet in the middle: the
+    integrator's ``base`` (reached last), the controller's ``torque`` (with the model's
+    ``jdot_w``, ``mass``, ``bias``, ``friction`` and ``solve`` it calls), the observer's step,
+    the plant's forward dynamics, then the model's kernels one by one (already compiled when
+    the controller's torque is). The controller's ``context`` and the kernels it calls are
+    reached first by the driver and left to it."""
     from robotfb.kernels import ObserverInput
 
     C = S.control
     inp = ObserverInput(X.qm, C.w, X.tau, X.nan, X.nan)
+    row = X.xt  # a row of the chunk's trajectory (T.XD1[r]): 1-d, contiguous, m floats
+    ctl = (K.model, P.model, S.model, P.controller, row, row, X.qm, X.qh, X.qhd, C, X.tau)
     out = [
-        (K.plant.accel, (P.plant, S.plant, X.q, X.zero, X.v, X.tau, X.acc)),
+        (K.plant.base, (P.plant, S.plant, X.q)),
+        (K.controller.torque, ctl),
         (K.observer.step, (P.observer, X.st, inp, X.qh, X.qhd, X.owork)),
+        (K.plant.accel, (P.plant, S.plant, X.q, X.zero, X.v, X.tau, X.acc)),
         (K.model.bias, (P.model, S.model, X.qhd, C.w, C.cw)),
         (K.model.jdot_w, (P.model, S.model, X.qhd, C.w, C.jd)),
         (K.model.mass, (P.model, S.model, C.M)),
-        (K.plant.base, (P.plant, S.plant, X.q)),
         (K.model.friction, (P.model, X.qhd, C.fq)),
     ]
     if K.model.accel is not K.plant.accel or type(P.model) is not type(P.plant):
-        out.insert(1, (K.model.accel, (P.model, S.model, X.qm, X.zero, X.v, X.tau, X.acc)))
+        out.insert(4, (K.model.accel, (P.model, S.model, X.qm, X.zero, X.v, X.tau, X.acc)))
     return out
 
 

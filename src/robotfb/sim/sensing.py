@@ -38,7 +38,7 @@ def sense(S, k, q, noise, line, qm):
         if S.noisy:
             m = m + noise[i]
         if S.delta > 0:
-            m = S.delta * np.round(m / S.delta)
+            m = S.delta * np.rint(m / S.delta)  # = np.round (half to even), cheaper to compile
         qm[i] = m
     if S.delay > 0:
         d1 = S.delay + 1
