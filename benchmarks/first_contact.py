@@ -16,7 +16,9 @@ working directory; ``1cpu`` runs pinned to one CPU with ``taskset -c 0``):
 
 The targets of issue 20 are printed next to each figure (planar2 <= 4 s, UR5 <= 8 s, one CPU
 within 1.5x of those, compare --all <= 20 s, controllers x observers <= 40 s). Writes JSON
-(default ``benchmarks/results/first_contact.json``).
+(default ``benchmarks/results/first_contact.json``) and, for the docs, its table of figures
+(``first_contact_table.json`` next to it: ``{{ bench results/first_contact_table.json }}``);
+``--table-only`` writes that table from an existing JSON without measuring.
 """
 
 from __future__ import annotations
@@ -81,11 +83,38 @@ def run(name: str, argv: list[str]) -> dict:
     }
 
 
+def table(res: dict) -> list[dict]:
+    """The figures of a run of this script (``{"figure", "value", "target", "note"}`` rows)."""
+    rows = []
+    for r in res["cases"].values():
+        if "wall_s" not in r:
+            continue
+        cpu = " on one CPU (taskset)" if r["one_cpu"] else ""
+        rows.append({
+            "figure": f"first `{r['command']}` from an empty cache{cpu}",
+            "value": f"{r['wall_s']:.1f} s",
+            "target": f"<= {r['target_s']:g} s" + (" (met)" if r.get("met") else " (not met)"),
+            "note": f"wall time, exit {r['exit']}; load {r['load_before'][0]} -> "
+                    f"{r['load_after'][0]}",
+        })  # fmt: skip
+    return rows
+
+
+def _write_table(out: Path, res: dict) -> None:
+    dest = out.with_name(out.stem + "_table.json")
+    dest.write_text(json.dumps(table(res), indent=1) + "\n")
+    print("wrote", dest)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cases", default=",".join(cases()))
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "first_contact.json"))
+    ap.add_argument("--table-only", action="store_true", help="the table of an existing --out")
     a = ap.parse_args()
+    if a.table_only:
+        _write_table(Path(a.out), json.loads(Path(a.out).read_text()))
+        return
     table = cases()
     res: dict = {"cpus": len(os.sched_getaffinity(0)), "load_at_start": _load(), "cases": {}}
     for name in a.cases.split(","):
@@ -100,6 +129,7 @@ def main() -> None:
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)
     Path(a.out).write_text(json.dumps(res, indent=1) + "\n")
     print("wrote", a.out)
+    _write_table(Path(a.out), res)
 
 
 if __name__ == "__main__":
