@@ -372,3 +372,22 @@ def test_a_cache_that_fails_on_writing_is_bypassed_with_one_warning(tmp_path, mo
     shutil.rmtree(cache)  # (the index names a data file that was never written)
     assert _import(path, monkeypatch, cache) == (2.0, 1)
     assert _import(path, monkeypatch, cache) == (2.0, 0)
+
+
+def test_version_of_a_package_by_its_distribution_or_the_full_map(monkeypatch):
+    """A kernel module's version is its same-named distribution's (found without reading every
+    installed distribution's file list); a package whose distribution has another name falls
+    back to that list (:func:`cache_guard._versions`)."""
+    from importlib import metadata
+
+    import robotfb.sim.driver as d
+
+    got = cache_guard.version_of(Path(d.__file__).resolve())
+    assert got == f"robotfb=={metadata.version('robotfb')}"
+    cache_guard._package_version.cache_clear()
+    monkeypatch.setattr(cache_guard, "_versions", lambda: {"no_such_pkg_xyz": "dist-a==1.2"})
+    try:
+        assert cache_guard._package_version("no_such_pkg_xyz") == "dist-a==1.2"
+        assert cache_guard._package_version("no_such_pkg_abc") == ""
+    finally:
+        cache_guard._package_version.cache_clear()
