@@ -149,14 +149,29 @@ print(json.dumps({"import": imp, "run": total, "compiled": sum(blocks.values()),
 """
 
 
-def attribution(robots: list[str], old_src: str | None) -> dict:
-    """Main-thread CPU of a first run's compilation per block, per robot and variant."""
+def _commit(src: str) -> str:
+    """The short commit of the checkout holding ``src`` (or ``src`` itself)."""
+    p = subprocess.run(["git", "-C", src, "rev-parse", "--short", "HEAD"],
+                       capture_output=True, text=True)  # fmt: skip
+    return p.stdout.strip() or src
+
+
+def attribution(robots: list[str], old_src: str | None, before_src: str | None,
+                only: str | None = None, into: dict | None = None) -> dict:  # fmt: skip
+    """Main-thread CPU of a first run's compilation per block, per robot and variant (``only``:
+    the variants whose label starts so; ``into``: results to add to)."""
     variants = [("this tree", None, False), ("this tree, with the compile helper", None, True)]
+    if before_src:
+        c = _commit(before_src)
+        variants[:0] = [(f"before ({c})", before_src, False),
+                        (f"before ({c}), with the compile helper", before_src, True)]  # fmt: skip
     if old_src:
-        variants.insert(0, (f"old tree ({old_src})", old_src, False))
-    out: dict = {}
+        variants.insert(0, (f"older tree ({_commit(old_src)})", old_src, False))
+    if only:
+        variants = [v for v in variants if v[0].startswith(only)]
+    out: dict = into if into is not None else {}
     for robot in robots:
-        out[robot] = {}
+        out.setdefault(robot, {})
         for label, src, helper in variants:
             with tempfile.TemporaryDirectory() as cache:
                 env = _env(cache, False)
@@ -182,8 +197,10 @@ def attribution(robots: list[str], old_src: str | None) -> dict:
 def attribution_rows(res: dict) -> list[dict]:
     """The docs' table (``{{ bench results/compile_attribution.json }}``)."""
     rows = []
+    rank = lambda label: (("older", "before", "this").index(label.split()[0]), label)
     for robot, variants in res.items():
-        for label, r in variants.items():
+        for label in sorted(variants, key=rank):
+            r = variants[label]
             blocks = ", ".join(f"{b} {t:.1f}" for b, t in sorted(r["blocks"].items(),
                                                                   key=lambda x: -x[1]))  # fmt: skip
             llvm = sum(r["llvm"].values())
@@ -306,13 +323,18 @@ def main() -> None:
     ap.add_argument("--skip-compile", action="store_true")
     ap.add_argument("--attribution", action="store_true", help="per-block compile CPU only")
     ap.add_argument("--old-src", default=None, help="an older checkout's src/ to compare")
+    ap.add_argument("--before-src", default=None, help="src/ before these changes (and helper)")
+    ap.add_argument("--only", default=None, help="the variants whose label starts so")
+    ap.add_argument("--add", action="store_true", help="add to the existing detail JSON")
     args = ap.parse_args()
     robots = args.robots.split(",")
     if args.attribution:
-        att = attribution(robots, args.old_src)
         d = ROOT / "benchmarks" / "results"
         d.mkdir(parents=True, exist_ok=True)
-        (d / "compile_attribution_detail.json").write_text(json.dumps(att, indent=1) + "\n")
+        detail = d / "compile_attribution_detail.json"
+        into = json.loads(detail.read_text()) if args.add and detail.is_file() else None
+        att = attribution(robots, args.old_src, args.before_src, args.only, into)
+        detail.write_text(json.dumps(att, indent=1) + "\n")
         rows = attribution_rows(att)
         (d / "compile_attribution.json").write_text(json.dumps(rows, indent=1) + "\n")
         print("wrote", d / "compile_attribution.json")
