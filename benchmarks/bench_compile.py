@@ -162,11 +162,11 @@ def attribution(robots: list[str], old_src: str | None, before_src: str | None,
     the variants whose label starts so; ``into``: results to add to)."""
     variants = [("this tree", None, False), ("this tree, with the compile helper", None, True)]
     if before_src:
-        c = _commit(before_src)
-        variants[:0] = [(f"before ({c})", before_src, False),
-                        (f"before ({c}), with the compile helper", before_src, True)]  # fmt: skip
+        label = "before these changes"
+        variants[:0] = [(label, before_src, False),
+                        (f"{label}, with the compile helper", before_src, True)]  # fmt: skip
     if old_src:
-        variants.insert(0, (f"older tree ({_commit(old_src)})", old_src, False))
+        variants.insert(0, ("older tree", old_src, False))
     if only:
         variants = [v for v in variants if v[0].startswith(only)]
     out: dict = into if into is not None else {}
@@ -185,6 +185,7 @@ def attribution(robots: list[str], old_src: str | None, before_src: str | None,
                     raise SystemExit(p.stderr[-3000:])
                 res = json.loads(p.stdout.strip().splitlines()[-1])
                 res["load before, after"] = [load0, _load()]
+                res["commit"] = _commit(src or str(ROOT))
                 out[robot][label] = res
                 print(
                     f"{robot} / {label}: run {res['run']:.1f} s CPU, compiled "
