@@ -109,18 +109,23 @@ def mujoco_rollout_time(m, nstep: int) -> float:
     return CLOCK[0]() - t0
 
 
-def robotfb_setup(urdf: Path, duration: float, integrator: str = "rk4"):
+def robotfb_setup(
+    urdf: Path, duration: float, integrator: str = "rk4", null_space: bool | None = None
+):
     """The built run (robot defaults of a plain ``urdf:PATH``), ready for ``run``; ``euler``:
     the plant stepped by semi-implicit Euler (one forward dynamics per step, as MuJoCo's
-    Euler) with one substep."""
+    Euler) with one substep; ``null_space``: the controller's null-space term (default: the
+    controller's default, on for a redundant arm)."""
     from robotfb.config import parse_config
     from robotfb.sim.build import build
 
     sim = {"duration": duration, "integrator": integrator}
     if integrator == "euler":
         sim["substeps"] = 1
-    cfg = parse_config({"robot": {"name": "urdf", "path": str(urdf)}, "simulation": sim})
-    return build(cfg)
+    data = {"robot": {"name": "urdf", "path": str(urdf)}, "simulation": sim}
+    if null_space is not None:
+        data["controller"] = {"null_space": null_space}
+    return build(parse_config(data))
 
 
 def plant_difference(setup, m, steps: int = 100) -> float:
@@ -168,14 +173,16 @@ def main() -> None:
     print(f"{args.duration:g} s at dt = 1 ms ({nstep} steps); us per step ({args.clock} "
           f"clock), best of {args.repeat} (median); load {load0}")  # fmt: skip
     head = ("arm", "plant |diff|", "mujoco rk4", "mujoco rk4 limits", "robotfb rk4", "substeps",
-            "ratio rk4", "mujoco euler", "robotfb euler", "ratio euler")  # fmt: skip
-    print("{:18s} {:>12s} {:>18s} {:>18s} {:>18s} {:>8s} {:>10s} {:>18s} {:>18s} {:>11s}"
+            "ratio rk4", "mujoco euler", "robotfb euler", "ratio euler", "ns off")  # fmt: skip
+    print("{:18s} {:>12s} {:>18s} {:>18s} {:>18s} {:>8s} {:>10s} {:>18s} {:>18s} {:>11s} {:>10s}"
           .format(*head))  # fmt: skip
     rows = {}
     with tempfile.TemporaryDirectory() as tmp:
         for name, path in arms().items():
             setup = robotfb_setup(stripped(path, Path(tmp)), args.duration)
             setup_e = robotfb_setup(stripped(path, Path(tmp)), args.duration, "euler")
+            # the same loop without the null-space term (a redundant arm: on by default)
+            setup_off = robotfb_setup(stripped(path, Path(tmp)), args.duration, null_space=False)
             locked = tuple(getattr(setup.blocks.plant, "locked_joints", None) or ())
             urdf = stripped(path, Path(tmp), locked)
             models = {
@@ -190,12 +197,14 @@ def main() -> None:
                 raise SystemExit(f"{name}: MuJoCo's and robotfb's plants differ by {diff:.3g}")
             robotfb_time(setup)  # compile or load the cached driver
             robotfb_time(setup_e)
-            times: dict[str, list[float]] = {k: [] for k in (*models, "robotfb", "robotfb_e")}
+            robotfb_time(setup_off)
+            runs = (("robotfb", setup), ("robotfb_e", setup_e), ("robotfb_ns_off", setup_off))
+            times: dict[str, list[float]] = {k: [] for k in (*models, *(k for k, _ in runs))}
             completed = True
             for _ in range(args.repeat):  # interleaved
                 for k, m in models.items():
                     times[k].append(mujoco_rollout_time(m, nstep))
-                for k, s in (("robotfb", setup), ("robotfb_e", setup_e)):
+                for k, s in runs:
                     t, ok = robotfb_time(s)
                     times[k].append(t)
                     completed &= ok
@@ -204,17 +213,20 @@ def main() -> None:
             cells = {k: f"{b:7.2f} ({m:7.2f})" for k, (b, m) in us.items()}
             ratio = us["robotfb"][0] / us["rk4"][0]
             ratio_e = us["robotfb_e"][0] / us["euler"][0]
+            ratio_off = us["robotfb_ns_off"][0] / us["rk4"][0]
             flag = "" if completed else "  (a robotfb run stopped)"
             sub = setup.config.simulation.substeps
             print(f"{name:18s} {diff:12.2e} {cells['rk4']:>18s} {cells['rk4_limits']:>18s} "
                   f"{cells['robotfb']:>18s} {sub:8d} {ratio:9.2f}x {cells['euler']:>18s} "
-                  f"{cells['robotfb_e']:>18s} {ratio_e:10.2f}x{flag}")  # fmt: skip
+                  f"{cells['robotfb_e']:>18s} {ratio_e:10.2f}x "
+                  f"{ratio_off:9.2f}x{flag}")  # fmt: skip
             rows[name] = {
                 "plant |diff| after 100 steps": diff,
                 "us per step (best, median)": us,
                 "substeps": sub,
                 "ratio rk4 (limits off)": ratio,
                 "ratio euler": ratio_e,
+                "ratio rk4, null space off": ratio_off,
                 "completed": completed,
             }
     load1 = [round(x, 2) for x in os.getloadavg()]
