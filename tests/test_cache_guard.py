@@ -147,43 +147,6 @@ def test_an_edited_observer_recompiles_its_own_kernel_only(tmp_path):
     assert third["obs_a"]["tau"] == second["obs_a"]["tau"]
 
 
-def test_the_stamp_covers_the_imported_kernel_modules_and_nothing_else():
-    drv = cache_guard.closure(SRC / "sim" / "driver.py")
-    names = {str(p.relative_to(SRC)) for p in drv}
-    assert {"sim/driver.py", "sim/actuator.py", "sim/integrators.py"} <= names
-    assert "robots/tree.py" not in names and "observers/high_gain.py" not in names  # arguments
-    assert "control/task_space.py" not in names  # the controller's kernels are an argument too
-    assert "config.py" not in names  # no kernels
-    fam = {str(p.relative_to(SRC)) for p in cache_guard.closure(SRC / "robots" / "tree_family.py")}
-    assert {"robots/tree.py", "robots/linalg.py"} <= fam
-
-
-def test_a_relative_import_and_a_plugin_package_are_followed(tmp_path, monkeypatch):
-    monkeypatch.setattr(cache_guard, "SOURCES", dict(cache_guard.SOURCES))  # left as it was
-    top = f"plug_{uuid.uuid4().hex[:8]}"  # a name no other test resolved (resolutions are kept)
-    pkg = tmp_path / top
-    pkg.mkdir()
-    (pkg / "__init__.py").write_text("")
-    (pkg / "a.py").write_text("from .b import f\n@kernel\ndef g(): pass\n")
-    (pkg / "b.py").write_text(f"from {top} import c\n@kernel\ndef f(): pass\n")
-    (pkg / "c.py").write_text("# njit\n")
-    (pkg / "plain.py").write_text("x = 1\n")  # no kernels: not followed
-    (pkg / "d.py").write_text("from . import plain\nimport numpy\n@kernel\ndef h(): pass\n")
-    (pkg / "e.py").write_text(f"def k():\n    from {top}.b import (\n        f,\n    )\n")
-    monkeypatch.syspath_prepend(str(tmp_path))
-    got = [p.name for p in cache_guard.closure((pkg / "a.py").resolve())]
-    assert got == ["a.py", "b.py", "c.py"]
-    assert [p.name for p in cache_guard.closure((pkg / "d.py").resolve())] == ["d.py"]
-    # a lazy import in parentheses over lines
-    assert [p.name for p in cache_guard.closure((pkg / "e.py").resolve())] == [
-        "b.py", "c.py", "e.py"
-    ]  # fmt: skip
-    before = cache_guard.stamp(pkg / "a.py")
-    (pkg / "c.py").write_text("# njit, edited\n")
-    cache_guard.SOURCES.pop(str((pkg / "c.py").resolve()))  # a new process reads it afresh
-    assert cache_guard.stamp(pkg / "a.py") != before
-
-
 def test_an_index_key_is_plain_and_names_kernels_by_their_identifier():
     sig = (types.float64[::1], typeof(driver.run_chunk), types.UniTuple(types.int64, 2))
     key = cache_guard.plain(sig)

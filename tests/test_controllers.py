@@ -74,19 +74,6 @@ def test_pd_gravity_at_rest_on_target_is_gravity():
     np.testing.assert_allclose(ctrl.step(q, q, z, x, z, z), ctrl.model.gravity(q), rtol=1e-12)
 
 
-def test_paper_controller_is_the_task_space_controller():
-    """The block's step and the Python TaskSpaceController (37) agree at one state."""
-    from robotfb.control.task_space import TaskSpaceController
-    from robotfb.trajectories.paper import PaperTrajectory
-
-    ctrl = _ctrl("paper")
-    old = TaskSpaceController(ctrl.model, PaperTrajectory(), ctrl.gains)
-    q, qh, qhd = np.array([0.3, 0.9]), np.array([0.31, 0.88]), np.array([0.2, -0.1])
-    ref = old.trajectory.derivatives(0.7, 2)
-    tau_old = old.torque(old.context(0.7, q, ref), q, qh, qhd)
-    np.testing.assert_allclose(ctrl.step(q, qh, qhd, *ref), tau_old, rtol=1e-13)
-
-
 def test_computed_torque_error_dynamics_closed_form():
     """Computed torque with the exact observer and the exact model: e'' + Kd e' + Kp e = 0,
     critically damped at omega: e(t) = (e0 + (e0' + omega e0) t) exp(-omega t) per coordinate

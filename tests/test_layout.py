@@ -44,6 +44,70 @@ def _imports(path: Path, known: dict[str, Path]) -> set[str]:
     return {n for n in full if n in known}
 
 
+def _top_level(body: list[ast.stmt]) -> list[ast.stmt]:
+    """The statements that run when the module is imported: the body, with the branches of
+    ``if``/``try`` at module level, but not those under ``if TYPE_CHECKING``."""
+    out: list[ast.stmt] = []
+    for node in body:
+        if isinstance(node, ast.If):
+            if "TYPE_CHECKING" not in ast.unparse(node.test):
+                out += _top_level(node.body) + _top_level(node.orelse)
+        elif isinstance(node, ast.Try):
+            handlers = [s for h in node.handlers for s in h.body]
+            out += _top_level(node.body + handlers + node.orelse + node.finalbody)
+        else:
+            out.append(node)
+    return out
+
+
+def import_graph() -> dict[str, set[str]]:
+    """Each module of src/robotfb and the modules its import runs: its module-level imports
+    (not those in functions or under ``if TYPE_CHECKING``) and, as Python does, the packages
+    above each module imported (``import a.b.c`` runs ``a`` and ``a.b`` first)."""
+    mods = _modules()
+    graph = {}
+    for name, path in mods.items():
+        names: set[str] = set()
+        for node in _top_level(ast.parse(path.read_text(encoding="utf-8")).body):
+            if isinstance(node, ast.Import):
+                names |= {a.name for a in node.names}
+            elif isinstance(node, ast.ImportFrom) and node.module and not node.level:
+                names.add(node.module)
+                names |= {f"{node.module}.{a.name}" for a in node.names}
+        full = {".".join(n.split(".")[:i]) for n in names for i in range(1, n.count(".") + 2)}
+        graph[name] = {n for n in full if n in mods} - {name}
+    return graph
+
+
+def import_circles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components of more than one module of ``graph`` (Tarjan)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    circles = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        for w in sorted(graph[v]):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            part = []
+            while not part or part[-1] != v:
+                part.append(stack.pop())
+            if len(part) > 1:
+                circles.append(sorted(part))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return circles
+
+
 def _test_files() -> list[Path]:
     files = [*sorted((ROOT / "tests").glob("test_*.py")), ROOT / "tests" / "conftest.py"]
     return files + sorted(ROOT.glob("plugins/*/tests/test_*.py"))
@@ -104,6 +168,35 @@ def test_the_readme_table_is_current():
     got = _table(README.read_text(encoding="utf-8"))
     want = expected_rows()
     assert got == want, "tests/README.md is out of date; expected rows:\n" + "\n".join(want)
+
+
+def test_no_import_circle():
+    """No two modules of src/robotfb import each other, directly or around a circle, when
+    imported (the lazy facades, robotfb's ``__getattr__`` and robotfb.cli's, import inside
+    functions, which do not count)."""
+    assert import_circles(import_graph()) == []
+
+
+def test_the_circle_check_sees_a_circle(tmp_path, monkeypatch):
+    """The positive control: a circle through a package's ``__init__`` and a direct one are
+    found; imports in a function or under TYPE_CHECKING are not edges."""
+    pkg = tmp_path / "src" / "robotfb"
+    (pkg / "sub").mkdir(parents=True)
+    (pkg / "__init__.py").write_text("def __getattr__(n):\n    from robotfb import a\n")
+    (pkg / "sub" / "__init__.py").write_text("from robotfb.sub import x\n")
+    (pkg / "sub" / "x.py").write_text("from robotfb.a import f\n")
+    (pkg / "a.py").write_text("try:\n    import robotfb.b\nexcept ImportError:\n    pass\n")
+    (pkg / "b.py").write_text("from robotfb import a\n")
+    (pkg / "c.py").write_text(
+        "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    import robotfb.a\n"
+        "def f():\n    import robotfb.a\n"
+    )
+    monkeypatch.setattr(sys.modules[__name__], "SRC", tmp_path / "src")
+    graph = import_graph()
+    assert graph["robotfb.c"] == set() and graph["robotfb.sub.x"] == {"robotfb", "robotfb.a"}
+    assert import_circles(graph) == [["robotfb.a", "robotfb.b"]]
+    (pkg / "a.py").write_text("import robotfb.sub.x\n")
+    assert import_circles(import_graph()) == [["robotfb.a", "robotfb.sub", "robotfb.sub.x"]]
 
 
 def test_the_check_sees_a_missing_module(tmp_path, monkeypatch):

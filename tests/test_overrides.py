@@ -158,3 +158,103 @@ def test_a_scenario_command_declares_only_what_it_adds():
         @scenario_command("x-test")
         def bad(scenario: Scenario, dt: float = 1.0) -> None:  # pragma: no cover
             pass
+
+
+def _tiny_app():
+    """A new command written as the rule says: ``@scenario_command`` and only its own option
+    (``--scale``); it loads and builds the scenario and prints the values the flags set."""
+    import json
+    from typing import Annotated
+
+    import typer
+
+    from robotfb.cli.common import _user_errors, scenario_command
+
+    tiny = typer.Typer()
+
+    @tiny.callback()
+    def _root() -> None:
+        pass
+
+    @scenario_command("tiny", on=tiny, config_argument=True)
+    def tiny_cmd(
+        scenario: Scenario, scale: Annotated[float, typer.Option("--scale")] = 1.0
+    ) -> None:
+        with _user_errors():
+            from robotfb.sim.build import build
+
+            cfg, origins = scenario.load()
+            setup = build(cfg, origins)
+            data = cfg.model_dump(mode="json")
+            out = {}
+            for _, key in FLAG_KEYS.values():
+                section, field = key.split(".")
+                out[key] = data[section][field]
+            out["gains.Ko1"] = data["gains"]["Ko1"]
+            out["q0 built"] = [float(v) for v in setup.initial.q0]
+            out["scale"] = scale
+            typer.echo(json.dumps(out))
+
+    return tiny
+
+
+def test_a_new_scenario_command_takes_every_flag_set_and_config(tmp_path):
+    """A command that declares no scenario option gets every scenario flag, --set and
+    --config (and the CONFIG argument), each reaching its dotted key, and its errors name the
+    flag, the --set or the file and field that gave the bad value."""
+    import json
+
+    tiny = _tiny_app()
+    cfg = tmp_path / "a.toml"
+    cfg.write_text("[gains]\nKo1 = 44.0\n")
+    flags = {
+        "--observer": ("high-gain", "high-gain"),
+        "--trajectory": ("circle", "circle"),
+        "--dt": ("0.002", 0.002),
+        "--duration": ("1.5", 1.5),
+        "--counts": ("4096", 4096),
+        "--noise": ("0.0001", 1e-4),
+        "--seed": ("7", 7),
+        "--delay": ("2", 2),
+        "--torque-limit": ("30", 30.0),
+        "--q0": ("0.1,0.2", [0.1, 0.2]),
+    }
+    assert {f for f, _ in FLAG_KEYS.values()} == {"--robot", *flags}
+    args = [a for flag, (text, _) in flags.items() for a in (flag, text)]
+    for how in (["--config", str(cfg)], [str(cfg)]):
+        r = CliRunner().invoke(tiny, ["tiny", *how, "--robot", "planar2", *args, "--scale", "3"])
+        assert r.exit_code == 0, r.output
+        got = json.loads(r.stdout)
+        by_flag = {flag: key for flag, key in FLAG_KEYS.values()}
+        for flag, (_, want) in flags.items():
+            assert got[by_flag[flag]] == want, flag
+        assert got["robot.name"] == "planar2" and got["gains.Ko1"] == 44.0
+        assert got["q0 built"] == [0.1, 0.2] and got["scale"] == 3.0
+    r = CliRunner().invoke(tiny, ["tiny", "--config", str(cfg), "--set", "gains.Ko1=61"])
+    assert r.exit_code == 0 and json.loads(r.stdout)["gains.Ko1"] == 61.0
+
+    bad = {
+        "--robot": ("nope", "--robot: unknown robot 'nope'"),
+        "--observer": ("levnt", "--observer: unknown observer 'levnt'"),
+        "--trajectory": ("nope", "--trajectory: unknown trajectory 'nope'"),
+        "--dt": ("-1", "--dt must be > 0"),
+        "--duration": ("-1", "--duration must be > 0"),
+        "--counts": ("-1", "--counts must be >= 2"),
+        "--noise": ("-1", "--noise must be >= 0"),
+        "--seed": ("-1", "--seed must be >= 0"),
+        "--delay": ("-1", "--delay must be >= 0"),
+        "--torque-limit": ("-1", "--torque-limit must be > 0"),
+        "--q0": ("0.1,0.2,0.3", "--q0: has 3 values but robot 'planar2' has 2 joints"),
+    }
+    assert set(bad) == {f for f, _ in FLAG_KEYS.values()}
+    for flag, (text, message) in bad.items():
+        r = CliRunner().invoke(tiny, ["tiny", flag, text])
+        assert r.exit_code == 2 and message in r.stderr, (flag, r.stderr)
+        assert "Traceback" not in r.output
+    r = CliRunner().invoke(tiny, ["tiny", "--set", "gains.Ko1=-3"])
+    assert r.exit_code == 2 and "--set gains.Ko1=-3: [gains -> Ko1] must be > 0" in r.stderr
+    cfg.write_text("[gains]\nKo1 = -3\n")
+    r = CliRunner().invoke(tiny, ["tiny", str(cfg)])
+    assert r.exit_code == 2 and f"{cfg}: [gains -> Ko1] must be > 0" in r.stderr
+    r = CliRunner().invoke(tiny, ["tiny", str(cfg), "--config", str(cfg)])
+    assert r.exit_code == 2 and "give the configuration once" in r.stderr

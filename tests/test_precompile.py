@@ -88,10 +88,10 @@ def test_helper_compiles_nothing_from_sources_edited_since(tmp_path):
     saved during the parent's compile), nothing is compiled; the same digests, it compiles."""
     from numba import types
 
-    from robotfb import cache_guard
+    from robotfb import kernel_sources
 
     tree_py = str(Path(T.__file__).resolve())
-    digest = cache_guard.digest(Path(tree_py))
+    digest = kernel_sources.digest(Path(tree_py))
     job = ("robotfb.robots.tree", "trig", (types.float64[::1], types.float64[:, ::1]))
     stale = _helper({"sources": {tree_py: "0" * 40}, "jobs": [job]}, tmp_path / "a")
     assert stale.returncode == 0 and not list((tmp_path / "a").rglob("tree.trig-*.nbi"))

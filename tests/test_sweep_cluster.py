@@ -1,6 +1,6 @@
 """A sweep on a real Dask scheduler whose worker runs in another working directory and cannot
 read the client's files: every row completes, with the local run's results (the resolved
-configuration carries the URDF's text; robotfb.config.self_contained)."""
+configuration carries the URDF's text; robotfb.config_files.self_contained)."""
 
 import csv
 import json

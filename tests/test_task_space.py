@@ -3,14 +3,16 @@
 import numpy as np
 import pytest
 
+from robotfb.context import BuildContext
 from robotfb.control.gains import Gains
-from robotfb.control.task_space import TaskSpaceController
+from robotfb.control.paper import PaperController
 from robotfb.robots.planar2 import Planar2
 from robotfb.trajectories.paper import PaperTrajectory
 
 ROBOT = Planar2()
 GAINS = Gains.create(2, alpha=1.0, Ko1=40.0, Ko3=5.0, Kc=[10.0, 7.0])
-CTRL = TaskSpaceController(ROBOT, PaperTrajectory(), GAINS)
+CTRL = PaperController(None, BuildContext(n=2, dt=1e-3, gains=GAINS, model=ROBOT))
+CTRL.trajectory = PaperTrajectory()
 
 
 def W_J_fd(q, v, h=1e-6):
@@ -73,9 +75,3 @@ def test_identity_38():
     r = ctx.w - dq  # (28)
     s = qt_dot + 1.0 * (q - qh)  # (36)
     np.testing.assert_allclose(ctx.w - qh_dot + 1.0 * (q - qh), r + s, atol=1e-14)
-
-
-def test_trajectory_dimension_mismatch():
-    tr = PaperTrajectory(center=(0, 0, 0), amplitude=(1, 1, 1), omega=(1, 1, 1), phase=(0, 0, 0))
-    with pytest.raises(ValueError, match="3 task coordinates"):
-        TaskSpaceController(ROBOT, tr, GAINS)

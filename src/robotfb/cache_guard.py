@@ -22,8 +22,8 @@ pickled function), so reading an index never imports a plugin; an entry of a ker
 module has since changed is dropped from the index, its data file deleted, when the index is
 next written, and so are the data files of an index whose stamp changed.
 
-A module counts as a kernel module when its text holds ``@kernel`` or ``njit``; imports of
-the standard library, numba, numpy, llvmlite and scipy are not followed.
+Which modules a kernel is made of (the digests, the imports followed, the closure) is
+:mod:`robotfb.kernel_sources`.
 
 numba freezes a kernel's global constants into its code, so the stamp covers more than the
 text (:func:`stamp`, evaluated when a kernel is first compiled or loaded, not when it is
@@ -43,7 +43,6 @@ from __future__ import annotations
 import hashlib
 import importlib.util
 import itertools
-import re
 import sys
 import types as pytypes
 import weakref
@@ -55,153 +54,11 @@ from typing import Any
 from numba.core import caching, types
 from numba.core.typing import Signature
 
-#: the digest (sha1) of each source file as this process first read it: the sources its
-#: kernels are compiled from
-SOURCES: dict[str, str] = {}
+from robotfb.kernel_sources import closure, digest, package, roots, source_stamp
+
 #: ``module.name`` -> digest of every kernel made in this process (see :func:`identifier`)
 LIVE: dict[str, str] = {}
 PREFIX = "robotfb-kernel:"
-_NOT_FOLLOWED = {"numba", "numpy", "llvmlite", "scipy", *sys.stdlib_module_names}
-
-
-def digest(path: Path) -> str:
-    """The sha1 of ``path``'s content, as this process first read it (:data:`SOURCES`)."""
-    key = str(path)
-    if key not in SOURCES:
-        SOURCES[key] = hashlib.sha1(path.read_bytes()).hexdigest()
-    return SOURCES[key]
-
-
-def changed(sources: dict[str, str]) -> list[str]:
-    """The files of ``sources`` (path -> digest, as :data:`SOURCES`) whose content differs now
-    (the compile helper's check, :mod:`robotfb.sim.precompile`)."""
-    out = []
-    for f, h in sources.items():
-        try:
-            if hashlib.sha1(Path(f).read_bytes()).hexdigest() != h:
-                out.append(f)
-        except OSError:
-            out.append(f)
-    return out
-
-
-@cache
-def _roots(top: str) -> tuple[Path, ...]:
-    """The directories of the top-level package ``top`` (or its one file), found without
-    importing it."""
-    mod = sys.modules.get(top)
-    try:
-        if mod is not None:
-            locs = getattr(mod, "__path__", None) or [getattr(mod, "__file__", None)]
-        else:
-            spec = importlib.util.find_spec(top)
-            locs = (spec.submodule_search_locations or [spec.origin]) if spec else []
-    except (ImportError, ValueError, AttributeError):
-        return ()
-    return tuple(Path(p) for p in locs if p)
-
-
-@cache
-def _module_file(name: str) -> Path | None:
-    """The source file of module ``name`` (a package's ``__init__.py``), or None."""
-    top, *rest = name.split(".")
-    if top in _NOT_FOLLOWED:
-        return None
-    for root in _roots(top):
-        if root.suffix == ".py":
-            if not rest and root.is_file():
-                return root.resolve()
-            continue
-        d = root
-        for i, part in enumerate(rest):
-            last = i == len(rest) - 1
-            if (d / part / "__init__.py").is_file():
-                d = d / part
-            elif last and (d / f"{part}.py").is_file():
-                return (d / f"{part}.py").resolve()
-            else:
-                break
-        else:
-            init = d / "__init__.py"
-            if init.is_file():
-                return init.resolve()
-    return None
-
-
-def _package(path: Path) -> str:
-    """The dotted package of module file ``path`` (its directories with an ``__init__.py``)."""
-    parts = []
-    d = path.parent
-    while (d / "__init__.py").is_file():
-        parts.append(d.name)
-        d = d.parent
-    return ".".join(reversed(parts))
-
-
-@cache
-def _is_kernel_module(path: Path) -> bool:
-    text = path.read_text(encoding="utf-8", errors="replace")
-    return "@kernel" in text or "njit" in text
-
-
-#: an import statement at the start of a line (a docstring's line that reads as one only adds
-#: a dependency: the stamp may be stricter, never looser)
-_IMPORT = re.compile(
-    r"^[ \t]*(?:from[ \t]+(\.*[\w.]*)[ \t]+import[ \t]+(\([^)]*\)|[^\n#;]*)"
-    r"|import[ \t]+([^\n#;]+))",
-    re.M,
-)
-
-
-def _names(text: str) -> list[str]:
-    """``a, b as c`` or ``(a,\n b)`` -> ``["a", "b"]``."""
-    text = text.strip().strip("()").replace("\\", " ")
-    return [p.split()[0] for p in text.split(",") if p.split()]
-
-
-@cache
-def imports(path: Path) -> tuple[Path, ...]:
-    """The kernel modules that ``path`` imports (anywhere in it), as resolved files. The
-    statements are found by a regular expression, not by parsing (a parse of the kernel
-    modules cost more than their import)."""
-    try:
-        text = path.read_text(encoding="utf-8", errors="replace")
-    except OSError:
-        return ()
-    names: list[str] = []
-    for m in _IMPORT.finditer(text):
-        base, what, plain = m.groups()
-        if plain is not None:
-            names += _names(plain)
-            continue
-        level = len(base) - len(base.lstrip("."))
-        base = base[level:]
-        if level:
-            pkg = _package(path).split(".")
-            up = pkg[: len(pkg) - level + 1] if level > 1 else pkg
-            base = ".".join([p for p in up if p] + ([base] if base else []))
-        if base:
-            names.append(base)
-            names += [f"{base}.{n}" for n in _names(what)]
-    out = []
-    for name in dict.fromkeys(names):
-        f = _module_file(name)
-        if f is not None and f != path and f not in out and _is_kernel_module(f):
-            out.append(f)
-    return tuple(out)
-
-
-@cache
-def closure(path: Path) -> tuple[Path, ...]:
-    """``path`` and every kernel module it imports, transitively, sorted."""
-    seen = {path}
-    todo = [path]
-    while todo:
-        for f in imports(todo.pop()):
-            if f not in seen:
-                seen.add(f)
-                todo.append(f)
-    return tuple(sorted(seen))
 
 
 _WARNED: set[str] = set()
@@ -265,7 +122,7 @@ def _imported(path: Path) -> pytypes.ModuleType | None:
     m = _module_of(path)
     if m is not None:
         return m
-    pkg = _package(path)
+    pkg = package(path)
     name = pkg if path.stem == "__init__" else ".".join(p for p in (pkg, path.stem) if p)
     try:
         m = importlib.import_module(name)
@@ -313,7 +170,7 @@ def _versions() -> dict[str, str]:
 
 def version_of(path: Path) -> str:
     """The distribution version(s) of the top-level package of module file ``path``."""
-    pkg = _package(path) or path.stem
+    pkg = package(path) or path.stem
     return _versions().get(pkg.split(".")[0], "")
 
 
@@ -348,18 +205,6 @@ def _token(m: pytypes.ModuleType | None) -> int:
     if m not in _TOKENS:
         _TOKENS[m] = next(_COUNT)
     return _TOKENS[m]
-
-
-def source_stamp(path: str | Path) -> str:
-    """The digest of the sources of :func:`closure` only (what a kernel is made of when it is
-    defined, before its module has finished importing)."""
-    p = Path(path).resolve()
-    if not p.is_file():
-        return "no-source"
-    h = hashlib.sha256()
-    for d in sorted(digest(f) for f in closure(p)):
-        h.update(d.encode())
-    return h.hexdigest()
 
 
 def identifier(fn: Callable[..., Any], full: bool = True) -> str:
@@ -410,7 +255,7 @@ def stale(key: Any) -> bool:
             name, _, d = u[len(PREFIX) :].rpartition("@")
             if name in LIVE and LIVE[name] != d:
                 return True
-            if name not in LIVE and not _roots(name.split(".")[0]):
+            if name not in LIVE and not roots(name.split(".")[0]):
                 return True
     return False
 

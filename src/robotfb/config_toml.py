@@ -86,7 +86,7 @@ def config_data(cfg: Any) -> dict[str, Any]:
     are made absolute (a configuration file resolves relative paths against its own folder)
     and the URDF text a configuration carries (``urdf_file``) is left out.
     """
-    from robotfb.config import CARRIED
+    from robotfb.config_files import CARRIED
 
     data = cfg.model_dump(mode="python")
     for key in ("robot", "model"):  # absolute: a written file resolves paths against its folder

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 import sys
+from typing import Any
 
 # Startup time: with PYTHONDONTWRITEBYTECODE=1 (set on some machines) no import would ever be
 # cached, and every command would compile numpy, scipy, pydantic, typer ... from source again
@@ -18,21 +19,33 @@ import sys
 if sys.dont_write_bytecode and not os.environ.get("ROBOTFB_NO_BYTECODE"):
     sys.dont_write_bytecode = False
 
-from robotfb.cli.common import app
-
-# importing a command module registers its command on the app, in this order in --help
-# isort: off
-from robotfb.cli import simulate, check_gains, compare, config_cmd, plot_cmd, listing  # noqa: F401
-from robotfb.cli import sweep, tune, roa, stability, warmup  # noqa: F401
-from robotfb.cli import animate, report  # noqa: F401
-# isort: on
-
 __all__ = ["app", "main"]
+
+
+def _app() -> Any:
+    """The Typer app with every command registered: importing a command module registers its
+    command, in this order in ``--help``. Imported here, not at the top, so that a command
+    module importing :mod:`robotfb.cli.common` makes no import circle through this package."""
+    from robotfb.cli.common import app
+
+    # isort: off
+    from robotfb.cli import simulate, check_gains, compare, config_cmd, plot_cmd, listing  # noqa: F401
+    from robotfb.cli import sweep, tune, roa, stability, warmup  # noqa: F401
+    from robotfb.cli import animate, report  # noqa: F401
+
+    # isort: on
+    return app
+
+
+def __getattr__(name: str) -> Any:
+    if name == "app":
+        return _app()
+    raise AttributeError(f"module 'robotfb.cli' has no attribute {name!r}")
 
 
 def main() -> None:
     """Console-script entry point."""
-    app()
+    _app()()
 
 
 if __name__ == "__main__":  # pragma: no cover

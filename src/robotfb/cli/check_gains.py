@@ -2,10 +2,8 @@
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Iterator
 from contextlib import contextmanager
-from pathlib import Path
 from typing import Annotated, Any
 
 import typer
@@ -25,16 +23,9 @@ from robotfb.errors import RobotfbError
 ALPHAS = (0.5, 1.0, 2.0)
 
 
-@scenario_command("check-gains")
+@scenario_command("check-gains", config_argument=True)
 def check_gains_cmd(
     scenario: Scenario,
-    config_file: Annotated[
-        Path | None,
-        typer.Argument(
-            metavar="CONFIG",
-            help="TOML run configuration (as --config; default: the paper's scenario).",
-        ),
-    ] = None,
     radius: Annotated[
         float | None,
         typer.Option(
@@ -140,10 +131,6 @@ def check_gains_cmd(
         from robotfb.theorem.conditions import check_gains
         from robotfb.theorem.suggest import suggest_gains
 
-        if config_file is not None and scenario.config is not None:
-            raise RobotfbError("give the configuration once: as CONFIG or as --config")
-        if config_file is not None:
-            scenario = dataclasses.replace(scenario, config=config_file)
         cfg, source = scenario.load()
         with warnings.catch_warnings(), np.errstate(all="ignore"):
             warnings.simplefilter("ignore", RuntimeWarning)  # e.g. Ko2 = alpha (Ko1 - alpha)

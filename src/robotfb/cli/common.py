@@ -7,6 +7,7 @@ and exit with code 2; ``robotfb --debug ...`` shows the traceback instead.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import inspect
 import traceback
@@ -209,14 +210,41 @@ class Scenario:
         return parse_config(data, origins), origins
 
 
+#: the optional positional CONFIG argument of ``scenario_command(config_argument=True)``
+ConfigArg = Annotated[
+    Path | None,
+    typer.Argument(
+        metavar="CONFIG",
+        help="TOML run configuration (as --config; default: the paper's scenario).",
+    ),
+]
+
+
+def _with_argument(scenario: Scenario, config_file: Path | None) -> Scenario:
+    """``scenario`` with the positional CONFIG as its ``--config`` (given at most once)."""
+    if config_file is None:
+        return scenario
+    if scenario.config is not None:
+        with _user_errors():
+            raise RobotfbError("give the configuration once: as CONFIG or as --config")
+    return dataclasses.replace(scenario, config=config_file)
+
+
 def scenario_command(
-    name: str | None = None, omit: tuple[str, ...] = (), **kwargs: Any
+    name: str | None = None,
+    omit: tuple[str, ...] = (),
+    config_argument: bool = False,
+    on: typer.Typer | None = None,
+    **kwargs: Any,
 ) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
     """Register a command that runs a scenario: it takes every scenario option (the fields of
     :class:`Scenario`, declared once in :data:`SCENARIO_OPTIONS`) after its own, but those in
     ``omit``, and receives them as its parameter ``scenario: Scenario``.
 
-    ``kwargs`` go to ``app.command``. A new command declares only the options it adds.
+    With ``config_argument`` the command also takes the configuration file as an optional first
+    argument CONFIG (:data:`ConfigArg`), the same as ``--config`` (giving both is an error).
+    ``on`` is the Typer app (default :data:`app`); ``kwargs`` go to its ``command``. A new
+    command declares only the options it adds.
     """
 
     def register(func: Callable[..., Any]) -> Callable[..., Any]:
@@ -224,7 +252,7 @@ def scenario_command(
         own = [p for p in sig.parameters.values() if p.name != "scenario"]
         taken = {p.name for p in own}
         names = [n for n in SCENARIO_OPTIONS if n not in omit]
-        clash = sorted(taken & set(names))
+        clash = sorted(taken & {*names, "config_file"})
         if clash:
             raise TypeError(f"{func.__name__}: parameters {clash} are scenario options")
         extra = [
@@ -232,17 +260,23 @@ def scenario_command(
                               annotation=SCENARIO_OPTIONS[n])
             for n in names
         ]  # fmt: skip
+        first = [
+            inspect.Parameter("config_file", inspect.Parameter.KEYWORD_ONLY, default=None,
+                              annotation=ConfigArg)
+        ] if config_argument else []  # fmt: skip
 
         @functools.wraps(func)
         def command(**values: Any) -> Any:
             scenario = Scenario(**{n: values.pop(n) for n in names})
+            if config_argument:
+                scenario = _with_argument(scenario, values.pop("config_file"))
             return func(scenario=scenario, **values)
 
-        params = [p.replace(kind=inspect.Parameter.KEYWORD_ONLY) for p in own] + extra
+        params = first + [p.replace(kind=inspect.Parameter.KEYWORD_ONLY) for p in own] + extra
         command.__signature__ = sig.replace(parameters=params)  # type: ignore[attr-defined]
         command.__annotations__ = {p.name: p.annotation for p in params}
         del command.__wrapped__  # type: ignore[attr-defined]
-        app.command(name, **kwargs)(command)
+        (app if on is None else on).command(name, **kwargs)(command)
         return func
 
     return register

@@ -40,7 +40,7 @@ def resolved_toml(setup: object, header: str = "") -> str:
 
 def config_data_of(opts: object) -> dict:
     """A plugin's options model as plain TOML-able data (None values left out)."""
-    from robotfb.config import CARRIED
+    from robotfb.config_files import CARRIED
     from robotfb.config_toml import _plain
 
     data = opts.model_dump(mode="python")  # type: ignore[attr-defined]

@@ -2,30 +2,20 @@
 
 from __future__ import annotations
 
-import dataclasses
-from pathlib import Path
 from typing import Annotated
 
 import typer
 
 from robotfb.cli.common import JsonOpt, Scenario, _console, _user_errors, scenario_command
-from robotfb.errors import RobotfbError
 
 
 def _s(x: float | None) -> str:
     return "none" if x is None else f"{x:.4g} s"
 
 
-@scenario_command()
+@scenario_command(config_argument=True)
 def stability(
     scenario: Scenario,
-    config_file: Annotated[
-        Path | None,
-        typer.Argument(
-            metavar="CONFIG",
-            help="TOML run configuration (as --config; default: the paper's scenario).",
-        ),
-    ] = None,
     settle: Annotated[
         float | None,
         typer.Option("--settle", min=0, help="Time run before the window, s (default: duration)."),
@@ -58,10 +48,6 @@ def stability(
         from robotfb.sim.build import build
         from robotfb.theorem import floquet
 
-        if config_file is not None and scenario.config is not None:
-            raise RobotfbError("give the configuration once: as CONFIG or as --config")
-        if config_file is not None:
-            scenario = dataclasses.replace(scenario, config=config_file)
         cfg, source = scenario.load()
         setup = build(cfg, source)
         res = floquet.check(setup, settle=settle, horizon=horizon)

@@ -1,6 +1,3 @@
-"""The model-based task-space tracking controller (37) and its gains."""
-
-from robotfb.control.gains import Gains
-from robotfb.control.task_space import TaskContext, TaskSpaceController
-
-__all__ = ["Gains", "TaskContext", "TaskSpaceController"]
+"""The controllers: the paper's model-based task-space controller (37) (:mod:`.task_space`,
+:mod:`.paper`, its gains :mod:`.gains`), the other built-in laws and their shared block
+(:mod:`.base`)."""

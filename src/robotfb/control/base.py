@@ -40,7 +40,7 @@ from collections import namedtuple
 from typing import Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, create_model
 
 from robotfb.control.task_space import ControlWork, control_work, task_context
 from robotfb.kernels import kernel
@@ -75,6 +75,55 @@ class ControllerOptions(BaseModel):
     posture: tuple[float, ...] | None = Field(
         None, description="null-space posture q_c, rad, per joint (default q0)"
     )
+
+
+# -- task PD gains: one declaration of omega, zeta, Kp, Kd (computed-torque, pd-gravity) --------
+#: the per-row gain type of the options (a scalar for every row, or one value per row)
+RowGain = float | tuple[float, ...] | None
+
+
+def task_pd_options(
+    name: str, doc: str, omega: float, omega_help: str, zeta_help: str, kp_help: str, kd_help: str
+) -> type[ControllerOptions]:
+    """The options class ``name`` of a controller with task PD gains: ``omega`` (rad/s, default
+    ``omega``) and ``zeta`` (default 1), and ``Kp``, ``Kd`` per task coordinate (default: from
+    omega and zeta, :func:`task_pd_gains`), with the controller's own descriptions (units)."""
+    return create_model(
+        name,
+        __base__=ControllerOptions,
+        __doc__=doc,
+        omega=(float, Field(omega, gt=0, description=omega_help)),
+        zeta=(float, Field(1.0, gt=0, description=zeta_help)),
+        Kp=(RowGain, Field(None, description=kp_help)),
+        Kd=(RowGain, Field(None, description=kd_help)),
+    )
+
+
+def task_pd_gains(o: Any, m: int, scale: Array | None = None) -> tuple[Array, Array]:
+    """``(Kp, Kd)`` (m,) of the options ``o`` of :func:`task_pd_options`: the given ones, else
+    ``Kp = omega^2 s`` and ``Kd = 2 zeta omega s`` with the per-row scale ``s`` (default 1)."""
+    s = np.ones(m) if scale is None else scale
+    kp = o.omega**2 * s if o.Kp is None else per_row(o.Kp, m, "Kp")
+    kd = 2.0 * o.zeta * o.omega * s if o.Kd is None else per_row(o.Kd, m, "Kd")
+    return kp, kd
+
+
+def rounded(values: Any) -> list[float]:
+    """Values to 4 significant digits, for the settings."""
+    return [float(f"{v:.4g}") for v in values]
+
+
+def task_pd_settings(ctrl: Any, kp_unit: str, kd_unit: str, scale: str = "") -> dict[str, Any]:
+    """The settings rows of task PD gains ``ctrl.Kp``, ``ctrl.Kd`` and how they were set
+    (``scale``: the default's per-row scale as text)."""
+    o = ctrl.options
+    given = o.Kp is not None and o.Kd is not None
+    rule = f"omega^2, 2 zeta omega{scale}, omega = {o.omega:g} rad/s, zeta = {o.zeta:g}"
+    return {
+        f"Kp [{kp_unit}]": rounded(ctrl.Kp),
+        f"Kd [{kd_unit}]": rounded(ctrl.Kd),
+        "gains source": "given" if given else rule,
+    }
 
 
 @kernel(inline="always")

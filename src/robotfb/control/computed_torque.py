@@ -20,15 +20,14 @@ from __future__ import annotations
 from collections import namedtuple
 from typing import Any
 
-from pydantic import Field
-
 from robotfb.control.base import (
     ControllerBase,
     ControllerKernels,
-    ControllerOptions,
     null_space,
-    per_row,
     shared_context,
+    task_pd_gains,
+    task_pd_options,
+    task_pd_settings,
 )
 from robotfb.kernels import kernel
 
@@ -36,17 +35,15 @@ from robotfb.kernels import kernel
 CTParams = namedtuple("CTParams", "alpha Kp Kd ns")
 
 
-class ComputedTorqueOptions(ControllerOptions):
-    """Options of the task-space computed torque."""
-
-    omega: float = Field(10.0, gt=0, description="task error bandwidth omega, rad/s")
-    zeta: float = Field(1.0, gt=0, description="task error damping ratio zeta")
-    Kp: float | tuple[float, ...] | None = Field(
-        None, description="task stiffness per coordinate, 1/s^2 (default omega^2)"
-    )
-    Kd: float | tuple[float, ...] | None = Field(
-        None, description="task damping per coordinate, 1/s (default 2 zeta omega)"
-    )
+ComputedTorqueOptions = task_pd_options(
+    "ComputedTorqueOptions",
+    "Options of the task-space computed torque.",
+    omega=10.0,
+    omega_help="task error bandwidth omega, rad/s",
+    zeta_help="task error damping ratio zeta",
+    kp_help="task stiffness per coordinate, 1/s^2 (default omega^2)",
+    kd_help="task damping per coordinate, 1/s (default 2 zeta omega)",
+)
 
 
 @kernel(inline="always")
@@ -84,19 +81,13 @@ class ComputedTorqueController(ControllerBase):
 
     def __init__(self, options: ComputedTorqueOptions | None = None, context: Any = None) -> None:
         o = self._setup(options, context)
-        self.Kp = per_row(o.omega**2 if o.Kp is None else o.Kp, self.m, "Kp")
-        self.Kd = per_row(2.0 * o.zeta * o.omega if o.Kd is None else o.Kd, self.m, "Kd")
+        self.Kp, self.Kd = task_pd_gains(o, self.m)
         self.params = CTParams(float(self.gains.alpha), self.Kp, self.Kd, self._null())
 
     def describe(self) -> dict[str, Any]:
         """Settings: the gains and how they were set."""
-        o = self.options
         return {
             "law": "M J^+ (xd'' + Kd (xd' - J qh') + Kp e - Jdot qh') + Vm qh' + Fd qh' + G",
-            "Kp [1/s^2]": [float(f"{v:.4g}") for v in self.Kp],
-            "Kd [1/s]": [float(f"{v:.4g}") for v in self.Kd],
-            "gains source": "given"
-            if o.Kp is not None and o.Kd is not None
-            else (f"omega^2, 2 zeta omega, omega = {o.omega:g} rad/s, zeta = {o.zeta:g}"),
+            **task_pd_settings(self, "1/s^2", "1/s"),
             **super().describe(),
         }

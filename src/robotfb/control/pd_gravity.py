@@ -22,16 +22,16 @@ from collections import namedtuple
 from typing import Any
 
 import numpy as np
-from pydantic import Field
 
 from robotfb.control.base import (
     ControllerBase,
     ControllerKernels,
-    ControllerOptions,
     null_space,
-    per_row,
     shared_context,
     task_inertia,
+    task_pd_gains,
+    task_pd_options,
+    task_pd_settings,
 )
 from robotfb.kernels import kernel
 
@@ -39,17 +39,15 @@ from robotfb.kernels import kernel
 PDParams = namedtuple("PDParams", "alpha Kp Kd ns")
 
 
-class PDGravityOptions(ControllerOptions):
-    """Options of the task-space PD plus gravity compensation."""
-
-    omega: float = Field(5.0, gt=0, description="default-gain rate omega, rad/s")
-    zeta: float = Field(1.0, gt=0, description="default-gain damping ratio zeta")
-    Kp: float | tuple[float, ...] | None = Field(
-        None, description="task stiffness per coordinate, N/m (default omega^2 Lambda(q0))"
-    )
-    Kd: float | tuple[float, ...] | None = Field(
-        None, description="task damping per coordinate, N s/m (default 2 zeta omega Lambda(q0))"
-    )
+PDGravityOptions = task_pd_options(
+    "PDGravityOptions",
+    "Options of the task-space PD plus gravity compensation.",
+    omega=5.0,
+    omega_help="default-gain rate omega, rad/s",
+    zeta_help="default-gain damping ratio zeta",
+    kp_help="task stiffness per coordinate, N/m (default omega^2 Lambda(q0))",
+    kd_help="task damping per coordinate, N s/m (default 2 zeta omega Lambda(q0))",
+)
 
 
 @kernel(inline="always")
@@ -75,12 +73,6 @@ def pd_torque(fam, P, W, CP, xd1, xd2, q, qh, qhd, C, tau):
     return null_space(fam, P, W, CP.ns, q, qhd, C, tau)
 
 
-def default_pd(model: Any, q0: Any, omega: float, zeta: float) -> tuple[Any, Any]:
-    """``(Kp, Kd)`` = ``(omega^2, 2 zeta omega) diag Lambda(q0)``."""
-    lam = np.diag(task_inertia(model, q0)).copy()
-    return omega**2 * lam, 2.0 * zeta * omega * lam
-
-
 class PDGravityController(ControllerBase):
     """Task-space PD + gravity compensation J^T(Kp e + Kd (xd' - J qh')) + G (Takegaki-Arimoto)."""
 
@@ -91,23 +83,14 @@ class PDGravityController(ControllerBase):
 
     def __init__(self, options: PDGravityOptions | None = None, context: Any = None) -> None:
         o = self._setup(options, context)
-        kp, kd = default_pd(self.model, self.q0, o.omega, o.zeta)
-        self.Kp = kp if o.Kp is None else per_row(o.Kp, self.m, "Kp")
-        self.Kd = kd if o.Kd is None else per_row(o.Kd, self.m, "Kd")
+        lam = np.diag(task_inertia(self.model, self.q0)).copy()  # diag Lambda(q0)
+        self.Kp, self.Kd = task_pd_gains(o, self.m, lam)
         self.params = PDParams(float(self.gains.alpha), self.Kp, self.Kd, self._null())
 
     def describe(self) -> dict[str, Any]:
         """Settings: the gains and how they were set."""
-        o = self.options
         return {
             "law": "J^T (Kp e + Kd (xd' - J qh')) + G(q)",
-            "Kp [N/m]": [float(f"{v:.4g}") for v in self.Kp],
-            "Kd [N s/m]": [float(f"{v:.4g}") for v in self.Kd],
-            "gains source": "given"
-            if o.Kp is not None and o.Kd is not None
-            else (
-                f"omega^2, 2 zeta omega x diag Lambda(q0), omega = {o.omega:g} rad/s, "
-                f"zeta = {o.zeta:g}"
-            ),
+            **task_pd_settings(self, "N/m", "N s/m", " x diag Lambda(q0)"),
             **super().describe(),
         }

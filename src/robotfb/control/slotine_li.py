@@ -32,6 +32,7 @@ from robotfb.control.base import (
     ControllerOptions,
     null_space_velocity,
     per_row,
+    rounded,
     shared_context,
 )
 from robotfb.kernels import kernel
@@ -107,8 +108,8 @@ class SlotineLiController(ControllerBase):
         o = self.options
         return {
             "law": "M qr'' + Vm(q, qh') qr' + Fd qr' + G + Kd (qr' - qh'), qr' = J^+(xd' + lam e)",
-            "lambda [1/s]": [float(f"{v:.4g}") for v in self.lam],
-            "Kd [N m s/rad]": [float(f"{v:.4g}") for v in self.Kd],
+            "lambda [1/s]": rounded(self.lam),
+            "Kd [N m s/rad]": rounded(self.Kd),
             "Kd source": "given" if o.Kd is not None else f"{o.kd_rate:g} 1/s x diag M(q0)",
             **super().describe(),
         }

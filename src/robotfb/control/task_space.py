@@ -15,8 +15,9 @@ see ``paper/EQUATIONS.md``). Combining the first two terms of Omega1::
     M J^{-1} (xd'' + alpha xd' - Jdot(q, qh') w) - alpha M qh'.
 
 The law is written once, as the kernels :func:`task_context` and :func:`torque` over a robot
-family's kernels (:data:`robotfb.kernels.Family`); :class:`TaskSpaceController` calls them (on
-the robot's compiled kernels, or interpreted over the Python methods of a robot without any).
+family's kernels (:data:`robotfb.kernels.Family`); the paper's controller block
+(:class:`robotfb.control.paper.PaperController`) calls them (on the robot's compiled kernels,
+or interpreted over the Python methods of a robot without any).
 """
 
 from __future__ import annotations
@@ -26,10 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from robotfb.control.gains import Array, Gains
+from robotfb.control.gains import Array
 from robotfb.kernels import kernel
-from robotfb.robots.base import Robot
-from robotfb.trajectories.base import Trajectory
 
 #: The controllers' scratch: ``J`` (m, n), ``x, e, b`` (m), ``w`` (n), ``jd, rhs`` (m), ``a``
 #: (n), ``M`` (n, n), ``cw, fq`` (n); the null-space term's ``z`` (n), ``jz`` (m), ``pz`` (n)
@@ -112,77 +111,3 @@ class TaskContext:
     xd2: Array
     e: Array
     w: Array
-
-
-class TaskSpaceController:
-    """Model-based task-space tracking controller (37).
-
-    Parameters
-    ----------
-    model : Robot
-        The model the controller uses (may differ from the simulated plant).
-    trajectory : Trajectory
-        Desired task motion.
-    gains : Gains
-        alpha and Kc are used here; Ko* belong to the observer.
-    """
-
-    def __init__(self, model: Robot, trajectory: Trajectory, gains: Gains) -> None:
-        m = int(model.m or model.n)
-        if trajectory.n != m:
-            raise ValueError(
-                f"trajectory {trajectory.name!r} has {trajectory.n} task coordinates, "
-                f"robot {model.name!r} has {m}"
-            )
-        self.model = model
-        self.trajectory = trajectory
-        self.gains = gains
-        self.m = m
-        # e = xd - x and J^{-1} b, unless the robot defines an orientation error or a
-        # pseudo-inverse (URDF pose tasks, redundant arms)
-        self.task_error = model.task_error
-        self.task_solve = model.task_solve
-        self._blocks: tuple | None = None
-
-    def blocks(self) -> tuple:
-        """``(family, P, W, compiled)`` of the model (:func:`robotfb.robots.adapter.family_of`)."""
-        if self._blocks is None:
-            from robotfb.robots.adapter import family_of
-
-            self._blocks = family_of(self.model)
-        return self._blocks
-
-    def context(
-        self, t: float, q: Array, reference: tuple[Array, Array, Array] | None = None
-    ) -> TaskContext:
-        """Task-space quantities at time ``t`` (s) and measured joints ``q`` (rad).
-
-        ``reference`` is ``(xd, xd', xd'')`` at ``t`` when already evaluated.
-
-        Raises
-        ------
-        numpy.linalg.LinAlgError
-            When J is singular at q.
-        """
-        xd, xd1, xd2 = self.trajectory.derivatives(t, 2) if reference is None else reference
-        fam, P, W, compiled = self.blocks()
-        f = lambda a: np.ascontiguousarray(a, dtype=float)
-        C = control_work(self.model.n, self.m)
-        kern = task_context if compiled else task_context.py_func
-        if not kern(fam, P, W, f(q), f(xd), f(xd1), self.gains.alpha, np.inf, C, np.zeros(2)):
-            raise np.linalg.LinAlgError("Singular matrix")
-        return TaskContext(t, C.x, C.J, f(xd), f(xd1), f(xd2), C.e, C.w)
-
-    def torque(self, ctx: TaskContext, q: Array, qh: Array, qh_dot: Array) -> Array:
-        """Control torque (37), N m, from measured ``q``, observed ``qh`` and ``qh'``."""
-        fam, P, W, compiled = self.blocks()
-        f = lambda a: np.ascontiguousarray(a, dtype=float)
-        n = self.model.n
-        C = control_work(n, self.m)
-        kern = task_context if compiled else task_context.py_func
-        kern(fam, P, W, f(q), ctx.xd, ctx.xd1, self.gains.alpha, np.inf, C, np.zeros(2))
-        tau = np.empty(n)
-        kern = torque if compiled else torque.py_func
-        kern(fam, P, W, self.gains.alpha, f(self.gains.Kc), ctx.xd1, ctx.xd2, f(q), f(qh),
-             f(qh_dot), C, tau)  # fmt: skip
-        return tau

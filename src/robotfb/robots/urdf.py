@@ -46,8 +46,8 @@ class UrdfOptions(BaseModel):
     urdf_file: tuple[str, str] | None = Field(
         None,
         description="(path, text) of the URDF as read when the configuration was loaded "
-        "(robotfb.config.self_contained); the run uses this text, so it needs no file system; "
-        "not written by robotfb config",
+        "(robotfb.config_files.self_contained); the run uses this text, so it needs no file "
+        "system; not written by robotfb config",
     )
     frame: str | None = Field(
         None,

@@ -18,7 +18,7 @@ more than one CPU, not in a pool's worker process, not in a frozen or embedded a
 off; anything that keeps it from starting (a block's records that pickle cannot send, no
 interpreter) only means this process compiles everything, as without it. The helper compiles
 from the sources this process compiled from: it receives their digests (see
-:data:`robotfb.cache_guard.SOURCES`) and compiles nothing when a file changed since (its
+:data:`robotfb.kernel_sources.SOURCES`) and compiles nothing when a file changed since (its
 entries, keyed by those sources, would not be this process's). It is stopped (SIGTERM) when
 the warm-up returns or is interrupted; a parent killed outright leaves it to finish its few
 kernels and exit. Measured on this project's 2-core machine, the first UR5 run's compilation:
@@ -116,14 +116,14 @@ class Helper:
     :func:`enabled` is false nothing is evaluated and the helper never starts."""
 
     def __init__(self, js: Any) -> None:
-        from robotfb import cache_guard
+        from robotfb import kernel_sources
 
         try:
             if js is None or not enabled():
                 raise LookupError("the helper is off")
             if callable(js):
                 js = js()
-            payload = {"sources": dict(cache_guard.SOURCES), "jobs": _signatures(js)}
+            payload = {"sources": dict(kernel_sources.SOURCES), "jobs": _signatures(js)}
             self._payload: bytes | None = pickle.dumps(payload)
         except Exception:  # off, or e.g. a record pickle cannot send (a class made in a function)
             self._payload = None
@@ -189,13 +189,13 @@ def main() -> None:
     """The helper: compile each job read from stdin (see the module docstring)."""
     import importlib
 
-    from robotfb import cache_guard
+    from robotfb import kernel_sources
 
     try:
         work = pickle.loads(sys.stdin.buffer.read())
     except Exception:  # a class the parent could pickle but this process cannot import
         return
-    if cache_guard.changed(work["sources"]):  # edited since the parent compiled: not ours
+    if kernel_sources.changed(work["sources"]):  # edited since the parent compiled: not ours
         return
     for module, qualname, sig in work["jobs"]:
         try:

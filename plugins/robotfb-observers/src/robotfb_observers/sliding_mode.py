@@ -31,6 +31,7 @@ from robotfb.control.base import (
     ControllerOptions,
     null_space,
     per_row,
+    rounded,
     shared_context,
     task_inertia,
 )
@@ -103,7 +104,7 @@ class SlidingModeController(ControllerBase):
             "law": "M J^+ (xd'' + lam e' - Jdot qh') + Vm qh' + Fd qh' + G + J^T K sat(s/phi)",
             "lambda [1/s]": o.lam,
             "phi [m/s]": o.phi,
-            "K [N]": [float(f"{v:.4g}") for v in self.K],
+            "K [N]": rounded(self.K),
             "K source": "given" if o.K is not None else f"{o.k_rate:g} phi lambda Lambda(q0)",
             **super().describe(),
         }
