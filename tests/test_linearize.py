@@ -106,9 +106,17 @@ def paper_loop():
     return loop
 
 
+def step_jacobian(loop: lz.Loop) -> np.ndarray:
+    """``A_k``, the Jacobian of the next sample's map from :func:`lz.transition_over` over one
+    sample (the loop advances by that sample)."""
+    tr = lz.transition_over(loop, 1)
+    assert tr.code == stop.OK
+    return tr.Phi * math.exp(tr.log_scale)
+
+
 def _check_against_complex_step(loop):
     ref = complex_step_jacobian(loop)
-    A = lz.step_jacobian(loop)
+    A = step_jacobian(loop)
     scale = np.abs(ref).max(axis=0) + 1e-12  # per column (states have different units)
     err = np.abs(A - ref) / scale
     assert err.max() < 1e-5, err.max()
@@ -142,7 +150,7 @@ def test_transition_is_the_product_of_step_jacobians():
     lz.run_to(b, 200)
     prod = np.eye(a.N)
     for _ in range(5):
-        prod = lz.step_jacobian(a) @ prod
+        prod = step_jacobian(a) @ prod
     tr = lz.transition_over(b, 5)
     assert tr.code == stop.OK and (tr.k0, tr.k_end) == (200, 205)
     np.testing.assert_allclose(tr.Phi * math.exp(tr.log_scale), prod, rtol=1e-9, atol=1e-12)

@@ -252,7 +252,7 @@ def scenario_command(
         own = [p for p in sig.parameters.values() if p.name != "scenario"]
         taken = {p.name for p in own}
         names = [n for n in SCENARIO_OPTIONS if n not in omit]
-        clash = sorted(taken & {*names, "config_file"})
+        clash = sorted(taken & {*names, *(["config_file"] if config_argument else [])})
         if clash:
             raise TypeError(f"{func.__name__}: parameters {clash} are scenario options")
         extra = [

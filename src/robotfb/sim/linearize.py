@@ -257,12 +257,3 @@ def transition_over(loop: Loop, samples: int, progress: Any = None) -> Transitio
             break
     end = int(loop.X.cnt[0]) if code == stop.OK else int(loop.X.cnt[3])
     return Transition(Phi, float(log_scale[0]), k0, end, code)
-
-
-def step_jacobian(loop: Loop) -> np.ndarray:
-    """``A_k``, the Jacobian of the next sample's map at the loop's current state (the loop
-    advances by that sample)."""
-    tr = transition_over(loop, 1)
-    if tr.code != stop.OK:
-        raise ValueError(f"the step stopped (code {tr.code})")
-    return tr.Phi * math.exp(tr.log_scale)
