@@ -136,6 +136,29 @@ def test_settings_name_the_controller():
     assert "omega^2" in p["gains source"] and len(p["Kp [N/m]"]) == 2
 
 
+@pytest.mark.parametrize("name", ["computed-torque", "pd-gravity"])
+def test_task_pd_gains_from_omega_and_zeta_or_given(name):
+    """The shared omega/zeta/Kp/Kd options (control.base.task_pd_*): computed torque's defaults
+    are omega^2 and 2 zeta omega, pd-gravity's those times diag Lambda(q0), Lambda = (J M^-1
+    J^T)^-1 from numpy; each controller keeps its own default omega and units; given Kp, Kd
+    replace the defaults."""
+    ctrl = _ctrl(name)
+    _, J = ctrl.model.kinematics(ctrl.q0)
+    lam = np.diag(np.linalg.inv(J @ np.linalg.inv(ctrl.model.mass(ctrl.q0)) @ J.T))
+    omega, scale, kp_unit = (10.0, 1.0, "1/s^2") if name == "computed-torque" else (5.0, lam, "N/m")
+    assert ctrl.options.omega == omega
+    np.testing.assert_allclose(ctrl.Kp, omega**2 * scale * np.ones(2), rtol=1e-12)
+    np.testing.assert_allclose(ctrl.Kd, 2.0 * omega * scale * np.ones(2), rtol=1e-12)
+    ctrl = _ctrl(name, omega=3.0, zeta=0.5)
+    np.testing.assert_allclose(ctrl.Kd, 3.0 * scale * np.ones(2), rtol=1e-12)
+    assert "omega = 3 rad/s, zeta = 0.5" in ctrl.describe()["gains source"]
+    ctrl = _ctrl(name, Kp=[7.0, 8.0], Kd=2.0)
+    assert ctrl.Kp.tolist() == [7.0, 8.0] and ctrl.Kd.tolist() == [2.0, 2.0]
+    assert ctrl.describe()["gains source"] == "given" and f"Kp [{kp_unit}]" in ctrl.describe()
+    with pytest.raises(ValueError, match="Kp has 3 values but the task has 2 coordinates"):
+        _ctrl(name, Kp=[1.0, 2.0, 3.0])
+
+
 def test_unknown_controller_and_bad_option_name_their_place():
     from robotfb.errors import ConfigError, UnknownNameError
 

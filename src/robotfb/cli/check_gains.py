@@ -13,8 +13,10 @@ from robotfb.cli.common import (
     Scenario,
     _console,
     _user_errors,
+    effort_option,
     not_nan,
     positive,
+    sample_seed_option,
     scenario_command,
 )
 from robotfb.errors import RobotfbError
@@ -56,16 +58,7 @@ def check_gains_cmd(
             "--sensitivity/--no-sensitivity", help="Bracket rho_c at twice and half the floor."
         ),
     ] = True,
-    effort: Annotated[
-        float,
-        typer.Option(
-            "--effort",
-            min=0.01,
-            max=100,
-            callback=not_nan,
-            help="Scale of the branch-and-bound box budgets.",
-        ),
-    ] = 1.0,
+    effort: effort_option("--effort", "Scale of the branch-and-bound box budgets.") = 1.0,
     tol: Annotated[
         float | None,
         typer.Option(
@@ -84,15 +77,7 @@ def check_gains_cmd(
             help="Random states (robots without certified bounds).",
         ),
     ] = 2000,
-    sample_seed: Annotated[
-        int,
-        typer.Option(
-            "--sample-seed",
-            min=0,
-            max=2**63 - 1,
-            help="Seed of the sampling (--seed is the scenario's sensor seed).",
-        ),
-    ] = 0,
+    sample_seed: sample_seed_option("the sampled states") = 0,
     suggest: Annotated[
         bool,
         typer.Option("--suggest", help="Search the smallest gains that PASS the certified check."),

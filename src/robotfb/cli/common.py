@@ -282,6 +282,21 @@ def scenario_command(
     return register
 
 
+def sample_seed_option(what: str) -> Any:
+    """The ``--sample-seed`` option of a command that samples (``what``: what it samples):
+    one declaration of the flag and its range, an int64 seed >= 0."""
+    help_ = f"Seed of {what} (--seed is the scenario's sensor noise seed)."
+    return Annotated[int, typer.Option("--sample-seed", min=0, max=2**63 - 1, help=help_)]
+
+
+def effort_option(flag: str, help: str) -> Any:
+    """A float option scaling check-gains' work budgets (its ``--effort``; ``flag`` of a
+    command that runs check-gains): one declaration of the range, 0.01 to 100, no NaN."""
+    return Annotated[
+        float | None, typer.Option(flag, min=0.01, max=100, callback=not_nan, help=help)
+    ]
+
+
 JsonOpt = Annotated[
     bool, typer.Option("--json", help="Print settings and metrics as JSON (only JSON on stdout).")
 ]

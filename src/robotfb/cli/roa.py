@@ -12,7 +12,8 @@ from robotfb.cli.common import (
     Scenario,
     _console,
     _user_errors,
-    not_nan,
+    effort_option,
+    sample_seed_option,
     scenario_command,
 )
 from robotfb.cli.outputs import check_output
@@ -31,15 +32,7 @@ def roa(
             "(repeat). Default qh0: the observation error qt(0).",
         ),
     ] = None,
-    sample_seed: Annotated[
-        int,
-        typer.Option(
-            "--sample-seed",
-            min=0,
-            max=2**63 - 1,
-            help="Seed of the samples (--seed is the sensor noise seed).",
-        ),
-    ] = 0,
+    sample_seed: sample_seed_option("the sampled initial errors") = 0,
     tol: Annotated[
         float, typer.Option("--tol", help="Converged: max |e|, |qt| over the tail <= tol.")
     ] = 1e-3,
@@ -55,16 +48,9 @@ def roa(
             help="check-gains --samples for R (0: skip).",
         ),
     ] = 500,
-    theorem_effort: Annotated[
-        float | None,
-        typer.Option(
-            "--theorem-effort",
-            min=0.01,
-            max=100,
-            callback=not_nan,
-            help="check-gains' work budget (where it has one).",
-        ),
-    ] = None,
+    theorem_effort: effort_option(
+        "--theorem-effort", "check-gains' work budget (where it has one)."
+    ) = None,
     dt_boundary: Annotated[
         bool,
         typer.Option("--dt-boundary/--no-dt-boundary", help="Bisect the largest converging dt."),

@@ -19,6 +19,7 @@ from robotfb.cli.common import (
     _console,
     _user_errors,
     positive,
+    sample_seed_option,
     scenario_command,
 )
 from robotfb.cli.outputs import check_output
@@ -46,15 +47,7 @@ JobsOpt = Annotated[
         "--jobs", "-j", min=1, help="Local worker processes (1: this process). Default: cores."
     ),
 ]
-SampleSeedOpt = Annotated[
-    int,
-    typer.Option(
-        "--sample-seed",
-        min=0,
-        max=2**63 - 1,
-        help="Seed of the random/sobol points (--seed is the scenario's sensor noise seed).",
-    ),
-]
+SampleSeedOpt = sample_seed_option("the random/sobol points")
 
 
 class Stop:

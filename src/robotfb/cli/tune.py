@@ -12,7 +12,7 @@ from robotfb.cli.common import (
     Scenario,
     _console,
     _user_errors,
-    not_nan,
+    effort_option,
     scenario_command,
 )
 from robotfb.cli.outputs import check_output
@@ -64,16 +64,9 @@ def tune(
             "--check-samples", min=1, max=10_000_000, help="--samples of each trial's check-gains."
         ),
     ] = 500,
-    check_effort: Annotated[
-        float | None,
-        typer.Option(
-            "--check-effort",
-            min=0.01,
-            max=100,
-            callback=not_nan,
-            help="Work budget of each check (where it has one).",
-        ),
-    ] = None,
+    check_effort: effort_option(
+        "--check-effort", "Work budget of each check (where it has one)."
+    ) = None,
     json_out: JsonOpt = False,
     plot: Annotated[
         Path | None, typer.Option("--plot", help="PNG: history (and the Pareto front).")
