@@ -209,6 +209,7 @@ def test_a_new_scenario_command_takes_every_flag_set_and_config(tmp_path):
     cfg.write_text("[gains]\nKo1 = 44.0\n")
     flags = {
         "--observer": ("high-gain", "high-gain"),
+        "--controller": ("pd-gravity", "pd-gravity"),
         "--trajectory": ("circle", "circle"),
         "--dt": ("0.002", 0.002),
         "--duration": ("1.5", 1.5),
@@ -236,6 +237,7 @@ def test_a_new_scenario_command_takes_every_flag_set_and_config(tmp_path):
     bad = {
         "--robot": ("nope", "--robot: unknown robot 'nope'"),
         "--observer": ("levnt", "--observer: unknown observer 'levnt'"),
+        "--controller": ("nope", "--controller: unknown controller 'nope'"),
         "--trajectory": ("nope", "--trajectory: unknown trajectory 'nope'"),
         "--dt": ("-1", "--dt must be > 0"),
         "--duration": ("-1", "--duration must be > 0"),
@@ -258,3 +260,20 @@ def test_a_new_scenario_command_takes_every_flag_set_and_config(tmp_path):
     assert r.exit_code == 2 and f"{cfg}: [gains -> Ko1] must be > 0" in r.stderr
     r = CliRunner().invoke(tiny, ["tiny", str(cfg), "--config", str(cfg)])
     assert r.exit_code == 2 and "give the configuration once" in r.stderr
+
+
+def test_controller_flag_is_controller_name_and_its_errors_name_it(tmp_path):
+    """--controller is sugar for controller.name like --observer is for observer.name; another
+    controller starts its section afresh; an unknown one is refused naming the flag."""
+    items = given({"controller": "slotine-li"})
+    assert [(g.key, g.value, g.origin) for g in items] == [
+        (("controller", "name"), "slotine-li", "--controller")
+    ]
+    data = {"controller": {"name": "pd-gravity", "omega": 3.0}}
+    merged, _ = layer(data, None, given({"controller": "computed-torque"}))
+    assert merged["controller"] == {"name": "computed-torque"}
+    r = CliRunner().invoke(app, ["simulate", "--controller", "pd-gravty", "--duration", "0.01"])
+    assert r.exit_code == 2 and "--controller" in r.stderr and "pd-gravty" in r.stderr
+    assert "Traceback" not in r.stderr
+    r = CliRunner().invoke(app, ["compare", "--help"], terminal_width=200)
+    assert r.stdout.count("--controller") == 1  # compare's own, repeatable
