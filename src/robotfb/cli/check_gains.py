@@ -2,10 +2,8 @@
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Iterator
 from contextlib import contextmanager
-from pathlib import Path
 from typing import Annotated, Any
 
 import typer
@@ -15,8 +13,10 @@ from robotfb.cli.common import (
     Scenario,
     _console,
     _user_errors,
+    effort_option,
     not_nan,
     positive,
+    sample_seed_option,
     scenario_command,
 )
 from robotfb.errors import RobotfbError
@@ -25,16 +25,9 @@ from robotfb.errors import RobotfbError
 ALPHAS = (0.5, 1.0, 2.0)
 
 
-@scenario_command("check-gains")
+@scenario_command("check-gains", config_argument=True)
 def check_gains_cmd(
     scenario: Scenario,
-    config_file: Annotated[
-        Path | None,
-        typer.Argument(
-            metavar="CONFIG",
-            help="TOML run configuration (as --config; default: the paper's scenario).",
-        ),
-    ] = None,
     radius: Annotated[
         float | None,
         typer.Option(
@@ -65,16 +58,7 @@ def check_gains_cmd(
             "--sensitivity/--no-sensitivity", help="Bracket rho_c at twice and half the floor."
         ),
     ] = True,
-    effort: Annotated[
-        float,
-        typer.Option(
-            "--effort",
-            min=0.01,
-            max=100,
-            callback=not_nan,
-            help="Scale of the branch-and-bound box budgets.",
-        ),
-    ] = 1.0,
+    effort: effort_option("--effort", "Scale of the branch-and-bound box budgets.") = 1.0,
     tol: Annotated[
         float | None,
         typer.Option(
@@ -93,15 +77,7 @@ def check_gains_cmd(
             help="Random states (robots without certified bounds).",
         ),
     ] = 2000,
-    sample_seed: Annotated[
-        int,
-        typer.Option(
-            "--sample-seed",
-            min=0,
-            max=2**63 - 1,
-            help="Seed of the sampling (--seed is the scenario's sensor seed).",
-        ),
-    ] = 0,
+    sample_seed: sample_seed_option("the sampled states") = 0,
     suggest: Annotated[
         bool,
         typer.Option("--suggest", help="Search the smallest gains that PASS the certified check."),
@@ -140,10 +116,6 @@ def check_gains_cmd(
         from robotfb.theorem.conditions import check_gains
         from robotfb.theorem.suggest import suggest_gains
 
-        if config_file is not None and scenario.config is not None:
-            raise RobotfbError("give the configuration once: as CONFIG or as --config")
-        if config_file is not None:
-            scenario = dataclasses.replace(scenario, config=config_file)
         cfg, source = scenario.load()
         with warnings.catch_warnings(), np.errstate(all="ignore"):
             warnings.simplefilter("ignore", RuntimeWarning)  # e.g. Ko2 = alpha (Ko1 - alpha)
