@@ -40,8 +40,13 @@ def not_applicable(setup: Setup) -> str | None:
     cfg = setup.config
     ctrl = setup.blocks.controller
     if not getattr(ctrl, "theorem", False):
-        extra = " with its null-space term" if ctrl.name == "paper" else ""
-        return f"controller {ctrl.name!r}{extra}: Theorem 1 covers the paper's controller (37) only"
+        if ctrl.name == "paper":
+            return (
+                f"controller 'paper' with its null-space term (the arm is redundant: {ctrl.m} "
+                f"task coordinates, {ctrl.n} joints): Theorem 1 assumes a square J and covers "
+                "(37) without it (controller.null_space = false gives (37), still not square)"
+            )
+        return f"controller {ctrl.name!r}: Theorem 1 covers the paper's controller (37) only"
     if cfg.model is not None and setup.blocks.model is not setup.blocks.plant:
         same = (
             type(setup.blocks.model) is type(setup.blocks.plant)
