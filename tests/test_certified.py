@@ -121,6 +121,36 @@ def test_box_enclosures_contain_sampled_values(p):
             assert np.all(pt.N0[i] >= enc.N0[i].lo[b]) and np.all(pt.N0[i] <= enc.N0[i].hi[b])
 
 
+def test_cancelled_l_blocks_equal_and_enclose_tighter(p):
+    """L with M^{-1} M cancelled (loop_at(..., cancel=True)) equals the plain form at random
+    points, and over boxes encloses the dense samples with a narrower enclosure."""
+    rng = np.random.default_rng(12)
+    t, psi, q2 = rng.uniform(0, 60, 50), rng.uniform(-3, 3, 50), rng.uniform(0.3, 2.9, 50)
+    tr = P.trig_q2(q2)
+    xr = P.xd_rotated(p, t, psi, 2)
+    a, b = P.loop_at(p, t, tr, xr), P.loop_at(p, t, tr, xr, cancel=True)
+    for name in ("Lr", "Lqt", "Ls"):
+        np.testing.assert_allclose(np.array(getattr(b, name)), np.array(getattr(a, name)), 1e-11)
+    lo = np.array([[3.0, -1.0, 0.45], [20.0, 2.0, 2.0]])
+    hi = lo + np.array([[0.5, 0.1, 0.02], [2.0, 0.2, 0.1]])
+    T, PSI, Q2 = (Interval(lo[:, k], hi[:, k]) for k in range(3))
+    trb, xb = P.trig_q2(Q2), P.xd_rotated(p, T, PSI, 2)
+    plain, canc = P.loop_at(p, T, trb, xb), P.loop_at(p, T, trb, xb, cancel=True)
+    u = rng.uniform(size=(800, 3))
+    for k in range(2):
+        x = lo[k] + u * (hi[k] - lo[k])
+        pt = P.loop_at(p, x[:, 0], P.trig_q2(x[:, 2]), P.xd_rotated(p, x[:, 0], x[:, 1], 2))
+        wp = wc = 0.0
+        for name in ("Lr", "Lqt", "Ls"):
+            for i in range(2):
+                for j in range(2):
+                    enc, val = getattr(canc, name)[i][j], getattr(pt, name)[i][j]
+                    assert np.all(val >= enc.lo[k]) and np.all(val <= enc.hi[k])
+                    wc += enc.width[k]
+                    wp += getattr(plain, name)[i][j].width[k]
+        assert wc < 0.7 * wp
+
+
 def test_lambda_min_mass_exact_value(p):
     lo, hi, q2 = C.lambda_min_mass(p)
     p1, p2, p3 = p.p1, p.p2, p.p3
@@ -215,12 +245,34 @@ def test_rotated_frame_equals_the_loop(p):
     np.testing.assert_allclose(C.to_q1(p, t, psi), q1)
 
 
-@pytest.mark.parametrize("on_path", [True, False])
-def test_rho_o_box_bound_contains_sampled_ratios(p, on_path):
-    """A box of (t, psi, q2) on the desired path (mean-value form) or off it (c0/|e|): the
-    bound exceeds |Nb|/||z|| at random states of the box (random r, qt, s in the ball)."""
+def _ratios(p, pts, v):
+    """``||Nb|| / ||z||`` at points ``(t, psi, q2)`` and ``v = (r, qt, s)`` (float forms)."""
+    tr = P.trig_q2(pts[:, 2])
+    lp = P.loop_at(p, pts[:, 0], tr, P.xd_rotated(p, pts[:, 0], pts[:, 1], 2))
+    pa = P.path_at(p, P.xd_derivs(p, pts[:, 0], 3))
+    c0 = P.vsub(lp.N0, pa.qd2)
+    e2 = lp.e[0] ** 2 + lp.e[1] ** 2
+    nb = C._nb_float(p, lp, tr, c0, v)
+    return np.linalg.norm(nb, axis=1) / np.sqrt(e2 + (v**2).sum(1)), e2
+
+
+@pytest.mark.parametrize(
+    ("on_path", "R", "dq2"),
+    [
+        (True, 1.5, 0.0),
+        (False, 1.5, 0.0),
+        (False, 60.0, 0.0),
+        (True, 60.0, 0.0),
+        (False, 60.0, -1.0),
+    ],
+)
+def test_rho_o_box_bound_contains_sampled_ratios(p, on_path, R, dq2):
+    """A box of (t, psi, q2) on the desired path (mean-value form) or off it (c0/|e|), in a
+    small ball or a large one (the quadratic term matters; the radial bound), and near the
+    sigma floor: the bound exceeds |Nb|/||z|| at random states of the box (random r, qt, s in
+    the ball, along every ||z||) and at the best states a local search finds from them."""
     period = C.common_period(p.omega)
-    floor, R = 0.2, 1.5
+    floor = 0.2
     reg = C.Region(p, period, floor, (R * R, R * R), C.q2_domain(p, floor), C.kappa_bound())
     t0 = 12.0
     x = P.xd_derivs(p, np.array([t0]), 0)[0]
@@ -228,25 +280,40 @@ def test_rho_o_box_bound_contains_sampled_ratios(p, on_path):
     psid = float(np.arctan2(x[1], x[0])[0] - np.arctan2(trp.s1, trp.c1)[0])
     q2d = float(np.arctan2(trp.s2, trp.c2)[0])
     c = np.array([t0, psid, q2d]) + (0.0 if on_path else np.array([0.0, 0.2, -0.15]))
+    if dq2:
+        c[2] = reg.q2_domain[0] + 0.02  # near the floor, where c0 / |e| is largest
     w = np.array([0.2, 0.01, 0.01])
     ub = C.rho_o_objective(reg)((c - w)[None], (c + w)[None])[0][0]
     assert np.isfinite(ub)
     rng = np.random.default_rng(6)
     m = 4000
     pts = c - w + rng.uniform(size=(m, 3)) * 2 * w
-    tr = P.trig_q2(pts[:, 2])
-    lp = P.loop_at(p, pts[:, 0], tr, P.xd_rotated(p, pts[:, 0], pts[:, 1], 2))
-    pa = P.path_at(p, P.xd_derivs(p, pts[:, 0], 3))
-    c0 = P.vsub(lp.N0, pa.qd2)
-    e2 = lp.e[0] ** 2 + lp.e[1] ** 2
+    e2 = _ratios(p, pts, np.zeros((m, 6)))[1]
     v = rng.normal(size=(m, 6))
     v *= (
         np.sqrt(np.maximum(R * R - e2, 0)) * rng.uniform(size=m) ** 3 / np.linalg.norm(v, axis=1)
     )[:, None]
-    nb = C._nb_float(p, lp, tr, c0, v)
-    ratio = np.linalg.norm(nb, axis=1) / np.sqrt(e2 + (v**2).sum(1))
+    ratio = _ratios(p, pts, v)[0]
     assert ratio.max() <= ub
     assert ratio.max() > 0.3 * ub  # the bound is not vacuous
+
+    # a vectorised local search from the best states: the box coordinates and v perturbed
+    # with shrinking steps (v kept in the ball), the best 40 kept each round
+    keep = np.argsort(-ratio)[:40]
+    bp, bv, br = pts[keep], v[keep], ratio[keep]
+    for step in np.geomspace(0.3, 1e-3, 12):
+        cp = np.clip(np.repeat(bp, 25, 0) + rng.normal(size=(1000, 3)) * w * step, c - w, c + w)
+        cv = np.repeat(bv, 25, 0) + rng.normal(size=(1000, 6)) * step * max(R, 1.0) * 0.3
+        room = np.sqrt(np.maximum(R * R - _ratios(p, cp, np.zeros((1000, 6)))[1], 0.0))
+        nv = np.linalg.norm(cv, axis=1)
+        cv *= np.minimum(1.0, room / np.maximum(nv, 1e-300))[:, None]
+        cr = _ratios(p, cp, cv)[0]
+        allp, allv = np.vstack([bp, cp]), np.vstack([bv, cv])
+        allr = np.concatenate([br, cr])
+        top = np.argsort(-allr)[:40]
+        bp, bv, br = allp[top], allv[top], allr[top]
+    assert br.max() <= ub
+    assert br.max() >= ratio.max()
 
 
 @pytest.mark.parametrize("name", ["paper", "circle", "lissajous"])

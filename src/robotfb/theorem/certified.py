@@ -44,6 +44,7 @@ from robotfb.theorem.interval import (
     sqr,
     sqrt,
 )
+from robotfb.theorem.radial import radial_bound
 
 Progress = Callable[[int, int], None]
 
@@ -247,7 +248,7 @@ def rho_o_objective(reg: Region) -> Callable[[Array, Array], tuple[Array, Array,
         T, PSI, Q2 = _split(lo, hi)
         tr = P.trig_q2(Q2)
         xr = P.xd_rotated(p, T, PSI, 2)
-        lp = P.loop_at(p, T, tr, xr)
+        lp = P.loop_at(p, T, tr, xr, cancel=True)
         pa = P.path_at(p, P.xd_derivs(p, T, 3))
         c0 = P.vsub(lp.N0, pa.qd2)
         e2 = sqr(lp.e[0]) + sqr(lp.e[1])
@@ -286,8 +287,13 @@ def rho_o_objective(reg: Region) -> Callable[[Array, Array], tuple[Array, Array,
         lam = P.mass_eig_min(p, tr.c2)
         lam = Interval(np.where(lam.lo > 0, lam.lo, 0.0))
         rest = sqrt(R2 - Interval(e2.lo))
-        quad = quad_k * Interval((p.branch * tr.s2).hi) / lam * rest
-        ub = (Interval(np.minimum(naive, mvf)) + quad).hi
+        kq = quad_k * Interval(np.maximum((p.branch * tr.s2).hi, 0.0)) / lam
+        na = np.minimum(naive, mvf)
+        ub = (Interval(na) + kq * rest).hi  # the two suprema added (the bound before radial)
+        # the linear and quadratic parts at the same ||z|| (robotfb.theorem.radial)
+        b = norm_2xk_upper((r0, r1))
+        a = np.minimum(norm_iv(c0).hi, (Interval(norm_2xk_upper(C)) * sqrt(Interval(e2.hi))).hi)
+        ub = np.minimum(ub, radial_bound(na, a, b, kq.hi, en.lo, rest.hi))
         ub = np.where(_outside(reg, tr, e2), -math.inf, ub)
         val, wit = _rho_o_centres(reg, 0.5 * (lo + hi))
         return ub, val, wit

@@ -285,8 +285,16 @@ class Loop(NamedTuple):
     Ls: Mat
 
 
-def loop_at(p: Plant2, t: Scalar, tr: Trig, xd: list[Vec] | None = None) -> Loop:
-    """``e, w, B, M^{-1}, N0`` and the blocks of L at time ``t`` and joint trig values ``tr``."""
+def loop_at(
+    p: Plant2, t: Scalar, tr: Trig, xd: list[Vec] | None = None, *, cancel: bool = False
+) -> Loop:
+    """``e, w, B, M^{-1}, N0`` and the blocks of L at time ``t`` and joint trig values ``tr``.
+
+    With ``cancel`` the blocks of L are computed with ``M^{-1} M`` cancelled (``M^{-1} B =
+    -P - alpha I + M^{-1}(Vm(q, w) + Fd)``, :func:`l_blocks_cancelled`): equal in exact
+    arithmetic, much tighter as interval enclosures (``M`` and ``M^{-1}`` over a box do not
+    know they are inverses); the float values differ by rounding only.
+    """
     x0, x1, x2 = (xd if xd is not None else xd_derivs(p, t, 2))[:3]
     a = p.alpha
     e = vsub(x0, fk(p, tr))
@@ -301,9 +309,25 @@ def loop_at(p: Plant2, t: Scalar, tr: Trig, xd: list[Vec] | None = None) -> Loop
     g = mv(Ji, vadd(x2, jdot_sum(p, tr, sqr(w[0]), sqr(w12))))
     K = madd(mm(Mi, mT(jac(p, tr))), mscale(-(a * a), Ji))
     N0 = vadd(g, mv(K, e))
+    if cancel:
+        return Loop(e, w, B, Mi, N0, *l_blocks_cancelled(p, Mi, Pm, Vw, w[0]))
     KmB = madd(diag(p.kc), mscale(-1.0, B))
     Lr = mm(Mi, madd(KmB, mscale(2.0, Vw), Fd))
     return Loop(e, w, B, Mi, N0, Lr, mm(Mi, mscale(a, B)), mm(Mi, KmB))
+
+
+def l_blocks_cancelled(p: Plant2, Mi: Mat, Pm: Mat, Vw: Mat, like: Scalar) -> tuple[Mat, Mat, Mat]:
+    """The blocks of L (41) with ``M^{-1} M`` cancelled: with ``B = -M P - alpha M + Vm(q, w) +
+    Fd``, ``Lr = M^{-1}(Kc + Vm(q, w)) + P + alpha I``, ``Lqt = alpha (M^{-1}(Vm(q, w) + Fd) -
+    P - alpha I)``, ``Ls = M^{-1}(Kc - Vm(q, w) - Fd) + P + alpha I``."""
+    a = p.alpha
+    zero = 0.0 * like
+    aI = ((a + zero, zero), (zero, a + zero))
+    Kc, Fd = diag(p.kc), diag(p.fd)
+    Lr = madd(mm(Mi, madd(Kc, Vw)), Pm, aI)
+    Lqt = mscale(a, madd(mm(Mi, madd(Vw, Fd)), mscale(-1.0, Pm), mscale(-1.0, aI)))
+    Ls = madd(mm(Mi, madd(Kc, mscale(-1.0, Vw), mscale(-1.0, Fd))), Pm, aI)
+    return Lr, Lqt, Ls
 
 
 def g_term(p: Plant2, t: Scalar, tr: Trig, xd: list[Vec]) -> Vec:
