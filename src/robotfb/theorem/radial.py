@@ -48,9 +48,9 @@ import numpy as np
 from robotfb.robots.base import Array
 
 #: cells of the first round and of each refinement
-CELLS = 32
+CELLS = 16
 #: refinement rounds; each splits the ``KEEP`` largest cells of the row into ``CELLS / KEEP``
-ROUNDS = 3
+ROUNDS = 4
 KEEP = 2
 #: relative and absolute inflation of the float cell bounds (see the module docstring)
 INFLATE = 1e-12
