@@ -14,12 +14,15 @@ closed forms of :mod:`robotfb.theorem.planar2_loop`, refined by
   2 pi periodic in q1);
 * ``rho_c = sqrt(1 + alpha^2) sup sigma_max(B(t, q)) sqrt(1 - |e|^2 / R^2)`` (from
   ``Omega2 = B qt'``, ``qt' = s - alpha qt``: a 3-D problem);
-* ``rho_o``: for fixed ``(t, q)``, ``Nb = c0 + L v - M^{-1} Vm(q, r) r``, so
-  ``||Nb|| / ||z|| <= ||[C | L]|| + ||M^{-1}|| p1 |sin q2| kappa sqrt(R^2 - |e|^2)`` with
-  ``c0 = C e``; ``C`` is enclosed either by ``c0 / |e|`` (boxes away from the path) or by the
-  mean-value form ``C = dg/dx(H) Je(H)^{-1} + K`` in ``x = (psi, q2)`` over the hull ``H`` of
-  the box and of the path's ``x`` (boxes on the path, where ``c0 / |e|`` is 0/0);
-  ``kappa = max_{|r|=1} |Vm(q,r) r| / (p1 |sin q2|)``;
+* ``rho_o``: for fixed ``(t, q)``, ``Nb = c0 + L v - M^{-1} Vm(q, r) r`` with ``c0 = C e``;
+  ``C`` is enclosed either by ``c0 / |e|`` (boxes away from the path) or by the mean-value
+  form ``C = dg/dx(H) Je(H)^{-1} + K`` in ``x = (psi, q2)`` over the hull ``H`` of the box and
+  of the path's ``x`` (boxes on the path, where ``c0 / |e|`` is 0/0); the linear part is
+  bounded by ``||[C | L]|| ||z||`` and by ``|c0| + ||L|| |v|``, the quadratic one by
+  ``k |v|^2``, ``k = ||M^{-1}|| p1 |sin q2| kappa``, ``kappa = max_{|r|=1} |Vm(q,r) r| /
+  (p1 |sin q2|)``, both at the same ``||z||`` (:mod:`robotfb.theorem.radial`; adding their
+  two suprema, ``||[C | L]|| + k sqrt(R^2 - |e|^2)``, is the cruder bound also kept); L is
+  enclosed with ``M^{-1} M`` cancelled (``loop_at(..., cancel=True)``);
 * lower bounds are values at admissible states (witnesses), re-evaluated in interval
   arithmetic, so they are certified too.
 """
