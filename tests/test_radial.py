@@ -25,7 +25,8 @@ def _sup80(args, n=240, rounds=30):
     """A lower estimate of the supremum over ``[0, smax]``: the best of ``n`` points of a grid
     dense near 0 and uniform, refined by golden-section steps around it (80 digits)."""
     smax = float(args[-1])
-    grid = sorted({smax * (i / n) ** 3 for i in range(n + 1)} | {smax * i / n for i in range(n + 1)})
+    grid = {smax * (i / n) ** 3 for i in range(n + 1)} | {smax * i / n for i in range(n + 1)}
+    grid = sorted(grid)
     with localcontext() as ctx:
         ctx.prec = 80
         vals = [_f80(*args[:-1], s) for s in grid]
