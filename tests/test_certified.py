@@ -207,6 +207,37 @@ def test_rho_c_bracket_contains_sampled_ratios(p):
     assert state is not None and np.hypot(*state["qt"]) > 0
 
 
+def test_rho_o_bracket_contains_sampled_ratios(p):
+    """Small budget: the upper end bounds |Nb| / ||z|| at random admissible states (the joint
+    angles in the original frame, not the rotated one of the boxes), the lower end is below
+    it (the large ball is in test_rho_o_box_bound_contains_sampled_ratios)."""
+    R = 1.0
+    period = C.common_period(p.omega)
+    floor = 0.2
+    reg = C.Region(
+        p, period, floor, (R * R, R * R * (1 + 1e-12)), C.q2_domain(p, floor), C.kappa_bound()
+    )
+    res, cert, _ = C.bracket_rho(reg, "o", tol=2e-2, max_boxes=40000)
+    assert 0 < cert <= res.upper
+    rng = np.random.default_rng(9)
+    m = 6000
+    t = rng.uniform(0, period, m)
+    q1, q2 = rng.uniform(-math.pi, math.pi, m), rng.uniform(*reg.q2_domain, m)
+    tr = P.trig_q(q1, q2)
+    lp = P.loop_at(p, t, tr)
+    pa = P.path_at(p, P.xd_derivs(p, t, 3))
+    c0 = P.vsub(lp.N0, pa.qd2)
+    e2 = lp.e[0] ** 2 + lp.e[1] ** 2
+    ok = (P.sigma_min_J(p, tr.c2) >= floor) & (e2 < R * R)
+    v = rng.normal(size=(m, 6))
+    v *= (
+        np.sqrt(np.maximum(R * R - e2, 0)) * rng.uniform(size=m) ** 2 / np.linalg.norm(v, axis=1)
+    )[:, None]
+    ratio = np.linalg.norm(C._nb_float(p, lp, tr, c0, v), axis=1) / np.sqrt(e2 + (v**2).sum(1))
+    assert ok.sum() > 1000 and ratio[ok].max() <= res.upper
+    assert ratio[ok].max() > 0.3 * res.upper
+
+
 def test_common_period():
     assert C.common_period((0.1, 0.2)) == pytest.approx(2 * math.pi / 0.1)
     assert C.common_period((0.5, 0.75)) == pytest.approx(2 * math.pi / 0.25)
