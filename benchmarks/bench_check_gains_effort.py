@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import subprocess
 import time
 from pathlib import Path
@@ -69,6 +70,7 @@ def _run(name: str, setup, effort: float, floor: float | None, sensitivity: bool
         "tolerance": c.region.get("bnb_tolerance"),
         "wall_s": round(time.perf_counter() - w0, 1),
         "cpu_s": round(time.process_time() - c0, 1),
+        "load_after": os.getloadavg(),
     }
     rec["rho_o_width_pct"] = round(_width(rec["rho_o"]), 3)
     print(json.dumps(rec), flush=True)
@@ -118,6 +120,7 @@ def rows(after: list[dict], before: list[dict] | None, commits: tuple[str, str])
                 "note": note,
                 "after": r,
                 "before": b,
+                "before_commit": commits[1],
             }
         )
     return out
@@ -133,7 +136,7 @@ def main() -> None:
     if args.before:
         data = json.loads(Path(args.before).read_text(encoding="utf-8"))
         before = [r["after"] for r in data]
-        bcommit = data[0].get("commit", "-") if data else "-"
+        bcommit = str(data[0].get("commit", "-")).split()[0] if data else "-"
     res = rows(after, before, (_commit(), bcommit))
     for r in res:
         r["commit"] = _commit()
