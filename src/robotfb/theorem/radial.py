@@ -1,4 +1,4 @@
-"""The radial bound of ``rho_o``: the linear and quadratic parts of ``Nb`` at the same ``||z||``.
+"""The radial bound of ``rho_o`` (44): the two parts of ``Nb`` (42) at the same ``||z||``.
 
 For fixed ``(t, q)`` the observer term of (42) is ``Nb = c0 + L v - M^{-1} Vm(q, r) r`` with
 ``v = (r, qt, s)`` and ``z = (e, v)`` (:mod:`robotfb.theorem.certified`). With ``eps = |e|``,
