@@ -14,12 +14,15 @@ closed forms of :mod:`robotfb.theorem.planar2_loop`, refined by
   2 pi periodic in q1);
 * ``rho_c = sqrt(1 + alpha^2) sup sigma_max(B(t, q)) sqrt(1 - |e|^2 / R^2)`` (from
   ``Omega2 = B qt'``, ``qt' = s - alpha qt``: a 3-D problem);
-* ``rho_o``: for fixed ``(t, q)``, ``Nb = c0 + L v - M^{-1} Vm(q, r) r``, so
-  ``||Nb|| / ||z|| <= ||[C | L]|| + ||M^{-1}|| p1 |sin q2| kappa sqrt(R^2 - |e|^2)`` with
-  ``c0 = C e``; ``C`` is enclosed either by ``c0 / |e|`` (boxes away from the path) or by the
-  mean-value form ``C = dg/dx(H) Je(H)^{-1} + K`` in ``x = (psi, q2)`` over the hull ``H`` of
-  the box and of the path's ``x`` (boxes on the path, where ``c0 / |e|`` is 0/0);
-  ``kappa = max_{|r|=1} |Vm(q,r) r| / (p1 |sin q2|)``;
+* ``rho_o``: for fixed ``(t, q)``, ``Nb = c0 + L v - M^{-1} Vm(q, r) r`` with ``c0 = C e``;
+  ``C`` is enclosed either by ``c0 / |e|`` (boxes away from the path) or by the mean-value
+  form ``C = dg/dx(H) Je(H)^{-1} + K`` in ``x = (psi, q2)`` over the hull ``H`` of the box and
+  of the path's ``x`` (boxes on the path, where ``c0 / |e|`` is 0/0); the linear part is
+  bounded by ``||[C | L]|| ||z||`` and by ``|c0| + ||L|| |v|``, the quadratic one by
+  ``k |v|^2``, ``k = ||M^{-1}|| p1 |sin q2| kappa``, ``kappa = max_{|r|=1} |Vm(q,r) r| /
+  (p1 |sin q2|)``, both at the same ``||z||`` (:mod:`robotfb.theorem.radial`; adding their
+  two suprema, ``||[C | L]|| + k sqrt(R^2 - |e|^2)``, is the cruder bound also kept); L is
+  enclosed with ``M^{-1} M`` cancelled (``loop_at(..., cancel=True)``);
 * lower bounds are values at admissible states (witnesses), re-evaluated in interval
   arithmetic, so they are certified too.
 """
@@ -44,6 +47,7 @@ from robotfb.theorem.interval import (
     sqr,
     sqrt,
 )
+from robotfb.theorem.radial import radial_bound
 
 Progress = Callable[[int, int], None]
 
@@ -247,7 +251,7 @@ def rho_o_objective(reg: Region) -> Callable[[Array, Array], tuple[Array, Array,
         T, PSI, Q2 = _split(lo, hi)
         tr = P.trig_q2(Q2)
         xr = P.xd_rotated(p, T, PSI, 2)
-        lp = P.loop_at(p, T, tr, xr)
+        lp = P.loop_at(p, T, tr, xr, cancel=True)
         pa = P.path_at(p, P.xd_derivs(p, T, 3))
         c0 = P.vsub(lp.N0, pa.qd2)
         e2 = sqr(lp.e[0]) + sqr(lp.e[1])
@@ -286,8 +290,13 @@ def rho_o_objective(reg: Region) -> Callable[[Array, Array], tuple[Array, Array,
         lam = P.mass_eig_min(p, tr.c2)
         lam = Interval(np.where(lam.lo > 0, lam.lo, 0.0))
         rest = sqrt(R2 - Interval(e2.lo))
-        quad = quad_k * Interval((p.branch * tr.s2).hi) / lam * rest
-        ub = (Interval(np.minimum(naive, mvf)) + quad).hi
+        kq = quad_k * Interval(np.maximum((p.branch * tr.s2).hi, 0.0)) / lam
+        na = np.minimum(naive, mvf)
+        ub = (Interval(na) + kq * rest).hi  # the two suprema added (the bound before radial)
+        # the linear and quadratic parts at the same ||z|| (robotfb.theorem.radial)
+        b = norm_2xk_upper((r0, r1))
+        a = np.minimum(norm_iv(c0).hi, (Interval(norm_2xk_upper(C)) * sqrt(Interval(e2.hi))).hi)
+        ub = np.minimum(ub, radial_bound(na, a, b, kq.hi, en.lo, rest.hi))
         ub = np.where(_outside(reg, tr, e2), -math.inf, ub)
         val, wit = _rho_o_centres(reg, 0.5 * (lo + hi))
         return ub, val, wit
