@@ -590,7 +590,7 @@ def test_compare_stop_returns_the_rows_so_far():
     rows = cmp.compare(cfg, ["kalman", "high-gain"], seeds=20, stop=lambda: bool(seen),
                        progress=lambda name, i: seen.append(name))  # fmt: skip
     assert [r.name for r in rows] == ["model-free"]
-    assert len(rows[0].runs) == cmp.GROUP and len(rows[0].curves) == cmp.GROUP
+    assert len(rows[0].runs) == cmp.GROUP and len(rows[0].band) == cmp.GROUP
 
 
 def test_compare_seeds_zero_is_refused():

@@ -157,7 +157,7 @@ def test_metric_bars_keep_labels_apart():
 def test_compare_plot_with_exact_and_seeds(tmp_path):
     cfg = parse_config({"simulation": {"duration": 0.5}, "sensing": {"noise_std": 1e-5}})
     rows = compare(cfg, ["exact"], seeds=2)
-    assert len(rows[0].curves) == 2
+    assert len(rows[0].band) == 2
     with matplotlib.rc_context({"svg.fonttype": "none"}):  # text kept as text in the SVG
         out = plot_compare(rows, str(tmp_path / "c.svg"))
     text = open(out).read()
@@ -204,3 +204,29 @@ def test_metric_bar_tick_labels_do_not_touch():
         boxes = sorted((t.get_window_extent() for t in labels), key=lambda b: b.x0)
         assert boxes and all(a.x1 < b.x0 for a, b in itertools.pairwise(boxes))
     plt.close(fig)
+
+
+def test_compare_band_equals_the_stacked_mean_min_max():
+    """The seed-by-seed band (memory flat in the seeds) equals mean/min/max of every seed's
+    smoothed curve stacked on the shortest grid (a stopped seed is shorter)."""
+    from robotfb.analysis.compare import Band
+    from robotfb.plots import moving_rms
+
+    rng = np.random.default_rng(4)
+    lengths = [2000, 2000, 1500, 2000]
+    band = Band()
+    raw = []
+    for n in lengths:
+        t = np.arange(n) * 1e-3
+        e, ev = rng.random(n), rng.random(n) * 3
+        band.add(t, e, ev)
+        raw.append((t, e, ev))
+    assert len(band) == 4
+    for i in (0, 1):
+        smooth = [moving_rms(t, c[1 + i]) for c in raw for t in [c[0]]]
+        m = min(s[0].size for s in smooth)
+        ys = np.array([s[1][:m] for s in smooth])
+        t, mean, lo, hi = band.curve(i)
+        assert np.array_equal(t, smooth[0][0][:m])
+        assert np.allclose(mean, ys.mean(axis=0), rtol=1e-14, atol=0)
+        assert np.array_equal(lo, ys.min(axis=0)) and np.array_equal(hi, ys.max(axis=0))

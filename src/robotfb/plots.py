@@ -286,9 +286,9 @@ def figure_compare(rows: list[Any], head: str | None = None) -> Any:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(2, 1, figsize=(11, 7.5), sharex=True, layout="constrained")
-    seeds = max((len(r.curves) for r in rows), default=1)
+    seeds = max((len(r.band) for r in rows), default=1)
     for k, row in enumerate(rows):
-        if not row.curves:
+        if not len(row.band):
             continue
         color = f"C{k % 10}"
         r = row.result
@@ -300,14 +300,13 @@ def figure_compare(rows: list[Any], head: str | None = None) -> Any:
         if r is not None and not r.completed:
             label += f" (stopped at {r.stop_time:.3g} s)"
         for i, a in enumerate(ax):
-            smooth = [moving_rms(c[0], c[1 + i]) for c in row.curves]
-            t, mean, lo, hi = _band(smooth)
+            t, mean, lo, hi = row.band.curve(i)  # robotfb.analysis.compare.Band
             if not (mean > 0).any():
                 a.plot([], [], lw=0, label=f"{label}: exactly 0, not drawn on a log axis")
                 continue
             tt, yy = thin(t, np.where(mean > 0, mean, np.nan))
             a.plot(tt, yy, lw=1.1, color=color, label=label)
-            if len(row.curves) > 1:
+            if len(row.band) > 1:
                 a.fill_between(t, np.where(lo > 0, lo, np.nan), hi, color=color, alpha=0.2, lw=0)
     note = f"mean over {seeds} seeds, band: min to max" if seeds > 1 else "one run each"
     window = f"moving RMS over {SMOOTH_FRACTION:.0%} of the run"
@@ -328,14 +327,6 @@ def figure_compare(rows: list[Any], head: str | None = None) -> Any:
     if head:
         fig.suptitle(head)
     return fig
-
-
-def _band(curves: list[tuple[np.ndarray, np.ndarray]]) -> tuple[Any, Any, Any, Any]:
-    """Mean, min and max over the seeds on the common (shortest) time grid."""
-    m = min(len(c[0]) for c in curves)
-    t = curves[0][0][:m]
-    ys = np.array([c[1][:m] for c in curves])
-    return t, ys.mean(axis=0), ys.min(axis=0), ys.max(axis=0)
 
 
 def figure_metric_bars(summaries: list[dict[str, Any]], runs: dict[str, list[dict[str, Any]]],

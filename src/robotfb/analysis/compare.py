@@ -48,6 +48,47 @@ POSE_KEYS = (
 )
 
 
+class Band:
+    """Mean, min and max over the seeds of a row's two plotted curves (the moving RMS of
+    ``|e(t)|`` and of ``|qh'(t) - q'(t)|``, :func:`robotfb.plots.moving_rms`), accumulated
+    seed by seed: its memory is that of one smoothed curve (about 200 points), whatever the
+    number of seeds. Seeds of different lengths (a stopped run) share the shortest grid."""
+
+    def __init__(self) -> None:
+        self.count = 0
+        self.t: np.ndarray | None = None
+        self._sum: list[np.ndarray] = []
+        self._lo: list[np.ndarray] = []
+        self._hi: list[np.ndarray] = []
+
+    def add(self, t: np.ndarray, *ys: np.ndarray) -> None:
+        """Add one seed: times ``t`` (s) and the raw curves ``ys`` (m and rad/s)."""
+        from robotfb.plots import moving_rms
+
+        smooth = [moving_rms(t, y) for y in ys]
+        tt = np.array(smooth[0][0], dtype=float)
+        vals = [np.array(y, dtype=float) for _, y in smooth]
+        if self.count == 0:
+            self.t, self._sum = tt, vals
+            self._lo, self._hi = [v.copy() for v in vals], [v.copy() for v in vals]
+        else:
+            m = min(self.t.size, tt.size)  # type: ignore[union-attr]
+            self.t = self.t[:m]  # type: ignore[index]
+            for i, v in enumerate(vals):
+                self._sum[i] = self._sum[i][:m] + v[:m]
+                self._lo[i] = np.minimum(self._lo[i][:m], v[:m])
+                self._hi[i] = np.maximum(self._hi[i][:m], v[:m])
+        self.count += 1
+
+    def curve(self, i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(t, mean, min, max)`` of curve ``i`` (0: ``|e|``, 1: ``|qh' - q'|``) over the
+        seeds."""
+        return self.t, self._sum[i] / self.count, self._lo[i], self._hi[i]  # type: ignore[return-value]
+
+    def __len__(self) -> int:
+        return self.count
+
+
 @dataclass
 class ObserverRow:
     """Results of one observer over the seeds."""
@@ -56,8 +97,8 @@ class ObserverRow:
     settings: dict[str, Any]
     runs: list[dict[str, Any]] = field(default_factory=list)
     result: SimResult | None = None  # the first seed's run, for plots
-    #: per seed: t, |e(t)| and |qh'(t) - q'(t)|, for the mean +- band of the plot
-    curves: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=list)
+    #: the smoothed |e(t)| and |qh'(t) - q'(t)| over the seeds, for the mean +- band of the plot
+    band: Band = field(default_factory=Band)
     error: str | None = None  # the observer could not be built for this scenario
     #: the controller of the row when compare runs several (None: the scenario's, one axis)
     controller: str | None = None
@@ -219,9 +260,10 @@ def compare(
                 row.runs.append(m)
                 if row.result is None:
                     row.result = res
-                row.curves.append(
-                    (res.t, np.linalg.norm(res.e, axis=1), np.linalg.norm(res.dqh - res.dq, axis=1))
+                row.band.add(
+                    res.t, np.linalg.norm(res.e, axis=1), np.linalg.norm(res.dqh - res.dq, axis=1)
                 )
+                del res
                 if progress is not None:
                     progress(name, i)
             del results

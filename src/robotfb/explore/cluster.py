@@ -7,11 +7,20 @@ host goes in brackets, ``tcp://[::1]:8786``). Anything else (empty, another prot
 refused with one line naming the flag. Then: nothing listening is said at once; a port where no
 Dask scheduler greets within :data:`CONNECT_TIMEOUT` s (a scheduler sends its handshake first)
 is refused, as is a scheduler without a worker after :data:`WORKER_TIMEOUT` s.
+
+``--cluster local`` starts a LocalCluster (:func:`local`) whose worker processes die with this
+process however it ends (SIGKILL and SIGTERM included): a worker plugin
+(:class:`DieWithParent`) gives each the local workers' mechanism,
+:func:`robotfb.sim.batch.die_with_parent`. Dask's own watch of its parent is a Python thread,
+which a worker busy in a compiled run can hold off for seconds.
 """
 
 from __future__ import annotations
 
+import os
 from typing import Any
+
+from distributed import WorkerPlugin
 
 from robotfb.errors import RobotfbError
 
@@ -128,3 +137,30 @@ def connect(address: str) -> Any:
             f"{WORKER_TIMEOUT:g} s); start some with: dask worker {url}"
         ) from None
     return client
+
+
+class DieWithParent(WorkerPlugin):
+    """A worker plugin: a worker process that is a child of process ``parent`` dies with it
+    (:func:`robotfb.sim.batch.die_with_parent`: the kernel's parent-death signal and a watch
+    of the parent's pid)."""
+
+    def __init__(self, parent: int) -> None:
+        self.parent = parent
+
+    def setup(self, worker: Any) -> None:  # pragma: no cover - in workers
+        """Run in each worker process when it joins."""
+        from robotfb.sim.batch import die_with_parent
+
+        if os.getppid() == self.parent:  # a worker process of this process's LocalCluster
+            die_with_parent(self.parent)
+
+
+def local(workers: int) -> tuple[Any, Any]:
+    """``(LocalCluster, Client)`` of ``workers`` single-threaded worker processes that die
+    with this process (:class:`DieWithParent`)."""
+    from distributed import Client, LocalCluster
+
+    lc = LocalCluster(n_workers=workers, threads_per_worker=1, dashboard_address=None)
+    client = Client(lc)
+    client.register_plugin(DieWithParent(os.getpid()), name="robotfb-die-with-parent")
+    return lc, client

@@ -7,8 +7,9 @@ configuration error, ``failed`` with the error a run raised, e.g. a plugin's ste
 metric of :func:`robotfb.analysis.metrics.compute_metrics`. A run that fails is that run's row,
 not the end of its task or of the sweep.
 
-Local worker processes die with this process, however it ends (SIGKILL included): each asks the
-kernel for SIGKILL when its parent dies and watches its parent's pid. On Ctrl-C the running
+Local worker processes, and the workers of ``--cluster local`` (a worker plugin), die with this
+process, however it ends (SIGKILL and SIGTERM included): each asks the kernel for SIGKILL when its
+parent dies and watches its parent's pid. On Ctrl-C the running
 tasks get :data:`GRACE` seconds to finish (their rows are kept); then the workers are ended.
 A ``--cluster`` address is checked and connected to by :mod:`robotfb.explore.cluster` (bounded
 waits, one line for every way it fails).
@@ -264,7 +265,7 @@ class _Dask(_Backend):
     remote = True
 
     def __init__(self, address: str | Any, jobs: int | None = None) -> None:
-        from distributed import Client, LocalCluster
+        from distributed import Client
 
         self.cluster = None
         from robotfb.explore import cluster
@@ -272,12 +273,7 @@ class _Dask(_Backend):
         if isinstance(address, str) and address != "local":
             cluster.check_address(address)
         if isinstance(address, str) and address == "local":
-            self.cluster = LocalCluster(
-                n_workers=jobs or os.cpu_count() or 1,
-                threads_per_worker=1,
-                dashboard_address=None,
-            )
-            self.client = Client(self.cluster)
+            self.cluster, self.client = cluster.local(jobs or os.cpu_count() or 1)
         elif isinstance(address, str):
             self.client = cluster.connect(address)
         else:  # an existing Client or cluster object (tests, scripts)
