@@ -16,7 +16,6 @@ flat in N. Writes the JSON (default ``benchmarks/results_hostile_limits.json``).
 from __future__ import annotations
 
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -85,20 +84,49 @@ def commands(d: str) -> dict[str, dict]:
     return {
         "simulate": {"args": ["simulate", "--duration", "200", "--save", "run.npz"]},
         "compare": {
-            "args": ["compare", "-o", "kalman", "--seeds", "64", "--duration", "5",
-                     "--noise", "1e-4", "--plot", "cmp.png"],
+            "args": [
+                "compare",
+                "-o",
+                "kalman",
+                "--seeds",
+                "64",
+                "--duration",
+                "5",
+                "--noise",
+                "1e-4",
+                "--plot",
+                "cmp.png",
+            ],
             "sigint": (15.0, ["cmp.png"]),
-        },  # fmt: skip
+        },
         "sweep": {
-            "args": ["sweep", "--vary", "gains.Kc=5:50:400", "--duration", "2", "--jobs", "2",
-                     "--out", "sweep.csv"],
+            "args": [
+                "sweep",
+                "--vary",
+                "gains.Kc=5:50:400",
+                "--duration",
+                "2",
+                "--jobs",
+                "2",
+                "--out",
+                "sweep.csv",
+            ],
             "sigint": (15.0, ["sweep.csv"]),
-        },  # fmt: skip
+        },
         "tune": {
-            "args": ["tune", "--vary", "gains.Kc=5:50", "--trials", "200", "--duration", "2",
-                     "--storage", "sqlite:///study.db"],
+            "args": [
+                "tune",
+                "--vary",
+                "gains.Kc=5:50",
+                "--trials",
+                "200",
+                "--duration",
+                "2",
+                "--storage",
+                "sqlite:///study.db",
+            ],
             "sigint": (15.0, ["study.db"]),
-        },  # fmt: skip
+        },
         "roa": {
             "args": ["roa", "--samples", "400", "--duration", "2", "--plot", "roa.png"],
             "sigint": (15.0, ["roa.png"]),
@@ -114,7 +142,8 @@ def commands(d: str) -> dict[str, dict]:
 
 
 def main(argv: list[str]) -> None:
-    out = Path(argv[0]) if argv and not argv[0].startswith("--") else HERE / "results_hostile_limits.json"
+    default = HERE / "results_hostile_limits.json"
+    out = Path(argv[0]) if argv and not argv[0].startswith("--") else default
     only = None
     if "--only" in argv:
         only = set(argv[argv.index("--only") + 1].split(","))

@@ -124,3 +124,55 @@ def test_config_file_path_is_relative_to_its_folder(tmp_path):
     toml.write_text('[trajectory]\nname = "file"\npath = "nothere.csv"\n')
     with pytest.raises(ConfigError, match=r"\[trajectory\] file: path: nothere.csv: no such file"):
         robotfb.simulate(str(toml))
+
+
+def test_a_carried_file_runs_without_the_file(tmp_path):
+    """carry(): the task carries (path, SHA-256, content); the run after the file moved away
+    is the run from the file, bit for bit; tampered content is refused by its digest."""
+    import base64
+    import hashlib
+
+    from robotfb.explore.runner import run_rows
+    from robotfb.trajectories.from_file import CARRY, carry
+
+    path = _csv(tmp_path / "p.csv", T, np.vstack([0.95 + 0.005 * T, 0.65 + 0 * T]))
+    data = {"trajectory": {"name": "file", "path": path}, "simulation": {"duration": 0.3}}
+    carried = carry(data)
+    assert CARRY not in data["trajectory"]  # not modified
+    p, digest, content = carried["trajectory"][CARRY]
+    raw = open(path, "rb").read()
+    assert p == path and digest == hashlib.sha256(raw).hexdigest()
+    assert base64.b64decode(content) == raw and carry(carried) is carried  # idempotent
+    before, _ = run_rows([(0, data)])
+    (tmp_path / "p.csv").rename(tmp_path / "moved.csv")
+    after, _ = run_rows([(0, carried)])
+    timing = {"wall_time", "real_time_factor"}
+    assert after[0]["status"] == "completed"
+    assert {k: repr(v) for k, v in after[0].items() if k not in timing} == {
+        k: repr(v) for k, v in before[0].items() if k not in timing
+    }
+    gone, _ = run_rows([(0, data)])  # not carried: the moved file is missing
+    assert gone[0]["status"] == "refused" and "no such file" in gone[0]["message"]
+    bad = (p, digest, base64.b64encode(raw.replace(b"0.65", b"0.66")).decode())
+    with pytest.raises(ValueError, match="does not match its SHA-256 digest"):
+        read_path(path, bad)
+    assert carry({"trajectory": {"name": "paper"}}) == {"trajectory": {"name": "paper"}}
+
+
+def test_huge_inputs_are_refused_before_they_are_allocated(tmp_path, monkeypatch):
+    """An NPZ whose header declares more than MAX_POINTS points, and a CSV with more rows or
+    columns than the limits, are refused with the limit (bounded memory)."""
+    import robotfb.trajectories.from_file as ff
+
+    f = tmp_path / "big.npz"
+    np.savez_compressed(f, t=np.arange(2_000_001.0), x=np.zeros((2_000_001, 1)))
+    with pytest.raises(ValueError, match="array 't' has 2,000,001 elements, at most 1,000,000"):
+        read_path(f)
+    monkeypatch.setattr(ff, "MAX_POINTS", 5)
+    rows = _csv(tmp_path / "rows.csv", np.arange(6.0), np.zeros((2, 6)))
+    with pytest.raises(ValueError, match="more than 5 points"):
+        read_path(rows)
+    wide = tmp_path / "wide.csv"
+    wide.write_text(",".join(["0"] * 40) + "\n")
+    with pytest.raises(ValueError, match="line 1: more than 16 position columns"):
+        read_path(wide)

@@ -22,7 +22,7 @@ TIMING = {"wall_time", "real_time_factor"}
 SERVER = textwrap.dedent(
     """
     import os, sys
-    blocked = sys.argv[1]
+    blocked = tuple(sys.argv[1:])
 
     def refuse(event, args):
         if event == "open" and args and isinstance(args[0], (str, bytes, os.PathLike)):
@@ -58,7 +58,7 @@ def worker_elsewhere(tmp_path):
     elsewhere = tmp_path / "worker"
     elsewhere.mkdir()
     proc = subprocess.Popen(
-        [sys.executable, "-c", SERVER, "arm.urdf"],
+        [sys.executable, "-c", SERVER, "arm.urdf", "path.csv", "path.npz"],
         cwd=elsewhere, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
         text=True,
     )  # fmt: skip
@@ -106,3 +106,37 @@ def test_the_worker_cannot_read_the_file_itself(tmp_path, worker_elsewhere):
         got, _ = c.submit(run_rows, [(0, data)], 10.0, 1, pure=False).result(timeout=300)
     arm.unlink()  # the worker's hook refuses the file; here it is simply gone
     assert got[0]["status"] == "refused" and "not on this worker" in got[0]["message"]
+
+
+@pytest.mark.parametrize("suffix", ["csv", "npz"])
+def test_sweep_with_a_trajectory_file_on_a_worker_elsewhere(tmp_path, monkeypatch,
+                                                           worker_elsewhere, suffix):  # fmt: skip
+    """--trajectory file: the task carries the file's content (trajectories.from_file.carry),
+    so a worker that cannot open it (another cwd, the audit hook) gives the local rows; an
+    edited file is another sweep (--resume refuses, naming the file)."""
+    import numpy as np
+
+    client = tmp_path / "client"
+    client.mkdir()
+    t = np.linspace(0.0, 3.0, 7)
+    x = np.vstack([0.95 + 0.005 * t, 0.65 + 0 * t]).T
+    name = f"path.{suffix}"
+    if suffix == "npz":
+        np.savez(client / name, t=t, x=x)
+    else:
+        lines = [f"{a:.17g},{b:.17g},{c:.17g}\n" for a, (b, c) in zip(t, x, strict=True)]
+        (client / name).write_text("".join(lines))
+    monkeypatch.chdir(client)
+    args = ["sweep", "--trajectory", "file", "--set", f"trajectory.path={name}", "--vary",
+            "gains.Ko1=30,60", "--duration", "0.3", "--json"]  # fmt: skip
+    local = CliRunner().invoke(app, [*args, "--jobs", "1", "--out", "local.csv"])
+    assert local.exit_code == 0, local.output
+    remote = CliRunner().invoke(app, [*args, "--cluster", worker_elsewhere, "--out", "remote.csv"])
+    assert remote.exit_code == 0, remote.output
+    assert json.loads(remote.stdout)["counts"]["completed"] == 2
+    a, b = rows(client / "local.csv"), rows(client / "remote.csv")
+    assert sorted(a) == ["0", "1"] and a == b
+    if suffix == "csv":
+        (client / name).write_text((client / name).read_text().replace("0.65", "0.651"))
+        again = CliRunner().invoke(app, [*args, "--jobs", "1", "--out", "local.csv", "--resume"])
+        assert again.exit_code == 2 and f"{name} changed since its rows were made" in again.output

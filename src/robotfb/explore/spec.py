@@ -225,8 +225,10 @@ class Base:
         """
         from robotfb.config import self_contained, with_robot_defaults
         from robotfb.sim.build import build
+        from robotfb.trajectories.from_file import carry
 
-        full = self_contained(with_robot_defaults(copy.deepcopy(data)))  # the URDF's text too
+        # the URDF's text and a trajectory file's content too: a task needs no file
+        full = carry(self_contained(with_robot_defaults(copy.deepcopy(data))))
         setup = build(parse_config(full, source), source)
         g = setup.blocks.gains
         vec = {
@@ -284,11 +286,12 @@ def apply(base: Base, data: dict[str, Any], vary: Vary, value: Any) -> None:
 def configure(base: Base, varies: Sequence[Vary], values: Sequence[Any]) -> dict[str, Any]:
     """The configuration dict of one point: the base with every key set."""
     from robotfb.config import self_contained
+    from robotfb.trajectories.from_file import carry
 
     data = copy.deepcopy(base.data)
     for v, x in zip(varies, values, strict=True):
         apply(base, data, v, x)
-    return self_contained(data)  # a varied robot.path: that file's text
+    return carry(self_contained(data))  # a varied robot.path or trajectory.path: its content
 
 
 def validate(base: Base, varies: Sequence[Vary]) -> None:

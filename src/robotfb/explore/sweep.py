@@ -6,8 +6,9 @@ the point list is a pure function of the flags (and ``--seed`` for random / sobo
 ``--resume`` regenerates it, checks that the file's rows belong to it, and runs only the ids the
 file does not hold yet. What else makes the rows (the resolved base configuration with the
 contents of the files it reads, the metric window ``--transient``, the robotfb version) is the
-sweep's identity (:func:`identity`), recorded next to the rows (``FILE.sweep.json``) and compared
-by ``--resume``: a file made by anything else is refused, naming what differs.
+sweep's identity (:mod:`robotfb.explore.identity`), recorded next to the rows
+(``FILE.sweep.json``) and compared by ``--resume``: a file made by anything else is refused,
+naming what differs.
 
 Memory does not grow with the sweep: the points are made from their index, rows go to the file
 as their task finishes and only a summary (counts per status, the best rows by one metric, the
@@ -20,7 +21,6 @@ import hashlib
 import heapq
 import json
 import math
-import os
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -29,6 +29,7 @@ from typing import Any
 
 from robotfb.errors import RobotfbError
 from robotfb.explore import runner, spec
+from robotfb.explore.identity import check_identity, digested, identity
 from robotfb.explore.store import Store
 
 STATUS = ("completed", "stopped", "refused", "failed")
@@ -62,11 +63,9 @@ class Plan:
     def fingerprint(self) -> str:
         """A short hash of the base configuration and the flags that make the points: rows
         of another base (another --duration, file, robot...) are refused by --resume."""
-        import hashlib
-        import json
 
         text = json.dumps(
-            [self.base.data, [v.text for v in self.varies], self.method, self.seeds,
+            [digested(self.base.data), [v.text for v in self.varies], self.method, self.seeds,
              self.base_seed, [list(map(str, p)) for p in self.points[:1]], len(self.points)],
             sort_keys=True, default=str,
         )  # fmt: skip
@@ -161,110 +160,6 @@ def _check_row(p: Plan, r: dict[str, Any], out: Path) -> None:
 def _check_rows(p: Plan, rows: Iterable[dict[str, Any]], out: Path) -> None:
     for r in rows:
         _check_row(p, r, out)
-
-
-def _digest(obj: Any) -> str:
-    text = json.dumps(obj, sort_keys=True, default=str)
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
-
-
-def file_digests(obj: Any, found: dict[str, str]) -> None:
-    """SHA-256 of every file a ``path`` setting of the resolved configuration names."""
-    if isinstance(obj, dict):
-        for k, v in obj.items():
-            if k == "path" and isinstance(v, str) and v and os.path.isfile(v):
-                h = hashlib.sha256()
-                try:
-                    with open(v, "rb") as fh:
-                        for block in iter(lambda: fh.read(1 << 20), b""):
-                            h.update(block)
-                    found[v] = h.hexdigest()[:16]
-                except OSError:
-                    found[v] = "unreadable"
-            else:
-                file_digests(v, found)
-    elif isinstance(obj, list | tuple):
-        for v in obj:
-            file_digests(v, found)
-
-
-def identity(p: Plan, transient: float) -> dict[str, Any]:
-    """Everything besides the flags that makes a sweep's rows (module docstring): digests of
-    the resolved base configuration (every default filled in, a URDF's text included) and of
-    the files it names, the metric window and the versions of robotfb and its plugins."""
-    from robotfb import __version__
-
-    resolved = p.base.setup.config.model_dump(mode="json")
-    files: dict[str, str] = {}
-    file_digests(resolved, files)
-    return {
-        "sweep": p.fingerprint,
-        "config": _digest([resolved, p.base.data]),
-        "files": files,
-        "transient": float(transient),
-        "robotfb": __version__,
-        "plugins": _plugin_versions(p.base.setup.config),
-    }
-
-
-def _plugin_versions(cfg: Any) -> dict[str, str]:
-    """``kind/name -> distribution version`` of the blocks of the base configuration."""
-    from importlib import metadata
-
-    out: dict[str, str] = {}
-    for kind, sec in (("robots", cfg.robot), ("observers", cfg.observer),
-                      ("trajectories", cfg.trajectory)):  # fmt: skip
-        for ep in metadata.entry_points(group=f"robotfb.{kind}"):
-            if ep.name == sec.name and ep.dist is not None:
-                out[f"{kind}/{sec.name}"] = f"{ep.dist.metadata['Name']} {ep.dist.version}"
-    return out
-
-
-_WHAT = {
-    "sweep": "other flags or another base configuration (--config, --set, --robot, --duration, "
-    "--method, --samples, --sample-seed, --seeds, --vary)",
-    "config": "another base configuration (the configuration file, --set, or an option changed)",
-    "transient": "another --transient",
-    "robotfb": "another robotfb version",
-    "plugins": "other plugin versions",
-}
-
-
-def check_identity(old: dict[str, Any] | None, new: dict[str, Any], out: Path, rows: bool) -> None:
-    """Refuse to resume rows made by anything other than this sweep (module docstring).
-
-    Raises
-    ------
-    RobotfbError
-        Naming what differs.
-    """
-    if old is None:
-        if rows:
-            raise RobotfbError(
-                f"--out {out} has rows but no identity record ({out.name}.sweep.json next to "
-                "it: made by an older robotfb, or moved without it), so its rows cannot be "
-                "checked against this sweep; use another --out file"
-            )
-        return
-    ident = old["identity"]
-    for key, what in _WHAT.items():
-        if ident.get(key) != new[key]:
-            detail = ""
-            if key in ("transient", "robotfb"):
-                detail = f" ({ident.get(key)!r}; this sweep's is {new[key]!r})"
-            raise RobotfbError(f"--out {out}: its rows were made with {what}{detail}; "
-                               "use another --out file")  # fmt: skip
-    old_files = ident.get("files", {})
-    for path, digest in new["files"].items():
-        if old_files.get(path) not in (None, digest):
-            raise RobotfbError(
-                f"--out {out}: {path} changed since its rows were made; use another --out file"
-            )
-    if old_files.keys() != new["files"].keys():
-        raise RobotfbError(
-            f"--out {out}: its rows were made from other files ({', '.join(old_files) or 'none'})"
-            "; use another --out file"
-        )
 
 
 class Tally:
@@ -443,9 +338,9 @@ def _run_locked(
         any_rows = False
         for r in _distinct(store.rows()):
             any_rows = True
-            _check_row(p, r, out)
             if skipped == 0:  # the first row: the record must say who made them
                 check_identity(old, ident, out, True)
+            _check_row(p, r, out)
             have[r["run"]] = True
             skipped += 1
             tally.add(r)

@@ -250,7 +250,7 @@ def study_identity(
     import json
 
     from robotfb import __version__
-    from robotfb.explore.sweep import file_digests
+    from robotfb.explore.identity import file_digests
 
     resolved = base.setup.config.model_dump(mode="json")
     files: dict[str, str] = {}
