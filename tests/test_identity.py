@@ -39,7 +39,7 @@ def test_file_digests_are_sha256_of_the_named_files(tmp_path):
 def test_check_identity_names_what_differs():
     out = Path("s.csv")
     old = {"identity": _ident(files={"p.csv": "1111"})}
-    with pytest.raises(RobotfbError, match="p.csv changed since its rows were made"):
+    with pytest.raises(RobotfbError, match=r"p\.csv changed since its rows were made"):
         idn.check_identity(old, _ident(files={"p.csv": "2222"}, sweep="s-2"), out, True)
     with pytest.raises(RobotfbError, match=r"another --transient \(10.0; this sweep's is 5.0\)"):
         idn.check_identity(old, _ident(files={"p.csv": "1111"}, transient=5.0), out, True)
