@@ -18,9 +18,11 @@ def _ident(**kw):
 def test_digested_keys_on_the_carried_digest_not_the_content():
     a = {"trajectory": {"name": "file", "path": "p.csv", "file_data": ("p.csv", "ab12", "AAAA")}}
     b = {"trajectory": {"name": "file", "path": "p.csv", "file_data": ("p.csv", "ab12", "BBBB")}}
-    assert idn.digested(a) == idn.digested(b) == {
-        "trajectory": {"name": "file", "path": "p.csv", "file_data": ["p.csv", "ab12"]}
-    }
+    assert (
+        idn.digested(a)
+        == idn.digested(b)
+        == {"trajectory": {"name": "file", "path": "p.csv", "file_data": ["p.csv", "ab12"]}}
+    )
     plain = {"trajectory": {"name": "paper"}}
     assert idn.digested(plain) is plain
     assert idn.digest([1, {"b": 2, "a": 1}]) == idn.digest([1, {"a": 1, "b": 2}])
