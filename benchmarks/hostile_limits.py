@@ -1,6 +1,10 @@
 """Peak memory and Ctrl-C latency of every command on large-but-valid input (issue 25).
 
-usage: uv run python benchmarks/hostile_limits.py [OUT.json] [--only compare,sweep,...]
+usage: uv run python benchmarks/hostile_limits.py [OUT.json] [--only compare-seeds,sweep,...]
+       [--label NAME]
+
+``--label`` files the results under that name (default ``this``); the ``before`` figures were
+made by running this script with ``PYTHONPATH`` pointing at the previous commit's ``src``.
 
 Each command runs in a fresh process (``python -m robotfb.cli``) under a small wrapper that
 reports the peak resident set size of the command (``resource.getrusage(RUSAGE_CHILDREN)``:
@@ -147,7 +151,9 @@ def main(argv: list[str]) -> None:
     only = None
     if "--only" in argv:
         only = set(argv[argv.index("--only") + 1].split(","))
-    data: dict = json.loads(out.read_text()) if out.is_file() else {}
+    label = argv[argv.index("--label") + 1] if "--label" in argv else "this"
+    whole: dict = json.loads(out.read_text()) if out.is_file() else {}
+    data = whole.setdefault(label, {})
     with tempfile.TemporaryDirectory() as d:
         if only is None or "compare-seeds" in only:
             rows = {}
@@ -167,13 +173,40 @@ def main(argv: list[str]) -> None:
                 rec["ctrl_c"] = interrupt(c["args"], d, delay, files)
             print(name, rec, flush=True)
             data.setdefault("commands", {})[name] = rec
-    data["note"] = (
+    whole["note"] = (
         "peak_rss_mb: largest process among the command and its children "
         "(getrusage RUSAGE_CHILDREN); ctrl_c: SIGINT after the delay, time to exit"
     )
-    out.write_text(json.dumps(data, indent=1) + "\n")
+    out.write_text(json.dumps(whole, indent=1) + "\n")
     print("wrote", out)
+    write_figures(whole)
+
+
+def write_figures(whole: dict) -> None:
+    """The figures for the docs (``{{ bench results/hostile_limits.json }}``)."""
+    rows = []
+    for label in ("before", "this"):
+        for n, rec in whole.get(label, {}).get("compare_seeds", {}).items():
+            rows.append({
+                "figure": f"compare --seeds {n}: peak RSS, MB ({label})",
+                "value": rec["peak_rss_mb"], "target": "flat in N, < 1024",
+                "note": "compare -o kalman --duration 30 --noise 1e-4 --plot cmp.png",
+            })  # fmt: skip
+    for name, rec in whole.get("this", {}).get("commands", {}).items():
+        rows.append({"figure": f"{name}: peak RSS, MB", "value": rec["peak_rss_mb"],
+                     "target": "< 1024", "note": f"exit {rec['exit']}"})  # fmt: skip
+        cc = rec.get("ctrl_c")
+        if cc and "sigint_to_exit_s" in cc:
+            note = f"exit {cc['exit']}; files kept: {cc['files_written']}"
+            rows.append({"figure": f"{name}: SIGINT to exit, s", "value": cc["sigint_to_exit_s"],
+                         "target": "< 1, exit 130", "note": note})  # fmt: skip
+    path = HERE / "results" / "hostile_limits.json"
+    path.write_text(json.dumps(rows, indent=1) + "\n")
+    print("wrote", path)
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    if sys.argv[1:] == ["--figures"]:
+        write_figures(json.loads((HERE / "results_hostile_limits.json").read_text()))
+    else:
+        main(sys.argv[1:])

@@ -25,7 +25,10 @@ from robotfb.cli import app
 HERE = Path(__file__).parent / "hostile"
 EXAMPLES = Path(__file__).parent.parent / "examples"
 CORPUS = tomllib.loads((HERE / "cases.toml").read_text(encoding="utf-8"))
-CASES = CORPUS["case"]
+#: round 3 (issue 25): --set controller.*, [plant], trajectory files, warmup, stability, report,
+#: animate, compare --controller
+ROUND3 = tomllib.loads((HERE / "round3.toml").read_text(encoding="utf-8"))["case"]
+CASES = CORPUS["case"] + ROUND3
 TEMPLATE = string.Template((HERE / "arm.urdf.tmpl").read_text(encoding="utf-8"))
 #: library deprecation noise is not the program warning the user
 IGNORED_WARNINGS = (DeprecationWarning, PendingDeprecationWarning, ImportWarning)
@@ -129,6 +132,15 @@ def _prepare(case: dict, d: Path) -> dict[str, str]:
             target.write_bytes(text.encode(case["encoding"]))
         else:
             target.write_bytes((b"\xef\xbb\xbf" if case.get("bom") else b"") + text.encode())
+    for name, text in case.get("write", {}).items():  # more text files
+        (d / name).write_text(_fill(text, places), encoding="utf-8")
+    for name, arrays in case.get("npz", {}).items():  # NPZ files of the given arrays
+        import numpy as np
+
+        np.savez(d / name, **{k: np.array(v) for k, v in arrays.items()})
+    for name, size in case.get("truncate", {}).items():  # cut a file written above
+        with open(d / name, "r+b") as f:
+            f.truncate(int(size))
     for name, target in case.get("symlink", {}).items():
         (d / name).symlink_to(d / target)
     return places
@@ -156,7 +168,7 @@ def _fault(case: dict, monkeypatch: pytest.MonkeyPatch) -> None:
 
 
 def test_corpus_is_large_and_classified():
-    assert len(CASES) >= 150
+    assert len(CASES) >= 150 and len(ROUND3) >= 80
     ids = [c["id"] for c in CASES]
     assert len(ids) == len(set(ids))
     for c in CASES:

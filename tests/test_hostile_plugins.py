@@ -190,3 +190,43 @@ def test_a_plugins_failure_is_its_row_in_compare_and_sweep(plugins, tmp_path):
     text = "".join(run(args, None).__dict__[k] for k in ("stdout", "stderr"))
     assert "observer plugin 'step-raises'" in text
     assert "1 completed" in text and rows.is_file()
+
+
+CONTROLLERS = {
+    "ctl-ctor-raises": "CtorRaises",
+    "ctl-kernel-raises": "KernelRaises",
+    "ctl-kernel-signature": "WrongSignature",
+    "ctl-kernel-allocates": "Allocates",
+}
+
+
+@pytest.fixture
+def controller_plugins(monkeypatch):
+    """The failing controllers of tests/data/hostile_controller.py registered as plugins."""
+    monkeypatch.syspath_prepend(str(DATA))
+    extra = [
+        EntryPoint(n, f"hostile_controller:{t}", "robotfb.controllers")
+        for n, t in CONTROLLERS.items()
+    ]
+    _fresh(monkeypatch, "controllers", extra)
+
+
+@pytest.mark.parametrize(
+    ("name", "exit", "when", "reason"),
+    [
+        ("ctl-ctor-raises", 2, "while the run was built", "ZeroDivisionError: the controller"),
+        ("ctl-kernel-raises", 1, "during the run", "ValueError: controller kernel refused"),
+        ("ctl-kernel-signature", 1, "during the run", "TypeError"),
+        ("ctl-kernel-allocates", 1, "during the run", "TypingError"),  # compiled only
+    ],
+)
+def test_a_failing_controller_plugin_is_named(controller_plugins, name, exit, when, reason):
+    """--set controller.name=PLUGIN: the failing controller is one line naming it (the
+    allocating kernel on the compiled engine, where allocation is refused)."""
+    engine = "fast" if name == "ctl-kernel-allocates" else "reference"
+    args = ["simulate", "--duration", "0.02", "--set", f'simulation.engine="{engine}"', "--set",
+            f"controller.name={name}"]  # fmt: skip
+    err = run(args, exit, f"controller plugin {name!r}").stderr
+    assert f"(entry point {name} = hostile_controller:{CONTROLLERS[name]} of package ?)" in err
+    assert f"failed {when}: {reason}" in err
+    assert len(err.splitlines()) == 1

@@ -216,3 +216,61 @@ def test_random_urdfs_run_or_are_refused(urdf, q0, capfd):
         cfg = Path(d) / "cfg.toml"
         cfg.write_text(to_toml({"robot": robot}), encoding="utf-8")
         _check(["simulate", "-c", str(cfg), "--duration", "0.05"], capfd)
+
+
+#: round 3 (issue 25): the sections the first rounds did not draw
+SECTIONS3: dict[str, dict[str, Any]] = {
+    "controller": {
+        "name": st.sampled_from(["paper", "computed-torque", "pd-gravity", "sliding-mode", "x"]),
+        "omega": value,
+        "zeta": value,
+        "Kp": st.one_of(value, st.lists(hostile_numbers, max_size=3)),
+        "Kd": st.one_of(value, st.lists(hostile_numbers, max_size=3)),
+        "posture": st.one_of(st.lists(hostile_numbers, max_size=3), junk),
+        "ns_kp": value,
+        "null_space": st.one_of(st.booleans(), junk),
+    },
+    "plant": {
+        "coulomb": st.one_of(value, st.just("urdf")),
+        "coulomb_velocity": value,
+        "torque_time_constant": st.one_of(st.sampled_from([0.0, 0.005, 0.1]), value),
+        "torque_rate_limit": value,
+        "rotor_inertia": value,
+        "joint_limits": st.one_of(st.booleans(), junk),
+        "limit_lower": st.one_of(st.lists(hostile_numbers, max_size=3), junk),
+        "limit_upper": st.one_of(st.lists(hostile_numbers, max_size=3), junk),
+        "limit_stiffness": value,
+        "limit_damping": value,
+    },
+    "trajectory": {
+        "name": st.sampled_from(["paper", "file", "circle", "x"]),
+        "path": st.one_of(st.sampled_from(["p.csv", "p.npz", "none.csv", "", "."]), junk),
+        "bc": st.one_of(st.sampled_from(["clamped", "natural", "not-a-knot", "x"]), junk),
+        "relative": st.one_of(st.booleans(), junk),
+    },
+}
+#: the file trajectories' files: a valid CSV, a damaged NPZ
+PATH_CSV = "t,x,y\n0,0.9,0.6\n1,0.91,0.6\n2,0.92,0.61\n3,0.9,0.6\n"
+
+
+@st.composite
+def configurations3(draw: st.DrawFn) -> dict[str, dict[str, Any]]:
+    chosen = draw(st.lists(st.sampled_from(sorted(SECTIONS3)), min_size=1, max_size=3, unique=True))
+    out = {}
+    for section in chosen:
+        keys = draw(st.lists(st.sampled_from(sorted(SECTIONS3[section])), max_size=4, unique=True))
+        out[section] = {k: draw(SECTIONS3[section][k]) for k in keys}
+    return out
+
+
+@PROPERTY_SETTINGS
+@given(data=configurations3())
+def test_random_controller_plant_and_trajectory_sections(data, capfd):
+    """[controller], [plant] and [trajectory] (file paths included) with hostile values run or
+    are refused in one line."""
+    with tempfile.TemporaryDirectory() as d:
+        (Path(d) / "p.csv").write_text(PATH_CSV, encoding="utf-8")
+        (Path(d) / "p.npz").write_bytes(b"PK\x03\x04 damaged")
+        cfg = Path(d) / "cfg.toml"
+        cfg.write_text(to_toml(data), encoding="utf-8")
+        _check(["simulate", "-c", str(cfg), "--duration", "0.05"], capfd)

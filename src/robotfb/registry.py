@@ -192,7 +192,10 @@ class PluginError(RobotfbError):
 
 
 #: numba's dispatcher refusing the arguments of a kernel call (no Python frame of the kernel)
-_ARITY = re.compile(r"too many arguments|not enough arguments|missing argument")
+_ARITY = re.compile(
+    r"too many arguments|not enough arguments|missing argument|positional arguments? but \d+ "
+    r"(?:was|were) given|required positional argument"
+)
 _DRIVER = os.path.join(os.path.dirname(os.path.abspath(__file__)), "sim", "driver.py")
 _ANSI = re.compile(r"\x1b\[[0-9;]*m")
 

@@ -31,6 +31,7 @@ from robotfb.control.base import (
     shared_context,
 )
 from robotfb.kernels import kernel
+from robotfb.validators import NonNegativeGains, PositiveGains
 
 #: ``alpha`` (1/s, for the observer's w), ``Kp`` (m, 1/s^2), ``Kd`` (m, 1/s), ``ns``.
 CTParams = namedtuple("CTParams", "alpha Kp Kd ns")
@@ -41,10 +42,10 @@ class ComputedTorqueOptions(ControllerOptions):
 
     omega: float = Field(10.0, gt=0, description="task error bandwidth omega, rad/s")
     zeta: float = Field(1.0, gt=0, description="task error damping ratio zeta")
-    Kp: float | tuple[float, ...] | None = Field(
+    Kp: PositiveGains | None = Field(
         None, description="task stiffness per coordinate, 1/s^2 (default omega^2)"
     )
-    Kd: float | tuple[float, ...] | None = Field(
+    Kd: NonNegativeGains | None = Field(
         None, description="task damping per coordinate, 1/s (default 2 zeta omega)"
     )
 

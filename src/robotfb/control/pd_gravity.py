@@ -34,6 +34,7 @@ from robotfb.control.base import (
     task_inertia,
 )
 from robotfb.kernels import kernel
+from robotfb.validators import NonNegativeGains, PositiveGains
 
 #: ``alpha`` (1/s, for the observer's w), ``Kp``, ``Kd`` (m) and the null-space record ``ns``.
 PDParams = namedtuple("PDParams", "alpha Kp Kd ns")
@@ -44,10 +45,10 @@ class PDGravityOptions(ControllerOptions):
 
     omega: float = Field(5.0, gt=0, description="default-gain rate omega, rad/s")
     zeta: float = Field(1.0, gt=0, description="default-gain damping ratio zeta")
-    Kp: float | tuple[float, ...] | None = Field(
+    Kp: PositiveGains | None = Field(
         None, description="task stiffness per coordinate, N/m (default omega^2 Lambda(q0))"
     )
-    Kd: float | tuple[float, ...] | None = Field(
+    Kd: NonNegativeGains | None = Field(
         None, description="task damping per coordinate, N s/m (default 2 zeta omega Lambda(q0))"
     )
 

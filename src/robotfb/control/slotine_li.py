@@ -35,6 +35,7 @@ from robotfb.control.base import (
     shared_context,
 )
 from robotfb.kernels import kernel
+from robotfb.validators import NonNegativeGains, PositiveGains
 
 #: ``alpha`` (1/s, for the observer's w), ``lam`` (m, 1/s), ``Kd`` (n, N m s/rad), ``ns``.
 SLParams = namedtuple("SLParams", "alpha lam Kd ns")
@@ -44,11 +45,11 @@ class SlotineLiOptions(ControllerOptions):
     """Options of the task-space Slotine-Li controller."""
 
     ns_kp: float = Field(4.0, ge=0, description="null-space posture rate kp, 1/s^2 (kv = kp/kd)")
-    lam: float | tuple[float, ...] = Field(
+    lam: PositiveGains = Field(
         5.0, description="sliding-surface rate lambda per task coordinate, 1/s"
     )
     kd_rate: float = Field(10.0, gt=0, description="default Kd = kd_rate diag M(q0), 1/s")
-    Kd: float | tuple[float, ...] | None = Field(
+    Kd: NonNegativeGains | None = Field(
         None, description="joint damping per joint, N m s/rad (default kd_rate diag M(q0))"
     )
 

@@ -278,7 +278,7 @@ class EffectsPlant(KernelMethods):
         }
 
 
-def from_config(section: Any, robot: Any, vec: Any) -> EffectsPlant | None:
+def from_config(section: Any, robot: Any, vec: Any, q0: Any = None) -> EffectsPlant | None:
     """The plant of a run: ``robot`` with the effects of ``section`` (a
     :class:`robotfb.config.PlantSection`), or None when none is on (the run then simulates
     ``robot`` itself, bit for bit as without the section).
@@ -317,6 +317,13 @@ def from_config(section: Any, robot: Any, vec: Any) -> EffectsPlant | None:
         if np.any(lo >= hi):
             raise ValueError(f"limit_upper: must exceed limit_lower (got {lo.tolist()} and "
                              f"{hi.tolist()})")  # fmt: skip
+        out = [] if q0 is None else np.flatnonzero((q0 < lo) | (q0 > hi))
+        if len(out):  # the run would start inside a stop
+            i = int(out[0])
+            raise ValueError(
+                f"limit_lower: q0[{i}] = {q0[i]:g} rad is outside the joint stops "
+                f"[{lo[i]:g}, {hi[i]:g}] rad (the run would start inside a stop)"
+            )
         limits = (lo, hi)
         sources["limits"] = (
             "[plant] limit_lower / limit_upper" if None not in given else

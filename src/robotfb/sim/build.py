@@ -34,6 +34,12 @@ def _options(cls: Any, section: _PluginSection, where: str, source: str | None) 
     opts_model = cls.Options
     if opts_model is None:
         return section.options
+    from robotfb.validators import bool_option
+
+    flag = bool_option(opts_model, section.options)
+    if flag is not None:
+        place = at(source, f"{where} -> {flag[0]}")
+        raise ConfigError(f"{place} must be a number (got {flag[1]!r})")
     try:
         opts = opts_model(**section.options)
     except ValidationError as exc:
@@ -337,7 +343,7 @@ def build(cfg: RunConfig, source: str | None = None) -> Setup:
     controller.trajectory = traj
     observer = build_observer(cfg.observer, ctx)
     start, qh0, y0 = _observer_start(observer, ic, q0, vec)
-    plant, actuator = _plant_effects(cfg, plant, vec, source)
+    plant, actuator = _plant_effects(cfg, plant, vec, source, q0)
     blocks = Blocks(plant, model, traj, gains, controller, observer, sensor, torque_limit, actuator)
     dq0 = vec(ic.dq0, "initial -> dq0")
     initial = InitialState(np.asarray(q0, float), dq0, qh0, np.asarray(y0, float), start)
@@ -345,7 +351,11 @@ def build(cfg: RunConfig, source: str | None = None) -> Setup:
 
 
 def _plant_effects(
-    cfg: RunConfig, plant: Robot, vec: Callable[[Any, str], Array], source: str | None
+    cfg: RunConfig,
+    plant: Robot,
+    vec: Callable[[Any, str], Array],
+    source: str | None,
+    q0: Any = None,
 ) -> tuple[Robot, Any]:
     """The simulated plant with ``[plant]``'s effects (the robot itself when none is on) and
     the actuator dynamics (None when off)."""
@@ -354,7 +364,7 @@ def _plant_effects(
 
     sec, sim = cfg.plant, cfg.simulation
     try:
-        wrapped = plant_effects.from_config(sec, plant, lambda v, f: vec(v, f"plant -> {f}"))
+        wrapped = plant_effects.from_config(sec, plant, lambda v, f: vec(v, f"plant -> {f}"), q0)
     except ValueError as exc:
         field, _, msg = str(exc).partition(": ")
         raise ConfigError(f"{at(source, f'plant -> {field}')} {msg}") from None
