@@ -38,16 +38,21 @@ WRAP = (
     "rc = p.wait()\n"
     "print('RSS', rc, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss, flush=True)\n"
 )
+#: seconds a command may take before it is killed (not measured)
+TIMEOUT = 900
 CLI = [str(Path(sys.executable).with_name("robotfb"))]
 
 
 def measure(args: list[str], cwd: str) -> dict:
     """Peak RSS (MB) and exit code of ``robotfb ARGS``."""
     t0 = time.perf_counter()
-    p = subprocess.run(
-        [sys.executable, "-c", WRAP, *CLI, *args],
-        cwd=cwd, capture_output=True, text=True,
-    )  # fmt: skip
+    try:
+        p = subprocess.run(
+            [sys.executable, "-c", WRAP, *CLI, *args],
+            cwd=cwd, capture_output=True, text=True, timeout=TIMEOUT,
+        )  # fmt: skip
+    except subprocess.TimeoutExpired:
+        return {"exit": None, "note": f"still running after {TIMEOUT} s (killed)"}
     line = [x for x in p.stdout.splitlines() if x.startswith("RSS ")][-1].split()
     return {
         "exit": int(line[1]),
@@ -57,14 +62,20 @@ def measure(args: list[str], cwd: str) -> dict:
     }
 
 
+def _default_sigint() -> None:  # in the child, before exec
+    """Ctrl-C as on a terminal: a background shell's children inherit SIGINT ignored."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def interrupt(args: list[str], cwd: str, delay: float, files: list[str]) -> dict:
     """Send SIGINT ``delay`` s after the start of ``robotfb ARGS``: the time to exit (s), the
     exit code and the saved files present."""
     for f in files:
         Path(cwd, f).unlink(missing_ok=True)
     p = subprocess.Popen(
-        [*CLI, *args], cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
-    )
+        [*CLI, *args], cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        preexec_fn=_default_sigint,
+    )  # fmt: skip
     time.sleep(delay)
     if p.poll() is not None:
         return {"exit": p.returncode, "note": f"ended before SIGINT at {delay} s"}
@@ -136,7 +147,7 @@ def commands(d: str) -> dict[str, dict]:
             "sigint": (15.0, ["roa.png"]),
         },
         "check-gains": {"args": ["check-gains", "--samples", "20000"]},
-        "stability": {"args": ["stability"]},
+        "stability": {"args": ["stability", "--no-max-dt"]},
         "report": {"args": ["report", "run.npz", "--out", "report.html"]},
         "plot": {"args": ["plot", "run.npz", "--plot", "run.png"]},
         "animate": {"args": ["animate", "run.npz", "--out", "run.html"]},
@@ -193,8 +204,9 @@ def write_figures(whole: dict) -> None:
                 "note": "compare -o kalman --duration 30 --noise 1e-4 --plot cmp.png",
             })  # fmt: skip
     for name, rec in whole.get("this", {}).get("commands", {}).items():
-        rows.append({"figure": f"{name}: peak RSS, MB", "value": rec["peak_rss_mb"],
-                     "target": "< 1024", "note": f"exit {rec['exit']}"})  # fmt: skip
+        rows.append({"figure": f"{name}: peak RSS, MB", "value": rec.get("peak_rss_mb"),
+                     "target": "< 1024",
+                     "note": f"exit {rec['exit']}; {rec.get('note', '')}"})  # fmt: skip
         cc = rec.get("ctrl_c")
         if cc and "sigint_to_exit_s" in cc:
             note = f"exit {cc['exit']}; files kept: {cc['files_written']}"

@@ -413,3 +413,26 @@ def test_check_gains_zero_mass_link_gives_a_verdict(tmp_path):
     r = invoke("check-gains", str(tmp_path / "zm.toml"), "--samples", "50")
     assert r.exit_code in (1, 3), r.stdout + r.stderr
     assert "Traceback" not in r.stdout + r.stderr and "never PASS" in r.stdout
+
+
+@pytest.mark.parametrize("delay", [0.3, 2.5])
+def test_ctrl_c_while_starting_or_simulating_exits_130_without_a_traceback(tmp_path, delay):
+    """The console script: Ctrl-C during its imports, or in a long simulate, exits with 130 at
+    once (robotfb.cli._interrupted), not with a KeyboardInterrupt traceback."""
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    exe = str(Path(sys.executable).with_name("robotfb"))
+    p = subprocess.Popen(
+        [exe, "simulate", "--duration", "2000"], cwd=tmp_path, stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE, text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )  # fmt: skip
+    time.sleep(delay)
+    p.send_signal(signal.SIGINT)
+    err = p.communicate(timeout=60)[1]
+    assert p.returncode == 130, err
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err

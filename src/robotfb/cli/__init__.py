@@ -9,7 +9,26 @@ stopped by a stop rule exits with code 1 after its results are summarised and sa
 from __future__ import annotations
 
 import os
+import signal
 import sys
+
+
+def _interrupted(signum: int, frame: object) -> None:
+    """Ctrl-C outside the commands' own handling (while the program starts, or in a command
+    that has nothing to keep): exit 130 at once, without a traceback (the objects left are
+    frozen out of the last garbage collection, as in :func:`robotfb.cli.sweep.exit_interrupted`)."""
+    import gc
+
+    gc.freeze()
+    raise SystemExit(130)
+
+
+# the console script only (not a test or a program that imports the CLI): a Ctrl-C during the
+# imports below (a second or more) must not print a KeyboardInterrupt traceback
+if os.path.basename(sys.argv[0]) == "robotfb" and (
+    signal.getsignal(signal.SIGINT) is signal.default_int_handler
+):
+    signal.signal(signal.SIGINT, _interrupted)
 
 # Startup time: with PYTHONDONTWRITEBYTECODE=1 (set on some machines) no import would ever be
 # cached, and every command would compile numpy, scipy, pydantic, typer ... from source again
@@ -18,13 +37,13 @@ import sys
 if sys.dont_write_bytecode and not os.environ.get("ROBOTFB_NO_BYTECODE"):
     sys.dont_write_bytecode = False
 
-from robotfb.cli.common import app
+from robotfb.cli.common import app  # noqa: E402
 
 # importing a command module registers its command on the app, in this order in --help
 # isort: off
-from robotfb.cli import simulate, check_gains, compare, config_cmd, plot_cmd, listing  # noqa: F401
-from robotfb.cli import sweep, tune, roa, stability, warmup  # noqa: F401
-from robotfb.cli import animate, report  # noqa: F401
+from robotfb.cli import simulate, check_gains, compare, config_cmd, plot_cmd, listing  # noqa: E402, F401
+from robotfb.cli import sweep, tune, roa, stability, warmup  # noqa: E402, F401
+from robotfb.cli import animate, report  # noqa: E402, F401
 # isort: on
 
 __all__ = ["app", "main"]
