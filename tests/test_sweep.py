@@ -277,3 +277,28 @@ def test_ranking_names_its_window():
     assert window_note(rows, "rms_abs_e_rest", 2.0) == " (RMS |e| after 2 s)"
     assert window_note(rows, "rms_abs_e_transient", 2.0) == " (RMS |e| over 0-2 s)"
     assert window_note(rows, "max_abs_tau", 2.0) == ""
+
+
+def test_ctrl_c_before_the_first_poll_exits_130_at_once(capsys):
+    """Stop: a Ctrl-C while a command prepares (before its runner first polls) raises at once
+    and interruptible() exits 130 saying nothing ran; after the first poll it is a flag."""
+    import signal
+
+    import typer
+
+    from robotfb.cli.sweep import Stop, interruptible
+
+    s = Stop()
+    with pytest.raises(KeyboardInterrupt):
+        s.handler(signal.SIGINT, None)
+    s = Stop()
+    assert s() is False
+    s.handler(signal.SIGINT, None)  # polled: the flag, no exception
+    assert s() is True
+    with pytest.raises(typer.Exit) as e, interruptible() as stop:
+        stop.handler(signal.SIGINT, None)
+    assert e.value.exit_code == 130
+    assert "interrupted while preparing: nothing was run" in capsys.readouterr().err
+    with pytest.raises(KeyboardInterrupt), interruptible() as stop:
+        stop()
+        raise KeyboardInterrupt  # after a poll: not swallowed

@@ -59,13 +59,17 @@ SampleSeedOpt = Annotated[
 
 class Stop:
     """The Ctrl-C flag the runners poll (call it); inside :meth:`hard` a Ctrl-C raises
-    KeyboardInterrupt at once instead (code that cannot poll: a theorem check)."""
+    KeyboardInterrupt at once instead (code that cannot poll: a theorem check), and so does a
+    Ctrl-C before the first poll (the preparation: building the base run, opening a study;
+    nothing is done yet to keep, :func:`interruptible` exits 130)."""
 
     def __init__(self) -> None:
         self.flag = False
         self._hard = 0
+        self.polled = False
 
     def __call__(self) -> bool:
+        self.polled = True
         return self.flag
 
     @contextmanager
@@ -83,7 +87,7 @@ class Stop:
         """The SIGINT handler: set the flag; raise on a second Ctrl-C or inside :meth:`hard`."""
         first = not self.flag
         self.flag = True
-        if not first or self._hard:
+        if not first or self._hard or not self.polled:
             raise KeyboardInterrupt
 
 
@@ -107,6 +111,12 @@ def interruptible() -> Iterator[Stop]:
     old = signal.signal(signal.SIGINT, stop.handler)
     try:
         yield stop
+    except KeyboardInterrupt:
+        if stop.polled:
+            raise
+        signal.signal(signal.SIGINT, old)
+        typer.echo("interrupted while preparing: nothing was run", err=True)
+        exit_interrupted()
     finally:
         signal.signal(signal.SIGINT, old)
 
