@@ -9,10 +9,12 @@ The known-parameter form of Slotine and Li, "On the adaptive control of robot ma
 IJRR 6(3), 1987, eq. (8) with the task-space reference velocity of Slotine and Li, *Applied
 Nonlinear Control*, Prentice Hall 1991, Sec. 9.3; with an observer's estimate in place of q'
 as in Berghuis and Nijmeijer, "A passivity approach to controller-observer design for robots",
-IEEE Trans. Robot. Autom. 9(6), 1993. tau_ns = Kd (I - J^+ J) kv (q_c - q), kv = kp / kd: the
-law damps self-motion itself (Kd s), so, as for the paper's (37), the posture enters as a
-self-motion velocity added to qr' in the Kd term (:func:`robotfb.control.base.null_space_velocity`;
-default kp = 4 1/s^2: kv = 0.4 1/s).
+IEEE Trans. Robot. Autom. 9(6), 1993. Null space (a redundant arm): the law damps self-motion
+itself (Kd s), so, as for the paper's (37), the posture enters as a self-motion velocity ``nu =
+N kv (q_c - q)``, ``kv = kp / kd``, ``N = I - J^T (J J^T)^{-1} J``, added to qr' (and to the
+observer's w: :func:`robotfb.control.base.velocity_context`), with the null-space part of
+qr'' fed forward, ``M N qr''`` (:func:`robotfb.control.base.null_feedforward`); default kp = 4
+1/s^2: kv = 0.4 1/s.
 
 Default gains (not in any paper; shown in the settings): ``lambda = 5`` 1/s on every task
 coordinate, ``Kd = 10 diag M(q0)`` N m s/rad (the rule of the default Kc).
@@ -27,12 +29,13 @@ import numpy as np
 from pydantic import Field
 
 from robotfb.control.base import (
+    FF_H,
     ControllerBase,
     ControllerKernels,
     ControllerOptions,
-    null_space_velocity,
+    null_feedforward,
     per_row,
-    shared_context,
+    velocity_context,
 )
 from robotfb.kernels import kernel
 from robotfb.validators import NonNegativeGains, PositiveGains
@@ -62,6 +65,9 @@ def sl_torque(fam, P, W, CP, xd1, xd2, q, qh, qhd, C, tau):
     for r in range(m):
         C.b[r] = xd1[r] + CP.lam[r] * C.e[r]
     ok = fam.solve(P, W, C.J, C.b, C.v)  # qr'
+    if CP.ns.on and n > m:  # the self-motion velocity nu of the context
+        for i in range(n):
+            C.v[i] += C.nu[i]
     fam.jdot_w(P, W, qhd, C.v, C.jd)  # Jdot(q, qh') qr'
     for r in range(m):
         jv = 0.0
@@ -78,8 +84,14 @@ def sl_torque(fam, P, W, CP, xd1, xd2, q, qh, qhd, C, tau):
         for c in range(n):
             u += C.M[i, c] * C.a[c]
         tau[i] = u + C.cw[i] + C.fq[i] + CP.Kd[i] * (C.v[i] - qhd[i])
-    if not null_space_velocity(fam, P, W, CP.ns, CP.Kd, q, C, tau):
-        ok = False
+    if CP.ns.on and n > m:  # qr' at t + h: xd' + lambda e to first order in h
+        for r in range(m):
+            jv = 0.0
+            for c in range(n):
+                jv += C.J[r, c] * qhd[c]
+            C.rhs[r] = xd1[r] + FF_H * xd2[r] + CP.lam[r] * (C.e[r] + FF_H * (xd1[r] - jv))
+        if not null_feedforward(fam, P, W, CP.ns, q, qhd, C, C.v, tau):
+            ok = False
     return ok
 
 
@@ -89,8 +101,8 @@ class SlotineLiController(ControllerBase):
     name = "slotine-li"
     description = "task-space Slotine-Li passivity-based tracking with qh' (Slotine & Li 1987)"
     Options = SlotineLiOptions
-    kernels = ControllerKernels(shared_context, sl_torque)
-    null_law = "Kd (I - J^+ J) kv (q_c - q), kv = kp / kd"
+    kernels = ControllerKernels(velocity_context, sl_torque)
+    null_law = "qr' + N kv (q_c - q), N = I - J^T (J J^T)^{-1} J, kv = kp / kd; + M N qr''"
 
     def __init__(self, options: SlotineLiOptions | None = None, context: Any = None) -> None:
         o = self._setup(options, context)
