@@ -9,8 +9,27 @@ stopped by a stop rule exits with code 1 after its results are summarised and sa
 from __future__ import annotations
 
 import os
+import signal
 import sys
 from typing import Any
+
+
+def _interrupted(signum: int, frame: object) -> None:
+    """Ctrl-C outside the commands' own handling (while the program starts, or in a command
+    that has nothing to keep): exit 130 at once, without a traceback (the objects left are
+    frozen out of the last garbage collection, as in :func:`robotfb.cli.sweep.exit_interrupted`)."""
+    import gc
+
+    gc.freeze()
+    raise SystemExit(130)
+
+
+# the console script only (not a test or a program that imports the CLI): a Ctrl-C during the
+# imports below (a second or more) must not print a KeyboardInterrupt traceback
+if os.path.basename(sys.argv[0]) == "robotfb" and (
+    signal.getsignal(signal.SIGINT) is signal.default_int_handler
+):
+    signal.signal(signal.SIGINT, _interrupted)
 
 # Startup time: with PYTHONDONTWRITEBYTECODE=1 (set on some machines) no import would ever be
 # cached, and every command would compile numpy, scipy, pydantic, typer ... from source again

@@ -60,6 +60,7 @@ from pydantic import BaseModel, ConfigDict, Field, create_model
 from robotfb.control.task_space import ControlWork, control_work, task_context
 from robotfb.kernels import kernel
 from robotfb.robots.linalg import cholesky, cholesky_subst
+from robotfb.validators import NonNegativeGains, PositiveGains
 
 Array = np.ndarray
 
@@ -94,10 +95,6 @@ class ControllerOptions(BaseModel):
 
 
 # -- task PD gains: one declaration of omega, zeta, Kp, Kd (computed-torque, pd-gravity) --------
-#: the per-row gain type of the options (a scalar for every row, or one value per row)
-RowGain = float | tuple[float, ...] | None
-
-
 def task_pd_options(
     name: str, doc: str, omega: float, omega_help: str, zeta_help: str, kp_help: str, kd_help: str
 ) -> type[ControllerOptions]:
@@ -110,8 +107,8 @@ def task_pd_options(
         __doc__=doc,
         omega=(float, Field(omega, gt=0, description=omega_help)),
         zeta=(float, Field(1.0, gt=0, description=zeta_help)),
-        Kp=(RowGain, Field(None, description=kp_help)),
-        Kd=(RowGain, Field(None, description=kd_help)),
+        Kp=(PositiveGains | None, Field(None, description=kp_help)),
+        Kd=(NonNegativeGains | None, Field(None, description=kd_help)),
     )
 
 
