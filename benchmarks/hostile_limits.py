@@ -96,38 +96,12 @@ def interrupt(args: list[str], cwd: str, delay: float, files: list[str]) -> dict
 def commands(d: str) -> dict[str, dict]:
     """Every command on a large-but-valid input: args, and for Ctrl-C the delay and files."""
     ex = str(ROOT / "examples")
+    many = ["compare", "-o", "kalman", "--seeds", "256", "--duration", "5", "--noise", "1e-4"]
     return {
         "simulate": {"args": ["simulate", "--duration", "200", "--save", "run.npz"]},
-        "compare": {
-            "args": [
-                "compare",
-                "-o",
-                "kalman",
-                "--seeds",
-                "256",
-                "--duration",
-                "5",
-                "--noise",
-                "1e-4",
-                "--plot",
-                "cmp.png",
-            ],
-            "sigint": (10.0, ["cmp.png"]),
-        },
-        "compare-no-plot": {  # Ctrl-C to exit without the figure's drawing (seconds alone)
-            "args": [
-                "compare",
-                "-o",
-                "kalman",
-                "--seeds",
-                "256",
-                "--duration",
-                "5",
-                "--noise",
-                "1e-4",
-            ],
-            "sigint": (10.0, []),
-        },
+        "compare": {"args": [*many, "--plot", "cmp.png"], "sigint": (10.0, ["cmp.png"])},
+        # Ctrl-C to exit without the figure's drawing (seconds alone)
+        "compare-no-plot": {"args": many, "sigint": (10.0, [])},
         "sweep": {
             "args": [
                 "sweep",

@@ -145,6 +145,24 @@ def evaluate(expr: str, names: dict[str, object], where: str) -> object:
         raise DocsNumberError(f"{where}: {{{expr}}}: {type(exc).__name__}: {exc}") from None
 
 
+def _scan(text: str, start: int = 0):
+    """``(index, char, depth)`` of each character of ``text`` from ``start`` that is outside
+    quotes, ``depth`` the brackets open after it."""
+    depth, quote = 0, ""
+    for k in range(start, len(text)):
+        c = text[k]
+        if quote:
+            quote = "" if c == quote else quote
+        elif c in "'\"":
+            quote = c
+        else:
+            if c in "{[(":
+                depth += 1
+            elif c in "}])":
+                depth -= 1
+            yield k, c, depth
+
+
 def _fields(template: str) -> list[tuple[str, str | None]]:
     """``template`` as (literal, None) and (field, "") pieces: a field is ``{...}`` with its
     braces balanced (quotes and brackets inside are skipped)."""
@@ -155,21 +173,9 @@ def _fields(template: str) -> list[tuple[str, str | None]]:
             out.append((template[i:], None))
             break
         out.append((template[i:j], None))
-        depth, k, quote = 0, j, ""
-        while k < n:
-            c = template[k]
-            if quote:
-                quote = "" if c == quote else quote
-            elif c in "'\"":
-                quote = c
-            elif c in "{[(":
-                depth += 1
-            elif c in "}])":
-                depth -= 1
-                if depth == 0:
-                    break
-            k += 1
-        if k >= n:
+        ends = (k for k, c, depth in _scan(template, j) if c in "}])" and depth == 0)
+        k = next(ends, -1)
+        if k < 0:
             raise DocsNumberError(f"unbalanced braces in {template!r}")
         out.append((template[j + 1 : k], ""))
         i = k + 1
@@ -178,18 +184,7 @@ def _fields(template: str) -> list[tuple[str, str | None]]:
 
 def _split_spec(field: str) -> tuple[str, str]:
     """``EXPR:SPEC`` at the last ``:`` outside brackets and quotes."""
-    depth, quote, cut = 0, "", -1
-    for k, c in enumerate(field):
-        if quote:
-            quote = "" if c == quote else quote
-        elif c in "'\"":
-            quote = c
-        elif c in "{[(":
-            depth += 1
-        elif c in "}])":
-            depth -= 1
-        elif c == ":" and depth == 0:
-            cut = k
+    cut = max((k for k, c, depth in _scan(field) if c == ":" and depth == 0), default=-1)
     return (field, "") if cut < 0 else (field[:cut], field[cut + 1 :])
 
 
