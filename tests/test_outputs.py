@@ -8,7 +8,7 @@ import os
 import numpy as np
 import pytest
 
-from robotfb.cli.outputs import Outputs, check_output, quantization_hint
+from robotfb.cli.outputs import Outputs, check_output, check_plot, quantization_hint
 from robotfb.errors import RobotfbError
 
 SUFFIXES = (".csv", ".npz")
@@ -78,3 +78,23 @@ def test_quantization_hint_only_when_the_reading_is_singular():
     assert quantization_hint(coarse, result("Jacobian near singular", t=3.0)) is None
     fine = build(parse_config({"sensing": {"counts_per_rev": 4096}}))
     assert quantization_hint(fine, result("Jacobian near singular")) is None
+
+
+def test_check_plot_refuses_like_check_output_and_loads_matplotlib(tmp_path):
+    """--plot is checked as any output, naming the flag; once it passes, matplotlib is loaded
+    (Agg), so that a Ctrl-C later pays only for drawing the figure (a fresh process: nothing
+    else has imported matplotlib there)."""
+    import subprocess
+    import sys
+
+    with pytest.raises(RobotfbError, match=r"^--plot .*x\.txt: the file must end in \.png"):
+        check_plot(tmp_path / "x.txt", (".png",))
+    code = (
+        "import sys; from pathlib import Path; from robotfb.cli.outputs import check_plot; "
+        "before = 'matplotlib.pyplot' in sys.modules; "
+        f"check_plot(Path({str(tmp_path / 'x.png')!r}), ('.png',)); "
+        "import matplotlib; print(before, 'matplotlib.pyplot' in sys.modules, "
+        "matplotlib.get_backend().lower())"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["False", "True", "agg"]

@@ -15,7 +15,7 @@ from robotfb.cli.common import (
     print_errors,
     scenario_command,
 )
-from robotfb.cli.outputs import Outputs, check_output
+from robotfb.cli.outputs import Outputs, check_plot
 from robotfb.errors import RobotfbError, UnknownNameError
 
 
@@ -103,7 +103,7 @@ def compare(
         from robotfb.report import to_json
 
         if plot is not None:
-            check_output(plot, "--plot", PLOT_SUFFIXES)
+            check_plot(plot, PLOT_SUFFIXES)
         if fmt not in FORMATS:
             raise RobotfbError(f"--format {fmt}: must be one of {', '.join(FORMATS)}")
         if json_out:

@@ -20,6 +20,17 @@ from pathlib import Path
 from robotfb.errors import RobotfbError
 
 
+def check_plot(path: Path, suffixes: tuple[str, ...]) -> None:
+    """:func:`check_output` for ``--plot``, and matplotlib imported now (with its Agg backend):
+    the import (about 0.6 s on a quiet machine) is then not paid after a Ctrl-C, when the
+    figure the user asked for is drawn from what has run, so that the command exits sooner."""
+    check_output(path, "--plot", suffixes)
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot
+
+
 def check_output(path: Path, flag: str, suffixes: tuple[str, ...]) -> None:
     """Refuse an output path that cannot be written, before anything runs.
 

@@ -27,11 +27,11 @@ def plot_cmd(
 ) -> None:
     """Re-plot a saved run (the figures of simulate --plot) without simulating again."""
     with _user_errors():
-        from robotfb.cli.outputs import check_output
+        from robotfb.cli.outputs import check_plot
         from robotfb.cli.simulate import PLOT_SUFFIXES
         from robotfb.runfile import read_run
 
-        check_output(plot, "--plot", PLOT_SUFFIXES)
+        check_plot(plot, PLOT_SUFFIXES)
         if run.is_dir():
             raise RobotfbError(f"{run}: is a directory, not a saved run")
         if not run.is_file():

@@ -16,7 +16,7 @@ from robotfb.cli.common import (
     sample_seed_option,
     scenario_command,
 )
-from robotfb.cli.outputs import check_output
+from robotfb.cli.outputs import check_plot
 from robotfb.cli.sweep import exit_interrupted, interruptible, progress_bar
 
 
@@ -66,7 +66,7 @@ def roa(
         from robotfb.report import to_json
 
         if plot is not None:
-            check_output(plot, "--plot", (".png",))
+            check_plot(plot, (".png",))
         data, source = scenario.data()
         with interruptible() as stop, progress_bar("roa", json_out, "samples") as prog:
             reg = ra.region(

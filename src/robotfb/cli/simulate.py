@@ -15,7 +15,7 @@ from robotfb.cli.common import (
     print_errors,
     scenario_command,
 )
-from robotfb.cli.outputs import Outputs, check_output, quantization_hint
+from robotfb.cli.outputs import Outputs, check_output, check_plot, quantization_hint
 
 PLOT_SUFFIXES = (".png", ".svg", ".pdf")
 
@@ -97,7 +97,7 @@ def simulate(
         if save is not None:
             check_output(save, "--save", SUFFIXES)
         if plot is not None:
-            check_output(plot, "--plot", PLOT_SUFFIXES)
+            check_plot(plot, PLOT_SUFFIXES)
         if animate is not None:
             check_output(animate, "--animate", (".html", ".htm"))
         cfg, source = scenario.load()

@@ -22,7 +22,7 @@ from robotfb.cli.common import (
     sample_seed_option,
     scenario_command,
 )
-from robotfb.cli.outputs import check_output
+from robotfb.cli.outputs import check_output, check_plot
 from robotfb.errors import RobotfbError
 
 VaryOpt = Annotated[
@@ -215,7 +215,7 @@ def sweep(
             raise RobotfbError("--out FILE.csv|FILE.parquet is required")
         check_output(out, "--out", (".csv", ".parquet"))
         if plot is not None:
-            check_output(plot, "--plot", (".png",))
+            check_plot(plot, (".png",))
         names = runner.metric_names()
         if metric not in names:
             raise RobotfbError(f"--metric {metric!r} is not a metric; one of: {', '.join(names)}")

@@ -15,7 +15,7 @@ from robotfb.cli.common import (
     effort_option,
     scenario_command,
 )
-from robotfb.cli.outputs import check_output
+from robotfb.cli.outputs import check_plot
 from robotfb.cli.sweep import exit_interrupted, interruptible, progress_bar
 
 
@@ -78,7 +78,7 @@ def tune(
         from robotfb.report import fmt, to_json
 
         if plot is not None:
-            check_output(plot, "--plot", (".png",))
+            check_plot(plot, (".png",))
         data, source = scenario.data()
         with interruptible() as stop, progress_bar("tune", json_out, "trials") as prog:
             res = tn.tune(
