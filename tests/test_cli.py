@@ -434,7 +434,8 @@ def test_ctrl_c_while_starting_or_simulating_exits_130_without_a_traceback(tmp_p
     time.sleep(delay)
     p.send_signal(signal.SIGINT)
     err = p.communicate(timeout=60)[1]
-    # 130, or the death by SIGINT itself (-2: what a shell also reports as 130) when the signal
-    # lands while the interpreter is resetting its handlers (seen once in CI, at 2.5 s)
+    # 130, or the death by SIGINT itself (-2, which a shell also reports as 130): seen once in
+    # a CI run at 2.5 s, while the first run compiles; where the default handler came from is
+    # not known
     assert p.returncode in (130, -signal.SIGINT), err
     assert "Traceback" not in err and "KeyboardInterrupt" not in err
