@@ -427,15 +427,14 @@ def test_ctrl_c_while_starting_or_simulating_exits_130_without_a_traceback(tmp_p
 
     exe = str(Path(sys.executable).with_name("robotfb"))
     p = subprocess.Popen(
-        [exe, "simulate", "--duration", "2000"], cwd=tmp_path, stdout=subprocess.DEVNULL,
+        # 5e4 s: longer than any machine runs in the test's seconds (2000 s, once the driver is
+        # cached, ended before the signal: exit 0, or -2 when it met the interpreter's shutdown)
+        [exe, "simulate", "--duration", "50000"], cwd=tmp_path, stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE, text=True,
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )  # fmt: skip
     time.sleep(delay)
     p.send_signal(signal.SIGINT)
     err = p.communicate(timeout=60)[1]
-    # 130, or the death by SIGINT itself (-2, which a shell also reports as 130): seen once in
-    # a CI run at 2.5 s, while the first run compiles; where the default handler came from is
-    # not known
-    assert p.returncode in (130, -signal.SIGINT), err
+    assert p.returncode == 130, err
     assert "Traceback" not in err and "KeyboardInterrupt" not in err
