@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pytest
 from numba import typeof, types
+from numba.core import caching
 
 from robotfb import cache_guard
 from robotfb.sim import driver
@@ -180,10 +181,16 @@ def test_every_kernel_has_a_content_keyed_cache(mod):
         assert str(k._uuid).startswith(cache_guard.PREFIX + mod)
 
 
-def _index(tmp_path):
+def _index(tmp_path, stamp="s1"):
     return cache_guard._Index(
-        cache_path=str(tmp_path), filename_base="k.f-1.py311", source_stamp=("robotfb", "s1")
+        cache_path=str(tmp_path),
+        filename_base="k.f-1.py311",
+        source_stamp=(cache_guard.LAYOUT, stamp),
     )
+
+
+def _data_files(tmp_path):
+    return sorted(p.name for p in tmp_path.glob("*.nbc"))
 
 
 def test_writing_an_index_drops_stale_entries_and_their_data_files(tmp_path, monkeypatch):
@@ -197,18 +204,66 @@ def test_writing_an_index_drops_stale_entries_and_their_data_files(tmp_path, mon
         m.setitem(cache_guard.LIVE, name, "0" * 16)
         ix.save(old, b"old")
     assert ix.load(old) == b"old"
-    assert [p.name for p in tmp_path.glob("*.nbc")] == ["k.f-1.py311.1.nbc"]
+    old_file = _data_files(tmp_path)
+    assert old_file == [f"k.f-1.py311.{cache_guard._key_digest(old)}.nbc"]
     ix.save(other, b"other")  # the index is written: the stale entry and its data file go
-    assert [p.name for p in tmp_path.glob("*.nbc")] == ["k.f-1.py311.2.nbc"]
+    assert _data_files(tmp_path) == [f"k.f-1.py311.{cache_guard._key_digest(other)}.nbc"]
     ix.save(live, b"new")
     assert ix.load(live) == b"new" and ix.load(other) == b"other" and ix.load(old) is None
-    assert len(list(tmp_path.glob("*.nbc"))) == 2
-    fresh = cache_guard._Index(
-        cache_path=str(tmp_path), filename_base="k.f-1.py311", source_stamp=("robotfb", "s2")
-    )  # the sources changed: nothing of the old index is read, and its files go when written
-    assert fresh.load(live) is None
+    assert len(_data_files(tmp_path)) == 2
+    fresh = _index(tmp_path, "s2")  # the sources changed: nothing of the old index is read,
+    assert fresh.load(live) is None  # and its files go when it is written
     fresh.save(live, b"newer")
-    assert [p.name for p in tmp_path.glob("*.nbc")] == ["k.f-1.py311.1.nbc"]
+    assert _data_files(tmp_path) == [f"k.f-1.py311.{cache_guard._key_digest(live)}.nbc"]
+    assert fresh.load(live) == b"newer"
+
+
+def _writer(path: str, who: int, keys: int) -> None:
+    ix = _index(Path(path))
+    for k in range(keys):
+        ix.save(("sig", f"writer{who}", k), f"code of writer{who} key {k}".encode() * 50)
+
+
+def test_concurrent_writers_keep_every_entry_and_never_mix_up_data(tmp_path):
+    """Processes adding entries to one index at once (the suite's workers, the compile helper
+    next to its run): numba's own index numbers a new entry with the first free number and
+    writes the index and the data file one after the other, so an entry could name a file
+    another process then filled with another signature's code (a segfault when called)."""
+    import multiprocessing as mp
+
+    ctx = mp.get_context("fork")
+    procs = [ctx.Process(target=_writer, args=(str(tmp_path), w, 30)) for w in range(4)]
+    for p in procs:
+        p.start()
+    for p in procs:
+        p.join(60)
+        assert p.exitcode == 0
+    ix = _index(tmp_path)
+    index = ix._load_index()
+    assert len(index) == 4 * 30  # no writer's entry lost
+    for w in range(4):
+        for k in range(30):
+            assert ix.load(("sig", f"writer{w}", k)) == f"code of writer{w} key {k}".encode() * 50
+    assert len(_data_files(tmp_path)) == 4 * 30  # and no orphan
+
+
+def test_a_data_file_that_holds_another_key_is_never_used(tmp_path, capsys):
+    ix = _index(tmp_path)
+    ix.save(("sig", "a"), b"code for a")
+    ix.save(("sig", "b"), b"code for b")
+    index = ix._load_index()
+    index[("sig", "b")] = index[("sig", "a")]  # an index naming a's file for b
+    ix._save_index(index)
+    assert ix.load(("sig", "a")) == b"code for a"
+    assert ix.load(("sig", "b")) is None
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "does not hold the entry its index names" in err
+    assert str(tmp_path) in err
+    with open(tmp_path / index[("sig", "a")], "wb") as f:  # numba's layout: the data alone
+        f.write(caching.dumps(b"code for a"))
+    assert ix.load(("sig", "a")) is None
+    ix.save(("sig", "b"), b"code for b")  # rewritten: used again
+    assert ix.load(("sig", "b")) == b"code for b"
 
 
 def test_an_unreadable_index_is_an_empty_one(tmp_path):

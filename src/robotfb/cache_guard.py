@@ -32,6 +32,15 @@ arrays) of each module of the closure as this process holds them (a constant com
 import, or imported from a module without kernels, included), and the version of the
 distribution each module belongs to (a plugin's).
 
+Several processes may share a cache (the suite's workers, the compile helper next to the run
+it compiles for, a lab's runs): numba's own index gives a new entry the first free number and
+writes the index and the data file one after the other, so two processes adding entries at
+once can leave an index naming one signature's data file with another signature's code (a
+driver called with the wrong record types: a segfault). Here a data file is named by the
+digest of its key and holds the key, it is written before the index, and the index is merged
+under an exclusive lock (:meth:`_Index.save`); a data file whose key is not the one asked for
+is never used (:meth:`_Index.load`).
+
 The cache never stops a run: an entry that cannot be read (truncated, garbage, written by a
 plugin since uninstalled) is compiled afresh and rewritten, a cache that cannot be written is
 bypassed (the kernel compiled in memory), each with a one-line warning on stderr
@@ -40,13 +49,14 @@ bypassed (the kernel compiled in memory), each with a one-line warning on stderr
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import importlib.util
 import itertools
 import sys
 import types as pytypes
 import weakref
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from functools import cache
 from pathlib import Path
 from typing import Any
@@ -275,9 +285,68 @@ def stale(key: Any) -> bool:
     return False
 
 
+#: the first item of an index's stamp and of every data file (another layout: not read)
+LAYOUT = "robotfb-cache-2"
+
+
+@contextlib.contextmanager
+def _locked(path: str) -> Iterator[None]:
+    """An exclusive advisory lock on file ``path`` (created) while the block runs; no lock
+    where the platform has no ``fcntl`` (the keyed data files still cannot be mixed up)."""
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - Windows
+        yield
+        return
+    with open(path, "a+b") as f:
+        fcntl.flock(f.fileno(), fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(f.fileno(), fcntl.LOCK_UN)
+
+
+def _key_digest(key: Any) -> str:
+    """24 hex digits naming the data file of index key ``key`` (nested tuples of strings,
+    numbers and bytes: their repr is the same in every process)."""
+    return hashlib.sha256(repr(key).encode()).hexdigest()[:24]
+
+
 class _Index(caching.IndexDataCacheFile):
-    """numba's index and data files; entries of changed kernels dropped on writing. The
-    ``source_stamp`` may be a callable, evaluated at the first read or write."""
+    """numba's index and data files, safe for concurrent writers (data files named by their
+    key's digest and holding the key; the index merged under a lock); entries of changed
+    kernels dropped on writing. The ``source_stamp`` may be a callable, evaluated at the first
+    read or write."""
+
+    def save(self, key: Any, data: Any) -> None:
+        """Write the data file of ``key`` (holding the key), then merge the entry into the
+        index as it is on disk now, both under the index's lock: a concurrent writer's entry
+        is kept, and no entry names a file written for another key."""
+        name = f"{self._index_name[: -len('.nbi')]}.{_key_digest(key)}.nbc"
+        with _locked(self._index_path + ".lock"):
+            self._save_data(name, (LAYOUT, key, data))
+            overloads = self._load_index()
+            overloads[key] = name
+            self._save_index(overloads)
+
+    def load(self, key: Any) -> Any:
+        """The data of ``key``, or None: not in the index, its file gone, or a file that does
+        not hold that key (never used: a one-line warning)."""
+        name = self._load_index().get(key)
+        if name is None:
+            return None
+        try:
+            stored = self._load_data(name)
+        except OSError:  # removed by a writer since the index was read
+            return None
+        if isinstance(stored, tuple) and len(stored) == 3 and stored[0] == LAYOUT:
+            if stored[1] == key:
+                return stored[2]
+        warn(
+            f"ignored a compiled-code cache file that does not hold the entry its index names "
+            f"({self._data_path(name)}); compiling it afresh"
+        )
+        return None
 
     @property
     def _source_stamp(self) -> Any:
@@ -318,7 +387,7 @@ class KernelCache(caching.FunctionCache):
         self._cache_file = _Index(
             cache_path=self._cache_path,
             filename_base=self._impl.filename_base,
-            source_stamp=lambda: ("robotfb", stamp(path)),
+            source_stamp=lambda: (LAYOUT, stamp(path)),
         )
 
     def _index_key(self, sig: Any, codegen: Any) -> Any:
