@@ -32,7 +32,7 @@ def check_gains_cmd(
         float | None,
         typer.Option(
             "--radius",
-            callback=positive(),
+            callback=positive(finite=True),
             help="Region radius R (default: from (53)-(54)).",
         ),
     ] = None,
@@ -148,6 +148,11 @@ def check_gains_cmd(
                         progress=progress,
                     )
             except (ValueError, ZeroDivisionError, OverflowError, FloatingPointError) as exc:
+                if radius is not None and isinstance(exc, OverflowError | FloatingPointError):
+                    raise RobotfbError(
+                        f"--radius {radius:g}: too large, the bounds overflow at this radius "
+                        f"({type(exc).__name__}: {exc})"
+                    ) from None
                 raise RobotfbError(f"{source or 'configuration'}: check-gains: {exc}") from None
         if json_out:
             out = result.as_dict()

@@ -151,6 +151,32 @@ def positive(finite: bool = False) -> Callable[[float | None], float | None]:
     return check
 
 
+#: ``--jobs`` at most this many worker processes per CPU this process may use: each is a whole
+#: interpreter with the compiled code loaded (about 260 MB), and a pool forks all of them at
+#: its start (``-j 100000`` forked until killed, issue 25)
+JOBS_PER_CPU = 4
+
+
+def cpus() -> int:
+    """The CPUs this process may run on."""
+    import os
+
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not on Linux
+        return os.cpu_count() or 1
+
+
+def jobs_limit(value: int | None) -> int | None:
+    """A Typer callback for ``--jobs``: at most :data:`JOBS_PER_CPU` workers per CPU."""
+    if value is not None and value > JOBS_PER_CPU * cpus():
+        raise typer.BadParameter(
+            f"{value} worker processes on {cpus()} CPUs: at most {JOBS_PER_CPU * cpus()} "
+            f"({JOBS_PER_CPU} per CPU)"
+        )
+    return value
+
+
 def _version(value: bool) -> None:
     if value:
         from importlib.metadata import version
@@ -302,6 +328,16 @@ def effort_option(flag: str, help: str) -> Any:
         float | None, typer.Option(flag, min=0.01, max=100, callback=not_nan, help=help)
     ]
 
+
+#: the largest ``--dpi``: a 13 x 12 inch figure at 600 dpi is 56 megapixels (about 225 MB while
+#: drawn); 100000 dpi would ask for terabytes (issue 25, unbounded resources)
+DPI_MAX = 600
+
+#: ``--dpi`` of every command that draws figures: one declaration of its range
+DpiOpt = Annotated[
+    int,
+    typer.Option("--dpi", min=10, max=DPI_MAX, help="Resolution of .png figures, dots per inch."),
+]
 
 JsonOpt = Annotated[
     bool, typer.Option("--json", help="Print settings and metrics as JSON (only JSON on stdout).")

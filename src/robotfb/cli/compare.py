@@ -8,6 +8,7 @@ from typing import Annotated
 import typer
 
 from robotfb.cli.common import (
+    DpiOpt,
     JsonOpt,
     Scenario,
     _user_errors,
@@ -87,7 +88,7 @@ def compare(
             "--plot", help="|e(t)| and |qh' - q'| of every observer, FILE.png, .svg or .pdf."
         ),
     ] = None,
-    dpi: Annotated[int, typer.Option("--dpi", min=10, help="Resolution of .png figures.")] = 110,
+    dpi: DpiOpt = 110,
 ) -> None:
     """Compare velocity observers with the paper's model-free observer on one scenario.
 

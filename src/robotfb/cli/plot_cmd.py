@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from robotfb.cli.common import _user_errors, app
+from robotfb.cli.common import DpiOpt, _user_errors, app
 from robotfb.errors import RobotfbError
 
 #: the most samples ``robotfb plot`` draws of a series (more: every k-th sample, the first
@@ -23,7 +23,7 @@ def plot_cmd(
     plot: Annotated[
         Path, typer.Option("--plot", "-p", help="The figure file: .png, .svg or .pdf.")
     ],
-    dpi: Annotated[int, typer.Option("--dpi", min=10, help="Resolution of .png figures.")] = 110,
+    dpi: DpiOpt = 110,
 ) -> None:
     """Re-plot a saved run (the figures of simulate --plot) without simulating again."""
     with _user_errors():

@@ -8,6 +8,7 @@ from typing import Annotated
 import typer
 
 from robotfb.cli.common import (
+    DpiOpt,
     JsonOpt,
     Scenario,
     _console,
@@ -18,10 +19,6 @@ from robotfb.cli.common import (
 from robotfb.cli.outputs import Outputs, check_output, check_plot, quantization_hint
 
 PLOT_SUFFIXES = (".png", ".svg", ".pdf")
-
-DpiOpt = Annotated[
-    int, typer.Option("--dpi", min=10, help="Resolution of .png figures, dots per inch.")
-]
 
 
 def print_differences(con: object, cfg: object, notes: dict[str, str]) -> None:

@@ -2,15 +2,61 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
-from robotfb.cli.common import JsonOpt, Scenario, _console, _user_errors, scenario_command
+from robotfb.cli.common import (
+    JsonOpt,
+    Scenario,
+    _console,
+    _user_errors,
+    positive,
+    scenario_command,
+)
 
 
 def _s(x: float | None) -> str:
     return "none" if x is None else f"{x:.4g} s"
+
+
+def check_span(setup: Any, settle: float | None, horizon: float | None) -> None:
+    """Refuse a ``--settle`` or ``--horizon`` that is not finite, or whose simulated time
+    (settle + window, the run's duration for the one not given) cannot end in reasonable time:
+    the run's own limit (:func:`robotfb.sim.engine.check_size`) applied to that span.
+
+    Raises
+    ------
+    RobotfbError
+        ``"--settle: why"`` (or ``--horizon``).
+    """
+    import dataclasses
+    import math
+
+    from robotfb.errors import ConfigError, RobotfbError
+    from robotfb.sim import engine
+
+    for flag, value in (("--settle", settle), ("--horizon", horizon)):
+        if value is not None and not math.isfinite(value):
+            raise RobotfbError(f"{flag} must be a finite time, s (got {value:g})")
+    sim = setup.config.simulation
+    span = (sim.duration if settle is None else settle) + (
+        sim.duration if horizon is None else horizon
+    )
+    if span <= 2 * sim.duration:  # the defaults: the run's own size, checked when it is built
+        return
+    longer = sim.model_copy(update={"duration": span})
+    probe = dataclasses.replace(
+        setup, config=setup.config.model_copy(update={"simulation": longer})
+    )
+    try:
+        engine.check_size(probe, compiled=True)
+    except ConfigError as exc:
+        flags = " and ".join(
+            f for f, v in (("--settle", settle), ("--horizon", horizon)) if v is not None
+        )
+        reason = str(exc).removeprefix("[simulation] ").split("; shorten")[0]
+        raise RobotfbError(f"{flags}: {span:g} s of simulated time is too long: {reason}") from None
 
 
 @scenario_command(config_argument=True)
@@ -34,7 +80,11 @@ def stability(
     ] = True,
     roa_tol: Annotated[
         float,
-        typer.Option("--roa-tol", min=0, help="roa's tolerance for a converged run (its --tol)."),
+        typer.Option(
+            "--roa-tol",
+            callback=positive(finite=True),
+            help="roa's tolerance for a converged run (its --tol), > 0.",
+        ),
     ] = 1e-3,
     json_out: JsonOpt = False,
 ) -> None:
@@ -50,6 +100,7 @@ def stability(
 
         cfg, source = scenario.load()
         setup = build(cfg, source)
+        check_span(setup, settle, horizon)
         res = floquet.check(setup, settle=settle, horizon=horizon)
         out = {"stability": res.as_dict()}
         if max_dt:

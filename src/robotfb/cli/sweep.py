@@ -18,6 +18,7 @@ from robotfb.cli.common import (
     Scenario,
     _console,
     _user_errors,
+    jobs_limit,
     positive,
     sample_seed_option,
     scenario_command,
@@ -44,7 +45,11 @@ ClusterOpt = Annotated[
 JobsOpt = Annotated[
     int | None,
     typer.Option(
-        "--jobs", "-j", min=1, help="Local worker processes (1: this process). Default: cores."
+        "--jobs",
+        "-j",
+        min=1,
+        callback=jobs_limit,
+        help="Local worker processes (1: this process; at most 4 per CPU). Default: cores.",
     ),
 ]
 SampleSeedOpt = sample_seed_option("the random/sobol points")
@@ -195,7 +200,7 @@ def sweep(
         float,
         typer.Option(
             "--transient",
-            callback=positive(),
+            callback=positive(finite=True),
             help="End of the transient for *_rest metrics, s.",
         ),
     ] = 10.0,
@@ -228,6 +233,7 @@ def sweep(
         p = sw.plan(
             data, vary, method=method, samples=samples, seed=sample_seed, seeds=seeds, source=source
         )
+        check_window(p, metric, transient)
         with interruptible() as stop, progress_bar("sweep", json_out) as prog:
             res = sw.run(
                 p,
@@ -278,6 +284,26 @@ def sweep(
                 "run again with --resume to finish"
             )
             exit_interrupted()
+
+
+def check_window(p: Any, metric: str, transient: float) -> None:
+    """Refuse ranking by a metric of the window after ``--transient`` when no run reaches it
+    (every value NaN: the "best" runs would be an arbitrary pick).
+
+    Raises
+    ------
+    RobotfbError
+        ``"--transient T s must be below the duration ..."``.
+    """
+    if metric != "rms_abs_e_rest" or any(v.key == "simulation.duration" for v in p.varies):
+        return
+    setup = p.base.setup
+    duration = setup.config.simulation.duration if setup is not None else None
+    if duration is not None and transient >= duration:
+        raise RobotfbError(
+            f"--transient {transient:g} s must be below the duration ({duration:g} s) for "
+            f"--metric {metric} (the tracking error after the transient)"
+        )
 
 
 def window_note(rows: list[dict[str, Any]], metric: str, transient: float) -> str:

@@ -19,7 +19,7 @@ from typing import Annotated, Any
 
 import typer
 
-from robotfb.cli.common import Scenario, _user_errors, scenario_command
+from robotfb.cli.common import Scenario, _user_errors, jobs_limit, scenario_command
 
 
 def _warm(data: dict[str, Any]) -> tuple[str, int, float]:
@@ -87,7 +87,12 @@ def warmup(
     jobs: Annotated[
         int | None,
         typer.Option(
-            "--jobs", "-j", min=1, help="Worker processes.", show_default="the number of CPUs"
+            "--jobs",
+            "-j",
+            min=1,
+            callback=jobs_limit,
+            help="Worker processes (at most 4 per CPU).",
+            show_default="the number of CPUs",
         ),
     ] = None,
 ) -> None:

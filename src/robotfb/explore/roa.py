@@ -51,6 +51,9 @@ __all__ = ["Region", "classify", "dt_limit", "initial_z", "region", "start_confi
 
 WIDTHS = {"q0": 0.3, "qh0": 1.0, "dqh0": 5.0}
 UNITS = {"q0": "rad", "qh0": "rad", "dqh0": "rad/s"}
+#: the largest half-width of ``--vary-initial`` (rad or rad/s): beyond it the sampled starts'
+#: ||z(0)|| overflow to inf, and the empirical radius with them (issue 25)
+MAX_WIDTH = 1e6
 
 
 def parse_initial(texts: Sequence[str]) -> list[tuple[str, float]]:
@@ -75,6 +78,10 @@ def parse_initial(texts: Sequence[str]) -> list[tuple[str, float]]:
             raise RobotfbError(f"--vary-initial {text}: WIDTH must be a number") from None
         if not (math.isfinite(width) and width > 0):
             raise RobotfbError(f"--vary-initial {text}: WIDTH must be > 0")
+        if width > MAX_WIDTH:
+            raise RobotfbError(
+                f"--vary-initial {text}: WIDTH must be at most {MAX_WIDTH:g} {UNITS[key]}"
+            )
         if key in (k for k, _ in out):
             raise RobotfbError(f"--vary-initial {key} is given twice")
         out.append((key, width))
@@ -259,8 +266,8 @@ def region(
 
     if not 1 <= samples <= 1_000_000:
         raise RobotfbError(f"--samples must be in 1..1000000 (got {samples})")
-    if not tol > 0:
-        raise RobotfbError(f"--tol must be > 0 (got {tol})")
+    if not (tol > 0 and math.isfinite(tol)):  # inf: every bounded run would "converge"
+        raise RobotfbError(f"--tol must be a finite number > 0 (got {tol})")
     if not 0 < tail <= 1:
         raise RobotfbError(f"--tail must be in (0, 1] (got {tail})")
     from robotfb.explore.spec import check_seed
