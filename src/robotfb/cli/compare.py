@@ -69,7 +69,13 @@ def compare(
         bool, typer.Option("--all", help="Compare every registered observer.")
     ] = False,
     seeds: Annotated[
-        int, typer.Option("--seeds", min=1, help="Noisy runs per observer (mean, std).")
+        int,
+        typer.Option(
+            "--seeds",
+            min=1,
+            max=100_000,  # as sweep's --seeds: 1e8 seeds ran until killed (issue 25)
+            help="Noisy runs per observer (mean, std).",
+        ),
     ] = 1,
     fmt: Annotated[
         str,

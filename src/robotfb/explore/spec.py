@@ -170,9 +170,23 @@ def parse_vary(text: str, *, flag: str = "--vary") -> Vary:
             if n < 1:
                 raise RobotfbError(f"{where}: n must be >= 1 (got {n})")
         return Vary(text, key, path, index, lo, hi, n, log)
-    values = tuple(_value(t) for t in spec.split(",") if t.strip())
+    texts = spec.split(",")
+    values = tuple(_value(t) for t in texts if t.strip())
     if not values:
         raise RobotfbError(f"{where}: no values")
+    if len(values) < len(texts):  # "1,,2": a value left out, not silently dropped
+        raise RobotfbError(f"{where}: an empty value between commas")
+    seen: set[Any] = set()
+    for v, t in zip(values, texts, strict=True):
+        # the same run twice would be duplicated rows; 1 and 1.0 are one value, true is not 1
+        same = (
+            ("number", float(v))
+            if isinstance(v, int | float) and not isinstance(v, bool)
+            else (type(v).__name__, repr(v))
+        )
+        if same in seen:
+            raise RobotfbError(f"{where}: the value {t.strip()} is given twice")
+        seen.add(same)
     return Vary(text, key, path, index, values=values)
 
 

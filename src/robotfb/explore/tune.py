@@ -28,7 +28,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from robotfb.errors import RobotfbError
+from robotfb.errors import RobotfbError, cut
 from robotfb.explore import runner, spec
 
 ALIASES = {
@@ -171,6 +171,12 @@ def tune(
     if not 1 <= len(objectives) <= 2:
         raise RobotfbError("--objective: give one or two objectives")
     metrics = [objective_metric(o) for o in objectives]
+    if len(set(metrics)) < len(metrics):  # a Pareto front of one metric against itself
+        raise RobotfbError(
+            f"--objective {' and '.join(objectives)}: the same metric ({metrics[0]}) twice; "
+            "give two different objectives or one"
+        )
+    check_study_name(study)
     varies = [spec.parse_vary(v) for v in vary]
     if not varies:
         raise RobotfbError("--vary KEY=LO:HI[:log]: give at least one key to tune")
@@ -310,9 +316,66 @@ def _check_study(st: Any, meta: dict[str, Any], storage: str, study: str) -> Non
             )
 
 
+#: the longest ``--study`` name (Optuna's column for it is 512 characters)
+MAX_STUDY_NAME = 512
+
+
+def check_study_name(study: str) -> None:
+    """Refuse a ``--study`` name that is empty, not printable or too long.
+
+    Raises
+    ------
+    RobotfbError
+        ``"--study ...: why"``.
+    """
+    if not isinstance(study, str) or not study.strip():
+        raise RobotfbError("--study must be a name (got an empty one)")
+    if not study.isprintable():
+        raise RobotfbError(f"--study {cut(repr(study))}: only printable characters")
+    if len(study) > MAX_STUDY_NAME:
+        raise RobotfbError(
+            f"--study {cut(study)}: at most {MAX_STUDY_NAME} characters (got {len(study)})"
+        )
+
+
+def check_foreign_sqlite(storage: str) -> None:
+    """Refuse a ``sqlite:///FILE`` storage that is another program's database: a SQLite file
+    with tables but none of Optuna's (tune would add its tables to it).
+
+    Raises
+    ------
+    RobotfbError
+        ``"--storage URL: ..."``.
+    """
+    import sqlite3
+    from pathlib import Path
+
+    if not storage.startswith("sqlite:///"):
+        return
+    path = Path(storage[len("sqlite:///") :])
+    if not path.is_file() or path.stat().st_size == 0:
+        return  # a new storage, or one sqlalchemy names the problem of
+    try:
+        con = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
+        try:
+            rows = con.execute("SELECT name FROM sqlite_master WHERE type='table'")
+            tables = {r[0] for r in rows}
+        finally:
+            con.close()
+    except sqlite3.Error:
+        return  # not a database: the open names it
+    if tables and "studies" not in tables:
+        shown = ", ".join(sorted(tables)[:5]) + (", ..." if len(tables) > 5 else "")
+        raise RobotfbError(
+            f"--storage {storage}: a SQLite database of another program (tables: {cut(shown)}), "
+            "not an Optuna storage; give another file"
+        )
+
+
 def _open_study(storage: str, study: str, n: int) -> Any:
     import optuna
 
+    check_foreign_sqlite(storage)
     last: Exception | None = None
     for _ in range(3):  # another call may be creating the same storage or study right now
         try:
