@@ -156,12 +156,20 @@ class Registry:
                 ))  # fmt: skip
         return out
 
-    def entry_point_of(self, obj: Any) -> EntryPoint | None:
-        """The entry point whose class or factory made ``obj`` (an instance or a class)."""
+    def entry_point_of(self, obj: Any, exact: bool = False) -> EntryPoint | None:
+        """The entry point whose class or factory made ``obj`` (an instance or a class);
+        ``exact``: only the entry point that loaded that very class or names it, not another
+        one of the same top-level module (a package may provide plugins of several kinds)."""
         cls = obj if isinstance(obj, type) else type(obj)
         for name, loaded in self._loaded.items():
             if loaded is cls:
                 return self._entry_points()[name]
+        spelled = f"{cls.__module__}:{cls.__qualname__}"
+        for ep in self._entry_points().values():
+            if ep.value.replace(" ", "") == spelled and package(ep) != BUILTIN:
+                return ep
+        if exact:
+            return None
         top = cls.__module__.split(".")[0]
         for ep in self._entry_points().values():
             if ep.module.split(".")[0] == top and package(ep) != BUILTIN:
@@ -209,11 +217,16 @@ def _reason(exc: BaseException) -> str:
 
 def _plugins(objs: Iterable[Any]) -> list[tuple[Registry, EntryPoint, str]]:
     """The third-party plugins among ``objs`` (blocks or classes): registry, entry point and
-    the directory of the plugin's top-level package."""
-    out = []
+    the directory of the plugin's top-level package. An object's own entry point (the one that
+    loaded its class, in any registry) comes before one found by its module alone."""
+    out: list[tuple[Registry, EntryPoint, str]] = []
+    kinds = (robots, observers, trajectories, controllers)
     for obj in objs:
-        for reg in (robots, observers, trajectories, controllers):
-            ep = reg.entry_point_of(obj)
+        found = [(reg, reg.entry_point_of(obj, exact=True)) for reg in kinds]
+        found = [(r, e) for r, e in found if e is not None]
+        if not found:
+            found = [(r, r.entry_point_of(obj)) for r in kinds]
+        for reg, ep in found:
             if ep is None or package(ep) == BUILTIN:
                 continue
             mod = sys.modules.get(ep.module.split(".")[0])
@@ -222,6 +235,69 @@ def _plugins(objs: Iterable[Any]) -> list[tuple[Registry, EntryPoint, str]]:
             if all(ep is not e for _, e, _ in out):
                 out.append((reg, ep, root))
     return out
+
+
+def loaded_plugins() -> list[Any]:
+    """Every third-party plugin class or factory loaded so far, of every kind (for a command
+    that runs plugin code outside a run: a theorem check, a linearisation)."""
+    out = []
+    for reg in (robots, observers, trajectories, controllers):
+        for name, obj in reg._loaded.items():
+            ep = reg._entry_points().get(name)
+            if ep is not None and package(ep) != BUILTIN:
+                out.append(obj)
+    return out
+
+
+def _owner(hits: list[tuple[Registry, EntryPoint, str]], exc: BaseException) -> int:
+    """Which of ``hits`` (plugins whose source the traceback passes through) raised ``exc``:
+    the one whose class defines the innermost plugin frame's function (several plugins of one
+    module share its file), else the first."""
+    roots = [root for _, _, root in hits if root]
+    frames = [
+        f for f in traceback.extract_tb(exc.__traceback__) if f.filename.startswith(tuple(roots))
+    ]
+    for fr in reversed(frames):
+        for i, (reg, ep, _) in enumerate(hits):
+            obj = reg._loaded.get(ep.name)
+            for klass in getattr(obj, "__mro__", (obj,)):
+                for value in vars(klass).values() if hasattr(klass, "__dict__") else ():
+                    code = getattr(getattr(value, "__func__", value), "__code__", None)
+                    if code is not None and (code.co_filename, code.co_name) == (
+                        fr.filename,
+                        fr.name,
+                    ):
+                        return i
+    return 0
+
+
+def plugin_error(obj: Any, reason: str, when: str = "during the run") -> PluginError | None:
+    """A :class:`PluginError` naming the plugin that made ``obj`` with ``reason`` (its step
+    returned something robotfb cannot use), or None for a built-in block."""
+    found = _plugins([obj])
+    if not found:
+        return None
+    reg, ep, _ = found[0]
+    code = 2 if when == "while the run was built" else 1
+    return PluginError(
+        f"{reg.kind} plugin {ep.name!r} ({describe(ep)}) failed {when}: {cut(reason, 240)}", code
+    )
+
+
+def attribute_loaded(exc: BaseException, when: str) -> PluginError | None:
+    """:func:`attribute` among every loaded plugin, for an exception whose traceback passes
+    through a plugin's own source (code outside a run: no guess from numba's errors)."""
+    found = _plugins(loaded_plugins())
+    files = [f.filename for f in traceback.extract_tb(exc.__traceback__)]
+    hit = [x for x in found if x[2] and any(f.startswith(x[2]) for f in files)]
+    return attribute([hit[_owner(hit, exc)][1].load()], exc, when) if hit else None
+
+
+def is_interrupt(exc: BaseException) -> bool:
+    """Whether ``exc`` is the command line's Ctrl-C exit (raised by its SIGINT handler in
+    whatever code was running), not a plugin's own ``sys.exit``."""
+    tb = traceback.extract_tb(exc.__traceback__)
+    return bool(tb) and tb[-1].name == "_interrupted"
 
 
 def attribute(objs: Iterable[Any], exc: BaseException, when: str) -> PluginError | None:
@@ -243,7 +319,7 @@ def attribute(objs: Iterable[Any], exc: BaseException, when: str) -> PluginError
         hit = found  # numba's error compiling or calling the one plugin's kernels
     if not hit:
         return None
-    reg, ep, _ = hit[0]
+    reg, ep, _ = hit[_owner(hit, exc)]
     code = 2 if when == "while the run was built" else 1
     return PluginError(
         f"{reg.kind} plugin {ep.name!r} ({describe(ep)}) failed {when}: {_reason(exc)}", code
@@ -251,15 +327,22 @@ def attribute(objs: Iterable[Any], exc: BaseException, when: str) -> PluginError
 
 
 @contextmanager
-def blame(objs: Iterable[Any], when: str = "during the run") -> Iterator[None]:
+def blame(objs: Iterable[Any], when: str = "during the run", whole: bool = False) -> Iterator[None]:
     """Turn an exception raised by a third-party plugin among ``objs`` into a
-    :class:`PluginError` (others, and robotfb's own errors, pass unchanged)."""
+    :class:`PluginError` (others, and robotfb's own errors, pass unchanged); ``whole``: the
+    body is the one plugin's own call (its constructor), whatever code of its base classes the
+    exception comes from."""
     try:
         yield
     except (RobotfbError, KeyboardInterrupt, MemoryError):
         raise
-    except Exception as exc:
-        err = attribute(list(objs), exc, when)
+    except (Exception, SystemExit) as exc:  # a plugin's sys.exit is its failure, not the end
+        if isinstance(exc, SystemExit) and is_interrupt(exc):
+            raise
+        objs = list(objs)
+        err = attribute(objs, exc, when)
+        if err is None and whole and len(objs) == 1:
+            err = plugin_error(objs[0], _reason(exc), when)
         if err is None:
             raise
         raise err from exc

@@ -119,6 +119,8 @@ def _user_errors() -> Iterator[None]:
     checked by the stop rules (non-finite or beyond ``[stop] state_bound``: stopped, exit 1,
     with the time and the cause), so the warning would only add a source-file path.
     """
+    import click
+
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
@@ -128,6 +130,28 @@ def _user_errors() -> Iterator[None]:
             traceback.print_exc()
         print_errors(str(exc) or type(exc).__name__)
         raise typer.Exit(getattr(exc, "exit_code", 2)) from None
+    except KeyboardInterrupt:  # Ctrl-C where no command keeps anything: 130, not "Aborted!"
+        import gc
+
+        if _debug["on"]:
+            traceback.print_exc()
+        _console(stderr=True).print("interrupted", markup=False)
+        gc.freeze()  # as robotfb.cli.sweep.exit_interrupted: no slow last collection
+        raise typer.Exit(130) from None
+    except (click.exceptions.Exit, click.ClickException, click.exceptions.Abort):
+        raise
+    except (Exception, SystemExit) as exc:  # a plugin's code outside a run (a check, a model)
+        from robotfb import registry
+
+        if isinstance(exc, SystemExit) and registry.is_interrupt(exc):
+            raise
+        err = registry.attribute_loaded(exc, "while the command ran")
+        if err is None:
+            raise
+        if _debug["on"]:
+            traceback.print_exc()
+        print_errors(str(err))
+        raise typer.Exit(err.exit_code) from None
 
 
 def not_nan(value: float | None) -> float | None:

@@ -102,7 +102,11 @@ def roa(
             f"{c['converged']} converged "
             f"(max |e|, |qt| <= {tol:g} over the last {tail:.0%}), {c['bounded']} bounded "
             f"but not converged, {c['stopped']} stopped, {c['refused']} refused"
+            + (f", {c['failed']} failed" if c.get("failed") else "")
         )
+        failure = reg.first_failure()
+        if failure is not None:
+            _console(stderr=True).print(f"failed: {failure}", markup=False)
         r_ok, r_fail = d["empirical_radius"], d["first_not_converged_z0_norm"]
         con.print(f"||z(0)|| of the configured start: {d['base_z0_norm']:.4g}")
         if r_fail is None:

@@ -253,8 +253,9 @@ def sweep(
             from robotfb.explore.plots import plot_sweep
 
             logs = [v.key for v in p.varies if v.log]
+            grid = p.method == "grid"
             written.append(str(plot_sweep(res.rows, keys, metric, plot, log_keys=logs,
-                                          grid=p.method == "grid")))  # fmt: skip
+                                          grid=grid, transient=transient)))  # fmt: skip
         counts = res.tally.counts
         best = res.tally.best
         if json_out:

@@ -151,7 +151,7 @@ def tune(
         )
         tab = Table(title=f"{title} ({', '.join(res.metrics)}, minimised{more})")
         for c in ["trial", *keys, *res.metrics]:
-            tab.add_column(label(c) if c != "trial" else c, justify="right")
+            tab.add_column(label(c, transient=transient) if c != "trial" else c, justify="right")
         for t in shown:
             tab.add_row(str(t.number), *(fmt(t.params[k]) for k in keys), *map(fmt, t.values))
         if best:

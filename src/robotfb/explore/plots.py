@@ -57,9 +57,12 @@ def plot_sweep(
     log_keys: Sequence[str] = (),
     grid: bool = True,
     pose: bool = False,
+    transient: float | None = None,
 ) -> Path:
     """Draw :func:`figure_sweep` into ``path``."""
-    fig = figure_sweep(rows, keys, metric, log_keys=log_keys, grid=grid, pose=pose)
+    fig = figure_sweep(
+        rows, keys, metric, log_keys=log_keys, grid=grid, pose=pose, transient=transient
+    )
     return _save(fig, path)
 
 
@@ -71,8 +74,10 @@ def figure_sweep(
     log_keys: Sequence[str] = (),
     grid: bool = True,
     pose: bool = False,
+    transient: float | None = None,
 ) -> Any:
-    """A curve of ``metric`` over one varied key, or a map over two.
+    """A curve of ``metric`` over one varied key, or a map over two (``transient``: the end
+    of the transient of the windowed metrics, s, for their label).
 
     Two keys of a grid give a heatmap (the mean over seeds of completed runs per cell, log
     colour scale), other samples a scatter coloured the same way. Runs that stopped are red
@@ -110,7 +115,7 @@ def figure_sweep(
             ax.set_xscale("log")
         if cats:
             ax.set_xticks(range(len(cats)), cats)
-        ax.set(xlabel=label(k), ylabel=label(metric, pose=pose))
+        ax.set(xlabel=label(k), ylabel=label(metric, pose=pose, transient=transient))
         legend_outside(ax, fontsize=8)
         ax.grid(True, alpha=0.3)
     else:
@@ -146,7 +151,8 @@ def figure_sweep(
             if ky in log_keys:
                 ax.set_yscale("log")
             place = lambda r: pos[id(r)]
-        cbar = fig.colorbar(img, ax=ax, label=f"{label(metric, pose=pose)}, mean over seeds")
+        name = label(metric, pose=pose, transient=transient)
+        cbar = fig.colorbar(img, ax=ax, label=f"{name}, mean over seeds")
         from matplotlib.ticker import FuncFormatter, NullFormatter
 
         plain = FuncFormatter(lambda v, _: f"{v:.3g}")  # 0.25, not 2.5x10^-1
@@ -165,7 +171,8 @@ def figure_sweep(
         ax.set(xlabel=label(kx), ylabel=label(ky))
     n_bad = len(bad)
     ax.set_title(
-        f"{label(metric, pose=pose)}\n{len(ok)} completed, {n_bad} stopped, {len(refused)} refused",
+        f"{label(metric, pose=pose, transient=transient)}\n{len(ok)} completed, {n_bad} "
+        f"stopped, {len(refused)} refused",
         fontsize=10,
     )
     return fig
@@ -265,6 +272,7 @@ def figure_roa(reg: Any) -> Any:
         "bounded": dict(color="C1", marker="s", label="bounded, not converged"),
         "stopped": dict(color="C3", marker="x", label="stopped"),
         "refused": dict(color="0.6", marker="^", label="refused"),
+        "failed": dict(color="k", marker="v", label="failed (a plugin)"),
     }
     st = np.array(reg.status)
     z0 = np.asarray(reg.z0)

@@ -136,7 +136,14 @@ class Region:
 
     def counts(self) -> dict[str, int]:
         """Samples per class."""
-        return {s: self.status.count(s) for s in ("converged", "bounded", "stopped", "refused")}
+        kinds = ("converged", "bounded", "stopped", "refused", "failed")
+        return {s: self.status.count(s) for s in kinds}
+
+    def first_failure(self) -> str | None:
+        """The message of the first sample a plugin failed on (status ``failed``), or None."""
+        return next(
+            (m for s, m in zip(self.status, self.messages, strict=True) if s == "failed"), None
+        )
 
     def radius(self) -> tuple[float, float | None]:
         """(largest ||z(0)|| with every sample up to it converged, smallest non-converged)."""
@@ -206,8 +213,9 @@ def _run(runs: Sequence[Any], tol: float, tail: float) -> list[tuple[str, str]]:
     out: list[tuple[str, str]] = []
     for start in range(0, len(runs), 32):
         for r in run_many(runs[start : start + 32]):
-            if isinstance(r, RobotfbError):
-                out.append(("refused", str(r)))
+            if isinstance(r, RobotfbError):  # a plugin failing is "failed", not a refusal
+                failed = type(r).__name__ == "PluginError"
+                out.append(("failed" if failed else "refused", str(r)))
             else:
                 out.append((classify(r, tol, tail), r.stop_cause or ""))
     return out

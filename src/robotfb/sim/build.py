@@ -65,7 +65,7 @@ def build_robot(section: _PluginSection, source: str | None = None, where: str =
     cls = _load(registry.robots, section.name, where, source)
     try:
         opts = _options(cls, section, where, source)
-        with registry.blame([cls], "while the run was built"):
+        with registry.blame([cls], "while the run was built", whole=True):
             return cls(opts, BuildContext(source=source))
     except (ValueError, OSError) as exc:
         msg = str(exc)
@@ -97,7 +97,7 @@ def _build_block(
     cls = _load(reg, section.name, where, source)
     opts = _options(cls, section, where, source)
     try:
-        with registry.blame([cls], "while the run was built"):
+        with registry.blame([cls], "while the run was built", whole=True):
             return cls(opts, context)
     except ValueError as exc:
         raise ConfigError(f"{at(source, where)} {section.name}: {exc}") from exc
@@ -316,6 +316,13 @@ def build(cfg: RunConfig, source: str | None = None) -> Setup:
             f"{at(source, 'trajectory')} {traj.name!r} has {traj.n} task coordinates, "
             f"robot {plant.name!r} has {m}"
         )
+    from robotfb.trajectories.base import check_output
+
+    with registry.blame([traj], "while the run was built"):
+        why = check_output(traj, m, cfg.simulation.dt)
+    if why is not None:
+        plugin = registry.plugin_error(traj, why, "while the run was built")
+        raise plugin or ConfigError(f"{at(source, 'trajectory')} {traj.name}: {why}")
     why = traj.check_workspace(model, q0)  # None unless the trajectory checks it
     if why is not None:
         raise ConfigError(f"{at(source, 'trajectory')} {traj.name}: {why}")

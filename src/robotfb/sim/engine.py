@@ -82,10 +82,20 @@ def _python_observer(obs: Any) -> ObserverKernels:
         st[:] = obs.init(q0, qh0, aux0)
 
     def step(P: Any, st: Array, inp: Any, qh: Array, qhd: Array, work: Array) -> None:
-        nxt, a, b = obs.step(st.copy(), inp)
-        st[:] = nxt
-        qh[:] = a
-        qhd[:] = b
+        out = obs.step(st.copy(), inp)
+        try:
+            nxt, a, b = out
+            st[:] = nxt
+            qh[:] = a
+            qhd[:] = b
+        except (TypeError, ValueError) as exc:  # what the step returned, not robotfb's fault
+            from robotfb import registry
+
+            why = (
+                f"its step returned {type(out).__name__} ({exc}); expected (state, qh, qh') of "
+                f"sizes {st.size}, {qh.size}, {qhd.size}"
+            )
+            raise (registry.plugin_error(obs, why) or ValueError(why)) from None
 
     return ObserverKernels(init, step)
 

@@ -86,3 +86,24 @@ def check_workspace(traj: Any, model: Any, q0: Array, times: Array) -> str | Non
                 f"(xd = {shown}): {exc}"
             )
     return None
+
+
+def check_output(traj: Any, m: int, dt: float) -> str | None:
+    """Why ``traj.derivatives`` cannot drive a run of ``m`` task coordinates, or None: at the
+    times ``[0, dt]`` (s) it must return ``(xd, xd', xd'')``, each of shape ``(m, 2)``. A
+    plugin returning other shapes was run on silently (its rows read as other coordinates)."""
+    out = traj.derivatives(np.array([0.0, float(dt)]), 2)
+    if not isinstance(out, tuple | list) or len(out) != 3:
+        size = f" of length {len(out)}" if isinstance(out, tuple | list) else ""
+        return (
+            f"derivatives(t, 2) returned {type(out).__name__}{size}; expected the three "
+            "arrays (xd, xd', xd'')"
+        )
+    for k, a in enumerate(out):
+        shape = np.shape(a)
+        if shape != (m, 2):
+            return (
+                f"derivatives(t, 2)[{k}] has shape {shape} at 2 times; expected ({m}, 2) for "
+                f"{m} task coordinates"
+            )
+    return None

@@ -113,10 +113,17 @@ def unit(key: str, *, pose: bool = False) -> str:
     return found[1] if found else ""
 
 
-def label(key: str, *, pose: bool = False) -> str:
-    """``"name [unit]"`` of a metric or configuration key (module docstring)."""
+#: the metrics of the window before / after the transient, whose names quote its default end
+WINDOWED = ("rms_abs_e_transient", "rms_abs_e_rest")
+
+
+def label(key: str, *, pose: bool = False, transient: float | None = None) -> str:
+    """``"name [unit]"`` of a metric or configuration key (module docstring); ``transient``
+    (s): the end of the transient the windowed metrics were computed with (default 10 s)."""
     if key in METRICS:
         name = METRICS[key][0]
+        if transient is not None and key in WINDOWED:
+            name = name.replace("10 s", f"{transient:g} s")
         if pose and key in MIXED_ON_POSE:
             return f"{name} (m and rad mixed)"
         return _join(name, METRICS[key][1])
