@@ -15,10 +15,10 @@ HTML_SUFFIXES = (".html", ".htm")
 
 def load_run(run: Path) -> object:
     """A run saved by ``simulate --save``; a missing or unreadable file is an input error."""
+    from robotfb.cli.outputs import check_input
     from robotfb.sim.result import SimResult
 
-    if not run.is_file():
-        raise RobotfbError(f"{run}: no such saved run")
+    check_input(run, "saved run")
     try:
         return SimResult.load(run)
     except (ValueError, KeyError, OSError) as exc:

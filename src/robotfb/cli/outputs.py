@@ -31,6 +31,23 @@ def check_plot(path: Path, suffixes: tuple[str, ...]) -> None:
     import matplotlib.pyplot
 
 
+def check_input(path: Path, what: str) -> None:
+    """Refuse an input file that is missing, a directory or not a regular file (a FIFO would
+    block the read), naming it and what was expected (``what``: "saved run").
+
+    Raises
+    ------
+    RobotfbError
+        ``"PATH: why"``.
+    """
+    if path.is_dir():
+        raise RobotfbError(f"{path}: is a directory, not a {what}")
+    if path.exists() and not path.is_file():
+        raise RobotfbError(f"{path}: is a FIFO, socket or device, not a regular file")
+    if not path.is_file():
+        raise RobotfbError(f"{path}: no such {what}")
+
+
 def check_output(path: Path, flag: str, suffixes: tuple[str, ...]) -> None:
     """Refuse an output path that cannot be written, before anything runs.
 

@@ -27,15 +27,12 @@ def plot_cmd(
 ) -> None:
     """Re-plot a saved run (the figures of simulate --plot) without simulating again."""
     with _user_errors():
-        from robotfb.cli.outputs import check_plot
+        from robotfb.cli.outputs import check_input, check_plot
         from robotfb.cli.simulate import PLOT_SUFFIXES
         from robotfb.runfile import read_run
 
         check_plot(plot, PLOT_SUFFIXES)
-        if run.is_dir():
-            raise RobotfbError(f"{run}: is a directory, not a saved run")
-        if not run.is_file():
-            raise RobotfbError(f"{run}: no such saved run")
+        check_input(run, "saved run")
         try:
             res, stride, total = read_run(run, PLOT_MAX_ROWS)
         except OSError as exc:

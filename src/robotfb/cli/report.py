@@ -28,9 +28,10 @@ def report_cmd(
     paper's, figures (inline SVG), the full configuration and, for a run, its 3-D view."""
     with _user_errors():
         from robotfb.cli.animate import HTML_SUFFIXES, describe
-        from robotfb.cli.outputs import check_output
+        from robotfb.cli.outputs import check_input, check_output
         from robotfb.view.report import report
 
         check_output(out, "--out", HTML_SUFFIXES)
+        check_input(source, "file")
         path, size, kind = report(source, out, view=view)
         typer.echo(f"{describe(path, size)}: the report of a {kind}")
