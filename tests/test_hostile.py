@@ -28,7 +28,13 @@ CORPUS = tomllib.loads((HERE / "cases.toml").read_text(encoding="utf-8"))
 #: round 3 (issue 25): --set controller.*, [plant], trajectory files, warmup, stability, report,
 #: animate, compare --controller
 ROUND3 = tomllib.loads((HERE / "round3.toml").read_text(encoding="utf-8"))["case"]
-CASES = CORPUS["case"] + ROUND3
+#: round 4 (issue 25): --dpi, --jobs, --seeds, stability's spans, roa's widths and tolerance,
+#: sweep's windows, --vary's empty and repeated values, tune's objectives, studies and foreign
+#: databases, FIFOs as inputs and outputs, Ctrl-C where a command has nothing to keep
+ROUND4 = tomllib.loads((HERE / "round4.toml").read_text(encoding="utf-8"))["case"]
+CASES = CORPUS["case"] + ROUND3 + ROUND4
+#: the short run that ``saved_run`` cases save (made once)
+_RUN: list = []
 TEMPLATE = string.Template((HERE / "arm.urdf.tmpl").read_text(encoding="utf-8"))
 #: library deprecation noise is not the program warning the user
 IGNORED_WARNINGS = (DeprecationWarning, PendingDeprecationWarning, ImportWarning)
@@ -143,6 +149,19 @@ def _prepare(case: dict, d: Path) -> dict[str, str]:
             f.truncate(int(size))
     for name, target in case.get("symlink", {}).items():
         (d / name).symlink_to(d / target)
+    if "saved_run" in case:  # a short run saved by the library, in the named format
+        if not _RUN:
+            from robotfb import simulate
+
+            _RUN.append(simulate({"simulation": {"duration": 0.05}}))
+        _RUN[0].save(d / case["saved_run"])
+    for name, sql in case.get("sqlite", {}).items():  # another program's SQLite database
+        import sqlite3
+
+        con = sqlite3.connect(d / name)
+        con.executescript(sql)
+        con.commit()
+        con.close()
     return places
 
 
@@ -163,12 +182,21 @@ def _fault(case: dict, monkeypatch: pytest.MonkeyPatch) -> None:
         import robotfb.analysis.compare
 
         monkeypatch.setattr(robotfb.analysis.compare, "plot_compare", full_disk)
+    elif fault == "interrupt":  # a Ctrl-C while that function runs
+        import importlib
+
+        module, name = case["fault_at"].split(":")
+
+        def interrupted(*args: object, **kwargs: object) -> None:
+            raise KeyboardInterrupt
+
+        monkeypatch.setattr(importlib.import_module(module), name, interrupted)
     elif fault is not None:
         raise AssertionError(f"unknown fault {fault!r}")
 
 
 def test_corpus_is_large_and_classified():
-    assert len(CASES) >= 150 and len(ROUND3) >= 80
+    assert len(CASES) >= 150 and len(ROUND3) >= 80 and len(ROUND4) >= 100
     ids = [c["id"] for c in CASES]
     assert len(ids) == len(set(ids))
     for c in CASES:

@@ -245,8 +245,11 @@ def compare(
                 row = ObserverRow(name, setups[0].blocks.observer.describe(), controller=ctl)
             try:
                 results = run_many(setups)
-            except Exception as exc:  # a run raised: this row's error
-                failed = f"failed: {type(exc).__name__}: {exc}"
+            except Exception as exc:  # a run raised: this row's error (a plugin's: named)
+                from robotfb.registry import attribute_loaded
+
+                named = attribute_loaded(exc, "during the run")
+                failed = str(named) if named else f"failed: {type(exc).__name__}: {exc}"
                 break
             del setups
             for i, res in enumerate(results, start=k):

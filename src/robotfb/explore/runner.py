@@ -131,8 +131,10 @@ def run_rows(
             for _, d in chunk:
                 try:
                     results.append(run_many([d], workers=threads)[0])
-                except Exception as exc:
-                    results.append(exc)
+                except Exception as exc:  # a plugin's failure outside its run: named
+                    from robotfb.registry import attribute_loaded
+
+                    results.append(attribute_loaded(exc, "during the run") or exc)
         for (rid, _), res in zip(chunk, results, strict=True):
             if isinstance(res, Exception):  # refused at build or by the size check, or failed
                 rows.append(_error_row(rid, res, names))
