@@ -198,3 +198,70 @@ def test_a_plugins_exit_is_not_mistaken_for_ctrl_c():
     with pytest.raises(SystemExit) as info, registry.blame([object()]):
         stepping()
     assert info.value.code == 130 and registry.is_interrupt(info.value)
+
+
+# -- the library API ----------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    ("kwargs", "error", "match"),
+    [
+        ({"radius": -1}, ValueError, "radius must be a number > 0"),
+        ({"radius": float("nan")}, ValueError, "radius"),
+        ({"kn": float("nan")}, ValueError, "kn must be a finite number > 0"),
+        ({"kn": 0}, ValueError, "kn"),
+        ({"sigma_floor": float("inf")}, ValueError, "sigma_floor"),
+        ({"tol": 0.0}, ValueError, "tol"),
+        ({"margin": -0.5}, ValueError, "margin must be a finite number >= 0"),
+        ({"radius": "1"}, TypeError, "radius must be a number"),
+        ({"kn": True}, TypeError, "kn must be a number"),
+    ],
+)
+def test_check_gains_refuses_what_ran_forever(kwargs, error, match):
+    """Before: radius=-1 and kn=nan ran until killed (no bound met)."""
+    from robotfb import check_gains
+
+    with pytest.raises(error, match=match):
+        check_gains(None, **kwargs)
+
+
+@pytest.mark.parametrize(
+    ("seeds", "error"), [(0, ValueError), (-1, ValueError), (10**9, ValueError), ("3", TypeError)]
+)
+def test_compare_refuses_a_bad_seed_count(seeds, error):
+    """Before: 0 and -1 gave an empty comparison, 10**9 ran until killed."""
+    from robotfb import compare
+
+    with pytest.raises(error, match="seeds"):
+        compare({"simulation": {"duration": 0.02}}, ["kalman"], seeds=seeds)
+
+
+@pytest.fixture(scope="module")
+def short_run():
+    from robotfb import simulate
+
+    return simulate({"simulation": {"duration": 0.02}})
+
+
+@pytest.mark.parametrize("dpi", [100000, 601, 0, -1, True])
+def test_a_figure_has_a_bounded_resolution(short_run, tmp_path, dpi):
+    """Before: dpi=100000 raised MemoryError from matplotlib's renderer."""
+    with pytest.raises(ValueError, match=r"dpi must be in 10\.\.600"):
+        short_run.plot(tmp_path / "p.png", dpi=dpi)
+    assert not (tmp_path / "p.png").exists()
+
+
+@pytest.mark.parametrize("name", ["run.csv", "run.npz"])
+def test_saving_onto_a_fifo_is_refused(short_run, tmp_path, name):
+    """Before: the write blocked until something read the FIFO."""
+    import os
+
+    os.mkfifo(tmp_path / name)
+    with pytest.raises(ValueError, match="exists and is not a regular file"):
+        short_run.save(tmp_path / name)
+
+
+def test_saving_a_csv_whose_sidecar_is_a_fifo_is_refused(short_run, tmp_path):
+    import os
+
+    os.mkfifo(tmp_path / "run.json")
+    with pytest.raises(ValueError, match=r"run\.json: exists and is not a regular file"):
+        short_run.save(tmp_path / "run.csv")

@@ -8,6 +8,7 @@ or None (the paper's scenario); :func:`check_gains` and :func:`compare` also tak
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 from robotfb.sim.build import RunLike, as_config, as_setup
@@ -38,6 +39,29 @@ def whole(value: Any, name: str, lo: int, hi: int) -> int:
     return value
 
 
+def positive_number(value: Any, name: str, zero: bool = False, inf: bool = False) -> float:
+    """``value`` when it is a finite real number > 0 (>= 0 when ``zero``; ``inf`` allowed
+    when ``inf``).
+
+    Raises
+    ------
+    TypeError
+        For a value that is not a number (a bool, a string).
+    ValueError
+        For NaN, an infinity, or a number out of range.
+    """
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise TypeError(f"{name} must be a number (got {type(value).__name__} {value!r:.80})")
+    if not ((math.isfinite(value) or (inf and value > 0)) and (value >= 0 if zero else value > 0)):
+        what = "a number" if inf else "a finite number"
+        raise ValueError(f"{name} must be {what} {'>=' if zero else '>'} 0 (got {value})")
+    return float(value)
+
+
+#: the most noisy runs per row of a comparison, as ``compare --seeds``
+MAX_SEEDS = 100_000
+
+
 def check_gains(config: RunLike = None, **kwargs: Any) -> Any:
     """Theorem 1's sufficient conditions for a run
     (:func:`robotfb.theorem.conditions.check_gains`; keyword arguments are passed on).
@@ -46,7 +70,9 @@ def check_gains(config: RunLike = None, **kwargs: Any) -> Any:
     ------
     TypeError, ValueError
         For ``samples`` (1..:data:`MAX_CHECK_SAMPLES`), ``seed`` (0..2**63 - 1) or ``effort``
-        (:data:`EFFORT_RANGE`) of another type or out of range.
+        (:data:`EFFORT_RANGE`) of another type or out of range, and for ``kn``,
+        ``sigma_floor``, ``tol`` (finite, > 0), ``radius`` (> 0, inf: unbounded) or ``margin``
+        (finite, >= 0) that are not.
     """
     from robotfb.theorem.conditions import check_gains as _check
 
@@ -54,6 +80,9 @@ def check_gains(config: RunLike = None, **kwargs: Any) -> Any:
         whole(kwargs["samples"], "samples", 1, MAX_CHECK_SAMPLES)
     if "seed" in kwargs:
         whole(kwargs["seed"], "seed", 0, 2**63 - 1)
+    for name in ("radius", "kn", "sigma_floor", "tol", "margin"):  # NaN or -1 ran forever
+        if kwargs.get(name) is not None:
+            positive_number(kwargs[name], name, zero=name == "margin", inf=name == "radius")
     if "effort" in kwargs:
         e = kwargs["effort"]
         if isinstance(e, bool) or not isinstance(e, int | float):
@@ -73,7 +102,10 @@ def compare(config: RunLike = None, observers: str | list[str] | None = None, **
     Raises
     ------
     TypeError
-        For ``observers`` that is not a name or a list or tuple of names.
+        For ``observers`` that is not a name or a list or tuple of names, or ``seeds`` that
+        is not a whole number.
+    ValueError
+        For ``seeds`` outside 1..:data:`MAX_SEEDS`.
     """
     from robotfb.analysis.compare import compare as _compare
 
@@ -83,5 +115,7 @@ def compare(config: RunLike = None, observers: str | list[str] | None = None, **
         isinstance(observers, list | tuple) and all(isinstance(o, str) for o in observers)
     ):
         raise TypeError(f"observers must be a list of observer names (got {observers!r:.80})")
+    if "seeds" in kwargs:  # 0 or -1 gave an empty comparison, 1e9 ran until killed
+        whole(kwargs["seeds"], "seeds", 1, MAX_SEEDS)
     cfg, src = as_config(config, kwargs.pop("source", None))
     return _compare(cfg, list(observers or []), source=src, **kwargs)

@@ -1,6 +1,11 @@
-"""Exceptions that the CLI turns into one-line messages (exit code 2)."""
+"""Exceptions that the CLI turns into one-line messages (exit code 2), and the limits shared by
+the library and the command line whose refusals they state."""
 
 from __future__ import annotations
+
+#: the largest resolution of a figure, dots per inch: a 13 x 12 inch figure at 600 dpi is 56
+#: megapixels (about 225 MB while drawn); 100000 dpi asked for terabytes (issue 25)
+DPI_MAX = 600
 
 
 class RobotfbError(Exception):

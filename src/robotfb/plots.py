@@ -239,10 +239,15 @@ def save(fig: Any, path: str | Path, dpi: int = 110) -> Path:
     """Write ``fig`` to ``path`` (.png, .svg or .pdf) and close it."""
     import matplotlib.pyplot as plt
 
+    from robotfb.errors import DPI_MAX
+
     p = Path(path)
     if p.suffix.lower() not in FORMATS:
         plt.close(fig)
         raise ValueError(f"{p}: a figure is a .png, .svg or .pdf file")
+    if isinstance(dpi, bool) or not isinstance(dpi, int | float) or not 10 <= dpi <= DPI_MAX:
+        plt.close(fig)
+        raise ValueError(f"dpi must be in 10..{DPI_MAX} (got {dpi!r:.40})")
     p.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(p, dpi=dpi)
     plt.close(fig)

@@ -123,7 +123,7 @@ def save_run(res: SimResult, path: str | Path) -> Path:
     Raises
     ------
     ValueError
-        For another extension.
+        For another extension, or a path (or sidecar) that exists and is not a regular file.
     """
     from robotfb.sim.result import SERIES
 
@@ -133,6 +133,9 @@ def save_run(res: SimResult, path: str | Path) -> Path:
         raise ValueError(
             f"{p}: --save takes a .csv, .npz or .parquet file (got {suffix or 'none'!r})"
         )
+    for target in (p, sidecar(p)) if suffix == ".csv" else (p,):
+        if target.exists() and not target.is_file():  # a FIFO blocks the write until read
+            raise ValueError(f"{target}: exists and is not a regular file")
     p.parent.mkdir(parents=True, exist_ok=True)
     meta = metadata(res)
     if suffix == ".csv":

@@ -32,7 +32,7 @@ def check_gains_cmd(
         float | None,
         typer.Option(
             "--radius",
-            callback=positive(finite=True),
+            callback=positive(),
             help="Region radius R (default: from (53)-(54)).",
         ),
     ] = None,

@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Annotated, Any, get_type_hints
 import typer
 from typer.core import TyperGroup
 
-from robotfb.errors import RobotfbError, cut
+from robotfb.errors import DPI_MAX, RobotfbError, cut
 
 if TYPE_CHECKING:
     from robotfb.origins import Origins
@@ -352,10 +352,6 @@ def effort_option(flag: str, help: str) -> Any:
         float | None, typer.Option(flag, min=0.01, max=100, callback=not_nan, help=help)
     ]
 
-
-#: the largest ``--dpi``: a 13 x 12 inch figure at 600 dpi is 56 megapixels (about 225 MB while
-#: drawn); 100000 dpi would ask for terabytes (issue 25, unbounded resources)
-DPI_MAX = 600
 
 #: ``--dpi`` of every command that draws figures: one declaration of its range
 DpiOpt = Annotated[
