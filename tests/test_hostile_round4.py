@@ -265,3 +265,23 @@ def test_saving_a_csv_whose_sidecar_is_a_fifo_is_refused(short_run, tmp_path):
     os.mkfifo(tmp_path / "run.json")
     with pytest.raises(ValueError, match=r"run\.json: exists and is not a regular file"):
         short_run.save(tmp_path / "run.csv")
+
+
+@pytest.mark.parametrize(("group", "max_rows"), [(3, 4), (7, 5), (1, 2), (10, 3), (5, 100)])
+def test_a_parquet_run_is_strided_row_group_by_row_group(short_run, tmp_path, group, max_rows):
+    """Every stride-th row of the whole file, read a row group at a time (before: the whole
+    table was assembled first, so plotting a huge Parquet run held it all)."""
+    import numpy as np
+    import pyarrow.parquet as pq
+
+    from robotfb.runfile import read_run
+
+    path = short_run.save(tmp_path / "run.parquet")
+    table = pq.read_table(path)
+    pq.write_table(table, path, row_group_size=group)  # many row groups, metadata kept
+    assert pq.ParquetFile(path).num_row_groups > 1
+    res, stride, total = read_run(path, max_rows)
+    whole = np.column_stack([table.column(n).to_numpy() for n in table.column_names])
+    assert total == len(whole) and stride == -(-total // max_rows)
+    np.testing.assert_array_equal(res.t, whole[::stride, 0])
+    np.testing.assert_array_equal(res.q[:, 1], whole[::stride, 2])

@@ -341,7 +341,8 @@ def blame(objs: Iterable[Any], when: str = "during the run", whole: bool = False
             raise
         objs = list(objs)
         err = attribute(objs, exc, when)
-        if err is None and whole and len(objs) == 1:
+        if err is None and whole and len(objs) == 1 and not isinstance(exc, ValueError | OSError):
+            # (a ValueError or OSError of the constructor is bad input: the build names its field)
             err = plugin_error(objs[0], _reason(exc), when)
         if err is None:
             raise

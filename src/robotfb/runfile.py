@@ -376,12 +376,15 @@ def _read_parquet(p: Path, max_rows: int | None) -> tuple[dict, dict, int, int]:
     cols = _csv_columns(header)
     total = pf.metadata.num_rows
     stride = _stride(total, max_rows)
-    parts = []
-    for i in range(pf.num_row_groups):  # a row group at a time
-        g = pf.read_row_group(i)
-        parts.append(np.column_stack([g.column(n).to_numpy() for n in header]).astype(float))
+    parts, offset = [], 0
+    for i in range(pf.num_row_groups):  # a row group at a time, every stride-th row kept
+        g = pf.read_row_group(i)  # (the whole file was held before striding: unbounded)
+        first = -offset % stride
+        offset += g.num_rows
+        if first < g.num_rows:
+            kept = [g.column(n).to_numpy()[first::stride] for n in header]
+            parts.append(np.column_stack(kept).astype(float))
     table = np.concatenate(parts) if parts else np.empty((0, len(header)))
-    table = table[::stride]
     series = {key: table[:, idx[0]] if key == "t" else table[:, idx] for key, idx in cols.items()}
     assert set(series) == set(SERIES)
     return series, meta, stride, total

@@ -83,8 +83,8 @@ def _write(out: Path, text: str) -> None:
 
     if out.is_dir():
         raise RobotfbError(f"--out {out}: is a directory; name a file in it")
-    if out.exists() and not out.is_file():  # a FIFO would block the write until read
-        raise RobotfbError(f"--out {out}: exists and is not a regular file")
+    if out.is_fifo() or out.is_socket():  # the write would block until something reads it
+        raise RobotfbError(f"--out {out}: is a FIFO or a socket, not a file to write")
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(text, encoding="utf-8")
