@@ -82,7 +82,10 @@ def test_bad_input_is_one_line_exit_2(tmp_path):
         (["--vary", "gains.Kc=1:2:2", "--metric", "nope"], "--metric 'nope' is not a metric"),
         (["--vary", "gains.Kc=1:2:2", "--method", "halton"], "--method must be one of"),
         (["--vary", "gains.Kc=1:2:2", "--top", "0"], "'--top': Input should be greater than or"),
-        (["--vary", "gains.Kc=1:2:2", "--transient", "-1"], "'--transient': must be a finite number > 0 (got -1)"),
+        (
+            ["--vary", "gains.Kc=1:2:2", "--transient", "-1"],
+            "'--transient': must be a finite number > 0 (got -1)",
+        ),
     ]:
         r = invoke("sweep", *args, "--out", str(out))
         assert r.exit_code == 2, (args, r.output)
