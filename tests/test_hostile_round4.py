@@ -285,3 +285,26 @@ def test_a_parquet_run_is_strided_row_group_by_row_group(short_run, tmp_path, gr
     assert total == len(whole) and stride == -(-total // max_rows)
     np.testing.assert_array_equal(res.t, whole[::stride, 0])
     np.testing.assert_array_equal(res.q[:, 1], whole[::stride, 2])
+
+
+@pytest.mark.parametrize("name", ["huge.csv", "huge_after_header.csv"])
+def test_a_csv_run_without_newlines_is_refused_unread(tmp_path, name):
+    """A saved-run CSV with a line of 100 MB (a sparse file): refused after reading at most
+    16 MiB of it (before: the line was read whole; a 1 GB one took 2 GB of memory)."""
+    import tracemalloc
+
+    from robotfb.runfile import MAX_META_BYTES, load_run
+
+    path = tmp_path / name
+    with open(path, "wb") as f:
+        if name == "huge_after_header.csv":
+            f.write(b"t,q1\n")
+        f.truncate(100_000_000)
+    tracemalloc.start()
+    try:
+        with pytest.raises(ValueError, match="a line longer than 16777216 characters"):
+            load_run(path)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 4 * MAX_META_BYTES

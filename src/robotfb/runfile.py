@@ -22,6 +22,7 @@ CSV files of older versions, with the metadata as ``#`` lines after the header, 
 from __future__ import annotations
 
 import json
+from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -293,13 +294,24 @@ def _strided(f: Any, stride: int) -> np.ndarray:
     return np.concatenate(kept) if kept else np.empty((0, *shape[1:]), dtype)
 
 
+def _lines(f: Any) -> Iterator[str]:
+    """The lines of a text file; ValueError for one of over :data:`MAX_META_BYTES` characters."""
+    while True:
+        line = f.readline(MAX_META_BYTES + 1)
+        if not line:
+            return
+        if len(line) > MAX_META_BYTES:
+            raise ValueError(f"a line longer than {MAX_META_BYTES} characters")
+        yield line
+
+
 def _read_csv(p: Path, max_rows: int | None) -> tuple[dict, dict, int, int]:
     from robotfb.sim.result import SERIES
 
     meta: dict[str, str] = {}
     toml_lines, header, total = [], None, 0
     with open(p, encoding="utf-8") as f:
-        for line in f:
+        for line in _lines(f):
             if line.startswith("#"):
                 body = line[2:].rstrip("\n") if line.startswith("# ") else ""
                 for key in ("settings", "units", "status"):
@@ -318,8 +330,9 @@ def _read_csv(p: Path, max_rows: int | None) -> tuple[dict, dict, int, int]:
     stride = _stride(total, max_rows)
     kept, index = [], 0
     with open(p, encoding="utf-8") as f:
-        next(line for line in f if not line.startswith("#"))  # the header
-        for line in f:
+        lines = _lines(f)
+        next(line for line in lines if not line.startswith("#"))  # the header
+        for line in lines:
             if line.startswith("#") or not line.strip():
                 continue
             if index % stride == 0:
@@ -377,9 +390,8 @@ def _read_parquet(p: Path, max_rows: int | None) -> tuple[dict, dict, int, int]:
     total = pf.metadata.num_rows
     stride = _stride(total, max_rows)
     parts, offset = [], 0
-    for i in range(pf.num_row_groups):  # a row group at a time, every stride-th row kept
-        g = pf.read_row_group(i)  # (the whole file was held before striding: unbounded)
-        first = -offset % stride
+    for i in range(pf.num_row_groups):  # a row group at a time, not the whole file, strided
+        g, first = pf.read_row_group(i), -offset % stride
         offset += g.num_rows
         if first < g.num_rows:
             kept = [g.column(n).to_numpy()[first::stride] for n in header]
