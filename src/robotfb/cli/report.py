@@ -8,6 +8,10 @@ from typing import Annotated
 import typer
 
 from robotfb.cli.common import _user_errors, app
+from robotfb.errors import RobotfbError
+
+#: the largest compare --json document ``report`` reads (it is read whole; one is kB), bytes
+MAX_JSON_BYTES = 16 * 2**20
 
 
 @app.command("report")
@@ -33,5 +37,9 @@ def report_cmd(
 
         check_output(out, "--out", HTML_SUFFIXES)
         check_input(source, "file")
+        if source.suffix.lower() == ".json" and source.stat().st_size > MAX_JSON_BYTES:
+            raise RobotfbError(  # a compare --json document is kB; it is read whole
+                f"{source}: larger than {MAX_JSON_BYTES} bytes: not a compare --json document"
+            )
         path, size, kind = report(source, out, view=view)
         typer.echo(f"{describe(path, size)}: the report of a {kind}")

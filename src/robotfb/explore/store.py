@@ -33,6 +33,10 @@ from robotfb.errors import RobotfbError
 SUFFIXES = (".csv", ".parquet")
 TEXT_COLUMNS = ("status", "message")
 
+#: the largest identity record ``--resume`` reads (one is a few kB; a sparse file of gigabytes
+#: was read whole), bytes
+MAX_IDENTITY_BYTES = 16 * 2**20
+
 
 def _cell(v: Any) -> str:
     if v is None:
@@ -158,6 +162,11 @@ class Store:
         ip = self.identity_path
         if not ip.exists():
             return None
+        if ip.is_file() and ip.stat().st_size > MAX_IDENTITY_BYTES:  # read whole: bounded
+            raise RobotfbError(
+                f"--out {self.path}: its identity record {ip} is larger than "
+                f"{MAX_IDENTITY_BYTES} bytes: not a sweep's"
+            )
         try:
             data = json.loads(ip.read_text(encoding="utf-8"))
         except (OSError, UnicodeDecodeError, ValueError) as exc:
