@@ -409,3 +409,41 @@ def test_version_of_a_package_by_its_distribution_or_the_full_map(monkeypatch):
         assert cache_guard._package_version("no_such_pkg_abc") == ""
     finally:
         cache_guard._package_version.cache_clear()
+
+
+# A record defined in a module the reading kernel does not import: its fields' order is in the
+# key (numba reads a field by its position; the class name and the field types alone match).
+RECORD = 'from collections import namedtuple\nR = namedtuple("R", "{fields}")\n'
+READER = """
+from robotfb.kernels import kernel
+
+
+@kernel
+def second(r):
+    return r.b
+"""
+READ = "import json, rec, reader; print(json.dumps(reader.second(rec.R(1.0, 2.0))))"
+
+
+def test_a_record_whose_fields_were_reordered_is_another_key(tmp_path):
+    sig = cache_guard.plain
+    from collections import namedtuple
+
+    ab, ba = namedtuple("R", "a b"), namedtuple("R", "b a")
+    assert sig(typeof(ab(1.0, 2.0))) != sig(typeof(ba(1.0, 2.0)))
+    (tmp_path / "reader.py").write_text(READER)
+    env = dict(
+        os.environ,
+        NUMBA_CACHE_DIR=str(tmp_path / "cache"),
+        PYTHONPATH=os.pathsep.join([str(tmp_path), os.environ.get("PYTHONPATH", "")]),
+    )
+    got = []
+    for fields in ("a b", "b a"):  # the same class name and field types, the order swapped
+        (tmp_path / "rec.py").write_text(RECORD.format(fields=fields))
+        out = subprocess.run(
+            [sys.executable, "-c", READ], env=env, capture_output=True, text=True, timeout=300
+        )
+        assert out.returncode == 0, out.stderr[-2000:]
+        got.append(json.loads(out.stdout))
+    assert got == [2.0, 1.0]  # R(1, 2).b: 2 with fields "a b", 1 with "b a"
+    assert len(list((tmp_path / "cache").rglob("reader.second-*.nbc"))) == 2

@@ -246,10 +246,14 @@ def identifier(fn: Callable[..., Any], full: bool = True) -> str:
 
 
 def plain(obj: Any) -> Any:
-    """A numba signature (or type) as nested tuples of strings: a kernel by its identifier."""
+    """A numba signature (or type) as nested tuples of strings: a kernel by its identifier, a
+    record (namedtuple) by its class's name, its field names and their types."""
     if isinstance(obj, types.Dispatcher):
         py = getattr(obj.dispatcher, "py_func", None)
         return ("kernel", identifier(py) if py is not None else str(obj.dispatcher._uuid))
+    if isinstance(obj, types.BaseNamedTuple):  # its class by name, so its fields too: a
+        cls = type(obj)  # kernel reads a field by its position
+        return (f"{cls.__module__}.{cls.__qualname__}", plain(obj.key), tuple(obj.fields))
     if isinstance(obj, types.Type):
         cls = type(obj)
         return (f"{cls.__module__}.{cls.__qualname__}", plain(obj.key))
