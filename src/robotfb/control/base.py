@@ -40,10 +40,11 @@ with a posture ``q_c`` (default ``q0``) and rates ``kp`` (1/s^2), ``kd`` (1/s):
   (``J nu = 0``), added to the desired joint velocity: ``w = J^+ (xd' + alpha e) + nu``
   (gradient projection, Liegeois, IEEE Trans. SMC 7(12), 1977), in the task context, so that
   the law (its damping, its Vm w and Jdot w terms) and the observer's input (``w`` of (25))
-  see the same w. ``w + nu`` has the task velocity of ``w``. A torque ``N^T tau_0`` would set
-  up a self-motion that the damping ``-D q'`` turns into a task force, and ``D nu`` added to
-  the torque alone leaves the observer's w without nu (measured on the Panda by
-  benchmarks/null_space_drift.py: 75 and 1.9 times the tracking error without the term).
+  see the same w. ``w + nu`` has the task velocity of ``w``. The laws feed forward only the
+  row-space part of w', so the null-space part ``M N w'`` is added
+  (:func:`null_feedforward`). A torque ``N^T tau_0`` instead would set up a self-motion that
+  the damping ``-D q'`` turns into a task force, and ``D nu`` added to the torque alone
+  leaves the observer's w without nu (both track much worse: docs/controllers.md).
 
 For square J it is off.
 """
