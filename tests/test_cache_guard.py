@@ -447,3 +447,42 @@ def test_a_record_whose_fields_were_reordered_is_another_key(tmp_path):
         got.append(json.loads(out.stdout))
     assert got == [2.0, 1.0]  # R(1, 2).b: 2 with fields "a b", 1 with "b a"
     assert len(list((tmp_path / "cache").rglob("reader.second-*.nbc"))) == 2
+
+
+# What a kernel is compiled from beyond kernel modules: a numba helper module (@overload,
+# register_jitable) it calls, and an enumeration imported from a module without numba.
+HELPER = (
+    "from numba.extending import register_jitable\n\n\n"
+    "@register_jitable\ndef g(x):\n    return {k} * x\n"
+)
+MODES = "import enum\n\n\nclass Mode(enum.IntEnum):\n    A = {k}\n"
+USER = """
+from helper import g
+from modes import Mode
+from robotfb.kernels import kernel
+
+
+@kernel
+def f(x):
+    return g(x) + Mode.A
+"""
+USE = "import json, user; print(json.dumps(int(user.f(1))))"
+
+
+def test_a_numba_helper_and_an_enumeration_are_part_of_the_stamp(tmp_path):
+    (tmp_path / "user.py").write_text(USER)
+    env = dict(
+        os.environ,
+        NUMBA_CACHE_DIR=str(tmp_path / "cache"),
+        PYTHONPATH=os.pathsep.join([str(tmp_path), os.environ.get("PYTHONPATH", "")]),
+    )
+    got = []
+    for helper, mode in ((2, 10), (3, 10), (3, 20)):  # edit the helper, then the enumeration
+        (tmp_path / "helper.py").write_text(HELPER.format(k=helper))
+        (tmp_path / "modes.py").write_text(MODES.format(k=mode))
+        out = subprocess.run(
+            [sys.executable, "-c", USE], env=env, capture_output=True, text=True, timeout=300
+        )
+        assert out.returncode == 0, out.stderr[-2000:]
+        got.append(json.loads(out.stdout))
+    assert got == [12, 13, 23]

@@ -28,9 +28,9 @@ Which modules a kernel is made of (the digests, the imports followed, the closur
 numba freezes a kernel's global constants into its code, so the stamp covers more than the
 text (:func:`stamp`, evaluated when a kernel is first compiled or loaded, not when it is
 defined): the values of every module-level constant (numbers, strings, tuples of them, numpy
-arrays) of each module of the closure as this process holds them (a constant computed at
-import, or imported from a module without kernels, included), and the version of the
-distribution each module belongs to (a plugin's).
+arrays, enumerations and their members) of each module of the closure as this process holds
+them (a constant computed at import, or imported from a module without kernels, included), and
+the version of the distribution each module belongs to (a plugin's).
 
 Several processes may share a cache (the suite's workers, the compile helper next to the run
 it compiles for, a lab's runs): numba's own index gives a new entry the first free number and
@@ -50,6 +50,7 @@ bypassed (the kernel compiled in memory), each with a one-line warning on stderr
 from __future__ import annotations
 
 import contextlib
+import enum
 import hashlib
 import importlib.util
 import itertools
@@ -98,6 +99,10 @@ def _value(v: Any) -> Any:
         parts = [_value(x) for x in v]
         if all(p is not None for p in parts):
             return (type(v).__qualname__, tuple(parts))
+    if isinstance(v, enum.Enum):  # numba freezes a member's value
+        return (type(v).__qualname__, v.name, _value(v.value))
+    if isinstance(v, type) and issubclass(v, enum.Enum):  # Mode.A in a kernel: its members
+        return (v.__qualname__, tuple((k, _value(m.value)) for k, m in v.__members__.items()))
     return None
 
 

@@ -3,8 +3,10 @@ it, the kernel modules it imports (found without importing them) and their trans
 closure. :mod:`robotfb.cache_guard` stamps each kernel's cache with these (and the modules'
 constants and versions); :mod:`robotfb.sim.precompile` compares the digests to see an edit.
 
-A module counts as a kernel module when its text holds ``@kernel`` or ``njit``; imports of
-the standard library, numba, numpy, llvmlite and scipy are not followed.
+A module counts as a kernel module when its text holds ``@kernel``, ``njit`` or ``numba`` (a
+module of ``@overload``, ``@intrinsic`` or ``@register_jitable`` helpers is compiled into the
+kernels that call them too); imports of the standard library, numba, numpy, llvmlite and scipy
+are not followed.
 """
 
 from __future__ import annotations
@@ -99,7 +101,7 @@ def package(path: Path) -> str:
 @cache
 def _is_kernel_module(path: Path) -> bool:
     text = path.read_text(encoding="utf-8", errors="replace")
-    return "@kernel" in text or "njit" in text
+    return "@kernel" in text or "njit" in text or "numba" in text
 
 
 #: an import statement at the start of a line (a docstring's line that reads as one only adds
