@@ -370,3 +370,15 @@ def test_circle_on_planar2_is_certified():
     c = check_gains(s, effort=0.05, sensitivity=False)
     assert c.method == "certified" and c.region["period_s"] == pytest.approx(10.0)
     assert c.verdict == "fail" and c.bounds["rho_c"].lo > 0
+
+
+def test_interval_inf_minus_inf_is_the_whole_line_without_a_warning():
+    import warnings
+
+    from robotfb.theorem.interval import Interval
+
+    a, b = Interval(-np.inf, 1.0), Interval(1.0, np.inf)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # numpy's "invalid value" would be an error here
+        for r in (a + b, a - a, b - b):
+            assert r.lo == -np.inf and r.hi == np.inf

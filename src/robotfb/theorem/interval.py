@@ -95,7 +95,8 @@ class Interval:
         if isinstance(o, Dual):
             return NotImplemented
         o = Interval.of(o)
-        return Interval(*_clean(_dn(self.lo + o.lo), _up(self.hi + o.hi)))
+        with np.errstate(invalid="ignore"):  # inf - inf: NaN, made the whole line by _clean
+            return Interval(*_clean(_dn(self.lo + o.lo), _up(self.hi + o.hi)))
 
     __radd__ = __add__
 
@@ -103,7 +104,8 @@ class Interval:
         if isinstance(o, Dual):
             return NotImplemented
         o = Interval.of(o)
-        return Interval(*_clean(_dn(self.lo - o.hi), _up(self.hi - o.lo)))
+        with np.errstate(invalid="ignore"):
+            return Interval(*_clean(_dn(self.lo - o.hi), _up(self.hi - o.lo)))
 
     def __rsub__(self, o: Any) -> Interval:
         return Interval.of(o) - self
