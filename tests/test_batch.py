@@ -6,7 +6,7 @@ import pytest
 
 from robotfb.config import RunConfig
 from robotfb.errors import ConfigError
-from robotfb.sim.batch import run_many, simulate_batch
+from robotfb.sim.batch import run_many, shared_driver, simulate_batch
 from robotfb.sim.build import build
 from robotfb.sim.result import SimResult
 from robotfb.sim.simulate import simulate
@@ -48,3 +48,17 @@ def test_the_python_loop_runs_are_in_the_batch_too():
     assert out[0].settings["engine"] == "reference (Python loop)"
     assert out[1].settings["engine"] == "fast (compiled)"
     assert out[0].config["simulation"]["engine"] == "reference"
+
+
+def test_a_batch_of_several_observers_shares_one_bound_driver_with_the_same_bits():
+    noisy = {**SHORT, "sensing": {"noise_std": 1e-4, "seed": 5}}
+    runs = [{**noisy, "observer": {"name": o}} for o in ("model-free", "high-gain", "kalman")]
+    setups = [build(RunConfig.model_validate(r)) for r in runs]
+    assert shared_driver(setups) and not shared_driver(setups[:1] * 2)
+    many = run_many(runs, workers=2)
+    for r, got in zip(runs, many, strict=True):
+        assert got.settings["fast path driver"].startswith("bound kernels")
+        one = simulate(r)  # a single run: the observer's own inlined driver
+        assert "fast path driver" not in one.settings
+        for k in ("q", "dq", "qh", "dqh", "tau"):
+            np.testing.assert_array_equal(getattr(got, k), getattr(one, k))

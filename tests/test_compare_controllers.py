@@ -99,3 +99,26 @@ def test_sweep_over_controller_name(tmp_path):
     rows = list(csv.DictReader(out.open()))
     assert [x["controller.name"] for x in rows] == ["paper", "computed-torque"]
     assert rows[0]["max_abs_tau"] != rows[1]["max_abs_tau"]
+
+
+def test_compare_over_several_observers_runs_one_bound_driver_with_the_same_bits():
+    import numpy as np
+
+    from robotfb.analysis.compare import compare
+    from robotfb.config import RunConfig
+    from robotfb.sim.simulate import simulate
+
+    base = {"simulation": {"duration": 0.3}, "sensing": {"noise_std": 1e-4, "seed": 2}}
+    rows = compare(RunConfig.model_validate(base), ["exact"], controllers=["pd-gravity"])
+    assert [(r.controller, r.name) for r in rows] == [
+        ("paper", "model-free"), ("paper", "exact"),
+        ("pd-gravity", "model-free"), ("pd-gravity", "exact"),
+    ]  # fmt: skip
+    for row in rows:
+        assert row.result.settings["fast path driver"].startswith("bound kernels")
+        one = simulate({**base, "observer": {"name": row.name},
+                        "controller": {"name": row.controller}})  # fmt: skip
+        np.testing.assert_array_equal(row.result.tau, one.tau)  # its own inlined driver
+        np.testing.assert_array_equal(row.result.dqh, one.dqh)
+    alone = compare(RunConfig.model_validate(base), [])  # the baseline only: inlined
+    assert "fast path driver" not in alone[0].result.settings

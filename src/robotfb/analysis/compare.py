@@ -223,7 +223,11 @@ def compare(
     """
     rows = Comparison()
     base_seed = cfg.sensing.seed
-    for ctl, name in pairs(cfg, names, controllers):
+    todo = list(pairs(cfg, names, controllers))
+    # several observers: one bound driver per controller shared by all (same bits, cheaper
+    # to compile: robotfb.sim.batch.shared_driver)
+    bind = len({name for _, name in todo}) > 1
+    for ctl, name in todo:
         if stop():
             break
         ocfg = observer_config(cfg if ctl is None else controller_config(cfg, ctl), name)
@@ -244,7 +248,7 @@ def compare(
             if row is None:
                 row = ObserverRow(name, setups[0].blocks.observer.describe(), controller=ctl)
             try:
-                results = run_many(setups)
+                results = run_many(setups, bind=bind)
             except Exception as exc:  # a run raised: this row's error
                 failed = f"failed: {type(exc).__name__}: {exc}"
                 break

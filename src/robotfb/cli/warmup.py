@@ -2,7 +2,10 @@
 
 Each combination of a robot and an observer runs one sample on the compiled engine in a
 worker process (``--jobs`` at a time), which compiles (or finds in the cache) the robot
-family's kernels, the observer's kernels and the driver of their combination. The family of
+family's kernels, the observer's kernels and the driver of their combination, and, when more
+than one observer is prepared, the bound driver that the runs of a batch over several
+observers share (compare, a sweep over observers: :data:`robotfb.sim.engine.BIND_MODE`) with
+the observer's bound step. The family of
 each robot is compiled first (one job per robot), then the other combinations, so that no two
 workers compile the same kernels. A later run of any of these combinations loads its code from
 the cache (``NUMBA_CACHE_DIR``, or ``__pycache__`` next to the sources): a lab can prepare a
@@ -22,9 +25,9 @@ import typer
 from robotfb.cli.common import Scenario, _user_errors, scenario_command
 
 
-def _warm(data: dict[str, Any]) -> tuple[str, int, float]:
-    """Worker: build the run of ``data`` and run its first sample compiled; returns
-    (outcome, kernels compiled in this process, seconds)."""
+def _warm(data: dict[str, Any], bound: bool = False) -> tuple[str, int, float]:
+    """Worker: build the run of ``data`` and run its first sample compiled (inlined, then
+    bound when ``bound``); returns (outcome, kernels compiled in this process, seconds)."""
     from numba.core import event
 
     compiled = [0]
@@ -48,6 +51,8 @@ def _warm(data: dict[str, Any]) -> tuple[str, int, float]:
         if why is not None:
             return f"nothing to compile ({why})", 0, time.perf_counter() - t0
         engine.run_setup(setup, compiled=True)
+        if bound:
+            engine.run_setup(setup, compiled=True, bind=True)
     except Exception as exc:  # a plugin's failure: this combination's row, not the end
         msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         return f"failed: {type(exc).__name__}: {msg}", compiled[0], time.perf_counter() - t0
@@ -123,7 +128,7 @@ def warmup(
     # spawned workers: each reads NUMBA_CACHE_DIR afresh and compiles in its own process
     with ProcessPoolExecutor(max_workers=n_jobs, mp_context=mp.get_context("spawn")) as pool:
         for wave in waves:
-            futs = {pool.submit(_warm, data[c]): c for c in wave}
+            futs = {pool.submit(_warm, data[c], len(observers) > 1): c for c in wave}
             for fut in as_completed(futs):
                 r, o = futs[fut]
                 outcome, n, dt = fut.result()

@@ -91,7 +91,10 @@ def simulate_batch(
 
 
 def run_many(
-    runs: Sequence[RunConfig | dict[str, Any] | Setup], *, workers: int | None = None
+    runs: Sequence[RunConfig | dict[str, Any] | Setup],
+    *,
+    workers: int | None = None,
+    bind: bool | None = None,
 ) -> list[SimResult | RobotfbError]:
     """Run many runs: the one way every command (sweep, tune, roa, compare) runs several.
 
@@ -105,6 +108,10 @@ def run_many(
         The runs.
     workers : int, optional
         Threads for the compiled runs, processes for the others; default: every core.
+    bind : bool, optional
+        Run the compiled runs on bound kernels (:func:`shared_driver`; a caller that runs
+        several observers batch by batch, such as compare, says so); default: when the runs
+        hold more than one observer.
 
     Returns
     -------
@@ -133,10 +140,13 @@ def run_many(
             grids[key] = engine.reference_grid(s, s.config.simulation.n_steps)
         return grids[key]
 
-    def one(i: int, g: Any) -> SimResult | RobotfbError:
-        return _run(setups[i], compiled=True, grid=g)
-
     idx = [i for i in setups if compiled[i]]
+    if bind is None:
+        bind = shared_driver([setups[i] for i in idx])
+
+    def one(i: int, g: Any) -> SimResult | RobotfbError:
+        return _run(setups[i], compiled=True, grid=g, bind=bind)
+
     if idx:
         # the first run compiles the driver (or loads it from numba's cache), once
         results[idx[0]] = one(idx[0], grid(setups[idx[0]]))
@@ -163,6 +173,15 @@ def run_many(
         for i in slow:
             results[i] = _run(setups[i], compiled=False)
     return [r for r in results if r is not None]
+
+
+def shared_driver(setups: Sequence[Setup]) -> bool:
+    """Whether the compiled runs ``setups`` of one batch run on bound kernels
+    (:data:`robotfb.sim.engine.BIND_MODE`): when they hold more than one observer, so that
+    every observer shares one driver per robot family and controller instead of compiling its
+    own (the samples are slower, the results bit for bit the same)."""
+    kinds = {(type(s.blocks.observer), getattr(s.blocks.observer, "name", "")) for s in setups}
+    return len(kinds) > 1
 
 
 def die_with_parent(parent: int | None = None) -> None:  # pragma: no cover - in workers

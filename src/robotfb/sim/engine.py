@@ -32,12 +32,19 @@ from robotfb.sim import actuator, driver, integrators, online, precompile, stop
 from robotfb.sim.build import Setup, task_dim
 from robotfb.sim.result import SimResult
 
-#: ``ROBOTFB_BIND_KERNELS=1``: bind the kernels (:func:`robotfb.sim.driver.bind`): the observer's
-#: record behind a pointer and its step behind a trampoline, so that a new observer compiles no
-#: driver (a further observer's first run about 7x cheaper, docs/performance.md). Off by
-#: default: measured, a planar2 sample then costs 1.3-1.5x (UR5 1.1x) the inlined driver's, over
-#: issue 20's 10% bound (benchmarks/bench_compile.py); results are bit for bit the same
-BIND_KERNELS = os.environ.get("ROBOTFB_BIND_KERNELS", "0").strip() == "1"
+#: Bound kernels (:func:`robotfb.sim.driver.bind`): the observer's record behind a pointer and
+#: its step behind a trampoline, so that a new observer compiles no driver (a further
+#: observer's first run about 7x cheaper, docs/performance.md), at a per-sample cost of
+#: 1.3-1.5x the inlined driver's on planar2 and 1.1x on UR5 (benchmarks/bench_compile.py);
+#: results are bit for bit the same. ``ROBOTFB_BIND_KERNELS``: ``auto`` (default) binds the
+#: runs of a batch that holds more than one observer (:func:`robotfb.sim.batch.run_many`:
+#: compare, a sweep over observers), where compiling a driver per observer would cost more
+#: than the slower samples; a single run keeps the inlined driver. ``1``: every compiled run
+#: bound; ``0``: none.
+BIND_MODE = os.environ.get("ROBOTFB_BIND_KERNELS", "auto").strip().lower() or "auto"
+if BIND_MODE not in ("auto", "0", "1"):
+    BIND_MODE = "auto"
+BIND_KERNELS = BIND_MODE == "1"
 #: refuse a run whose lower-bound time estimate exceeds this, s
 MAX_SECONDS = 6 * 3600.0
 #: measured CPU time of one plant step at 2 joints (compiled, interpreted), s: planar2 in
@@ -184,12 +191,15 @@ def run_setup(
     compiled: bool,
     grid: tuple[Array, Array, Array] | None = None,
     progress: Any = None,
+    bind: bool | None = None,
 ) -> SimResult:
     """Run ``setup`` on the compiled driver or the generic Python loop.
 
     ``grid`` is the trajectory on the whole sample grid when already computed (batches share
-    it); otherwise it is evaluated chunk by chunk. Ctrl-C stops the run between chunks (about
-    0.2 s) with ``stop_cause = "interrupted at t = ..."``.
+    it); otherwise it is evaluated chunk by chunk. ``bind``: the compiled run on bound
+    kernels (:data:`BIND_MODE`; None: bound only with ``ROBOTFB_BIND_KERNELS=1``). Ctrl-C
+    stops the run between chunks (about 0.2 s) with ``stop_cause = "interrupted at t =
+    ..."``.
     """
     check_size(setup, compiled)
     cfg = setup.config
@@ -209,11 +219,12 @@ def run_setup(
     chunk = driver.run_chunk if compiled else driver.python_chunk()
     noise = sens.fresh()  # the driver's noise stream: Sensor.draws from the seed
     load = None
-    helped = False
+    helped = bound = False
     if compiled:
         t0 = time.perf_counter()
         recs = tuple(type(x) for x in (P.model, P.plant, P.observer, P.controller))
-        if BIND_KERNELS:  # each kernel compiled (or loaded) once per signature
+        bound = BIND_KERNELS if bind is None or BIND_MODE != "auto" else bool(bind)
+        if bound:  # each kernel compiled (or loaded) once per signature
             K, P = driver.bind(K, P, S, X)
         key = (*recs, *(getattr(k, "numba_type", k) for f in K for k in f))
         if key not in _WARM:  # compile or load the driver from the cache before timing
@@ -222,7 +233,7 @@ def run_setup(
             TW = driver.Chunk(*(np.zeros((1, mt)) for _ in range(3)), np.zeros((1, n)))
             # a new inlined driver: a helper process may compile some kernels alongside (bound,
             # the kernels were compiled by bind, before)
-            js = None if BIND_KERNELS else (lambda: precompile.jobs(K, P, S, XW))
+            js = None if bound else (lambda: precompile.jobs(K, P, S, XW))
             with precompile.Helper(js) as helper:
                 chunk(K, P, S, XW, online.online(n), R, TW, 0)
             helped = helper.started
@@ -272,6 +283,8 @@ def run_setup(
     if every != sim.record_every:
         settings["record_every (raised to keep at most "
                  f"{driver.MAX_RECORDED} rows)"] = every  # fmt: skip
+    if bound:
+        settings["fast path driver"] = "bound kernels (one driver for the observers of a batch)"
     if load is not None:
         settings["fast path compile/load in this process [s]"] = round(load, 3)
         if helped:
