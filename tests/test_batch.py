@@ -55,6 +55,12 @@ def test_a_batch_of_several_observers_shares_one_bound_driver_with_the_same_bits
     runs = [{**noisy, "observer": {"name": o}} for o in ("model-free", "high-gain", "kalman")]
     setups = [build(RunConfig.model_validate(r)) for r in runs]
     assert shared_driver(setups) and not shared_driver(setups[:1] * 2)
+    # slower samples that would cost more than the drivers saved: each observer its own
+    long = {"simulation": {"duration": 5000.0}}  # 5e6 samples a run: 10 s more bound
+    assert not shared_driver(
+        [build(RunConfig.model_validate({**long, "observer": {"name": o}}))
+         for o in ("model-free", "high-gain")]
+    )  # fmt: skip
     many = run_many(runs, workers=2)
     for r, got in zip(runs, many, strict=True):
         assert got.settings["fast path driver"].startswith("bound kernels")

@@ -125,12 +125,14 @@ def run_rows(
     for start in range(0, len(items), CHUNK):
         chunk = items[start : start + CHUNK]
         try:
-            results: list[Any] = run_many([d for _, d in chunk], workers=threads)
+            # inlined drivers (bind=False): a chunk is a part of a sweep whose size it does
+            # not know, and a long sweep gains more from the faster samples
+            results: list[Any] = run_many([d for _, d in chunk], workers=threads, bind=False)
         except Exception:  # a run raised: run them one by one, the failing one is its row
             results = []
             for _, d in chunk:
                 try:
-                    results.append(run_many([d], workers=threads)[0])
+                    results.append(run_many([d], workers=threads, bind=False)[0])
                 except Exception as exc:
                     results.append(exc)
         for (rid, _), res in zip(chunk, results, strict=True):

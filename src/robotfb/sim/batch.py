@@ -111,7 +111,7 @@ def run_many(
     bind : bool, optional
         Run the compiled runs on bound kernels (:func:`shared_driver`; a caller that runs
         several observers batch by batch, such as compare, says so); default: when the runs
-        hold more than one observer.
+        hold more than one observer and the slower samples cost less than the drivers saved.
 
     Returns
     -------
@@ -175,13 +175,22 @@ def run_many(
     return [r for r in results if r is not None]
 
 
+#: the extra CPU time of a sample on bound kernels over the inlined driver, s (above the
+#: measured 0.41 us on planar2 and 0.68 us on UR5), and the least time compiling a driver
+#: takes, s (7-11 s on the quiet machine): docs/performance.md, benchmarks/bench_compile.py
+BOUND_EXTRA_S = 1e-6
+DRIVER_COMPILE_S = 5.0
+
+
 def shared_driver(setups: Sequence[Setup]) -> bool:
     """Whether the compiled runs ``setups`` of one batch run on bound kernels
-    (:data:`robotfb.sim.engine.BIND_MODE`): when they hold more than one observer, so that
-    every observer shares one driver per robot family and controller instead of compiling its
-    own (the samples are slower, the results bit for bit the same)."""
+    (:data:`robotfb.sim.engine.BIND_MODE`): when they hold more than one observer and the
+    slower samples cost less than the drivers saved (``samples * BOUND_EXTRA_S <
+    DRIVER_COMPILE_S * (observers - 1)``), so that every observer shares one driver per robot
+    family and controller instead of compiling its own (the results bit for bit the same)."""
     kinds = {(type(s.blocks.observer), getattr(s.blocks.observer, "name", "")) for s in setups}
-    return len(kinds) > 1
+    samples = sum(s.config.simulation.n_steps + 1 for s in setups)
+    return len(kinds) > 1 and samples * BOUND_EXTRA_S < DRIVER_COMPILE_S * (len(kinds) - 1)
 
 
 def die_with_parent(parent: int | None = None) -> None:  # pragma: no cover - in workers
