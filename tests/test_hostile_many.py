@@ -374,11 +374,11 @@ def test_existing_out_without_resume(made):
 
 
 def _failing_run_many(real):
-    def run_many(runs, workers=None):
+    def run_many(runs, workers=None, **kw):  # kw: bind= of the shared drivers
         for r in runs:
             if isinstance(r, dict) and r.get("gains", {}).get("Kc") == 7:
                 raise RuntimeError("plugin step exploded")
-        return real(runs, workers=workers)
+        return real(runs, workers=workers, **kw)
 
     return run_many
 
@@ -412,10 +412,10 @@ def test_cli_sweep_keeps_going_past_a_failing_run(tmp_path, monkeypatch):
 def test_compare_a_failing_run_is_its_row(monkeypatch):
     import robotfb.analysis.compare as cmp
 
-    def boom(runs, workers=None):
+    def boom(runs, workers=None, **kw):
         if any(s.blocks.observer.name == "kalman" for s in runs):
             raise RuntimeError("kalman plugin exploded")
-        return real(runs, workers=workers)
+        return real(runs, workers=workers, **kw)
 
     real = cmp.run_many
     monkeypatch.setattr(cmp, "run_many", boom)
