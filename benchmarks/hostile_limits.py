@@ -15,16 +15,18 @@ waited-for children, MB). ``compare --seeds N`` is measured at N = 4, 32 and 128
 its peak memory must be flat in N.
 
 Ctrl-C: every command, with and without ``--plot`` where it has one, runs ``--repeat`` times
-(default 3) with stderr on a pseudo-terminal, so that its progress bar is drawn. SIGINT is sent
-once the run is in its loop: when the progress output shows the first completed unit (a run of
-``compare``, a row of ``sweep``, a trial of ``tune``, a sample of ``roa``, 1 % of ``simulate``, a
-bracket of ``check-gains``); a command without a loop (``report``, ``animate``, ``plot``,
-``config``, ``warmup``, ``stability``) gets it at half its uninterrupted run time. Recorded: the
-time from SIGINT to the exit (s; best and median of the repeats), the exit codes, the last line
-of stderr (what the command says of the stop) and whether every asked-for output exists and is
-complete: a PNG read back by ``matplotlib.image.imread``, a CSV or Parquet file by pandas, an
-NPZ by numpy (every array), a study by sqlite3, an HTML page ending in ``</html>``. The load
-average (1 min) before and after is stored with the results. Writes the JSON (default
+(default 3) with stdout and stderr on a pseudo-terminal, so that its progress bar is drawn.
+SIGINT is sent to the command's process group (as a terminal sends it) once the run is in its
+loop: when the progress output shows the first completed unit (a run of ``compare``, a row of
+``sweep``, a trial of ``tune``, a sample of ``roa``, 1 % of ``simulate``, a bracket of
+``check-gains``, a combination of ``warmup``); a command without a loop (``report``,
+``animate``, ``plot``, ``config``, ``stability``) gets it at half its uninterrupted run time.
+Recorded: the time from SIGINT to the exit (s; best and median of the repeats), the exit
+codes, the last two lines of output (what the command says of the stop), whether a process of
+the group outlived it by 1 s, and whether every asked-for output exists and is complete: a PNG
+read back by ``matplotlib.image.imread``, a CSV or Parquet file by pandas, an NPZ by numpy
+(every array), a study by sqlite3, an HTML page ending in ``</html>``. The load average (1 min)
+before and after is stored with the results. Writes the JSON (default
 ``benchmarks/results_hostile_limits.json``) and the docs table
 ``benchmarks/results/hostile_limits.json``.
 """
@@ -119,7 +121,7 @@ def complete(path: Path) -> bool | str:
         if suffix in (".html", ".htm"):
             return path.read_text(errors="replace").rstrip().endswith("</html>") or "truncated"
         return path.stat().st_size > 0
-    except Exception as exc:  # noqa: BLE001 - any failure to read back is "not complete"
+    except Exception as exc:  # any failure to read back is "not complete"
         return f"{type(exc).__name__}: {str(exc)[:80]}"
 
 
@@ -134,8 +136,8 @@ def interrupt(args: list[str], cwd: str, ready: str | float, files: list[str]) -
     env = {**os.environ, "TERM": "xterm-256color", "COLUMNS": "120"}
     t_start = time.perf_counter()
     p = subprocess.Popen(
-        [*CLI, *args], cwd=cwd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-        stderr=slave, preexec_fn=_default_sigint, env=env,
+        [*CLI, *args], cwd=cwd, stdin=subprocess.DEVNULL, stdout=slave, stderr=slave,
+        preexec_fn=_default_sigint, env=env, process_group=0,
     )  # fmt: skip
     os.close(slave)
     chunks: list[bytes] = []
@@ -172,13 +174,19 @@ def interrupt(args: list[str], cwd: str, ready: str | float, files: list[str]) -
         os.close(master)
         return {"exit": None, "note": f"no {ready!r} within {READY_TIMEOUT} s (killed)"}
     t0 = time.perf_counter()
-    p.send_signal(signal.SIGINT)
+    os.killpg(p.pid, signal.SIGINT)  # as a terminal does: the whole foreground group
     try:
         rc = p.wait(timeout=60)
     except subprocess.TimeoutExpired:
         p.kill()
         rc = p.wait()
     latency = time.perf_counter() - t0
+    time.sleep(1.0)
+    try:  # a worker of the command still alive 1 s after it exited
+        os.killpg(p.pid, signal.SIGKILL)
+        left = True
+    except ProcessLookupError:
+        left = False
     reader.join(2)
     os.close(master)
     lines = [x.strip() for x in text().splitlines() if x.strip()]
@@ -186,7 +194,8 @@ def interrupt(args: list[str], cwd: str, ready: str | float, files: list[str]) -
         "exit": rc,
         "sigint_to_exit_s": round(latency, 3),
         "sigint_after_s": waited,
-        "said": lines[-1][:200] if lines else "",
+        "said": [x[:200] for x in lines[-2:]],
+        "processes_left_after_1s": left,
         "files": {f: complete(Path(cwd, f)) for f in files},
     }
 
@@ -230,13 +239,19 @@ def ctrl_c_cases() -> dict[str, tuple[list[str], str | None, list[str]]]:
     unit = r"\b[1-9]\d*/\d+\b"
     return {
         "simulate --save": (sim, r"simulating .*?\b[1-9]\d*%", ["long.npz"]),
-        "simulate --save --plot": ([*sim, "--plot", "long.png"], r"simulating .*?\b[1-9]\d*%",
-                                   ["long.npz", "long.png"]),  # fmt: skip
+        "simulate --save --plot": (
+            [*sim, "--plot", "long.png"],
+            r"simulating .*?\b[1-9]\d*%",
+            ["long.npz", "long.png"],
+        ),
         "compare": (cmp_, r"done \(\d+/", []),
         "compare --plot": ([*cmp_, "--plot", "cmp.png"], r"done \(\d+/", ["cmp.png"]),
         "sweep": (sweep, "sweep.*" + unit, ["sweep.csv"]),
-        "sweep --plot": ([*sweep, "--plot", "sweep.png"], "sweep.*" + unit,
-                         ["sweep.csv", "sweep.png"]),  # fmt: skip
+        "sweep --plot": (
+            [*sweep, "--plot", "sweep.png"],
+            "sweep.*" + unit,
+            ["sweep.csv", "sweep.png"],
+        ),
         "tune": (tune, "tune.*" + unit, ["study.db"]),
         "tune --plot": ([*tune, "--plot", "tune.png"], "tune.*" + unit, ["study.db", "tune.png"]),
         "roa": (roa, "roa.*" + unit, []),
@@ -246,7 +261,7 @@ def ctrl_c_cases() -> dict[str, tuple[list[str], str | None, list[str]]]:
         "report": (["report", "run.npz", "--out", "report.html"], None, []),
         "plot": (["plot", "run.npz", "--plot", "run.png"], None, []),
         "animate": (["animate", "run.npz", "--out", "run.html"], None, []),
-        "warmup": (["warmup"], None, []),
+        "warmup": (["warmup"], r"\[1/\d+\]", []),
         "config": (["config", "--config", f"{ex}/paper.toml", "--out", "c.toml"], None, []),
     }
 

@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import signal
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated
 
@@ -54,6 +58,28 @@ def print_differences(con: object, cfg: object, notes: dict[str, str]) -> None:
     for key, note in notes.items():
         if key not in ("warning", "if the run stops"):
             con.print(f"  {key}: {note}", markup=False, highlight=False, soft_wrap=True)
+
+
+@contextmanager
+def keep_on_ctrl_c() -> Iterator[None]:
+    """Ctrl-C inside raises KeyboardInterrupt, so that the engine ends the run between two of
+    its chunks and returns the series so far (``stop_cause = "interrupted at t = ..."``), which
+    is then saved and drawn as asked; a Ctrl-C before the loop (building, compiling) exits 130
+    at once. Outside, a second Ctrl-C exits 130 at once (:func:`robotfb.cli._interrupted`)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        yield
+    except KeyboardInterrupt:
+        signal.signal(signal.SIGINT, old)
+        typer.echo("interrupted while preparing: nothing was run", err=True)
+        from robotfb.cli.sweep import exit_interrupted
+
+        exit_interrupted()
+    finally:
+        signal.signal(signal.SIGINT, old)
 
 
 @scenario_command()
@@ -111,8 +137,9 @@ def simulate(
             if compile_pending(setup)
             else f"simulating {setup.config.simulation.duration:g} s"
         )
-        with bar(label, 1.0, enabled=not (json_out or quiet)) as update:
+        with bar(label, 1.0, enabled=not (json_out or quiet)) as update, keep_on_ctrl_c():
             res = run(setup, progress=lambda f: update(f))
+        interrupted = (res.stop_cause or "").startswith("interrupted at t = ")
         metrics = res.metrics()
         files = Outputs()
         if save is not None:
@@ -149,6 +176,12 @@ def simulate(
                 out.print(f"wrote {f}")
         if files.failed:
             print_errors("\n".join(files.failed))
+        if interrupted and not files.failed:
+            from robotfb.cli.sweep import exit_interrupted
+
+            kept = f" (the series so far is in {', '.join(written)})" if written else ""
+            err.print(f"{res.stop_cause} by Ctrl-C{kept}", markup=False, soft_wrap=True)
+            exit_interrupted()
         if not res.completed:
             from rich.text import Text
 

@@ -131,6 +131,7 @@ def tune(
                     }
                 )
             )
+            _interrupted(res.new, trials, storage)
             return
         from rich.table import Table
 
@@ -164,11 +165,15 @@ def tune(
             con.print("no feasible completed trial yet")
         for f in written:
             con.print(f"wrote {f}")
-        if res.new < trials:
-            _console(stderr=True).print(
-                f"interrupted after {res.new} of {trials} trials (kept in {storage})"
-            )
-            exit_interrupted()
+        _interrupted(res.new, trials, storage)
+
+
+def _interrupted(new: int, trials: int, storage: str) -> None:
+    """Exit 130 after Ctrl-C (fewer trials than asked), saying what was kept."""
+    if new < trials:
+        msg = f"interrupted after {new} of {trials} trials (kept in {storage})"
+        _console(stderr=True).print(msg, markup=False)
+        exit_interrupted()
 
 
 #: rows of the Pareto-front table at most (the table's title says how many of how many)

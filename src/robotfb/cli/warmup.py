@@ -12,6 +12,8 @@ machine, and CI can cache the directory.
 from __future__ import annotations
 
 import os
+import signal
+import threading
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import replace
@@ -120,8 +122,17 @@ def warmup(
                f"observers) on {n_jobs} processes into {cache}")  # fmt: skip
     t0 = time.perf_counter()
     done = failed = 0
-    # spawned workers: each reads NUMBA_CACHE_DIR afresh and compiles in its own process
-    with ProcessPoolExecutor(max_workers=n_jobs, mp_context=mp.get_context("spawn")) as pool:
+    # spawned workers: each reads NUMBA_CACHE_DIR afresh and compiles in its own process; they
+    # ignore Ctrl-C (a terminal sends it to them too) and die with this process
+    from robotfb.explore.runner import _ignore_sigint
+
+    pool = ProcessPoolExecutor(
+        max_workers=n_jobs, mp_context=mp.get_context("spawn"), initializer=_ignore_sigint,
+        initargs=(os.getpid(),),
+    )  # fmt: skip
+    main = threading.current_thread() is threading.main_thread()
+    old = signal.signal(signal.SIGINT, signal.default_int_handler) if main else None
+    try:
         for wave in waves:
             futs = {pool.submit(_warm, data[c]): c for c in wave}
             for fut in as_completed(futs):
@@ -133,6 +144,25 @@ def warmup(
                 if outcome != "ok":
                     what = outcome
                 typer.echo(f"[{done}/{total}] {r} + {o}: {what} ({dt:.1f} s)")
+    except KeyboardInterrupt:  # Ctrl-C: the compiles under way are ended, not waited for
+        if main:
+            signal.signal(signal.SIGINT, old)
+        for proc in list(getattr(pool, "_processes", {}).values()):
+            if proc.is_alive():
+                proc.kill()
+        pool.shutdown(wait=True, cancel_futures=True)
+        typer.echo(
+            f"interrupted after {time.perf_counter() - t0:.1f} s: {done} of {total} "
+            "combinations are in the cache (warmup again does the rest)",
+            err=True,
+        )
+        from robotfb.cli.sweep import exit_interrupted
+
+        exit_interrupted()
+    finally:
+        if main:
+            signal.signal(signal.SIGINT, old)
+    pool.shutdown(wait=True)
     typer.echo(
         f"done in {time.perf_counter() - t0:.1f} s" + (f", {failed} failed" if failed else "")
     )

@@ -233,26 +233,25 @@ def run_setup(
     interrupted = None
     if progress is not None:
         progress(0.0)
-    while X.cnt[0] <= n_steps:
-        k0 = int(X.cnt[0])
-        rows = driver.chunk_rows(rate, n_steps + 1 - k0)
-        if grid is not None:
-            T = driver.Chunk(*(g[k0 : k0 + rows] for g in grid), noise.draws(rows))
-        else:
-            ts = np.arange(k0, k0 + rows) * dt
-            xd = setup.blocks.trajectory.derivatives(ts, 2)
-            T = driver.Chunk(*(np.ascontiguousarray(a.T) for a in xd), noise.draws(rows))
-        try:
+    try:  # Ctrl-C anywhere in the loop (in a chunk or between two) keeps the series so far
+        while X.cnt[0] <= n_steps:
+            k0 = int(X.cnt[0])
+            rows = driver.chunk_rows(rate, n_steps + 1 - k0)
+            if grid is not None:
+                T = driver.Chunk(*(g[k0 : k0 + rows] for g in grid), noise.draws(rows))
+            else:
+                ts = np.arange(k0, k0 + rows) * dt
+                xd = setup.blocks.trajectory.derivatives(ts, 2)
+                T = driver.Chunk(*(np.ascontiguousarray(a.T) for a in xd), noise.draws(rows))
             w0 = time.perf_counter()
             chunk(K, P, S, X, O, R, T, k0 + rows)
             dw = time.perf_counter() - w0
-        except KeyboardInterrupt:
-            interrupted = max(int(X.cnt[0]) - 1, 0) * dt
-            break
-        wall += dw
-        rate = rows / max(dw, 1e-9)
-        if progress is not None:
-            progress(min(int(X.cnt[0]), n_steps) / max(n_steps, 1))
+            wall += dw
+            rate = rows / max(dw, 1e-9)
+            if progress is not None:
+                progress(min(int(X.cnt[0]), n_steps) / max(n_steps, 1))
+    except KeyboardInterrupt:
+        interrupted = max(int(X.cnt[0]) - 1, 0) * dt
     code, stop_k, j = int(X.cnt[2]), int(X.cnt[3]), int(X.cnt[1])
     cause, stop_time = None, None
     if interrupted is not None:
