@@ -112,3 +112,24 @@ def test_roa_figure_ticks_do_not_collide():
     for a, b in itertools.pairwise(boxes):
         assert a.x1 < b.x0  # no two tick labels touch
     plt.close(fig)
+
+
+def test_a_large_heat_map_labels_every_kth_cell_and_a_small_one_every_cell():
+    """40 x 50 cells: at most 16 x 20 labels, from the first cell, every k-th (labels that
+    overlapped, and the drawing time they cost); a 3 x 3 grid keeps a label per cell."""
+    from robotfb.explore.plots import CELL_TICKS_X, CELL_TICKS_Y
+
+    kcs, dts = np.linspace(5, 50, 40), np.geomspace(1e-4, 1e-2, 50)
+    rows = [{"gains.Kc": float(k), "simulation.dt": float(d), "status": "completed",
+             "rms_abs_e_tail": 1e-3 / k} for k in kcs for d in dts]  # fmt: skip
+    fig = figure_sweep(rows, ["gains.Kc", "simulation.dt"], "rms_abs_e_tail")
+    ax = fig.axes[0]
+    xs, ys = ax.get_xticks(), ax.get_yticks()
+    assert 10 <= len(xs) <= CELL_TICKS_X and 10 <= len(ys) <= CELL_TICKS_Y
+    assert list(xs) == list(range(0, 40, 3)) and list(ys) == list(range(0, 50, 3))
+    assert ax.get_xticklabels()[1].get_text() == f"{kcs[3]:.3g}"
+    assert ax.images[0].get_array().shape == (50, 40)  # every cell still drawn
+    plt.close(fig)
+    fig = figure_sweep(_rows(), ["gains.Kc", "simulation.dt"], "rms_abs_e_tail")
+    assert [t.get_text() for t in fig.axes[0].get_xticklabels()] == ["5", "10", "20"]
+    plt.close(fig)

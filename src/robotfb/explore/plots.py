@@ -38,6 +38,18 @@ def _axis(vals: Sequence[Any]) -> tuple[list[float], list[Any] | None]:
     return [float(cats.index(str(v))) for v in vals], cats
 
 
+#: a heat map labels at most this many cells per axis (every k-th beyond): more labels than
+#: that overlap at the figure's size (7 x 5 in), and each costs drawing time
+CELL_TICKS_X = 16
+CELL_TICKS_Y = 20
+
+
+def _cell_ticks(n: int, limit: int) -> list[int]:
+    """Indices of the cells that get a tick label: all ``n`` up to ``limit``, else every k-th
+    from the first (k = ceil(n / limit))."""
+    return list(range(0, n, -(-n // limit) if n > limit else 1))
+
+
 def _finite(v: Any) -> bool:
     return isinstance(v, int | float) and math.isfinite(v)
 
@@ -75,7 +87,8 @@ def figure_sweep(
     """A curve of ``metric`` over one varied key, or a map over two.
 
     Two keys of a grid give a heatmap (the mean over seeds of completed runs per cell, log
-    colour scale), other samples a scatter coloured the same way. Runs that stopped are red
+    colour scale; at most :data:`CELL_TICKS_X` x :data:`CELL_TICKS_Y` cells labelled, every
+    k-th beyond), other samples a scatter coloured the same way. Runs that stopped are red
     crosses (a cell with any stopped seed gets one), refused runs grey squares.
     """
     plt = _plt()
@@ -133,8 +146,10 @@ def figure_sweep(
             img = ax.imshow(Z, origin="lower", aspect="auto", norm=norm, cmap="viridis")
             ix = {x: i for i, x in enumerate(ux)}
             iy = {y: i for i, y in enumerate(uy)}
-            ax.set_xticks(range(len(ux)), xc or [f"{x:.3g}" for x in ux], rotation=45)
-            ax.set_yticks(range(len(uy)), yc or [f"{y:.3g}" for y in uy])
+            xl, yl = xc or [f"{x:.3g}" for x in ux], yc or [f"{y:.3g}" for y in uy]
+            tx, ty = _cell_ticks(len(ux), CELL_TICKS_X), _cell_ticks(len(uy), CELL_TICKS_Y)
+            ax.set_xticks(tx, [xl[i] for i in tx], rotation=45)
+            ax.set_yticks(ty, [yl[i] for i in ty])
             place = lambda r: (ix[pos[id(r)][0]], iy[pos[id(r)][1]])
         else:
             img = ax.scatter(
