@@ -107,3 +107,38 @@ def test_tune_json_ctrl_c_keeps_the_trials_told_and_exits_130(tmp_path, monkeypa
     doc = json.loads(r.stdout)
     assert 0 < doc["new"] < 50 and doc["trials"] == doc["new"]
     assert f"interrupted after {doc['new']} of 50 trials" in r.stderr
+
+
+def test_compare_stops_within_a_group_and_leaves_out_the_seeds_cut_short(monkeypatch):
+    """Ctrl-C while a group of 8 seeds runs: the runs under way end at their next chunk (the
+    group is not run to its end); the seeds they were running are not in the row, the seeds
+    finished before are (their metrics equal those of an uninterrupted comparison)."""
+    from robotfb.analysis.compare import compare
+    from robotfb.config import parse_config
+    from robotfb.sim import driver
+
+    monkeypatch.setattr(driver, "chunk_rows", lambda rate, left: min(left, 500))
+    cfg = parse_config({"simulation": {"duration": 5.0}, "sensing": {"noise_std": 1e-4}})
+    calls = [0]
+
+    def count():
+        calls[0] += 1
+        return False
+
+    compare(cfg, [], seeds=1, stop=count)
+    per_run = calls[0] - 2  # polls of one run (one per chunk); 2 by compare itself
+    # Ctrl-C in the second group, once its first run (in this thread) has finished and the
+    # 7 others (on the pool's threads) have run a few chunks each, none all of its chunks
+    at, calls[0] = 2 + 8 * per_run + 1 + per_run + per_run - 2, 0
+
+    def stop():
+        calls[0] += 1
+        return calls[0] > at
+
+    rows = compare(cfg, [], seeds=16, stop=stop)
+    (row,) = rows
+    seeds = [r["seed"] for r in row.runs]
+    assert seeds == list(range(cfg.sensing.seed, cfg.sensing.seed + 9)), seeds
+    assert calls[0] < 2 + 16 * per_run  # the 7 runs under way stopped, not run to their end
+    full = compare(cfg, [], seeds=9)[0]
+    assert [r["rms_abs_e_tail"] for r in row.runs] == [r["rms_abs_e_tail"] for r in full.runs]

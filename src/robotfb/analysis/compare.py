@@ -218,8 +218,9 @@ def compare(
 
     The seeds of a row are built and run :data:`GROUP` at a time. A plugin's failure
     (:func:`robotfb.registry.blame`) or any error a run raises ends its row with the error,
-    not the comparison. ``stop`` is polled between groups: True (Ctrl-C) returns the rows so
-    far, the last one with the seeds it ran.
+    not the comparison. ``stop`` is polled between groups and by the runs of a group between
+    their chunks (:func:`robotfb.sim.batch.run_many`): True (Ctrl-C) returns the rows so far,
+    the last one with the seeds it finished (a seed cut short is left out).
     """
     rows = Comparison()
     base_seed = cfg.sensing.seed
@@ -244,7 +245,7 @@ def compare(
             if row is None:
                 row = ObserverRow(name, setups[0].blocks.observer.describe(), controller=ctl)
             try:
-                results = run_many(setups)
+                results = run_many(setups, stop=stop)
             except Exception as exc:  # a run raised: this row's error
                 failed = f"failed: {type(exc).__name__}: {exc}"
                 break
@@ -255,6 +256,8 @@ def compare(
                     break
                 if isinstance(res, RobotfbError):
                     raise res
+                if (res.stop_cause or "").startswith("interrupted at t = "):
+                    continue  # a seed cut short by Ctrl-C is not one of the row's runs
                 m = res.metrics()
                 m["seed"] = base_seed + i
                 row.runs.append(m)
@@ -273,7 +276,7 @@ def compare(
             rows.append(
                 ObserverRow(name, row.settings if row else {}, error=failed, controller=ctl)
             )
-        elif row is not None:
+        elif row is not None and row.runs:  # (no seed finished before a Ctrl-C: not shown)
             rows.append(row)
     return rows
 

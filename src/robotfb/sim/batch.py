@@ -11,7 +11,7 @@ are several of them.
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from typing import Any
 
@@ -91,7 +91,10 @@ def simulate_batch(
 
 
 def run_many(
-    runs: Sequence[RunConfig | dict[str, Any] | Setup], *, workers: int | None = None
+    runs: Sequence[RunConfig | dict[str, Any] | Setup],
+    *,
+    workers: int | None = None,
+    stop: Callable[[], bool] | None = None,
 ) -> list[SimResult | RobotfbError]:
     """Run many runs: the one way every command (sweep, tune, roa, compare) runs several.
 
@@ -105,6 +108,10 @@ def run_many(
         The runs.
     workers : int, optional
         Threads for the compiled runs, processes for the others; default: every core.
+    stop : callable, optional
+        Polled by each compiled run between its chunks (about 0.2 s of work): True (Ctrl-C)
+        ends every run under way there, as an interrupted run (``stop_cause = "interrupted
+        at t = ..."``), so that a batch of long runs stops within a chunk. Default: never.
 
     Returns
     -------
@@ -133,8 +140,14 @@ def run_many(
             grids[key] = engine.reference_grid(s, s.config.simulation.n_steps)
         return grids[key]
 
+    def poll(fraction: float) -> None:  # the engine's progress call, between two chunks
+        if fraction > 0 and stop is not None and stop():
+            raise KeyboardInterrupt  # caught by the engine's loop: the run ends there
+
     def one(i: int, g: Any) -> SimResult | RobotfbError:
-        return _run(setups[i], compiled=True, grid=g)
+        if stop is None:
+            return _run(setups[i], compiled=True, grid=g)
+        return _run(setups[i], compiled=True, grid=g, progress=poll)
 
     idx = [i for i in setups if compiled[i]]
     if idx:
