@@ -246,6 +246,12 @@ def ctrl_c_cases() -> dict[str, tuple[list[str], str | None, list[str]]]:
         ),
         "compare": (cmp_, r"done \(\d+/", []),
         "compare --plot": ([*cmp_, "--plot", "cmp.png"], r"done \(\d+/", ["cmp.png"]),
+        # the default 60 s runs: a group of 8 seeds takes seconds
+        "compare 60 s runs": (
+            ["compare", "-o", "kalman", "--seeds", "64", "--noise", "1e-4"],
+            r"done \(\d+/",
+            [],
+        ),
         "sweep": (sweep, "sweep.*" + unit, ["sweep.csv"]),
         "sweep --plot": (
             [*sweep, "--plot", "sweep.png"],
