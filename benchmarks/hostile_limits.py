@@ -125,6 +125,20 @@ def complete(path: Path) -> bool | str:
         return f"{type(exc).__name__}: {str(exc)[:80]}"
 
 
+def alive(group: int) -> list[int]:
+    """The processes of a process group that are alive (not zombies waiting to be reaped)."""
+    out = []
+    for d in Path("/proc").iterdir():
+        try:
+            stat = (d / "stat").read_text()
+        except (OSError, ValueError):
+            continue
+        fields = stat[stat.rindex(")") + 2 :].split()  # state, ppid, pgrp, ...
+        if int(fields[2]) == group and fields[0] != "Z":
+            out.append(int(d.name))
+    return out
+
+
 def interrupt(args: list[str], cwd: str, ready: str | float, files: list[str]) -> dict:
     """One Ctrl-C of ``robotfb ARGS``: SIGINT when stderr matches the regular expression
     ``ready`` (a number: that many seconds after the start); the time to exit (s), the exit
@@ -182,11 +196,9 @@ def interrupt(args: list[str], cwd: str, ready: str | float, files: list[str]) -
         rc = p.wait()
     latency = time.perf_counter() - t0
     time.sleep(1.0)
-    try:  # a worker of the command still alive 1 s after it exited
+    left = alive(p.pid)  # a worker of the command still alive 1 s after it exited
+    if left:
         os.killpg(p.pid, signal.SIGKILL)
-        left = True
-    except ProcessLookupError:
-        left = False
     reader.join(2)
     os.close(master)
     lines = [x.strip() for x in text().splitlines() if x.strip()]
@@ -195,7 +207,7 @@ def interrupt(args: list[str], cwd: str, ready: str | float, files: list[str]) -
         "sigint_to_exit_s": round(latency, 3),
         "sigint_after_s": waited,
         "said": [x[:200] for x in lines[-2:]],
-        "processes_left_after_1s": left,
+        "processes_left_after_1s": len(left),
         "files": {f: complete(Path(cwd, f)) for f in files},
     }
 

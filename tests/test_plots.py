@@ -230,3 +230,30 @@ def test_compare_band_equals_the_stacked_mean_min_max():
         assert np.array_equal(t, smooth[0][0][:m])
         assert np.allclose(mean, ys.mean(axis=0), rtol=1e-14, atol=0)
         assert np.array_equal(lo, ys.min(axis=0)) and np.array_equal(hi, ys.max(axis=0))
+
+
+def test_save_lays_out_once_and_gives_the_pixels_of_matplotlibs_two_pass_savefig(run, tmp_path):
+    """robotfb.plots.save runs the constrained layout once and draws once; the PNG's pixels
+    equal those of matplotlib's own savefig (layout pass, then draw) of the same figure, for
+    the run figure and a figure with a colour bar (the heat map)."""
+    import matplotlib.image
+    import matplotlib.pyplot as plt
+
+    from robotfb.explore.plots import figure_sweep
+    from robotfb.plots import save
+
+    rows = [{"gains.Kc": k, "simulation.dt": d, "status": "completed", "rms_abs_e_tail": k * d}
+            for k in (1.0, 2.0, 3.0) for d in (0.1, 0.2)]  # fmt: skip
+    makers = [lambda: figure_run(run), lambda: figure_sweep(rows, ["gains.Kc", "simulation.dt"],
+                                                            "rms_abs_e_tail")]  # fmt: skip
+    for k, make in enumerate(makers):
+        ours, theirs = tmp_path / f"a{k}.png", tmp_path / f"b{k}.png"
+        fig = make()
+        assert fig.get_layout_engine() is not None
+        save(fig, ours, dpi=60)
+        fig = make()
+        fig.savefig(theirs, dpi=60)
+        plt.close(fig)
+        a, b = matplotlib.image.imread(ours), matplotlib.image.imread(theirs)
+        assert a.shape == b.shape and a.shape[1] > 300
+        np.testing.assert_array_equal(a, b)

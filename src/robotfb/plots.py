@@ -244,9 +244,28 @@ def save(fig: Any, path: str | Path, dpi: int = 110) -> Path:
         plt.close(fig)
         raise ValueError(f"{p}: a figure is a .png, .svg or .pdf file")
     p.parent.mkdir(parents=True, exist_ok=True)
+    if p.suffix.lower() == ".png":
+        layout_once(fig, dpi)
     fig.savefig(p, dpi=dpi)
     plt.close(fig)
     return p
+
+
+def layout_once(fig: Any, dpi: float) -> None:
+    """Run the figure's layout engine once, at the resolution it is saved at (``dpi``, dots
+    per inch), and detach it: ``savefig`` with a layout engine draws the whole figure twice
+    (once without output, for the layout), without one once. The pixels of the PNG are the
+    same (tests/test_plots.py), drawn in less time, which a Ctrl-C waits for
+    (``benchmarks/bench_figures.py``)."""
+    engine = fig.get_layout_engine()
+    if engine is None:
+        return
+    fig.set_dpi(dpi)
+    engine.execute(fig)
+    try:
+        fig.set_layout_engine(None)
+    except (RuntimeError, ValueError):  # an engine that cannot be detached: drawn as before
+        pass
 
 
 def plot_run(res: SimResult, path: str | Path, dpi: int = 110) -> Path:
