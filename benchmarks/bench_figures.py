@@ -1,6 +1,6 @@
 """Drawing time of every figure a command writes after Ctrl-C (issue 25).
 
-usage: uv run python benchmarks/bench_figures.py [--label NAME] [--png DIR]
+usage: uv run python benchmarks/bench_figures.py [--before SRC] [--png DIR] [--rounds N]
 
 Per figure, in a fresh process (as after a Ctrl-C: matplotlib and pyplot imported, as
 ``robotfb.cli.outputs.check_plot`` does, nothing drawn yet): the time to build the figure and
@@ -9,9 +9,10 @@ then the median of 3 more (``warm_s``). Inputs (made once, pickled): a 200 s and
 ``simulate`` run (``simulate --plot``, dpi 110); ``compare -o kalman --seeds 8 --duration 5
 --noise 1e-4`` (``compare --plot``, dpi 110; the band does not grow with the seeds); 5000 roa
 samples (``roa --plot``); 2000 rows over one key and a 40 x 50 grid (``sweep --plot``); a
-500-trial study (``tune --plot``). ``--png DIR`` keeps the PNGs (to compare before and after
-side by side). Results under ``NAME`` (default ``this``) in
-``benchmarks/results_figures.json``.
+500-trial study (``tune --plot``). ``--before SRC``: the same, interleaved, with the ``robotfb`` of
+``SRC`` (the previous commit's ``src``) on ``PYTHONPATH``. Each figure is timed in ``--rounds``
+processes (default 3; the median). ``--png DIR`` keeps the PNGs (``DIR/this``, ``DIR/before``:
+to compare them side by side). Results in ``benchmarks/results_figures.json``.
 """
 
 from __future__ import annotations
@@ -125,32 +126,51 @@ def child(name: str, inputs: Path, png: Path) -> dict:
     return {"cold_s": round(times[0], 3), "warm_s": round(statistics.median(times[1:]), 3)}
 
 
+def _child(name: str, inputs: Path, png: Path, src: str | None) -> dict:
+    """:func:`child` in a fresh interpreter (``src``: the ``robotfb`` sources it imports)."""
+    code = (
+        f"import sys; sys.path.insert(0, {str(HERE)!r}); import bench_figures as b, json;"
+        f"from pathlib import Path; print(json.dumps(b.child({name!r}, "
+        f"Path({str(inputs)!r}), Path({str(png)!r}))))"
+    )
+    env = dict(os.environ)
+    if src is not None:
+        env["PYTHONPATH"] = src
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+    if p.returncode:
+        raise SystemExit(f"{name}: {p.stderr.strip().splitlines()[-1]}")
+    return json.loads(p.stdout.strip().splitlines()[-1])
+
+
 def main(argv: list[str]) -> None:
-    label = argv[argv.index("--label") + 1] if "--label" in argv else "this"
+    before = argv[argv.index("--before") + 1] if "--before" in argv else None
     keep = Path(argv[argv.index("--png") + 1]) if "--png" in argv else None
+    rounds = int(argv[argv.index("--rounds") + 1]) if "--rounds" in argv else 3
+    labels = {"this": None, **({"before": before} if before else {})}
     whole = json.loads(OUT.read_text()) if OUT.is_file() else {}
-    res: dict = {"load_1min": round(os.getloadavg()[0], 2)}
+    res: dict = {k: {"load_1min": round(os.getloadavg()[0], 2)} for k in labels}
     with tempfile.TemporaryDirectory() as d:
         inputs = Path(d, "inputs.pkl")
         make_inputs(inputs)
         for name in FIGURES:
-            png = (keep or Path(d)) / f"{name.replace(' ', '_')}.png"
-            png.parent.mkdir(parents=True, exist_ok=True)
-            code = (
-                f"import sys; sys.path.insert(0, {str(HERE)!r}); import bench_figures as b, json;"
-                f"from pathlib import Path; print(json.dumps(b.child({name!r}, "
-                f"Path({str(inputs)!r}), Path({str(png)!r}))))"
-            )
-            p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-            if p.returncode:
-                raise SystemExit(f"{name}: {p.stderr.strip().splitlines()[-1]}")
-            res[name] = json.loads(p.stdout.strip().splitlines()[-1])
-            print(name, res[name], flush=True)
-    res["load_1min_after"] = round(os.getloadavg()[0], 2)
-    whole[label] = res
+            got: dict[str, list[dict]] = {k: [] for k in labels}
+            for _ in range(rounds):  # interleaved: the load of the machine is shared
+                for label, src in labels.items():
+                    png = (keep or Path(d)) / label / f"{name.replace(' ', '_')}.png"
+                    png.parent.mkdir(parents=True, exist_ok=True)
+                    got[label].append(_child(name, inputs, png, src))
+            for label, rs in got.items():
+                res[label][name] = {
+                    k: round(statistics.median(r[k] for r in rs), 3) for k in ("cold_s", "warm_s")
+                }
+                print(label, name, res[label][name], flush=True)
+    for label in labels:
+        res[label]["load_1min_after"] = round(os.getloadavg()[0], 2)
+        whole[label] = res[label]
     whole["note"] = (
         "seconds to build a figure and save it as PNG in a fresh process (matplotlib imported "
-        "first): cold = the first, warm = median of the next 3"
+        f"first): cold = the first, warm = median of the next 3; median over {rounds} "
+        "processes, the versions interleaved ('before': --before SRC on PYTHONPATH)"
     )
     OUT.write_text(json.dumps(whole, indent=1) + "\n")
     print("wrote", OUT)
