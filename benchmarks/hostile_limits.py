@@ -380,11 +380,15 @@ def write_figures(whole: dict) -> None:
     for name, rec in whole.get("this", {}).get("ctrl_c", {}).items():
         if rec.get("median_s") is None:
             continue
-        was = before.get(name, {}).get("median_s")
+        was = before.get(name, {})
         note = (
             f"median of {len(rec['trials'])} (best {rec['best_s']} s); exits {rec['exits']}; "
             f"outputs complete: {rec['files_complete']}; load {rec['load_1min'][0]}"
-            + (f"; before: {was} s" if was is not None else "")
+            + (
+                f"; before: {was['median_s']} s, outputs complete: {was['files_complete']}"
+                if was.get("median_s") is not None
+                else ""
+            )
         )
         rows.append({"figure": f"Ctrl-C of {name}: SIGINT to exit, s", "value": rec["median_s"],
                      "target": "< 1, exit 130", "note": note})  # fmt: skip
