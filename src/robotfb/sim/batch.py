@@ -94,6 +94,7 @@ def run_many(
     runs: Sequence[RunConfig | dict[str, Any] | Setup],
     *,
     workers: int | None = None,
+    bind: bool | None = None,
     stop: Callable[[], bool] | None = None,
 ) -> list[SimResult | RobotfbError]:
     """Run many runs: the one way every command (sweep, tune, roa, compare) runs several.
@@ -108,6 +109,10 @@ def run_many(
         The runs.
     workers : int, optional
         Threads for the compiled runs, processes for the others; default: every core.
+    bind : bool, optional
+        Run the compiled runs on bound kernels (:func:`shared_driver`; a caller that runs
+        several observers batch by batch, such as compare, says so); default: when the runs
+        hold more than one observer.
     stop : callable, optional
         Polled by each compiled run between its chunks (about 0.2 s of work): True (Ctrl-C)
         ends every run under way there, as an interrupted run (``stop_cause = "interrupted
@@ -144,12 +149,15 @@ def run_many(
         if fraction > 0 and stop is not None and stop():
             raise KeyboardInterrupt  # caught by the engine's loop: the run ends there
 
+    idx = [i for i in setups if compiled[i]]
+    if bind is None:
+        bind = shared_driver([setups[i] for i in idx])
+
     def one(i: int, g: Any) -> SimResult | RobotfbError:
         if stop is None:
-            return _run(setups[i], compiled=True, grid=g)
-        return _run(setups[i], compiled=True, grid=g, progress=poll)
+            return _run(setups[i], compiled=True, grid=g, bind=bind)
+        return _run(setups[i], compiled=True, grid=g, bind=bind, progress=poll)
 
-    idx = [i for i in setups if compiled[i]]
     if idx:
         # the first run compiles the driver (or loads it from numba's cache), once
         results[idx[0]] = one(idx[0], grid(setups[idx[0]]))
@@ -176,6 +184,15 @@ def run_many(
         for i in slow:
             results[i] = _run(setups[i], compiled=False)
     return [r for r in results if r is not None]
+
+
+def shared_driver(setups: Sequence[Setup]) -> bool:
+    """Whether the compiled runs ``setups`` of one batch run on bound kernels
+    (:data:`robotfb.sim.engine.BIND_MODE`): when they hold more than one observer, so that
+    every observer shares one driver per robot family and controller instead of compiling its
+    own (the samples are slower, the results bit for bit the same)."""
+    kinds = {(type(s.blocks.observer), getattr(s.blocks.observer, "name", "")) for s in setups}
+    return len(kinds) > 1
 
 
 def die_with_parent(parent: int | None = None) -> None:  # pragma: no cover - in workers
