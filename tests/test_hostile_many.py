@@ -412,10 +412,10 @@ def test_cli_sweep_keeps_going_past_a_failing_run(tmp_path, monkeypatch):
 def test_compare_a_failing_run_is_its_row(monkeypatch):
     import robotfb.analysis.compare as cmp
 
-    def boom(runs, workers=None):
+    def boom(runs, **kw):
         if any(s.blocks.observer.name == "kalman" for s in runs):
             raise RuntimeError("kalman plugin exploded")
-        return real(runs, workers=workers)
+        return real(runs, **kw)
 
     real = cmp.run_many
     monkeypatch.setattr(cmp, "run_many", boom)
