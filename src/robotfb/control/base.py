@@ -256,6 +256,17 @@ FF_H = 1e-3
 
 
 @kernel(inline="always")
+def desired_ahead(r, J, qhd, xd1, xd2, e, gain):
+    """Row ``r`` of ``b = xd' + gain e`` (the task velocity command of (28); ``gain``: the
+    law's alpha or lambda_r, 1/s) at ``t + h``, ``h = FF_H``, to first order in h along the
+    motion: ``xd' + h xd'' + gain (e + h (xd' - J qh'))``, for :func:`null_feedforward`."""
+    jv = 0.0
+    for c in range(qhd.size):
+        jv += J[r, c] * qhd[c]
+    return xd1[r] + FF_H * xd2[r] + gain * (e[r] + FF_H * (xd1[r] - jv))
+
+
+@kernel(inline="always")
 def null_feedforward(fam, P, W, NS, q, qhd, C, w, tau):
     """Adds ``M N w'`` to ``tau``: the null-space part of the desired joint acceleration, which
     the velocity form's laws do not feed forward (their ``J^+ (...)`` term is in the row space

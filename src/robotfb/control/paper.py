@@ -29,10 +29,10 @@ import numpy as np
 from pydantic import Field
 
 from robotfb.control.base import (
-    FF_H,
     ControllerBase,
     ControllerKernels,
     ControllerOptions,
+    desired_ahead,
     kinematic,
     null_feedforward,
     velocity_context,
@@ -59,10 +59,7 @@ def paper_torque(fam, P, W, CP, xd1, xd2, q, qh, qhd, C, tau):
     m = C.e.size
     if CP.ns.on and n > m:  # w at t + h: xd' + alpha e to first order in h
         for r in range(m):
-            jv = 0.0
-            for c in range(n):
-                jv += C.J[r, c] * qhd[c]
-            C.rhs[r] = xd1[r] + FF_H * xd2[r] + CP.alpha * (C.e[r] + FF_H * (xd1[r] - jv))
+            C.rhs[r] = desired_ahead(r, C.J, qhd, xd1, xd2, C.e, CP.alpha)
         if not null_feedforward(fam, P, W, CP.ns, q, qhd, C, C.w, tau):
             return False
     if CP.ns.on and n > C.e.size:  # -alpha M J^+ J qh' = -alpha M qh' + alpha M N qh'

@@ -29,10 +29,10 @@ import numpy as np
 from pydantic import Field
 
 from robotfb.control.base import (
-    FF_H,
     ControllerBase,
     ControllerKernels,
     ControllerOptions,
+    desired_ahead,
     null_feedforward,
     per_row,
     rounded,
@@ -87,10 +87,7 @@ def sl_torque(fam, P, W, CP, xd1, xd2, q, qh, qhd, C, tau):
         tau[i] = u + C.cw[i] + C.fq[i] + CP.Kd[i] * (C.v[i] - qhd[i])
     if CP.ns.on and n > m:  # qr' at t + h: xd' + lambda e to first order in h
         for r in range(m):
-            jv = 0.0
-            for c in range(n):
-                jv += C.J[r, c] * qhd[c]
-            C.rhs[r] = xd1[r] + FF_H * xd2[r] + CP.lam[r] * (C.e[r] + FF_H * (xd1[r] - jv))
+            C.rhs[r] = desired_ahead(r, C.J, qhd, xd1, xd2, C.e, CP.lam[r])
         if not null_feedforward(fam, P, W, CP.ns, q, qhd, C, C.v, tau):
             ok = False
     return ok
