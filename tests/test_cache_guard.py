@@ -411,6 +411,21 @@ def test_version_of_a_package_by_its_distribution_or_the_full_map(monkeypatch):
         cache_guard._package_version.cache_clear()
 
 
+def _in_a_new_process(tmp: Path, code: str) -> object:
+    """The JSON that ``code`` prints, run by a new process with modules of ``tmp`` on its path
+    and its numba cache in ``tmp / "cache"``."""
+    env = dict(
+        os.environ,
+        NUMBA_CACHE_DIR=str(tmp / "cache"),
+        PYTHONPATH=os.pathsep.join([str(tmp), os.environ.get("PYTHONPATH", "")]),
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300
+    )
+    assert out.returncode == 0, out.stderr[-2000:]
+    return json.loads(out.stdout)
+
+
 # A record defined in a module the reading kernel does not import: its fields' order is in the
 # key (numba reads a field by its position; the class name and the field types alone match).
 RECORD = 'from collections import namedtuple\nR = namedtuple("R", "{fields}")\n'
@@ -432,19 +447,10 @@ def test_a_record_whose_fields_were_reordered_is_another_key(tmp_path):
     ab, ba = namedtuple("R", "a b"), namedtuple("R", "b a")
     assert sig(typeof(ab(1.0, 2.0))) != sig(typeof(ba(1.0, 2.0)))
     (tmp_path / "reader.py").write_text(READER)
-    env = dict(
-        os.environ,
-        NUMBA_CACHE_DIR=str(tmp_path / "cache"),
-        PYTHONPATH=os.pathsep.join([str(tmp_path), os.environ.get("PYTHONPATH", "")]),
-    )
     got = []
     for fields in ("a b", "b a"):  # the same class name and field types, the order swapped
         (tmp_path / "rec.py").write_text(RECORD.format(fields=fields))
-        out = subprocess.run(
-            [sys.executable, "-c", READ], env=env, capture_output=True, text=True, timeout=300
-        )
-        assert out.returncode == 0, out.stderr[-2000:]
-        got.append(json.loads(out.stdout))
+        got.append(_in_a_new_process(tmp_path, READ))
     assert got == [2.0, 1.0]  # R(1, 2).b: 2 with fields "a b", 1 with "b a"
     assert len(list((tmp_path / "cache").rglob("reader.second-*.nbc"))) == 2
 
@@ -471,18 +477,9 @@ USE = "import json, user; print(json.dumps(int(user.f(1))))"
 
 def test_a_numba_helper_and_an_enumeration_are_part_of_the_stamp(tmp_path):
     (tmp_path / "user.py").write_text(USER)
-    env = dict(
-        os.environ,
-        NUMBA_CACHE_DIR=str(tmp_path / "cache"),
-        PYTHONPATH=os.pathsep.join([str(tmp_path), os.environ.get("PYTHONPATH", "")]),
-    )
     got = []
     for helper, mode in ((2, 10), (3, 10), (3, 20)):  # edit the helper, then the enumeration
         (tmp_path / "helper.py").write_text(HELPER.format(k=helper))
         (tmp_path / "modes.py").write_text(MODES.format(k=mode))
-        out = subprocess.run(
-            [sys.executable, "-c", USE], env=env, capture_output=True, text=True, timeout=300
-        )
-        assert out.returncode == 0, out.stderr[-2000:]
-        got.append(json.loads(out.stdout))
+        got.append(_in_a_new_process(tmp_path, USE))
     assert got == [12, 13, 23]
