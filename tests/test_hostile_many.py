@@ -374,11 +374,11 @@ def test_existing_out_without_resume(made):
 
 
 def _failing_run_many(real):
-    def run_many(runs, workers=None):
+    def run_many(runs, **kw):
         for r in runs:
             if isinstance(r, dict) and r.get("gains", {}).get("Kc") == 7:
                 raise RuntimeError("plugin step exploded")
-        return real(runs, workers=workers)
+        return real(runs, **kw)
 
     return run_many
 
