@@ -11,7 +11,7 @@ are several of them.
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from typing import Any
 
@@ -95,6 +95,7 @@ def run_many(
     *,
     workers: int | None = None,
     bind: bool | None = None,
+    stop: Callable[[], bool] | None = None,
 ) -> list[SimResult | RobotfbError]:
     """Run many runs: the one way every command (sweep, tune, roa, compare) runs several.
 
@@ -112,6 +113,10 @@ def run_many(
         Run the compiled runs on bound kernels (:func:`shared_driver`; a caller that runs
         several observers batch by batch, such as compare, says so); default: when the runs
         hold more than one observer and the slower samples cost less than the drivers saved.
+    stop : callable, optional
+        Polled by each compiled run between its chunks (about 0.2 s of work): True (Ctrl-C)
+        ends every run under way there, as an interrupted run (``stop_cause = "interrupted
+        at t = ..."``), so that a batch of long runs stops within a chunk. Default: never.
 
     Returns
     -------
@@ -140,12 +145,18 @@ def run_many(
             grids[key] = engine.reference_grid(s, s.config.simulation.n_steps)
         return grids[key]
 
+    def poll(fraction: float) -> None:  # the engine's progress call, between two chunks
+        if fraction > 0 and stop is not None and stop():
+            raise KeyboardInterrupt  # caught by the engine's loop: the run ends there
+
     idx = [i for i in setups if compiled[i]]
     if bind is None:
         bind = shared_driver([setups[i] for i in idx])
 
     def one(i: int, g: Any) -> SimResult | RobotfbError:
-        return _run(setups[i], compiled=True, grid=g, bind=bind)
+        if stop is None:
+            return _run(setups[i], compiled=True, grid=g, bind=bind)
+        return _run(setups[i], compiled=True, grid=g, bind=bind, progress=poll)
 
     if idx:
         # the first run compiles the driver (or loads it from numba's cache), once
