@@ -3,9 +3,8 @@
 Each combination of a robot and an observer runs one sample on the compiled engine in a
 worker process (``--jobs`` at a time), which compiles (or finds in the cache) the robot
 family's kernels, the observer's kernels and the driver of their combination, and, when more
-than one observer is prepared, the bound driver that the runs of a batch over several
-observers share (compare, a sweep over observers: :data:`robotfb.sim.engine.BIND_MODE`) with
-the observer's bound step. The family of
+than one observer is prepared, the bound driver that the observers of a comparison share
+(:data:`robotfb.sim.engine.BIND_MODE`) with the observer's bound step. The family of
 each robot is compiled first (one job per robot), then the other combinations, so that no two
 workers compile the same kernels. A later run of any of these combinations loads its code from
 the cache (``NUMBA_CACHE_DIR``, or ``__pycache__`` next to the sources): a lab can prepare a

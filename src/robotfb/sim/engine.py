@@ -37,10 +37,10 @@ from robotfb.sim.result import SimResult
 #: observer's first run about 7x cheaper, docs/performance.md), at a per-sample cost of
 #: 1.3-1.5x the inlined driver's on planar2 and 1.1x on UR5 (benchmarks/bench_compile.py);
 #: results are bit for bit the same. ``ROBOTFB_BIND_KERNELS``: ``auto`` (default) binds the
-#: runs of a batch that holds more than one observer (:func:`robotfb.sim.batch.run_many`:
-#: compare, a sweep over observers), where compiling a driver per observer would cost more
-#: than the slower samples; a single run keeps the inlined driver. ``1``: every compiled run
-#: bound; ``0``: none.
+#: runs its caller asks to (``bind=True``: compare with several observers; a library batch of
+#: several observers where the slower samples cost less than the drivers saved,
+#: :func:`robotfb.sim.batch.shared_driver`); single runs and sweeps keep the inlined driver.
+#: ``1``: every compiled run bound; ``0``: none.
 BIND_MODE = os.environ.get("ROBOTFB_BIND_KERNELS", "auto").strip().lower() or "auto"
 if BIND_MODE not in ("auto", "0", "1"):
     BIND_MODE = "auto"
