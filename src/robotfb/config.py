@@ -389,6 +389,7 @@ def parse_config(data: dict[str, Any], source: str | None = None) -> RunConfig:
         cfg = RunConfig.model_validate(data)
     except ValidationError as exc:
         raise ConfigError(format_validation_error(exc, source)) from exc
+    _check_length(cfg.simulation, source)
     n_steps, delay = cfg.simulation.n_steps, cfg.sensing.delay
     if delay > n_steps:  # before a delay line of that many samples is allocated
         from robotfb.origins import where
@@ -399,6 +400,40 @@ def parse_config(data: dict[str, Any], source: str | None = None) -> RunConfig:
             "measurement"
         )
     return cfg
+
+
+#: plant steps below which a run is not checked against the time limit here (the engine's
+#: estimate, :func:`robotfb.sim.engine.check_size`, still applies to every run)
+_MANY_STEPS = 1e10
+
+
+def _check_length(sim: SimulationSection, source: Any) -> None:
+    """Refuse a run whose plant steps cannot end within the engine's time limit even at its
+    cheapest measured step cost (or overflow a count), naming the values that made it long:
+    duration, dt and, when above 1, substeps (the flag, ``--set`` or file field of each)."""
+    samples = sim.duration / sim.dt
+    steps = (samples + 1.0) * sim.substeps
+    if steps < _MANY_STEPS:
+        return
+    from robotfb.origins import where
+    from robotfb.sim.engine import _STEP_COST, MAX_SECONDS
+
+    est = steps * _STEP_COST[0]  # the compiled engine at 2 joints: the cheapest there is
+    if math.isfinite(est) and est <= MAX_SECONDS:
+        return
+    names = [
+        f"{where(source, ('simulation', 'duration'), flag_colon=False)} = {sim.duration:g} s",
+        f"{where(source, ('simulation', 'dt'), flag_colon=False)} = {sim.dt:g} s",
+    ]
+    if sim.substeps > 1:
+        names.append(f"{where(source, ('simulation', 'substeps'), flag_colon=False)} = "
+                     f"{sim.substeps}")  # fmt: skip
+    hours = f"at least {est / 3600:.3g} h" if math.isfinite(est) else "beyond any time"
+    raise ConfigError(
+        f"{' and '.join(names)}: {samples:.3g} samples x {sim.substeps} substeps = {steps:.3g} "
+        f"plant steps, {hours} (limit {MAX_SECONDS / 3600:g} h); shorten the duration, raise "
+        "dt or lower substeps"
+    )
 
 
 def _check_ints(data: dict[str, Any], source: str | None) -> None:

@@ -224,6 +224,13 @@ def compare(
     """
     rows = Comparison()
     base_seed = cfg.sensing.seed
+    if base_seed + seeds - 1 > 2**63 - 1:  # the last seeds beyond TOML's integers
+        from robotfb.origins import where
+
+        raise ConfigError(
+            f"{where(source, ('sensing', 'seed'), flag_colon=False)} {base_seed} with --seeds "
+            f"{seeds} reaches seed {base_seed + seeds - 1}, beyond the 64-bit range of seeds"
+        )
     todo = list(pairs(cfg, names, controllers))
     # several observers: one bound driver per controller shared by all (same bits, cheaper
     # to compile: robotfb.sim.batch.shared_driver)

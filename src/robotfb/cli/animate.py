@@ -49,6 +49,10 @@ def animate_cmd(
         from robotfb.view.animation import write
 
         check_output(out, "--out", HTML_SUFFIXES)
+        from robotfb.cli.outputs import check_apart
+        from robotfb.runfile import written_files
+
+        check_apart({"--out": out}, written_files(run))
         res = load_run(run)
         try:
             path, size = write(res, out, fps=fps)

@@ -16,7 +16,7 @@ from robotfb.cli.common import (
     print_errors,
     scenario_command,
 )
-from robotfb.cli.outputs import Outputs, check_plot
+from robotfb.cli.outputs import Outputs, check_apart, check_plot, read_paths
 from robotfb.errors import RobotfbError, UnknownNameError
 
 
@@ -141,6 +141,7 @@ def compare(
                 raise UnknownNameError(f"--controller: {exc}") from None
         # --observer names the compared observers, not the scenario's
         cfg, source = scenario.load()
+        check_apart({"--plot": plot}, read_paths(cfg.model_dump(), scenario.config))
         preflight(cfg, names, source)
         if ctls:
             preflight_controllers(cfg, ctls, source)

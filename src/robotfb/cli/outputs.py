@@ -93,6 +93,74 @@ def check_output(path: Path, flag: str, suffixes: tuple[str, ...]) -> None:
         raise RobotfbError(f"{where}: the file exists and is read-only")
 
 
+def _same(a: Path, b: Path) -> bool:
+    """``a`` and ``b`` name one file: the same absolute path, or one existing file (a link)."""
+    if os.path.abspath(a) == os.path.abspath(b):
+        return True
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return False
+
+
+def read_paths(data: object, config: Path | None = None) -> list[Path]:
+    """The files a run configuration reads: its ``config`` file and every ``path`` value in
+    its sections (``[robot] path``, ``[trajectory] path``), relative ones taken from the
+    configuration's directory and from the working directory."""
+    found = [config] if config is not None else []
+    stack = [data]
+    while stack:
+        v = stack.pop()
+        if isinstance(v, dict):
+            for k, x in v.items():
+                if k == "path" and isinstance(x, str) and x.strip():
+                    found.append(Path(x).expanduser())
+                    if config is not None and not Path(x).is_absolute():
+                        found.append(config.parent / x)
+                elif isinstance(x, dict):
+                    stack.append(x)
+    return found
+
+
+def check_apart(outputs: dict[str, Path | None], inputs: list[Path]) -> None:
+    """Refuse two outputs naming one file (the second would replace the first) and an output
+    naming a file the command reads (the input would be destroyed), before anything runs.
+
+    Parameters
+    ----------
+    outputs : dict
+        Option (``--save``) -> the file it names (None: not given). A ``--save`` of a ``.csv``
+        also writes its ``.json`` sidecar, checked too.
+    inputs : list of Path
+        The files the command reads (:func:`read_paths`, a saved run, a study's database).
+
+    Raises
+    ------
+    RobotfbError
+        ``"--plot PATH: ..."`` naming both options or the input.
+    """
+    from robotfb.runfile import written_files
+
+    named: list[tuple[str, Path]] = []
+    for flag, path in outputs.items():
+        if path is None:
+            continue
+        files = written_files(path) if flag == "--save" else [path]
+        for f in files:
+            for other, g in named:
+                if _same(f, g):
+                    raise RobotfbError(
+                        f"{flag} {path}: {other} writes {g} too; give each output its own file"
+                    )
+            for src in inputs:
+                if _same(f, src):
+                    raise RobotfbError(
+                        f"{flag} {path}: is {src}, a file this command reads; writing it would "
+                        "destroy it (choose another file)"
+                    )
+            named.append((flag, f))
+
+
 @dataclass
 class Outputs:
     """Files to write after a run: each written independently of the others' failures."""

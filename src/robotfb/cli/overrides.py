@@ -168,9 +168,14 @@ def parse_q0(text: str | None) -> list[float] | None:
     """``--q0 0.1,0.2`` (commas or spaces; brackets optional) as a list of floats."""
     if text is None:
         return None
-    items = [t for t in re.split(r"[,\s]+", text.strip().strip("[]")) if t]
+    body = text.strip().strip("[]").strip()
+    items = [t.strip() for t in body.split(",")] if "," in body else body.split()
+    if "" in items:  # "0.1,,0.3" or "0.1,": a value left out, not silently dropped
+        raise RobotfbError(f"--q0 {text}: an empty value between commas")
     try:
-        vals = [float(t) for t in items]
+        if not body.isascii():  # float() reads other scripts' digits; TOML does not
+            raise ValueError(body)
+        vals = [float(t.replace("_", "?")) for t in items]
     except ValueError:
         raise RobotfbError(f"--q0 {text}: expected numbers separated by commas") from None
     if not vals:

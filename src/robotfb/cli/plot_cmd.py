@@ -27,12 +27,13 @@ def plot_cmd(
 ) -> None:
     """Re-plot a saved run (the figures of simulate --plot) without simulating again."""
     with _user_errors():
-        from robotfb.cli.outputs import check_input, check_plot
+        from robotfb.cli.outputs import check_apart, check_input, check_plot
         from robotfb.cli.simulate import PLOT_SUFFIXES
-        from robotfb.runfile import read_run
+        from robotfb.runfile import read_run, written_files
 
         check_plot(plot, PLOT_SUFFIXES)
         check_input(run, "saved run")
+        check_apart({"--plot": plot}, written_files(run))
         try:
             res, stride, total = read_run(run, PLOT_MAX_ROWS)
         except OSError as exc:

@@ -32,11 +32,13 @@ def report_cmd(
     paper's, figures (inline SVG), the full configuration and, for a run, its 3-D view."""
     with _user_errors():
         from robotfb.cli.animate import HTML_SUFFIXES, describe
-        from robotfb.cli.outputs import check_input, check_output
+        from robotfb.cli.outputs import check_apart, check_input, check_output
+        from robotfb.runfile import written_files
         from robotfb.view.report import report
 
         check_output(out, "--out", HTML_SUFFIXES)
         check_input(source, "file")
+        check_apart({"--out": out}, written_files(source))
         if source.suffix.lower() == ".json" and source.stat().st_size > MAX_JSON_BYTES:
             raise RobotfbError(  # a compare --json document is kB; it is read whole
                 f"{source}: larger than {MAX_JSON_BYTES} bytes: not a compare --json document"

@@ -16,7 +16,7 @@ from robotfb.cli.common import (
     sample_seed_option,
     scenario_command,
 )
-from robotfb.cli.outputs import check_plot
+from robotfb.cli.outputs import check_apart, check_plot, read_paths
 from robotfb.cli.sweep import exit_interrupted, interruptible, progress_bar
 
 
@@ -68,6 +68,7 @@ def roa(
         if plot is not None:
             check_plot(plot, (".png",))
         data, source = scenario.data()
+        check_apart({"--plot": plot}, read_paths(data, scenario.config))
         with interruptible() as stop, progress_bar("roa", json_out, "samples") as prog:
             reg = ra.region(
                 data,

@@ -20,7 +20,14 @@ from robotfb.cli.common import (
     print_errors,
     scenario_command,
 )
-from robotfb.cli.outputs import Outputs, check_output, check_plot, quantization_hint
+from robotfb.cli.outputs import (
+    Outputs,
+    check_apart,
+    check_output,
+    check_plot,
+    quantization_hint,
+    read_paths,
+)
 
 PLOT_SUFFIXES = (".png", ".svg", ".pdf")
 
@@ -124,6 +131,10 @@ def simulate(
         if animate is not None:
             check_output(animate, "--animate", (".html", ".htm"))
         cfg, source = scenario.load()
+        check_apart(
+            {"--save": save, "--plot": plot, "--animate": animate},
+            read_paths(cfg.model_dump(), scenario.config),
+        )
         setup = build(cfg, source)
         err = _console(stderr=True)
         warning = setup.defaults.get("warning")

@@ -23,7 +23,7 @@ from robotfb.cli.common import (
     sample_seed_option,
     scenario_command,
 )
-from robotfb.cli.outputs import check_output, check_plot
+from robotfb.cli.outputs import check_apart, check_output, check_plot, read_paths
 from robotfb.errors import RobotfbError
 
 VaryOpt = Annotated[
@@ -228,6 +228,7 @@ def sweep(
         if plot is not None and len(vary) not in (1, 2):
             raise RobotfbError("--plot needs one or two --vary keys")
         data, source = scenario.data()
+        check_apart({"--out": out, "--plot": plot}, read_paths(data, scenario.config))
         import rich.table  # noqa: F401 - now, not after a Ctrl-C (the summary needs it)
 
         p = sw.plan(

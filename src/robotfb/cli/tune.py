@@ -15,7 +15,7 @@ from robotfb.cli.common import (
     effort_option,
     scenario_command,
 )
-from robotfb.cli.outputs import check_plot
+from robotfb.cli.outputs import check_apart, check_plot, read_paths
 from robotfb.cli.sweep import exit_interrupted, interruptible, progress_bar
 
 
@@ -80,6 +80,11 @@ def tune(
         if plot is not None:
             check_plot(plot, (".png",))
         data, source = scenario.data()
+        inputs = read_paths(data, scenario.config)
+        if storage.startswith("sqlite:///"):  # the study's database (and its lock file)
+            db = Path(storage[len("sqlite:///") :])
+            inputs += [db, db.with_name(db.name + ".lock")]
+        check_apart({"--plot": plot}, inputs)
         with interruptible() as stop, progress_bar("tune", json_out, "trials") as prog:
             res = tn.tune(
                 data,

@@ -112,6 +112,8 @@ def _value(token: str) -> Any:
     t = token.strip()
     if t.lower() in ("true", "false"):
         return t.lower() == "true"
+    if not t.isascii():  # int() and float() read other scripts' digits: kept as text (refused)
+        return t
     for conv in (int, float):
         try:
             return conv(t)
@@ -338,12 +340,18 @@ def validate(base: Base, varies: Sequence[Vary]) -> None:
                 raise RobotfbError(f"--vary {v.text}: {exc}") from None
 
 
-_KINDS = {"robot": "robots", "observer": "observers", "trajectory": "trajectories"}
+_KINDS = {
+    "robot": "robots",
+    "observer": "observers",
+    "trajectory": "trajectories",
+    "controller": "controllers",
+}
 
 
 def _check_names(v: Vary) -> None:
-    """A listed value of ``robot.name``, ``observer.name`` or ``trajectory.name`` must be a
-    registered name (else every run of it would be refused, one row at a time)."""
+    """A listed value of ``robot.name``, ``observer.name``, ``trajectory.name`` or
+    ``controller.name`` must be a registered name (else every run of it would be refused, one
+    row at a time)."""
     if len(v.path) != 2 or v.path[1] != "name" or v.path[0] not in _KINDS or v.values is None:
         return
     from robotfb import registry

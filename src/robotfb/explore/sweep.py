@@ -130,6 +130,15 @@ def plan(
     base = spec.Base.of(data, source)
     spec.validate(base, varies)
     base_seed = int(base.data.get("sensing", {}).get("seed", 0))
+    last = base_seed + seeds - 1
+    if last > 2**63 - 1:  # a seed of the last runs beyond TOML's integers: refused row by row
+        from robotfb.origins import where
+
+        raise RobotfbError(
+            f"{where(source, ('sensing', 'seed'), flag_colon=False)} {base_seed} with --seeds "
+            f"{seeds} reaches seed {last}, beyond the 64-bit range of seeds (at most "
+            f"{2**63 - 1 - (seeds - 1)} with --seeds {seeds})"
+        )
     return Plan(base, varies, pts, seeds, base_seed, method)
 
 
