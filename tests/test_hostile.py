@@ -162,7 +162,27 @@ def _prepare(case: dict, d: Path) -> dict[str, str]:
         con.executescript(sql)
         con.commit()
         con.close()
+    _after(case, d, places)
     return places
+
+
+def _after(case: dict, d: Path, places: dict[str, str]) -> None:
+    """Round 5's edits of the files made above (a saved run, a database): ``then_write``
+    (text), ``then_replace`` ({NAME = [OLD, NEW]} in a text file), ``then_truncate``
+    ({NAME = SIZE}), ``then_delete`` ([NAME]), ``then_chmod`` ({NAME = MODE})."""
+    for name, text in case.get("then_write", {}).items():
+        (d / name).write_text(_fill(text, places), encoding="utf-8")
+    for name, (old, new) in case.get("then_replace", {}).items():
+        text = (d / name).read_text(encoding="utf-8")
+        assert old in text, (name, old)
+        (d / name).write_text(text.replace(old, new, 1), encoding="utf-8")
+    for name, size in case.get("then_truncate", {}).items():
+        with open(d / name, "r+b") as f:
+            f.truncate(int(size))
+    for name in case.get("then_delete", []):
+        (d / name).unlink()
+    for name, mode in case.get("then_chmod", {}).items():
+        os.chmod(d / name, int(mode, 8))
 
 
 def _fault(case: dict, monkeypatch: pytest.MonkeyPatch) -> None:

@@ -310,7 +310,7 @@ def _read_csv(p: Path, max_rows: int | None) -> tuple[dict, dict, int, int]:
 
     meta: dict[str, str] = {}
     toml_lines, header, total = [], None, 0
-    with open(p, encoding="utf-8") as f:
+    with open(p, encoding="utf-8-sig") as f:  # a byte order mark (a spreadsheet's) skipped
         for line in _lines(f):
             if line.startswith("#"):
                 body = line[2:].rstrip("\n") if line.startswith("# ") else ""
@@ -329,7 +329,7 @@ def _read_csv(p: Path, max_rows: int | None) -> tuple[dict, dict, int, int]:
     cols = _csv_columns(header)
     stride = _stride(total, max_rows)
     kept, index = [], 0
-    with open(p, encoding="utf-8") as f:
+    with open(p, encoding="utf-8-sig") as f:
         lines = _lines(f)
         next(line for line in lines if not line.startswith("#"))  # the header
         for line in lines:
@@ -363,6 +363,13 @@ def _meta_strings(where: Path, doc: Any) -> dict[str, str]:
     """The metadata of a sidecar or Parquet schema (one JSON object) as the reader's texts."""
     if not isinstance(doc, dict):
         raise ValueError(f"{where}: the metadata must be a JSON object")
+    known = {"format", "config_toml", *_META}
+    if doc.get("format", "robotfb run") != "robotfb run" or not known & set(doc):
+        said = f"format {doc['format']!r}" if "format" in doc else f"keys {sorted(doc)[:5]}"
+        raise ValueError(
+            f"{where}: not the metadata of a saved run ({cut(said, 80)}; expected format "
+            "'robotfb run')"
+        )
     out = {}
     text = doc.get("config_toml", "")
     if not isinstance(text, str):
@@ -456,6 +463,9 @@ def _assemble(p: Path, series: dict[str, np.ndarray], meta: dict[str, str]) -> S
         raise ValueError("no samples")
     if not np.isfinite(series["t"]).all():
         raise ValueError("non-finite sample times t")
+    if n > 1 and not (np.diff(series["t"]) > 0).all():  # an edited or spliced file
+        k = int(np.argmin(np.diff(series["t"]) > 0)) + 1
+        raise ValueError(f"the sample times t do not increase (row {k}: t = {series['t'][k]:g})")
     for group in (JOINT_SERIES[:4], ("tau",), TASK_SERIES):
         for key in group:
             shape, columns = series[key].shape, series[group[0]].shape[1]

@@ -154,6 +154,8 @@ def stability(
                 f"{_s(m['dt_unstable'])}; bisected to {m['rel']:.0%}, {m['checks']} checks)",
                 markup=False,
             )
+            if m.get("work_limit"):
+                con.print(f"the dt search {m['work_limit']}", markup=False)
         b = out.get("roa_dt_boundary")
         if b is not None:
             if b["dt_converges"] is None:

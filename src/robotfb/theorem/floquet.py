@@ -51,6 +51,12 @@ from robotfb.sim.engine import stop_cause
 DT_REL = 0.01
 #: :func:`max_dt` does not go beyond this fraction of the period (or of the horizon)
 DT_MAX_FRACTION = 0.1
+#: :func:`max_dt`'s work limit: the checks after the first simulate at most this many times
+#: the first check's samples (settle + window). A check at dt / 2 costs twice the samples, so
+#: from an unstable dt the search goes down to about dt / 8 (halving from a stable dt and the
+#: bisection cost less than the first check each); before this limit, an unstable loop with
+#: a long run searched down to dt / 1024, 2046 times the first check (hours)
+DT_MAX_WORK = 16.0
 
 
 def period_of(traj: Any) -> float | None:
@@ -234,6 +240,19 @@ def max_dt(
     """
     dt0 = float(cfg.simulation.dt)
     cache: dict[float, Stability] = {} if first is None else {dt0: first}
+    work = [0.0]  # samples simulated by the checks after the first, in first-check units
+    limited: list[float] = []
+
+    def affordable(dt: float) -> bool:
+        """Whether a check at ``dt`` stays within :data:`DT_MAX_WORK` (else noted)."""
+        if dt in cache:
+            return True
+        cost = dt0 / dt  # samples scale as 1 / dt
+        if work[0] + cost > DT_MAX_WORK:
+            limited.append(dt)
+            return False
+        work[0] += cost
+        return True
 
     def at(dt: float) -> Stability:
         if dt not in cache:
@@ -257,6 +276,8 @@ def max_dt(
         lo, hi = None, dt0
         while lo is None and hi > dt0 / 1024:
             nxt = hi / 2
+            if not affordable(nxt):
+                break
             if at(nxt).stable:
                 lo = nxt
             else:
@@ -264,6 +285,8 @@ def max_dt(
     if lo is not None and hi is not None:
         while hi / lo > 1 + rel:
             mid = math.sqrt(lo * hi)
+            if not affordable(mid):
+                break
             if at(mid).stable:
                 lo = mid
             else:
@@ -275,5 +298,11 @@ def max_dt(
         "log10_rho_unstable": None if hi is None else cache[hi].log10_rho,
         "unstable_as": None if hi is None else (cache[hi].stopped or "rho >= 1"),
         "checks": len(cache),
-        "rel": rel,
+        "rel": rel if not limited or lo is None else hi / lo - 1,
+        "work_limit": (
+            None
+            if not limited
+            else f"stopped at the work limit ({DT_MAX_WORK:g}x the first check's samples) "
+            f"before dt = {limited[0]:.4g} s"
+        ),
     }
