@@ -9,6 +9,7 @@ or None (the paper's scenario); :func:`check_gains` and :func:`compare` also tak
 from __future__ import annotations
 
 import math
+import numbers
 from typing import Any
 
 from robotfb.sim.build import RunLike, as_config, as_setup
@@ -32,8 +33,9 @@ def whole(value: Any, name: str, lo: int, hi: int) -> int:
     ValueError
         For an int outside the range.
     """
-    if isinstance(value, bool) or not isinstance(value, int):
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
         raise TypeError(f"{name} must be a whole number (got {type(value).__name__} {value!r})")
+    value = int(value)  # a numpy integer as a Python int
     if not lo <= value <= hi:
         raise ValueError(f"{name} must be in {lo}..{hi} (got {value})")
     return value
@@ -50,8 +52,9 @@ def positive_number(value: Any, name: str, zero: bool = False, inf: bool = False
     ValueError
         For NaN, an infinity, or a number out of range.
     """
-    if isinstance(value, bool) or not isinstance(value, int | float):
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):  # numpy scalars pass
         raise TypeError(f"{name} must be a number (got {type(value).__name__} {value!r:.80})")
+    value = float(value)
     if not ((math.isfinite(value) or (inf and value > 0)) and (value >= 0 if zero else value > 0)):
         what = "a number" if inf else "a finite number"
         raise ValueError(f"{name} must be {what} {'>=' if zero else '>'} 0 (got {value})")
@@ -77,15 +80,15 @@ def check_gains(config: RunLike = None, **kwargs: Any) -> Any:
     from robotfb.theorem.conditions import check_gains as _check
 
     if "samples" in kwargs:
-        whole(kwargs["samples"], "samples", 1, MAX_CHECK_SAMPLES)
+        kwargs["samples"] = whole(kwargs["samples"], "samples", 1, MAX_CHECK_SAMPLES)
     if "seed" in kwargs:
-        whole(kwargs["seed"], "seed", 0, 2**63 - 1)
+        kwargs["seed"] = whole(kwargs["seed"], "seed", 0, 2**63 - 1)
     for name in ("radius", "kn", "sigma_floor", "tol", "margin"):  # NaN or -1 ran forever
         if kwargs.get(name) is not None:
             positive_number(kwargs[name], name, zero=name == "margin", inf=name == "radius")
     if "effort" in kwargs:
         e = kwargs["effort"]
-        if isinstance(e, bool) or not isinstance(e, int | float):
+        if isinstance(e, bool) or not isinstance(e, numbers.Real):
             raise TypeError(f"effort must be a number (got {type(e).__name__} {e!r})")
         if not EFFORT_RANGE[0] <= e <= EFFORT_RANGE[1]:  # NaN fails too
             lo, hi = EFFORT_RANGE
@@ -97,13 +100,14 @@ def compare(config: RunLike = None, observers: str | list[str] | None = None, **
     """The baseline and each observer of ``observers`` on one run
     (:func:`robotfb.analysis.compare.compare`; keyword arguments are passed on).
 
-    ``observers`` is a list of observer names, or one name (``"kalman"``).
+    ``observers`` is a list of observer names, or one name (``"kalman"``); so is the keyword
+    ``controllers``. Whole numbers may be numpy integers.
 
     Raises
     ------
     TypeError
-        For ``observers`` that is not a name or a list or tuple of names, or ``seeds`` that
-        is not a whole number.
+        For ``observers`` or ``controllers`` that is not a name or a list or tuple of names,
+        or ``seeds`` that is not a whole number.
     ValueError
         For ``seeds`` outside 1..:data:`MAX_SEEDS`.
     """
@@ -116,6 +120,13 @@ def compare(config: RunLike = None, observers: str | list[str] | None = None, **
     ):
         raise TypeError(f"observers must be a list of observer names (got {observers!r:.80})")
     if "seeds" in kwargs:  # 0 or -1 gave an empty comparison, 1e9 ran until killed
-        whole(kwargs["seeds"], "seeds", 1, MAX_SEEDS)
+        kwargs["seeds"] = whole(kwargs["seeds"], "seeds", 1, MAX_SEEDS)
+    ctls = kwargs.get("controllers")
+    if isinstance(ctls, str):  # one name, not its letters
+        kwargs["controllers"] = ctls = [ctls]
+    if ctls is not None and not (
+        isinstance(ctls, list | tuple) and all(isinstance(c, str) for c in ctls)
+    ):
+        raise TypeError(f"controllers must be a list of controller names (got {ctls!r:.80})")
     cfg, src = as_config(config, kwargs.pop("source", None))
     return _compare(cfg, list(observers or []), source=src, **kwargs)

@@ -107,6 +107,9 @@ def check_gains_cmd(
     fails with certified lower bounds), 3 INCONCLUSIVE or NOT APPLICABLE, 2 invalid input.
     """
     with _user_errors():
+        from robotfb.cli.common import only_with
+
+        only_with("--suggest", suggest, "search_alpha", "margin")
         import warnings
 
         import numpy as np

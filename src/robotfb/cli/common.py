@@ -154,6 +154,33 @@ def _user_errors() -> Iterator[None]:
         raise typer.Exit(err.exit_code) from None
 
 
+def only_with(needs: str, applies: bool, *params: str) -> None:
+    """Refuse options given on the command line that do nothing without ``needs`` (an option
+    the command did not get): ``check-gains --margin 0.5`` without ``--suggest`` would be
+    silently ignored. ``params`` are the parameter names; the message names their flags.
+
+    Raises
+    ------
+    RobotfbError
+        ``"--margin only applies with --suggest"``.
+    """
+    if applies:
+        return
+    try:  # Typer >= 0.2x runs its own copy of click
+        from typer._click.core import ParameterSource
+        from typer._click.globals import get_current_context
+    except ImportError:  # pragma: no cover - an older Typer on click itself
+        from click import get_current_context
+        from click.core import ParameterSource
+    ctx = get_current_context(silent=True)
+    if ctx is None:
+        return
+    for p in ctx.command.params:
+        if p.name in params and ctx.get_parameter_source(p.name) == ParameterSource.COMMANDLINE:
+            flag = max(p.opts, key=len)
+            raise RobotfbError(f"{flag} only applies with {needs}; give both or neither")
+
+
 def not_nan(value: float | None) -> float | None:
     """A Typer callback: NaN is not a value of a float option (Typer's ``min``/``max`` let it
     through)."""

@@ -102,6 +102,9 @@ def compare(
     alphabetical).
     """
     with _user_errors():
+        from robotfb.cli.common import only_with
+
+        only_with("--plot", plot is not None, "dpi")
         from robotfb import registry
         from robotfb.analysis.compare import compare as run_compare
         from robotfb.analysis.compare import plot_compare

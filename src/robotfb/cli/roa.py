@@ -62,6 +62,9 @@ def roa(
 ) -> None:
     """Empirical region of attraction next to Theorem 1's R, and the largest converging dt."""
     with _user_errors():
+        from robotfb.cli.common import only_with
+
+        only_with("--theorem-samples N > 0", theorem_samples > 0, "theorem_effort")
         from robotfb.explore import roa as ra
         from robotfb.report import to_json
 

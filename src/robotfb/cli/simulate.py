@@ -118,6 +118,9 @@ def simulate(
     Prints the metrics, then the values that differ from the paper (--settings: all of them).
     """
     with _user_errors():
+        from robotfb.cli.common import only_with
+
+        only_with("--plot", plot is not None, "dpi")
         from robotfb.cli.progress import bar, compile_pending
         from robotfb.report import metrics_table, settings_table, to_json
         from robotfb.runfile import SUFFIXES, written_files

@@ -212,6 +212,9 @@ def sweep(
 ) -> None:
     """Sweep configuration keys: one run per point and seed, one row per run in --out."""
     with _user_errors():
+        from robotfb.cli.common import only_with
+
+        only_with("--method random or sobol", method != "grid", "sample_seed")
         from robotfb.explore import runner
         from robotfb.explore import sweep as sw
         from robotfb.report import to_json

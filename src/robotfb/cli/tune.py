@@ -74,6 +74,9 @@ def tune(
 ) -> None:
     """Tune gains with Optuna's TPE; prints the best as a [gains] table to paste."""
     with _user_errors():
+        from robotfb.cli.common import only_with
+
+        only_with("--require-check-gains", require_check_gains, "check_samples", "check_effort")
         from robotfb.explore import tune as tn
         from robotfb.report import fmt, to_json
 
