@@ -111,12 +111,20 @@ class Registry:
             raise UnknownNameError(self.unknown_message(name))
         if name not in self._loaded:
             try:
-                self._loaded[name] = eps[name].load()
+                obj = eps[name].load()
             except (Exception, SystemExit) as exc:  # a broken plugin is an error, not a crash
                 raise UnknownNameError(
                     f"{self.kind} {name!r} is registered but failed to load: "
                     f"{type(exc).__name__}: {exc}"
                 ) from exc
+            why = not_a_plugin(self.kind, obj)
+            if why is not None:  # else an AttributeError deep in the build
+                err = UnknownNameError(
+                    f"{self.kind} {name!r} ({describe(eps[name])}) is not "
+                    f"{'an' if self.kind[0] in 'aeiou' else 'a'} {self.kind} plugin: {why}"
+                )
+                raise err from TypeError(why)
+            self._loaded[name] = obj
         return self._loaded[name]
 
     def unknown_message(self, name: str) -> str:
@@ -175,6 +183,37 @@ class Registry:
             if ep.module.split(".")[0] == top and package(ep) != BUILTIN:
                 return ep
         return None
+
+
+#: the class a plugin of each kind derives from (docs/plugins.md); a robot may instead
+#: implement the Robot protocol, and must have its methods
+PLUGIN_BASES = {
+    "observer": ("robotfb.observers.base", "ObserverBase"),
+    "trajectory": ("robotfb.trajectories.base", "TrajectoryBase"),
+    "controller": ("robotfb.control.base", "ControllerBase"),
+}
+ROBOT_METHODS = ("kinematics", "mass", "coriolis", "gravity", "forward_dynamics", "default_q0")
+
+
+def not_a_plugin(kind: str, obj: Any) -> str | None:
+    """Why ``obj``, what an entry point of ``kind`` named, cannot be built as that kind's
+    plugin (``cls(options, context)``), or None: it must be a class, derived from the kind's
+    base class (:data:`PLUGIN_BASES`) or, for a robot, with the Robot protocol's methods."""
+    if not isinstance(obj, type):
+        shown = getattr(obj, "__qualname__", None) or cut(repr(obj), 80)
+        return f"it names {type(obj).__name__} {shown}, not a class"
+    if kind in PLUGIN_BASES:
+        import importlib
+
+        module, name = PLUGIN_BASES[kind]
+        base = getattr(importlib.import_module(module), name)
+        if not issubclass(obj, base):
+            return f"class {obj.__qualname__} does not derive from {module}.{name}"
+    elif kind == "robot":
+        missing = [m for m in ROBOT_METHODS if not callable(getattr(obj, m, None))]
+        if missing:
+            return f"class {obj.__qualname__} has no {', '.join(missing)} (the Robot protocol)"
+    return None
 
 
 def package(ep: EntryPoint) -> str:

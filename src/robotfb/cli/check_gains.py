@@ -107,7 +107,7 @@ def check_gains_cmd(
     fails with certified lower bounds), 3 INCONCLUSIVE or NOT APPLICABLE, 2 invalid input.
     """
     with _user_errors():
-        from robotfb.cli.common import only_with
+        from robotfb.cli.common import echo_json, only_with
 
         only_with("--suggest", suggest, "search_alpha", "margin")
         import warnings
@@ -167,7 +167,7 @@ def check_gains_cmd(
                     "toml": sug.toml(),
                     "check": sug.check.as_dict(),
                 }
-            typer.echo(to_json(out))
+            echo_json(to_json(out))
         else:
             con = _console()
             for table in tables(result):

@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import inspect
+import sys
 import traceback
 import warnings
 from collections.abc import Callable, Iterator
@@ -386,8 +387,51 @@ DpiOpt = Annotated[
     typer.Option("--dpi", min=10, max=DPI_MAX, help="Resolution of .png figures, dots per inch."),
 ]
 
+#: the real stdout while ``--json`` sends every other print (a plugin's, a library's) to stderr
+_JSON_STDOUT: list[Any] = []
+
+
+def json_mode(on: bool) -> None:
+    """With ``on``: until the command ends, what is printed to stdout goes to stderr, so that
+    stdout holds the JSON document alone (:func:`echo_json`) even when a plugin prints."""
+    if not on or _JSON_STDOUT:
+        return
+    try:
+        from typer._click.globals import get_current_context
+    except ImportError:  # pragma: no cover - an older Typer on click itself
+        from click import get_current_context
+    ctx = get_current_context(silent=True)
+    if ctx is None:
+        return
+    real = sys.stdout
+    _JSON_STDOUT.append(real)
+    sys.stdout = sys.stderr
+
+    def restore() -> None:
+        if sys.stdout is sys.stderr:
+            sys.stdout = real
+        _JSON_STDOUT.clear()
+
+    ctx.call_on_close(restore)
+
+
+def _json_option(value: bool) -> bool:
+    json_mode(value)
+    return value
+
+
+def echo_json(text: str) -> None:
+    """Print the command's JSON document to the real stdout (see :func:`json_mode`)."""
+    typer.echo(text, file=_JSON_STDOUT[-1] if _JSON_STDOUT else None)
+
+
 JsonOpt = Annotated[
-    bool, typer.Option("--json", help="Print settings and metrics as JSON (only JSON on stdout).")
+    bool,
+    typer.Option(
+        "--json",
+        callback=_json_option,
+        help="Print settings and metrics as JSON (only JSON on stdout).",
+    ),
 ]
 
 #: the option of each field of :class:`Scenario` (the option's type is the field's)

@@ -102,7 +102,7 @@ def compare(
     alphabetical).
     """
     with _user_errors():
-        from robotfb.cli.common import only_with
+        from robotfb.cli.common import echo_json, json_mode, only_with
 
         only_with("--plot", plot is not None, "dpi")
         from robotfb import registry
@@ -118,6 +118,7 @@ def compare(
             raise RobotfbError(f"--format {fmt}: must be one of {', '.join(FORMATS)}")
         if json_out:
             fmt = "json"
+        json_mode(fmt == "json")  # --format json too: stdout is the document alone
         names = list(observer or [])
         if all_observers and names:
             raise RobotfbError(
@@ -174,7 +175,7 @@ def compare(
             files.write("--plot", plot, lambda: plot_compare(rows, str(plot), dpi=dpi))
         written = files.written
         if fmt == "json":
-            typer.echo(
+            echo_json(
                 to_json(
                     {
                         "observers": [r.summary() for r in rows],

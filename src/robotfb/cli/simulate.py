@@ -118,7 +118,7 @@ def simulate(
     Prints the metrics, then the values that differ from the paper (--settings: all of them).
     """
     with _user_errors():
-        from robotfb.cli.common import only_with
+        from robotfb.cli.common import echo_json, only_with
 
         only_with("--plot", plot is not None, "dpi")
         from robotfb.cli.progress import bar, compile_pending
@@ -168,7 +168,7 @@ def simulate(
             doc = {"settings": res.settings, "metrics": metrics, "files": written}
             if files.failed:
                 doc["failed_files"] = files.failed
-            typer.echo(to_json(doc))
+            echo_json(to_json(doc))
         elif not quiet:
             out = _console()
             st = res.settings

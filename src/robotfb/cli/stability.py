@@ -94,6 +94,7 @@ def stability(
     references: docs/stability.md.
     """
     with _user_errors():
+        from robotfb.cli.common import echo_json
         from robotfb.report import to_json
         from robotfb.sim.build import build
         from robotfb.theorem import floquet
@@ -113,7 +114,7 @@ def stability(
             out["roa_dt_boundary"] = dt_limit(Base.of(data, origins), tol=roa_tol)
             out["roa_dt_boundary"]["tol"] = roa_tol
         if json_out:
-            typer.echo(to_json(out))
+            echo_json(to_json(out))
             raise typer.Exit(0 if res.stable else 1)
         con = _console()
         rho = (

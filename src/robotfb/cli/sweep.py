@@ -212,7 +212,7 @@ def sweep(
 ) -> None:
     """Sweep configuration keys: one run per point and seed, one row per run in --out."""
     with _user_errors():
-        from robotfb.cli.common import only_with
+        from robotfb.cli.common import echo_json, only_with
 
         only_with("--method random or sobol", method != "grid", "sample_seed")
         from robotfb.explore import runner
@@ -263,7 +263,7 @@ def sweep(
         counts = res.tally.counts
         best = res.tally.best
         if json_out:
-            typer.echo(
+            echo_json(
                 to_json(
                     {
                         "out": str(out),

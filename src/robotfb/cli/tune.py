@@ -74,7 +74,7 @@ def tune(
 ) -> None:
     """Tune gains with Optuna's TPE; prints the best as a [gains] table to paste."""
     with _user_errors():
-        from robotfb.cli.common import only_with
+        from robotfb.cli.common import echo_json, only_with
 
         only_with("--require-check-gains", require_check_gains, "check_samples", "check_effort")
         from robotfb.explore import tune as tn
@@ -119,7 +119,7 @@ def tune(
             written.append(str(plot_tune(res, plot)))
         keys = [v.key for v in res.varies]
         if json_out:
-            typer.echo(
+            echo_json(
                 to_json(
                     {
                         "study": study,
