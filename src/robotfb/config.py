@@ -428,11 +428,11 @@ def _check_length(sim: SimulationSection, source: Any) -> None:
     if sim.substeps > 1:
         names.append(f"{where(source, ('simulation', 'substeps'), flag_colon=False)} = "
                      f"{sim.substeps}")  # fmt: skip
-    hours = f"at least {est / 3600:.3g} h" if math.isfinite(est) else "beyond any time"
+    hours = f"at least {est / 3600:.3g} h" if math.isfinite(est) else "more than can be counted"
     raise ConfigError(
         f"{' and '.join(names)}: {samples:.3g} samples x {sim.substeps} substeps = {steps:.3g} "
-        f"plant steps, {hours} (limit {MAX_SECONDS / 3600:g} h); shorten the duration, raise "
-        "dt or lower substeps"
+        f"plant steps: {hours} on this engine (limit {MAX_SECONDS / 3600:g} h); shorten the "
+        "duration, raise dt or lower substeps"
     )
 
 

@@ -167,6 +167,15 @@ def only_with(needs: str, applies: bool, *params: str) -> None:
     """
     if applies:
         return
+    for name in params:
+        flag = given(name)
+        if flag is not None:
+            raise RobotfbError(f"{flag} only applies with {needs}; give both or neither")
+
+
+def given(param: str) -> str | None:
+    """The flag of the current command's parameter ``param`` when the command line gave it
+    (not its default), else None."""
     try:  # Typer >= 0.2x runs its own copy of click
         from typer._click.core import ParameterSource
         from typer._click.globals import get_current_context
@@ -175,11 +184,11 @@ def only_with(needs: str, applies: bool, *params: str) -> None:
         from click.core import ParameterSource
     ctx = get_current_context(silent=True)
     if ctx is None:
-        return
+        return None
     for p in ctx.command.params:
-        if p.name in params and ctx.get_parameter_source(p.name) == ParameterSource.COMMANDLINE:
-            flag = max(p.opts, key=len)
-            raise RobotfbError(f"{flag} only applies with {needs}; give both or neither")
+        if p.name == param and ctx.get_parameter_source(p.name) == ParameterSource.COMMANDLINE:
+            return max(p.opts, key=len)
+    return None
 
 
 def not_nan(value: float | None) -> float | None:

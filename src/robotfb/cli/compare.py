@@ -102,7 +102,7 @@ def compare(
     alphabetical).
     """
     with _user_errors():
-        from robotfb.cli.common import echo_json, json_mode, only_with
+        from robotfb.cli.common import echo_json, given, json_mode, only_with
 
         only_with("--plot", plot is not None, "dpi")
         from robotfb import registry
@@ -116,6 +116,8 @@ def compare(
             check_plot(plot, PLOT_SUFFIXES)
         if fmt not in FORMATS:
             raise RobotfbError(f"--format {fmt}: must be one of {', '.join(FORMATS)}")
+        if json_out and fmt != "json" and given("fmt"):
+            raise RobotfbError(f"--json and --format {fmt}: give one of them")
         if json_out:
             fmt = "json"
         json_mode(fmt == "json")  # --format json too: stdout is the document alone

@@ -129,6 +129,8 @@ def simulate(
 
         if save is not None:
             check_output(save, "--save", SUFFIXES)
+            for also in written_files(save)[1:]:  # a .csv's .json sidecar: written too
+                check_output(also, f"--save {save}: its sidecar", (also.suffix.lower(),))
         if plot is not None:
             check_plot(plot, PLOT_SUFFIXES)
         if animate is not None:
