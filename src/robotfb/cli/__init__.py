@@ -26,10 +26,30 @@ def _interrupted(signum: int, frame: object) -> None:
 
 # the console script only (not a test or a program that imports the CLI): a Ctrl-C during the
 # imports below (a second or more) must not print a KeyboardInterrupt traceback
+_MAIN_PID = os.getpid()
+
+
+def _terminated(signum: int, frame: Any) -> None:
+    """SIGTERM (``kill PID``, a scheduler ending the job) is a Ctrl-C: the command's own
+    SIGINT handling runs (what is done is kept, exit 130). In a worker process (forked, the
+    handler inherited) it ends the process as by default."""
+    handler = signal.getsignal(signal.SIGINT)
+    if os.getpid() != _MAIN_PID or handler in (signal.SIG_IGN, None):
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)  # a worker, or Ctrl-C ignored: ends
+        os.kill(os.getpid(), signal.SIGTERM)
+        return
+    if callable(handler):
+        handler(signal.SIGINT, frame)
+    else:
+        raise KeyboardInterrupt
+
+
 if os.path.basename(sys.argv[0]) == "robotfb" and (
     signal.getsignal(signal.SIGINT) is signal.default_int_handler
 ):
     signal.signal(signal.SIGINT, _interrupted)
+    if signal.getsignal(signal.SIGTERM) == signal.SIG_DFL:
+        signal.signal(signal.SIGTERM, _terminated)
 
 # Startup time: with PYTHONDONTWRITEBYTECODE=1 (set on some machines) no import would ever be
 # cached, and every command would compile numpy, scipy, pydantic, typer ... from source again
