@@ -32,7 +32,11 @@ ROUND3 = tomllib.loads((HERE / "round3.toml").read_text(encoding="utf-8"))["case
 #: sweep's windows, --vary's empty and repeated values, tune's objectives, studies and foreign
 #: databases, FIFOs as inputs and outputs, Ctrl-C where a command has nothing to keep
 ROUND4 = tomllib.loads((HERE / "round4.toml").read_text(encoding="utf-8"))["case"]
-CASES = CORPUS["case"] + ROUND3 + ROUND4
+#: round 5 (issue 25): every command's options at their bounds, outputs that are inputs or
+#: each other, saved runs' sidecars and time columns, --vary values, seeds past 2**63 - 1,
+#: options that do nothing without another, Ctrl-C at other places of each command
+ROUND5 = tomllib.loads((HERE / "round5.toml").read_text(encoding="utf-8"))["case"]
+CASES = CORPUS["case"] + ROUND3 + ROUND4 + ROUND5
 #: the short run that ``saved_run`` cases save (made once)
 _RUN: list = []
 TEMPLATE = string.Template((HERE / "arm.urdf.tmpl").read_text(encoding="utf-8"))
@@ -217,6 +221,7 @@ def _fault(case: dict, monkeypatch: pytest.MonkeyPatch) -> None:
 
 def test_corpus_is_large_and_classified():
     assert len(CASES) >= 150 and len(ROUND3) >= 80 and len(ROUND4) >= 100
+    assert len(ROUND5) >= 100
     ids = [c["id"] for c in CASES]
     assert len(ids) == len(set(ids))
     for c in CASES:

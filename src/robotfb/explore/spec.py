@@ -310,6 +310,31 @@ def configure(base: Base, varies: Sequence[Vary], values: Sequence[Any]) -> dict
     return carry(self_contained(data))  # a varied robot.path or trajectory.path: its content
 
 
+def check_not_given(varies: Sequence[Vary], source: Any) -> None:
+    """Refuse a varied key that a flag of the command line also gives (``--duration 5
+    --vary simulation.duration=1,2``: the flag would be silently replaced in every run). A
+    ``--set`` of the key is the base value the sweep starts from (``--set trajectory.path=A
+    --vary trajectory.path=A,B`` builds the base with A) and an element (``KEY[i]``) keeps the
+    flag's other elements, so neither is refused.
+
+    Raises
+    ------
+    RobotfbError
+        ``--vary KEY=SPEC: --flag also gives KEY``.
+    """
+    from robotfb.origins import Origins
+
+    if not isinstance(source, Origins):
+        return
+    for v in varies:
+        origin = source.origin(v.path) if v.index is None else None
+        if origin is not None and not origin.startswith("--set "):
+            raise RobotfbError(
+                f"--vary {v.text}: {origin} also gives {'.'.join(v.path)}, and every run would "
+                "replace it; give one of them"
+            )
+
+
 def validate(base: Base, varies: Sequence[Vary]) -> None:
     """Check every key's end points / listed values like the configuration file.
 

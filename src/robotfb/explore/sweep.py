@@ -127,6 +127,7 @@ def plan(
             f"{len(pts):,} points x --seeds {seeds} is {len(pts) * seeds:,} runs, more than the "
             f"limit of {spec.MAX_POINTS:,}"
         )
+    spec.check_not_given(varies, source)
     base = spec.Base.of(data, source)
     spec.validate(base, varies)
     base_seed = int(base.data.get("sensing", {}).get("seed", 0))

@@ -183,6 +183,7 @@ def tune(
     for v in varies:
         if v.n is not None:
             raise RobotfbError(f"--vary {v.text}: tune takes LO:HI or LO:HI:log (no count)")
+    spec.check_not_given(varies, source)
     base = spec.Base.of(data, source)
     spec.validate(base, varies)
     duration = base.data.get("simulation", {}).get("duration", 60.0)
