@@ -233,7 +233,7 @@ def test_two_outputs_of_one_file_are_refused(tmp_path):
     from robotfb.cli.outputs import check_apart
 
     a = tmp_path / "run.csv"
-    with pytest.raises(Exception, match="--plot .*--save writes .*run.json too"):
+    with pytest.raises(Exception, match=r"--plot .*--save writes .*run.json too"):
         check_apart({"--save": a, "--plot": tmp_path / "run.json"}, [])
     check_apart({"--save": a, "--plot": tmp_path / "run.png"}, [tmp_path / "cfg.toml"])
 
