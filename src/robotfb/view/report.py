@@ -21,7 +21,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from robotfb.errors import RobotfbError
+from robotfb.errors import RobotfbError, cut
 from robotfb.view.labels import label
 
 #: the headline metrics of a sweep page, in this order when present
@@ -216,6 +216,14 @@ def compare_page(doc: dict[str, Any], name: str) -> str:
     obs = doc.get("observers")
     if not isinstance(obs, list) or not obs:
         raise RobotfbError(f"{name}: not a compare --json document (no 'observers' list)")
+    bad = next(
+        (s for s in obs if not (isinstance(s, dict) and isinstance(s.get("observer"), str))), 0
+    )
+    if bad != 0:  # each row is an object naming its observer
+        raise RobotfbError(
+            f"{name}: not a compare --json document (an 'observers' entry is {cut(repr(bad), 60)}, "
+            "not an object with an 'observer' name)"
+        )
     cols = cf.all_cols(obs)
     head = ["observer", "seeds", *(f"{h} [{u}]" for h, u, _ in cols.values()), "status"]
     rows = []
@@ -289,8 +297,9 @@ def _sweep_rows(src: Path) -> list[dict[str, Any]]:
                 names = next(csv.reader(f), [])
     except Exception as exc:  # unreadable: one line naming the file
         raise RobotfbError(f"{src}: cannot read it as a sweep ({exc})") from None
-    if "status" not in names:
-        raise RobotfbError(f"{src}: not a sweep (no status column)")
+    missing = [c for c in ("run", "status") if c not in names]
+    if missing:
+        raise RobotfbError(f"{src}: not a sweep (no {' or '.join(missing)} column)")
     return Store(src, names).read()
 
 
