@@ -21,6 +21,7 @@ from robotfb.plots import (
     figure_run,
     moving_rms,
     plot_run,
+    sparse_minor,
     task_labels,
     thin,
     title,
@@ -104,6 +105,24 @@ def test_log_limits_ignore_exact_zeros_and_the_first_instants():
     ax.semilogy(t, y)
     _log_limits(ax, t, [y])
     assert ax.get_ylim()[0] > 1e-5  # not 1e-11 (the first samples) nor 0
+    plt.close(fig)
+
+
+@pytest.mark.parametrize(
+    ("lo", "subs"), [(1e-8, [2.0, 5.0]), (1e-2, [2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0])]
+)
+def test_minor_ticks_of_a_wide_log_axis_at_2_and_5_only(lo, subs):
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots()
+    ax.semilogy([0, 1], [lo, 1.0])
+    ax.set_ylim(lo, 1.0)
+    sparse_minor(ax)
+    fig.canvas.draw()
+    minor = ax.yaxis.get_minorticklocs()
+    minor = minor[(minor > lo) & (minor < 1.0)]
+    mantissa = sorted({round(float(m / 10 ** np.floor(np.log10(m) + 1e-12)), 6) for m in minor})
+    assert mantissa == subs
     plt.close(fig)
 
 

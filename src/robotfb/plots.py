@@ -37,6 +37,9 @@ TRANSIENT_MAX = 2.0
 MAX_POINTS = 4000
 #: a log axis spans at most this many decades below its top
 LOG_DECADES = 9
+#: a log axis spanning more decades than this has minor ticks at 2 and 5 only (not 2..9): the
+#: grid stays readable, and the figure is drawn faster (each tick is several artists)
+MINOR_DECADES = 3
 
 
 def task_labels(res: SimResult) -> list[str]:
@@ -144,6 +147,17 @@ def _log_limits(ax: Any, t: np.ndarray, ys: list[np.ndarray]) -> None:
     # the 0.5th percentile: a few zero crossings of a signed error do not set the axis
     lo = max(float(np.percentile(vals, 0.5)), top * 10.0**-LOG_DECADES)
     ax.set_ylim(lo / 2, top * 2)
+    sparse_minor(ax)
+
+
+def sparse_minor(ax: Any) -> None:
+    """Minor ticks at 2 and 5 of each decade on a log y axis spanning more than
+    :data:`MINOR_DECADES` decades (matplotlib's default, 2..9, otherwise)."""
+    from matplotlib.ticker import LogLocator
+
+    lo, hi = ax.get_ylim()
+    if ax.get_yscale() == "log" and lo > 0 and math.log10(hi / lo) > MINOR_DECADES:
+        ax.yaxis.set_minor_locator(LogLocator(subs=(2.0, 5.0)))
 
 
 def _semilog(ax: Any, t: np.ndarray, ys: list[np.ndarray], labels: list[str], **kw: Any) -> None:
@@ -336,6 +350,7 @@ def figure_compare(rows: list[Any], head: str | None = None) -> Any:
     window = f"moving RMS over {SMOOTH_FRACTION:.0%} of the run"
     for a in ax:
         a.set_yscale("log")
+        sparse_minor(a)
         a.grid(True, which="both", alpha=0.3)
         legend_outside(a, title=f"{note}\n{window}", title_fontsize=7)
     ax[0].set(ylabel="|e| [m]", title="task error")
