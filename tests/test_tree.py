@@ -374,3 +374,47 @@ def test_accel_memo_reuses_only_what_is_valid(robot):
         TF.accel(P2, W, q, zero, v, tau, other)
         TF.accel(P2, TF.work_of(P2), q, zero, v, tau, ref)
         assert np.array_equal(other, ref) and not np.allclose(other, hit)
+
+
+def test_prepare_second_slot_gives_back_the_configuration_bit_for_bit(robot):
+    """prepare(q), mass, prepare(y), prepare(q) (the null-space look-ahead) copies q's memo
+    back, M and its flag included: the scratch then equals a fresh prepare(q) + mass array for
+    array, and the plant's first stage at q (reusing M) equals a fresh forward dynamics bit for
+    bit. A memo that accel set is not copied aside, and other parameters never take the slot."""
+    P = TF.params_of(robot)
+    n = robot.n
+    zero, mm = np.zeros(n), np.zeros((n, n))
+    names = ("R", "p", "S", "IC", "CC", "CSt", "qc", "M", "Re", "pe")
+    for q, v, _, tau in samples(robot, 3):
+        ref = TF.work_of(P)
+        TF.prepare(P, ref, q)
+        TF.mass(P, ref, mm)
+        W = TF.work_of(P)
+        TF.prepare(P, W, q)
+        TF.mass(P, W, mm)
+        y = q + 1e-3 * v
+        TF.prepare(P, W, y)
+        assert W.iw[5] == 1 and W.kc[2] == 0 and np.array_equal(W.qc, y)  # q aside
+        assert not np.array_equal(W.R, ref.R)
+        TF.prepare(P, W, q)
+        assert W.kc[2] == 1  # M(q) back, with its flag
+        for name in names:
+            assert np.array_equal(getattr(W, name), getattr(ref, name)), name
+        hit, fresh = np.zeros(n), np.zeros(n)
+        assert TF.accel(P, W, q, zero, v, tau, hit)
+        TF.accel(P, TF.work_of(P), q, zero, v, tau, fresh)
+        assert np.array_equal(hit, fresh)
+        # a memo set by accel (an RK4 stage) is not copied aside by the next prepare
+        W2 = TF.work_of(P)
+        TF.accel(P, W2, q, np.full(n, 1e-3), v, tau, hit)
+        TF.prepare(P, W2, q)
+        assert W2.iw[5] == 0
+        # other parameters (heavier links) at the configuration the slot holds: computed afresh
+        P2 = P._replace(TF=P.TF.copy())
+        P2.TF[:, 15] *= 2.0
+        TF.prepare(P, W, y)  # q aside again
+        TF.prepare(P2, W, q)
+        other, want = np.zeros(n), np.zeros(n)
+        TF.accel(P2, W, q, zero, v, tau, other)
+        TF.accel(P2, TF.work_of(P2), q, zero, v, tau, want)
+        assert np.array_equal(other, want) and not np.allclose(other, fresh)

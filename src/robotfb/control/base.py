@@ -217,6 +217,16 @@ def kinematic(J, z, A, jz, s):
             A[r, c] = t
     if not cholesky(A, m):
         return False
+    project(J, z, A, jz, s)
+    return True
+
+
+@kernel(inline="always")
+def project(J, z, A, jz, s):
+    """The projection of :func:`kinematic` with ``A`` holding its Cholesky factor of ``J J^T``
+    (a :func:`kinematic` call with this J before it): the factor is computed once a sample."""
+    n = z.size
+    m = jz.size
     for r in range(m):
         t = 0.0
         for i in range(n):
@@ -228,14 +238,14 @@ def kinematic(J, z, A, jz, s):
         for r in range(m):
             t += J[r, i] * s[r]
         z[i] -= t
-    return True
 
 
 @kernel(inline="always")
 def null_velocity(NS, q, C):
     """``C.nu = N kv (q_c - q)``, ``kv = kp / kd``, ``N = I - J^T (J J^T)^{-1} J`` (``C.J``
     holds J(q)), added to the desired joint velocity ``C.w``, when ``NS.on`` and J has fewer
-    rows than columns (else nothing is written); False when ``J J^T`` is singular."""
+    rows than columns (else nothing is written); False when ``J J^T`` is singular. ``C.A``
+    keeps the factor of ``J J^T`` for :func:`project` (the paper's law projects twice more)."""
     n = q.size
     m = C.e.size
     if not NS.on or n <= m:
@@ -272,8 +282,9 @@ def null_feedforward(fam, P, W, NS, q, qhd, C, w, tau):
     the velocity form's laws do not feed forward (their ``J^+ (...)`` term is in the row space
     of J). ``w`` is the desired joint velocity ``J^+ b + nu`` at (t, q); ``w' = (w(t + h, q + h
     qh') - w(t, q)) / h``, ``h = FF_H``, with ``b`` at t + h given in ``C.rhs`` (overwritten)
-    by the caller; ``C.M`` holds M(q), ``C.J`` J(q); W is prepared at q again on return. False
-    when a solve failed."""
+    by the caller; ``C.M`` holds M(q), ``C.J`` J(q) and ``C.A`` the factor of ``J J^T`` that
+    :func:`null_velocity` left there (``C.L`` is the factor's scratch at q + h qh'); W is
+    prepared at q again on return. False when a solve failed."""
     n = q.size
     h = FF_H
     for i in range(n):
@@ -284,13 +295,12 @@ def null_feedforward(fam, P, W, NS, q, qhd, C, w, tau):
     kv = NS.kp / NS.kd if NS.kd > 0.0 else 0.0
     for i in range(n):
         C.cw[i] = kv * (NS.qc[i] - C.y[i])
-    if not kinematic(C.Yt, C.cw, C.A, C.jz, C.s):
+    if not kinematic(C.Yt, C.cw, C.L, C.jz, C.s):
         ok = False
     fam.prepare(P, W, q)
     for i in range(n):
         C.z[i] = (C.pz[i] + C.cw[i] - w[i]) / h
-    if not kinematic(C.J, C.z, C.A, C.jz, C.s):
-        ok = False
+    project(C.J, C.z, C.A, C.jz, C.s)
     for i in range(n):
         t = 0.0
         for c in range(n):

@@ -33,8 +33,8 @@ from robotfb.control.base import (
     ControllerKernels,
     ControllerOptions,
     desired_ahead,
-    kinematic,
     null_feedforward,
+    project,
     velocity_context,
 )
 from robotfb.control.task_space import torque
@@ -65,8 +65,7 @@ def paper_torque(fam, P, W, CP, xd1, xd2, q, qh, qhd, C, tau):
     if CP.ns.on and n > C.e.size:  # -alpha M J^+ J qh' = -alpha M qh' + alpha M N qh'
         for i in range(n):
             C.z[i] = qhd[i]
-        if not kinematic(C.J, C.z, C.A, C.jz, C.s):
-            return False
+        project(C.J, C.z, C.A, C.jz, C.s)  # C.A: the factor of J J^T, null_velocity's
         for i in range(n):
             t = 0.0
             for c in range(n):

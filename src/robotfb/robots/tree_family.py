@@ -33,10 +33,12 @@ _RE, _R1, _R2 = range(3)  # R3: frame rotation, two rotation scratches
 _CB, _CST = range(2)  # CS: (cos, sin) of the step's base and of the configuration set up
 # sm: frame position pe [0:3], rotation vector r3 [3:6], Jdot w (6 rows) jd [6:12], ym [12:]
 # iw (int64): kc [0:4] (memo valid, address of the TF it came from, M holds M(qc), AL[0]
-# holds the LU factor of task_solve for Jf), LU pivots piv [4:]
+# holds the LU factor of task_solve for Jf), the memo's second slot [4:8] (the memo was set by
+# prepare, the slot holds a configuration, the address of its TF, its M flag), LU pivots [8:]
+_KW = 8  # the flags before the pivots
 
 
-class TreeWork(namedtuple("TreeWork", "R p B6 IN M VN R3 sm J6 AL Jt Jf iw CS")):
+class TreeWork(namedtuple("TreeWork", "R p B6 IN M VN R3 sm J6 AL Jt Jf iw CS BK")):
     """Scratch of the URDF family kernels for one run (made by :func:`work_of`).
 
     ``R`` (n+1, 3, 3) and ``p`` (n+1, 3): joint frames; ``B6`` (5, n+1, 6): motion subspaces
@@ -47,7 +49,8 @@ class TreeWork(namedtuple("TreeWork", "R p B6 IN M VN R3 sm J6 AL Jt Jf iw CS"))
     position ``pe``, rotation vector ``r3``, ``jd`` (6 rows of Jdot w), ``ym`` (m); ``J6`` (6,
     n): the frame Jacobian; ``AL`` (2, m, max(m, n)): the solves' matrix ``Am`` and ``L2``;
     ``Jt`` (n, m), ``Jf`` (m, n); ``iw`` (int64): memo flags ``kc`` and pivots ``piv``;
-    ``CS`` (2, n, 2): (cos, sin) of the step's base ``CB`` and of a stage ``CSt``.
+    ``CS`` (2, n, 2): (cos, sin) of the step's base ``CB`` and of a stage ``CSt``; ``BK``
+    (flat): the memo's second slot (:func:`prepare`).
 
     The kernels index the stacked arrays with the module's row constants; the properties
     give Python code the same arrays by name.
@@ -76,7 +79,7 @@ class TreeWork(namedtuple("TreeWork", "R p B6 IN M VN R3 sm J6 AL Jt Jf iw CS"))
     Am = property(lambda w: w.AL[0])
     L2 = property(lambda w: w.AL[1])
     kc = property(lambda w: w.iw[0:4])
-    piv = property(lambda w: w.iw[4:])
+    piv = property(lambda w: w.iw[_KW:])
     CB = property(lambda w: w.CS[_CB])
     CSt = property(lambda w: w.CS[_CST])
 
@@ -99,8 +102,14 @@ def work_of(P: TreeParams) -> TreeWork:
     return TreeWork(
         R, z((n + 1, 3)), z((5, n + 1, 6)), z((2, n + 1, 10)), z((n, n)), VN, z((3, 3, 3)),
         z(12 + mt), z((6, n)), z((2, mt, max(mt, n))), z((n, mt)), z((mt, n)),
-        np.zeros(4 + mt, dtype=np.int64), z((2, n, 2)),
+        np.zeros(_KW + mt, dtype=np.int64), z((2, n, 2)), z(_slot_size(n)),
     )  # fmt: skip
+
+
+def _slot_size(n: int) -> int:
+    """Length of the memo's second slot of an ``n``-joint tree: R, p, S, IC and CC of the n + 1
+    bodies, the joints' (cos, sin), the configuration and M."""
+    return (n + 1) * (9 + 3 + 6 + 20) + 3 * n + n * n
 
 
 # ----------------------------------------------------------------------------------------------
@@ -287,12 +296,92 @@ def _configure(P, W, q):
     W.iw[0], W.iw[1], W.iw[2] = 1, P.TF.ctypes.data, 0
 
 
+@kernel(inline="always")
+def _slot(P, W, q, save):
+    """The memo's second slot: ``save`` True copies the memo (frames, inertias, the joints'
+    (cos, sin), its configuration, M and M's flag) into the slot; False copies the slot back
+    when it holds ``q`` (of this robot's arrays) and returns whether it did."""
+    n = q.size
+    if not save:
+        same = W.iw[5] == 1 and W.iw[6] == P.TF.ctypes.data
+        base = (n + 1) * 38 + 2 * n
+        i = 0
+        while same and i < n:
+            same = q[i] == W.BK[base + i]
+            i += 1
+        if not same:
+            return False
+    k = 0
+    for b in range(n + 1):
+        for r in range(3):
+            for c in range(3):
+                if save:
+                    W.BK[k] = W.R[b, r, c]
+                else:
+                    W.R[b, r, c] = W.BK[k]
+                k += 1
+        for r in range(3):
+            if save:
+                W.BK[k] = W.p[b, r]
+            else:
+                W.p[b, r] = W.BK[k]
+            k += 1
+        for r in range(6):
+            if save:
+                W.BK[k] = W.B6[_S, b, r]
+            else:
+                W.B6[_S, b, r] = W.BK[k]
+            k += 1
+        for j in range(2):
+            for r in range(10):
+                if save:
+                    W.BK[k] = W.IN[j, b, r]
+                else:
+                    W.IN[j, b, r] = W.BK[k]
+                k += 1
+    for i in range(n):
+        for j in range(2):
+            if save:
+                W.BK[k] = W.CS[_CST, i, j]
+            else:
+                W.CS[_CST, i, j] = W.BK[k]
+            k += 1
+    for i in range(n):
+        if save:
+            W.BK[k] = W.VN[_QC, i]
+        else:
+            W.VN[_QC, i] = W.BK[k]
+        k += 1
+    for i in range(n):
+        for j in range(n):
+            if save:
+                W.BK[k] = W.M[i, j]
+            else:
+                W.M[i, j] = W.BK[k]
+            k += 1
+    if save:
+        W.iw[5], W.iw[6], W.iw[7] = 1, W.iw[1], W.iw[2]
+    else:
+        W.iw[0], W.iw[1], W.iw[2] = 1, W.iw[6], W.iw[7]
+    return True
+
+
 @kernel
 def prepare(P, W, q):
-    """Joint frames, the end-effector pose and the link and composite inertias at ``q``."""
+    """Joint frames, the end-effector pose and the link and composite inertias at ``q``.
+
+    The memo has a second slot: a configuration that ``prepare`` set up and then left for
+    another (the null-space term's look-ahead, :func:`robotfb.control.base.null_feedforward`,
+    prepares ``q + h qh'`` and then ``q`` again) is copied aside, and copied back, M
+    included, when ``prepare`` is asked for it again: the numbers it was computed to, so the
+    results are bit for bit those of computing it afresh."""
     if not _memo_holds(P, W, q):
-        tree.trig(q, W.CS[_CST])
-        _configure(P, W, q)
+        if not _slot(P, W, q, False):
+            if W.iw[4] == 1 and W.iw[0] == 1:
+                _slot(P, W, q, True)
+            tree.trig(q, W.CS[_CST])
+            _configure(P, W, q)
+    W.iw[4] = 1
     tree.frame_pose(P.TG, P.TK, W.R, W.p, W.R3[_RE], W.sm[0:3])
 
 
@@ -323,7 +412,7 @@ def near_singular(P, W, J, max_cond, info):
 @kernel
 def solve(P, W, J, b, out):
     """:func:`task_solve` (``b`` is overwritten)."""
-    return task_solve(P.TG[24], P.TK[3] != 0, J, b, out, W.AL[0], W.sm[12:], W.iw[4:], W.Jf,
+    return task_solve(P.TG[24], P.TK[3] != 0, J, b, out, W.AL[0], W.sm[12:], W.iw[_KW:], W.Jf,
                       W.iw[0:4])  # fmt: skip
 
 
@@ -394,6 +483,7 @@ def accel(P, W, q, dq, v, tau, qdd):
         else:
             tree.trig(qs, W.CS[_CST])
         _configure(P, W, qs)
+        W.iw[4] = 0
     have_m = W.iw[2] == 1
     W.iw[2] = 0  # W.M is factorised below
     return tree.forward_dynamics_at(P.TI, P.TF, P.TG, v, tau, qdd, W.B6[_S], W.IN[_IC],
