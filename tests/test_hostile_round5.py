@@ -34,6 +34,7 @@ PLUGINS = [
     ("robotfb.observers", "chatty", "Chatty"),
     ("robotfb.observers", "chatty-ctor", "ChattyCtor"),
     ("robotfb.observers", "nan-est", "NanEstimates"),
+    ("robotfb.observers", "hard-exit", "HardExit"),
     ("robotfb.controllers", "ctl-int", "NOT_A_CLASS"),
     ("robotfb.controllers", "ctl-obs", "Chatty"),
     ("robotfb.trajectories", "traj-int", "NOT_A_CLASS"),
@@ -120,6 +121,16 @@ def test_compare_json_stdout_is_the_document_when_a_plugin_prints(plugins):
 def test_nan_estimates_stop_the_run_as_failed(plugins):
     err = run(["simulate", *REF, "-o", "nan-est"], 1).stderr
     assert "non-finite" in err
+
+
+def test_a_worker_that_dies_is_a_failed_run_not_bad_input(plugins, tmp_path):
+    """``os._exit`` in a plugin's step kills its worker process: exit 1 (a run failed), the
+    message says so and that --resume continues; the rows done are kept."""
+    out = tmp_path / "s.csv"
+    args = ["sweep", *REF, "--vary", "observer.name=hard-exit,model-free", "--out", out, "-j", "2"]
+    err = run(args, 1).stderr
+    assert "failed on its worker: BrokenProcessPool" in err and "--resume continues" in err
+    assert out.read_text().startswith("run,sweep,observer.name")
 
 
 # -- the library ---------------------------------------------------------------------------------

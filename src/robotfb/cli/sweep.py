@@ -119,6 +119,23 @@ def interruptible() -> Iterator[Stop]:
         signal.signal(signal.SIGINT, old)
 
 
+#: what a worker process that died is seen as (its plugin's ``os._exit``, the OOM killer):
+#: the process pool's and Dask's names for it
+_DEAD_WORKER = ("BrokenProcessPool", "KilledWorker")
+
+
+@contextmanager
+def _worker_died() -> Iterator[None]:
+    """A sweep whose worker process died (an ``os._exit`` in a plugin, the OOM killer) is a
+    run that failed (exit 1, the rows so far kept), not bad input (exit 2)."""
+    try:
+        yield
+    except RobotfbError as exc:
+        if type(exc.__cause__).__name__ in _DEAD_WORKER:
+            exc.exit_code = 1  # type: ignore[attr-defined]
+        raise
+
+
 @contextmanager
 def progress_bar(
     label: str, quiet: bool, unit: str = "runs"
@@ -238,7 +255,7 @@ def sweep(
             data, vary, method=method, samples=samples, seed=sample_seed, seeds=seeds, source=source
         )
         check_window(p, metric, transient)
-        with interruptible() as stop, progress_bar("sweep", json_out) as prog:
+        with interruptible() as stop, progress_bar("sweep", json_out) as prog, _worker_died():
             res = sw.run(
                 p,
                 out,
