@@ -310,3 +310,17 @@ def test_sigterm_keeps_the_rows_and_exits_130(tmp_path):
     assert "interrupted:" in err and "--resume" in err
     lines = out.read_text().splitlines()
     assert len(lines) >= 3 and all(line.count(",") == lines[0].count(",") for line in lines)
+
+
+def test_animating_a_run_whose_urdf_moved_names_the_run(tmp_path):
+    from robotfb import simulate
+
+    urdf = tmp_path / "arm.urdf"
+    urdf.write_bytes((Path(__file__).parent.parent / "examples" / "planar2.urdf").read_bytes())
+    robot = {"name": "urdf", "path": str(urdf), "task": "planar", "axes": "xz", "frame": "tool"}
+    res = simulate({"robot": robot, "simulation": {"duration": 0.01, "engine": "reference"}})
+    res.save(tmp_path / "run.npz")
+    urdf.unlink()  # moved since the run
+    err = run(["animate", tmp_path / "run.npz", "-o", tmp_path / "a.html"], 2).stderr
+    assert err.startswith(f"error: {tmp_path / 'run.npz'}: the robot of its configuration: ")
+    assert "no such URDF file" in err and not (tmp_path / "a.html").exists()

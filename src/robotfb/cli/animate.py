@@ -58,4 +58,10 @@ def animate_cmd(
             path, size = write(res, out, fps=fps)
         except ValueError as exc:
             raise RobotfbError(f"{run}: {exc}") from None
+        except RobotfbError as exc:  # rebuilding the robot of the run (a URDF moved since)
+            if str(exc).startswith(str(run)):
+                raise
+            err = RobotfbError(f"{run}: the robot of its configuration: {exc}")
+            err.exit_code = getattr(exc, "exit_code", 2)  # type: ignore[attr-defined]
+            raise err from None
         typer.echo(describe(path, size))
