@@ -380,7 +380,9 @@ def test_prepare_second_slot_gives_back_the_configuration_bit_for_bit(robot):
     """prepare(q), mass, prepare(y), prepare(q) (the null-space look-ahead) copies q's memo
     back, M and its flag included: the scratch then equals a fresh prepare(q) + mass array for
     array, and the plant's first stage at q (reusing M) equals a fresh forward dynamics bit for
-    bit. A memo that accel set is not copied aside, and other parameters never take the slot."""
+    bit. A memo that accel set is not copied aside, and other parameters never take the slot.
+    The inertias of a prepared configuration are computed when a kernel needs them, to the
+    same numbers as at once."""
     P = TF.params_of(robot)
     n = robot.n
     zero, mm = np.zeros(n), np.zeros((n, n))
@@ -395,6 +397,7 @@ def test_prepare_second_slot_gives_back_the_configuration_bit_for_bit(robot):
         y = q + 1e-3 * v
         TF.prepare(P, W, y)
         assert W.iw[5] == 1 and W.kc[2] == 0 and np.array_equal(W.qc, y)  # q aside
+        assert W.iw[8] == 0  # the look-ahead's inertias: not computed until a kernel needs them
         assert not np.array_equal(W.R, ref.R)
         TF.prepare(P, W, q)
         assert W.kc[2] == 1  # M(q) back, with its flag
@@ -404,6 +407,16 @@ def test_prepare_second_slot_gives_back_the_configuration_bit_for_bit(robot):
         assert TF.accel(P, W, q, zero, v, tau, hit)
         TF.accel(P, TF.work_of(P), q, zero, v, tau, fresh)
         assert np.array_equal(hit, fresh)
+        # inertias computed late (mass at y after prepare(y)) equal those computed at once
+        late, now = TF.work_of(P), TF.work_of(P)
+        TF.prepare(P, late, q)
+        TF.prepare(P, late, y)
+        TF.mass(P, late, mm)
+        T.trig(y, now.CSt)
+        T.fk(P.TI, P.TF, y, now.R, now.p, now.S, now.CSt)
+        T.inertias(P.TF, now.R, now.p, now.IC)
+        T.composite(P.TI, now.IC, now.CC)
+        assert np.array_equal(late.IC, now.IC) and np.array_equal(late.CC, now.CC)
         # a memo set by accel (an RK4 stage) is not copied aside by the next prepare
         W2 = TF.work_of(P)
         TF.accel(P, W2, q, np.full(n, 1e-3), v, tau, hit)

@@ -34,8 +34,10 @@ _CB, _CST = range(2)  # CS: (cos, sin) of the step's base and of the configurati
 # sm: frame position pe [0:3], rotation vector r3 [3:6], Jdot w (6 rows) jd [6:12], ym [12:]
 # iw (int64): kc [0:4] (memo valid, address of the TF it came from, M holds M(qc), AL[0]
 # holds the LU factor of task_solve for Jf), the memo's second slot [4:8] (the memo was set by
-# prepare, the slot holds a configuration, the address of its TF, its M flag), LU pivots [8:]
-_KW = 8  # the flags before the pivots
+# prepare, the slot holds a configuration, the address of its TF, its M flag), the link and
+# composite inertias are those of the memo's configuration [8] and of the slot's [9], LU
+# pivots [10:]
+_KW = 10  # the flags before the pivots
 
 
 class TreeWork(namedtuple("TreeWork", "R p B6 IN M VN R3 sm J6 AL Jt Jf iw CS BK")):
@@ -286,14 +288,22 @@ def _memo_holds(P, W, q):
 
 @kernel(inline="always")
 def _configure(P, W, q):
-    """Joint frames and link and composite inertias at ``q`` into the memo, from the joints'
-    cos and sin in ``CSt`` (filled by the caller)."""
+    """Joint frames at ``q`` into the memo, from the joints' cos and sin in ``CSt`` (filled by
+    the caller); the link and composite inertias follow when a kernel needs them
+    (:func:`_inertias`: the null-space look-ahead needs only the frames)."""
     tree.fk(P.TI, P.TF, q, W.R, W.p, W.B6[_S], W.CS[_CST])
-    tree.inertias(P.TF, W.R, W.p, W.IN[_IC])
-    tree.composite(P.TI, W.IN[_IC], W.IN[_CC])
     for i in range(q.size):
         W.VN[_QC, i] = q[i]
-    W.iw[0], W.iw[1], W.iw[2] = 1, P.TF.ctypes.data, 0
+    W.iw[0], W.iw[1], W.iw[2], W.iw[8] = 1, P.TF.ctypes.data, 0, 0
+
+
+@kernel(inline="always")
+def _inertias(P, W):
+    """The link and composite inertias of the memo's frames, unless they are there already."""
+    if W.iw[8] != 1:
+        tree.inertias(P.TF, W.R, W.p, W.IN[_IC])
+        tree.composite(P.TI, W.IN[_IC], W.IN[_CC])
+        W.iw[8] = 1
 
 
 @kernel(inline="always")
@@ -360,15 +370,16 @@ def _slot(P, W, q, save):
                 W.M[i, j] = W.BK[k]
             k += 1
     if save:
-        W.iw[5], W.iw[6], W.iw[7] = 1, W.iw[1], W.iw[2]
+        W.iw[5], W.iw[6], W.iw[7], W.iw[9] = 1, W.iw[1], W.iw[2], W.iw[8]
     else:
-        W.iw[0], W.iw[1], W.iw[2] = 1, W.iw[6], W.iw[7]
+        W.iw[0], W.iw[1], W.iw[2], W.iw[8] = 1, W.iw[6], W.iw[7], W.iw[9]
     return True
 
 
 @kernel
 def prepare(P, W, q):
-    """Joint frames, the end-effector pose and the link and composite inertias at ``q``.
+    """Joint frames and the end-effector pose at ``q`` (the link and composite inertias follow
+    when a kernel needs them: :func:`mass`, :func:`bias`, :func:`accel`).
 
     The memo has a second slot: a configuration that ``prepare`` set up and then left for
     another (the null-space term's look-ahead, :func:`robotfb.control.base.null_feedforward`,
@@ -428,6 +439,7 @@ def jdot_w(P, W, v, w, out):
 @kernel
 def mass(P, W, M):
     """M(q) by CRBA (kept in the memo: the plant's first RK4 stage at the same q reuses it)."""
+    _inertias(P, W)
     tree.crba(P.TI, P.TF, W.B6[_S], W.IN[_CC], W.M)
     n = M.shape[0]
     for i in range(n):
@@ -439,6 +451,7 @@ def mass(P, W, M):
 @kernel
 def bias(P, W, v, w, out):
     """``Vm(q, v) w + G(q)`` by one Newton-Euler pass."""
+    _inertias(P, W)
     tree.bilinear_rnea(P.TI, P.TG, W.B6[_S], W.IN[_IC], v, w, True, out, W.B6[_V], W.B6[_WV],
                        W.B6[_A], W.B6[_F])  # fmt: skip
 
@@ -484,6 +497,7 @@ def accel(P, W, q, dq, v, tau, qdd):
             tree.trig(qs, W.CS[_CST])
         _configure(P, W, qs)
         W.iw[4] = 0
+    _inertias(P, W)
     have_m = W.iw[2] == 1
     W.iw[2] = 0  # W.M is factorised below
     return tree.forward_dynamics_at(P.TI, P.TF, P.TG, v, tau, qdd, W.B6[_S], W.IN[_IC],
