@@ -361,23 +361,15 @@ def _read_csv(p: Path, max_rows: int | None) -> tuple[dict, dict, int, int]:
 
 def _meta_strings(where: Path, doc: Any) -> dict[str, str]:
     """The metadata of a sidecar or Parquet schema (one JSON object) as the reader's texts."""
-    if not isinstance(doc, dict):
-        raise ValueError(f"{where}: the metadata must be a JSON object")
-    known = {"format", "config_toml", *_META}
-    if doc.get("format", "robotfb run") != "robotfb run" or not known & set(doc):
-        said = f"format {doc['format']!r}" if "format" in doc else f"keys {sorted(doc)[:5]}"
-        raise ValueError(
-            f"{where}: not the metadata of a saved run ({cut(said, 80)}; expected format "
-            "'robotfb run')"
-        )
-    out = {}
+    fmt = doc.get("format", "robotfb run") if isinstance(doc, dict) else None  # or foreign:
+    if fmt != "robotfb run" or not {"format", "config_toml", *_META} & set(doc):  # no known key
+        why = f"format {fmt!r}" if fmt is not None else "the metadata must be a JSON object"
+        raise ValueError(cut(f"{where}: not the metadata of a saved run ({why})", 300))
     text = doc.get("config_toml", "")
     if not isinstance(text, str):
         raise ValueError(f"{where}: config_toml must be text")
-    out["config_toml"] = text
-    for key in _META:
-        if key in doc:
-            out[f"{key}_json"] = json.dumps(doc[key])
+    out = {"config_toml": text}
+    out.update({f"{key}_json": json.dumps(doc[key]) for key in _META if key in doc})
     return out
 
 
@@ -461,11 +453,8 @@ def _assemble(p: Path, series: dict[str, np.ndarray], meta: dict[str, str]) -> S
     n = len(series["t"])
     if n == 0:
         raise ValueError("no samples")
-    if not np.isfinite(series["t"]).all():
-        raise ValueError("non-finite sample times t")
-    if n > 1 and not (np.diff(series["t"]) > 0).all():  # an edited or spliced file
-        k = int(np.argmin(np.diff(series["t"]) > 0)) + 1
-        raise ValueError(f"the sample times t do not increase (row {k}: t = {series['t'][k]:g})")
+    if not (np.isfinite(series["t"]).all() and (np.diff(series["t"]) > 0).all()):  # edited
+        raise ValueError("the sample times t do not increase (or are not finite)")
     for group in (JOINT_SERIES[:4], ("tau",), TASK_SERIES):
         for key in group:
             shape, columns = series[key].shape, series[group[0]].shape[1]

@@ -107,7 +107,7 @@ def check_gains_cmd(
     fails with certified lower bounds), 3 INCONCLUSIVE or NOT APPLICABLE, 2 invalid input.
     """
     with _user_errors():
-        from robotfb.cli.common import echo_json, only_with
+        from robotfb.cli.flags import echo_json, only_with
 
         only_with("--suggest", suggest, "search_alpha", "margin")
         import warnings

@@ -10,7 +10,6 @@ from __future__ import annotations
 import dataclasses
 import functools
 import inspect
-import sys
 import traceback
 import warnings
 from collections.abc import Callable, Iterator
@@ -22,6 +21,7 @@ from typing import TYPE_CHECKING, Annotated, Any, get_type_hints
 import typer
 from typer.core import TyperGroup
 
+from robotfb.cli.flags import json_option
 from robotfb.errors import DPI_MAX, RobotfbError, cut
 
 if TYPE_CHECKING:
@@ -153,42 +153,6 @@ def _user_errors() -> Iterator[None]:
             traceback.print_exc()
         print_errors(str(err))
         raise typer.Exit(err.exit_code) from None
-
-
-def only_with(needs: str, applies: bool, *params: str) -> None:
-    """Refuse options given on the command line that do nothing without ``needs`` (an option
-    the command did not get): ``check-gains --margin 0.5`` without ``--suggest`` would be
-    silently ignored. ``params`` are the parameter names; the message names their flags.
-
-    Raises
-    ------
-    RobotfbError
-        ``"--margin only applies with --suggest"``.
-    """
-    if applies:
-        return
-    for name in params:
-        flag = given(name)
-        if flag is not None:
-            raise RobotfbError(f"{flag} only applies with {needs}; give both or neither")
-
-
-def given(param: str) -> str | None:
-    """The flag of the current command's parameter ``param`` when the command line gave it
-    (not its default), else None."""
-    try:  # Typer >= 0.2x runs its own copy of click
-        from typer._click.core import ParameterSource
-        from typer._click.globals import get_current_context
-    except ImportError:  # pragma: no cover - an older Typer on click itself
-        from click import get_current_context
-        from click.core import ParameterSource
-    ctx = get_current_context(silent=True)
-    if ctx is None:
-        return None
-    for p in ctx.command.params:
-        if p.name == param and ctx.get_parameter_source(p.name) == ParameterSource.COMMANDLINE:
-            return max(p.opts, key=len)
-    return None
 
 
 def not_nan(value: float | None) -> float | None:
@@ -396,49 +360,11 @@ DpiOpt = Annotated[
     typer.Option("--dpi", min=10, max=DPI_MAX, help="Resolution of .png figures, dots per inch."),
 ]
 
-#: the real stdout while ``--json`` sends every other print (a plugin's, a library's) to stderr
-_JSON_STDOUT: list[Any] = []
-
-
-def json_mode(on: bool) -> None:
-    """With ``on``: until the command ends, what is printed to stdout goes to stderr, so that
-    stdout holds the JSON document alone (:func:`echo_json`) even when a plugin prints."""
-    if not on or _JSON_STDOUT:
-        return
-    try:
-        from typer._click.globals import get_current_context
-    except ImportError:  # pragma: no cover - an older Typer on click itself
-        from click import get_current_context
-    ctx = get_current_context(silent=True)
-    if ctx is None:
-        return
-    real = sys.stdout
-    _JSON_STDOUT.append(real)
-    sys.stdout = sys.stderr
-
-    def restore() -> None:
-        if sys.stdout is sys.stderr:
-            sys.stdout = real
-        _JSON_STDOUT.clear()
-
-    ctx.call_on_close(restore)
-
-
-def _json_option(value: bool) -> bool:
-    json_mode(value)
-    return value
-
-
-def echo_json(text: str) -> None:
-    """Print the command's JSON document to the real stdout (see :func:`json_mode`)."""
-    typer.echo(text, file=_JSON_STDOUT[-1] if _JSON_STDOUT else None)
-
-
 JsonOpt = Annotated[
     bool,
     typer.Option(
         "--json",
-        callback=_json_option,
+        callback=json_option,
         help="Print settings and metrics as JSON (only JSON on stdout).",
     ),
 ]

@@ -102,7 +102,7 @@ def compare(
     alphabetical).
     """
     with _user_errors():
-        from robotfb.cli.common import echo_json, given, json_mode, only_with
+        from robotfb.cli.flags import echo_json, given, json_mode, only_with
 
         only_with("--plot", plot is not None, "dpi")
         from robotfb import registry

@@ -62,7 +62,7 @@ def roa(
 ) -> None:
     """Empirical region of attraction next to Theorem 1's R, and the largest converging dt."""
     with _user_errors():
-        from robotfb.cli.common import echo_json, only_with
+        from robotfb.cli.flags import echo_json, only_with
 
         only_with("--theorem-samples N > 0", theorem_samples > 0, "theorem_effort")
         from robotfb.explore import roa as ra

@@ -118,7 +118,7 @@ def simulate(
     Prints the metrics, then the values that differ from the paper (--settings: all of them).
     """
     with _user_errors():
-        from robotfb.cli.common import echo_json, only_with
+        from robotfb.cli.flags import echo_json, only_with
 
         only_with("--plot", plot is not None, "dpi")
         from robotfb.cli.progress import bar, compile_pending

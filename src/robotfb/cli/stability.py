@@ -94,7 +94,7 @@ def stability(
     references: docs/stability.md.
     """
     with _user_errors():
-        from robotfb.cli.common import echo_json
+        from robotfb.cli.flags import echo_json
         from robotfb.report import to_json
         from robotfb.sim.build import build
         from robotfb.theorem import floquet

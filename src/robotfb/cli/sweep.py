@@ -229,7 +229,7 @@ def sweep(
 ) -> None:
     """Sweep configuration keys: one run per point and seed, one row per run in --out."""
     with _user_errors():
-        from robotfb.cli.common import echo_json, only_with
+        from robotfb.cli.flags import echo_json, only_with
 
         only_with("--method random or sobol", method != "grid", "sample_seed")
         from robotfb.explore import runner

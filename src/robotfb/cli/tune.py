@@ -74,7 +74,7 @@ def tune(
 ) -> None:
     """Tune gains with Optuna's TPE; prints the best as a [gains] table to paste."""
     with _user_errors():
-        from robotfb.cli.common import echo_json, only_with
+        from robotfb.cli.flags import echo_json, only_with
 
         only_with("--require-check-gains", require_check_gains, "check_samples", "check_effort")
         from robotfb.explore import tune as tn

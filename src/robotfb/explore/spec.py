@@ -335,14 +335,17 @@ def check_not_given(varies: Sequence[Vary], source: Any) -> None:
             )
 
 
-def validate(base: Base, varies: Sequence[Vary]) -> None:
-    """Check every key's end points / listed values like the configuration file.
+def validate(base: Base, varies: Sequence[Vary], source: Any = None) -> None:
+    """Check every key's end points / listed values like the configuration file, and (with
+    the command line's ``source``, an Origins) that no flag gives a varied key
+    (:func:`check_not_given`).
 
     Raises
     ------
     RobotfbError
         ``--vary KEY=SPEC: [section -> field] message`` for the first invalid one.
     """
+    check_not_given(varies, source)
     seen: dict[tuple[str, ...], list[Vary]] = {}
     for v in varies:
         for w in seen.get(v.path, []):

@@ -127,9 +127,8 @@ def plan(
             f"{len(pts):,} points x --seeds {seeds} is {len(pts) * seeds:,} runs, more than the "
             f"limit of {spec.MAX_POINTS:,}"
         )
-    spec.check_not_given(varies, source)
     base = spec.Base.of(data, source)
-    spec.validate(base, varies)
+    spec.validate(base, varies, source)
     base_seed = int(base.data.get("sensing", {}).get("seed", 0))
     last = base_seed + seeds - 1
     if last > 2**63 - 1:  # a seed of the last runs beyond TOML's integers: refused row by row

@@ -183,9 +183,8 @@ def tune(
     for v in varies:
         if v.n is not None:
             raise RobotfbError(f"--vary {v.text}: tune takes LO:HI or LO:HI:log (no count)")
-    spec.check_not_given(varies, source)
     base = spec.Base.of(data, source)
-    spec.validate(base, varies)
+    spec.validate(base, varies, source)
     duration = base.data.get("simulation", {}).get("duration", 60.0)
     if "rms_abs_e_rest" in metrics and transient >= duration:
         raise RobotfbError(
