@@ -118,21 +118,25 @@ def run_rows(
         Wall time of the task, s.
     """
     from robotfb.sim.batch import run_many
+    from robotfb.sim.build import BuildCache
 
     t0 = time.perf_counter()
     names = metric_names()
+    cache = BuildCache()  # the task's runs share their robots (built once)
     rows: list[Row] = []
     for start in range(0, len(items), CHUNK):
         chunk = items[start : start + CHUNK]
         try:
             # inlined drivers (bind=False): a chunk is a part of a sweep whose size it does
             # not know, and a long sweep gains more from the faster samples
-            results: list[Any] = run_many([d for _, d in chunk], workers=threads, bind=False)
+            results: list[Any] = run_many(
+                [d for _, d in chunk], workers=threads, bind=False, cache=cache
+            )
         except Exception:  # a run raised: run them one by one, the failing one is its row
             results = []
             for _, d in chunk:
                 try:
-                    results.append(run_many([d], workers=threads, bind=False)[0])
+                    results.append(run_many([d], workers=threads, bind=False, cache=cache)[0])
                 except Exception as exc:  # a plugin's failure outside its run: named
                     from robotfb.registry import attribute_loaded
 

@@ -20,24 +20,14 @@ import numpy as np
 from robotfb.config import RunConfig
 from robotfb.errors import RobotfbError
 from robotfb.sim import engine
-from robotfb.sim.build import Setup, as_setup, build
+from robotfb.sim.build import BuildCache, Setup, as_setup, build, exact
 from robotfb.sim.result import SimResult
 
 #: share a trajectory grid only up to this many samples (longer runs evaluate it per chunk)
 MAX_SHARED_GRID = 2_000_000
 
 
-def _exact(value: Any) -> Any:
-    """A hashable, exact form of validated option values (floats by their bits)."""
-    if isinstance(value, dict):
-        return tuple(sorted((k, _exact(v)) for k, v in value.items()))
-    if isinstance(value, list | tuple):
-        return tuple(_exact(v) for v in value)
-    if isinstance(value, np.ndarray):
-        return (value.dtype.str, value.shape, value.tobytes())
-    if isinstance(value, float):
-        return ("f", float(value).hex())
-    return value
+_exact = exact
 
 
 def grid_key(s: Setup) -> Any:
@@ -96,6 +86,7 @@ def run_many(
     workers: int | None = None,
     bind: bool | None = None,
     stop: Callable[[], bool] | None = None,
+    cache: BuildCache | None = None,
 ) -> list[SimResult | RobotfbError]:
     """Run many runs: the one way every command (sweep, tune, roa, compare) runs several.
 
@@ -117,6 +108,10 @@ def run_many(
         Polled by each compiled run between its chunks (about 0.2 s of work): True (Ctrl-C)
         ends every run under way there, as an interrupted run (``stop_cause = "interrupted
         at t = ..."``), so that a batch of long runs stops within a chunk. Default: never.
+    cache : BuildCache, optional
+        The robots shared by the runs built here (:class:`robotfb.sim.build.BuildCache`);
+        default: one for this call. A caller that runs a batch in several calls (a sweep's
+        task) passes its own.
 
     Returns
     -------
@@ -124,11 +119,12 @@ def run_many(
         In the order of ``runs``.
     """
     results: list[SimResult | RobotfbError | None] = [None] * len(runs)
+    cache = BuildCache() if cache is None else cache
     setups: dict[int, Setup] = {}
     compiled: dict[int, bool] = {}
     for i, r in enumerate(runs):
         try:
-            s = as_setup(r)
+            s = as_setup(r, cache=cache)
             compiled[i] = engine.compiled(s)
             engine.check_size(s, compiled[i])
         except RobotfbError as exc:
@@ -162,7 +158,10 @@ def run_many(
         # the first run compiles the driver (or loads it from numba's cache), once
         results[idx[0]] = one(idx[0], grid(setups[idx[0]]))
         work = [(i, grid(setups[i])) for i in idx[1:]]
-        if work:
+        if work and _inline(workers):
+            for i, g in work:
+                results[i] = one(i, g)
+        elif work:
             with ThreadPoolExecutor(max_workers=workers or os.cpu_count() or 1) as pool:
                 done = pool.map(lambda item: one(*item), work)
                 for (i, _), res in zip(work, done, strict=True):
@@ -184,6 +183,21 @@ def run_many(
         for i in slow:
             results[i] = _run(setups[i], compiled=False)
     return [r for r in results if r is not None]
+
+
+def _inline(workers: int | None) -> bool:
+    """Whether the compiled runs go one after the other in this thread rather than on a pool:
+    one thread asked for, where Ctrl-C cannot reach a run (a worker process that ignores
+    SIGINT, or a thread other than the main one), so that it ends as it would on the pool's
+    thread (a pool costs about 0.1 ms per run: benchmarks/profile_sweep.py)."""
+    import signal
+    import threading
+
+    if workers != 1:
+        return False
+    if threading.current_thread() is not threading.main_thread():
+        return True
+    return signal.getsignal(signal.SIGINT) is signal.SIG_IGN
 
 
 #: the extra CPU time of a sample on bound kernels over the inlined driver, s (above the

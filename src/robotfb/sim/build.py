@@ -60,8 +60,71 @@ def _load(reg: registry.Registry, name: str, where: str, source: str | None) -> 
         raise UnknownNameError(f"{named} {exc}") from exc
 
 
-def build_robot(section: _PluginSection, source: str | None = None, where: str = "robot") -> Robot:
-    """The robot named in ``section`` with its options."""
+@dataclass
+class BuildCache:
+    """What the runs of one batch share instead of building it per run: the robots whose
+    methods are robotfb's own (planar2, the URDF robots, the stock robots; a URDF robot takes
+    milliseconds to read and check), one per distinct validated section (name and options to
+    the last bit, the carried URDF text included), place (plant or model) and source.
+
+    A robot is read-only once built: its kernels take their parameters at call time and each
+    run gets its own scratch (``work()``), so a shared robot gives every run the same blocks,
+    bit for bit, as building it alone. A plugin's robot with methods of its own is built per
+    run (they may keep state). A robot that fails to build is not kept: each run that names
+    it gets the error.
+    """
+
+    robots: dict[Any, Robot] = field(default_factory=dict)
+
+
+def exact(value: Any) -> Any:
+    """A hashable, exact form of validated option values (floats by their bits)."""
+    if isinstance(value, dict):
+        return tuple(sorted((k, exact(v)) for k, v in value.items()))
+    if isinstance(value, list | tuple):
+        return tuple(exact(v) for v in value)
+    if isinstance(value, np.ndarray):
+        return (value.dtype.str, value.shape, value.tobytes())
+    if isinstance(value, float):
+        return ("f", float(value).hex())
+    return value
+
+
+def build_robot(
+    section: _PluginSection,
+    source: str | None = None,
+    where: str = "robot",
+    cache: BuildCache | None = None,
+) -> Robot:
+    """The robot named in ``section`` with its options (from ``cache`` when it holds it)."""
+    if cache is None:
+        return _build_robot(section, source, where)
+    cls = _load(registry.robots, section.name, where, source)
+    if not _shareable(cls):
+        return _build_robot(section, source, where)
+    key = (where, source, cls, exact(section.model_dump()))
+    robot = cache.robots.get(key)
+    if robot is None:
+        robot = cache.robots[key] = _build_robot(section, source, where)
+    return robot
+
+
+def _shareable(cls: Any) -> bool:
+    """Whether the robots of class ``cls`` may be shared by runs (:class:`BuildCache`): every
+    method is robotfb's own (a plugin class that only sets options and class data, such as
+    the stock robots, is shared; one with a method of its own is built per run)."""
+    import types
+
+    own = (types.FunctionType, property, staticmethod, classmethod)
+    for k in getattr(cls, "__mro__", ()):
+        if k is object or str(k.__module__).startswith("robotfb."):
+            continue
+        if any(isinstance(v, own) for v in vars(k).values()):
+            return False
+    return isinstance(cls, type)
+
+
+def _build_robot(section: _PluginSection, source: str | None, where: str) -> Robot:
     cls = _load(registry.robots, section.name, where, source)
     try:
         opts = _options(cls, section, where, source)
@@ -272,10 +335,11 @@ def _observer_start(
     return rule, qh0, vec(got_aux, f"observer -> {aux_name}")
 
 
-def build(cfg: RunConfig, source: str | None = None) -> Setup:
-    """Build and cross-check every block of a run (joint counts, vector lengths)."""
-    plant = build_robot(cfg.robot, source)
-    model = plant if cfg.model is None else build_robot(_model_section(cfg), source, "model")
+def build(cfg: RunConfig, source: str | None = None, cache: BuildCache | None = None) -> Setup:
+    """Build and cross-check every block of a run (joint counts, vector lengths); ``cache``:
+    the robots the runs of a batch share (:class:`BuildCache`)."""
+    plant = build_robot(cfg.robot, source, cache=cache)
+    model = plant if cfg.model is None else build_robot(_model_section(cfg), source, "model", cache)
     n = plant.n
     rname = f"robot {plant.name!r}"
 
@@ -411,10 +475,12 @@ def as_config(config: RunLike = None, source: str | None = None) -> tuple[RunCon
     )
 
 
-def as_setup(config: RunLike = None, source: str | None = None) -> Setup:
+def as_setup(
+    config: RunLike = None, source: str | None = None, cache: BuildCache | None = None
+) -> Setup:
     """A built :class:`Setup` of anything :func:`as_config` takes (a Setup is returned as it
-    is)."""
+    is); ``cache``: the robots the runs of a batch share (:class:`BuildCache`)."""
     if isinstance(config, Setup):
         return config
     cfg, src = as_config(config, source)
-    return build(cfg, src)
+    return build(cfg, src, cache)

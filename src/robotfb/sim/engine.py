@@ -195,6 +195,71 @@ def assemble(setup: Setup, compiled: bool = True) -> tuple[Any, Any, Any, driver
 _WARM: set[Any] = set()
 
 
+class _Untyped(Exception):
+    """An argument whose numba type :func:`_struct` does not derive from its structure."""
+
+
+def _struct(v: Any) -> Any:
+    """A hashable key that determines numba's type of the argument ``v`` (what
+    ``numba.typeof(v, Purpose.argument)`` looks at, nothing else): a tuple's class and its
+    elements' keys; an array's dtype, rank, layout flags, writeability and alignment; the
+    type of a scalar; a kernel by identity; a bound kernel by its numba type. Anything
+    else raises :class:`_Untyped` (such calls go through numba's dispatcher)."""
+    t = type(v)
+    if t is np.ndarray:
+        f = v.flags
+        return (v.dtype, v.ndim, f.c_contiguous, f.f_contiguous, f.writeable, f.aligned)
+    if t is float or t is bool or t is np.float64 or t is np.int64 or t is np.bool_:
+        return t
+    if t is int:
+        if -(2**63) <= v < 2**63:  # numba types such an int as int64 (larger: uint64)
+            return t
+        raise _Untyped
+    if isinstance(v, tuple) and (t is tuple or hasattr(t, "_fields")):
+        return (t, *(_struct(x) for x in v))
+    nt = getattr(v, "numba_type", None)
+    if nt is not None and not hasattr(v, "py_func"):  # Bound, Unbound, Packed
+        return ("nt", nt)
+    if hasattr(v, "py_func") and hasattr(v, "overloads"):  # a numba kernel
+        return ("fn", v)
+    raise _Untyped
+
+
+#: compiled entry points of the driver by the structure of its arguments (:func:`_struct`)
+_ENTRY: dict[Any, Any] = {}
+
+
+def _entry(chunk: Any, head: Any, T: Any, k_end: int) -> Any:
+    """The driver's compiled entry point for arguments whose leading part has the structure
+    ``head`` and whose chunk is ``T``, or ``chunk`` itself (numba's dispatcher) when not
+    known yet. Calling the entry point runs the same machine code as the dispatcher; it
+    only skips the dispatcher's typing of the arguments (about 0.3 ms per call for the
+    driver's nested records, paid per chunk: benchmarks/profile_sweep.py)."""
+    if head is None:
+        return chunk
+    try:
+        key = (head, _struct(T), _struct(k_end))
+    except _Untyped:
+        return chunk
+    return _ENTRY.get(key, chunk)
+
+
+def _learn(chunk: Any, head: Any, args: tuple[Any, ...]) -> None:
+    """Record the entry point the dispatcher chose for ``args`` (after a call with them)."""
+    from numba.core.typing.typeof import Purpose, typeof
+
+    if head is None:
+        return
+    try:
+        key = (head, _struct(args[-2]), _struct(args[-1]))
+        sig = tuple(typeof(a, Purpose.argument) for a in args)
+    except (_Untyped, ValueError):
+        return
+    cres = chunk.overloads.get(sig)
+    if cres is not None:
+        _ENTRY[key] = cres.entry_point
+
+
 def run_setup(
     setup: Setup,
     *,
@@ -227,6 +292,7 @@ def run_setup(
         *(np.empty((m, mt)) for _ in range(3)), np.empty((m, n)), np.empty(m),
     )  # fmt: skip
     chunk = driver.run_chunk if compiled else driver.python_chunk()
+    head = None  # the structure of the arguments but the chunk's (compiled runs: _entry)
     noise = sens.fresh()  # the driver's noise stream: Sensor.draws from the seed
     load = None
     helped = bound = False
@@ -249,6 +315,10 @@ def run_setup(
             helped = helper.started
             _WARM.add(key)
             load = time.perf_counter() - t0
+        try:
+            head = _struct((K, P, S, X, O, R))
+        except _Untyped:
+            head = None
     wall = 0.0
     rate: float | None = None
     interrupted = None
@@ -264,9 +334,12 @@ def run_setup(
                 ts = np.arange(k0, k0 + rows) * dt
                 xd = setup.blocks.trajectory.derivatives(ts, 2)
                 T = driver.Chunk(*(np.ascontiguousarray(a.T) for a in xd), noise.draws(rows))
+            call = _entry(chunk, head, T, k0 + rows)
             w0 = time.perf_counter()
-            chunk(K, P, S, X, O, R, T, k0 + rows)
+            call(K, P, S, X, O, R, T, k0 + rows)
             dw = time.perf_counter() - w0
+            if call is chunk and head is not None:
+                _learn(chunk, head, (K, P, S, X, O, R, T, k0 + rows))
             wall += dw
             rate = rows / max(dw, 1e-9)
             if progress is not None:

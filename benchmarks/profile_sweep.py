@@ -1,0 +1,138 @@
+"""Where a sweep run's time goes outside the compiled loop: the paper scenario (planar2, 10 s)
+and UR5 (2 s), each a ``gains.Kc`` sweep run by :func:`robotfb.explore.sweep.run` in this
+process on one thread (``run_rows(..., threads=1)`` with Ctrl-C ignored, as in a sweep's
+worker process), so that every phase's time is this process's.
+
+Run:  uv run python benchmarks/profile_sweep.py [--runs N]
+
+Each phase is timed by wrapping the function that does it (the real code path, nothing
+re-implemented): making the run's configuration dict (``Plan.config``), parsing it
+(``parse_config``), building the blocks (``build``), the size check, the trajectory grid
+(``grid_key`` + ``reference_grid``), ``run_setup`` minus the compiled loop (assembling the
+driver's arguments, the records, the result and its settings), the compiled loop itself
+(``SimResult.wall_time``), the metrics and row (``runner._row``) and writing the rows
+(``Store.write``). Nested phases are reported exclusive of the phases inside them; "other"
+is the sweep's CPU time minus all of them (task dispatch, the thread pool, the tally).
+
+Writes benchmarks/results/sweep_overhead.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import sys
+import tempfile
+import time
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "src"))
+
+SCENARIOS = {
+    "paper (planar2, 10 s)": {"simulation": {"duration": 10.0}},
+    "ur5 (2 s)": {"robot": {"name": "ur5"}, "simulation": {"duration": 2.0}},
+}
+
+SPENT: dict[str, float] = defaultdict(float)
+_STACK: list[list[float]] = []
+
+
+def _wrap(owner: Any, name: str, label: str) -> None:
+    """Time ``owner.name`` under ``label``, exclusive of the wrapped calls inside it."""
+    fn = getattr(owner, name)
+
+    def timed(*a: Any, **kw: Any) -> Any:
+        _STACK.append([0.0])
+        t0 = time.perf_counter()
+        try:
+            return fn(*a, **kw)
+        finally:
+            dt = time.perf_counter() - t0
+            inner = _STACK.pop()[0]
+            SPENT[label] += dt - inner
+            if _STACK:
+                _STACK[-1][0] += dt
+
+    setattr(owner, name, timed)
+
+
+def instrument() -> None:
+    """Wrap the phases (module docstring)."""
+    from robotfb import config
+    from robotfb.explore import runner, store, sweep
+    from robotfb.sim import batch, build, engine
+
+    _wrap(sweep.Plan, "config", "config dict (Plan.config)")
+    _wrap(config, "parse_config", "parse + validate (parse_config)")
+    _wrap(build, "build", "build blocks (build)")
+    _wrap(engine, "check_size", "size check")
+    _wrap(batch, "grid_key", "trajectory grid key")
+    _wrap(engine, "reference_grid", "trajectory grid")
+    _wrap(engine, "run_setup", "run_setup outside the loop")
+    _wrap(runner, "_row", "metrics + row (runner._row)")
+    _wrap(store.Store, "write", "write rows (Store.write)")
+    orig = engine.run_setup
+
+    def with_loop(*a: Any, **kw: Any) -> Any:
+        res = orig(*a, **kw)
+        SPENT["compiled loop (wall_time)"] += res.wall_time
+        # the loop is inside run_setup's time: count it apart
+        SPENT["run_setup outside the loop"] -= res.wall_time
+        return res
+
+    engine.run_setup = with_loop
+    # one thread, this process, Ctrl-C ignored as in a sweep's worker process: every phase
+    # is measured here, on the path a worker takes
+    runner.backend = lambda cluster, jobs: runner._Inline(1)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def profile(base: dict[str, Any], runs: int, tmp: Path) -> dict[str, Any]:
+    """Per-run microseconds of every phase of an ``runs``-run Kc sweep (after a warm-up)."""
+    from robotfb.explore import sweep
+
+    sweep.run(sweep.plan(base, ["gains.Kc=5:20:4"]), tmp / f"w{time.monotonic_ns()}.csv")
+    SPENT.clear()
+    p = sweep.plan(base, [f"gains.Kc=5:20:{runs}"])
+    c0, t0 = time.process_time(), time.perf_counter()
+    out = sweep.run(p, tmp / f"s{time.monotonic_ns()}.csv")
+    cpu, wall = time.process_time() - c0, time.perf_counter() - t0
+    assert out.finished and out.tally.counts["completed"] == runs
+    phases = {k: v / runs * 1e6 for k, v in sorted(SPENT.items(), key=lambda kv: -kv[1])}
+    loop = phases["compiled loop (wall_time)"]
+    phases["other (dispatch, pool, tally)"] = cpu / runs * 1e6 - sum(phases.values())
+    return {
+        "runs": runs,
+        "per run [us]": {k: round(v, 1) for k, v in phases.items()},
+        "cpu per run [us]": round(cpu / runs * 1e6, 1),
+        "wall per run [us]": round(wall / runs * 1e6, 1),
+        "cpu / loop": round(cpu / runs * 1e6 / loop, 3),
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--runs", type=int, default=300)
+    args = ap.parse_args()
+    instrument()
+    out: dict[str, Any] = {"load average": round(os.getloadavg()[0], 2)}
+    with tempfile.TemporaryDirectory() as d:
+        for name, base in SCENARIOS.items():
+            out[name] = r = profile(base, args.runs, Path(d))
+            print(f"{name}: CPU {r['cpu per run [us]']:.0f} us per run = {r['cpu / loop']:.2f}x "
+                  "its loop")  # fmt: skip
+            for k, v in r["per run [us]"].items():
+                print(f"  {k:34s} {v:8.1f} us")
+    out["load average after"] = round(os.getloadavg()[0], 2)
+    path = ROOT / "benchmarks" / "results" / "sweep_overhead.json"
+    path.write_text(json.dumps(out, indent=2) + "\n")
+    print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()
