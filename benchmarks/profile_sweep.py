@@ -3,16 +3,18 @@ and UR5 (2 s), each a ``gains.Kc`` sweep run by :func:`robotfb.explore.sweep.run
 process on one thread (``run_rows(..., threads=1)`` with Ctrl-C ignored, as in a sweep's
 worker process), so that every phase's time is this process's.
 
-Run:  uv run python benchmarks/profile_sweep.py [--runs N]
+Run:  uv run python benchmarks/profile_sweep.py [--runs N] [--repeat R]
 
 Each phase is timed by wrapping the function that does it (the real code path, nothing
 re-implemented): making the run's configuration dict (``Plan.config``), parsing it
 (``parse_config``), building the blocks (``build``), the size check, the trajectory grid
 (``grid_key`` + ``reference_grid``), ``run_setup`` minus the compiled loop (assembling the
-driver's arguments, the records, the result and its settings), the compiled loop itself
-(``SimResult.wall_time``), the metrics and row (``runner._row``) and writing the rows
-(``Store.write``). Nested phases are reported exclusive of the phases inside them; "other"
-is the sweep's CPU time minus all of them (task dispatch, the thread pool, the tally).
+driver's arguments, the records, the result and its settings), the compiled loop itself,
+the metrics and row (``runner._row``) and writing the rows
+(``Store.write``). Every phase is this thread's CPU time (``time.thread_time``: a shared
+machine's load does not inflate it), exclusive of the phases inside it; the compiled loop is
+the CPU time of the driver's calls (the dispatch into them included); "other" is the sweep's
+CPU time minus all of them (task dispatch, the tally).
 
 Writes benchmarks/results/sweep_overhead.json.
 """
@@ -39,6 +41,10 @@ SCENARIOS = {
 }
 
 SPENT: dict[str, float] = defaultdict(float)
+#: measure the code as it was before the per-run cuts (each turned off here, nothing else):
+#: the driver called through numba's dispatcher, every robot built per run, a thread pool
+#: for one thread, the URDF robots' parameter record extracted at every use
+BEFORE = False
 _STACK: list[list[float]] = []
 
 
@@ -48,11 +54,11 @@ def _wrap(owner: Any, name: str, label: str) -> None:
 
     def timed(*a: Any, **kw: Any) -> Any:
         _STACK.append([0.0])
-        t0 = time.perf_counter()
+        t0 = time.thread_time()
         try:
             return fn(*a, **kw)
         finally:
-            dt = time.perf_counter() - t0
+            dt = time.thread_time() - t0
             inner = _STACK.pop()[0]
             SPENT[label] += dt - inner
             if _STACK:
@@ -65,6 +71,8 @@ def instrument() -> None:
     """Wrap the phases (module docstring)."""
     from robotfb import config
     from robotfb.explore import runner, store, sweep
+    from robotfb.robots import tree_family
+    from robotfb.robots.urdf import UrdfRobot
     from robotfb.sim import batch, build, engine
 
     _wrap(sweep.Plan, "config", "config dict (Plan.config)")
@@ -76,16 +84,35 @@ def instrument() -> None:
     _wrap(engine, "run_setup", "run_setup outside the loop")
     _wrap(runner, "_row", "metrics + row (runner._row)")
     _wrap(store.Store, "write", "write rows (Store.write)")
-    orig = engine.run_setup
+    entry = engine._entry
 
-    def with_loop(*a: Any, **kw: Any) -> Any:
-        res = orig(*a, **kw)
-        SPENT["compiled loop (wall_time)"] += res.wall_time
-        # the loop is inside run_setup's time: count it apart
-        SPENT["run_setup outside the loop"] -= res.wall_time
-        return res
+    def timed_entry(chunk: Any, head: Any, T: Any, k_end: int) -> Any:
+        call = entry(chunk, head, T, k_end) if not BEFORE else chunk
 
-    engine.run_setup = with_loop
+        def timed(*args: Any) -> Any:
+            _STACK.append([0.0])
+            t0 = time.thread_time()
+            try:
+                return call(*args)
+            finally:
+                dt = time.thread_time() - t0
+                _STACK.pop()
+                SPENT["compiled loop (driver calls)"] += dt
+                _STACK[-1][0] += dt
+                if call is chunk and head is not None and not BEFORE:  # as run_setup does
+                    engine._learn(chunk, head, args)
+
+        return timed
+
+    engine._entry = timed_entry
+    robot = build.build_robot
+    build.build_robot = lambda section, source=None, where="robot", cache=None: robot(
+        section, source, where, None if BEFORE else cache
+    )
+    inline = batch._inline
+    batch._inline = lambda workers: False if BEFORE else inline(workers)
+    params = UrdfRobot.params
+    UrdfRobot.params = property(lambda r: tree_family.params_of(r) if BEFORE else params.fget(r))
     # one thread, this process, Ctrl-C ignored as in a sweep's worker process: every phase
     # is measured here, on the path a worker takes
     runner.backend = lambda cluster, jobs: runner._Inline(1)
@@ -104,7 +131,7 @@ def profile(base: dict[str, Any], runs: int, tmp: Path) -> dict[str, Any]:
     cpu, wall = time.process_time() - c0, time.perf_counter() - t0
     assert out.finished and out.tally.counts["completed"] == runs
     phases = {k: v / runs * 1e6 for k, v in sorted(SPENT.items(), key=lambda kv: -kv[1])}
-    loop = phases["compiled loop (wall_time)"]
+    loop = phases["compiled loop (driver calls)"]
     phases["other (dispatch, pool, tally)"] = cpu / runs * 1e6 - sum(phases.values())
     return {
         "runs": runs,
@@ -116,18 +143,43 @@ def profile(base: dict[str, Any], runs: int, tmp: Path) -> dict[str, Any]:
 
 
 def main() -> None:
+    global BEFORE
     ap = argparse.ArgumentParser()
-    ap.add_argument("--runs", type=int, default=300)
+    ap.add_argument("--runs", type=int, default=200)
+    ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
     instrument()
-    out: dict[str, Any] = {"load average": round(os.getloadavg()[0], 2)}
+    out: dict[str, Any] = {
+        "what": "per-run CPU of a gains.Kc sweep on one thread, by phase, best of "
+        f"{args.repeat} interleaved passes of {args.runs} runs; 'before': the per-run cuts "
+        "turned off (BEFORE in benchmarks/profile_sweep.py), 'after': this code",
+        "load average": round(os.getloadavg()[0], 2),
+    }
     with tempfile.TemporaryDirectory() as d:
         for name, base in SCENARIOS.items():
-            out[name] = r = profile(base, args.runs, Path(d))
-            print(f"{name}: CPU {r['cpu per run [us]']:.0f} us per run = {r['cpu / loop']:.2f}x "
-                  "its loop")  # fmt: skip
-            for k, v in r["per run [us]"].items():
-                print(f"  {k:34s} {v:8.1f} us")
+            best: dict[str, dict[str, Any]] = {}
+            for _ in range(args.repeat):
+                for mode in ("after", "before"):
+                    BEFORE = mode == "before"
+                    r = profile(base, args.runs, Path(d))
+                    if mode not in best or r["cpu per run [us]"] < best[mode]["cpu per run [us]"]:
+                        best[mode] = r
+            BEFORE = False
+            loop = best["after"]["per run [us]"]["compiled loop (driver calls)"]
+            cpu_b, cpu_a = best["before"]["cpu per run [us]"], best["after"]["cpu per run [us]"]
+            out[name] = {
+                **best,
+                "loop (after's driver calls) [us]": loop,
+                "before: cpu / loop": round(cpu_b / loop, 3),
+                "after: cpu / loop": round(cpu_a / loop, 3),
+                "runs per cpu second, after / before": round(cpu_b / cpu_a, 3),
+            }
+            print(f"{name}: CPU per run {cpu_b:.0f} -> {cpu_a:.0f} us ({cpu_b / cpu_a:.2f}x "
+                  f"the runs per CPU second); loop {loop:.0f} us: {cpu_b / loop:.2f}x -> "
+                  f"{cpu_a / loop:.2f}x the loop")  # fmt: skip
+            for k, v in best["after"]["per run [us]"].items():
+                was = best["before"]["per run [us]"].get(k, float("nan"))
+                print(f"  {k:34s} {was:8.1f} -> {v:8.1f} us")
     out["load average after"] = round(os.getloadavg()[0], 2)
     path = ROOT / "benchmarks" / "results" / "sweep_overhead.json"
     path.write_text(json.dumps(out, indent=2) + "\n")

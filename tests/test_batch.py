@@ -68,3 +68,67 @@ def test_a_batch_of_several_observers_shares_one_bound_driver_with_the_same_bits
         assert "fast path driver" not in one.settings
         for k in ("q", "dq", "qh", "dqh", "tau"):
             np.testing.assert_array_equal(getattr(got, k), getattr(one, k))
+
+
+def test_the_runs_of_a_batch_share_their_robots_and_give_the_bits_of_runs_alone():
+    from robotfb.sim.build import BuildCache
+
+    runs = [{**SHORT, "gains": {"Kc": kc}, "model": {"p6": 1.2}} for kc in (5.0, 8.0)]
+    cache = BuildCache()
+    setups = [build(RunConfig.model_validate(r), cache=cache) for r in runs]
+    a, b = (s.blocks for s in setups)
+    assert a.plant is b.plant and a.model is b.model  # built once ...
+    assert a.plant is not a.model  # ... per place: the plant and the model stay apart
+    assert len(cache.robots) == 2
+    many = run_many(runs, workers=1, cache=cache)
+    for r, res in zip(runs, many, strict=True):
+        alone = simulate(r)
+        for k in ("q", "dq", "qh", "dqh", "tau", "e"):
+            assert np.array_equal(getattr(res, k), getattr(alone, k))
+        assert res.settings["robot parameters"] == alone.settings["robot parameters"]
+
+
+def test_a_robot_that_fails_to_build_is_not_kept_and_each_run_gets_its_error():
+    from robotfb.sim.build import BuildCache
+
+    cache = BuildCache()
+    bad = {**SHORT, "robot": {"name": "planar2", "l1": -1.0}}
+    out = run_many([bad, bad], workers=1, cache=cache)
+    assert all(isinstance(r, ConfigError) and "l1" in str(r) for r in out)
+    assert str(out[0]) == str(out[1]) and not cache.robots
+
+
+def test_a_plugin_robot_with_methods_of_its_own_is_built_per_run():
+    from robotfb.robots.planar2 import Planar2
+    from robotfb.sim import build as build_mod
+
+    class OptionsOnly(Planar2):  # a plugin that only sets class data: shared
+        description = "planar2 under another name"
+
+    class OwnMethod(Planar2):  # a method of its own (it may keep state): not shared
+        def default_q0(self):
+            return super().default_q0()
+
+    assert build_mod._shareable(Planar2) and build_mod._shareable(OptionsOnly)
+    assert not build_mod._shareable(OwnMethod)
+
+
+def test_one_thread_runs_inline_only_where_ctrl_c_cannot_reach_a_run():
+    import signal
+    import threading
+
+    from robotfb.sim import batch
+
+    assert not batch._inline(2) and not batch._inline(None)
+    old = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        assert not batch._inline(1)  # the main thread, Ctrl-C live: the pool, as before
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # a sweep's worker process
+        assert batch._inline(1)
+    finally:
+        signal.signal(signal.SIGINT, old)
+    seen = []
+    t = threading.Thread(target=lambda: seen.append(batch._inline(1)))
+    t.start()
+    t.join()
+    assert seen == [True]

@@ -36,3 +36,23 @@ def test_observer_options_win_over_initial_and_are_checked():
     np.testing.assert_array_equal(s.initial.y0, [1.0, 2.0])
     with pytest.raises(ConfigError, match=r"\[observer -> qh0\]"):
         build(RunConfig.model_validate({"observer": {"name": "model-free", "qh0": [1, 2, 3]}}))
+
+
+def test_a_build_cache_builds_a_urdf_robot_once_with_its_parameters_once():
+    from robotfb.config import RobotSection
+    from robotfb.sim.build import BuildCache, build_robot
+
+    cache = BuildCache()
+    sec = RobotSection.model_validate({"name": "ur5"})
+    r1 = build_robot(sec, cache=cache)
+    assert build_robot(RobotSection.model_validate({"name": "ur5"}), cache=cache) is r1
+    other = build_robot(
+        RobotSection.model_validate({"name": "ur5", "mass_scale": 1.5}), cache=cache
+    )
+    assert other is not r1 and len(cache.robots) == 2
+    assert build_robot(sec) is not r1  # no cache: a new robot
+    assert r1.params is r1.params  # extracted once
+    from robotfb.robots import tree_family
+
+    fresh = tree_family.params_of(r1)
+    assert all(np.array_equal(a, b) for a, b in zip(r1.params, fresh, strict=True))

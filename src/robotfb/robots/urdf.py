@@ -436,10 +436,14 @@ class UrdfRobot(RobotBase):
 
     @property
     def params(self) -> Any:
-        """The kernels' parameter record (the model as flat arrays)."""
+        """The kernels' parameter record (the model as flat arrays; read-only, extracted once
+        per robot: the runs of a sweep share their robot, robotfb.sim.build.BuildCache)."""
         from robotfb.robots import tree_family
 
-        return tree_family.params_of(self)
+        rec = self.__dict__.get("_params")
+        if rec is None:
+            rec = self.__dict__["_params"] = tree_family.params_of(self)
+        return rec
 
     def work(self) -> Any:
         """Scratch of the kernels for one run."""
