@@ -43,8 +43,10 @@ SCENARIOS = {
 SPENT: dict[str, float] = defaultdict(float)
 #: measure the code as it was before the per-run cuts (each turned off here, nothing else):
 #: the driver called through numba's dispatcher, every robot built per run, a thread pool
-#: for one thread, the URDF robots' parameter record extracted at every use
+#: for one thread, the URDF robots' parameter record extracted at every use, 32 runs per
+#: run_many call on one thread
 BEFORE = False
+ONE_THREAD = 4  # runner.CHUNK_ONE_THREAD (set by main)
 _STACK: list[list[float]] = []
 
 
@@ -121,8 +123,9 @@ def instrument() -> None:
 
 def profile(base: dict[str, Any], runs: int, tmp: Path) -> dict[str, Any]:
     """Per-run microseconds of every phase of an ``runs``-run Kc sweep (after a warm-up)."""
-    from robotfb.explore import sweep
+    from robotfb.explore import runner, sweep
 
+    runner.CHUNK_ONE_THREAD = runner.CHUNK if BEFORE else ONE_THREAD
     sweep.run(sweep.plan(base, ["gains.Kc=5:20:4"]), tmp / f"w{time.monotonic_ns()}.csv")
     SPENT.clear()
     p = sweep.plan(base, [f"gains.Kc=5:20:{runs}"])
@@ -143,11 +146,14 @@ def profile(base: dict[str, Any], runs: int, tmp: Path) -> dict[str, Any]:
 
 
 def main() -> None:
-    global BEFORE
+    global BEFORE, ONE_THREAD
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", type=int, default=200)
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
+    from robotfb.explore import runner
+
+    ONE_THREAD = runner.CHUNK_ONE_THREAD
     instrument()
     out: dict[str, Any] = {
         "what": "per-run CPU of a gains.Kc sweep on one thread, by phase, best of "

@@ -14,9 +14,10 @@ tasks get :data:`GRACE` seconds to finish (their rows are kept); then the worker
 A ``--cluster`` address is checked and connected to by :mod:`robotfb.explore.cluster` (bounded
 waits, one line for every way it fails).
 The runs of a task go through :func:`robotfb.sim.batch.run_many` in chunks of at most
-:data:`CHUNK` runs (their time series are dropped once the metrics are taken). Because every
-backend runs the same function on the same configurations, a run's metrics do not depend on
-where it ran (tested bit for bit, the wall time aside).
+:data:`CHUNK` runs (:data:`CHUNK_ONE_THREAD` on one thread; their time series are dropped
+once the metrics are taken) that share their robots (:class:`robotfb.sim.build.BuildCache`).
+Because every backend runs the same function on the same configurations, a run's metrics do
+not depend on where it ran (tested bit for bit, the wall time aside).
 
 A run refused on a cluster's worker is checked again here: when this process would not refuse
 it (a file or a plugin the worker lacks, another working directory), the sweep stops with one
@@ -38,7 +39,12 @@ import numpy as np
 from robotfb.errors import RobotfbError
 
 CHUNK = 32
-"""Runs per :func:`run_many` call inside a task (bounds the memory of time series)."""
+"""Runs per :func:`run_many` call inside a task run on several threads (bounds the memory of
+time series)."""
+CHUNK_ONE_THREAD = 4
+"""Runs per :func:`run_many` call inside a task run on one thread (a worker process): few, so
+that the series of the runs between two calls stay in the CPU's caches (measured 7% less CPU
+per paper run than 32: benchmarks/profile_sweep.py)."""
 GRACE = 0.5
 """Seconds the running local tasks get after Ctrl-C before their workers are ended."""
 
@@ -124,8 +130,9 @@ def run_rows(
     names = metric_names()
     cache = BuildCache()  # the task's runs share their robots (built once)
     rows: list[Row] = []
-    for start in range(0, len(items), CHUNK):
-        chunk = items[start : start + CHUNK]
+    size = CHUNK_ONE_THREAD if threads == 1 else CHUNK
+    for start in range(0, len(items), size):
+        chunk = items[start : start + size]
         try:
             # inlined drivers (bind=False): a chunk is a part of a sweep whose size it does
             # not know, and a long sweep gains more from the faster samples

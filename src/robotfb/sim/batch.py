@@ -109,7 +109,8 @@ def run_many(
         ends every run under way there, as an interrupted run (``stop_cause = "interrupted
         at t = ..."``), so that a batch of long runs stops within a chunk. Default: never.
     cache : BuildCache, optional
-        The robots shared by the runs built here (:class:`robotfb.sim.build.BuildCache`);
+        The robots shared by the runs built here (:class:`robotfb.sim.build.BuildCache`) and
+        the trajectory grids of their runs (the last one is kept for the next call);
         default: one for this call. A caller that runs a batch in several calls (a sweep's
         task) passes its own.
 
@@ -131,7 +132,7 @@ def run_many(
             results[i] = exc
             continue
         setups[i] = s
-    grids: dict[Any, Any] = {}
+    grids = cache.grids  # this call's grids, and the last one of the cache's previous call
 
     def grid(s: Setup) -> Any:
         if s.config.simulation.n_steps + 1 > MAX_SHARED_GRID:
@@ -166,6 +167,11 @@ def run_many(
                 done = pool.map(lambda item: one(*item), work)
                 for (i, _), res in zip(work, done, strict=True):
                     results[i] = res
+    if len(grids) > 1:  # kept for the next call of the batch: the last grid alone
+        last = next(reversed(grids))
+        kept = grids[last]
+        grids.clear()
+        grids[last] = kept
     slow = [i for i in setups if not compiled[i]]
     n_proc = min(len(slow), workers or os.cpu_count() or 1)
     if n_proc > 1:

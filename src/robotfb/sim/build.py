@@ -75,6 +75,8 @@ class BuildCache:
     """
 
     robots: dict[Any, Robot] = field(default_factory=dict)
+    #: trajectory grids by :func:`robotfb.sim.batch.grid_key` (filled by ``run_many``)
+    grids: dict[Any, Any] = field(default_factory=dict)
 
 
 def exact(value: Any) -> Any:
