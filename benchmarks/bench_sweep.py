@@ -12,6 +12,9 @@ Run:  uv run python benchmarks/bench_sweep.py [--quick]
 * the sweeps vary gains.Kc over 5..20 (every run completes) and write a CSV, timed end to end
   from the call (worker start-up included) and, separately, without the first task's start-up
   (the rate of the rest);
+* per-run throughput: the runs per second of the 1000-run sweep on the worker processes
+  over the runs per second of the single-run loop (1 / its best loop time), both measured in
+  this one run; per core from CPU time (1000 loop times / the sweep's CPU seconds);
 * the cluster: a LocalCluster of one single-threaded worker process per core, started (and
   warmed by a small sweep) before the timed 1000 runs; overhead = its time / the local
   processes' time - 1.
@@ -39,6 +42,8 @@ from robotfb.explore import sweep  # noqa: E402
 BASE = {"simulation": {"duration": 10.0}}
 CPU: list[float] = []
 REPEAT = 3
+#: the throughput row's numbers (also written to benchmarks/results/sweep_throughput.json)
+THROUGHPUT: dict[str, float] = {}
 
 
 def loop_time(repeat: int = 50) -> tuple[float, float, float]:
@@ -136,6 +141,26 @@ def main() -> None:
                 f"best of {REPEAT}; without the first task's start-up {rest:.2f} s "
                 f"({rest / ideal:.2f}x); CPU {c:.2f} s = {c / (1000 * loop):.2f}x 1000 loops",
             )  # fmt: skip
+        # runs per second of the sweep on every core over those of the single-run loop, from
+        # the measurements above (one run of this script): wall time, and CPU per run (per core)
+        total, _, c = min(res["proc"])
+        med = statistics.median(t for t, _, _ in res["proc"])
+        ratio, ratio_med = loop * 1000 / total, loop_med * 1000 / med
+        per_core = 1000 * loop / c
+        THROUGHPUT.update(
+            cores=cores, loop_best_s=loop, loop_median_s=loop_med, sweep_best_s=total,
+            sweep_median_s=med, sweep_cpu_s=c, ratio=ratio, ratio_median=ratio_med,
+            per_core_cpu=per_core, load_start=load, load_end=os.getloadavg()[0],
+        )  # fmt: skip
+        add("per-run throughput vs the single-run loop",
+            f"{ratio:.2f}x on {cores} cores ({ratio / cores:.2f}x per core)",
+            ">= 1.5x (issue 20 item 5)",
+            f"runs/s of the 1000-run sweep on {cores} worker processes, best of {REPEAT} "
+            f"({1000 / total:.0f}; median {1000 / med:.0f}: {ratio_med:.2f}x against the "
+            f"loop's median) over the single loop's runs/s (1 / best of 50: {1 / loop:.0f}); "
+            f"per core from CPU time: 1000 loops / the sweep's CPU = {per_core:.2f}x; load "
+            f"average {load:.2f} -> {os.getloadavg()[0]:.2f}",
+        )  # fmt: skip
         local, dask = min(res["proc"])[0], min(res["dask"])[0]
         add("1000 runs, Dask LocalCluster (warm workers)",
             f"{dask:.2f} s ({dask / local - 1:+.0%} vs local processes)",
@@ -148,6 +173,8 @@ def main() -> None:
                 f"{total / 10:.2f} s per 1000 runs; after start-up {rest:.1f} s")  # fmt: skip
     out = ROOT / "benchmarks" / "results_sweep.json"
     out.write_text(json.dumps(rows, indent=2) + "\n")
+    detail = ROOT / "benchmarks" / "results" / "sweep_throughput.json"
+    detail.write_text(json.dumps(THROUGHPUT, indent=2) + "\n")
     print(f"wrote {out}")
 
 

@@ -167,7 +167,8 @@ def assemble(setup: Setup, compiled: bool = True) -> tuple[Any, Any, Any, driver
     okern = obs.kernels if has_kernels(obs) else _python_observer(obs)
     OP = obs.params
     sens = setup.blocks.sensor
-    q_first = sens.fresh().read(setup.initial.q0)
+    # an ideal reading is q itself: no fresh sensor (and noise generator) to make for it
+    q_first = setup.initial.q0 if sens.ideal else sens.fresh().read(setup.initial.q0)
     st0 = np.ascontiguousarray(obs.init(q_first, setup.initial.qh0, setup.initial.y0), dtype=float)
     inputs = obs.inputs
     lim = setup.blocks.torque_limit
@@ -227,6 +228,24 @@ def _struct(v: Any) -> Any:
 
 #: compiled entry points of the driver by the structure of its arguments (:func:`_struct`)
 _ENTRY: dict[Any, Any] = {}
+
+
+#: the structure of long-lived kernel sets (the families' and observers' records of kernels)
+#: by identity; each entry holds its object, so that its id is not reused
+_KSTRUCT: dict[int, tuple[Any, Any]] = {}
+
+
+def _kernels_struct(K: Any) -> Any:
+    """:func:`_struct` of the driver's kernel sets ``K``, each set's computed once."""
+    parts = []
+    for f in K:
+        hit = _KSTRUCT.get(id(f))
+        if hit is None or hit[0] is not f:
+            if len(_KSTRUCT) >= 256:  # sets made per run (bound kernels): bounded
+                _KSTRUCT.clear()
+            hit = _KSTRUCT[id(f)] = (f, _struct(f))
+        parts.append(hit[1])
+    return (type(K), *parts)
 
 
 def _entry(chunk: Any, head: Any, T: Any, k_end: int) -> Any:
@@ -293,7 +312,9 @@ def run_setup(
     )  # fmt: skip
     chunk = driver.run_chunk if compiled else driver.python_chunk()
     head = None  # the structure of the arguments but the chunk's (compiled runs: _entry)
-    noise = sens.fresh()  # the driver's noise stream: Sensor.draws from the seed
+    # the driver's noise stream: Sensor.draws from the seed (zeros without noise: no fresh
+    # generator needed, Sensor.draws does not touch it)
+    noise = sens.fresh() if sens.noise_std else sens
     load = None
     helped = bound = False
     if compiled:
@@ -316,7 +337,7 @@ def run_setup(
             _WARM.add(key)
             load = time.perf_counter() - t0
         try:
-            head = _struct((K, P, S, X, O, R))
+            head = (_kernels_struct(K), _struct((P, S, X, O, R)))
         except _Untyped:
             head = None
     wall = 0.0
