@@ -19,7 +19,8 @@ driver's arguments, the records, the result and its settings), the compiled loop
 the metrics and row (``runner._row``) and writing the rows (``Store.write``). Every phase is
 the thread's CPU time (``time.thread_time``: a shared machine's load does not inflate it),
 exclusive of the phases inside it; the compiled loop is the CPU time of the driver's calls
-(numba's dispatch into them included); "other" is the process's CPU time minus all of them
+(numba's dispatch into them included: "before: cpu / after's loop" compares the code before
+with the loop without it); "other" is the process's CPU time minus all of them
 (task dispatch, run_many's bookkeeping, the tally).
 
 Writes benchmarks/results/sweep_overhead.json.
@@ -181,6 +182,10 @@ def main() -> None:
             w = b["before"]
             gain = w["cpu per run [us]"] / a["cpu per run [us]"]
             b["runs per CPU second, after / before"] = round(gain, 3)
+            # against one loop time, the compiled loop without numba's typing (after's)
+            b["before: cpu / after's loop"] = round(
+                w["cpu per run [us]"] / a["per run [us]"][LOOP], 3
+            )
             was_loop = w["per run [us]"][LOOP]
             print(f"  before: {w['cpu per run [us]']:.0f} us = {w['cpu / loop']:.2f}x its loop "
                   f"({was_loop:.0f} us); runs per CPU second x{gain:.2f}")  # fmt: skip

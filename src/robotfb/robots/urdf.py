@@ -432,7 +432,10 @@ class UrdfRobot(RobotBase):
         joint or the frame is not supported by them (the run then takes the Python loop)."""
         from robotfb.robots import tree_family
 
-        return tree_family.KERNELS if unsupported_model(self) is None else None
+        why = self.__dict__.get("_unsupported", ())  # checked once per robot
+        if why == ():
+            why = self.__dict__["_unsupported"] = unsupported_model(self)
+        return tree_family.KERNELS if why is None else None
 
     @property
     def params(self) -> Any:

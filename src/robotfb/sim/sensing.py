@@ -78,7 +78,7 @@ class Sensor:
         self.noise_std = float(noise_std)
         self.delay = int(delay)
         self.seed = int(seed)
-        self._rng = np.random.default_rng(self.seed)
+        self._rng: np.random.Generator | None = None  # made at the first draw (the same stream)
         self._line = np.zeros((self.delay + 1, n))
         self._k = 0
 
@@ -111,6 +111,8 @@ class Sensor:
         (consecutive calls continue one stream: the same draws as one call for all)."""
         if not self.noise_std:
             return np.zeros((count, self.n))
+        if self._rng is None:
+            self._rng = np.random.default_rng(self.seed)
         return self._rng.normal(0.0, self.noise_std, (count, self.n))
 
     def describe(self) -> dict[str, object]:
