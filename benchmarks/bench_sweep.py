@@ -170,7 +170,8 @@ def main() -> None:
         if not args.quick:
             total, rest = timed_sweep(10_000, tmp, jobs=cores)
             add("10^4 runs, worker processes", f"{total:.1f} s", "< 60 s",
-                f"{total / 10:.2f} s per 1000 runs; after start-up {rest:.1f} s")  # fmt: skip
+                f"{total / 10:.2f} s per 1000 runs; after start-up {rest:.1f} s; load average "
+                f"{os.getloadavg()[0]:.2f}")  # fmt: skip
     out = ROOT / "benchmarks" / "results_sweep.json"
     out.write_text(json.dumps(rows, indent=2) + "\n")
     detail = ROOT / "benchmarks" / "results" / "sweep_throughput.json"

@@ -132,3 +132,22 @@ def test_one_thread_runs_inline_only_where_ctrl_c_cannot_reach_a_run():
     t.start()
     t.join()
     assert seen == [True]
+
+
+def test_a_batch_in_several_calls_keeps_its_last_trajectory_grid(monkeypatch):
+    from robotfb.sim import engine
+    from robotfb.sim.build import BuildCache
+
+    made = []
+    grid = engine.reference_grid
+    monkeypatch.setattr(engine, "reference_grid", lambda *a: made.append(1) or grid(*a))
+    cache = BuildCache()
+    runs = [{**SHORT, "gains": {"Kc": kc}} for kc in (5.0, 6.0, 7.0)]
+    first = run_many(runs[:2], workers=1, cache=cache) + run_many(runs[2:], workers=1, cache=cache)
+    assert len(made) == 1 and len(cache.grids) == 1  # one grid for the three runs
+    other = run_many([{**SHORT, "trajectory": {"name": "paper", "omega": [0.3, 0.2]}}], cache=cache)
+    assert len(made) == 2 and len(cache.grids) == 1  # another trajectory: the last one kept
+    alone = run_many(runs, workers=1)
+    for a, b in zip(first, alone, strict=True):
+        assert np.array_equal(a.q, b.q) and np.array_equal(a.tau, b.tau)
+    assert other[0].completed
