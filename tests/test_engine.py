@@ -79,3 +79,19 @@ def test_the_argument_structure_decides_numba_s_type():
     for bad in ("text", 2**64, object()):
         with pytest.raises(engine._Untyped):
             engine._struct(bad)
+
+
+def test_a_stand_in_for_the_driver_is_called_for_every_chunk(monkeypatch):
+    # entry points are learnt per driver object: a wrapper put in its place (tests, tools)
+    # is not bypassed by what the real driver learnt
+    cfg = RunConfig.model_validate({"simulation": {"duration": 3.0}})
+    engine.run_setup(build(cfg), compiled=True)  # learns the real driver's entry point
+    real, calls = engine.driver.run_chunk, []
+
+    def chunk(*args):
+        calls.append(args[-1])
+        return real(*args)
+
+    monkeypatch.setattr(engine.driver, "run_chunk", chunk)
+    res = engine.run_setup(build(cfg), compiled=True)
+    assert res.completed and len([k for k in calls if k > 0]) == 2

@@ -249,15 +249,16 @@ def _kernels_struct(K: Any) -> Any:
 
 
 def _entry(chunk: Any, head: Any, T: Any, k_end: int) -> Any:
-    """The driver's compiled entry point for arguments whose leading part has the structure
-    ``head`` and whose chunk is ``T``, or ``chunk`` itself (numba's dispatcher) when not
-    known yet. Calling the entry point runs the same machine code as the dispatcher; it
-    only skips the dispatcher's typing of the arguments (about 0.3 ms per call for the
-    driver's nested records, paid per chunk: benchmarks/profile_sweep.py)."""
+    """The compiled entry point of the driver ``chunk`` for arguments whose leading part has
+    the structure ``head`` and whose chunk is ``T``, or ``chunk`` itself (numba's dispatcher,
+    or whatever stands in for it) when not known yet. Calling the entry point runs the same
+    machine code as the dispatcher; it only skips the dispatcher's typing of the arguments
+    (about 0.3 ms per call for the driver's nested records, paid per chunk:
+    benchmarks/profile_sweep.py)."""
     if head is None:
         return chunk
     try:
-        key = (head, _struct(T), _struct(k_end))
+        key = (chunk, head, _struct(T), _struct(k_end))
     except _Untyped:
         return chunk
     return _ENTRY.get(key, chunk)
@@ -267,14 +268,15 @@ def _learn(chunk: Any, head: Any, args: tuple[Any, ...]) -> None:
     """Record the entry point the dispatcher chose for ``args`` (after a call with them)."""
     from numba.core.typing.typeof import Purpose, typeof
 
-    if head is None:
+    overloads = getattr(chunk, "overloads", None)  # None: not numba's dispatcher (a wrapper)
+    if head is None or overloads is None:
         return
     try:
-        key = (head, _struct(args[-2]), _struct(args[-1]))
+        key = (chunk, head, _struct(args[-2]), _struct(args[-1]))
         sig = tuple(typeof(a, Purpose.argument) for a in args)
     except (_Untyped, ValueError):
         return
-    cres = chunk.overloads.get(sig)
+    cres = overloads.get(sig)
     if cres is not None:
         _ENTRY[key] = cres.entry_point
 
