@@ -6,10 +6,10 @@ with ``run_rows(..., threads=1)``), so that every phase's time is that process's
 Run:  uv run python benchmarks/profile_sweep.py [--runs N] [--repeat R] [--before SRC]
 
 ``--before SRC``: also measure another copy of robotfb's sources (e.g. the code before the
-per-run cuts: ``git archive 1caf815 src | tar -x -C /tmp/before`` and ``--before
-/tmp/before/src``), in passes interleaved with this code's, each pass a fresh process (its
-first runs load the numba cache and are not measured); the best pass of each is kept (noise
-on a shared machine only adds time).
+per-run cuts: ``git archive BASE src | tar -x -C /tmp/before`` with BASE the commit to compare
+with, and ``--before /tmp/before/src``), in passes interleaved with this code's, each pass a
+fresh process (its first runs load the numba cache and are not measured); the best pass of
+each is kept (noise on a shared machine only adds time).
 
 Each phase is timed by wrapping the function that does it (the real code path, nothing
 re-implemented): making the run's configuration dict (``Plan.config``), parsing it
