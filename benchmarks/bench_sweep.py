@@ -154,7 +154,7 @@ def main() -> None:
         )  # fmt: skip
         add("per-run throughput vs the single-run loop",
             f"{ratio:.2f}x on {cores} cores ({ratio / cores:.2f}x per core)",
-            ">= 1.5x (issue 20 item 5)",
+            ">= 1.5x",
             f"runs/s of the 1000-run sweep on {cores} worker processes, best of {REPEAT} "
             f"({1000 / total:.0f}; median {1000 / med:.0f}: {ratio_med:.2f}x against the "
             f"loop's median) over the single loop's runs/s (1 / best of 50: {1 / loop:.0f}); "
