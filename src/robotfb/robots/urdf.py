@@ -432,14 +432,21 @@ class UrdfRobot(RobotBase):
         joint or the frame is not supported by them (the run then takes the Python loop)."""
         from robotfb.robots import tree_family
 
-        return tree_family.KERNELS if unsupported_model(self) is None else None
+        why = self.__dict__.get("_unsupported", ())  # checked once per robot
+        if why == ():
+            why = self.__dict__["_unsupported"] = unsupported_model(self)
+        return tree_family.KERNELS if why is None else None
 
     @property
     def params(self) -> Any:
-        """The kernels' parameter record (the model as flat arrays)."""
+        """The kernels' parameter record (the model as flat arrays; read-only, extracted once
+        per robot: the runs of a sweep share their robot, robotfb.sim.build.BuildCache)."""
         from robotfb.robots import tree_family
 
-        return tree_family.params_of(self)
+        rec = self.__dict__.get("_params")
+        if rec is None:
+            rec = self.__dict__["_params"] = tree_family.params_of(self)
+        return rec
 
     def work(self) -> Any:
         """Scratch of the kernels for one run."""
