@@ -307,68 +307,39 @@ def _inertias(P, W):
 
 
 @kernel(inline="always")
+def _flat(a, BK, k, save):
+    """Copies the C-contiguous array ``a`` into ``BK[k:]`` (``save``) or back; returns the end."""
+    f = a.reshape(a.size)
+    for i in range(f.size):
+        if save:
+            BK[k + i] = f[i]
+        else:
+            f[i] = BK[k + i]
+    return k + f.size
+
+
+@kernel(inline="always")
 def _slot(P, W, q, save):
     """The memo's second slot: ``save`` True copies the memo (frames, inertias, the joints'
-    (cos, sin), its configuration, M and M's flag) into the slot; False copies the slot back
-    when it holds ``q`` (of this robot's arrays) and returns whether it did."""
+    (cos, sin), its configuration, M and their flags) into the slot; False copies the slot
+    back when it holds ``q`` (of this robot's arrays) and returns whether it did."""
     n = q.size
     if not save:
         same = W.iw[5] == 1 and W.iw[6] == P.TF.ctypes.data
-        base = (n + 1) * 38 + 2 * n
+        base = (n + 1) * 38 + 2 * n  # where the slot's configuration is
         i = 0
         while same and i < n:
             same = q[i] == W.BK[base + i]
             i += 1
         if not same:
             return False
-    k = 0
-    for b in range(n + 1):
-        for r in range(3):
-            for c in range(3):
-                if save:
-                    W.BK[k] = W.R[b, r, c]
-                else:
-                    W.R[b, r, c] = W.BK[k]
-                k += 1
-        for r in range(3):
-            if save:
-                W.BK[k] = W.p[b, r]
-            else:
-                W.p[b, r] = W.BK[k]
-            k += 1
-        for r in range(6):
-            if save:
-                W.BK[k] = W.B6[_S, b, r]
-            else:
-                W.B6[_S, b, r] = W.BK[k]
-            k += 1
-        for j in range(2):
-            for r in range(10):
-                if save:
-                    W.BK[k] = W.IN[j, b, r]
-                else:
-                    W.IN[j, b, r] = W.BK[k]
-                k += 1
-    for i in range(n):
-        for j in range(2):
-            if save:
-                W.BK[k] = W.CS[_CST, i, j]
-            else:
-                W.CS[_CST, i, j] = W.BK[k]
-            k += 1
-    for i in range(n):
-        if save:
-            W.BK[k] = W.VN[_QC, i]
-        else:
-            W.VN[_QC, i] = W.BK[k]
-        k += 1
-    for i in range(n):
-        for j in range(n):
-            if save:
-                W.BK[k] = W.M[i, j]
-            else:
-                W.M[i, j] = W.BK[k]
-            k += 1
+    k = _flat(W.R, W.BK, 0, save)
+    k = _flat(W.p, W.BK, k, save)
+    k = _flat(W.B6[_S], W.BK, k, save)
+    k = _flat(W.IN, W.BK, k, save)
+    k = _flat(W.CS[_CST], W.BK, k, save)
+    k = _flat(W.VN[_QC], W.BK, k, save)
+    _flat(W.M, W.BK, k, save)
     if save:
         W.iw[5], W.iw[6], W.iw[7], W.iw[9] = 1, W.iw[1], W.iw[2], W.iw[8]
     else:

@@ -26,6 +26,7 @@ task coordinates is an error.
 from __future__ import annotations
 
 import math
+from functools import cached_property
 from pathlib import Path
 from typing import Any, Literal
 
@@ -383,13 +384,7 @@ class UrdfRobot(RobotBase):
     def task_solve(self, J: Array, b: Array) -> Array:
         """``J^{-1} b``, or the damped pseudo-inverse ``J^T (J J^T + lambda^2 I)^{-1} b`` for a
         redundant robot (:func:`robotfb.robots.tree_family.task_solve`, the compiled loop's
-        kernel).
-
-        Raises
-        ------
-        numpy.linalg.LinAlgError
-            When the matrix is exactly singular.
-        """
+        kernel); raises ``numpy.linalg.LinAlgError`` when the matrix is exactly singular."""
         from robotfb.robots import tree_family
 
         J = np.ascontiguousarray(J, dtype=float)
@@ -426,27 +421,22 @@ class UrdfRobot(RobotBase):
         """``[robot] q0``, else Pinocchio's neutral configuration."""
         return self._q0.copy()
 
-    @property
+    @cached_property
     def kernels(self) -> Any:
         """The compiled family kernels of :mod:`robotfb.robots.tree_family`, or None when a
-        joint or the frame is not supported by them (the run then takes the Python loop)."""
+        joint or the frame is not supported by them (the run then takes the Python loop;
+        checked once per robot)."""
         from robotfb.robots import tree_family
 
-        why = self.__dict__.get("_unsupported", ())  # checked once per robot
-        if why == ():
-            why = self.__dict__["_unsupported"] = unsupported_model(self)
-        return tree_family.KERNELS if why is None else None
+        return tree_family.KERNELS if unsupported_model(self) is None else None
 
-    @property
+    @cached_property
     def params(self) -> Any:
         """The kernels' parameter record (the model as flat arrays; read-only, extracted once
         per robot: the runs of a sweep share their robot, robotfb.sim.build.BuildCache)."""
         from robotfb.robots import tree_family
 
-        rec = self.__dict__.get("_params")
-        if rec is None:
-            rec = self.__dict__["_params"] = tree_family.params_of(self)
-        return rec
+        return tree_family.params_of(self)
 
     def work(self) -> Any:
         """Scratch of the kernels for one run."""
