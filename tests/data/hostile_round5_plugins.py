@@ -8,8 +8,8 @@ from __future__ import annotations
 import os
 
 import numpy as np
+from hostile_round4_plugins import _PythonObserver  # tests/data is on sys.path with this module
 
-from robotfb.observers.dirty_derivative import DirtyDerivativeObserver
 from robotfb.trajectories.paper import PaperTrajectory
 
 #: an entry point naming this is not a plugin class
@@ -19,19 +19,6 @@ NOT_A_CLASS = 5
 def factory(options=None, context=None):
     """A function, not a class: returns nothing."""
     return None
-
-
-class _PythonObserver(DirtyDerivativeObserver):
-    """A Python observer (no kernels): state [qh; qh']."""
-
-    kernels = None
-
-    def init(self, q_meas, qh0, aux0):
-        return np.concatenate([q_meas, np.zeros_like(q_meas)])
-
-    def step(self, state, inp):
-        n = state.size // 2
-        return state, state[:n], state[n:]
 
 
 class Chatty(_PythonObserver):
