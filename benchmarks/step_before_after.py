@@ -10,7 +10,7 @@ time mostly measures the other processes) of ``simulate`` with the default setti
 ``--long`` and for ``--short`` s of simulated time, best of ``--reps`` each; the per-step figure
 is their difference over the samples between (the set-up cancels). Reported: best and median
 over the rounds, the ratio of the bests and of the medians, and the load average before and
-after. Writes ``benchmarks/results/step_before_after.json``.
+after. Writes ``benchmarks/results/step_before_after.json`` (``--out`` another file).
 """
 
 from __future__ import annotations
@@ -60,6 +60,7 @@ def main() -> None:
     ap.add_argument("--reps", type=int, default=3)
     ap.add_argument("--short", type=float, default=2.0)
     ap.add_argument("--long", type=float, default=12.0)
+    ap.add_argument("--out", type=Path, default=OUT)
     a = ap.parse_args()
     robots = a.robot or ["panda", "xarm7", "ur5"]
     trees = {"baseline": a.baseline_src, "this tree": str(HERE.parent / "src")}
@@ -87,8 +88,8 @@ def main() -> None:
         })  # fmt: skip
     res = {"baseline": a.baseline_src, "rounds": a.rounds, "load_1min": [load0, os.getloadavg()[0]],
            "rows": rows}  # fmt: skip
-    OUT.parent.mkdir(exist_ok=True)
-    OUT.write_text(json.dumps(res, indent=1) + "\n")
+    a.out.parent.mkdir(exist_ok=True)
+    a.out.write_text(json.dumps(res, indent=1) + "\n")
     for r in rows:
         print(r["robot"], r["baseline us/step (best, median)"],
               r["this tree us/step (best, median)"], r["ratio of bests"],
