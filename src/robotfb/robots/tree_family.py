@@ -33,14 +33,10 @@ _RE, _R1, _R2 = range(3)  # R3: frame rotation, two rotation scratches
 _CB, _CST = range(2)  # CS: (cos, sin) of the step's base and of the configuration set up
 # sm: frame position pe [0:3], rotation vector r3 [3:6], Jdot w (6 rows) jd [6:12], ym [12:]
 # iw (int64): kc [0:4] (memo valid, address of the TF it came from, M holds M(qc), AL[0]
-# holds the LU factor of task_solve for Jf), the memo's second slot [4:8] (the memo was set by
-# prepare, the slot holds a configuration, the address of its TF, its M flag), the link and
-# composite inertias are those of the memo's configuration [8] and of the slot's [9], LU
-# pivots [10:]
-_KW = 10  # the flags before the pivots
+# holds the LU factor of task_solve for Jf), LU pivots piv [4:]
 
 
-class TreeWork(namedtuple("TreeWork", "R p B6 IN M VN R3 sm J6 AL Jt Jf iw CS BK")):
+class TreeWork(namedtuple("TreeWork", "R p B6 IN M VN R3 sm J6 AL Jt Jf iw CS")):
     """Scratch of the URDF family kernels for one run (made by :func:`work_of`).
 
     ``R`` (n+1, 3, 3) and ``p`` (n+1, 3): joint frames; ``B6`` (5, n+1, 6): motion subspaces
@@ -51,8 +47,7 @@ class TreeWork(namedtuple("TreeWork", "R p B6 IN M VN R3 sm J6 AL Jt Jf iw CS BK
     position ``pe``, rotation vector ``r3``, ``jd`` (6 rows of Jdot w), ``ym`` (m); ``J6`` (6,
     n): the frame Jacobian; ``AL`` (2, m, max(m, n)): the solves' matrix ``Am`` and ``L2``;
     ``Jt`` (n, m), ``Jf`` (m, n); ``iw`` (int64): memo flags ``kc`` and pivots ``piv``;
-    ``CS`` (2, n, 2): (cos, sin) of the step's base ``CB`` and of a stage ``CSt``; ``BK``
-    (flat): the memo's second slot (:func:`prepare`).
+    ``CS`` (2, n, 2): (cos, sin) of the step's base ``CB`` and of a stage ``CSt``.
 
     The kernels index the stacked arrays with the module's row constants; the properties
     give Python code the same arrays by name.
@@ -81,7 +76,7 @@ class TreeWork(namedtuple("TreeWork", "R p B6 IN M VN R3 sm J6 AL Jt Jf iw CS BK
     Am = property(lambda w: w.AL[0])
     L2 = property(lambda w: w.AL[1])
     kc = property(lambda w: w.iw[0:4])
-    piv = property(lambda w: w.iw[_KW:])
+    piv = property(lambda w: w.iw[4:])
     CB = property(lambda w: w.CS[_CB])
     CSt = property(lambda w: w.CS[_CST])
 
@@ -104,14 +99,8 @@ def work_of(P: TreeParams) -> TreeWork:
     return TreeWork(
         R, z((n + 1, 3)), z((5, n + 1, 6)), z((2, n + 1, 10)), z((n, n)), VN, z((3, 3, 3)),
         z(12 + mt), z((6, n)), z((2, mt, max(mt, n))), z((n, mt)), z((mt, n)),
-        np.zeros(_KW + mt, dtype=np.int64), z((2, n, 2)), z(_slot_size(n)),
+        np.zeros(4 + mt, dtype=np.int64), z((2, n, 2)),
     )  # fmt: skip
-
-
-def _slot_size(n: int) -> int:
-    """Length of the memo's second slot of an ``n``-joint tree: R, p, S, IC and CC of the n + 1
-    bodies, the joints' (cos, sin), the configuration and M."""
-    return (n + 1) * (9 + 3 + 6 + 20) + 3 * n + n * n
 
 
 # ----------------------------------------------------------------------------------------------
@@ -288,82 +277,22 @@ def _memo_holds(P, W, q):
 
 @kernel(inline="always")
 def _configure(P, W, q):
-    """Joint frames at ``q`` into the memo, from the joints' cos and sin in ``CSt`` (filled by
-    the caller); the link and composite inertias follow when a kernel needs them
-    (:func:`_inertias`: the null-space look-ahead needs only the frames)."""
+    """Joint frames and link and composite inertias at ``q`` into the memo, from the joints'
+    cos and sin in ``CSt`` (filled by the caller)."""
     tree.fk(P.TI, P.TF, q, W.R, W.p, W.B6[_S], W.CS[_CST])
+    tree.inertias(P.TF, W.R, W.p, W.IN[_IC])
+    tree.composite(P.TI, W.IN[_IC], W.IN[_CC])
     for i in range(q.size):
         W.VN[_QC, i] = q[i]
-    W.iw[0], W.iw[1], W.iw[2], W.iw[8] = 1, P.TF.ctypes.data, 0, 0
-
-
-@kernel(inline="always")
-def _inertias(P, W):
-    """The link and composite inertias of the memo's frames, unless they are there already."""
-    if W.iw[8] != 1:
-        tree.inertias(P.TF, W.R, W.p, W.IN[_IC])
-        tree.composite(P.TI, W.IN[_IC], W.IN[_CC])
-        W.iw[8] = 1
-
-
-@kernel(inline="always")
-def _flat(a, BK, k, save):
-    """Copies the C-contiguous array ``a`` into ``BK[k:]`` (``save``) or back; returns the end."""
-    f = a.reshape(a.size)
-    for i in range(f.size):
-        if save:
-            BK[k + i] = f[i]
-        else:
-            f[i] = BK[k + i]
-    return k + f.size
-
-
-@kernel(inline="always")
-def _slot(P, W, q, save):
-    """The memo's second slot: ``save`` True copies the memo (frames, inertias, the joints'
-    (cos, sin), its configuration, M and their flags) into the slot; False copies the slot
-    back when it holds ``q`` (of this robot's arrays) and returns whether it did."""
-    n = q.size
-    if not save:
-        same = W.iw[5] == 1 and W.iw[6] == P.TF.ctypes.data
-        base = (n + 1) * 38 + 2 * n  # where the slot's configuration is
-        i = 0
-        while same and i < n:
-            same = q[i] == W.BK[base + i]
-            i += 1
-        if not same:
-            return False
-    k = _flat(W.R, W.BK, 0, save)
-    k = _flat(W.p, W.BK, k, save)
-    k = _flat(W.B6[_S], W.BK, k, save)
-    k = _flat(W.IN, W.BK, k, save)
-    k = _flat(W.CS[_CST], W.BK, k, save)
-    k = _flat(W.VN[_QC], W.BK, k, save)
-    _flat(W.M, W.BK, k, save)
-    if save:
-        W.iw[5], W.iw[6], W.iw[7], W.iw[9] = 1, W.iw[1], W.iw[2], W.iw[8]
-    else:
-        W.iw[0], W.iw[1], W.iw[2], W.iw[8] = 1, W.iw[6], W.iw[7], W.iw[9]
-    return True
+    W.iw[0], W.iw[1], W.iw[2] = 1, P.TF.ctypes.data, 0
 
 
 @kernel
 def prepare(P, W, q):
-    """Joint frames and the end-effector pose at ``q`` (the link and composite inertias follow
-    when a kernel needs them: :func:`mass`, :func:`bias`, :func:`accel`).
-
-    The memo has a second slot: a configuration that ``prepare`` set up and then left for
-    another (the null-space term's look-ahead, :func:`robotfb.control.base.null_feedforward`,
-    prepares ``q + h qh'`` and then ``q`` again) is copied aside, and copied back, M
-    included, when ``prepare`` is asked for it again: the numbers it was computed to, so the
-    results are bit for bit those of computing it afresh."""
+    """Joint frames, the end-effector pose and the link and composite inertias at ``q``."""
     if not _memo_holds(P, W, q):
-        if not _slot(P, W, q, False):
-            if W.iw[4] == 1 and W.iw[0] == 1:
-                _slot(P, W, q, True)
-            tree.trig(q, W.CS[_CST])
-            _configure(P, W, q)
-    W.iw[4] = 1
+        tree.trig(q, W.CS[_CST])
+        _configure(P, W, q)
     tree.frame_pose(P.TG, P.TK, W.R, W.p, W.R3[_RE], W.sm[0:3])
 
 
@@ -394,7 +323,7 @@ def near_singular(P, W, J, max_cond, info):
 @kernel
 def solve(P, W, J, b, out):
     """:func:`task_solve` (``b`` is overwritten)."""
-    return task_solve(P.TG[24], P.TK[3] != 0, J, b, out, W.AL[0], W.sm[12:], W.iw[_KW:], W.Jf,
+    return task_solve(P.TG[24], P.TK[3] != 0, J, b, out, W.AL[0], W.sm[12:], W.iw[4:], W.Jf,
                       W.iw[0:4])  # fmt: skip
 
 
@@ -410,7 +339,6 @@ def jdot_w(P, W, v, w, out):
 @kernel
 def mass(P, W, M):
     """M(q) by CRBA (kept in the memo: the plant's first RK4 stage at the same q reuses it)."""
-    _inertias(P, W)
     tree.crba(P.TI, P.TF, W.B6[_S], W.IN[_CC], W.M)
     n = M.shape[0]
     for i in range(n):
@@ -422,7 +350,6 @@ def mass(P, W, M):
 @kernel
 def bias(P, W, v, w, out):
     """``Vm(q, v) w + G(q)`` by one Newton-Euler pass."""
-    _inertias(P, W)
     tree.bilinear_rnea(P.TI, P.TG, W.B6[_S], W.IN[_IC], v, w, True, out, W.B6[_V], W.B6[_WV],
                        W.B6[_A], W.B6[_F])  # fmt: skip
 
@@ -467,8 +394,6 @@ def accel(P, W, q, dq, v, tau, qdd):
         else:
             tree.trig(qs, W.CS[_CST])
         _configure(P, W, qs)
-        W.iw[4] = 0
-    _inertias(P, W)
     have_m = W.iw[2] == 1
     W.iw[2] = 0  # W.M is factorised below
     return tree.forward_dynamics_at(P.TI, P.TF, P.TG, v, tau, qdd, W.B6[_S], W.IN[_IC],
