@@ -317,9 +317,15 @@ def plugin_error(obj: Any, reason: str, when: str = "during the run") -> PluginE
     if not found:
         return None
     reg, ep, _ = found[0]
+    return _failed(reg, ep, when, cut(reason, 240))
+
+
+def _failed(reg: Registry, ep: EntryPoint, when: str, reason: str) -> PluginError:
+    """The error of plugin ``ep`` of ``reg`` failing ``when``: exit 2 while the run was built
+    (bad input), else 1 (a run that failed)."""
     code = 2 if when == "while the run was built" else 1
     return PluginError(
-        f"{reg.kind} plugin {ep.name!r} ({describe(ep)}) failed {when}: {cut(reason, 240)}", code
+        f"{reg.kind} plugin {ep.name!r} ({describe(ep)}) failed {when}: {reason}", code
     )
 
 
@@ -359,10 +365,7 @@ def attribute(objs: Iterable[Any], exc: BaseException, when: str) -> PluginError
     if not hit:
         return None
     reg, ep, _ = hit[_owner(hit, exc)]
-    code = 2 if when == "while the run was built" else 1
-    return PluginError(
-        f"{reg.kind} plugin {ep.name!r} ({describe(ep)}) failed {when}: {_reason(exc)}", code
-    )
+    return _failed(reg, ep, when, _reason(exc))
 
 
 @contextmanager

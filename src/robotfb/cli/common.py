@@ -182,18 +182,10 @@ def positive(finite: bool = False) -> Callable[[float | None], float | None]:
 JOBS_PER_CPU = 4
 
 
-def cpus() -> int:
-    """The CPUs this process may run on."""
-    import os
-
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - not on Linux
-        return os.cpu_count() or 1
-
-
 def jobs_limit(value: int | None) -> int | None:
     """A Typer callback for ``--jobs``: at most :data:`JOBS_PER_CPU` workers per CPU."""
+    from robotfb.sim.precompile import cpus
+
     if value is not None and value > JOBS_PER_CPU * cpus():
         raise typer.BadParameter(
             f"{value} worker processes on {cpus()} CPUs: at most {JOBS_PER_CPU * cpus()} "

@@ -107,6 +107,7 @@ def warmup(
 
     from robotfb import registry
     from robotfb.config import RunConfig
+    from robotfb.sim.precompile import cpus
 
     robots = list(dict.fromkeys(robot or ["planar2"]))
     with _user_errors():
@@ -123,7 +124,7 @@ def warmup(
                 dumped.setdefault("simulation", {})["duration"] = cfg.simulation.dt  # 1 sample
                 RunConfig.model_validate(dumped)
                 data[(r, o)] = dumped
-    n_jobs = jobs or len(os.sched_getaffinity(0))
+    n_jobs = jobs or cpus()
     waves = plan(robots, observers)
     total = sum(len(w) for w in waves)
     cache = os.environ.get("NUMBA_CACHE_DIR") or "__pycache__ next to the sources"

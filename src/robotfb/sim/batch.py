@@ -27,9 +27,6 @@ from robotfb.sim.result import SimResult
 MAX_SHARED_GRID = 2_000_000
 
 
-_exact = exact
-
-
 def grid_key(s: Setup) -> Any:
     """The key of a setup's trajectory grid: trajectory class, its validated options (exact),
     its initial pose ``x0`` when it has one, dt and the number of samples."""
@@ -41,9 +38,9 @@ def grid_key(s: Setup) -> Any:
     return (
         type(traj).__module__,
         type(traj).__qualname__,
-        _exact(dumped),
-        _exact(None if x0 is None else np.asarray(x0, float)),
-        _exact(float(sim.dt)),
+        exact(dumped),
+        exact(None if x0 is None else np.asarray(x0, float)),
+        exact(float(sim.dt)),
         sim.n_steps,
     )
 

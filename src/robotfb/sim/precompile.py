@@ -106,11 +106,15 @@ def enabled() -> bool:
 
     if multiprocessing.parent_process() is not None:
         return False
+    return cpus() > 1
+
+
+def cpus() -> int:
+    """The CPUs this process may run on (its affinity; the CPU count where there is none)."""
     try:
-        ncpu = len(os.sched_getaffinity(0))
-    except AttributeError:  # not Linux
-        ncpu = os.cpu_count() or 1
-    return ncpu > 1
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not on Linux
+        return os.cpu_count() or 1
 
 
 class Helper:
